@@ -1,0 +1,13 @@
+//! rollcore — the pure-Rust core of rollmpc: predictive roll-over prevention after
+//! Jalali et al. (2018), "Model predictive control of vehicle roll-over with experimental
+//! verification", Control Engineering Practice 77, 95–108.
+//!
+//! Conventions (SPEC §1): ISO 8855 axes, SI units, wheel order fl, fr, rl, rr.
+
+pub mod error;
+pub mod model;
+pub mod params;
+
+pub use error::{Result, RollError};
+pub use model::{continuous_model, prediction_model, ContinuousModel, DiscreteModel};
+pub use params::{MpcTuning, VehicleParams, G};

@@ -1,0 +1,285 @@
+//! Integrated yaw/lateral/roll prediction model (paper §3.1, Appendix B; SPEC §4) and its
+//! step-invariant discretisation (eq. B.6).
+
+use nalgebra::{Matrix6, Matrix6x5, RowVector6, SMatrix, Vector6};
+
+use crate::error::{finite_input, Result, RollError};
+use crate::params::{VehicleParams, G};
+
+/// States x = [r, v, α_f, α_r, φ̇, φ] (eq. 7).
+pub const NX: usize = 6;
+/// Inputs u = [T_fl, T_fr, T_rl, T_rr, ε] (eq. 8).
+pub const NU: usize = 5;
+
+type Aug = SMatrix<f64, 11, 11>;
+
+/// E·ẋ = A·x + B·u, y = C·x (eq. B.1–B.5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContinuousModel {
+    pub e: Matrix6<f64>,
+    pub a: Matrix6<f64>,
+    pub b: Matrix6x5<f64>,
+    pub c: RowVector6<f64>,
+}
+
+/// x_{k+1} = A_d·x_k + B_d·u_k, y_k = C·x_k (eq. 17).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteModel {
+    pub a: Matrix6<f64>,
+    pub b: Matrix6x5<f64>,
+    pub c: RowVector6<f64>,
+}
+
+fn check_operating_point(u0: f64, v0: f64, r0: f64, steer: f64) -> Result<()> {
+    finite_input("u", u0)?;
+    finite_input("v", v0)?;
+    finite_input("yaw_rate", r0)?;
+    finite_input("steer", steer)?;
+    if u0 <= 0.0 {
+        return Err(RollError::InvalidInput {
+            field: "u",
+            value: u0,
+            reason: "the prediction model needs forward speed > 0",
+        });
+    }
+    Ok(())
+}
+
+/// Slip angles of the model's initial state (SPEC §4): α_f0 = δ − atan((v₀ + L_f·r₀)/u₀),
+/// α_r0 = −atan((v₀ − L_r·r₀)/u₀).
+pub fn initial_slip_angles(p: &VehicleParams, u0: f64, v0: f64, r0: f64, steer: f64) -> (f64, f64) {
+    let af = steer - ((v0 + p.l_f * r0) / u0).atan();
+    let ar = -((v0 - p.l_r * r0) / u0).atan();
+    (af, ar)
+}
+
+/// The model state x₀ = [r, v, α_f, α_r, φ̇, φ] built from measured/estimated quantities.
+pub fn initial_state(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    roll: f64,
+    roll_rate: f64,
+    steer: f64,
+) -> Vector6<f64> {
+    let (af, ar) = initial_slip_angles(p, u0, v0, r0, steer);
+    Vector6::new(r0, v0, af, ar, roll_rate, roll)
+}
+
+/// Continuous-time matrices at the operating point (u₀, v₀, r₀, δ), SPEC §4.
+///
+/// Slip-angle rates (eq. 14) use D_i = u₀ + (v₀ + ξ_i·L_i·r₀)²/u₀ with k_iv = −1/D_i and
+/// k_ir = −ξ_i·L_i/D_i: the paper prints k_iv without its minus sign, but
+/// α_i = δ_i − atan((v + ξ_i·L_i·r)/u) makes it negative (checked against finite differences).
+pub fn continuous_model(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    steer: f64,
+) -> Result<ContinuousModel> {
+    check_operating_point(u0, v0, r0, steer)?;
+    let (c, s) = (steer.cos(), steer.sin());
+    let h_r = p.h_r();
+    let d_f = u0 + (v0 + p.l_f * r0).powi(2) / u0;
+    let d_r = u0 + (v0 - p.l_r * r0).powi(2) / u0;
+    let (k_fv, k_fr) = (-1.0 / d_f, -p.l_f / d_f);
+    let (k_rv, k_rr) = (-1.0 / d_r, p.l_r / d_r);
+
+    let mut e = Matrix6::<f64>::identity();
+    e[(0, 0)] = p.i_z;
+    e[(2, 0)] = -k_fr;
+    e[(2, 1)] = -k_fv;
+    e[(3, 0)] = -k_rr;
+    e[(3, 1)] = -k_rv;
+    e[(4, 4)] = p.i_xx + p.m_s * h_r * h_r;
+    e[(4, 5)] = p.b_phi;
+
+    let mut a = Matrix6::<f64>::zeros();
+    a[(0, 2)] = p.c_alpha_f * p.l_f * c;
+    a[(0, 3)] = -p.c_alpha_r * p.l_r;
+    a[(1, 0)] = -u0;
+    a[(1, 2)] = p.c_alpha_f * c / p.m;
+    a[(1, 3)] = p.c_alpha_r / p.m;
+    a[(4, 2)] = p.c_alpha_f * c * p.m_s * h_r / p.m;
+    a[(4, 3)] = p.c_alpha_r * p.m_s * h_r / p.m;
+    a[(4, 5)] = p.m_s * G * h_r - p.k_phi;
+    a[(5, 4)] = 1.0;
+
+    // Yaw moment of the longitudinal tyre forces F_x = T/R_e (eq. 10).
+    let mut b = Matrix6x5::<f64>::zeros();
+    b[(0, 0)] = (2.0 * p.l_f * s - p.w_f * c) / (2.0 * p.r_e);
+    b[(0, 1)] = (2.0 * p.l_f * s + p.w_f * c) / (2.0 * p.r_e);
+    b[(0, 2)] = -p.w_r / (2.0 * p.r_e);
+    b[(0, 3)] = p.w_r / (2.0 * p.r_e);
+
+    let k = 2.0 * h_r / (p.m * p.l_s * G);
+    let cm = RowVector6::new(0.0, 0.0, k * p.c_alpha_f * c, k * p.c_alpha_r, 0.0, 2.0 * h_r / p.l_s);
+    Ok(ContinuousModel { e, a, b, c: cm })
+}
+
+impl ContinuousModel {
+    /// (E⁻¹A, E⁻¹B). E is invertible for validated parameters (I_z > 0, I_xx + m_s·h_R² > 0).
+    pub fn explicit(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>)> {
+        let lu = self.e.lu();
+        let ac = lu
+            .solve(&self.a)
+            .ok_or_else(|| RollError::SolverSetup("E is singular".into()))?;
+        let bc = lu
+            .solve(&self.b)
+            .ok_or_else(|| RollError::SolverSetup("E is singular".into()))?;
+        Ok((ac, bc))
+    }
+
+    /// Step-invariant (zero-order hold) discretisation, eq. B.6: the top blocks of
+    /// exp([[A_c, B_c], [0, 0]]·T_s).
+    pub fn discretise(&self, ts: f64) -> Result<DiscreteModel> {
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(RollError::InvalidInput {
+                field: "ts",
+                value: ts,
+                reason: "must be finite and > 0",
+            });
+        }
+        let (ac, bc) = self.explicit()?;
+        let mut m = Aug::zeros();
+        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
+        m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
+        let em = m.exp();
+        Ok(DiscreteModel {
+            a: em.fixed_view::<6, 6>(0, 0).into_owned(),
+            b: em.fixed_view::<6, 5>(0, 6).into_owned(),
+            c: self.c,
+        })
+    }
+}
+
+/// The discrete prediction model at an operating point (SPEC §10 `prediction_model`).
+pub fn prediction_model(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    steer: f64,
+    ts: f64,
+) -> Result<DiscreteModel> {
+    continuous_model(p, u0, v0, r0, steer)?.discretise(ts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Slip angles as the nonlinear functions of (v, r) they are (eq. 13, u ≫ w·r/2).
+    fn slip(p: &VehicleParams, u0: f64, steer: f64, v: f64, r: f64) -> (f64, f64) {
+        (steer - ((v + p.l_f * r) / u0).atan(), -((v - p.l_r * r) / u0).atan())
+    }
+
+    /// Nonlinear yaw/lateral/roll equations (eq. 2, 8–12) in the independent states
+    /// s = [r, v, φ̇, φ]; the slip angles are eliminated through eq. 13.
+    fn rhs4(p: &VehicleParams, u0: f64, steer: f64, s: &[f64; 4], t: &[f64; 4]) -> [f64; 4] {
+        let [r, v, phid, phi] = *s;
+        let (af, ar) = slip(p, u0, steer, v, r);
+        let (c, sd) = (steer.cos(), steer.sin());
+        let h_r = p.h_r();
+        let mfx = (2.0 * p.l_f * sd - p.w_f * c) / (2.0 * p.r_e) * t[0]
+            + (2.0 * p.l_f * sd + p.w_f * c) / (2.0 * p.r_e) * t[1]
+            + p.w_r / (2.0 * p.r_e) * (t[3] - t[2]);
+        let rd = (p.c_alpha_f * af * p.l_f * c - p.c_alpha_r * ar * p.l_r + mfx) / p.i_z;
+        let ay = (p.c_alpha_f * af * c + p.c_alpha_r * ar) / p.m;
+        let vd = ay - r * u0;
+        let phidd = (p.m_s * h_r * ay - p.b_phi * phid - (p.k_phi - p.m_s * G * h_r) * phi)
+            / (p.i_xx + p.m_s * h_r * h_r);
+        [rd, vd, phidd, phid]
+    }
+
+    #[test]
+    fn explicit_matches_finite_difference_linearisation() {
+        let p = VehicleParams::paper_equinox();
+        // Model state index of each independent state r, v, φ̇, φ.
+        let idx = [0usize, 1, 4, 5];
+        let h = 1e-6;
+        for &(u0, v0, r0, steer) in &[(20.0, 0.3, 0.2, 0.05), (30.0, -0.8, -0.4, -0.08), (12.0, 0.0, 0.0, 0.0), (8.0, 1.5, 0.6, 0.2)] {
+            let cm = continuous_model(&p, u0, v0, r0, steer).unwrap();
+            let (ac, bc) = cm.explicit().unwrap();
+            // ∂α/∂v and ∂α/∂r by central differences: these carry the sign of k_iv.
+            let dv = |i: usize| {
+                let (a, b) = (slip(&p, u0, steer, v0 + h, r0), slip(&p, u0, steer, v0 - h, r0));
+                if i == 0 { (a.0 - b.0) / (2.0 * h) } else { (a.1 - b.1) / (2.0 * h) }
+            };
+            let dr = |i: usize| {
+                let (a, b) = (slip(&p, u0, steer, v0, r0 + h), slip(&p, u0, steer, v0, r0 - h));
+                if i == 0 { (a.0 - b.0) / (2.0 * h) } else { (a.1 - b.1) / (2.0 * h) }
+            };
+            // α̇_i = ∂α_i/∂r·ṙ + ∂α_i/∂v·v̇: rows 2, 3 of E⁻¹A are these combinations of rows 0, 1.
+            for (row, i) in [(2usize, 0usize), (3, 1)] {
+                for j in 0..NX {
+                    let want = dr(i) * ac[(0, j)] + dv(i) * ac[(1, j)];
+                    assert!((ac[(row, j)] - want).abs() <= 1e-6 * want.abs().max(1e-3), "row {row} col {j}: {} vs {want}", ac[(row, j)]);
+                }
+            }
+            // On the manifold α = α(v, r), the model's Jacobian in s must equal the nonlinear one.
+            let s0 = [r0, v0, 0.01, 0.02];
+            for (jj, &j) in idx.iter().enumerate() {
+                let (mut sp, mut sm) = (s0, s0);
+                sp[jj] += h;
+                sm[jj] -= h;
+                let (fp, fm) = (rhs4(&p, u0, steer, &sp, &[0.0; 4]), rhs4(&p, u0, steer, &sm, &[0.0; 4]));
+                for (ii, &i) in idx.iter().enumerate() {
+                    let fd = (fp[ii] - fm[ii]) / (2.0 * h);
+                    let mut model = ac[(i, j)];
+                    if j == 0 {
+                        model += ac[(i, 2)] * dr(0) + ac[(i, 3)] * dr(1);
+                    } else if j == 1 {
+                        model += ac[(i, 2)] * dv(0) + ac[(i, 3)] * dv(1);
+                    }
+                    assert!((fd - model).abs() <= 1e-5 * model.abs().max(1.0), "J[{i},{j}] model {model} vs fd {fd} at u0={u0}");
+                }
+            }
+            // Torque columns: the equations are linear in T.
+            let f0 = rhs4(&p, u0, steer, &s0, &[0.0; 4]);
+            for w in 0..4 {
+                let mut t = [0.0; 4];
+                t[w] = 1.0;
+                let f1 = rhs4(&p, u0, steer, &s0, &t);
+                for (ii, &i) in idx.iter().enumerate() {
+                    let fd = f1[ii] - f0[ii];
+                    assert!((fd - bc[(i, w)]).abs() <= 1e-9 * bc[(i, w)].abs().max(1e-6), "B[{i},{w}]");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn discretisation_matches_fine_euler_integration() {
+        let p = VehicleParams::paper_equinox();
+        let cm = continuous_model(&p, 22.0, 0.2, 0.3, 0.04).unwrap();
+        let (ac, bc) = cm.explicit().unwrap();
+        let dm = cm.discretise(0.02).unwrap();
+        let x0 = Vector6::new(0.3, 0.2, 0.01, 0.008, 0.05, 0.02);
+        let u = nalgebra::Vector5::new(300.0, -200.0, 100.0, 50.0, 0.0);
+        // RK4 with 2000 substeps over T_s, input held.
+        let n = 2000;
+        let h = 0.02 / n as f64;
+        let f = |x: &Vector6<f64>| ac * x + bc * u;
+        let mut x = x0;
+        for _ in 0..n {
+            let k1 = f(&x);
+            let k2 = f(&(x + k1 * (h / 2.0)));
+            let k3 = f(&(x + k2 * (h / 2.0)));
+            let k4 = f(&(x + k3 * h));
+            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        let xd = dm.a * x0 + dm.b * u;
+        assert!((x - xd).norm() <= 1e-10 * x.norm().max(1.0), "{x} vs {xd}");
+    }
+
+    #[test]
+    fn rejects_bad_operating_points() {
+        let p = VehicleParams::paper_equinox();
+        assert!(matches!(continuous_model(&p, 0.0, 0.0, 0.0, 0.0), Err(RollError::InvalidInput { field: "u", .. })));
+        assert!(matches!(continuous_model(&p, 10.0, f64::NAN, 0.0, 0.0), Err(RollError::InvalidInput { field: "v", .. })));
+        assert!(matches!(prediction_model(&p, 10.0, 0.0, 0.0, 0.0, -1.0), Err(RollError::InvalidInput { field: "ts", .. })));
+    }
+}

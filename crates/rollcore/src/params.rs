@@ -1,0 +1,288 @@
+//! Vehicle and controller parameters with the paper's presets (Table 1, Table 2).
+//!
+//! This file is the single source of the preset numbers: the Python dataclasses load them from
+//! here. Values the paper does not give are chosen inside the ranges of SPEC §2, each with its
+//! reason next to it.
+
+use crate::error::{check_param, Result};
+
+/// Gravitational acceleration used throughout (paper nomenclature: 9.81 m/s²).
+pub const G: f64 = 9.81;
+
+/// Vehicle parameters of the prediction model (SPEC §2, §10). All SI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleParams {
+    /// Total mass m [kg].
+    pub m: f64,
+    /// Sprung mass m_s [kg].
+    pub m_s: f64,
+    /// Yaw moment of inertia I_z [kg·m²].
+    pub i_z: f64,
+    /// Sprung-mass roll inertia about its own C.G., I_xx [kg·m²].
+    pub i_xx: f64,
+    /// Roll stiffness k_φ [N·m/rad].
+    pub k_phi: f64,
+    /// Roll damping b_φ [N·m·s/rad].
+    pub b_phi: f64,
+    /// C.G. to front axle L_f [m].
+    pub l_f: f64,
+    /// C.G. to rear axle L_r [m].
+    pub l_r: f64,
+    /// Front track w_f [m].
+    pub w_f: f64,
+    /// Rear track w_r [m].
+    pub w_r: f64,
+    /// C.G. height above ground [m].
+    pub h_cg: f64,
+    /// Roll-axis height above ground below the C.G. [m]; h_R = h_cg − h_roll_axis.
+    pub h_roll_axis: f64,
+    /// Spring spacing l_s used by the RI approximation (eq. 16) [m].
+    pub l_s: f64,
+    /// Effective wheel radius R_e [m].
+    pub r_e: f64,
+    /// Front axle cornering stiffness C_αf [N/rad].
+    pub c_alpha_f: f64,
+    /// Rear axle cornering stiffness C_αr [N/rad].
+    pub c_alpha_r: f64,
+    /// Maximum motor torque per wheel [N·m].
+    pub t_max: f64,
+    /// Minimum (most negative) motor torque per wheel [N·m].
+    pub t_min: f64,
+}
+
+impl VehicleParams {
+    /// 2010 Chevrolet Equinox EV of the paper's simulations (Table 1, C.G. raised to 0.747 m).
+    pub fn paper_equinox() -> Self {
+        Self {
+            m: 2270.0,
+            m_s: 2060.0,
+            i_z: 4690.0,
+            // Not in the paper: SPEC §2 nominal, radius of gyration sqrt(900/2060) = 0.66 m.
+            i_xx: 900.0,
+            k_phi: 1.44e5,
+            b_phi: 4.51e3,
+            l_f: 1.600,
+            l_r: 1.577,
+            w_f: 1.586,
+            w_r: 1.584,
+            h_cg: 0.747,
+            // Not in the paper: roll axis 0.20 m above ground at the C.G. (SUV roll centres
+            // lie 0.1–0.35 m up), so h_R = 0.547 m. The plant calibration may refine it.
+            h_roll_axis: 0.20,
+            // Not in the paper: springs sit near the wheel centre planes; mean track.
+            l_s: 1.585,
+            r_e: 0.339,
+            // Not in the paper: about 15 × the static axle load per rad, inside SPEC §2's
+            // 1.5e5–2.5e5 N/rad; rear stiffer for an understeering SUV. The plant's tyre at
+            // static load is to supply these (simulator issue).
+            c_alpha_f: 1.7e5,
+            c_alpha_r: 1.9e5,
+            t_max: 1800.0,
+            t_min: -1800.0,
+        }
+    }
+
+    /// Height of the sprung-mass C.G. above the roll axis, h_R [m].
+    pub fn h_r(&self) -> f64 {
+        self.h_cg - self.h_roll_axis
+    }
+
+    /// Wheelbase L_f + L_r [m].
+    pub fn wheelbase(&self) -> f64 {
+        self.l_f + self.l_r
+    }
+
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<()> {
+        let p = self;
+        check_param("m", p.m, p.m > 0.0, "must be > 0")?;
+        check_param("m_s", p.m_s, p.m_s > 0.0 && p.m_s <= p.m, "must be > 0 and <= m")?;
+        check_param("i_z", p.i_z, p.i_z > 0.0, "must be > 0")?;
+        check_param("i_xx", p.i_xx, p.i_xx > 0.0, "must be > 0")?;
+        check_param("b_phi", p.b_phi, p.b_phi >= 0.0, "must be >= 0")?;
+        check_param("l_f", p.l_f, p.l_f > 0.0, "must be > 0")?;
+        check_param("l_r", p.l_r, p.l_r > 0.0, "must be > 0")?;
+        check_param("w_f", p.w_f, p.w_f > 0.0, "must be > 0")?;
+        check_param("w_r", p.w_r, p.w_r > 0.0, "must be > 0")?;
+        check_param("h_cg", p.h_cg, p.h_cg > 0.0, "must be > 0")?;
+        check_param(
+            "h_roll_axis",
+            p.h_roll_axis,
+            p.h_roll_axis < p.h_cg,
+            "must be below h_cg (h_R = h_cg - h_roll_axis > 0)",
+        )?;
+        // Eq. 3 needs a positive net roll stiffness, otherwise the body is statically unstable.
+        check_param(
+            "k_phi",
+            p.k_phi,
+            p.k_phi > p.m_s * G * p.h_r(),
+            "must exceed m_s*g*h_R (statically stable roll)",
+        )?;
+        check_param("l_s", p.l_s, p.l_s > 0.0, "must be > 0")?;
+        check_param("r_e", p.r_e, p.r_e > 0.0, "must be > 0")?;
+        check_param("c_alpha_f", p.c_alpha_f, p.c_alpha_f > 0.0, "must be > 0")?;
+        check_param("c_alpha_r", p.c_alpha_r, p.c_alpha_r > 0.0, "must be > 0")?;
+        check_param("t_max", p.t_max, true, "")?;
+        check_param("t_min", p.t_min, p.t_min <= p.t_max, "must be <= t_max")?;
+        Ok(())
+    }
+}
+
+/// Controller tuning (SPEC §6, Table 2) plus the practicalities of SPEC §5.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcTuning {
+    /// Controller sample time T_s [s].
+    pub ts: f64,
+    /// Prediction horizon N_p [steps].
+    pub n_p: usize,
+    /// Control window N_c [steps]; moves after it repeat the last one (eq. 19).
+    pub n_c: usize,
+    /// Soft bound on |RI| (eq. 20) [-].
+    pub ri_max: f64,
+    /// Weight on (T − T_drv)² [1/(N·m)²].
+    pub r_t: f64,
+    /// Linear slack weight r₁ε [-].
+    pub r1_eps: f64,
+    /// Quadratic slack weight r₂ε [-].
+    pub r2_eps: f64,
+    /// Weight on (T − T_prev)² [1/(N·m)²].
+    pub t_t: f64,
+    /// Weight on (ε − ε_prev)² [-].
+    pub t_eps: f64,
+    /// Below this longitudinal speed the model is not valid and the controller is inactive [m/s].
+    pub min_speed: f64,
+    /// Finite upper bound on the slack (SPEC §5: keep every bound finite) [-].
+    pub slack_max: f64,
+    /// Iteration cap of the QP solver.
+    pub max_iter: u32,
+}
+
+impl MpcTuning {
+    fn paper_common() -> Self {
+        Self {
+            ts: 0.020,
+            n_p: 13,
+            n_c: 3,
+            ri_max: 0.80,
+            r_t: 2e-8,
+            r1_eps: 0.4,
+            r2_eps: 3.0,
+            t_t: 4e-8,
+            t_eps: 0.0,
+            // Not in the paper: slip-angle rates divide by u (eq. 14); below walking pace
+            // roll-over is impossible anyway.
+            min_speed: 2.0,
+            // Not in the paper: |RI| cannot physically exceed about 1, and states far outside
+            // normal driving (|RI| ≤ 3 in the tests) still need a feasible slack.
+            slack_max: 100.0,
+            // Not in the paper: interior point converges in 8–20 iterations on this problem.
+            max_iter: 50,
+        }
+    }
+
+    /// Table 2, simulation column.
+    pub fn paper_simulation() -> Self {
+        Self::paper_common()
+    }
+
+    /// Table 2, experiment column, double lane change (RI_max 0.65).
+    pub fn paper_double_lane_change() -> Self {
+        Self {
+            ri_max: 0.65,
+            r1_eps: 0.2,
+            r2_eps: 5.0,
+            t_t: 7e-8,
+            ..Self::paper_common()
+        }
+    }
+
+    /// Table 2, experiment column, flick (RI_max 0.60).
+    pub fn paper_flick() -> Self {
+        Self {
+            ri_max: 0.60,
+            ..Self::paper_double_lane_change()
+        }
+    }
+
+    /// Number of decision variables of the condensed QP, 5·N_c.
+    pub fn n_vars(&self) -> usize {
+        5 * self.n_c
+    }
+
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<()> {
+        let t = self;
+        check_param("ts", t.ts, t.ts > 0.0 && t.ts <= 1.0, "must be in (0, 1] s")?;
+        check_param(
+            "n_p",
+            t.n_p as f64,
+            (1..=200).contains(&t.n_p),
+            "must be in 1..=200",
+        )?;
+        check_param(
+            "n_c",
+            t.n_c as f64,
+            t.n_c >= 1 && t.n_c <= t.n_p,
+            "must be >= 1 and <= n_p",
+        )?;
+        check_param("ri_max", t.ri_max, t.ri_max > 0.0, "must be > 0")?;
+        check_param("r_t", t.r_t, t.r_t > 0.0, "must be > 0")?;
+        check_param("r1_eps", t.r1_eps, t.r1_eps >= 0.0, "must be >= 0")?;
+        check_param("r2_eps", t.r2_eps, t.r2_eps > 0.0, "must be > 0")?;
+        check_param("t_t", t.t_t, t.t_t >= 0.0, "must be >= 0")?;
+        check_param("t_eps", t.t_eps, t.t_eps >= 0.0, "must be >= 0")?;
+        check_param("min_speed", t.min_speed, t.min_speed > 0.0, "must be > 0")?;
+        check_param("slack_max", t.slack_max, t.slack_max > 0.0, "must be > 0")?;
+        check_param(
+            "max_iter",
+            t.max_iter as f64,
+            (1..=10_000).contains(&t.max_iter),
+            "must be in 1..=10000",
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::RollError;
+
+    #[test]
+    fn presets_are_valid() {
+        VehicleParams::paper_equinox().validate().unwrap();
+        MpcTuning::paper_simulation().validate().unwrap();
+        MpcTuning::paper_double_lane_change().validate().unwrap();
+        MpcTuning::paper_flick().validate().unwrap();
+        assert_eq!(MpcTuning::paper_flick().ri_max, 0.60);
+        assert_eq!(MpcTuning::paper_flick().t_t, 7e-8);
+    }
+
+    #[test]
+    fn bad_fields_are_named() {
+        let p = VehicleParams {
+            m: -1.0,
+            ..VehicleParams::paper_equinox()
+        };
+        match p.validate() {
+            Err(RollError::InvalidParameter { field, .. }) => assert_eq!(field, "m"),
+            other => panic!("unexpected {other:?}"),
+        }
+        let t = MpcTuning {
+            n_c: 20,
+            ..MpcTuning::paper_simulation()
+        };
+        match t.validate() {
+            Err(RollError::InvalidParameter { field, .. }) => assert_eq!(field, "n_c"),
+            other => panic!("unexpected {other:?}"),
+        }
+        let p = VehicleParams {
+            i_xx: f64::NAN,
+            ..VehicleParams::paper_equinox()
+        };
+        assert!(matches!(
+            p.validate(),
+            Err(RollError::InvalidParameter { field: "i_xx", .. })
+        ));
+    }
+}
