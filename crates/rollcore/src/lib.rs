@@ -11,3 +11,9 @@ pub mod params;
 pub use error::{Result, RollError};
 pub use model::{continuous_model, prediction_model, ContinuousModel, DiscreteModel};
 pub use params::{MpcTuning, VehicleParams, G};
+pub mod condense;
+pub mod mpc;
+pub mod qp_clarabel;
+
+pub use condense::CondensedQp;
+pub use mpc::{condensed_qp, MpcInput, MpcOutput, MpcStatus, RolloverMpc};

@@ -1,0 +1,320 @@
+//! The roll-over MPC step (paper §3, Fig. 3): model at the current operating point,
+//! condensed QP, clarabel solve, torque adjustment of eq. 24.
+
+use std::time::Instant;
+
+use clarabel::solver::SolverStatus;
+
+use crate::condense::CondensedQp;
+use crate::error::{finite_input, Result, RollError};
+use crate::model::{continuous_model, initial_state, NU};
+use crate::params::{MpcTuning, VehicleParams};
+use crate::qp_clarabel::{status_name, ClarabelQp};
+
+/// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
+/// angle; torques per wheel fl, fr, rl, rr).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcInput {
+    pub u: f64,
+    pub v: f64,
+    pub yaw_rate: f64,
+    pub roll: f64,
+    pub roll_rate: f64,
+    pub steer: f64,
+    pub driver_torque: [f64; 4],
+    /// Hydraulic brake torque per wheel, ≤ 0 (shifts the torque bounds, eq. 21).
+    pub brake_torque: [f64; 4],
+}
+
+/// What the step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MpcStatus {
+    /// Optimal moves applied.
+    Solved,
+    /// clarabel's reduced-accuracy solution: applied (clipped to the bounds), because an
+    /// accurate-enough intervention beats none in a roll-over.
+    AlmostSolved,
+    /// Speed below `min_speed`: the model is not valid; zero adjustment.
+    Inactive,
+    /// Any other solver outcome: zero adjustment (driver torque only).
+    Failed(SolverStatus),
+}
+
+impl MpcStatus {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            MpcStatus::Solved => "solved",
+            MpcStatus::AlmostSolved => "almost_solved",
+            MpcStatus::Inactive => "inactive",
+            MpcStatus::Failed(s) => status_name(*s),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcOutput {
+    /// δT of eq. 24: applied torque minus driver torque [N·m].
+    pub torque_adjustment: [f64; 4],
+    /// Total wheel torque to apply [N·m].
+    pub torque: [f64; 4],
+    /// Slack ε of the first move [-].
+    pub slack: f64,
+    /// RI predicted over the horizon y_1..y_Np with the applied moves (with the driver's torque
+    /// when no solution was applied; zeros when inactive).
+    pub ri_predicted: Vec<f64>,
+    pub status: MpcStatus,
+    pub iterations: u32,
+    /// Wall time of the whole step: model, discretisation, condensing and solve [s].
+    pub solve_time_s: f64,
+}
+
+pub struct RolloverMpc {
+    veh: VehicleParams,
+    tune: MpcTuning,
+    qp: CondensedQp,
+    solver: ClarabelQp,
+    prev: Option<[f64; NU]>,
+    z_drv: Vec<f64>,
+    out: MpcOutput,
+}
+
+fn check_torques(field: &'static str, t: &[f64; 4]) -> Result<()> {
+    for &x in t {
+        finite_input(field, x)?;
+    }
+    Ok(())
+}
+
+impl RolloverMpc {
+    pub fn new(veh: VehicleParams, tune: MpcTuning) -> Result<Self> {
+        veh.validate()?;
+        tune.validate()?;
+        let mut qp = CondensedQp::new(&tune);
+        // Any valid operating point fixes the pattern; values are replaced every step.
+        let model = continuous_model(&veh, 20.0, 0.0, 0.0, 0.0)?.discretise(tune.ts)?;
+        let x0 = initial_state(&veh, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        qp.update(&veh, &tune, &model, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+        let solver = ClarabelQp::new(&tune, &qp)?;
+        let n = qp.n_vars();
+        Ok(Self {
+            veh,
+            tune,
+            qp,
+            solver,
+            prev: None,
+            z_drv: vec![0.0; n],
+            out: MpcOutput {
+                torque_adjustment: [0.0; 4],
+                torque: [0.0; 4],
+                slack: 0.0,
+                ri_predicted: vec![0.0; tune.n_p],
+                status: MpcStatus::Inactive,
+                iterations: 0,
+                solve_time_s: 0.0,
+            },
+        })
+    }
+
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.veh
+    }
+
+    pub fn tuning(&self) -> &MpcTuning {
+        &self.tune
+    }
+
+    /// The QP of the last step (for logging and checks).
+    pub fn qp(&self) -> &CondensedQp {
+        &self.qp
+    }
+
+    /// Forgets the previous move u_p.
+    pub fn reset(&mut self) {
+        self.prev = None;
+    }
+
+    /// One controller sample. Errors only for non-finite inputs or a positive brake torque;
+    /// every solver outcome is a status, with the driver's torque when nothing is applied.
+    pub fn step(&mut self, inp: &MpcInput) -> Result<&MpcOutput> {
+        let t0 = Instant::now();
+        finite_input("u", inp.u)?;
+        finite_input("v", inp.v)?;
+        finite_input("yaw_rate", inp.yaw_rate)?;
+        finite_input("roll", inp.roll)?;
+        finite_input("roll_rate", inp.roll_rate)?;
+        finite_input("steer", inp.steer)?;
+        check_torques("driver_torque", &inp.driver_torque)?;
+        check_torques("brake_torque", &inp.brake_torque)?;
+        if let Some(&bad) = inp.brake_torque.iter().find(|&&x| x > 0.0) {
+            return Err(RollError::InvalidInput {
+                field: "brake_torque",
+                value: bad,
+                reason: "hydraulic brake torque must be <= 0",
+            });
+        }
+        let drv = inp.driver_torque;
+        let drv_move = [drv[0], drv[1], drv[2], drv[3], 0.0];
+        let out = &mut self.out;
+        out.torque = drv;
+        out.torque_adjustment = [0.0; 4];
+        out.slack = 0.0;
+        out.iterations = 0;
+
+        if inp.u < self.tune.min_speed {
+            out.status = MpcStatus::Inactive;
+            out.ri_predicted.fill(0.0);
+            self.prev = Some(drv_move);
+            out.solve_time_s = t0.elapsed().as_secs_f64();
+            return Ok(&self.out);
+        }
+
+        let model = continuous_model(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.steer)?
+            .discretise(self.tune.ts)?;
+        let x0 = initial_state(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        let prev = self.prev.unwrap_or(drv_move);
+        self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
+        let info = self.solver.solve(&self.qp);
+        out.iterations = info.iterations;
+
+        let x = &mut self.solver.x;
+        let usable = matches!(info.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            && x.iter().all(|v| v.is_finite());
+        if usable {
+            // Interior-point iterates sit a hair inside or outside the box: clip to it.
+            for (j, xj) in x.iter_mut().enumerate() {
+                *xj = xj.clamp(self.qp.lb[j], self.qp.ub[j]);
+            }
+            out.status = if info.status == SolverStatus::Solved {
+                MpcStatus::Solved
+            } else {
+                MpcStatus::AlmostSolved
+            };
+            for w in 0..4 {
+                out.torque[w] = x[w];
+                out.torque_adjustment[w] = x[w] - drv[w];
+            }
+            out.slack = x[4];
+            self.qp.predict_into(x, &mut out.ri_predicted);
+            self.prev = Some([x[0], x[1], x[2], x[3], x[4]]);
+        } else {
+            out.status = if info.status == SolverStatus::Solved || info.status == SolverStatus::AlmostSolved {
+                MpcStatus::Failed(SolverStatus::NumericalError)
+            } else {
+                MpcStatus::Failed(info.status)
+            };
+            for (j, z) in self.z_drv.iter_mut().enumerate() {
+                *z = if j % NU < 4 { drv[j % NU] } else { 0.0 };
+            }
+            self.qp.predict_into(&self.z_drv, &mut out.ri_predicted);
+            self.prev = Some(drv_move);
+        }
+        out.solve_time_s = t0.elapsed().as_secs_f64();
+        Ok(&self.out)
+    }
+}
+
+/// The condensed QP at an operating point (SPEC §10 `condensed_qp`); the model is evaluated at
+/// u, v = x0[1], r = x0[0] and the given steer.
+#[allow(clippy::too_many_arguments)]
+pub fn condensed_qp(
+    veh: &VehicleParams,
+    tune: &MpcTuning,
+    u: f64,
+    x0: &[f64; 6],
+    steer: f64,
+    driver: &[f64; 4],
+    prev: &[f64; 5],
+    brake: &[f64; 4],
+) -> Result<CondensedQp> {
+    veh.validate()?;
+    tune.validate()?;
+    for &x in x0 {
+        finite_input("x0", x)?;
+    }
+    check_torques("driver_torque", driver)?;
+    check_torques("brake_torque", brake)?;
+    for &x in prev {
+        finite_input("previous_move", x)?;
+    }
+    let model = continuous_model(veh, u, x0[1], x0[0], steer)?.discretise(tune.ts)?;
+    let mut qp = CondensedQp::new(tune);
+    let x = nalgebra::Vector6::from_column_slice(x0);
+    qp.update(veh, tune, &model, &x, driver, prev, brake);
+    Ok(qp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input(u: f64, r: f64, roll: f64, steer: f64) -> MpcInput {
+        MpcInput {
+            u,
+            v: -0.3,
+            yaw_rate: r,
+            roll,
+            roll_rate: 0.0,
+            steer,
+            driver_torque: [100.0; 4],
+            brake_torque: [0.0; 4],
+        }
+    }
+
+    #[test]
+    fn hard_left_turn_is_opposed_and_prediction_is_a_rollout() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning::paper_simulation();
+        let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+        let inp = input(22.0, 0.45, 0.12, 0.12);
+        let out = mpc.step(&inp).unwrap().clone();
+        assert_eq!(out.status, MpcStatus::Solved, "{out:?}");
+        assert!(out.ri_predicted.iter().cloned().fold(f64::MIN, f64::max) > 0.0);
+        // Yaw moment of the adjustment (B row 0) must oppose r > 0.
+        let s = inp.steer;
+        let b = [
+            (2.0 * veh.l_f * s.sin() - veh.w_f * s.cos()) / (2.0 * veh.r_e),
+            (2.0 * veh.l_f * s.sin() + veh.w_f * s.cos()) / (2.0 * veh.r_e),
+            -veh.w_r / (2.0 * veh.r_e),
+            veh.w_r / (2.0 * veh.r_e),
+        ];
+        let mz: f64 = (0..4).map(|w| b[w] * out.torque_adjustment[w]).sum();
+        assert!(mz < -100.0, "yaw moment {mz} N·m should oppose the left turn");
+        // Explicit rollout of (A_d, B_d, C) with the held moves reproduces the prediction.
+        let model = crate::prediction_model(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, tune.ts).unwrap();
+        let mut x = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        let z = mpc.solver.x.clone();
+        for k in 0..tune.n_p {
+            let blk = k.min(tune.n_c - 1);
+            let u = nalgebra::Vector5::from_column_slice(&z[NU * blk..NU * blk + NU]);
+            x = model.a * x + model.b * u;
+            let y = (model.c * x)[0];
+            assert!((y - out.ri_predicted[k]).abs() < 1e-12, "k={k}: {y} vs {}", out.ri_predicted[k]);
+        }
+    }
+
+    #[test]
+    fn slow_is_inactive_and_bad_input_is_an_error() {
+        let mut mpc = RolloverMpc::new(VehicleParams::paper_equinox(), MpcTuning::paper_simulation()).unwrap();
+        let out = mpc.step(&input(1.0, 0.4, 0.05, 0.1)).unwrap();
+        assert_eq!(out.status.as_str(), "inactive");
+        assert_eq!(out.torque_adjustment, [0.0; 4]);
+        let mut bad = input(20.0, 0.1, 0.0, 0.0);
+        bad.roll = f64::NAN;
+        assert!(matches!(mpc.step(&bad), Err(RollError::InvalidInput { field: "roll", .. })));
+        let mut bad = input(20.0, 0.1, 0.0, 0.0);
+        bad.brake_torque[2] = 10.0;
+        assert!(matches!(mpc.step(&bad), Err(RollError::InvalidInput { field: "brake_torque", .. })));
+    }
+
+    #[test]
+    fn quiet_driving_leaves_the_driver_alone() {
+        let mut mpc = RolloverMpc::new(VehicleParams::paper_equinox(), MpcTuning::paper_simulation()).unwrap();
+        let mut inp = input(20.0, 0.05, 0.005, 0.01);
+        inp.driver_torque = [0.0; 4];
+        let out = mpc.step(&inp).unwrap();
+        assert_eq!(out.status, MpcStatus::Solved);
+        for d in out.torque_adjustment {
+            assert!(d.abs() < 1.0, "adjustment {d} N·m with nothing to prevent");
+        }
+    }
+}

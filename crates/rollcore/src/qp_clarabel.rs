@@ -1,0 +1,184 @@
+//! The condensed QP handed to clarabel, built once and updated in place each step.
+//!
+//! Torques enter the solver in kN·m: with r_T = 2e-8 beside r₂ε = 3 the raw problem spans ten
+//! decades, which interior-point and first-order solvers alike handle badly (SPEC §5).
+//! The sparsity pattern is fixed by (N_p, N_c), so every update only rewrites values.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+use crate::condense::{block_of, CondensedQp};
+use crate::error::{Result, RollError};
+use crate::model::NU;
+use crate::params::MpcTuning;
+
+/// Torque unit inside the solver [N·m].
+pub const TORQUE_SCALE: f64 = 1000.0;
+
+#[derive(Debug, Clone, Copy)]
+enum Src {
+    /// Entry (row, col) of the condensed inequality matrix.
+    Ineq(usize, usize),
+    /// A constant ±1 of the box rows.
+    Box(f64),
+}
+
+pub struct ClarabelQp {
+    solver: DefaultSolver<f64>,
+    n: usize,
+    n_ineq: usize,
+    scale: Vec<f64>,
+    src: Vec<Src>,
+    a_nz: Vec<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    /// Solution in SI units after [`ClarabelQp::solve`].
+    pub x: Vec<f64>,
+}
+
+/// Outcome of one solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveInfo {
+    pub status: SolverStatus,
+    pub iterations: u32,
+}
+
+impl ClarabelQp {
+    /// Builds the solver for the pattern of `qp` (values taken from it as the first data).
+    pub fn new(tune: &MpcTuning, qp: &CondensedQp) -> Result<Self> {
+        let n = qp.n_vars();
+        let (n_p, n_c) = (qp.n_p, qp.n_c);
+        let n_ineq = 2 * n_p;
+        let scale: Vec<f64> = (0..n)
+            .map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 })
+            .collect();
+
+        // Column-major pattern: RI rows the variable can touch, then its two box rows.
+        let mut colptr = Vec::with_capacity(n + 1);
+        let mut rowval = Vec::new();
+        let mut src = Vec::new();
+        colptr.push(0);
+        for j in 0..n {
+            let (blk, comp) = (j / NU, j % NU);
+            for half in 0..2 {
+                for k in 0..n_p {
+                    let touches = if comp < 4 {
+                        k >= blk
+                    } else {
+                        block_of(k, n_c) == blk
+                    };
+                    if touches {
+                        rowval.push(half * n_p + k);
+                        src.push(Src::Ineq(half * n_p + k, j));
+                    }
+                }
+            }
+            rowval.push(n_ineq + j);
+            src.push(Src::Box(1.0));
+            rowval.push(n_ineq + n + j);
+            src.push(Src::Box(-1.0));
+            colptr.push(rowval.len());
+        }
+        let m = n_ineq + 2 * n;
+        let mut this_nz = vec![0.0; src.len()];
+        fill_nz(&src, &scale, qp, &mut this_nz);
+        let a = CscMatrix::new(m, n, colptr, rowval, this_nz.clone());
+        let p = CscMatrix::new(
+            n,
+            n,
+            (0..=n).collect(),
+            (0..n).collect(),
+            (0..n).map(|j| qp.h_diag[j] * scale[j] * scale[j]).collect(),
+        );
+        let mut q = vec![0.0; n];
+        let mut b = vec![0.0; m];
+        fill_qb(n, n_ineq, &scale, qp, &mut q, &mut b);
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(tune.max_iter)
+            .build()
+            .map_err(|e| RollError::SolverSetup(format!("{e:?}")))?;
+        let cones = [SupportedConeT::NonnegativeConeT(m)];
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
+            .map_err(|e| RollError::SolverSetup(format!("{e:?}")))?;
+        Ok(Self {
+            solver,
+            n,
+            n_ineq,
+            scale,
+            src,
+            a_nz: this_nz,
+            q,
+            b,
+            x: vec![0.0; n],
+        })
+    }
+
+    /// Loads the current data of `qp` and solves. `x` holds the SI solution afterwards
+    /// (whatever the status; callers decide whether to use it).
+    pub fn solve(&mut self, qp: &CondensedQp) -> SolveInfo {
+        fill_nz(&self.src, &self.scale, qp, &mut self.a_nz);
+        fill_qb(self.n, self.n_ineq, &self.scale, qp, &mut self.q, &mut self.b);
+        let updated = self
+            .solver
+            .update_A(&self.a_nz)
+            .and_then(|_| self.solver.update_q(&self.q))
+            .and_then(|_| self.solver.update_b(&self.b));
+        if updated.is_err() {
+            // Only reachable if the settings allowed presolve; reported as a numerical failure.
+            return SolveInfo {
+                status: SolverStatus::NumericalError,
+                iterations: 0,
+            };
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        for ((x, xs), d) in self.x.iter_mut().zip(sol.x.iter()).zip(self.scale.iter()) {
+            *x = xs * d;
+        }
+        SolveInfo {
+            status: sol.status,
+            iterations: sol.iterations,
+        }
+    }
+}
+
+fn fill_nz(src: &[Src], scale: &[f64], qp: &CondensedQp, nz: &mut [f64]) {
+    for (v, s) in nz.iter_mut().zip(src.iter()) {
+        *v = match *s {
+            Src::Ineq(r, c) => qp.a[(r, c)] * scale[c],
+            Src::Box(sign) => sign,
+        };
+    }
+}
+
+fn fill_qb(n: usize, n_ineq: usize, scale: &[f64], qp: &CondensedQp, q: &mut [f64], b: &mut [f64]) {
+    for j in 0..n {
+        q[j] = qp.g[j] * scale[j];
+        b[n_ineq + j] = qp.ub[j] / scale[j];
+        b[n_ineq + n + j] = -qp.lb[j] / scale[j];
+    }
+    b[..n_ineq].copy_from_slice(qp.b.as_slice());
+}
+
+/// snake_case name of a solver status, used as the MPC status string.
+pub fn status_name(s: SolverStatus) -> &'static str {
+    match s {
+        SolverStatus::Unsolved => "unsolved",
+        SolverStatus::Solved => "solved",
+        SolverStatus::PrimalInfeasible => "primal_infeasible",
+        SolverStatus::DualInfeasible => "dual_infeasible",
+        SolverStatus::AlmostSolved => "almost_solved",
+        SolverStatus::AlmostPrimalInfeasible => "almost_primal_infeasible",
+        SolverStatus::AlmostDualInfeasible => "almost_dual_infeasible",
+        SolverStatus::MaxIterations => "max_iterations",
+        SolverStatus::MaxTime => "max_time",
+        SolverStatus::NumericalError => "numerical_error",
+        SolverStatus::InsufficientProgress => "insufficient_progress",
+        SolverStatus::CallbackTerminated => "callback_terminated",
+    }
+}
