@@ -1,1 +1,476 @@
+//! pyo3 bindings of rollcore. Conversions only: Python objects in, Rust structs through the
+//! core, numpy arrays out. Long calls run detached from the interpreter (GIL released).
 
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use rollcore::{MpcInput, MpcTuning, RollError, VehicleParams};
+
+create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
+create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
+create_exception!(_core, SolverSetupError, PyRuntimeError, "The QP solver could not be built.");
+
+/// Carrier of the core's error across the boundary (orphan rule: neither type is ours).
+struct CoreError(RollError);
+
+impl From<CoreError> for PyErr {
+    fn from(e: CoreError) -> PyErr {
+        let msg = e.0.to_string();
+        match e.0 {
+            RollError::InvalidParameter { .. } => ParameterError::new_err(msg),
+            RollError::InvalidInput { .. } | RollError::WrongLength { .. } => InputError::new_err(msg),
+            RollError::SolverSetup(_) => SolverSetupError::new_err(msg),
+        }
+    }
+}
+
+trait IntoPyResult<T> {
+    fn py(self) -> PyResult<T>;
+}
+
+impl<T> IntoPyResult<T> for Result<T, RollError> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(|e| CoreError(e).into())
+    }
+}
+
+fn field<'py>(obj: &Bound<'py, PyAny>, name: &'static str) -> PyResult<Bound<'py, PyAny>> {
+    obj.getattr(name).map_err(|_| {
+        PyTypeError::new_err(format!(
+            "expected a parameter object with field '{name}', got {}",
+            obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+        ))
+    })
+}
+
+fn f64_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<f64> {
+    let v = field(obj, name)?;
+    v.extract::<f64>()
+        .map_err(|_| PyTypeError::new_err(format!("field {name} must be a real number, got {}", repr(&v))))
+}
+
+fn int_field<T: TryFrom<i64>>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<T> {
+    let v = field(obj, name)?;
+    let i = v
+        .extract::<i64>()
+        .map_err(|_| PyTypeError::new_err(format!("field {name} must be an integer, got {}", repr(&v))))?;
+    T::try_from(i).map_err(|_| ParameterError::new_err(format!("invalid parameter {name} = {i}: out of range")))
+}
+
+fn repr(v: &Bound<'_, PyAny>) -> String {
+    v.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into())
+}
+
+fn vehicle_from(obj: &Bound<'_, PyAny>) -> PyResult<VehicleParams> {
+    let p = VehicleParams {
+        m: f64_field(obj, "m")?,
+        m_s: f64_field(obj, "m_s")?,
+        i_z: f64_field(obj, "i_z")?,
+        i_xx: f64_field(obj, "i_xx")?,
+        k_phi: f64_field(obj, "k_phi")?,
+        b_phi: f64_field(obj, "b_phi")?,
+        l_f: f64_field(obj, "l_f")?,
+        l_r: f64_field(obj, "l_r")?,
+        w_f: f64_field(obj, "w_f")?,
+        w_r: f64_field(obj, "w_r")?,
+        h_cg: f64_field(obj, "h_cg")?,
+        h_roll_axis: f64_field(obj, "h_roll_axis")?,
+        l_s: f64_field(obj, "l_s")?,
+        r_e: f64_field(obj, "r_e")?,
+        c_alpha_f: f64_field(obj, "c_alpha_f")?,
+        c_alpha_r: f64_field(obj, "c_alpha_r")?,
+        t_max: f64_field(obj, "t_max")?,
+        t_min: f64_field(obj, "t_min")?,
+    };
+    p.validate().py()?;
+    Ok(p)
+}
+
+fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
+    let t = MpcTuning {
+        ts: f64_field(obj, "ts")?,
+        n_p: int_field(obj, "n_p")?,
+        n_c: int_field(obj, "n_c")?,
+        ri_max: f64_field(obj, "ri_max")?,
+        r_t: f64_field(obj, "r_t")?,
+        r1_eps: f64_field(obj, "r1_eps")?,
+        r2_eps: f64_field(obj, "r2_eps")?,
+        t_t: f64_field(obj, "t_t")?,
+        t_eps: f64_field(obj, "t_eps")?,
+        min_speed: f64_field(obj, "min_speed")?,
+        slack_max: f64_field(obj, "slack_max")?,
+        max_iter: int_field(obj, "max_iter")?,
+    };
+    t.validate().py()?;
+    Ok(t)
+}
+
+fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<[f64; N]> {
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got a str")));
+    }
+    let v: Vec<f64> = obj
+        .extract()
+        .map_err(|_| PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got {}", repr(obj))))?;
+    v.as_slice().try_into().map_err(|_| {
+        CoreError(RollError::WrongLength {
+            field: name,
+            expected: N,
+            got: v.len(),
+        })
+        .into()
+    })
+}
+
+fn vehicle_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in [
+        ("m", p.m),
+        ("m_s", p.m_s),
+        ("i_z", p.i_z),
+        ("i_xx", p.i_xx),
+        ("k_phi", p.k_phi),
+        ("b_phi", p.b_phi),
+        ("l_f", p.l_f),
+        ("l_r", p.l_r),
+        ("w_f", p.w_f),
+        ("w_r", p.w_r),
+        ("h_cg", p.h_cg),
+        ("h_roll_axis", p.h_roll_axis),
+        ("l_s", p.l_s),
+        ("r_e", p.r_e),
+        ("c_alpha_f", p.c_alpha_f),
+        ("c_alpha_r", p.c_alpha_r),
+        ("t_max", p.t_max),
+        ("t_min", p.t_min),
+    ] {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}
+
+fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in [
+        ("ts", t.ts),
+        ("ri_max", t.ri_max),
+        ("r_t", t.r_t),
+        ("r1_eps", t.r1_eps),
+        ("r2_eps", t.r2_eps),
+        ("t_t", t.t_t),
+        ("t_eps", t.t_eps),
+        ("min_speed", t.min_speed),
+        ("slack_max", t.slack_max),
+    ] {
+        d.set_item(k, v)?;
+    }
+    d.set_item("n_p", t.n_p)?;
+    d.set_item("n_c", t.n_c)?;
+    d.set_item("max_iter", t.max_iter)?;
+    Ok(d)
+}
+
+/// Preset vehicle parameters by name, as a dict of SI values ("paper_equinox").
+#[pyfunction]
+fn vehicle_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    match name {
+        "paper_equinox" => vehicle_dict(py, &VehicleParams::paper_equinox()),
+        _ => Err(PyValueError::new_err(format!("unknown vehicle preset {name:?}"))),
+    }
+}
+
+/// Preset MPC tuning by name ("paper_simulation", "paper_double_lane_change", "paper_flick").
+#[pyfunction]
+fn mpc_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let t = match name {
+        "paper_simulation" => MpcTuning::paper_simulation(),
+        "paper_double_lane_change" => MpcTuning::paper_double_lane_change(),
+        "paper_flick" => MpcTuning::paper_flick(),
+        _ => return Err(PyValueError::new_err(format!("unknown MPC tuning preset {name:?}"))),
+    };
+    tuning_dict(py, &t)
+}
+
+/// Raises ParameterError (a ValueError) naming the first bad field.
+#[pyfunction]
+fn validate_vehicle(vehicle: &Bound<'_, PyAny>) -> PyResult<()> {
+    vehicle_from(vehicle).map(|_| ())
+}
+
+#[pyfunction]
+fn validate_mpc_tuning(tuning: &Bound<'_, PyAny>) -> PyResult<()> {
+    tuning_from(tuning).map(|_| ())
+}
+
+fn mat<'py, const R: usize, const C: usize, S>(
+    py: Python<'py>,
+    m: &nalgebra::Matrix<f64, nalgebra::Const<R>, nalgebra::Const<C>, S>,
+) -> Bound<'py, PyArray2<f64>>
+where
+    S: nalgebra::RawStorage<f64, nalgebra::Const<R>, nalgebra::Const<C>>,
+{
+    Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+fn dmat<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn(m.shape(), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+fn vec1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v)
+}
+
+type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+
+/// Continuous model E·ẋ = A·x + B·u, y = C·x at (u, v, yaw_rate, steer), SPEC §4.
+/// Returns (E, A, B, C) with shapes (6,6), (6,6), (6,5), (1,6).
+#[pyfunction]
+fn continuous_model<'py>(
+    py: Python<'py>,
+    vehicle: &Bound<'py, PyAny>,
+    u: f64,
+    v: f64,
+    yaw_rate: f64,
+    steer: f64,
+) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
+    let p = vehicle_from(vehicle)?;
+    let cm = rollcore::continuous_model(&p, u, v, yaw_rate, steer).py()?;
+    Ok((mat(py, &cm.e), mat(py, &cm.a), mat(py, &cm.b), mat(py, &cm.c)))
+}
+
+/// Discrete prediction model (eq. 17, B.6) at (u, v, yaw_rate, steer) for sample time ts.
+/// Returns (A_d, B_d, C) with shapes (6,6), (6,5), (1,6).
+#[pyfunction]
+fn prediction_model<'py>(
+    py: Python<'py>,
+    vehicle: &Bound<'py, PyAny>,
+    u: f64,
+    v: f64,
+    yaw_rate: f64,
+    steer: f64,
+    ts: f64,
+) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
+    let p = vehicle_from(vehicle)?;
+    let dm = rollcore::prediction_model(&p, u, v, yaw_rate, steer, ts).py()?;
+    Ok((mat(py, &dm.a), mat(py, &dm.b), mat(py, &dm.c)))
+}
+
+/// Model state x₀ = [r, v, α_f, α_r, φ̇, φ] from measured quantities (SPEC §4).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn initial_state<'py>(
+    py: Python<'py>,
+    vehicle: &Bound<'py, PyAny>,
+    u: f64,
+    v: f64,
+    yaw_rate: f64,
+    roll: f64,
+    roll_rate: f64,
+    steer: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = vehicle_from(vehicle)?;
+    let x = rollcore::model::initial_state(&p, u, v, yaw_rate, roll, roll_rate, steer);
+    Ok(vec1(py, x.as_slice()))
+}
+
+/// The condensed QP (SPEC §5) in SI units:
+/// min ½ zᵀHz + gᵀz  s.t.  A z ≤ b, lb ≤ z ≤ ub, z = [u_0 … u_{N_c−1}], u_i = [T_fl, T_fr, T_rl, T_rr, ε].
+/// Returns (H, g, A, b, lb, ub).
+#[pyfunction]
+#[pyo3(signature = (vehicle, tuning, u, x0, steer, driver_torque, previous_move, brake_torque=None))]
+#[allow(clippy::too_many_arguments)]
+fn condensed_qp<'py>(
+    py: Python<'py>,
+    vehicle: &Bound<'py, PyAny>,
+    tuning: &Bound<'py, PyAny>,
+    u: f64,
+    x0: &Bound<'py, PyAny>,
+    steer: f64,
+    driver_torque: &Bound<'py, PyAny>,
+    previous_move: &Bound<'py, PyAny>,
+    brake_torque: Option<&Bound<'py, PyAny>>,
+) -> PyResult<(
+    Arr2<'py>,
+    Bound<'py, PyArray1<f64>>,
+    Arr2<'py>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+)> {
+    let p = vehicle_from(vehicle)?;
+    let t = tuning_from(tuning)?;
+    let x0: [f64; 6] = vector(x0, "x0")?;
+    let drv: [f64; 4] = vector(driver_torque, "driver_torque")?;
+    let prev: [f64; 5] = vector(previous_move, "previous_move")?;
+    let brake: [f64; 4] = match brake_torque {
+        Some(b) if !b.is_none() => vector(b, "brake_torque")?,
+        _ => [0.0; 4],
+    };
+    let qp = rollcore::condensed_qp(&p, &t, u, &x0, steer, &drv, &prev, &brake).py()?;
+    let h = Array2::from_diag(&Array1::from_iter(qp.h_diag.iter().copied()));
+    Ok((
+        h.into_pyarray(py),
+        vec1(py, qp.g.as_slice()),
+        dmat(py, &qp.a),
+        vec1(py, qp.b.as_slice()),
+        vec1(py, qp.lb.as_slice()),
+        vec1(py, qp.ub.as_slice()),
+    ))
+}
+
+/// Result of one MPC step. Torques in N·m, wheel order fl, fr, rl, rr.
+#[pyclass(module = "rollmpc._core", name = "MpcOutput", frozen)]
+struct PyMpcOutput {
+    inner: rollcore::MpcOutput,
+}
+
+#[pymethods]
+impl PyMpcOutput {
+    /// δT = applied − driver torque (eq. 24) [N·m], shape (4,).
+    #[getter]
+    fn torque_adjustment<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec1(py, &self.inner.torque_adjustment)
+    }
+    /// Total wheel torque to apply [N·m], shape (4,).
+    #[getter]
+    fn torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec1(py, &self.inner.torque)
+    }
+    /// Slack ε of the first move [-].
+    #[getter]
+    fn slack(&self) -> f64 {
+        self.inner.slack
+    }
+    /// Predicted RI y_1..y_Np with the applied moves, shape (N_p,).
+    #[getter]
+    fn ri_predicted<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec1(py, &self.inner.ri_predicted)
+    }
+    /// "solved", "almost_solved", "inactive" or the solver's failure name.
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.as_str()
+    }
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.inner.iterations
+    }
+    /// Wall time of the whole step (model, discretisation, condensing, solve) [s].
+    #[getter]
+    fn solve_time_s(&self) -> f64 {
+        self.inner.solve_time_s
+    }
+    fn __repr__(&self) -> String {
+        let o = &self.inner;
+        format!(
+            "MpcOutput(status={:?}, torque_adjustment={:?}, slack={:.4}, iterations={}, solve_time_s={:.2e})",
+            o.status.as_str(),
+            o.torque_adjustment,
+            o.slack,
+            o.iterations,
+            o.solve_time_s
+        )
+    }
+}
+
+/// The roll-over MPC of paper §3 (SPEC §5). Build once; call `step` every T_s.
+#[pyclass(module = "rollmpc._core", name = "RolloverMpc")]
+struct PyRolloverMpc {
+    inner: rollcore::RolloverMpc,
+    vehicle: Py<PyAny>,
+    tuning: Py<PyAny>,
+}
+
+#[pymethods]
+impl PyRolloverMpc {
+    #[new]
+    fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let p = vehicle_from(vehicle)?;
+        let t = tuning_from(tuning)?;
+        let inner = rollcore::RolloverMpc::new(p, t).py()?;
+        Ok(Self {
+            inner,
+            vehicle: vehicle.clone().unbind(),
+            tuning: tuning.clone().unbind(),
+        })
+    }
+
+    /// One controller sample. Inputs SI: u, v [m/s], yaw_rate [rad/s], roll [rad],
+    /// roll_rate [rad/s], steer = front road-wheel angle [rad], driver_torque and
+    /// brake_torque (≤ 0, default zeros) per wheel [N·m].
+    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        u: f64,
+        v: f64,
+        yaw_rate: f64,
+        roll: f64,
+        roll_rate: f64,
+        steer: f64,
+        driver_torque: &Bound<'_, PyAny>,
+        brake_torque: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyMpcOutput> {
+        let inp = MpcInput {
+            u,
+            v,
+            yaw_rate,
+            roll,
+            roll_rate,
+            steer,
+            driver_torque: vector(driver_torque, "driver_torque")?,
+            brake_torque: match brake_torque {
+                Some(b) if !b.is_none() => vector(b, "brake_torque")?,
+                _ => [0.0; 4],
+            },
+        };
+        let inner = &mut self.inner;
+        let out = py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?;
+        Ok(PyMpcOutput { inner: out })
+    }
+
+    /// Forgets the previous move u_p (start of a new run).
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    #[getter]
+    fn vehicle(&self, py: Python<'_>) -> Py<PyAny> {
+        self.vehicle.clone_ref(py)
+    }
+
+    #[getter]
+    fn tuning(&self, py: Python<'_>) -> Py<PyAny> {
+        self.tuning.clone_ref(py)
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.inner.tuning();
+        format!("RolloverMpc(ts={}, n_p={}, n_c={}, ri_max={})", t.ts, t.n_p, t.n_c, t.ri_max)
+    }
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("ParameterError", py.get_type::<ParameterError>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("SolverSetupError", py.get_type::<SolverSetupError>())?;
+    m.add("GRAVITY", rollcore::G)?;
+    m.add_function(wrap_pyfunction!(vehicle_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(mpc_tuning_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_vehicle, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_mpc_tuning, m)?)?;
+    m.add_function(wrap_pyfunction!(continuous_model, m)?)?;
+    m.add_function(wrap_pyfunction!(prediction_model, m)?)?;
+    m.add_function(wrap_pyfunction!(initial_state, m)?)?;
+    m.add_function(wrap_pyfunction!(condensed_qp, m)?)?;
+    m.add_class::<PyMpcOutput>()?;
+    m.add_class::<PyRolloverMpc>()?;
+    Ok(())
+}

@@ -1,0 +1,106 @@
+"""Vehicle and controller parameters (paper Table 1 and Table 2; SPEC §2, §6, §10).
+
+The preset numbers live once, in ``crates/rollcore/src/params.rs`` (each unknown with its
+reason); these frozen dataclasses load them from there and validate every field in Rust, so a
+bad value raises ``ValueError`` naming the field.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from . import _core
+
+_SIM = _core.mpc_tuning_preset("paper_simulation")
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Prediction-model vehicle parameters, all SI.
+
+    m, m_s [kg]; i_z, i_xx [kg·m²] (i_xx about the sprung-mass C.G.); k_phi [N·m/rad];
+    b_phi [N·m·s/rad]; l_f, l_r, w_f, w_r, h_cg, h_roll_axis, l_s, r_e [m];
+    c_alpha_f, c_alpha_r [N/rad] per axle; t_max, t_min [N·m] motor limits per wheel.
+    h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
+    """
+
+    m: float
+    m_s: float
+    i_z: float
+    i_xx: float
+    k_phi: float
+    b_phi: float
+    l_f: float
+    l_r: float
+    w_f: float
+    w_r: float
+    h_cg: float
+    h_roll_axis: float
+    l_s: float
+    r_e: float
+    c_alpha_f: float
+    c_alpha_r: float
+    t_max: float
+    t_min: float
+
+    def __post_init__(self) -> None:
+        _core.validate_vehicle(self)
+
+    @classmethod
+    def paper_equinox(cls) -> "VehicleParams":
+        """2010 Chevrolet Equinox EV of the paper, C.G. raised to 0.747 m (simulation)."""
+        return cls(**_core.vehicle_preset("paper_equinox"))
+
+    def replace(self, **changes: float) -> "VehicleParams":
+        """A copy with some fields changed, e.g. ``.replace(h_cg=0.647)`` (experiment)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def h_r(self) -> float:
+        """C.G. height above the roll axis h_R [m]."""
+        return self.h_cg - self.h_roll_axis
+
+
+@dataclass(frozen=True)
+class MpcTuning:
+    """MPC tuning (Table 2) and the practicalities of SPEC §5.
+
+    ts [s]; n_p, n_c [steps]; ri_max [-]; r_t, t_t [1/(N·m)²]; r1_eps, r2_eps, t_eps [-];
+    min_speed [m/s] below which the controller is inactive; slack_max [-] finite slack bound;
+    max_iter: QP iteration cap.
+    """
+
+    ts: float
+    n_p: int
+    n_c: int
+    ri_max: float
+    r_t: float
+    r1_eps: float
+    r2_eps: float
+    t_t: float
+    t_eps: float
+    min_speed: float = field(default=_SIM["min_speed"])
+    slack_max: float = field(default=_SIM["slack_max"])
+    max_iter: int = field(default=_SIM["max_iter"])
+
+    def __post_init__(self) -> None:
+        _core.validate_mpc_tuning(self)
+
+    @classmethod
+    def paper_simulation(cls) -> "MpcTuning":
+        """Table 2, simulation: T_s 20 ms, N_p 13, N_c 3, RI_max 0.80."""
+        return cls(**_core.mpc_tuning_preset("paper_simulation"))
+
+    @classmethod
+    def paper_double_lane_change(cls) -> "MpcTuning":
+        """Table 2, experiment, double lane change: RI_max 0.65."""
+        return cls(**_core.mpc_tuning_preset("paper_double_lane_change"))
+
+    @classmethod
+    def paper_flick(cls) -> "MpcTuning":
+        """Table 2, experiment, flick: RI_max 0.60."""
+        return cls(**_core.mpc_tuning_preset("paper_flick"))
+
+    def replace(self, **changes: float) -> "MpcTuning":
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
