@@ -128,6 +128,12 @@ impl RolloverMpc {
         &self.qp
     }
 
+    /// Decision vector z (SI, clipped to the box) and multipliers of the last solve, see
+    /// [`ClarabelQp::duals`]. Meaningful when the last status was solved or almost_solved.
+    pub fn solution(&self) -> (&[f64], &[f64]) {
+        (&self.solver.x, &self.solver.duals)
+    }
+
     /// Forgets the previous move u_p.
     pub fn reset(&mut self) {
         self.prev = None;

@@ -36,6 +36,9 @@ pub struct ClarabelQp {
     b: Vec<f64>,
     /// Solution in SI units after [`ClarabelQp::solve`].
     pub x: Vec<f64>,
+    /// Multipliers in SI units after a solve: the 2·N_p RI rows, then the n upper-bound rows,
+    /// then the n lower-bound rows, so that H·x + g + Aᵀλ + μ_ub − μ_lb = 0.
+    pub duals: Vec<f64>,
 }
 
 /// Outcome of one solve.
@@ -115,6 +118,7 @@ impl ClarabelQp {
             q,
             b,
             x: vec![0.0; n],
+            duals: vec![0.0; n_ineq + 2 * n],
         })
     }
 
@@ -139,6 +143,13 @@ impl ClarabelQp {
         let sol = &self.solver.solution;
         for ((x, xs), d) in self.x.iter_mut().zip(sol.x.iter()).zip(self.scale.iter()) {
             *x = xs * d;
+        }
+        // Box rows are in solver units (ẑ = z/d): their multipliers scale by 1/d in SI.
+        let (n, ni) = (self.n, self.n_ineq);
+        self.duals[..ni].copy_from_slice(&sol.z[..ni]);
+        for j in 0..n {
+            self.duals[ni + j] = sol.z[ni + j] / self.scale[j];
+            self.duals[ni + n + j] = sol.z[ni + n + j] / self.scale[j];
         }
         SolveInfo {
             status: sol.status,

@@ -225,6 +225,20 @@ fn vec1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 }
 
 type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+type Vec1<'py> = Bound<'py, PyArray1<f64>>;
+type QpTuple<'py> = (Arr2<'py>, Vec1<'py>, Arr2<'py>, Vec1<'py>, Vec1<'py>, Vec1<'py>);
+
+fn qp_tuple<'py>(py: Python<'py>, qp: &rollcore::CondensedQp) -> QpTuple<'py> {
+    let h = Array2::from_diag(&Array1::from_iter(qp.h_diag.iter().copied()));
+    (
+        h.into_pyarray(py),
+        vec1(py, qp.g.as_slice()),
+        dmat(py, &qp.a),
+        vec1(py, qp.b.as_slice()),
+        vec1(py, qp.lb.as_slice()),
+        vec1(py, qp.ub.as_slice()),
+    )
+}
 
 /// Continuous model E·ẋ = A·x + B·u, y = C·x at (u, v, yaw_rate, steer), SPEC §4.
 /// Returns (E, A, B, C) with shapes (6,6), (6,6), (6,5), (1,6).
@@ -293,14 +307,7 @@ fn condensed_qp<'py>(
     driver_torque: &Bound<'py, PyAny>,
     previous_move: &Bound<'py, PyAny>,
     brake_torque: Option<&Bound<'py, PyAny>>,
-) -> PyResult<(
-    Arr2<'py>,
-    Bound<'py, PyArray1<f64>>,
-    Arr2<'py>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<f64>>,
-)> {
+) -> PyResult<QpTuple<'py>> {
     let p = vehicle_from(vehicle)?;
     let t = tuning_from(tuning)?;
     let x0: [f64; 6] = vector(x0, "x0")?;
@@ -311,15 +318,7 @@ fn condensed_qp<'py>(
         _ => [0.0; 4],
     };
     let qp = rollcore::condensed_qp(&p, &t, u, &x0, steer, &drv, &prev, &brake).py()?;
-    let h = Array2::from_diag(&Array1::from_iter(qp.h_diag.iter().copied()));
-    Ok((
-        h.into_pyarray(py),
-        vec1(py, qp.g.as_slice()),
-        dmat(py, &qp.a),
-        vec1(py, qp.b.as_slice()),
-        vec1(py, qp.lb.as_slice()),
-        vec1(py, qp.ub.as_slice()),
-    ))
+    Ok(qp_tuple(py, &qp))
 }
 
 /// Result of one MPC step. Torques in N·m, wheel order fl, fr, rl, rr.
@@ -432,6 +431,19 @@ impl PyRolloverMpc {
         let inner = &mut self.inner;
         let out = py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?;
         Ok(PyMpcOutput { inner: out })
+    }
+
+    /// The QP of the last step, (H, g, A, b, lb, ub) in SI units as `condensed_qp` returns it.
+    fn last_qp<'py>(&self, py: Python<'py>) -> QpTuple<'py> {
+        qp_tuple(py, self.inner.qp())
+    }
+
+    /// Solution of the last solve: (z, lam, mu_lb, mu_ub) in SI, with
+    /// H z + g + Aᵀ lam + mu_ub − mu_lb = 0 at optimality.
+    fn last_solution<'py>(&self, py: Python<'py>) -> (Vec1<'py>, Vec1<'py>, Vec1<'py>, Vec1<'py>) {
+        let (z, d) = self.inner.solution();
+        let (n, ni) = (z.len(), d.len() - 2 * z.len());
+        (vec1(py, z), vec1(py, &d[..ni]), vec1(py, &d[ni + n..]), vec1(py, &d[ni..ni + n]))
     }
 
     /// Forgets the previous move u_p (start of a new run).

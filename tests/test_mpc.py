@@ -1,0 +1,167 @@
+"""The MPC step: always feasible, quiet when safe, opposes the yaw, predicts by rollout, and
+rejects bad input with ValueError naming the field."""
+import threading
+
+import numpy as np
+import pytest
+
+import rollmpc
+
+
+def eq16(veh, x):
+    _, _, C = rollmpc.prediction_model(veh, 20.0, 0.0, 0.0, 0.0, 0.02)
+    return float(C[0] @ x)
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_always_feasible_far_outside_normal_driving(veh, tune, seed):
+    rng = np.random.default_rng(1000 + seed)
+    u = rng.uniform(3, 45)
+    st = dict(v=rng.uniform(-5, 5), yaw_rate=rng.uniform(-1.5, 1.5), roll=rng.uniform(-0.6, 0.6),
+              roll_rate=rng.uniform(-3, 3), steer=rng.uniform(-0.5, 0.5))
+    drv = rng.uniform(-2500, 2500, 4)          # even beyond what the motors can give
+    brake = -rng.uniform(0, 3000, 4) * (rng.uniform(size=4) < 0.5)
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    x0 = rollmpc.initial_state(veh, u, st["v"], st["yaw_rate"], st["roll"], st["roll_rate"], st["steer"])
+    out = mpc.step(u, **st, driver_torque=drv, brake_torque=brake)
+    assert out.status == "solved", (out, x0)
+    assert np.all(out.torque >= veh.t_min + brake - 1e-9) and np.all(out.torque <= veh.t_max + brake + 1e-9)
+    assert out.slack >= 0.0
+    assert np.all(np.isfinite(out.ri_predicted)) and np.all(np.isfinite(out.torque))
+
+
+def test_feasible_at_ri_three(veh, tune):
+    """A state whose eq. 16 RI is about 3: the slack absorbs what torque cannot."""
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    out = mpc.step(25.0, -2.0, 1.2, 0.5, 0.5, 0.45, np.zeros(4))
+    x0 = rollmpc.initial_state(veh, 25.0, -2.0, 1.2, 0.5, 0.5, 0.45)
+    _, _, C = rollmpc.prediction_model(veh, 25.0, -2.0, 1.2, 0.45, tune.ts)
+    assert float(C[0] @ x0) > 2.5
+    assert out.status == "solved"
+    assert out.slack > 1.0
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_inactive_when_safe(veh, tune, seed):
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(5, 35)
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    st = dict(v=rng.uniform(-0.2, 0.2), yaw_rate=rng.uniform(-0.1, 0.1), roll=rng.uniform(-0.01, 0.01),
+              roll_rate=rng.uniform(-0.05, 0.05), steer=rng.uniform(-0.02, 0.02))
+    for _ in range(3):
+        out = mpc.step(u, **st, driver_torque=np.zeros(4))
+        assert out.status == "solved"
+        assert np.max(np.abs(out.ri_predicted)) < 0.5 * tune.ri_max
+        assert np.all(np.abs(out.torque_adjustment) < 1.0), out.torque_adjustment
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_adjustment_opposes_the_yaw_rate(veh, tune, sign):
+    """Left turn (sign +1: r > 0, RI > 0 by SPEC §1) and its mirror, RI above RI_max."""
+    u, v, r, roll, steer = 22.0, -0.3 * sign, 0.45 * sign, 0.12 * sign, 0.12 * sign
+    drv = np.full(4, 200.0)
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    out = mpc.step(u, v, r, roll, 0.0, steer, drv)
+    assert out.status == "solved"
+    H, g, A, b, lb, ub = mpc.last_qp()
+    n_p = tune.n_p
+    y_free = tune.ri_max - b[:n_p]                 # + rows: b = RI_max − y_free
+    phi = A[:n_p].copy()
+    phi[:, 4::5] = 0.0                             # torque part of the forced response
+    y_driver = y_free + phi @ np.tile(np.append(drv, 0.0), tune.n_c)
+    assert np.max(sign * y_driver) > tune.ri_max, "the test state must violate RI_max"
+    _, _, Bc, _ = rollmpc.continuous_model(veh, u, v, r, steer)
+    yaw_moment = float(Bc[0, :4] @ out.torque_adjustment)   # M_Fx of eq. 10 [N·m] (E·ẋ row 1)
+    assert sign * yaw_moment < -100.0, yaw_moment
+    assert np.max(sign * out.ri_predicted) < np.max(sign * y_driver) - 0.01
+
+
+def test_prediction_is_an_explicit_rollout(veh, tune):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    st = (21.0, -0.4, 0.5, 0.1, 0.2, 0.14)
+    out = mpc.step(*st, [300.0, 300.0, 300.0, 300.0])
+    z, *_ = mpc.last_solution()
+    u, v, r, roll, roll_rate, steer = st
+    Ad, Bd, C = rollmpc.prediction_model(veh, u, v, r, steer, tune.ts)
+    x = rollmpc.initial_state(veh, u, v, r, roll, roll_rate, steer)
+    ys = []
+    for k in range(tune.n_p):
+        i = min(k, tune.n_c - 1)
+        x = Ad @ x + Bd @ z[5 * i:5 * i + 5]
+        ys.append(float(C[0] @ x))
+    np.testing.assert_allclose(out.ri_predicted, ys, rtol=0, atol=1e-12)
+
+
+def test_low_speed_is_inactive(veh, tune):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    out = mpc.step(1.0, 0.0, 0.5, 0.1, 0.0, 0.3, [50.0, 50.0, 50.0, 50.0])
+    assert out.status == "inactive"
+    np.testing.assert_array_equal(out.torque_adjustment, np.zeros(4))
+    np.testing.assert_array_equal(out.torque, [50.0] * 4)
+
+
+def test_reproducible_bit_for_bit(veh, tune):
+    def run():
+        mpc = rollmpc.RolloverMpc(veh, tune)
+        outs = []
+        for k in range(30):
+            o = mpc.step(22.0, -0.2, 0.3 + 0.01 * k, 0.05 + 0.003 * k, 0.1, 0.1, [100.0] * 4)
+            outs.append(np.concatenate([o.torque, [o.slack], o.ri_predicted]))
+        return np.array(outs)
+    np.testing.assert_array_equal(run(), run())
+
+
+def test_step_from_threads(veh, tune):
+    """The GIL is released during the solve: steps of separate controllers in threads agree."""
+    results = {}
+
+    def work(i):
+        mpc = rollmpc.RolloverMpc(veh, tune)
+        results[i] = [mpc.step(22.0, -0.3, 0.45, 0.12, 0.0, 0.12, [0.0] * 4).torque for _ in range(50)]
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i in range(1, 4):
+        np.testing.assert_array_equal(np.array(results[0]), np.array(results[i]))
+
+
+GOOD = dict(u=20.0, v=0.0, yaw_rate=0.1, roll=0.01, roll_rate=0.0, steer=0.02, driver_torque=[0.0] * 4)
+
+
+@pytest.mark.parametrize("field", ["u", "v", "yaw_rate", "roll", "roll_rate", "steer"])
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_state_raises_value_error(veh, tune, field, value):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    with pytest.raises(ValueError, match=rf"\b{field}\b"):
+        mpc.step(**(GOOD | {field: value}))
+    assert mpc.step(**GOOD).status == "solved"   # nothing lost
+
+
+@pytest.mark.parametrize("torque, exc, msg", [
+    ([0.0] * 3, ValueError, "driver_torque must have 4 elements, got 3"),
+    ([0.0] * 5, ValueError, "driver_torque must have 4 elements, got 5"),
+    ([0.0, float("nan"), 0.0, 0.0], ValueError, "driver_torque"),
+    ("abcd", TypeError, "driver_torque"),
+    (None, TypeError, "driver_torque"),
+])
+def test_bad_torque_arrays(veh, tune, torque, exc, msg):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    with pytest.raises(exc, match=msg):
+        mpc.step(**(GOOD | {"driver_torque": torque}))
+
+
+def test_positive_brake_torque_raises(veh, tune):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    with pytest.raises(ValueError, match="brake_torque"):
+        mpc.step(**GOOD, brake_torque=[0.0, 0.0, 10.0, 0.0])
+
+
+def test_numpy_inputs_accepted(veh, tune):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    out = mpc.step(np.float64(20.0), 0.0, 0.1, 0.01, 0.0, 0.02, np.zeros(4, dtype=np.float32), np.zeros(4))
+    assert out.status == "solved"
+    assert out.torque.shape == (4,) and out.ri_predicted.shape == (tune.n_p,)
+    assert isinstance(out.status, str) and isinstance(out.iterations, int) and out.solve_time_s > 0
