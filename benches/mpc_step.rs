@@ -7,7 +7,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 use rollcore::model::initial_state;
-use rollcore::{continuous_model, CondensedQp, MpcInput, MpcTuning, RolloverMpc, VehicleParams};
+use rollcore::{
+    continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
+    RolloverMpc, VehicleParams,
+};
 
 fn points() -> Vec<MpcInput> {
     (0..50)
@@ -59,6 +62,26 @@ fn bench(c: &mut Criterion) {
             let p = &pts[i % pts.len()];
             i += 1;
             black_box(mpc.step(p).unwrap().torque[0])
+        })
+    });
+
+    c.bench_function("estimator_update_fixed_dt", |b| {
+        let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
+        let mut k = 0u32;
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            let inp = EstimatorInput {
+                dt: 0.01,
+                roll_rate: 0.05,
+                a_y: 5.0 + f64::from(k % 7) * 0.1,
+                yaw_rate: 0.2,
+                u: 20.0,
+                v: 0.1,
+                u_dot: 0.0,
+                v_dot: 0.0,
+                road_bank: 0.0,
+            };
+            black_box(est.update(&inp).unwrap())
         })
     });
 }

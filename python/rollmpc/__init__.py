@@ -1,35 +1,40 @@
 """rollmpc — predictive roll-over prevention after Jalali et al. (2018).
 
 Rust core (``rollmpc._core``): prediction model, discretisation, condensed QP and its clarabel
-solve. Conventions: ISO 8855 axes, SI units, wheel order fl, fr, rl, rr (SPEC §1).
+solve, and the roll-angle estimator. Conventions: ISO 8855 axes, SI units, wheel order fl, fr, rl, rr (SPEC §1).
 """
 from ._core import (
     GRAVITY,
     InputError,
     MpcOutput,
     ParameterError,
+    RollEstimator,
     RolloverMpc,
     SolverSetupError,
     condensed_qp,
     continuous_model,
+    estimator_transition,
     initial_state,
     prediction_model,
 )
-from .params import MpcTuning, VehicleParams
+from .params import EstimatorTuning, MpcTuning, VehicleParams
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "EstimatorTuning",
     "GRAVITY",
     "InputError",
     "MpcOutput",
     "MpcTuning",
     "ParameterError",
+    "RollEstimator",
     "RolloverMpc",
     "SolverSetupError",
     "VehicleParams",
     "condensed_qp",
     "continuous_model",
+    "estimator_transition",
     "initial_state",
     "prediction_model",
 ]

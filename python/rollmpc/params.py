@@ -104,3 +104,39 @@ class MpcTuning:
     def replace(self, **changes: float) -> "MpcTuning":
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class EstimatorTuning:
+    """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (SPEC §3).
+
+    f1, f2, eta1, eta2 [1/s]; gamma_u, gamma_l [-] bounds of the roll-dynamics weight Γ₂;
+    xi [s⁴/m²] its transition rate with the variance of |a_y|; n_a [samples] the variance window.
+    The chosen blend constants and their reasons are in ``crates/rollcore/src/estimator.rs``.
+    """
+
+    f1: float
+    f2: float
+    eta1: float
+    eta2: float
+    gamma_u: float
+    gamma_l: float
+    xi: float
+    n_a: int
+
+    def __post_init__(self) -> None:
+        _core.validate_estimator_tuning(self)
+
+    @classmethod
+    def paper_simulation(cls) -> "EstimatorTuning":
+        """Table 2, simulation: f₁ 183, f₂ 152, η₁ 9.4, η₂ 38.5."""
+        return cls(**_core.estimator_tuning_preset("paper_simulation"))
+
+    @classmethod
+    def paper_experiment(cls) -> "EstimatorTuning":
+        """Table 2, experiment: f₁ 218, f₂ 165, η₁ 10.6, η₂ 52."""
+        return cls(**_core.estimator_tuning_preset("paper_experiment"))
+
+    def replace(self, **changes: float) -> "EstimatorTuning":
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)

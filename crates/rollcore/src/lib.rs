@@ -12,8 +12,10 @@ pub use error::{Result, RollError};
 pub use model::{continuous_model, prediction_model, ContinuousModel, DiscreteModel};
 pub use params::{MpcTuning, VehicleParams, G};
 pub mod condense;
+pub mod estimator;
 pub mod mpc;
 pub mod qp_clarabel;
 
 pub use condense::CondensedQp;
 pub use mpc::{condensed_qp, MpcInput, MpcOutput, MpcStatus, RolloverMpc};
+pub use estimator::{EstimatorInput, EstimatorTuning, RollEstimator};

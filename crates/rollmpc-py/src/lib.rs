@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rollcore::{MpcInput, MpcTuning, RollError, VehicleParams};
+use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollError, VehicleParams};
 
 create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
 create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
@@ -109,6 +109,21 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
     Ok(t)
 }
 
+fn estimator_tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<EstimatorTuning> {
+    let t = EstimatorTuning {
+        f1: f64_field(obj, "f1")?,
+        f2: f64_field(obj, "f2")?,
+        eta1: f64_field(obj, "eta1")?,
+        eta2: f64_field(obj, "eta2")?,
+        gamma_u: f64_field(obj, "gamma_u")?,
+        gamma_l: f64_field(obj, "gamma_l")?,
+        xi: f64_field(obj, "xi")?,
+        n_a: int_field(obj, "n_a")?,
+    };
+    t.validate().py()?;
+    Ok(t)
+}
+
 fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<[f64; N]> {
     if obj.is_instance_of::<pyo3::types::PyString>() {
         return Err(PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got a str")));
@@ -193,6 +208,39 @@ fn mpc_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, Py
         _ => return Err(PyValueError::new_err(format!("unknown MPC tuning preset {name:?}"))),
     };
     tuning_dict(py, &t)
+}
+
+/// Preset estimator tuning by name ("paper_simulation", "paper_experiment").
+#[pyfunction]
+fn estimator_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let t = match name {
+        "paper_simulation" => EstimatorTuning::paper_simulation(),
+        "paper_experiment" => EstimatorTuning::paper_experiment(),
+        _ => return Err(PyValueError::new_err(format!("unknown estimator tuning preset {name:?}"))),
+    };
+    let d = PyDict::new(py);
+    for (k, v) in [("f1", t.f1), ("f2", t.f2), ("eta1", t.eta1), ("eta2", t.eta2), ("gamma_u", t.gamma_u), ("gamma_l", t.gamma_l), ("xi", t.xi)] {
+        d.set_item(k, v)?;
+    }
+    d.set_item("n_a", t.n_a)?;
+    Ok(d)
+}
+
+#[pyfunction]
+fn validate_estimator_tuning(tuning: &Bound<'_, PyAny>) -> PyResult<()> {
+    estimator_tuning_from(tuning).map(|_| ())
+}
+
+/// Discrete linear part of the estimator for one dt, (Phi, Gamma0, Gamma1):
+/// x⁺ = Phi·x + Gamma0·w_prev + Gamma1·(w_now − w_prev), x = [φ̄_s, φ̂, φ̄̂], w = [φ_s, φ̇_m].
+#[pyfunction]
+fn estimator_transition<'py>(py: Python<'py>, tuning: &Bound<'py, PyAny>, dt: f64) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
+    let t = estimator_tuning_from(tuning)?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(CoreError(RollError::InvalidInput { field: "dt", value: dt, reason: "must be finite and > 0" }).into());
+    }
+    let tr = rollcore::estimator::estimator_transition(&t, dt);
+    Ok((mat(py, &tr.phi), mat(py, &tr.gamma0), mat(py, &tr.gamma1)))
 }
 
 /// Raises ParameterError (a ValueError) naming the first bad field.
@@ -467,6 +515,87 @@ impl PyRolloverMpc {
     }
 }
 
+/// Roll-angle estimator of paper §2 (SPEC §3). Call `update` at the IMU rate.
+#[pyclass(module = "rollmpc._core", name = "RollEstimator")]
+struct PyRollEstimator {
+    inner: rollcore::RollEstimator,
+}
+
+#[pymethods]
+impl PyRollEstimator {
+    #[new]
+    fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let p = vehicle_from(vehicle)?;
+        let t = estimator_tuning_from(tuning)?;
+        Ok(Self { inner: rollcore::RollEstimator::new(&p, t).py()? })
+    }
+
+    /// One sample; returns the roll estimate φ̂ [rad]. dt [s] since the previous sample,
+    /// roll_rate [rad/s], a_y [m/s²] (accelerometer, with gravity), yaw_rate [rad/s],
+    /// u, v [m/s], u_dot, v_dot [m/s²], road_bank [rad]. Bad input raises ValueError and
+    /// changes nothing.
+    #[pyo3(signature = (dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn update(&mut self, dt: f64, roll_rate: f64, a_y: f64, yaw_rate: f64, u: f64, v: f64, u_dot: f64, v_dot: f64, road_bank: f64) -> PyResult<f64> {
+        let inp = EstimatorInput { dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank };
+        self.inner.update(&inp).py()
+    }
+
+    /// Back to the state before the first sample.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// Roll estimate φ̂ [rad].
+    #[getter]
+    fn roll(&self) -> f64 {
+        self.inner.roll()
+    }
+    /// Kinematic stationary roll φ_s1 of the last sample (eq. 1) [rad].
+    #[getter]
+    fn phi_s1(&self) -> f64 {
+        self.inner.phi_s1
+    }
+    /// Roll-dynamics stationary roll φ_s2 of the last sample (eq. 3) [rad].
+    #[getter]
+    fn phi_s2(&self) -> f64 {
+        self.inner.phi_s2
+    }
+    /// Blended stationary roll φ_s (eq. 4) [rad].
+    #[getter]
+    fn phi_s(&self) -> f64 {
+        self.inner.phi_s
+    }
+    /// Weight Γ₂ of φ_s2 in the blend [-].
+    #[getter]
+    fn gamma2(&self) -> f64 {
+        self.inner.gamma2
+    }
+    /// Filtered stationary roll φ̄_s [rad].
+    #[getter]
+    fn phi_bar_s(&self) -> f64 {
+        self.inner.states()[0]
+    }
+    /// Filtered estimate φ̄̂ [rad].
+    #[getter]
+    fn phi_bar_hat(&self) -> f64 {
+        self.inner.states()[2]
+    }
+    /// The asin argument of eq. 1 was clipped to ±1 on the last sample.
+    #[getter]
+    fn clipped(&self) -> bool {
+        self.inner.clipped
+    }
+    #[getter]
+    fn clip_count(&self) -> u64 {
+        self.inner.clip_count
+    }
+    #[getter]
+    fn n_updates(&self) -> u64 {
+        self.inner.n_updates
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -484,5 +613,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(condensed_qp, m)?)?;
     m.add_class::<PyMpcOutput>()?;
     m.add_class::<PyRolloverMpc>()?;
+    m.add_class::<PyRollEstimator>()?;
+    m.add_function(wrap_pyfunction!(estimator_tuning_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_estimator_tuning, m)?)?;
+    m.add_function(wrap_pyfunction!(estimator_transition, m)?)?;
     Ok(())
 }

@@ -1,0 +1,339 @@
+//! Roll-angle estimator of paper §2 and Appendix A (SPEC §3).
+//!
+//! Stationary roll from kinematics (eq. 1) and from the roll dynamics (eq. 3), blended by an
+//! excitation-dependent weight (eq. 4), filtered, and fused with the integrated roll rate by the
+//! observer of eq. 5–6. The linear part
+//!
+//! ```text
+//! d/dt [φ̄_s, φ̂, φ̄̂] = F·[φ̄_s, φ̂, φ̄̂] + G·[φ_s, φ̇_m]
+//! F = [[−f₁, 0, 0], [η₂, 0, −η₂], [η₁, f₂, −(f₁ + η₁)]],  G = [[f₂, 0], [0, 1], [0, 0]]
+//! ```
+//!
+//! is discretised exactly for the dt of each call with a first-order (triangle) hold of the
+//! inputs between samples: stable for any dt (F is Hurwitz, so is exp(F·dt)), and with no half-
+//! sample delay, so the estimate at 100 Hz and at 1 kHz agree to O(dt²). The paper's gains are
+//! fast (f₁·T_s = 3.7 at 20 ms): explicit Euler would diverge.
+
+use nalgebra::{Matrix3, Matrix3x2, SMatrix, Vector2, Vector3};
+
+use crate::error::{check_param, finite_input, Result, RollError};
+use crate::params::{VehicleParams, G};
+
+/// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorTuning {
+    /// Filter coefficient f₁ [1/s].
+    pub f1: f64,
+    /// Filter coefficient f₂ [1/s].
+    pub f2: f64,
+    /// Observer gain η₁ [1/s].
+    pub eta1: f64,
+    /// Observer gain η₂ [1/s].
+    pub eta2: f64,
+    /// Upper bound Γ_u of the roll-dynamics weight Γ₂ (hard maneuvers) [-].
+    pub gamma_u: f64,
+    /// Lower bound Γ_l of Γ₂ (quiet driving) [-].
+    pub gamma_l: f64,
+    /// Transition rate ξ of Γ₂ with the variance of |a_y| [s⁴/m²].
+    pub xi: f64,
+    /// Window of the moving variance of |a_y| [samples].
+    pub n_a: usize,
+}
+
+impl EstimatorTuning {
+    /// Not in the paper, shared by both presets (chosen on the synthetic fishhook of the tests):
+    /// Γ₂ between 0.05 and 0.30. This vehicle's roll mode is lightly damped (ζ ≈ 0.16 from
+    /// Table 1), so eq. 3's quasi-static value misses the roll overshoot in transients, while
+    /// eq. 1 is exact up to the noise of v̇ and r: it keeps most of the weight. ξ = 0.3 s⁴/m²
+    /// puts the mid-point of the transition at a variance of |a_y| of about 1.5 (m/s²)², a
+    /// fishhook's; N_a = 50 samples is a 0.5 s window at a 100 Hz IMU (scale it with the rate).
+    fn blend() -> (f64, f64, f64, usize) {
+        (0.30, 0.05, 0.3, 50)
+    }
+
+    /// Table 2, simulation: f₁ 183, f₂ 152, η₁ 9.4, η₂ 38.5.
+    pub fn paper_simulation() -> Self {
+        let (gamma_u, gamma_l, xi, n_a) = Self::blend();
+        Self { f1: 183.0, f2: 152.0, eta1: 9.4, eta2: 38.5, gamma_u, gamma_l, xi, n_a }
+    }
+
+    /// Table 2, experiment: f₁ 218, f₂ 165, η₁ 10.6, η₂ 52.
+    pub fn paper_experiment() -> Self {
+        let (gamma_u, gamma_l, xi, n_a) = Self::blend();
+        Self { f1: 218.0, f2: 165.0, eta1: 10.6, eta2: 52.0, gamma_u, gamma_l, xi, n_a }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let t = self;
+        check_param("f1", t.f1, t.f1 > 0.0, "must be > 0")?;
+        check_param("f2", t.f2, t.f2 > 0.0, "must be > 0")?;
+        check_param("eta1", t.eta1, t.eta1 > 0.0, "must be > 0")?;
+        check_param("eta2", t.eta2, t.eta2 > 0.0, "must be > 0")?;
+        check_param("gamma_l", t.gamma_l, (0.0..1.0).contains(&t.gamma_l), "must be in [0, 1)")?;
+        check_param(
+            "gamma_u",
+            t.gamma_u,
+            t.gamma_u > t.gamma_l && t.gamma_u <= 1.0,
+            "must be in (gamma_l, 1]",
+        )?;
+        check_param("xi", t.xi, t.xi >= 0.0, "must be >= 0")?;
+        check_param("n_a", t.n_a as f64, (2..=100_000).contains(&t.n_a), "must be in 2..=100000")?;
+        Ok(())
+    }
+}
+
+/// One sample of the estimator's inputs (SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorInput {
+    /// Time since the previous sample [s].
+    pub dt: f64,
+    /// Measured roll rate φ̇_m [rad/s].
+    pub roll_rate: f64,
+    /// Accelerometer lateral acceleration, including g·sin(φ + φ_r) [m/s²].
+    pub a_y: f64,
+    /// Yaw rate r [rad/s].
+    pub yaw_rate: f64,
+    /// Longitudinal velocity u [m/s].
+    pub u: f64,
+    /// Lateral velocity v [m/s].
+    pub v: f64,
+    /// du/dt [m/s²].
+    pub u_dot: f64,
+    /// dv/dt [m/s²].
+    pub v_dot: f64,
+    /// Road bank angle φ_r [rad] (0 unless known).
+    pub road_bank: f64,
+}
+
+/// The discrete linear part for one dt: x⁺ = Φ·x + Γ₀·w_prev + Γ₁·(w_now − w_prev).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorTransition {
+    pub phi: Matrix3<f64>,
+    pub gamma0: Matrix3x2<f64>,
+    pub gamma1: Matrix3x2<f64>,
+}
+
+/// Continuous matrices F, G of the linear part (see the module doc).
+pub fn estimator_matrices(t: &EstimatorTuning) -> (Matrix3<f64>, Matrix3x2<f64>) {
+    let f = Matrix3::new(
+        -t.f1, 0.0, 0.0, //
+        t.eta2, 0.0, -t.eta2, //
+        t.eta1, t.f2, -(t.f1 + t.eta1),
+    );
+    let g = Matrix3x2::new(t.f2, 0.0, 0.0, 1.0, 0.0, 0.0);
+    (f, g)
+}
+
+/// Exact first-order-hold discretisation: the blocks of exp([[F·dt, G·dt, 0], [0, 0, I], [0, 0, 0]]).
+pub fn estimator_transition(t: &EstimatorTuning, dt: f64) -> EstimatorTransition {
+    let (f, g) = estimator_matrices(t);
+    let mut m = SMatrix::<f64, 7, 7>::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(f * dt));
+    m.fixed_view_mut::<3, 2>(0, 3).copy_from(&(g * dt));
+    m.fixed_view_mut::<2, 2>(3, 5).fill_with_identity();
+    let e = m.exp();
+    let gamma0: Matrix3x2<f64> = e.fixed_view::<3, 2>(0, 3).into_owned();
+    let gamma1: Matrix3x2<f64> = e.fixed_view::<3, 2>(0, 5).into_owned();
+    EstimatorTransition {
+        phi: e.fixed_view::<3, 3>(0, 0).into_owned(),
+        gamma0,
+        gamma1,
+    }
+}
+
+/// The roll-angle estimator. Allocates its variance window once; `update` allocates nothing.
+#[derive(Debug, Clone)]
+pub struct RollEstimator {
+    tune: EstimatorTuning,
+    /// m_s·h_R / k_φ: eq. 3 with the roll-corrected a_y eliminated (see `update`).
+    k_s2: f64,
+    window: Vec<f64>,
+    head: usize,
+    count: usize,
+    /// Filter states [φ̄_s, φ̂, φ̄̂]; None before the first sample.
+    x: Option<Vector3<f64>>,
+    w_prev: Vector2<f64>,
+    cached: Option<(f64, EstimatorTransition)>,
+    /// Diagnostics of the last update.
+    pub phi_s1: f64,
+    pub phi_s2: f64,
+    pub phi_s: f64,
+    pub gamma2: f64,
+    /// |argument of asin| in eq. 1 exceeded 1 on the last update and was clipped.
+    pub clipped: bool,
+    /// How many updates were clipped since the last reset.
+    pub clip_count: u64,
+    pub n_updates: u64,
+}
+
+impl RollEstimator {
+    pub fn new(veh: &VehicleParams, tune: EstimatorTuning) -> Result<Self> {
+        veh.validate()?;
+        tune.validate()?;
+        Ok(Self {
+            tune,
+            k_s2: veh.m_s * veh.h_r() / veh.k_phi,
+            window: vec![0.0; tune.n_a],
+            head: 0,
+            count: 0,
+            x: None,
+            w_prev: Vector2::zeros(),
+            cached: None,
+            phi_s1: 0.0,
+            phi_s2: 0.0,
+            phi_s: 0.0,
+            gamma2: tune.gamma_l,
+            clipped: false,
+            clip_count: 0,
+            n_updates: 0,
+        })
+    }
+
+    pub fn tuning(&self) -> &EstimatorTuning {
+        &self.tune
+    }
+
+    /// Back to the state before the first sample.
+    pub fn reset(&mut self) {
+        self.head = 0;
+        self.count = 0;
+        self.x = None;
+        self.w_prev = Vector2::zeros();
+        self.phi_s1 = 0.0;
+        self.phi_s2 = 0.0;
+        self.phi_s = 0.0;
+        self.gamma2 = self.tune.gamma_l;
+        self.clipped = false;
+        self.clip_count = 0;
+        self.n_updates = 0;
+    }
+
+    /// Filter states [φ̄_s, φ̂, φ̄̂] [rad] (zeros before the first sample).
+    pub fn states(&self) -> [f64; 3] {
+        self.x.map(|x| [x[0], x[1], x[2]]).unwrap_or([0.0; 3])
+    }
+
+    /// The current roll estimate φ̂ [rad].
+    pub fn roll(&self) -> f64 {
+        self.states()[1]
+    }
+
+    /// Variance of |a_y| over the window (population variance of what it holds).
+    fn window_variance(&self) -> f64 {
+        let n = self.count.min(self.window.len());
+        if n < 2 {
+            return 0.0;
+        }
+        let s = &self.window[..n];
+        let mean = s.iter().sum::<f64>() / n as f64;
+        s.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64
+    }
+
+    /// Γ₂ = Γ_u − (Γ_u − Γ_l)·exp(−ξ·σ/(2τ²)), τ = 1/(√(2π)·(Γ_u − Γ_l)) (after eq. 4).
+    pub fn blend_weight(&self, sigma: f64) -> f64 {
+        let t = &self.tune;
+        let span = t.gamma_u - t.gamma_l;
+        let tau = 1.0 / ((2.0 * std::f64::consts::PI).sqrt() * span);
+        t.gamma_u - span * (-t.xi * sigma / (2.0 * tau * tau)).exp()
+    }
+
+    /// One sample; returns φ̂ [rad]. Non-finite inputs or dt ≤ 0 are an error and leave the
+    /// estimator exactly as it was.
+    pub fn update(&mut self, inp: &EstimatorInput) -> Result<f64> {
+        let dt = finite_input("dt", inp.dt)?;
+        if dt <= 0.0 {
+            return Err(RollError::InvalidInput { field: "dt", value: dt, reason: "must be > 0" });
+        }
+        finite_input("roll_rate", inp.roll_rate)?;
+        finite_input("a_y", inp.a_y)?;
+        finite_input("yaw_rate", inp.yaw_rate)?;
+        finite_input("u", inp.u)?;
+        finite_input("v", inp.v)?;
+        finite_input("u_dot", inp.u_dot)?;
+        finite_input("v_dot", inp.v_dot)?;
+        finite_input("road_bank", inp.road_bank)?;
+
+        // Eq. 1: a_y = v̇ + r·u + g·sin(φ + φ_r).
+        let arg = (inp.a_y - inp.v_dot - inp.yaw_rate * inp.u) / G;
+        self.clipped = arg.abs() > 1.0;
+        if self.clipped {
+            self.clip_count += 1;
+        }
+        self.phi_s1 = arg.clamp(-1.0, 1.0).asin() - inp.road_bank;
+        // Eq. 3 holds for the roll-corrected lateral acceleration a_y − g·sin φ (eq. 2 carries
+        // gravity in its m_s·g·h_R·φ term). Eliminating it with sin φ ≈ φ gives the stationary
+        // roll straight from the accelerometer, with no v̇ noise and no feedback of φ̂:
+        // m_s·h_R·(a_y − g·φ)/(k_φ − m_s·g·h_R) = φ  ⇔  φ = m_s·h_R·a_y/k_φ.
+        self.phi_s2 = self.k_s2 * (inp.a_y - G * inp.road_bank.sin());
+
+        let n = self.window.len();
+        self.window[self.head] = inp.a_y.abs();
+        self.head = (self.head + 1) % n;
+        self.count = (self.count + 1).min(n);
+        self.gamma2 = self.blend_weight(self.window_variance());
+        self.phi_s = (1.0 - self.gamma2) * self.phi_s1 + self.gamma2 * self.phi_s2;
+
+        let w = Vector2::new(self.phi_s, inp.roll_rate);
+        let x = match self.x {
+            // First sample: start at the stationary solution of the current inputs.
+            None => {
+                let r = self.tune.f2 / self.tune.f1;
+                Vector3::new(r * self.phi_s, self.phi_s, r * self.phi_s)
+            }
+            Some(x) => {
+                if self.cached.map(|(d, _)| d != dt).unwrap_or(true) {
+                    self.cached = Some((dt, estimator_transition(&self.tune, dt)));
+                }
+                let tr = &self.cached.as_ref().expect("set above").1;
+                tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
+            }
+        };
+        self.x = Some(x);
+        self.w_prev = w;
+        self.n_updates += 1;
+        Ok(x[1])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input(dt: f64, a_y: f64) -> EstimatorInput {
+        EstimatorInput { dt, roll_rate: 0.0, a_y, yaw_rate: 0.0, u: 20.0, v: 0.0, u_dot: 0.0, v_dot: 0.0, road_bank: 0.0 }
+    }
+
+    #[test]
+    fn converges_to_the_stationary_value() {
+        let veh = VehicleParams::paper_equinox();
+        let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
+        est.update(&input(0.01, 0.0)).unwrap();
+        let mut phi = 0.0;
+        for _ in 0..500 {
+            phi = est.update(&input(0.01, 4.0)).unwrap();
+        }
+        assert!((phi - est.phi_s).abs() < 1e-9, "{phi} vs {}", est.phi_s);
+    }
+
+    #[test]
+    fn bad_input_leaves_state_unchanged() {
+        let veh = VehicleParams::paper_equinox();
+        let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
+        est.update(&input(0.01, 2.0)).unwrap();
+        let before = (est.states(), est.n_updates, est.window.clone(), est.head);
+        assert!(est.update(&input(0.0, 2.0)).is_err());
+        assert!(est.update(&input(0.01, f64::NAN)).is_err());
+        assert_eq!(before, (est.states(), est.n_updates, est.window.clone(), est.head));
+    }
+
+    #[test]
+    fn transition_is_stable_for_all_rates() {
+        for t in [EstimatorTuning::paper_simulation(), EstimatorTuning::paper_experiment()] {
+            for dt in [5e-4, 1e-3, 5e-3, 0.02, 0.05] {
+                let tr = estimator_transition(&t, dt);
+                let rho = tr.phi.complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max);
+                assert!(rho < 1.0, "spectral radius {rho} at dt {dt}");
+            }
+        }
+    }
+}
