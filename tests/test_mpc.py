@@ -17,7 +17,7 @@ def eq16(veh, x):
 def test_always_feasible_far_outside_normal_driving(veh, tune, seed):
     rng = np.random.default_rng(1000 + seed)
     u = rng.uniform(3, 45)
-    st = dict(v=rng.uniform(-5, 5), yaw_rate=rng.uniform(-1.5, 1.5), roll=rng.uniform(-0.6, 0.6),
+    st = dict(v=rng.uniform(-5, 5), yaw_rate=rng.uniform(-1.5, 1.5), roll=rng.uniform(-2.4, 2.4),
               roll_rate=rng.uniform(-3, 3), steer=rng.uniform(-0.5, 0.5))
     drv = rng.uniform(-2500, 2500, 4)          # even beyond what the motors can give
     brake = -rng.uniform(0, 3000, 4) * (rng.uniform(size=4) < 0.5)
@@ -33,10 +33,9 @@ def test_always_feasible_far_outside_normal_driving(veh, tune, seed):
 def test_feasible_at_ri_three(veh, tune):
     """A state whose eq. 16 RI is about 3: the slack absorbs what torque cannot."""
     mpc = rollmpc.RolloverMpc(veh, tune)
-    out = mpc.step(25.0, -2.0, 1.2, 0.5, 0.5, 0.45, np.zeros(4))
-    x0 = rollmpc.initial_state(veh, 25.0, -2.0, 1.2, 0.5, 0.5, 0.45)
+    out = mpc.step(25.0, -2.0, 1.2, 2.4, 0.5, 0.45, np.zeros(4))
     _, _, C = rollmpc.prediction_model(veh, 25.0, -2.0, 1.2, 0.45, tune.ts)
-    assert float(C[0] @ x0) > 2.5
+    assert float(C[0] @ mpc.last_state()) > 2.5
     assert out.status == "solved"
     assert out.slack > 1.0
 
@@ -83,7 +82,13 @@ def test_prediction_is_an_explicit_rollout(veh, tune):
     z, *_ = mpc.last_solution()
     u, v, r, roll, roll_rate, steer = st
     Ad, Bd, C = rollmpc.prediction_model(veh, u, v, r, steer, tune.ts)
-    x = rollmpc.initial_state(veh, u, v, r, roll, roll_rate, steer)
+    x = mpc.last_state()
+    raw = rollmpc.initial_state(veh, u, v, r, roll, roll_rate, steer)
+    # the slip angles are limited to the linear tyre range ±μ·F_z,axle/C_α (MpcTuning.friction_limit)
+    L = veh.l_f + veh.l_r
+    lim = np.array([veh.m * 9.81 * veh.l_r / L / veh.c_alpha_f, veh.m * 9.81 * veh.l_f / L / veh.c_alpha_r]) * tune.friction_limit
+    np.testing.assert_allclose(x[2:4], np.clip(raw[2:4], -lim, lim), rtol=1e-12)
+    np.testing.assert_array_equal(np.delete(x, [2, 3]), np.delete(raw, [2, 3]))
     ys = []
     for k in range(tune.n_p):
         i = min(k, tune.n_c - 1)

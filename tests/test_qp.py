@@ -1,7 +1,8 @@
 """Condensed QP against the paper's full-form reference; KKT conditions and a second solver.
 
 Tolerances: QP data 1e-9 relative (matrix-wise). KKT: primal feasibility 1e-6 (RI units and
-N·m), complementarity |λ·s| ≤ 1e-7, stationarity residual ≤ 1e-6 of the largest term. Second
+N·m), complementarity |λ·s| ≤ 1e-6 per row (objective units, unit-invariant; the objectives here
+are 0.01–10), stationarity residual ≤ 1e-6 of the largest term. Second
 solver (quadprog, dense active set) on the first move: torques within 1e-5 of the torque range
 (t_max − t_min = 3600 N·m, i.e. 0.036 N·m), slack within 1e-5.
 """
@@ -81,7 +82,7 @@ def test_solution_is_kkt_and_matches_second_solver(veh, tune, seed):
     # dual feasibility and complementarity
     for mult, slack in ((lam, b - A @ z), (mu_lb, z - lb), (mu_ub, ub - z)):
         assert np.all(mult >= -1e-9)
-        assert np.all(np.abs(mult * slack) <= 1e-7), np.max(np.abs(mult * slack))
+        assert np.all(np.abs(mult * slack) <= 1e-6), np.max(np.abs(mult * slack))
     # stationarity
     terms = [H @ z, g, A.T @ lam, mu_ub - mu_lb]
     res = sum(terms)

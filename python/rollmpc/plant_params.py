@@ -55,7 +55,7 @@ class PlantParams:
     tyre: TyreParams = field(default_factory=TyreParams)
     # Axle cornering-stiffness scales (MF λ_Kyα): front softer, rear stiffer, which gives the
     # understeer that puts the SISM handwheel angle at 0.3 g near the paper's 26.6°.
-    lambda_ky_front: float = 0.92
+    lambda_ky_front: float = 0.93
     lambda_ky_rear: float = 1.25
     # Peak-friction scales (MF λ_μy). The rear's 15 % lumps the limit understeer a production SUV
     # gets from rear roll and compliance steer, which this plant's suspension does not model;
@@ -94,6 +94,10 @@ class PlantParams:
         return cls(h_cg=h_cg)
 
     def replace(self, **changes) -> "PlantParams":
+        names = {f.name for f in dataclasses.fields(self)}
+        for k in changes:
+            if k not in names:
+                raise ValueError(f"unknown PlantParams field {k!r}")
         return dataclasses.replace(self, **changes)
 
     # --- derived quantities ----------------------------------------------------------------

@@ -67,6 +67,15 @@ pub fn initial_state(
     Vector6::new(r0, v0, af, ar, roll_rate, roll)
 }
 
+/// Slip-angle limits ±μ·F_z,axle/C_α of the axles at static load [rad]: the end of the linear
+/// tyre range for friction coefficient `mu`.
+pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
+    let l = p.wheelbase();
+    let fzf = p.m * G * p.l_r / l;
+    let fzr = p.m * G * p.l_f / l;
+    (mu * fzf / p.c_alpha_f, mu * fzr / p.c_alpha_r)
+}
+
 /// Continuous-time matrices at the operating point (u₀, v₀, r₀, δ), SPEC §4.
 ///
 /// Slip-angle rates (eq. 14) use D_i = u₀ + (v₀ + ξ_i·L_i·r₀)²/u₀ with k_iv = −1/D_i and

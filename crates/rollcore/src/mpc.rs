@@ -7,7 +7,7 @@ use clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, Result, RollError};
-use crate::model::{continuous_model, initial_state, NU};
+use crate::model::{continuous_model, initial_state, slip_limits, NU};
 use crate::params::{MpcTuning, VehicleParams};
 use crate::qp_clarabel::{status_name, ClarabelQp};
 
@@ -75,6 +75,8 @@ pub struct RolloverMpc {
     solver: ClarabelQp,
     prev: Option<[f64; NU]>,
     z_drv: Vec<f64>,
+    alpha_lim: (f64, f64),
+    x0: nalgebra::Vector6<f64>,
     out: MpcOutput,
 }
 
@@ -103,6 +105,8 @@ impl RolloverMpc {
             solver,
             prev: None,
             z_drv: vec![0.0; n],
+            alpha_lim: slip_limits(&veh, tune.friction_limit),
+            x0: nalgebra::Vector6::zeros(),
             out: MpcOutput {
                 torque_adjustment: [0.0; 4],
                 torque: [0.0; 4],
@@ -132,6 +136,12 @@ impl RolloverMpc {
     /// [`ClarabelQp::duals`]. Meaningful when the last status was solved or almost_solved.
     pub fn solution(&self) -> (&[f64], &[f64]) {
         (&self.solver.x, &self.solver.duals)
+    }
+
+    /// The model state x₀ = [r, v, α_f, α_r, φ̇, φ] of the last step, slip angles limited.
+    pub fn last_state(&self) -> [f64; 6] {
+        let x = &self.x0;
+        [x[0], x[1], x[2], x[3], x[4], x[5]]
     }
 
     /// Forgets the previous move u_p.
@@ -176,7 +186,10 @@ impl RolloverMpc {
 
         let model = continuous_model(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.steer)?
             .discretise(self.tune.ts)?;
-        let x0 = initial_state(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        let mut x0 = initial_state(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        x0[2] = x0[2].clamp(-self.alpha_lim.0, self.alpha_lim.0);
+        x0[3] = x0[3].clamp(-self.alpha_lim.1, self.alpha_lim.1);
+        self.x0 = x0;
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
         let info = self.solver.solve(&self.qp);
@@ -287,7 +300,11 @@ mod tests {
         assert!(mz < -100.0, "yaw moment {mz} N·m should oppose the left turn");
         // Explicit rollout of (A_d, B_d, C) with the held moves reproduces the prediction.
         let model = crate::prediction_model(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, tune.ts).unwrap();
-        let mut x = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        let mut x = nalgebra::Vector6::from_column_slice(&mpc.last_state());
+        let (lf, lr) = slip_limits(&veh, tune.friction_limit);
+        let raw = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        assert_eq!(x[2], raw[2].clamp(-lf, lf));
+        assert_eq!(x[3], raw[3].clamp(-lr, lr));
         let z = mpc.solver.x.clone();
         for k in 0..tune.n_p {
             let blk = k.min(tune.n_c - 1);

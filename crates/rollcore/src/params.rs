@@ -66,17 +66,18 @@ impl VehicleParams {
             w_f: 1.586,
             w_r: 1.584,
             h_cg: 0.747,
-            // Not in the paper: roll axis 0.20 m above ground at the C.G. (SUV roll centres
-            // lie 0.1–0.35 m up), so h_R = 0.547 m. The plant calibration may refine it.
-            h_roll_axis: 0.20,
-            // Not in the paper: springs sit near the wheel centre planes; mean track.
-            l_s: 1.585,
+            // Not in the paper: roll axis 0.15 m above ground at the C.G. (SUV roll centres lie
+            // 0.1–0.35 m up; the low end gives the plant a 5.2°/g roll gradient), h_R = 0.597 m.
+            h_roll_axis: 0.15,
+            // Effective spring spacing of eq. 16, derived from the plant so that eq. 16 equals
+            // the plant's quasi-static true RI (python/rollmpc/plant_params.py,
+            // PlantParams.prediction_params; a test keeps the two equal). 86 % of the track.
+            l_s: 1.361066,
             r_e: 0.339,
-            // Not in the paper: about 15 × the static axle load per rad, inside SPEC §2's
-            // 1.5e5–2.5e5 N/rad; rear stiffer for an understeering SUV. The plant's tyre at
-            // static load is to supply these (simulator issue).
-            c_alpha_f: 1.7e5,
-            c_alpha_r: 1.9e5,
+            // Not in the paper: the plant's Magic Formula tyres at static load, two per axle,
+            // inside SPEC §2's 1.5e5–2.5e5 N/rad; rear stiffer (understeer, SISM calibration).
+            c_alpha_f: 1.505618e5,
+            c_alpha_r: 2.028626e5,
             t_max: 1800.0,
             t_min: -1800.0,
         }
@@ -155,6 +156,10 @@ pub struct MpcTuning {
     pub slack_max: f64,
     /// Iteration cap of the QP solver.
     pub max_iter: u32,
+    /// Friction coefficient the controller assumes for its tyres [-]. The model's initial slip
+    /// angles are limited to ±friction_limit·F_z,axle/C_α: past that the linear tyre of eq. 12
+    /// would predict more lateral force than the road can give (SPEC §5 practicality).
+    pub friction_limit: f64,
 }
 
 impl MpcTuning {
@@ -177,6 +182,9 @@ impl MpcTuning {
             slack_max: 100.0,
             // Not in the paper: interior point converges in 8–20 iterations on this problem.
             max_iter: 50,
+            // Not in the paper: dry asphalt. In a fishhook the front slip angle reaches 10°,
+            // where the linear model would predict twice the lateral acceleration the tyres give.
+            friction_limit: 1.0,
         }
     }
 
@@ -233,6 +241,7 @@ impl MpcTuning {
         check_param("t_eps", t.t_eps, t.t_eps >= 0.0, "must be >= 0")?;
         check_param("min_speed", t.min_speed, t.min_speed > 0.0, "must be > 0")?;
         check_param("slack_max", t.slack_max, t.slack_max > 0.0, "must be > 0")?;
+        check_param("friction_limit", t.friction_limit, t.friction_limit > 0.0, "must be > 0")?;
         check_param(
             "max_iter",
             t.max_iter as f64,

@@ -104,6 +104,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         min_speed: f64_field(obj, "min_speed")?,
         slack_max: f64_field(obj, "slack_max")?,
         max_iter: int_field(obj, "max_iter")?,
+        friction_limit: f64_field(obj, "friction_limit")?,
     };
     t.validate().py()?;
     Ok(t)
@@ -180,6 +181,7 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
         ("t_eps", t.t_eps),
         ("min_speed", t.min_speed),
         ("slack_max", t.slack_max),
+        ("friction_limit", t.friction_limit),
     ] {
         d.set_item(k, v)?;
     }
@@ -492,6 +494,12 @@ impl PyRolloverMpc {
         let (z, d) = self.inner.solution();
         let (n, ni) = (z.len(), d.len() - 2 * z.len());
         (vec1(py, z), vec1(py, &d[..ni]), vec1(py, &d[ni + n..]), vec1(py, &d[ni..ni + n]))
+    }
+
+    /// Model state x₀ = [r, v, α_f, α_r, φ̇, φ] the last step used (slip angles limited to the
+    /// linear tyre range, see MpcTuning.friction_limit).
+    fn last_state<'py>(&self, py: Python<'py>) -> Vec1<'py> {
+        vec1(py, &self.inner.last_state())
     }
 
     /// Forgets the previous move u_p (start of a new run).

@@ -1,0 +1,155 @@
+"""Results of a run as numpy arrays, their key figures (SPEC §10), CSV and figures like the
+paper's (Fig. 5, 7, 8, 9, 13)."""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+DEG = 180.0 / math.pi
+MPH = 0.44704
+TWO_INCH = 0.0508
+
+
+@dataclass
+class RunResult:
+    """One closed-loop run. Time series are sampled every plant step; angles in rad, torques in
+    N·m, forces in N, speeds in m/s (SI throughout; the key figures convert at the edge)."""
+
+    maneuver: str
+    controller: bool
+    speed_entry: float
+    rolled_over: bool
+    ri_max: float
+    t: np.ndarray
+    handwheel: np.ndarray
+    delta: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    yaw_rate: np.ndarray
+    roll: np.ndarray
+    roll_rate: np.ndarray
+    phi: np.ndarray
+    theta: np.ndarray
+    roll_est: np.ndarray
+    a_x: np.ndarray
+    a_y: np.ndarray
+    a_y_meas: np.ndarray
+    ri_true: np.ndarray
+    ri_eq16: np.ndarray
+    ri_predicted: np.ndarray
+    sideslip: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    slack: np.ndarray
+    fz: np.ndarray
+    lift: np.ndarray
+    torque_cmd: np.ndarray
+    adjustment: np.ndarray
+    driver_torque: np.ndarray
+    mpc_t: np.ndarray
+    mpc_step_s: np.ndarray
+    mpc_iterations: np.ndarray
+    mpc_status: np.ndarray
+
+    # --- verdicts --------------------------------------------------------------------------
+    @property
+    def two_inch_lift(self) -> bool:
+        """Both wheels of one side ≥ 5.08 cm off the ground at the same time (NHTSA)."""
+        left = np.minimum(self.lift[:, 0], self.lift[:, 2])
+        right = np.minimum(self.lift[:, 1], self.lift[:, 3])
+        return bool(np.any(left >= TWO_INCH) or np.any(right >= TWO_INCH))
+
+    def key_figures(self) -> dict:
+        """The run's key figures with the names of SPEC §10 (degrees, mph, µs at this edge)."""
+        err = (self.roll_est - self.roll) * DEG
+        # the estimate is judged while the vehicle is on its wheels (it is not meant for a
+        # vehicle on its side)
+        ok = np.abs(self.roll) < math.radians(20)
+        err = err[ok] if np.any(ok) else err
+        steps = self.mpc_step_s * 1e6
+        return {
+            "maneuver": self.maneuver,
+            "controller": self.controller,
+            "entry_speed_mph": self.speed_entry / MPH,
+            "peak_abs_ri_true": float(np.max(np.abs(self.ri_true))),
+            "peak_abs_ri_predicted": float(np.nanmax(np.abs(self.ri_predicted))) if np.any(np.isfinite(self.ri_predicted)) else float(np.max(np.abs(self.ri_eq16))),
+            "peak_abs_ri_eq16": float(np.max(np.abs(self.ri_eq16))),
+            "peak_abs_roll_deg": float(np.max(np.abs(self.roll)) * DEG),
+            "two_inch_lift": self.two_inch_lift,
+            "rolled_over": bool(self.rolled_over),
+            "roll_est_rms_deg": float(np.sqrt(np.mean(err**2))),
+            "roll_est_max_err_deg": float(np.max(np.abs(err))),
+            "peak_abs_sideslip_deg": float(np.max(np.abs(self.sideslip)) * DEG),
+            "exit_speed_mph": float(self.u[-1] / MPH),
+            "mpc_step_us_median": float(np.median(steps)) if len(steps) else 0.0,
+            "mpc_step_us_max": float(np.max(steps)) if len(steps) else 0.0,
+            "mpc_steps_solved": int(np.sum(self.mpc_status == "solved")) if len(self.mpc_status) else 0,
+            "mpc_steps": int(len(self.mpc_status)),
+            "peak_abs_adjustment_nm": float(np.max(np.abs(self.adjustment))),
+        }
+
+    # --- files -----------------------------------------------------------------------------
+    def series(self) -> dict:
+        cols = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray) and len(v) == len(self.t) and f.name not in ("mpc_t",):
+                if v.ndim == 2:
+                    for i, w in enumerate(("fl", "fr", "rl", "rr")):
+                        cols[f"{f.name}_{w}"] = v[:, i]
+                else:
+                    cols[f.name] = v
+        return cols
+
+    def to_csv(self, path) -> None:
+        """Time series, one row per plant step, SI units, columns named after the fields."""
+        cols = self.series()
+        names = list(cols)
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            for row in zip(*(cols[n] for n in names)):
+                w.writerow([f"{x:.9g}" for x in row])
+
+    def plot(self, path, other: "RunResult | None" = None) -> None:
+        """Figures like the paper's, this run (and ``other``, e.g. controller off) side by side."""
+        plot_runs([r for r in (other, self) if r is not None], path)
+
+
+def plot_runs(runs: list, path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [
+        ("handwheel [deg] / a_y [m/s²]", lambda r, ax: (ax.plot(r.t, r.handwheel * DEG / 10, label="handwheel/10"),
+                                                      ax.plot(r.t, r.a_y, label="a_y"))),
+        ("roll [deg]", lambda r, ax: (ax.plot(r.t, r.roll * DEG, label="truth"),
+                                      ax.plot(r.t, r.roll_est * DEG, "--", label="estimate"))),
+        ("RI [-]", lambda r, ax: (ax.plot(r.t, r.ri_true, label="true (eq. 15)"),
+                                  ax.plot(r.t, r.ri_eq16, "--", label="eq. 16"),
+                                  [ax.axhline(s * r.ri_max, color="k", lw=0.6, ls=":") for s in (1, -1)
+                                   if math.isfinite(r.ri_max)])),
+        ("torque adjustment [N·m]", lambda r, ax: [ax.plot(r.t, r.adjustment[:, i], label=w)
+                                                   for i, w in enumerate(("fl", "fr", "rl", "rr"))]),
+        ("yaw rate [deg/s] / sideslip [deg]", lambda r, ax: (ax.plot(r.t, r.yaw_rate * DEG, label="yaw rate"),
+                                                            ax.plot(r.t, r.sideslip * DEG, label="sideslip"))),
+    ]
+    fig, axes = plt.subplots(len(rows), len(runs), figsize=(6 * len(runs), 2.3 * len(rows)), sharex="col", squeeze=False)
+    for j, r in enumerate(runs):
+        axes[0, j].set_title(f"{r.maneuver}, controller {'on' if r.controller else 'off'}"
+                             f"{', rolled over' if r.rolled_over else ''}")
+        for i, (label, fn) in enumerate(rows):
+            ax = axes[i, j]
+            fn(r, ax)
+            ax.set_ylabel(label, fontsize=8)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right")
+        axes[-1, j].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

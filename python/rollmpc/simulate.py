@@ -1,0 +1,116 @@
+"""The closed loop of paper Fig. 3: sensors → estimator at the IMU rate → MPC every T_s (with the
+estimated roll angle) → torque adjustments added to the driver's request → plant.
+
+``simulate`` runs one maneuver and returns a :class:`~rollmpc.report.RunResult`.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import _core
+from .params import EstimatorTuning, MpcTuning
+from .plant import Plant
+from .plant_params import PlantParams
+from .report import RunResult
+from .sensors import SensorParams, Sensors
+
+G = 9.81
+TWO_INCH = 0.0508  # m
+
+
+def eq16(veh, roll: float, a_y: float) -> float:
+    """RI approximation of eq. 16 from a roll angle [rad] and a roll-corrected a_y [m/s²]."""
+    k = 2.0 * veh.h_r / veh.l_s
+    return k * math.sin(roll) + k / G * a_y * math.cos(roll)
+
+
+def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool = True,
+             mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
+             sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
+             use_estimate: bool = True, progress=None) -> RunResult:
+    """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
+
+    The controller's model comes from the plant by ``PlantParams.prediction_params()``. With
+    ``use_estimate`` False the MPC is fed the true roll angle (for comparisons). ``progress`` is
+    called with the fraction done, now and then.
+    """
+    pp = plant_params or PlantParams.paper_equinox()
+    tune = mpc_tuning or MpcTuning.paper_simulation()
+    est_tune = estimator_tuning or EstimatorTuning.paper_simulation()
+    sp = sensor_params or SensorParams()
+    veh = pp.prediction_params()
+    plant = Plant(pp, maneuver.speed, dt)
+    sensors = Sensors(sp, seed)
+    est = _core.RollEstimator(veh, est_tune)
+    mpc = _core.RolloverMpc(veh, tune) if controller else None
+    n = int(round(maneuver.duration / dt))
+    mpc_every = max(1, int(round(tune.ts / dt)))
+    ch = {k: np.full(n, np.nan) for k in (
+        "t", "handwheel", "delta", "u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta",
+        "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
+        "x", "y", "psi", "slack")}
+    four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque")}
+    mpc_t, mpc_dt, mpc_iter, mpc_status = [], [], [], []
+    truth = plant.truth()
+    meas = sensors.imu(truth)
+    gps = sensors.gps(truth)
+    t_last_imu = 0.0
+    est.update(1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"], meas["yaw_rate"], gps["u"], gps["v"],
+               gps["u_dot"], gps["v_dot"])
+    adj = np.zeros(4)
+    out = None
+    k_done = 0
+    for k in range(n):
+        t = plant.t
+        hw, drive = maneuver.inputs(t, dt, truth)
+        drv = np.full(4, drive)
+        if sensors.gps_due(t):
+            gps = sensors.gps(truth)
+        if sensors.imu_due(t):
+            meas = sensors.imu(truth)
+            est.update(max(t - t_last_imu, 1e-6) if k else 1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"],
+                       meas["yaw_rate"], gps["u"], gps["v"], gps["u_dot"], gps["v_dot"])
+            t_last_imu = t
+        if mpc is not None and k % mpc_every == 0:
+            roll_in = est.roll if use_estimate else truth["roll"]
+            t0 = time.perf_counter()
+            out = mpc.step(gps["u"], gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
+                           hw / pp.steering_ratio, drv)
+            mpc_dt.append(time.perf_counter() - t0)
+            mpc_t.append(t)
+            mpc_iter.append(out.iterations)
+            mpc_status.append(out.status)
+            adj = out.torque_adjustment
+        cmd = drv + adj
+        plant.set_inputs(hw, cmd)
+        # record the state the inputs act on
+        ch["t"][k], ch["handwheel"][k], ch["delta"][k] = t, hw, hw / pp.steering_ratio
+        for key in ("u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta", "a_x", "a_y", "sideslip", "x", "y", "psi"):
+            ch[key][k] = truth[key]
+        ch["roll_est"][k] = est.roll
+        ch["a_y_meas"][k] = meas["a_y"]
+        ch["ri_true"][k] = truth["ri"]
+        ch["ri_eq16"][k] = eq16(veh, truth["roll"], truth["a_y"])
+        if out is not None:
+            ch["ri_predicted"][k] = out.ri_predicted[0]
+            ch["slack"][k] = out.slack
+        four["fz"][k], four["lift"][k] = truth["fz"], truth["lift"]
+        four["torque_cmd"][k], four["adjustment"][k], four["driver_torque"][k] = cmd, adj, drv
+        plant.step()
+        truth = plant.truth()
+        k_done = k + 1
+        if progress is not None and k % 500 == 0:
+            progress(k / n)
+        if plant.rolled_over:
+            break
+    sl = slice(0, k_done)
+    return RunResult(
+        maneuver=getattr(maneuver, "name", type(maneuver).__name__), controller=controller,
+        speed_entry=maneuver.speed, rolled_over=plant.rolled_over, ri_max=tune.ri_max if controller else float("nan"),
+        **{k: v[sl] for k, v in ch.items()}, **{k: v[sl] for k, v in four.items()},
+        mpc_t=np.array(mpc_t), mpc_step_s=np.array(mpc_dt), mpc_iterations=np.array(mpc_iter, dtype=int),
+        mpc_status=np.array(mpc_status, dtype=object),
+    )
