@@ -94,3 +94,20 @@ class Fishhook:
         elif self._phase == 5:                     # return to zero
             self._angle = min(self._angle + step, 0.0)
         return d * self._angle, 0.0
+
+
+def sism_swa_at(handwheel, a_y, level_g: float = 0.3, lo_g: float = 0.1, hi_g: float = 0.375) -> float:
+    """Handwheel angle [rad] at |a_y| = level_g from a straight-line fit of |handwheel| against
+    |a_y| over lo_g..hi_g (SPEC §8), using the samples before |a_y| first exceeds hi_g."""
+    import numpy as np
+
+    ay = np.abs(np.asarray(a_y)) / 9.81
+    hw = np.abs(np.asarray(handwheel))
+    above = np.nonzero(ay > hi_g)[0]
+    end = above[0] if len(above) else len(ay)
+    sel = np.zeros(len(ay), bool)
+    sel[:end] = (ay[:end] >= lo_g) & (ay[:end] <= hi_g)
+    if sel.sum() < 10:
+        raise ValueError(f"SISM never covered {lo_g}-{hi_g} g: only {int(sel.sum())} samples")
+    slope, icpt = np.polyfit(ay[sel], hw[sel], 1)
+    return float(slope * level_g + icpt)
