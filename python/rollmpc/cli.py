@@ -1,48 +1,298 @@
-"""Command line: ``rollmpc demo`` (also ``python -m rollmpc demo``)."""
+"""Command line (SPEC §10): ``rollmpc demo|sism|fishhook|nhtsa|dlc|flick`` (also
+``python -m rollmpc``). Each writes PNG figures and CSV time series under ``--out``; ``--json``
+prints the key figures as one JSON object on the last line. Units at this edge: mph, km/h, deg.
+"""
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
-from . import scripted
+from . import experiments as ex
+from .maneuvers import DEG
+
+MAX_KMH = 200.0
 
 
-def _demo(args: argparse.Namespace) -> int:
-    print("rollmpc demo: 50 mph fishhook steering on the linear prediction model (scripted loop;")
-    print("the nonlinear plant that can really roll over is not built yet).")
-    rows = []
-    for ctrl in (False, True):
-        res = scripted.run(controller=ctrl, speed_mph=args.speed_mph)
-        rows.append((ctrl, res))
-    print(f"{'controller':>10} {'peak |RI| eq.16':>16} {'peak |roll| deg':>16} {'step us median':>15} {'step us max':>12}")
-    for ctrl, res in rows:
-        med = f"{np.median(res.step_time_s) * 1e6:.0f}" if ctrl else "-"
-        mx = f"{np.max(res.step_time_s) * 1e6:.0f}" if ctrl else "-"
-        print(f"{'on' if ctrl else 'off':>10} {np.max(np.abs(res.ri_model)):16.3f} "
-              f"{np.max(np.abs(res.roll_rad)) * 180 / np.pi:16.2f} {med:>15} {mx:>12}")
-    on = rows[1][1]
-    solved = sum(s == "solved" for s in on.status)
-    print(f"MPC status: {solved}/{len(on.status)} steps solved; RI_max = 0.80")
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, no usage dump
+        self.exit(2, f"rollmpc: error: {message}\n")
+
+
+class UserError(Exception):
+    """A bad argument found after parsing: reported in one line with exit code 2."""
+
+
+def _speed_mph(text: str) -> float:
+    v = float(text)
+    if not (math.isfinite(v) and 0.0 < v <= MAX_KMH / 1.609344):
+        raise argparse.ArgumentTypeError(f"speed must be in (0, {MAX_KMH / 1.609344:.1f}] mph, got {text}")
+    return v
+
+
+def _speed_kmh(text: str) -> float:
+    v = float(text)
+    if not (math.isfinite(v) and 0.0 < v <= MAX_KMH):
+        raise argparse.ArgumentTypeError(f"speed must be in (0, {MAX_KMH:.0f}] km/h, got {text}")
+    return v
+
+
+def _h_cg(text: str) -> float:
+    v = float(text)
+    if not (math.isfinite(v) and 0.2 < v <= 1.5):
+        raise argparse.ArgumentTypeError(f"h_cg must be in (0.2, 1.5] m, got {text}")
+    return v
+
+
+def _out_dir(path: str) -> Path:
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"--out {path}: exists and is not a folder")
+    if not p.exists():
+        if not p.absolute().parent.is_dir():
+            raise UserError(f"--out {path}: its parent folder {p.absolute().parent} does not exist")
+        try:
+            p.mkdir()
+        except OSError as e:
+            raise UserError(f"--out {path}: cannot create it ({e.strerror})") from None
+    probe = p / ".rollmpc-write-test"
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UserError(f"--out {path}: not writable ({e.strerror})") from None
+    return p
+
+
+def _clean(d: dict) -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, (np.floating, float)):
+            out[k] = float(v) if math.isfinite(v) else None
+        elif isinstance(v, (np.integer,)):
+            out[k] = int(v)
+        elif isinstance(v, (np.bool_,)):
+            out[k] = bool(v)
+        else:
+            out[k] = v
+    return out
+
+
+def _progress(desc: str, total: int, quiet: bool):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return None
+    return tqdm(total=total, desc=desc, file=sys.stderr, disable=quiet, leave=False)
+
+
+def _write_run(run, out: Path, stem: str, other=None) -> dict:
+    run.to_csv(out / f"{stem}.csv")
+    run.plot(out / f"{stem}.png", other=other)
+    return run.key_figures()
+
+
+def _emit(args, figures: dict, lines: list[str]) -> None:
+    if args.json:
+        print(json.dumps(_clean(figures) if "runs" not in figures else figures))
+    else:
+        for line in lines:
+            print(line)
+
+
+def _swa(args, out: Path):
+    if getattr(args, "swa_deg", None):
+        return args.swa_deg * DEG / 6.5
+    res = ex.sism(h_cg=ex.SIM_HCG if args.h_cg is None else args.h_cg, seed=args.seed)
+    return res.swa
+
+
+def cmd_sism(args) -> int:
+    out = _out_dir(args.out or "out/sism")
+    res = ex.sism(h_cg=args.h_cg or ex.SIM_HCG, seed=args.seed)
+    res.left.to_csv(out / "sism_left.csv")
+    res.right.to_csv(out / "sism_right.csv")
+    from .report import plot_sism
+    plot_sism(res, out / "sism.png")
+    kf = res.key_figures()
+    (out / "sism.json").write_text(json.dumps(_clean(kf), indent=1))
+    _emit(args, kf, [f"SWA_0.3g left {kf['swa_03g_left_deg']:.2f} deg, right {kf['swa_03g_right_deg']:.2f} deg, "
+                     f"average {kf['swa_03g_deg']:.2f} deg (paper 26.76 / 26.51); fishhook amplitude "
+                     f"{kf['swa_fishhook_deg']:.1f} deg", f"wrote {out}"])
+    return 0
+
+
+def _run_line(kf: dict) -> str:
+    return (f"peak |RI| {kf['peak_abs_ri_true']:.3f} (predicted {kf['peak_abs_ri_predicted']:.3f}), peak roll "
+            f"{kf['peak_abs_roll_deg']:.1f} deg, two-inch lift {'yes' if kf['two_inch_lift'] else 'no'}, rolled over "
+            f"{'yes' if kf['rolled_over'] else 'no'}, roll estimate RMS {kf['roll_est_rms_deg']:.2f} deg "
+            f"(max {kf['roll_est_max_err_deg']:.2f}), sideslip {kf['peak_abs_sideslip_deg']:.1f} deg, "
+            f"MPC step median {kf['mpc_step_us_median']:.0f} us")
+
+
+def cmd_fishhook(args) -> int:
+    out = _out_dir(args.out or "out/fishhook")
+    swa = _swa(args, out)
+    d = 1 if args.direction == "left" else -1
+    run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed)
+    stem = f"fishhook_{args.speed_mph:g}mph_{args.direction}_{'on' if args.controller else 'off'}"
+    kf = _write_run(run, out, stem)
+    kf["swa_fishhook_deg"] = 6.5 * swa / DEG
+    _emit(args, kf, [f"fishhook {args.speed_mph:g} mph {args.direction}, controller {'on' if args.controller else 'off'}: "
+                     + _run_line(kf), f"wrote {out / stem}.csv/.png"])
+    return 0
+
+
+def cmd_nhtsa(args) -> int:
+    out = _out_dir(args.out or "out/nhtsa")
+    swa = _swa(args, out)
+    speeds = (35.0, 40.0, 45.0, 47.5, 50.0)
+    runs = []
+    log = out / "runs.jsonl"
+    log.write_text("")
+    bar = _progress("nhtsa", 2 * len(speeds), args.json and False)
+    try:
+        for mph in speeds:
+            for direction, d in (("left", 1), ("right", -1)):
+                run = ex.fishhook(mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed)
+                stem = f"fishhook_{mph:g}mph_{direction}_{'on' if args.controller else 'off'}"
+                kf = _clean(_write_run(run, out, stem))
+                kf.update(speed_mph=mph, direction=direction, controller=args.controller)
+                runs.append(kf)
+                with open(log, "a") as fh:
+                    fh.write(json.dumps(kf) + "\n")
+                if bar is not None:
+                    bar.update(1)
+    except KeyboardInterrupt:
+        print(f"rollmpc: interrupted; {len(runs)} finished runs kept in {out}", file=sys.stderr)
+        return 130
+    finally:
+        if bar is not None:
+            bar.close()
+    res = {"swa_fishhook_deg": 6.5 * swa / DEG, "runs": runs}
+    (out / "nhtsa.json").write_text(json.dumps(res, indent=1))
+    lines = [f"fishhook amplitude {6.5 * swa / DEG:.1f} deg, controller {'on' if args.controller else 'off'}"]
+    for r in runs:
+        lines.append(f"  {r['speed_mph']:4g} mph {r['direction']:>5}: two-inch lift {'YES' if r['two_inch_lift'] else 'no '}"
+                     f"  rolled over {'YES' if r['rolled_over'] else 'no '}  peak |RI| {r['peak_abs_ri_true']:.3f}"
+                     f"  peak roll {r['peak_abs_roll_deg']:5.1f} deg")
+    lines.append(f"wrote {out}")
+    _emit(args, res, lines)
+    return 0
+
+
+def cmd_dlc(args) -> int:
+    out = _out_dir(args.out or "out/dlc")
+    run, cones = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed)
+    stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
+    kf = _write_run(run, out, stem)
+    kf["cone_hits"] = cones
+    _emit(args, kf, [f"double lane change {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: "
+                     + _run_line(kf) + f", cone hits {cones}", f"wrote {out / stem}.csv/.png"])
+    return 0
+
+
+def cmd_flick(args) -> int:
+    out = _out_dir(args.out or "out/flick")
+    run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed)
+    stem = f"flick_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
+    kf = _write_run(run, out, stem)
+    _emit(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
+                     f"wrote {out / stem}.csv/.png"])
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .report import write_report
+    out = _out_dir(args.out or "out/demo")
+    t0 = time.perf_counter()
+    bar = _progress("demo", 7, False)
+    step = (lambda: bar.update(1)) if bar is not None else (lambda: None)
+    sres = ex.sism(seed=args.seed)
+    step()
+    pairs = {}
+    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed) for c in (False, True)]
+    step(); step()
+    pairs["fishhook 50 mph (C.G. 0.747 m, RI_max 0.80)"] = fh
+    dl = [ex.double_lane_change(controller=c, seed=args.seed)[0] for c in (False, True)]
+    step(); step()
+    pairs["double lane change 55 km/h (C.G. 0.647 m, RI_max 0.65)"] = dl
+    fl = [ex.flick(controller=c, seed=args.seed) for c in (False, True)]
+    step(); step()
+    pairs["flick 45 km/h (C.G. 0.647 m, RI_max 0.60)"] = fl
+    if bar is not None:
+        bar.close()
+    path = write_report(out, sres, pairs, time.perf_counter() - t0)
+    figures = {name: {("on" if r.controller else "off"): _clean(r.key_figures()) for r in runs}
+               for name, runs in pairs.items()}
+    figures["sism"] = _clean(sres.key_figures())
+    lines = [f"SWA_0.3g {sres.swa / DEG:.2f} deg (paper 26.6), fishhook amplitude {6.5 * sres.swa / DEG:.1f} deg"]
+    for name, (off, on) in pairs.items():
+        a, b = off.key_figures(), on.key_figures()
+        lines.append(f"{name}: peak |RI| off {a['peak_abs_ri_true']:.3f} / on {b['peak_abs_ri_true']:.3f}; "
+                     f"rolled over off {'yes' if a['rolled_over'] else 'no'} / on {'yes' if b['rolled_over'] else 'no'}; "
+                     f"peak roll off {a['peak_abs_roll_deg']:.1f} / on {b['peak_abs_roll_deg']:.1f} deg")
+    lines.append(f"report: {path}")
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        print("\n".join(lines))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rollmpc", description="Predictive roll-over prevention (Jalali et al. 2018)")
-    sub = p.add_subparsers(dest="command", required=True)
-    d = sub.add_parser("demo", help="run the controller off and on and print the key figures")
-    d.add_argument("--speed-mph", type=float, default=50.0, help="entry speed [mph]")
-    d.set_defaults(func=_demo)
+    p = _Parser(prog="rollmpc", description="Predictive roll-over prevention (Jalali et al. 2018): "
+                                             "the paper's simulations and experiments")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def common(sp, hcg_help):
+        sp.add_argument("--out", help="output folder (created if its parent exists)")
+        sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
+        sp.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+        sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
+
+    d = sub.add_parser("demo", help="fishhook 50 mph, double lane change and flick, controller off and on; a report")
+    common(d, "unused (the demo uses the paper's C.G. heights)")
+    d.set_defaults(func=cmd_demo)
+    s = sub.add_parser("sism", help="slowly increasing steer at 50 mph: SWA at 0.3 g")
+    common(s, "sprung-mass C.G. height [m] (default 0.747)")
+    s.set_defaults(func=cmd_sism)
+    for name, func, helptext in (("fishhook", cmd_fishhook, "one NHTSA fishhook"),
+                                 ("nhtsa", cmd_nhtsa, "the NHTSA sweep: 35-50 mph, both directions")):
+        f = sub.add_parser(name, help=helptext)
+        common(f, "sprung-mass C.G. height [m] (default 0.747)")
+        if name == "fishhook":
+            f.add_argument("--speed-mph", type=_speed_mph, default=50.0, help="entry speed [mph]")
+            f.add_argument("--direction", choices=("left", "right"), default="left", help="first steer direction")
+        f.add_argument("--controller", action=argparse.BooleanOptionalAction, default=True, help="MPC on/off")
+        f.add_argument("--swa-deg", type=float, default=None, help="fishhook amplitude [deg] (default 6.5 x SISM)")
+        f.set_defaults(func=func)
+    for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
+        f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
+        common(f, "sprung-mass C.G. height [m] (default 0.647)")
+        f.add_argument("--speed-kmh", type=_speed_kmh, default=speed, help="entry speed [km/h]")
+        f.add_argument("--controller", action=argparse.BooleanOptionalAction, default=True, help="MPC on/off")
+        f.set_defaults(func=func)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.func is _demo and not (0.0 < args.speed_mph <= 124.0):
-        parser.exit(2, f"rollmpc: error: --speed-mph must be in (0, 124], got {args.speed_mph}\n")
-    return args.func(args)
+    try:
+        return args.func(args)
+    except UserError as e:
+        print(f"rollmpc: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rollmpc: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

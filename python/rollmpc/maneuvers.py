@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 MPH = 0.44704          # m/s per mph
 KMH = 1.0 / 3.6        # m/s per km/h
 DEG = math.pi / 180.0
@@ -99,8 +101,6 @@ class Fishhook:
 def sism_swa_at(handwheel, a_y, level_g: float = 0.3, lo_g: float = 0.1, hi_g: float = 0.375) -> float:
     """Handwheel angle [rad] at |a_y| = level_g from a straight-line fit of |handwheel| against
     |a_y| over lo_g..hi_g (SPEC §8), using the samples before |a_y| first exceeds hi_g."""
-    import numpy as np
-
     ay = np.abs(np.asarray(a_y)) / 9.81
     hw = np.abs(np.asarray(handwheel))
     above = np.nonzero(ay > hi_g)[0]
@@ -111,3 +111,153 @@ def sism_swa_at(handwheel, a_y, level_g: float = 0.3, lo_g: float = 0.1, hi_g: f
         raise ValueError(f"SISM never covered {lo_g}-{hi_g} g: only {int(sel.sum())} samples")
     slope, icpt = np.polyfit(ay[sel], hw[sel], 1)
     return float(slope * level_g + icpt)
+
+
+def _smoothstep(s: float) -> float:
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+@dataclass
+class DoubleLaneChange:
+    """ISO 3888-1 double lane change with a pure-pursuit driver (SPEC §8).
+
+    Sections 15, 30, 25, 25, 30 m; lane widths 1.1·W+0.25, 1.2·W+0.25, 1.3·W+0.25 m (W the
+    vehicle width); the side lane's centre 3.5 m to the left. The driver holds the entry speed
+    and steers at a preview point ``preview`` seconds ahead on a reference line that moves across
+    within the middle ``sharpness`` share of each transition section (1: the whole section; smaller
+    is a later, harsher lane change), through a first-order neuromuscular lag and a handwheel
+    rate limit. ``steering_ratio`` and ``wheelbase`` are the vehicle's.
+    """
+
+    speed: float = 55.0 * KMH
+    vehicle_width: float = 1.85          # Equinox body width [m]
+    steering_ratio: float = 16.5
+    wheelbase: float = 3.177
+    preview: float = 0.45                # s
+    sharpness: float = 0.45              # a harsh lane change, as the paper's driver's
+    driver_lag: float = 0.08             # s
+    max_rate: float = 1000.0 * DEG       # rad/s at the handwheel
+    run_up: float = 20.0                 # m of straight road before the first gate
+    tail: float = 1.5                    # s after the last section
+    offset: float = 3.5                  # m
+    name: str = "dlc"
+
+    def __post_init__(self):
+        w = self.vehicle_width
+        x = [0.0]
+        for L in (15.0, 30.0, 25.0, 25.0, 30.0):
+            x.append(x[-1] + L)
+        self.x_sections = x                                  # section boundaries [m]
+        self.lane_widths = (1.1 * w + 0.25, 1.2 * w + 0.25, 1.3 * w + 0.25)
+        self._hw = 0.0
+        self._hold = SpeedHold(self.speed)
+
+    @property
+    def duration(self) -> float:
+        return (self.run_up + self.x_sections[-1]) / self.speed + self.tail
+
+    def x0(self) -> float:
+        """Start position [m] relative to the first gate (the plant starts at x = 0)."""
+        return -self.run_up
+
+    def reference(self, x: float) -> float:
+        """Reference lateral position [m] at distance x past the first gate."""
+        xs, s = self.x_sections, self.sharpness
+
+        def move(a, b):
+            mid, half = 0.5 * (a + b), 0.5 * s * (b - a)
+            return _smoothstep((x - (mid - half)) / (2 * half))
+
+        return self.offset * (move(xs[1], xs[2]) - move(xs[3], xs[4]))
+
+    def lane(self, x: float):
+        """(centre, width) of the lane the cones mark at x, or None in a transition."""
+        xs = self.x_sections
+        if xs[0] <= x <= xs[1]:
+            return 0.0, self.lane_widths[0]
+        if xs[2] <= x <= xs[3]:
+            return self.offset, self.lane_widths[1]
+        if xs[4] <= x <= xs[5]:
+            return 0.0, self.lane_widths[2]
+        return None
+
+    def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
+        X, Y, psi = truth["x"] + self.x0(), truth["y"], truth["psi"]
+        ld = max(4.0, self.preview * max(truth["u"], 1.0))
+        xt = X + ld
+        yt = self.reference(xt)
+        dx, dy = xt - X, yt - Y
+        eta = math.atan2(-math.sin(psi) * dx + math.cos(psi) * dy, math.cos(psi) * dx + math.sin(psi) * dy)
+        delta = math.atan2(2.0 * self.wheelbase * math.sin(eta), ld)
+        target = delta * self.steering_ratio
+        rate = (target - self._hw) / self.driver_lag
+        rate = min(max(rate, -self.max_rate), self.max_rate)
+        self._hw += rate * dt
+        return self._hw, self._hold.torque(dt, truth["u"]) / 4.0
+
+    def cone_hits(self, x, y, psi, l_front: float = 1.6 + 0.95, l_rear: float = 1.577 + 1.05) -> int:
+        """Number of (section, side) boundaries that a body corner crossed."""
+        x = np.asarray(x) + self.x0()
+        hits = set()
+        hw = 0.5 * self.vehicle_width
+        for lx in (l_front, -l_rear):
+            for ly in (hw, -hw):
+                cx = x + lx * np.cos(psi) - ly * np.sin(psi)
+                cy = np.asarray(y) + lx * np.sin(psi) + ly * np.cos(psi)
+                for xi, yi in zip(cx, cy):
+                    lane = self.lane(xi)
+                    if lane is None:
+                        continue
+                    c, w = lane
+                    if abs(yi - c) > 0.5 * w:
+                        sec = 0 if xi <= self.x_sections[1] else (2 if xi <= self.x_sections[3] else 4)
+                        hits.add((sec, 1 if yi > c else -1))
+        return len(hits)
+
+
+@dataclass
+class Flick:
+    """Scandinavian flick (the paper's own test, SPEC §8): from 45 km/h, steer right, then
+    counter-steer left and hold, with a little drive torque to hold the speed.
+    Profile (handwheel): at t_start steer to −first at `rate`, hold `pause`, steer to +second
+    at `rate`, hold `hold`, return to zero."""
+
+    speed: float = 45.0 * KMH
+    first: float = 120.0 * DEG
+    second: float = 260.0 * DEG
+    rate: float = 600.0 * DEG
+    pause: float = 0.35
+    hold: float = 2.5
+    t_start: float = 1.0
+    tail: float = 1.0
+    name: str = "flick"
+
+    def __post_init__(self):
+        self._hold = SpeedHold(self.speed)
+
+    @property
+    def duration(self) -> float:
+        return self.t_start + (self.first * 2 + self.second * 2) / self.rate + self.pause + self.hold + self.tail
+
+    def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
+        t1 = self.t_start + self.first / self.rate
+        t2 = t1 + self.pause
+        t3 = t2 + (self.first + self.second) / self.rate
+        t4 = t3 + self.hold
+        t5 = t4 + self.second / self.rate
+        if t < self.t_start:
+            hw = 0.0
+        elif t < t1:
+            hw = -self.rate * (t - self.t_start)
+        elif t < t2:
+            hw = -self.first
+        elif t < t3:
+            hw = -self.first + self.rate * (t - t2)
+        elif t < t4:
+            hw = self.second
+        elif t < t5:
+            hw = self.second - self.rate * (t - t4)
+        else:
+            hw = 0.0
+        return hw, self._hold.torque(dt, truth["u"]) / 4.0

@@ -153,3 +153,78 @@ def plot_runs(runs: list, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def plot_sism(res, path) -> None:
+    """Fig. 4: handwheel angle against lateral acceleration, with the 0.1–0.375 g fit."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for run, swa, label in ((res.left, res.swa_left, "left"), (res.right, res.swa_right, "right")):
+        ay = np.abs(run.a_y) / 9.81
+        ax.plot(ay, np.abs(run.handwheel) * DEG, lw=1, label=f"{label}: SWA_0.3g = {swa * DEG:.2f} deg")
+        ax.plot([0.3], [swa * DEG], "o")
+    ax.axvspan(0.1, 0.375, alpha=0.1)
+    ax.set_xlabel("|a_y| [g]")
+    ax.set_ylabel("|handwheel| [deg]")
+    ax.set_xlim(0, 0.9)
+    ax.set_ylim(0, 200)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_mpc_time(run, path) -> None:
+    """Fig. 17: time per MPC step and its iterations."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot(run.mpc_t, run.mpc_step_s * 1e6, lw=1, label="step time [µs]")
+    ax2 = ax.twinx()
+    ax2.plot(run.mpc_t, run.mpc_iterations, "k:", lw=0.8, label="iterations")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("MPC step [µs]")
+    ax2.set_ylabel("QP iterations")
+    ax.set_title(f"MPC time per step, {run.maneuver}")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_report(out, sism_res, pairs: dict, seconds: float):
+    """Markdown report: the figures and a table of the key figures, controller off beside on."""
+    from pathlib import Path
+
+    out = Path(out)
+    plot_sism(sism_res, out / "sism.png")
+    lines = ["# rollmpc demo report", "",
+             f"SISM at 50 mph: SWA_0.3g left {sism_res.swa_left * DEG:.2f} deg, right {sism_res.swa_right * DEG:.2f} deg "
+             f"(paper 26.76 / 26.51); fishhook amplitude 6.5 x average = {6.5 * sism_res.swa * DEG:.1f} deg (paper 173.1).",
+             "", "![SISM](sism.png)", ""]
+    keys = ["peak_abs_ri_true", "peak_abs_ri_eq16", "peak_abs_roll_deg", "two_inch_lift", "rolled_over",
+            "roll_est_rms_deg", "roll_est_max_err_deg", "peak_abs_sideslip_deg", "exit_speed_mph",
+            "mpc_step_us_median", "mpc_step_us_max"]
+    for i, (name, (off, on)) in enumerate(pairs.items()):
+        stem = f"run{i}"
+        plot_runs([off, on], out / f"{stem}.png")
+        off.to_csv(out / f"{stem}_off.csv")
+        on.to_csv(out / f"{stem}_on.csv")
+        plot_mpc_time(on, out / f"{stem}_mpc_time.png")
+        a, b = off.key_figures(), on.key_figures()
+        lines += [f"## {name}", "", "| figure | controller off | controller on |", "|---|---|---|"]
+        for k in keys:
+            fa, fb = a[k], b[k]
+            fmt = (lambda v: "yes" if v else "no") if isinstance(fa, bool) else (lambda v: f"{v:.3f}")
+            lines.append(f"| {k} | {fmt(fa)} | {fmt(fb)} |")
+        lines += ["", f"![{name}]({stem}.png)", "", f"![MPC time]({stem}_mpc_time.png)", ""]
+    lines.append(f"Generated in {seconds:.0f} s; time series in the CSV files beside this report (SI units).")
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,65 @@
+"""The paper's experiments as functions (SPEC §8–§9): SISM, the fishhook and its NHTSA sweep,
+the double lane change and the flick, with the settings of the paper for each."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick, Sism, sism_swa_at
+from .params import EstimatorTuning, MpcTuning
+from .plant_params import PlantParams
+from .report import RunResult
+from .simulate import simulate
+
+SIM_HCG = 0.747   # m, the paper's simulations (C.G. raised 10 cm)
+EXP_HCG = 0.647   # m, the paper's experiments
+
+
+@dataclass
+class SismResult:
+    left: RunResult
+    right: RunResult
+    swa_left: float     # rad
+    swa_right: float    # rad
+
+    @property
+    def swa(self) -> float:
+        return 0.5 * (self.swa_left + self.swa_right)
+
+    def key_figures(self) -> dict:
+        return {"swa_03g_left_deg": self.swa_left / DEG, "swa_03g_right_deg": self.swa_right / DEG,
+                "swa_03g_deg": self.swa / DEG, "swa_fishhook_deg": 6.5 * self.swa / DEG}
+
+
+def sism(h_cg: float = SIM_HCG, seed: int = 0) -> SismResult:
+    """SISM at 50 mph left and right (2 ms step: a slow maneuver)."""
+    pp = PlantParams.paper_equinox(h_cg)
+    runs = [simulate(Sism(direction=d), pp, controller=False, dt=0.002, seed=seed) for d in (1, -1)]
+    return SismResult(runs[0], runs[1], sism_swa_at(runs[0].handwheel, runs[0].a_y),
+                      sism_swa_at(runs[1].handwheel, runs[1].a_y))
+
+
+def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller: bool = True,
+             h_cg: float = SIM_HCG, seed: int = 0, use_estimate: bool = True) -> RunResult:
+    """NHTSA fishhook at ``speed_mph`` with handwheel amplitude ``amplitude`` [rad], paper
+    simulation tuning (Table 2)."""
+    return simulate(Fishhook(amplitude=amplitude, speed=speed_mph * MPH, direction=direction),
+                    PlantParams.paper_equinox(h_cg), controller=controller,
+                    mpc_tuning=MpcTuning.paper_simulation(), estimator_tuning=EstimatorTuning.paper_simulation(),
+                    seed=seed, use_estimate=use_estimate)
+
+
+def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: float = EXP_HCG,
+                       seed: int = 0) -> tuple[RunResult, int]:
+    """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); returns the run and the
+    number of cone hits."""
+    pp = PlantParams.paper_equinox(h_cg)
+    m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
+    r = simulate(m, pp, controller=controller, mpc_tuning=MpcTuning.paper_double_lane_change(),
+                 estimator_tuning=EstimatorTuning.paper_experiment(), seed=seed)
+    return r, m.cone_hits(r.x, r.y, r.psi)
+
+
+def flick(speed_kmh: float = 45.0, controller: bool = True, h_cg: float = EXP_HCG, seed: int = 0) -> RunResult:
+    """The paper's flick, experiment tuning (RI_max 0.60)."""
+    return simulate(Flick(speed=speed_kmh * KMH), PlantParams.paper_equinox(h_cg), controller=controller,
+                    mpc_tuning=MpcTuning.paper_flick(), estimator_tuning=EstimatorTuning.paper_experiment(), seed=seed)
