@@ -85,8 +85,9 @@ class RunResult:
             "roll_est_max_err_deg": float(np.max(np.abs(err))),
             "peak_abs_sideslip_deg": float(np.max(np.abs(self.sideslip)) * DEG),
             "exit_speed_mph": float(self.u[-1] / MPH),
-            "mpc_step_us_median": float(np.median(steps)) if len(steps) else 0.0,
-            "mpc_step_us_max": float(np.max(steps)) if len(steps) else 0.0,
+            # no controller, no steps: not a number (JSON null), not a zero time
+            "mpc_step_us_median": float(np.median(steps)) if len(steps) else float("nan"),
+            "mpc_step_us_max": float(np.max(steps)) if len(steps) else float("nan"),
             "mpc_steps_solved": int(np.sum(self.mpc_status == "solved")) if len(self.mpc_status) else 0,
             "mpc_steps": int(len(self.mpc_status)),
             "peak_abs_adjustment_nm": float(np.max(np.abs(self.adjustment))),
@@ -221,7 +222,8 @@ def write_report(out, sism_res, pairs: dict, seconds: float):
         lines += [f"## {name}", "", "| figure | controller off | controller on |", "|---|---|---|"]
         for k in keys:
             fa, fb = a[k], b[k]
-            fmt = (lambda v: "yes" if v else "no") if isinstance(fa, bool) else (lambda v: f"{v:.3f}")
+            fmt = (lambda v: "yes" if v else "no") if isinstance(fa, bool) else (
+                lambda v: f"{v:.3f}" if math.isfinite(v) else "-")
             lines.append(f"| {k} | {fmt(fa)} | {fmt(fb)} |")
         lines += ["", f"![{name}]({stem}.png)", "", f"![MPC time]({stem}_mpc_time.png)", ""]
     lines.append(f"Generated in {seconds:.0f} s; time series in the CSV files beside this report (SI units).")

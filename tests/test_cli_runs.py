@@ -1,0 +1,133 @@
+"""The command line of SPEC §10 end to end: JSON keys, files, bad input, interrupted sweeps."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+KEYS = ("peak_abs_ri_true peak_abs_ri_predicted peak_abs_roll_deg two_inch_lift rolled_over roll_est_rms_deg "
+        "roll_est_max_err_deg peak_abs_sideslip_deg exit_speed_mph mpc_step_us_median mpc_step_us_max").split()
+
+
+def run(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def last_json(r):
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_fishhook_json_and_files(tmp_path):
+    out = tmp_path / "fh"
+    r = run("fishhook", "--speed-mph", 40, "--swa-deg", 172, "--out", out, "--json")
+    assert r.returncode == 0, r.stderr
+    d = last_json(r)
+    for k in KEYS:
+        assert k in d
+    assert isinstance(d["two_inch_lift"], bool) and d["rolled_over"] is False
+    assert (out / "fishhook_40mph_left_on.csv").stat().st_size > 1000
+    assert (out / "fishhook_40mph_left_on.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_sism_json(tmp_path):
+    r = run("sism", "--out", tmp_path / "s", "--json")
+    assert r.returncode == 0, r.stderr
+    d = last_json(r)
+    assert abs(d["swa_03g_deg"] - 26.6) < 0.15 * 26.6
+    assert {"swa_03g_left_deg", "swa_03g_right_deg"} <= d.keys()
+
+
+@pytest.mark.slow
+def test_nhtsa_sweep_json(tmp_path):
+    r = run("nhtsa", "--no-controller", "--swa-deg", 171.7, "--out", tmp_path / "n", "--json")
+    assert r.returncode == 0, r.stderr
+    d = last_json(r)
+    assert d["swa_fishhook_deg"] == pytest.approx(171.7)
+    assert len(d["runs"]) == 10
+    verdict = {(x["speed_mph"], x["direction"]): x["two_inch_lift"] for x in d["runs"]}
+    assert verdict[(45.0, "left")] is False and verdict[(50.0, "right")] is True
+    for x in d["runs"]:
+        assert {"speed_mph", "direction", "controller", *KEYS} <= x.keys()
+
+
+@pytest.mark.slow
+def test_dlc_and_flick_json(tmp_path):
+    for cmd in ("dlc", "flick"):
+        r = run(cmd, "--out", tmp_path / cmd, "--json")
+        assert r.returncode == 0, r.stderr
+        d = last_json(r)
+        for k in KEYS:
+            assert k in d
+    assert "cone_hits" in d or cmd == "flick"
+
+
+@pytest.mark.slow
+def test_demo_writes_a_report_quickly(tmp_path):
+    t0 = time.time()
+    r = run("demo", "--out", tmp_path / "demo")
+    assert r.returncode == 0, r.stderr
+    assert time.time() - t0 < 180
+    report = (tmp_path / "demo" / "report.md").read_text()
+    assert "| peak_abs_ri_true |" in report and "![" in report
+    assert "report:" in r.stdout
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["fishhook", "--speed-mph", "0"], "speed"),
+    (["fishhook", "--speed-mph", "-10"], "speed"),
+    (["dlc", "--speed-kmh", "250"], "speed"),
+    (["flick", "--speed-kmh", "nan"], "speed"),
+    (["warp"], "invalid choice"),
+    (["fishhook", "--h-cg", "5"], "h_cg"),
+])
+def test_bad_arguments_one_line_exit_2(args, needle):
+    r = run(*args)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+
+
+def test_bad_output_folders(tmp_path):
+    r = run("flick", "--out", tmp_path / "missing" / "deeper")
+    assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
+    f = tmp_path / "file"
+    f.write_text("x")
+    r = run("flick", "--out", f)
+    assert r.returncode == 2 and "not a folder" in r.stderr
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    os.chmod(ro, 0o500)
+    try:
+        if os.access(ro, os.W_OK):   # root ignores permission bits; /proc is unwritable for all
+            ro = "/proc/rollmpc-out"
+        r = run("flick", "--out", ro)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    finally:
+        os.chmod(tmp_path / "ro", 0o700)
+
+
+@pytest.mark.slow
+def test_interrupted_sweep_keeps_finished_runs(tmp_path):
+    out = tmp_path / "n"
+    p = subprocess.Popen([sys.executable, "-m", "rollmpc", "nhtsa", "--swa-deg", "171.7", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = out / "runs.jsonl"
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        if log.exists() and log.read_text().count("\n") >= 2:
+            break
+        time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "finished runs kept" in err and "Traceback" not in err
+    lines = [json.loads(x) for x in log.read_text().splitlines()]
+    assert len(lines) >= 2
+    for x in lines:
+        stem = f"fishhook_{x['speed_mph']:g}mph_{x['direction']}_on"
+        assert (out / f"{stem}.csv").exists()
