@@ -129,8 +129,9 @@ def plot_runs(runs: list, path) -> None:
     rows = [
         ("handwheel [deg] / a_y [m/s²]", lambda r, ax: (ax.plot(r.t, r.handwheel * DEG / 10, label="handwheel/10"),
                                                       ax.plot(r.t, r.a_y, label="a_y"))),
-        ("roll [deg]", lambda r, ax: (ax.plot(r.t, r.roll * DEG, label="truth"),
-                                      ax.plot(r.t, r.roll_est * DEG, "--", label="estimate"))),
+        ("roll [deg] / roll rate [deg/s]/10", lambda r, ax: (ax.plot(r.t, r.roll * DEG, label="roll, truth"),
+                                      ax.plot(r.t, r.roll_est * DEG, "--", label="roll, estimate"),
+                                      ax.plot(r.t, r.roll_rate * DEG / 10, ":", label="roll rate/10"))),
         ("RI [-]", lambda r, ax: (ax.plot(r.t, r.ri_true, label="true (eq. 15)"),
                                   ax.plot(r.t, r.ri_eq16, "--", label="eq. 16"),
                                   [ax.axhline(s * r.ri_max, color="k", lw=0.6, ls=":") for s in (1, -1)
