@@ -1,41 +1,155 @@
-//! Timing of the MPC step and its stages (criterion; `cargo bench` from the repository root).
+//! Timing of the MPC step and its stages over recorded operating points (`cargo bench` from the
+//! repository root). The points are every controller step of the controlled 50 mph fishhook and
+//! of the double lane change (`benches/data/*.csv`, written by `benches/record_points.py`).
 //!
-//! Operating points: a scripted sweep through the constraint-active region (a hard left turn
-//! with rising roll), until the closed-loop recordings of the experiments exist.
+//! First a per-call pass prints median, p99 and max per stage and the solver's iteration
+//! histogram; then criterion measures the same stages.
 
-use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Instant;
 
-use rollcore::model::initial_state;
+use criterion::Criterion;
+
+use rollcore::model::{initial_state, slip_limits};
+use rollcore::qp_clarabel::ClarabelQp;
 use rollcore::{
     continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
     RolloverMpc, VehicleParams,
 };
 
-fn points() -> Vec<MpcInput> {
-    (0..50)
-        .map(|k| {
-            let s = k as f64 / 49.0;
+struct Trace {
+    name: &'static str,
+    veh: VehicleParams,
+    tune: MpcTuning,
+    points: Vec<MpcInput>,
+}
+
+fn load(name: &'static str, file: &str) -> Trace {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../benches/data").join(file);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = lines.next().expect("header");
+    let field = |key: &str| -> String {
+        header
+            .split_whitespace()
+            .find_map(|kv| kv.strip_prefix(&format!("{key}=")).map(str::to_string))
+            .unwrap_or_else(|| panic!("{key} missing in header"))
+    };
+    let h_cg: f64 = field("h_cg").parse().unwrap();
+    let l_s: f64 = field("l_s").parse().unwrap();
+    let tune = match field("tuning").as_str() {
+        "paper_simulation" => MpcTuning::paper_simulation(),
+        "paper_double_lane_change" => MpcTuning::paper_double_lane_change(),
+        other => panic!("unknown tuning {other}"),
+    };
+    let veh = VehicleParams { h_cg, l_s, ..VehicleParams::paper_equinox() };
+    lines.next(); // column names
+    let points = lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
             MpcInput {
-                u: 22.35,
-                v: -0.5 * s,
-                yaw_rate: 0.6 * s,
-                roll: 0.14 * s,
-                roll_rate: 0.3 * (1.0 - s),
-                steer: 0.15 * s,
-                driver_torque: [0.0; 4],
+                u: v[0],
+                v: v[1],
+                yaw_rate: v[2],
+                roll: v[3],
+                roll_rate: v[4],
+                steer: v[5],
+                driver_torque: [v[6], v[7], v[8], v[9]],
                 brake_torque: [0.0; 4],
             }
         })
-        .collect()
+        .collect();
+    Trace { name, veh, tune, points }
 }
 
-fn bench(c: &mut Criterion) {
-    let veh = VehicleParams::paper_equinox();
-    let tune = MpcTuning::paper_simulation();
-    let pts = points();
+fn pct(sorted: &[f64], q: f64) -> f64 {
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i]
+}
 
-    c.bench_function("model_and_discretisation", |b| {
+fn report(stage: &str, mut t: Vec<f64>) {
+    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "  {stage:<28} p50 {:8.2} us   p99 {:8.2} us   max {:8.2} us   (n={})",
+        pct(&t, 0.5) * 1e6,
+        pct(&t, 0.99) * 1e6,
+        t[t.len() - 1] * 1e6,
+        t.len()
+    );
+}
+
+/// Per-call timing of every stage over `passes` passes through a trace.
+fn stage_stats(tr: &Trace, passes: usize) {
+    let (veh, tune) = (&tr.veh, &tr.tune);
+    let lim = slip_limits(veh, tune.friction_limit);
+    let mut qp = CondensedQp::new(tune);
+    let mut solver = ClarabelQp::new(tune, &qp).unwrap();
+    let mut mpc = RolloverMpc::new(*veh, *tune).unwrap();
+    let (mut t_model, mut t_cond, mut t_solve, mut t_step) = (vec![], vec![], vec![], vec![]);
+    let mut hist = std::collections::BTreeMap::<u32, usize>::new();
+    for pass in 0..passes {
+        mpc.reset();
+        for p in &tr.points {
+            let t0 = Instant::now();
+            let m = continuous_model(veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
+            let t1 = Instant::now();
+            let mut x0 = initial_state(veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
+            x0[2] = x0[2].clamp(-lim.0, lim.0);
+            x0[3] = x0[3].clamp(-lim.1, lim.1);
+            qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+            let t2 = Instant::now();
+            black_box(solver.solve(&qp));
+            let t3 = Instant::now();
+            let out = mpc.step(p).unwrap();
+            let t4 = Instant::now();
+            t_model.push((t1 - t0).as_secs_f64());
+            t_cond.push((t2 - t1).as_secs_f64());
+            t_solve.push((t3 - t2).as_secs_f64());
+            t_step.push((t4 - t3).as_secs_f64());
+            if pass == 0 {
+                *hist.entry(out.iterations).or_default() += 1;
+            }
+        }
+    }
+    println!("{} ({} points x {passes} passes):", tr.name, tr.points.len());
+    report("model + discretisation", t_model);
+    report("condensing", t_cond);
+    report("QP solve (clarabel)", t_solve);
+    report("whole MPC step", t_step);
+    let h: Vec<String> = hist.iter().map(|(k, v)| format!("{k}:{v}")).collect();
+    println!("  clarabel iterations (count of steps): {}", h.join(" "));
+}
+
+fn estimator_stats() {
+    let veh = VehicleParams::paper_equinox();
+    let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
+    let mut t = Vec::with_capacity(20000);
+    for k in 0..20000u32 {
+        let inp = EstimatorInput {
+            dt: 0.01,
+            roll_rate: 0.05 * (f64::from(k) * 0.01).sin(),
+            a_y: 5.0 * (f64::from(k) * 0.003).sin(),
+            yaw_rate: 0.2,
+            u: 20.0,
+            v: 0.1,
+            u_dot: 0.0,
+            v_dot: 0.0,
+            road_bank: 0.0,
+        };
+        let t0 = Instant::now();
+        black_box(est.update(&inp).unwrap());
+        t.push(t0.elapsed().as_secs_f64());
+    }
+    println!("estimator:");
+    report("estimator update (fixed dt)", t);
+}
+
+fn criterion_benches(c: &mut Criterion, tr: &Trace) {
+    let (veh, tune) = (tr.veh, tr.tune);
+    let pts = &tr.points;
+    let mut g = c.benchmark_group(tr.name);
+    g.bench_function("model_and_discretisation", |b| {
         let mut i = 0;
         b.iter(|| {
             let p = &pts[i % pts.len()];
@@ -43,19 +157,7 @@ fn bench(c: &mut Criterion) {
             black_box(continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap())
         })
     });
-
-    c.bench_function("condensing", |b| {
-        let mut qp = CondensedQp::new(&tune);
-        let p = &pts[40];
-        let m = continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
-        let x0 = initial_state(&veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
-        b.iter(|| {
-            qp.update(&veh, &tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
-            black_box(qp.b[0])
-        })
-    });
-
-    c.bench_function("mpc_step_sweep", |b| {
+    g.bench_function("mpc_step", |b| {
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
         let mut i = 0;
         b.iter(|| {
@@ -64,8 +166,21 @@ fn bench(c: &mut Criterion) {
             black_box(mpc.step(p).unwrap().torque[0])
         })
     });
+    g.finish();
+}
 
-    c.bench_function("estimator_update_fixed_dt", |b| {
+fn main() {
+    let traces = [load("fishhook_50mph", "fishhook_50mph.csv"), load("dlc_55kmh", "dlc_55kmh.csv")];
+    for tr in &traces {
+        stage_stats(tr, 5);
+    }
+    estimator_stats();
+    let mut c = Criterion::default().configure_from_args();
+    for tr in &traces {
+        criterion_benches(&mut c, tr);
+    }
+    c.bench_function("estimator_update", |b| {
+        let veh = VehicleParams::paper_equinox();
         let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
         let mut k = 0u32;
         b.iter(|| {
@@ -84,7 +199,5 @@ fn bench(c: &mut Criterion) {
             black_box(est.update(&inp).unwrap())
         })
     });
+    c.final_summary();
 }
-
-criterion_group!(benches, bench);
-criterion_main!(benches);

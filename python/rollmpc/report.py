@@ -54,6 +54,8 @@ class RunResult:
     mpc_step_s: np.ndarray
     mpc_iterations: np.ndarray
     mpc_status: np.ndarray
+    # the MPC's inputs per step: u, v, yaw_rate, roll, roll_rate, steer, driver torque fl..rr
+    mpc_inputs: np.ndarray
 
     # --- verdicts --------------------------------------------------------------------------
     @property

@@ -53,7 +53,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
         "x", "y", "psi", "slack")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque")}
-    mpc_t, mpc_dt, mpc_iter, mpc_status = [], [], [], []
+    mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
     meas = sensors.imu(truth)
     gps = sensors.gps(truth)
@@ -77,8 +77,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         if mpc is not None and k % mpc_every == 0:
             roll_in = est.roll if use_estimate else truth["roll"]
             t0 = time.perf_counter()
-            out = mpc.step(gps["u"], gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
-                           hw / pp.steering_ratio, drv)
+            step_in = (gps["u"], gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"], hw / pp.steering_ratio)
+            out = mpc.step(*step_in, drv)
+            mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)
             mpc_iter.append(out.iterations)
@@ -113,4 +114,5 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         **{k: v[sl] for k, v in ch.items()}, **{k: v[sl] for k, v in four.items()},
         mpc_t=np.array(mpc_t), mpc_step_s=np.array(mpc_dt), mpc_iterations=np.array(mpc_iter, dtype=int),
         mpc_status=np.array(mpc_status, dtype=object),
+        mpc_inputs=np.array(mpc_in, dtype=float).reshape(-1, 10),
     )

@@ -1,24 +1,31 @@
 //! A counting global allocator proves the per-sample paths allocate nothing after construction.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use rollcore::{EstimatorInput, EstimatorTuning, RollEstimator, VehicleParams};
 
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // per thread, so that tests running in parallel do not see each other's allocations
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        ALLOCS.with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        ALLOCS.with(|c| c.set(c.get() + 1));
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -30,7 +37,7 @@ static GLOBAL: Counting = Counting;
 fn estimator_update_allocates_nothing() {
     let veh = VehicleParams::paper_equinox();
     let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     let mut acc = 0.0;
     for k in 0..2000 {
         // varying dt exercises the re-discretisation path too
@@ -48,7 +55,58 @@ fn estimator_update_allocates_nothing() {
         };
         acc += est.update(&inp).unwrap();
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs();
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "estimator allocated {} times in 2000 updates", after - before);
+}
+
+/// The MPC step adds no allocation of its own: per step it allocates exactly what a bare clarabel
+/// solve of the same QP allocates (clarabel 0.11 rebuilds its timer tree in every `solve`, one
+/// heap allocation; that is inside the solver crate and not ours to remove).
+#[test]
+fn mpc_step_allocates_only_what_clarabel_does() {
+    use rollcore::model::initial_state;
+    use rollcore::qp_clarabel::ClarabelQp;
+    use rollcore::{continuous_model, CondensedQp, MpcInput, MpcTuning, RolloverMpc};
+    let veh = VehicleParams::paper_equinox();
+    let tune = MpcTuning::paper_simulation();
+    let inp = |k: usize| MpcInput {
+        u: 22.0,
+        v: -0.3,
+        yaw_rate: 0.45 * (k as f64 * 0.1).sin(),
+        roll: 0.1 * (k as f64 * 0.1).sin(),
+        roll_rate: 0.0,
+        steer: 0.12 * (k as f64 * 0.1).sin(),
+        driver_torque: [100.0; 4],
+        brake_torque: [0.0; 4],
+    };
+    let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+    mpc.step(&inp(0)).unwrap();
+    let before = allocs();
+    for k in 1..50 {
+        mpc.step(&inp(k)).unwrap();
+    }
+    let step_allocs = allocs() - before;
+
+    let mut qp = CondensedQp::new(&tune);
+    let a0 = allocs();
+    let mut solve_allocs = 0;
+    let mut ours = 0;
+    let mut solver = None;
+    for k in 1..50 {
+        let p = inp(k);
+        let b0 = allocs();
+        let m = continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
+        let x0 = initial_state(&veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
+        qp.update(&veh, &tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+        ours += allocs() - b0;
+        let s = solver.get_or_insert_with(|| ClarabelQp::new(&tune, &qp).unwrap());
+        let b1 = allocs();
+        s.solve(&qp);
+        solve_allocs += allocs() - b1;
+    }
+    let _ = a0;
+    assert_eq!(ours, 0, "model, discretisation and condensing allocated {ours} times");
+    assert!(solve_allocs <= 49, "clarabel allocated {solve_allocs} times in 49 solves");
+    assert_eq!(step_allocs, solve_allocs, "the MPC step allocates beyond clarabel's own");
 }
