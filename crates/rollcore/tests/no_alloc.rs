@@ -89,10 +89,11 @@ fn mpc_step_allocates_only_what_clarabel_does() {
     let step_allocs = allocs() - before;
 
     let mut qp = CondensedQp::new(&tune);
-    let a0 = allocs();
     let mut solve_allocs = 0;
     let mut ours = 0;
-    let mut solver = None;
+    // built and solved once first, like the MPC above (its first step is not counted either)
+    let mut solver = Some(ClarabelQp::new(&tune, &qp).unwrap());
+    solver.as_mut().unwrap().solve(&qp);
     for k in 1..50 {
         let p = inp(k);
         let b0 = allocs();
@@ -105,7 +106,6 @@ fn mpc_step_allocates_only_what_clarabel_does() {
         s.solve(&qp);
         solve_allocs += allocs() - b1;
     }
-    let _ = a0;
     assert_eq!(ours, 0, "model, discretisation and condensing allocated {ours} times");
     assert!(solve_allocs <= 49, "clarabel allocated {solve_allocs} times in 49 solves");
     assert_eq!(step_allocs, solve_allocs, "the MPC step allocates beyond clarabel's own");
