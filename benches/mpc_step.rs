@@ -12,7 +12,7 @@ use std::time::Instant;
 use criterion::Criterion;
 
 use rollcore::model::{initial_state, slip_limits};
-use rollcore::qp_clarabel::ClarabelQp;
+use rollcore::qp_clarabel::{ClarabelConfig, ClarabelQp};
 use rollcore::{
     continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
     RolloverMpc, VehicleParams,
@@ -121,6 +121,64 @@ fn stage_stats(tr: &Trace, passes: usize) {
     println!("  clarabel iterations (count of steps): {}", h.join(" "));
 }
 
+/// One clarabel setting changed at a time, against the default: solve time, iterations, and how
+/// far the first move moves (N·m).
+fn clarabel_settings_study(traces: &[Trace]) {
+    let d = ClarabelConfig::default();
+    let variants = [
+        ("default (tol 1e-8, equilibration, no iter. refinement, kN·m)", d),
+        ("tolerances 1e-6", ClarabelConfig { tol: 1e-6, ..d }),
+        ("tolerances 1e-10", ClarabelConfig { tol: 1e-10, ..d }),
+        ("equilibration off", ClarabelConfig { equilibrate: false, ..d }),
+        ("iterative refinement on", ClarabelConfig { iterative_refinement: true, ..d }),
+        ("unscaled (torques in N·m)", ClarabelConfig { torque_scale: 1.0, ..d }),
+    ];
+    println!("clarabel settings (both traces, QP solve only):");
+    // reference first moves with the default settings
+    let mut reference = vec![];
+    for (vi, (name, cfg)) in variants.iter().enumerate() {
+        let (mut times, mut iters, mut fails, mut dmax) = (vec![], 0u64, 0usize, 0.0f64);
+        let mut idx = 0;
+        for tr in traces {
+            let (veh, tune) = (&tr.veh, &tr.tune);
+            let lim = slip_limits(veh, tune.friction_limit);
+            let mut qp = CondensedQp::new(tune);
+            let mut solver = ClarabelQp::with_config(tune, &qp, *cfg).unwrap();
+            for p in &tr.points {
+                let m = continuous_model(veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
+                let mut x0 = initial_state(veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
+                x0[2] = x0[2].clamp(-lim.0, lim.0);
+                x0[3] = x0[3].clamp(-lim.1, lim.1);
+                qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+                let t0 = Instant::now();
+                let info = solver.solve(&qp);
+                times.push(t0.elapsed().as_secs_f64());
+                iters += u64::from(info.iterations);
+                if info.status != clarabel::solver::SolverStatus::Solved {
+                    fails += 1;
+                }
+                let first = [solver.x[0], solver.x[1], solver.x[2], solver.x[3]];
+                if vi == 0 {
+                    reference.push(first);
+                } else {
+                    for w in 0..4 {
+                        dmax = dmax.max((first[w] - reference[idx][w]).abs());
+                    }
+                }
+                idx += 1;
+            }
+        }
+        let n = times.len();
+        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        println!(
+            "  {name:<52} p50 {:7.1} us  p99 {:7.1} us  mean iter {:5.2}  not solved {fails:3}  max |dT first| {dmax:.3} N·m",
+            pct(&times, 0.5) * 1e6,
+            pct(&times, 0.99) * 1e6,
+            iters as f64 / n as f64
+        );
+    }
+}
+
 fn estimator_stats() {
     let veh = VehicleParams::paper_equinox();
     let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
@@ -174,6 +232,7 @@ fn main() {
     for tr in &traces {
         stage_stats(tr, 5);
     }
+    clarabel_settings_study(&traces);
     estimator_stats();
     let mut c = Criterion::default().configure_from_args();
     for tr in &traces {

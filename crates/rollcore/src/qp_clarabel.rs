@@ -17,6 +17,27 @@ use crate::params::MpcTuning;
 /// Torque unit inside the solver [N·m].
 pub const TORQUE_SCALE: f64 = 1000.0;
 
+/// The clarabel settings that matter here; `Default` is what the MPC uses. The timing study of
+/// `cargo bench` varies them one at a time (docs/performance.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClarabelConfig {
+    /// Gap and feasibility tolerances (absolute and relative).
+    pub tol: f64,
+    pub equilibrate: bool,
+    pub iterative_refinement: bool,
+    /// Torque unit of the decision variables [N·m] (1: unscaled).
+    pub torque_scale: f64,
+}
+
+impl Default for ClarabelConfig {
+    /// Iterative refinement is off: on the scaled 15-variable problem it changes the first move by
+    /// at most 0.002 N·m over the recorded fishhook and lane change and costs 35 % of the solve
+    /// time (docs/performance.md).
+    fn default() -> Self {
+        Self { tol: 1e-8, equilibrate: true, iterative_refinement: false, torque_scale: TORQUE_SCALE }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 enum Src {
     /// Entry (row, col) of the condensed inequality matrix.
@@ -51,11 +72,16 @@ pub struct SolveInfo {
 impl ClarabelQp {
     /// Builds the solver for the pattern of `qp` (values taken from it as the first data).
     pub fn new(tune: &MpcTuning, qp: &CondensedQp) -> Result<Self> {
+        Self::with_config(tune, qp, ClarabelConfig::default())
+    }
+
+    /// As `new`, with other solver settings (for the timing study).
+    pub fn with_config(tune: &MpcTuning, qp: &CondensedQp, cfg: ClarabelConfig) -> Result<Self> {
         let n = qp.n_vars();
         let (n_p, n_c) = (qp.n_p, qp.n_c);
         let n_ineq = 2 * n_p;
         let scale: Vec<f64> = (0..n)
-            .map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 })
+            .map(|j| if j % NU < 4 { cfg.torque_scale } else { 1.0 })
             .collect();
 
         // Column-major pattern: RI rows the variable can touch, then its two box rows.
@@ -103,6 +129,11 @@ impl ClarabelQp {
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
             .max_iter(tune.max_iter)
+            .tol_gap_abs(cfg.tol)
+            .tol_gap_rel(cfg.tol)
+            .tol_feas(cfg.tol)
+            .equilibrate_enable(cfg.equilibrate)
+            .iterative_refinement_enable(cfg.iterative_refinement)
             .build()
             .map_err(|e| RollError::SolverSetup(format!("{e:?}")))?;
         let cones = [SupportedConeT::NonnegativeConeT(m)];

@@ -1,0 +1,230 @@
+"""The same MPC step with the stacks a controls engineer would otherwise pick, beside rollmpc, on
+the recorded operating points (benches/data), all measured in one run.
+
+    pip install '.[bench]' && python benches/compare.py [--markdown docs/performance_table.md]
+
+The reference step here is written in numpy/scipy (scipy.linalg.expm, vectorised condensing) and
+solved by DAQP, OSQP, clarabel's Python package and quadprog; each answer is checked against
+rollmpc's (first move within 1 N·m, objective within 1e-6 relative plus 1e-8 absolute, clarabel's gap tolerance), with the variables scaled to
+kN·m (as rollmpc does) and, to show why that matters, unscaled.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import expm
+
+import rollmpc
+from rollmpc.plant_params import PlantParams
+
+G = 9.81
+DATA = Path(__file__).parent / "data"
+
+
+def load(name):
+    path = DATA / f"{name}.csv"
+    header = path.read_text().splitlines()[0]
+    kv = dict(x.split("=") for x in header[1:].split())
+    pts = np.loadtxt(path, delimiter=",", skiprows=2)
+    veh = PlantParams.paper_equinox(float(kv["h_cg"])).prediction_params()
+    tune = getattr(rollmpc.MpcTuning, kv["tuning"])()
+    return veh, tune, pts
+
+
+def numpy_qp(p, t, pt, prev):
+    """Model (SPEC §4), discretisation (eq. B.6) and condensed QP (App. C) in numpy/scipy."""
+    u, v, r, roll, rr, d = pt[:6]
+    drv = pt[6:10]
+    c, s = np.cos(d), np.sin(d)
+    hr = p.h_cg - p.h_roll_axis
+    Df, Dr = u + (v + p.l_f * r) ** 2 / u, u + (v - p.l_r * r) ** 2 / u
+    E = np.eye(6)
+    E[0, 0] = p.i_z
+    E[2, :2] = [p.l_f / Df, 1 / Df]
+    E[3, :2] = [-p.l_r / Dr, 1 / Dr]
+    E[4, 4:] = [p.i_xx + p.m_s * hr**2, p.b_phi]
+    A = np.zeros((6, 6))
+    A[0, 2:4] = [p.c_alpha_f * p.l_f * c, -p.c_alpha_r * p.l_r]
+    A[1, :4] = [-u, 0, p.c_alpha_f * c / p.m, p.c_alpha_r / p.m]
+    A[4, 2:4] = [p.c_alpha_f * c * p.m_s * hr / p.m, p.c_alpha_r * p.m_s * hr / p.m]
+    A[4, 5] = p.m_s * G * hr - p.k_phi
+    A[5, 4] = 1.0
+    B = np.zeros((6, 5))
+    B[0, :4] = np.array([2 * p.l_f * s - p.w_f * c, 2 * p.l_f * s + p.w_f * c, -p.w_r, p.w_r]) / (2 * p.r_e)
+    k = 2 * hr / (p.m * p.l_s * G)
+    C = np.array([0, 0, k * p.c_alpha_f * c, k * p.c_alpha_r, 0, 2 * hr / p.l_s])
+    M = np.zeros((11, 11))
+    M[:6, :6] = np.linalg.solve(E, A) * t.ts
+    M[:6, 6:] = np.linalg.solve(E, B) * t.ts
+    Ed = expm(M)
+    Ad, Bd = Ed[:6, :6], Ed[:6, 6:]
+    L = p.l_f + p.l_r
+    lim = t.friction_limit * p.m * G * np.array([p.l_r / L / p.c_alpha_f, p.l_f / L / p.c_alpha_r])
+    af = np.clip(d - np.arctan((v + p.l_f * r) / u), -lim[0], lim[0])
+    ar = np.clip(-np.arctan((v - p.l_r * r) / u), -lim[1], lim[1])
+    x0 = np.array([r, v, af, ar, rr, roll])
+    n_p, n_c = t.n_p, t.n_c
+    # rows C A^k, k = 0..N_p
+    CA = np.empty((n_p + 1, 6))
+    CA[0] = C
+    for i in range(1, n_p + 1):
+        CA[i] = CA[i - 1] @ Ad
+    h = CA[:n_p] @ Bd[:, :4]                  # Markov parameters, (N_p, 4)
+    yfree = CA[1:] @ x0
+    kk = np.arange(n_p)[:, None]
+    Phi = np.zeros((n_p, 5 * n_c))
+    for i in range(n_c - 1):
+        lag = kk[:, 0] - i
+        Phi[lag >= 0, 5 * i:5 * i + 4] = h[lag[lag >= 0]]
+    csum = np.cumsum(h, axis=0)
+    last = n_c - 1
+    lag = kk[:, 0] - last
+    Phi[lag >= 0, 5 * last:5 * last + 4] = csum[lag[lag >= 0]]
+    blk = np.minimum(np.arange(n_p), n_c - 1)
+    Aeps = np.zeros((n_p, 5 * n_c))
+    Aeps[np.arange(n_p), 5 * blk + 4] = -1.0
+    Ain = np.vstack([Phi + Aeps, -Phi + Aeps])
+    bin_ = np.concatenate([t.ri_max - yfree, t.ri_max + yfree])
+    mult = np.ones(n_c)
+    mult[-1] = n_p - n_c + 1
+    rw = np.array([t.r_t] * 4 + [t.r2_eps])
+    tw = np.array([t.t_t] * 4 + [t.t_eps])
+    vv = np.append(drv, 0.0)
+    w = np.array([0, 0, 0, 0, t.r1_eps])
+    H = np.repeat(mult, 5) * np.tile(rw + tw, n_c)
+    g = np.repeat(mult, 5) * np.tile(w - rw * vv - tw * prev, n_c)
+    lb = np.tile(np.append(np.full(4, p.t_min), 0.0), n_c)
+    ub = np.tile(np.append(np.full(4, p.t_max), t.slack_max), n_c)
+    return H, g, Ain, bin_, lb, ub
+
+
+def solve_daqp(H, g, A, b, lb, ub):
+    import daqp
+    x, _, flag, _ = daqp.solve(np.diag(H), g, A, np.concatenate([ub, b]), np.concatenate([lb, np.full(len(b), -1e30)]),
+                               np.zeros(len(ub) + len(b), dtype=np.int32))
+    return x if flag >= 1 else None
+
+
+def solve_osqp(H, g, A, b, lb, ub):
+    import osqp
+    n = len(g)
+    P = sp.diags(H).tocsc()
+    Aall = sp.vstack([sp.csc_matrix(A), sp.eye(n)]).tocsc()
+    l = np.concatenate([np.full(len(b), -np.inf), lb])
+    u = np.concatenate([b, ub])
+    prob = osqp.OSQP()
+    prob.setup(P, g, Aall, l, u, verbose=False, eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=20000)
+    res = prob.solve()
+    return res.x if str(res.info.status).lower().startswith("solved") else None
+
+
+def solve_clarabel_py(H, g, A, b, lb, ub):
+    import clarabel
+    n = len(g)
+    P = sp.diags(H).tocsc()
+    Aall = sp.vstack([sp.csc_matrix(A), sp.eye(n), -sp.eye(n)]).tocsc()
+    bb = np.concatenate([b, ub, -lb])
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    s = clarabel.DefaultSolver(P, g, Aall, bb, [clarabel.NonnegativeConeT(len(bb))], st)
+    sol = s.solve()
+    return np.array(sol.x) if str(sol.status) == "Solved" else None
+
+
+def solve_quadprog(H, g, A, b, lb, ub):
+    import quadprog
+    n = len(g)
+    Cm = np.vstack([-A, np.eye(n), -np.eye(n)]).T
+    return quadprog.solve_qp(np.diag(H), -g, Cm, np.concatenate([-b, lb, -ub]))[0]
+
+
+SOLVERS = {"DAQP": solve_daqp, "OSQP": solve_osqp, "clarabel (Python)": solve_clarabel_py, "quadprog": solve_quadprog}
+
+
+def scaled(fn, H, g, A, b, lb, ub):
+    d = np.where(np.arange(len(g)) % 5 < 4, 1000.0, 1.0)
+    z = fn(H * d * d, g * d, A * d, b, lb / d, ub / d)
+    return None if z is None else z * d
+
+
+def pct(x, q):
+    return float(np.percentile(np.asarray(x) * 1e6, q))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--markdown", help="write the table as markdown to this file")
+    args = ap.parse_args()
+    rows = {}
+    agree = {}
+    n_points = 0
+    for trace in ("fishhook_50mph", "dlc_55kmh"):
+        veh, tune, pts = load(trace)
+        mpc = rollmpc.RolloverMpc(veh, tune)
+        prev = None
+        n_points += len(pts)
+        for pt in pts:
+            t0 = time.perf_counter()
+            out = mpc.step(*pt[:6], pt[6:10])
+            wall = time.perf_counter() - t0
+            rows.setdefault("rollmpc.RolloverMpc.step (Python call)", []).append(wall)
+            rows.setdefault("rollmpc step, Rust time (solve_time_s)", []).append(out.solve_time_s)
+            rows.setdefault("Python call overhead", []).append(wall - out.solve_time_s)
+            z_ref = mpc.last_solution()[0]
+            pv = np.append(pt[6:10], 0.0) if prev is None else prev
+            t0 = time.perf_counter()
+            H, g, A, b, lb, ub = numpy_qp(veh, tune, pt, pv)
+            rows.setdefault("numpy/scipy model + condensing", []).append(time.perf_counter() - t0)
+            obj = lambda z: 0.5 * np.sum(H * z * z) + g @ z  # noqa: E731
+            for name, fn in SOLVERS.items():
+                for scale in (True, False):
+                    key = f"{name}{'' if scale else ', unscaled'}"
+                    t0 = time.perf_counter()
+                    try:
+                        z = scaled(fn, H, g, A, b, lb, ub) if scale else fn(H, g, A, b, lb, ub)
+                    except Exception:  # noqa: BLE001 - a solver error counts as a failure
+                        z = None
+                    rows.setdefault(f"QP solve: {key}", []).append(time.perf_counter() - t0)
+                    a = agree.setdefault(key, [0, 0, 0.0, 0.0])
+                    if z is None:
+                        a[0] += 1
+                        continue
+                    dmove = float(np.max(np.abs(z[:4] - z_ref[:4])))
+                    # relative, with an absolute floor of clarabel's gap tolerance 1e-8: where
+                    # nothing is active the optimum is the driver torque, objective ≈ 0
+                    dabs = abs(obj(z) - obj(z_ref))
+                    dobj = dabs / max(abs(obj(z_ref)), 1e-300)
+                    a[2], a[3] = max(a[2], dmove), max(a[3], min(dobj, dabs / 1e-2))
+                    if dmove > 1.0 or dabs > 1e-6 * abs(obj(z_ref)) + 1e-8:
+                        a[1] += 1
+            prev = z_ref[:5].copy() if out.status in ("solved", "almost_solved") else np.append(pt[6:10], 0.0)
+    base = np.median(rows["rollmpc.RolloverMpc.step (Python call)"])
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    lines = [f"{n_points} recorded MPC steps (controlled fishhook 50 mph + DLC 55 km/h), one run, {cpu}, "
+             f"Python {platform.python_version()}", "",
+             "| stage / solver | p50 µs | p99 µs | p50 / rollmpc step | failed | disagree | max Δ first move N·m | max Δ objective (rel.) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for key, t in rows.items():
+        solver = key.removeprefix("QP solve: ")
+        a = agree.get(solver)
+        extra = f"{a[0]} | {a[1]} | {a[2]:.2g} | {a[3]:.2g}" if a else "| | |"
+        if not a:
+            extra = " | | | "
+        lines.append(f"| {key} | {pct(t, 50):.1f} | {pct(t, 99):.1f} | {np.median(t) / base:.2f} | {extra} |")
+    text = "\n".join(lines)
+    print(text)
+    if args.markdown:
+        Path(args.markdown).write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
