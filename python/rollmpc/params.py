@@ -68,7 +68,8 @@ class MpcTuning:
     ts [s]; n_p, n_c [steps]; ri_max [-]; r_t, t_t [1/(N·m)²]; r1_eps, r2_eps, t_eps [-];
     min_speed [m/s] below which the controller is inactive; slack_max [-] finite slack bound;
     max_iter: QP iteration cap; friction_limit [-]: the model's initial slip angles are limited
-    to ±friction_limit·F_z,axle/C_α, the end of the linear tyre range.
+    to ±friction_limit·F_z,axle/C_α, the end of the linear tyre range; solver: "dense" (the
+    dense interior point, clarabel re-solving any step it does not finish) or "clarabel".
     """
 
     ts: float
@@ -84,6 +85,7 @@ class MpcTuning:
     slack_max: float = field(default=_SIM["slack_max"])
     max_iter: int = field(default=_SIM["max_iter"])
     friction_limit: float = field(default=_SIM["friction_limit"])
+    solver: str = field(default=_SIM["solver"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)

@@ -10,11 +10,12 @@ pub mod params;
 
 pub use error::{Result, RollError};
 pub use model::{continuous_model, prediction_model, ContinuousModel, DiscreteModel};
-pub use params::{MpcTuning, VehicleParams, G};
+pub use params::{MpcTuning, SolverKind, VehicleParams, G};
 pub mod condense;
 pub mod estimator;
 pub mod mpc;
 pub mod qp_clarabel;
+pub mod qp_dense;
 
 pub use condense::CondensedQp;
 pub use mpc::{condensed_qp, MpcInput, MpcOutput, MpcStatus, RolloverMpc};

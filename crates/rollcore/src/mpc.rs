@@ -8,7 +8,8 @@ use clarabel::solver::SolverStatus;
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, Result, RollError};
 use crate::model::{continuous_model, initial_state, slip_limits, NU};
-use crate::params::{MpcTuning, VehicleParams};
+use crate::params::{MpcTuning, SolverKind, VehicleParams};
+use crate::qp_dense::{DenseQp, DenseStatus};
 use crate::qp_clarabel::{status_name, ClarabelQp};
 
 /// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
@@ -34,6 +35,8 @@ pub enum MpcStatus {
     /// clarabel's reduced-accuracy solution: applied (clipped to the bounds), because an
     /// accurate-enough intervention beats none in a roll-over.
     AlmostSolved,
+    /// The dense solver did not finish within its cap; clarabel solved the same step.
+    SolvedByClarabel,
     /// Speed below `min_speed`: the model is not valid; zero adjustment.
     Inactive,
     /// Any other solver outcome: zero adjustment (driver torque only).
@@ -45,6 +48,7 @@ impl MpcStatus {
         match self {
             MpcStatus::Solved => "solved",
             MpcStatus::AlmostSolved => "almost_solved",
+            MpcStatus::SolvedByClarabel => "solved_by_clarabel",
             MpcStatus::Inactive => "inactive",
             MpcStatus::Failed(s) => status_name(*s),
         }
@@ -73,6 +77,10 @@ pub struct RolloverMpc {
     tune: MpcTuning,
     qp: CondensedQp,
     solver: ClarabelQp,
+    dense: DenseQp,
+    /// The applied solution and its multipliers (SI), from whichever solver produced it.
+    sol_x: Vec<f64>,
+    sol_duals: Vec<f64>,
     prev: Option<[f64; NU]>,
     z_drv: Vec<f64>,
     alpha_lim: (f64, f64),
@@ -97,12 +105,16 @@ impl RolloverMpc {
         let x0 = initial_state(&veh, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         qp.update(&veh, &tune, &model, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
         let solver = ClarabelQp::new(&tune, &qp)?;
+        let dense = DenseQp::new(&qp, tune.max_iter);
         let n = qp.n_vars();
         Ok(Self {
             veh,
             tune,
             qp,
             solver,
+            dense,
+            sol_x: vec![0.0; n],
+            sol_duals: vec![0.0; 2 * tune.n_p + 2 * n],
             prev: None,
             z_drv: vec![0.0; n],
             alpha_lim: slip_limits(&veh, tune.friction_limit),
@@ -135,7 +147,7 @@ impl RolloverMpc {
     /// Decision vector z (SI, clipped to the box) and multipliers of the last solve, see
     /// [`ClarabelQp::duals`]. Meaningful when the last status was solved or almost_solved.
     pub fn solution(&self) -> (&[f64], &[f64]) {
-        (&self.solver.x, &self.solver.duals)
+        (&self.sol_x, &self.sol_duals)
     }
 
     /// The model state x₀ = [r, v, α_f, α_r, φ̇, φ] of the last step, slip angles limited.
@@ -192,10 +204,28 @@ impl RolloverMpc {
         self.x0 = x0;
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
-        let info = self.solver.solve(&self.qp);
-        out.iterations = info.iterations;
+        let mut status = SolverStatus::Unsolved;
+        let mut by_clarabel = false;
+        if self.tune.solver == SolverKind::Dense {
+            let (st, it) = self.dense.solve(&self.qp);
+            out.iterations = it;
+            if st == DenseStatus::Solved {
+                status = SolverStatus::Solved;
+                self.sol_x.copy_from_slice(&self.dense.x);
+                self.sol_duals.copy_from_slice(&self.dense.duals);
+            }
+        }
+        if status != SolverStatus::Solved {
+            let info = self.solver.solve(&self.qp);
+            out.iterations += info.iterations;
+            status = info.status;
+            by_clarabel = self.tune.solver == SolverKind::Dense;
+            self.sol_x.copy_from_slice(&self.solver.x);
+            self.sol_duals.copy_from_slice(&self.solver.duals);
+        }
+        let info = crate::qp_clarabel::SolveInfo { status, iterations: out.iterations };
 
-        let x = &mut self.solver.x;
+        let x = &mut self.sol_x;
         let usable = matches!(info.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
             && x.iter().all(|v| v.is_finite());
         if usable {
@@ -203,7 +233,9 @@ impl RolloverMpc {
             for (j, xj) in x.iter_mut().enumerate() {
                 *xj = xj.clamp(self.qp.lb[j], self.qp.ub[j]);
             }
-            out.status = if info.status == SolverStatus::Solved {
+            out.status = if info.status == SolverStatus::Solved && by_clarabel {
+                MpcStatus::SolvedByClarabel
+            } else if info.status == SolverStatus::Solved {
                 MpcStatus::Solved
             } else {
                 MpcStatus::AlmostSolved
@@ -305,7 +337,7 @@ mod tests {
         let raw = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
         assert_eq!(x[2], raw[2].clamp(-lf, lf));
         assert_eq!(x[3], raw[3].clamp(-lr, lr));
-        let z = mpc.solver.x.clone();
+        let z = mpc.sol_x.clone();
         for k in 0..tune.n_p {
             let blk = k.min(tune.n_c - 1);
             let u = nalgebra::Vector5::from_column_slice(&z[NU * blk..NU * blk + NU]);
@@ -338,6 +370,37 @@ mod tests {
         assert_eq!(out.status, MpcStatus::Solved);
         for d in out.torque_adjustment {
             assert!(d.abs() < 1.0, "adjustment {d} N·m with nothing to prevent");
+        }
+    }
+}
+
+#[cfg(test)]
+mod fallback_tests {
+    use super::*;
+
+    #[test]
+    fn a_dense_solver_that_runs_out_of_iterations_hands_the_step_to_clarabel() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning::paper_simulation();
+        let inp = MpcInput {
+            u: 22.0,
+            v: -0.3,
+            yaw_rate: 0.45,
+            roll: 0.12,
+            roll_rate: 0.0,
+            steer: 0.12,
+            driver_torque: [0.0; 4],
+            brake_torque: [0.0; 4],
+        };
+        let mut reference = RolloverMpc::new(veh, tune).unwrap();
+        let want = reference.step(&inp).unwrap().clone();
+        assert_eq!(want.status, MpcStatus::Solved);
+        let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+        mpc.dense = DenseQp::new(&mpc.qp, 2);
+        let out = mpc.step(&inp).unwrap();
+        assert_eq!(out.status.as_str(), "solved_by_clarabel");
+        for w in 0..4 {
+            assert!((out.torque[w] - want.torque[w]).abs() < 0.5);
         }
     }
 }

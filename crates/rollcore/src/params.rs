@@ -129,6 +129,32 @@ impl VehicleParams {
     }
 }
 
+/// Which QP solver the MPC uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverKind {
+    /// The dense interior-point solver of `qp_dense`, with clarabel as its fallback.
+    Dense,
+    /// clarabel alone.
+    Clarabel,
+}
+
+impl SolverKind {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            SolverKind::Dense => "dense",
+            SolverKind::Clarabel => "clarabel",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "dense" => Some(SolverKind::Dense),
+            "clarabel" => Some(SolverKind::Clarabel),
+            _ => None,
+        }
+    }
+}
+
 /// Controller tuning (SPEC §6, Table 2) plus the practicalities of SPEC §5.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcTuning {
@@ -160,6 +186,8 @@ pub struct MpcTuning {
     /// angles are limited to ±friction_limit·F_z,axle/C_α: past that the linear tyre of eq. 12
     /// would predict more lateral force than the road can give (SPEC §5 practicality).
     pub friction_limit: f64,
+    /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
+    pub solver: SolverKind,
 }
 
 impl MpcTuning {
@@ -185,6 +213,7 @@ impl MpcTuning {
             // Not in the paper: dry asphalt. In a fishhook the front slip angle reaches 10°,
             // where the linear model would predict twice the lateral acceleration the tyres give.
             friction_limit: 1.0,
+            solver: SolverKind::Dense,
         }
     }
 

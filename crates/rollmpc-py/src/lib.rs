@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollError, VehicleParams};
+use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollError, SolverKind, VehicleParams};
 
 create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
 create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
@@ -105,6 +105,15 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         slack_max: f64_field(obj, "slack_max")?,
         max_iter: int_field(obj, "max_iter")?,
         friction_limit: f64_field(obj, "friction_limit")?,
+        solver: {
+            let v = field(obj, "solver")?;
+            let name: String = v
+                .extract()
+                .map_err(|_| PyTypeError::new_err(format!("field solver must be a str, got {}", repr(&v))))?;
+            SolverKind::parse(&name).ok_or_else(|| {
+                ParameterError::new_err(format!("invalid parameter solver = {name:?}: must be \"dense\" or \"clarabel\""))
+            })?
+        },
     };
     t.validate().py()?;
     Ok(t)
@@ -188,6 +197,7 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
     d.set_item("n_p", t.n_p)?;
     d.set_item("n_c", t.n_c)?;
     d.set_item("max_iter", t.max_iter)?;
+    d.set_item("solver", t.solver.as_str())?;
     Ok(d)
 }
 

@@ -1,0 +1,382 @@
+//! A dense primal-dual interior-point solver (Mehrotra predictor-corrector) for the condensed
+//! roll-over QP:  min ½ zᵀHz + gᵀz  s.t.  A z ≤ b,  lb ≤ z ≤ ub,  H diagonal.
+//!
+//! Each iteration factors the small reduced matrix H + Aᵀ·W·A + W_box (n = 5·N_c, 15 at the
+//! paper's sizes) by an in-place Cholesky; the soft rows come in ± pairs that share their ε
+//! column, so Aᵀ·W·A is formed from Φ once per pair. Every buffer is allocated at construction:
+//! a solve allocates nothing and takes a deterministic number of iterations for the same input.
+//! Variables are scaled like the clarabel path (torques in kN·m).
+
+use crate::condense::{block_of, CondensedQp};
+use crate::model::NU;
+use crate::qp_clarabel::TORQUE_SCALE;
+
+/// Outcome of a dense solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DenseStatus {
+    Solved,
+    MaxIterations,
+    /// The reduced matrix lost positive definiteness or an iterate went non-finite.
+    NumericalError,
+}
+
+pub struct DenseQp {
+    n: usize,
+    n_p: usize,
+    n_c: usize,
+    max_iter: u32,
+    tol: f64,
+    d: Vec<f64>,
+    // scaled problem
+    h: Vec<f64>,
+    g: Vec<f64>,
+    phi: Vec<f64>, // N_p × n row-major: the forced response in scaled variables
+    bu: Vec<f64>,  // 2 N_p right-hand sides of the soft rows
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    // iterate: z, slacks and multipliers of [soft rows (2N_p); upper (n); lower (n)]
+    z: Vec<f64>,
+    s: Vec<f64>,
+    lam: Vec<f64>,
+    // work
+    rd: Vec<f64>,
+    rp: Vec<f64>,
+    rc: Vec<f64>,
+    w: Vec<f64>,
+    k: Vec<f64>,
+    rhs: Vec<f64>,
+    dz: Vec<f64>,
+    ds: Vec<f64>,
+    dl: Vec<f64>,
+    ds_aff: Vec<f64>,
+    dl_aff: Vec<f64>,
+    gz: Vec<f64>,
+    /// Solution in SI units after a solve.
+    pub x: Vec<f64>,
+    /// Multipliers in SI units: soft rows, then upper bounds, then lower bounds (as clarabel's).
+    pub duals: Vec<f64>,
+}
+
+impl DenseQp {
+    pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
+        let n = qp.n_vars();
+        let n_p = qp.n_p;
+        let m = 2 * n_p + 2 * n;
+        let v = |len| vec![0.0; len];
+        Self {
+            n,
+            n_p,
+            n_c: qp.n_c,
+            max_iter,
+            tol: 1e-9,
+            d: (0..n).map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 }).collect(),
+            h: v(n),
+            g: v(n),
+            phi: v(n_p * n),
+            bu: v(2 * n_p),
+            lo: v(n),
+            hi: v(n),
+            z: v(n),
+            s: v(m),
+            lam: v(m),
+            rd: v(n),
+            rp: v(m),
+            rc: v(m),
+            w: v(m),
+            k: v(n * n),
+            rhs: v(n),
+            dz: v(n),
+            ds: v(m),
+            dl: v(m),
+            ds_aff: v(m),
+            dl_aff: v(m),
+            gz: v(m),
+            x: v(n),
+            duals: v(m),
+        }
+    }
+
+    fn m(&self) -> usize {
+        2 * self.n_p + 2 * self.n
+    }
+
+    /// eps column of soft-row pair k.
+    fn eps_col(&self, k: usize) -> usize {
+        NU * block_of(k, self.n_c) + 4
+    }
+
+    /// G·v for G = [Φ − E; −Φ − E; I; −I] (scaled).
+    fn g_mul(&self, v: &[f64], out: &mut [f64]) {
+        let (n, np) = (self.n, self.n_p);
+        for k in 0..np {
+            let row = &self.phi[k * n..(k + 1) * n];
+            let p: f64 = row.iter().zip(v).map(|(a, b)| a * b).sum();
+            let e = v[self.eps_col(k)];
+            out[k] = p - e;
+            out[np + k] = -p - e;
+        }
+        for j in 0..n {
+            out[2 * np + j] = v[j];
+            out[2 * np + n + j] = -v[j];
+        }
+    }
+
+    /// out = Gᵀ·y.
+    fn gt_mul(&self, y: &[f64], out: &mut [f64]) {
+        let (n, np) = (self.n, self.n_p);
+        for j in 0..n {
+            out[j] = y[2 * np + j] - y[2 * np + n + j];
+        }
+        for k in 0..np {
+            let (yp, ym) = (y[k], y[np + k]);
+            let row = &self.phi[k * n..(k + 1) * n];
+            for j in 0..n {
+                out[j] += row[j] * (yp - ym);
+            }
+            out[self.eps_col(k)] -= yp + ym;
+        }
+    }
+
+    /// K = H + Gᵀ·W·G, then its Cholesky factor in place (lower triangle). False if not PD.
+    fn factor(&mut self) -> bool {
+        let (n, np) = (self.n, self.n_p);
+        self.k.fill(0.0);
+        for j in 0..n {
+            self.k[j * n + j] = self.h[j] + self.w[2 * np + j] + self.w[2 * np + n + j];
+        }
+        for k in 0..np {
+            let (wp, wm) = (self.w[k], self.w[np + k]);
+            let (sum, diff) = (wp + wm, wm - wp);
+            let e = self.eps_col(k);
+            let row = &self.phi[k * n..(k + 1) * n];
+            for i in 0..n {
+                let ri = row[i];
+                if ri == 0.0 {
+                    continue;
+                }
+                for j in 0..=i {
+                    self.k[i * n + j] += sum * ri * row[j];
+                }
+            }
+            // cross terms of the ± pair with its ε column: (w₋ − w₊)·(φ eᵀ + e φᵀ), and (w₊ + w₋)·e eᵀ
+            for i in 0..n {
+                let c = diff * row[i];
+                if i >= e {
+                    self.k[i * n + e] += c;
+                } else {
+                    self.k[e * n + i] += c;
+                }
+            }
+            self.k[e * n + e] += diff * row[e] + sum;
+        }
+        // in-place Cholesky, lower triangle
+        for j in 0..n {
+            let mut dsum = self.k[j * n + j];
+            for p in 0..j {
+                dsum -= self.k[j * n + p] * self.k[j * n + p];
+            }
+            if !(dsum > 0.0 && dsum.is_finite()) {
+                return false;
+            }
+            let l = dsum.sqrt();
+            self.k[j * n + j] = l;
+            for i in (j + 1)..n {
+                let mut v = self.k[i * n + j];
+                for p in 0..j {
+                    v -= self.k[i * n + p] * self.k[j * n + p];
+                }
+                self.k[i * n + j] = v / l;
+            }
+        }
+        true
+    }
+
+    /// Solves K·x = rhs in place with the factor.
+    fn back_solve(&mut self) {
+        let n = self.n;
+        for i in 0..n {
+            let mut v = self.rhs[i];
+            for p in 0..i {
+                v -= self.k[i * n + p] * self.rhs[p];
+            }
+            self.rhs[i] = v / self.k[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut v = self.rhs[i];
+            for p in (i + 1)..n {
+                v -= self.k[p * n + i] * self.rhs[p];
+            }
+            self.rhs[i] = v / self.k[i * n + i];
+        }
+    }
+
+    /// Newton direction for the current r_d, r_p and r_c (factor already done).
+    fn direction(&mut self) {
+        let m = self.m();
+        // rhs = −r_d − Gᵀ(W r_p − S⁻¹ r_c)
+        for i in 0..m {
+            self.gz[i] = self.w[i] * self.rp[i] - self.rc[i] / self.s[i];
+        }
+        let mut tmp = std::mem::take(&mut self.rhs);
+        self.gt_mul(&self.gz, &mut tmp);
+        for j in 0..self.n {
+            tmp[j] = -self.rd[j] - tmp[j];
+        }
+        self.rhs = tmp;
+        self.back_solve();
+        self.dz.copy_from_slice(&self.rhs);
+        let mut gdz = std::mem::take(&mut self.gz);
+        self.g_mul(&self.dz, &mut gdz);
+        for i in 0..m {
+            self.ds[i] = -self.rp[i] - gdz[i];
+            self.dl[i] = -(self.rc[i] + self.lam[i] * self.ds[i]) / self.s[i];
+        }
+        self.gz = gdz;
+    }
+
+    fn max_step(&self, ds: &[f64], dl: &[f64]) -> f64 {
+        let mut a: f64 = 1.0;
+        for i in 0..self.m() {
+            if ds[i] < 0.0 {
+                a = a.min(-self.s[i] / ds[i]);
+            }
+            if dl[i] < 0.0 {
+                a = a.min(-self.lam[i] / dl[i]);
+            }
+        }
+        a
+    }
+
+    /// Loads `qp` (SI), solves, and leaves the SI solution in `x`. Returns the status and the
+    /// number of iterations.
+    pub fn solve(&mut self, qp: &CondensedQp) -> (DenseStatus, u32) {
+        let (n, np) = (self.n, self.n_p);
+        let m = self.m();
+        for j in 0..n {
+            let d = self.d[j];
+            self.h[j] = qp.h_diag[j] * d * d;
+            self.g[j] = qp.g[j] * d;
+            self.lo[j] = qp.lb[j] / d;
+            self.hi[j] = qp.ub[j] / d;
+        }
+        for k in 0..np {
+            for j in 0..n {
+                self.phi[k * n + j] = qp.phi[(k, j)] * self.d[j];
+            }
+            self.bu[k] = qp.b[k];
+            self.bu[np + k] = qp.b[np + k];
+        }
+        // start: the box midpoint, slacks pushed to at least 1, multipliers 1
+        for j in 0..n {
+            self.z[j] = 0.5 * (self.lo[j] + self.hi[j]);
+        }
+        let mut gz = std::mem::take(&mut self.gz);
+        self.g_mul(&self.z, &mut gz);
+        for i in 0..m {
+            let h = self.h_rhs(i);
+            self.s[i] = (h - gz[i]).max(1.0);
+            self.lam[i] = 1.0;
+        }
+        self.gz = gz;
+        let gnorm = self.g.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1.0);
+        let mut status = DenseStatus::MaxIterations;
+        let mut iters = 0;
+        for it in 0..self.max_iter {
+            iters = it;
+            // residuals
+            let mut tmp = std::mem::take(&mut self.rd);
+            self.gt_mul(&self.lam, &mut tmp);
+            for j in 0..n {
+                tmp[j] += self.h[j] * self.z[j] + self.g[j];
+            }
+            self.rd = tmp;
+            let mut gz = std::mem::take(&mut self.gz);
+            self.g_mul(&self.z, &mut gz);
+            let mut mu = 0.0;
+            let mut rp_max: f64 = 0.0;
+            for i in 0..m {
+                self.rp[i] = gz[i] + self.s[i] - self.h_rhs(i);
+                rp_max = rp_max.max(self.rp[i].abs());
+                mu += self.s[i] * self.lam[i];
+            }
+            self.gz = gz;
+            mu /= m as f64;
+            let rd_max = self.rd.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if !(mu.is_finite() && rd_max.is_finite() && rp_max.is_finite()) {
+                status = DenseStatus::NumericalError;
+                break;
+            }
+            // Converged: dual residual 1e-8 relative, primal 1e-9, complementarity 1e-11 (all in
+            // the scaled units; the duality gap is then below 1e-9 in objective units).
+            if rd_max <= 10.0 * self.tol * gnorm && rp_max <= self.tol && mu <= 1e-2 * self.tol {
+                status = DenseStatus::Solved;
+                break;
+            }
+            // Near the end the normal equations lose digits (W spans ~16 decades): an iterate
+            // that is already accurate to 1e-6/1e-7/1e-9 is accepted rather than lost.
+            let acceptable = rd_max <= 1e3 * self.tol * gnorm && rp_max <= 1e2 * self.tol && mu <= self.tol;
+            for i in 0..m {
+                self.w[i] = self.lam[i] / self.s[i];
+            }
+            if !self.factor() {
+                status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
+                break;
+            }
+            // predictor
+            for i in 0..m {
+                self.rc[i] = self.s[i] * self.lam[i];
+            }
+            self.direction();
+            let a_aff = self.max_step(&self.ds, &self.dl);
+            let mut mu_aff = 0.0;
+            for i in 0..m {
+                mu_aff += (self.s[i] + a_aff * self.ds[i]) * (self.lam[i] + a_aff * self.dl[i]);
+            }
+            mu_aff /= m as f64;
+            let sigma = (mu_aff / mu).powi(3).min(1.0);
+            self.ds_aff.copy_from_slice(&self.ds);
+            self.dl_aff.copy_from_slice(&self.dl);
+            // corrector
+            for i in 0..m {
+                self.rc[i] = self.s[i] * self.lam[i] + self.ds_aff[i] * self.dl_aff[i] - sigma * mu;
+            }
+            self.direction();
+            let a = (0.99 * self.max_step(&self.ds, &self.dl)).min(1.0);
+            if a < 1e-10 {
+                status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
+                break;
+            }
+            for j in 0..n {
+                self.z[j] += a * self.dz[j];
+            }
+            for i in 0..m {
+                self.s[i] += a * self.ds[i];
+                self.lam[i] += a * self.dl[i];
+            }
+            iters = it + 1;
+        }
+        for j in 0..n {
+            self.x[j] = self.z[j] * self.d[j];
+        }
+        let ni = 2 * np;
+        self.duals[..ni].copy_from_slice(&self.lam[..ni]);
+        for j in 0..n {
+            self.duals[ni + j] = self.lam[ni + j] / self.d[j];
+            self.duals[ni + n + j] = self.lam[ni + n + j] / self.d[j];
+        }
+        (status, iters)
+    }
+
+    /// Right-hand side h_i of row i of G z ≤ h (scaled).
+    #[inline]
+    fn h_rhs(&self, i: usize) -> f64 {
+        let (n, np) = (self.n, self.n_p);
+        if i < 2 * np {
+            self.bu[i]
+        } else if i < 2 * np + n {
+            self.hi[i - 2 * np]
+        } else {
+            -self.lo[i - 2 * np - n]
+        }
+    }
+}

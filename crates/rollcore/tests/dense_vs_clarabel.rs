@@ -1,0 +1,93 @@
+//! The dense interior-point solver against clarabel on random operating points and the edge cases
+//! of the issue: objective within 1e-6 relative (plus 1e-9 absolute), first move within 0.5 N·m,
+//! constraint violation below 1e-7.
+
+use rollcore::model::initial_state;
+use rollcore::qp_clarabel::ClarabelQp;
+use rollcore::qp_dense::{DenseQp, DenseStatus};
+use rollcore::{continuous_model, CondensedQp, MpcTuning, VehicleParams};
+
+/// Small deterministic generator (xorshift) so the test needs no extra crate.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+}
+
+fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
+    let mut v: f64 = 0.0;
+    for r in 0..qp.b.len() {
+        let az: f64 = (0..z.len()).map(|j| qp.a[(r, j)] * z[j]).sum();
+        v = v.max(az - qp.b[r]);
+    }
+    for j in 0..z.len() {
+        v = v.max(qp.lb[j] - z[j]).max(z[j] - qp.ub[j]);
+    }
+    v
+}
+
+#[allow(clippy::too_many_arguments)]
+fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], prev: [f64; 5], brake: [f64; 4]) -> bool {
+    let [u, v, r, roll, rr, d] = st;
+    let m = continuous_model(veh, u, v, r, d).unwrap().discretise(tune.ts).unwrap();
+    let x0 = initial_state(veh, u, v, r, roll, rr, d);
+    let mut qp = CondensedQp::new(tune);
+    qp.update(veh, tune, &m, &x0, &drv, &prev, &brake);
+    let mut cl = ClarabelQp::new(tune, &qp).unwrap();
+    let mut de = DenseQp::new(&qp, 100);
+    let ci = cl.solve(&qp);
+    assert_eq!(ci.status, clarabel::solver::SolverStatus::Solved);
+    let (ds, _) = de.solve(&qp);
+    assert_eq!(ds, DenseStatus::Solved, "dense failed at {st:?}");
+    let (oc, od) = (qp.objective(&cl.x), qp.objective(&de.x));
+    assert!((oc - od).abs() <= 1e-6 * oc.abs() + 1e-9, "objective {od} vs clarabel {oc} at {st:?}");
+    for w in 0..4 {
+        assert!((cl.x[w] - de.x[w]).abs() <= 0.5, "first move {:?} vs {:?}", &de.x[..4], &cl.x[..4]);
+    }
+    assert!(violation(&qp, &de.x) < 1e-7, "violation {}", violation(&qp, &de.x));
+    // did a soft row bind?
+    (0..qp.b.len()).any(|i| {
+        let az: f64 = (0..de.x.len()).map(|j| qp.a[(i, j)] * de.x[j]).sum();
+        qp.b[i] - az < 1e-6
+    })
+}
+
+#[test]
+fn random_states_match_clarabel() {
+    let veh = VehicleParams::paper_equinox();
+    let mut rng = Rng(0x9E3779B97F4A7C15);
+    let mut active = 0;
+    for tune in [MpcTuning::paper_simulation(), MpcTuning::paper_double_lane_change(), MpcTuning { n_p: 20, n_c: 5, ..MpcTuning::paper_simulation() }] {
+        for _ in 0..700 {
+            let st = [rng.range(4.0, 40.0), rng.range(-2.0, 2.0), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15)];
+            let drv = [rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0)];
+            let prev = [rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(0.0, 0.5)];
+            let brake = if rng.next() < 0.3 { [-rng.range(0.0, 1500.0), 0.0, -rng.range(0.0, 1500.0), 0.0] } else { [0.0; 4] };
+            if check(&veh, &tune, st, drv, prev, brake) {
+                active += 1;
+            }
+        }
+    }
+    assert!(active > 300, "only {active} cases had an active RI constraint");
+}
+
+#[test]
+fn edge_cases_match_clarabel() {
+    let veh = VehicleParams::paper_equinox();
+    let tune = MpcTuning::paper_simulation();
+    // all constraints inactive: straight, slow
+    assert!(!check(&veh, &tune, [15.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 5], [0.0; 4]));
+    // slack active: far beyond what torque can fix
+    assert!(check(&veh, &tune, [25.0, -1.0, 0.9, 0.3, 0.5, 0.3], [0.0; 4], [0.0; 5], [0.0; 4]));
+    // torque bounds active on every wheel: driver asks beyond the motors, hard turn
+    check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [2500.0, -2500.0, 2500.0, -2500.0], [0.0; 5], [0.0; 4]);
+    // brake torque shifting the bounds
+    check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [0.0; 4], [0.0; 5], [-1200.0, -300.0, -1200.0, -300.0]);
+}
