@@ -13,6 +13,8 @@ use criterion::Criterion;
 
 use rollcore::model::{initial_state, slip_limits};
 use rollcore::qp_clarabel::{ClarabelConfig, ClarabelQp};
+use rollcore::qp_dense::DenseQp;
+use rollcore::SolverKind;
 use rollcore::{
     continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
     RolloverMpc, VehicleParams,
@@ -85,11 +87,16 @@ fn stage_stats(tr: &Trace, passes: usize) {
     let lim = slip_limits(veh, tune.friction_limit);
     let mut qp = CondensedQp::new(tune);
     let mut solver = ClarabelQp::new(tune, &qp).unwrap();
+    let mut dense = DenseQp::new(&qp, tune.max_iter);
     let mut mpc = RolloverMpc::new(*veh, *tune).unwrap();
+    let mut mpc_cl = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::Clarabel, ..*tune }).unwrap();
     let (mut t_model, mut t_cond, mut t_solve, mut t_step) = (vec![], vec![], vec![], vec![]);
+    let (mut t_dense, mut t_step_cl) = (vec![], vec![]);
     let mut hist = std::collections::BTreeMap::<u32, usize>::new();
+    let mut hist_dense = std::collections::BTreeMap::<u32, usize>::new();
     for pass in 0..passes {
         mpc.reset();
+        mpc_cl.reset();
         for p in &tr.points {
             let t0 = Instant::now();
             let m = continuous_model(veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
@@ -99,26 +106,38 @@ fn stage_stats(tr: &Trace, passes: usize) {
             x0[3] = x0[3].clamp(-lim.1, lim.1);
             qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
             let t2 = Instant::now();
-            black_box(solver.solve(&qp));
+            let info = black_box(solver.solve(&qp));
             let t3 = Instant::now();
+            let (_, dit) = black_box(dense.solve(&qp));
+            let t3b = Instant::now();
             let out = mpc.step(p).unwrap();
             let t4 = Instant::now();
+            black_box(mpc_cl.step(p).unwrap());
+            let t5 = Instant::now();
+            t_dense.push((t3b - t3).as_secs_f64());
+            t_step_cl.push((t5 - t4).as_secs_f64());
+            if pass == 0 {
+                *hist.entry(info.iterations).or_default() += 1;
+                *hist_dense.entry(dit).or_default() += 1;
+            }
+            let _ = &out;
             t_model.push((t1 - t0).as_secs_f64());
             t_cond.push((t2 - t1).as_secs_f64());
             t_solve.push((t3 - t2).as_secs_f64());
-            t_step.push((t4 - t3).as_secs_f64());
-            if pass == 0 {
-                *hist.entry(out.iterations).or_default() += 1;
-            }
+            t_step.push((t4 - t3b).as_secs_f64());
         }
     }
     println!("{} ({} points x {passes} passes):", tr.name, tr.points.len());
     report("model + discretisation", t_model);
     report("condensing", t_cond);
     report("QP solve (clarabel)", t_solve);
-    report("whole MPC step", t_step);
+    report("QP solve (dense)", t_dense);
+    report("whole MPC step (dense)", t_step);
+    report("whole MPC step (clarabel)", t_step_cl);
     let h: Vec<String> = hist.iter().map(|(k, v)| format!("{k}:{v}")).collect();
     println!("  clarabel iterations (count of steps): {}", h.join(" "));
+    let h: Vec<String> = hist_dense.iter().map(|(k, v)| format!("{k}:{v}")).collect();
+    println!("  dense iterations (count of steps):    {}", h.join(" "));
 }
 
 /// One clarabel setting changed at a time, against the default: solve time, iterations, and how
@@ -215,7 +234,16 @@ fn criterion_benches(c: &mut Criterion, tr: &Trace) {
             black_box(continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap())
         })
     });
-    g.bench_function("mpc_step", |b| {
+    g.bench_function("mpc_step_clarabel", |b| {
+        let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: SolverKind::Clarabel, ..tune }).unwrap();
+        let mut i = 0;
+        b.iter(|| {
+            let p = &pts[i % pts.len()];
+            i += 1;
+            black_box(mpc.step(p).unwrap().torque[0])
+        })
+    });
+    g.bench_function("mpc_step_dense", |b| {
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
         let mut i = 0;
         b.iter(|| {

@@ -11,6 +11,9 @@ use crate::condense::{block_of, CondensedQp};
 use crate::model::NU;
 use crate::qp_clarabel::TORQUE_SCALE;
 
+const START_SLACK: f64 = 0.1;
+const START_MU: f64 = 0.1;
+
 /// Outcome of a dense solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DenseStatus {
@@ -101,16 +104,24 @@ impl DenseQp {
     }
 
     /// eps column of soft-row pair k.
+    #[inline]
     fn eps_col(&self, k: usize) -> usize {
         NU * block_of(k, self.n_c) + 4
+    }
+
+    /// Row k of Φ is zero past the columns of move block(k): the length of its non-zero prefix.
+    #[inline]
+    fn row_len(&self, k: usize) -> usize {
+        NU * (block_of(k, self.n_c) + 1)
     }
 
     /// G·v for G = [Φ − E; −Φ − E; I; −I] (scaled).
     fn g_mul(&self, v: &[f64], out: &mut [f64]) {
         let (n, np) = (self.n, self.n_p);
         for k in 0..np {
-            let row = &self.phi[k * n..(k + 1) * n];
-            let p: f64 = row.iter().zip(v).map(|(a, b)| a * b).sum();
+            let len = self.row_len(k);
+            let row = &self.phi[k * n..k * n + len];
+            let p: f64 = row.iter().zip(&v[..len]).map(|(a, b)| a * b).sum();
             let e = v[self.eps_col(k)];
             out[k] = p - e;
             out[np + k] = -p - e;
@@ -129,9 +140,11 @@ impl DenseQp {
         }
         for k in 0..np {
             let (yp, ym) = (y[k], y[np + k]);
-            let row = &self.phi[k * n..(k + 1) * n];
-            for j in 0..n {
-                out[j] += row[j] * (yp - ym);
+            let len = self.row_len(k);
+            let row = &self.phi[k * n..k * n + len];
+            let dy = yp - ym;
+            for (o, r) in out[..len].iter_mut().zip(row) {
+                *o += r * dy;
             }
             out[self.eps_col(k)] -= yp + ym;
         }
@@ -148,18 +161,16 @@ impl DenseQp {
             let (wp, wm) = (self.w[k], self.w[np + k]);
             let (sum, diff) = (wp + wm, wm - wp);
             let e = self.eps_col(k);
-            let row = &self.phi[k * n..(k + 1) * n];
-            for i in 0..n {
-                let ri = row[i];
-                if ri == 0.0 {
-                    continue;
-                }
-                for j in 0..=i {
-                    self.k[i * n + j] += sum * ri * row[j];
+            let len = self.row_len(k);
+            let row = &self.phi[k * n..k * n + len];
+            for i in 0..len {
+                let ri = sum * row[i];
+                for (kij, rj) in self.k[i * n..i * n + i + 1].iter_mut().zip(&row[..=i]) {
+                    *kij += ri * rj;
                 }
             }
             // cross terms of the ± pair with its ε column: (w₋ − w₊)·(φ eᵀ + e φᵀ), and (w₊ + w₋)·e eᵀ
-            for i in 0..n {
+            for i in 0..len {
                 let c = diff * row[i];
                 if i >= e {
                     self.k[i * n + e] += c;
@@ -167,25 +178,25 @@ impl DenseQp {
                     self.k[e * n + i] += c;
                 }
             }
-            self.k[e * n + e] += diff * row[e] + sum;
+            self.k[e * n + e] += sum; // φ is zero in its own ε column
         }
-        // in-place Cholesky, lower triangle
+        // in-place Cholesky, lower triangle (row-major: row i holds L[i][0..=i])
         for j in 0..n {
-            let mut dsum = self.k[j * n + j];
-            for p in 0..j {
-                dsum -= self.k[j * n + p] * self.k[j * n + p];
-            }
-            if !(dsum > 0.0 && dsum.is_finite()) {
-                return false;
-            }
-            let l = dsum.sqrt();
-            self.k[j * n + j] = l;
-            for i in (j + 1)..n {
-                let mut v = self.k[i * n + j];
-                for p in 0..j {
-                    v -= self.k[i * n + p] * self.k[j * n + p];
+            let l = {
+                let rowj = &mut self.k[j * n..j * n + n];
+                let dsum = rowj[j] - rowj[..j].iter().map(|v| v * v).sum::<f64>();
+                if !(dsum > 0.0 && dsum.is_finite()) {
+                    return false;
                 }
-                self.k[i * n + j] = v / l;
+                rowj[j] = dsum.sqrt();
+                rowj[j]
+            };
+            for i in (j + 1)..n {
+                let (a, b) = self.k.split_at_mut(i * n);
+                let lj = &a[j * n..j * n + j];
+                let ri = &mut b[..n];
+                let dot: f64 = ri[..j].iter().zip(lj).map(|(x, y)| x * y).sum();
+                ri[j] = (ri[j] - dot) / l;
             }
         }
         true
@@ -266,16 +277,19 @@ impl DenseQp {
             self.bu[k] = qp.b[k];
             self.bu[np + k] = qp.b[np + k];
         }
-        // start: the box midpoint, slacks pushed to at least 1, multipliers 1
+        // start: the unconstrained minimiser −g/h (H is diagonal) pulled inside the box, slacks
+        // at least START_SLACK, multipliers START_MU/s: a point near the central path
         for j in 0..n {
-            self.z[j] = 0.5 * (self.lo[j] + self.hi[j]);
+            let (lo, hi) = (self.lo[j], self.hi[j]);
+            let margin = 0.05 * (hi - lo);
+            self.z[j] = (-self.g[j] / self.h[j]).clamp(lo + margin, hi - margin);
         }
         let mut gz = std::mem::take(&mut self.gz);
         self.g_mul(&self.z, &mut gz);
         for i in 0..m {
             let h = self.h_rhs(i);
-            self.s[i] = (h - gz[i]).max(1.0);
-            self.lam[i] = 1.0;
+            self.s[i] = (h - gz[i]).max(START_SLACK);
+            self.lam[i] = START_MU / self.s[i];
         }
         self.gz = gz;
         let gnorm = self.g.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1.0);
@@ -306,9 +320,9 @@ impl DenseQp {
                 status = DenseStatus::NumericalError;
                 break;
             }
-            // Converged: dual residual 1e-8 relative, primal 1e-9, complementarity 1e-11 (all in
-            // the scaled units; the duality gap is then below 1e-9 in objective units).
-            if rd_max <= 10.0 * self.tol * gnorm && rp_max <= self.tol && mu <= 1e-2 * self.tol {
+            // Converged: dual residual 1e-8 relative, primal 1e-9, complementarity 1e-10 (all in
+            // the scaled units; the duality gap m·μ is then below 6e-9 in objective units).
+            if rd_max <= 10.0 * self.tol * gnorm && rp_max <= self.tol && mu <= 1e-1 * self.tol {
                 status = DenseStatus::Solved;
                 break;
             }
