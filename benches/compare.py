@@ -166,6 +166,7 @@ def main():
     for trace in ("fishhook_50mph", "dlc_55kmh"):
         veh, tune, pts = load(trace)
         mpc = rollmpc.RolloverMpc(veh, tune)
+        mpc_cl = rollmpc.RolloverMpc(veh, tune.replace(solver="clarabel"))
         prev = None
         n_points += len(pts)
         for pt in pts:
@@ -175,6 +176,10 @@ def main():
             rows.setdefault("rollmpc.RolloverMpc.step (Python call)", []).append(wall)
             rows.setdefault("rollmpc step, Rust time (solve_time_s)", []).append(out.solve_time_s)
             rows.setdefault("Python call overhead", []).append(wall - out.solve_time_s)
+            t0 = time.perf_counter()
+            out_cl = mpc_cl.step(*pt[:6], pt[6:10])
+            rows.setdefault("rollmpc step, solver='clarabel' (Python call)", []).append(time.perf_counter() - t0)
+            assert np.max(np.abs(out_cl.torque - out.torque)) < 0.5
             z_ref = mpc.last_solution()[0]
             pv = np.append(pt[6:10], 0.0) if prev is None else prev
             t0 = time.perf_counter()
