@@ -198,22 +198,27 @@ fn clarabel_settings_study(traces: &[Trace]) {
     }
 }
 
+/// A 100 Hz IMU sample of a slow weave.
+fn est_input(k: u32) -> EstimatorInput {
+    EstimatorInput {
+        dt: 0.01,
+        roll_rate: 0.05 * (f64::from(k) * 0.01).sin(),
+        a_y: 5.0 * (f64::from(k) * 0.003).sin(),
+        yaw_rate: 0.2,
+        u: 20.0,
+        v: 0.1,
+        u_dot: 0.0,
+        v_dot: 0.0,
+        road_bank: 0.0,
+    }
+}
+
 fn estimator_stats() {
     let veh = VehicleParams::paper_equinox();
     let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
     let mut t = Vec::with_capacity(20000);
     for k in 0..20000u32 {
-        let inp = EstimatorInput {
-            dt: 0.01,
-            roll_rate: 0.05 * (f64::from(k) * 0.01).sin(),
-            a_y: 5.0 * (f64::from(k) * 0.003).sin(),
-            yaw_rate: 0.2,
-            u: 20.0,
-            v: 0.1,
-            u_dot: 0.0,
-            v_dot: 0.0,
-            road_bank: 0.0,
-        };
+        let inp = est_input(k);
         let t0 = Instant::now();
         black_box(est.update(&inp).unwrap());
         t.push(t0.elapsed().as_secs_f64());
@@ -272,18 +277,7 @@ fn main() {
         let mut k = 0u32;
         b.iter(|| {
             k = k.wrapping_add(1);
-            let inp = EstimatorInput {
-                dt: 0.01,
-                roll_rate: 0.05,
-                a_y: 5.0 + f64::from(k % 7) * 0.1,
-                yaw_rate: 0.2,
-                u: 20.0,
-                v: 0.1,
-                u_dot: 0.0,
-                v_dot: 0.0,
-                road_bank: 0.0,
-            };
-            black_box(est.update(&inp).unwrap())
+            black_box(est.update(&est_input(k)).unwrap())
         })
     });
     c.final_summary();

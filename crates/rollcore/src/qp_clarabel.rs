@@ -172,21 +172,24 @@ impl ClarabelQp {
         }
         self.solver.solve();
         let sol = &self.solver.solution;
-        for ((x, xs), d) in self.x.iter_mut().zip(sol.x.iter()).zip(self.scale.iter()) {
-            *x = xs * d;
-        }
-        // Box rows are in solver units (ẑ = z/d): their multipliers scale by 1/d in SI.
-        let (n, ni) = (self.n, self.n_ineq);
-        self.duals[..ni].copy_from_slice(&sol.z[..ni]);
-        for j in 0..n {
-            self.duals[ni + j] = sol.z[ni + j] / self.scale[j];
-            self.duals[ni + n + j] = sol.z[ni + n + j] / self.scale[j];
-        }
+        to_si(&self.scale, self.n_ineq, &sol.x, &sol.z, &mut self.x, &mut self.duals);
         SolveInfo {
             status: sol.status,
             iterations: sol.iterations,
         }
     }
+}
+
+/// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower) in SI.
+/// The box rows are in solver units, so their multipliers scale by 1/d.
+pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f64], duals: &mut [f64]) {
+    let n = d.len();
+    for j in 0..n {
+        x[j] = z[j] * d[j];
+        duals[n_soft + j] = lam[n_soft + j] / d[j];
+        duals[n_soft + n + j] = lam[n_soft + n + j] / d[j];
+    }
+    duals[..n_soft].copy_from_slice(&lam[..n_soft]);
 }
 
 fn fill_nz(src: &[Src], scale: &[f64], qp: &CondensedQp, nz: &mut [f64]) {

@@ -9,7 +9,7 @@
 
 use crate::condense::{block_of, CondensedQp};
 use crate::model::NU;
-use crate::qp_clarabel::TORQUE_SCALE;
+use crate::qp_clarabel::{to_si, TORQUE_SCALE};
 
 const START_SLACK: f64 = 0.1;
 const START_MU: f64 = 0.1;
@@ -369,15 +369,7 @@ impl DenseQp {
             }
             iters = it + 1;
         }
-        for j in 0..n {
-            self.x[j] = self.z[j] * self.d[j];
-        }
-        let ni = 2 * np;
-        self.duals[..ni].copy_from_slice(&self.lam[..ni]);
-        for j in 0..n {
-            self.duals[ni + j] = self.lam[ni + j] / self.d[j];
-            self.duals[ni + n + j] = self.lam[ni + n + j] / self.d[j];
-        }
+        to_si(&self.d, 2 * np, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, iters)
     }
 
