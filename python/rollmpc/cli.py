@@ -100,7 +100,7 @@ def _write_run(run, out: Path, stem: str, other=None) -> dict:
 
 def _emit(args, figures: dict, lines: list[str]) -> None:
     if args.json:
-        print(json.dumps(_clean(figures) if "runs" not in figures else figures))
+        print(json.dumps(_clean(figures) if "runs" not in figures else figures, default=float))
     else:
         for line in lines:
             print(line)
@@ -208,6 +208,42 @@ def cmd_flick(args) -> int:
     return 0
 
 
+def cmd_montecarlo(args) -> int:
+    import csv
+
+    from . import montecarlo as mc
+    out = _out_dir(args.out or "out/montecarlo")
+    if args.runs < 1:
+        raise UserError(f"--runs must be >= 1, got {args.runs}")
+    if args.workers < 1:
+        raise UserError(f"--workers must be >= 1, got {args.workers}")
+    bar = _progress("montecarlo", args.runs, False)
+    rows = mc.run(args.runs, args.seed, args.workers, args.dask_scheduler,
+                  progress=(lambda: bar.update(1)) if bar is not None else None)
+    if bar is not None:
+        bar.close()
+    with open(out / "montecarlo.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    from .report import plot_montecarlo
+    plot_montecarlo(rows, out / "montecarlo.png")
+    res = mc.summary(rows)
+    (out / "montecarlo.json").write_text(json.dumps(res, indent=1, default=float))
+    lines = [f"{res['runs']} runs of the 50 mph fishhook, uncertain plant, nominal controller (seed {args.seed}):"]
+    for tag in ("off", "on"):
+        lo, hi = res[f"pass_rate_{tag}_ci95"]
+        lines.append(f"  controller {tag:>3}: pass rate (no two-inch lift) {res[f'pass_rate_{tag}']:.2f} "
+                     f"[95 % CI {lo:.2f}-{hi:.2f}], rolled over {res[f'rolled_over_{tag}']}")
+    lines.append("  worst controlled runs (peak |RI|, lift): " + "; ".join(
+        f"run {r['run']}: RI {r['peak_abs_ri_on']:.3f} lift {'yes' if r['two_inch_lift_on'] else 'no'} "
+        f"(mass x{r['mass_scale']:.2f}, h_cg {r['h_cg']:.3f} m, mu {r['friction']:.2f}, C_alpha x{r['stiffness_scale']:.2f}, "
+        f"I_xx x{r['i_xx_scale']:.2f})" for r in res["worst_controlled"]))
+    lines.append(f"wrote {out}")
+    _emit(args, res, lines)
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .report import write_report
     out = _out_dir(args.out or "out/demo")
@@ -273,6 +309,12 @@ def build_parser() -> argparse.ArgumentParser:
         f.add_argument("--controller", action=argparse.BooleanOptionalAction, default=True, help="MPC on/off")
         f.add_argument("--swa-deg", type=float, default=None, help="fishhook amplitude [deg] (default 6.5 x SISM)")
         f.set_defaults(func=func)
+    mcp = sub.add_parser("montecarlo", help="the 50 mph fishhook over an uncertain plant, controller off and on")
+    common(mcp, "unused (drawn per run around 0.747 m)")
+    mcp.add_argument("--runs", type=int, default=100, help="number of plant draws")
+    mcp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    mcp.add_argument("--dask-scheduler", default=None, help="run on this Dask scheduler (pip install 'rollmpc[dask]')")
+    mcp.set_defaults(func=cmd_montecarlo)
     for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
         f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
         common(f, "sprung-mass C.G. height [m] (default 0.647)")

@@ -233,3 +233,22 @@ def write_report(out, sism_res, pairs: dict, seconds: float):
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def plot_montecarlo(rows: list, path) -> None:
+    """Histogram of the peak true |RI| over the draws, controller off and on."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    bins = np.linspace(0.4, 1.0, 25)
+    for tag in ("off", "on"):
+        ax.hist([r[f"peak_abs_ri_{tag}"] for r in rows], bins=bins, alpha=0.6, label=f"controller {tag}")
+    ax.set_xlabel("peak |RI| (true)")
+    ax.set_ylabel("runs")
+    ax.set_title(f"50 mph fishhook, {len(rows)} uncertain plants")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

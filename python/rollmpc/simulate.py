@@ -30,10 +30,11 @@ def eq16(veh, roll: float, a_y: float) -> float:
 def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool = True,
              mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
              sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
-             use_estimate: bool = True, progress=None) -> RunResult:
+             use_estimate: bool = True, progress=None, controller_model=None) -> RunResult:
     """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
 
-    The controller's model comes from the plant by ``PlantParams.prediction_params()``. With
+    The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
+    ``controller_model`` (a VehicleParams) is given, e.g. the nominal model of an uncertain plant. With
     ``use_estimate`` False the MPC is fed the true roll angle (for comparisons). ``progress`` is
     called with the fraction done, now and then.
     """
@@ -41,7 +42,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     tune = mpc_tuning or MpcTuning.paper_simulation()
     est_tune = estimator_tuning or EstimatorTuning.paper_simulation()
     sp = sensor_params or SensorParams()
-    veh = pp.prediction_params()
+    veh = controller_model or pp.prediction_params()
     plant = Plant(pp, maneuver.speed, dt)
     sensors = Sensors(sp, seed)
     est = _core.RollEstimator(veh, est_tune)
