@@ -48,6 +48,20 @@ pub(crate) fn finite_input(field: &'static str, value: f64) -> Result<f64> {
     }
 }
 
+/// Checks that a run-time input is finite and within the physically admissible [lo, hi] (a
+/// vehicle does not yaw at 1e300 rad/s; such a value is a broken sensor or a bug upstream).
+pub(crate) fn input_in(field: &'static str, value: f64, lo: f64, hi: f64) -> Result<f64> {
+    finite_input(field, value)?;
+    if value < lo || value > hi {
+        return Err(RollError::InvalidInput {
+            field,
+            value,
+            reason: "outside the physically admissible range",
+        });
+    }
+    Ok(value)
+}
+
 /// Checks a parameter with a predicate; non-finite values always fail.
 pub(crate) fn check_param(
     field: &'static str,

@@ -16,7 +16,7 @@
 
 use nalgebra::{Matrix3, Matrix3x2, SMatrix, Vector2, Vector3};
 
-use crate::error::{check_param, finite_input, Result, RollError};
+use crate::error::{check_param, finite_input, input_in, Result, RollError};
 use crate::params::{VehicleParams, G};
 
 /// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
@@ -241,17 +241,18 @@ impl RollEstimator {
     /// estimator exactly as it was.
     pub fn update(&mut self, inp: &EstimatorInput) -> Result<f64> {
         let dt = finite_input("dt", inp.dt)?;
-        if dt <= 0.0 {
-            return Err(RollError::InvalidInput { field: "dt", value: dt, reason: "must be > 0" });
+        if dt <= 0.0 || dt > 1.0 {
+            return Err(RollError::InvalidInput { field: "dt", value: dt, reason: "must be in (0, 1] s" });
         }
-        finite_input("roll_rate", inp.roll_rate)?;
-        finite_input("a_y", inp.a_y)?;
-        finite_input("yaw_rate", inp.yaw_rate)?;
-        finite_input("u", inp.u)?;
-        finite_input("v", inp.v)?;
-        finite_input("u_dot", inp.u_dot)?;
-        finite_input("v_dot", inp.v_dot)?;
-        finite_input("road_bank", inp.road_bank)?;
+        // admissible ranges, far beyond any vehicle: a value past them is a broken signal
+        input_in("roll_rate", inp.roll_rate, -20.0, 20.0)?;
+        input_in("a_y", inp.a_y, -200.0, 200.0)?;
+        input_in("yaw_rate", inp.yaw_rate, -10.0, 10.0)?;
+        input_in("u", inp.u, -100.0, 100.0)?;
+        input_in("v", inp.v, -100.0, 100.0)?;
+        input_in("u_dot", inp.u_dot, -200.0, 200.0)?;
+        input_in("v_dot", inp.v_dot, -200.0, 200.0)?;
+        input_in("road_bank", inp.road_bank, -1.0, 1.0)?;
 
         // Eq. 1: a_y = v̇ + r·u + g·sin(φ + φ_r).
         let arg = (inp.a_y - inp.v_dot - inp.yaw_rate * inp.u) / G;

@@ -152,6 +152,16 @@ impl ContinuousModel {
             });
         }
         let (ac, bc) = self.explicit()?;
+        // nalgebra's exp needs a finite matrix of sane norm (it panics otherwise); at any
+        // admissible operating point ‖A_c·T_s‖ stays far below this bound.
+        let norm = (ac * ts).abs().max().max((bc * ts).abs().max());
+        if !(norm.is_finite() && norm < 1e6) {
+            return Err(RollError::InvalidInput {
+                field: "operating point",
+                value: norm,
+                reason: "the model's matrices are not finite or beyond the discretisation's range",
+            });
+        }
         let mut m = Aug::zeros();
         m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
         m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));

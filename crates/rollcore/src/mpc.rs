@@ -6,7 +6,7 @@ use std::time::Instant;
 use clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
-use crate::error::{finite_input, Result, RollError};
+use crate::error::{finite_input, input_in, Result, RollError};
 use crate::model::{continuous_model, initial_state, slip_limits, NU};
 use crate::params::{MpcTuning, SolverKind, VehicleParams};
 use crate::qp_dense::{DenseQp, DenseStatus};
@@ -88,9 +88,15 @@ pub struct RolloverMpc {
     out: MpcOutput,
 }
 
+/// Admissible input ranges (SI). Wider than any vehicle reaches; values beyond are errors.
+pub const MAX_SPEED: f64 = 100.0; // m/s
+pub const MAX_YAW_RATE: f64 = 10.0; // rad/s
+pub const MAX_ROLL_RATE: f64 = 20.0; // rad/s
+pub const MAX_TORQUE: f64 = 1e5; // N·m
+
 fn check_torques(field: &'static str, t: &[f64; 4]) -> Result<()> {
     for &x in t {
-        finite_input(field, x)?;
+        input_in(field, x, -MAX_TORQUE, MAX_TORQUE)?;
     }
     Ok(())
 }
@@ -165,12 +171,12 @@ impl RolloverMpc {
     /// every solver outcome is a status, with the driver's torque when nothing is applied.
     pub fn step(&mut self, inp: &MpcInput) -> Result<&MpcOutput> {
         let t0 = Instant::now();
-        finite_input("u", inp.u)?;
-        finite_input("v", inp.v)?;
-        finite_input("yaw_rate", inp.yaw_rate)?;
-        finite_input("roll", inp.roll)?;
-        finite_input("roll_rate", inp.roll_rate)?;
-        finite_input("steer", inp.steer)?;
+        input_in("u", inp.u, -MAX_SPEED, MAX_SPEED)?;
+        input_in("v", inp.v, -MAX_SPEED, MAX_SPEED)?;
+        input_in("yaw_rate", inp.yaw_rate, -MAX_YAW_RATE, MAX_YAW_RATE)?;
+        input_in("roll", inp.roll, -std::f64::consts::PI, std::f64::consts::PI)?;
+        input_in("roll_rate", inp.roll_rate, -MAX_ROLL_RATE, MAX_ROLL_RATE)?;
+        input_in("steer", inp.steer, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)?;
         check_torques("driver_torque", &inp.driver_torque)?;
         check_torques("brake_torque", &inp.brake_torque)?;
         if let Some(&bad) = inp.brake_torque.iter().find(|&&x| x > 0.0) {

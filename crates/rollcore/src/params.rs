@@ -117,7 +117,7 @@ impl VehicleParams {
             "k_phi",
             p.k_phi,
             p.k_phi > p.m_s * G * p.h_r(),
-            "must exceed m_s*g*h_R (statically stable roll)",
+            "must exceed m_s*g*h_R with h_R = h_cg - h_roll_axis (statically stable roll)",
         )?;
         check_param("l_s", p.l_s, p.l_s > 0.0, "must be > 0")?;
         check_param("r_e", p.r_e, p.r_e > 0.0, "must be > 0")?;

@@ -1,0 +1,112 @@
+//! Property test: the MPC step and the estimator update never panic, whatever f64 they get
+//! (NaN, ±inf, huge, tiny, negative, ordinary). Bad input is an `Err`; everything else is a
+//! status with finite torques inside the bounds.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator, RolloverMpc, SolverKind, VehicleParams};
+
+struct Rng(u64);
+impl Rng {
+    fn u64(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    /// Any f64: special values, raw bit patterns, and ordinary magnitudes of either sign.
+    fn any(&mut self) -> f64 {
+        const SPECIAL: [f64; 12] = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            0.0,
+            -0.0,
+            1e-300,
+            1e300,
+            5e-324,
+        ];
+        match self.u64() % 4 {
+            0 => SPECIAL[(self.u64() % SPECIAL.len() as u64) as usize],
+            1 => f64::from_bits(self.u64()),
+            _ => {
+                let mag = 10f64.powf((self.u64() % 2000) as f64 / 100.0 - 10.0);
+                if self.u64() % 2 == 0 { mag } else { -mag }
+            }
+        }
+    }
+    /// Mostly plausible values so the solver paths are reached too.
+    fn plausible(&mut self, a: f64, b: f64) -> f64 {
+        if self.u64() % 8 == 0 {
+            self.any()
+        } else {
+            a + (b - a) * ((self.u64() >> 11) as f64 / (1u64 << 53) as f64)
+        }
+    }
+}
+
+#[test]
+fn mpc_step_never_panics() {
+    let veh = VehicleParams::paper_equinox();
+    let mut rng = Rng(0xD1B54A32D192ED03);
+    for solver in [SolverKind::Dense, SolverKind::Clarabel] {
+        let tune = MpcTuning { solver, ..MpcTuning::paper_simulation() };
+        let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+        for case in 0..4000 {
+            let wild = case % 2 == 0;
+            let mut f = |a: f64, b: f64| if wild { rng.any() } else { rng.plausible(a, b) };
+            let inp = MpcInput {
+                u: f(-5.0, 60.0),
+                v: f(-10.0, 10.0),
+                yaw_rate: f(-3.0, 3.0),
+                roll: f(-1.5, 1.5),
+                roll_rate: f(-5.0, 5.0),
+                steer: f(-0.8, 0.8),
+                driver_torque: [f(-5000.0, 5000.0), f(-5000.0, 5000.0), f(-5000.0, 5000.0), f(-5000.0, 5000.0)],
+                brake_torque: [f(-5000.0, 0.0), f(-5000.0, 0.0), f(-5000.0, 0.0), f(-5000.0, 0.0)],
+            };
+            let r = catch_unwind(AssertUnwindSafe(|| mpc.step(&inp).map(|o| o.clone())));
+            let out = r.unwrap_or_else(|_| panic!("MPC step panicked on {inp:?}"));
+            if let Ok(o) = out {
+                for w in 0..4 {
+                    assert!(o.torque[w].is_finite(), "non-finite torque for {inp:?}: {o:?}");
+                    assert!(o.torque_adjustment[w].is_finite());
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn estimator_update_never_panics() {
+    let veh = VehicleParams::paper_equinox();
+    let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
+    let mut rng = Rng(0x94D049BB133111EB);
+    for case in 0..20000 {
+        let wild = case % 2 == 0;
+        let mut f = |a: f64, b: f64| if wild { rng.any() } else { rng.plausible(a, b) };
+        let inp = EstimatorInput {
+            dt: f(1e-4, 0.05),
+            roll_rate: f(-2.0, 2.0),
+            a_y: f(-15.0, 15.0),
+            yaw_rate: f(-2.0, 2.0),
+            u: f(0.0, 50.0),
+            v: f(-5.0, 5.0),
+            u_dot: f(-10.0, 10.0),
+            v_dot: f(-10.0, 10.0),
+            road_bank: f(-0.2, 0.2),
+        };
+        let r = catch_unwind(AssertUnwindSafe(|| est.update(&inp)));
+        let out = r.unwrap_or_else(|_| panic!("estimator panicked on {inp:?}"));
+        if let Ok(phi) = out {
+            assert!(!phi.is_nan() || !inp.dt.is_normal(), "NaN estimate from {inp:?}");
+        }
+        if case % 997 == 0 {
+            est.reset();
+        }
+    }
+}

@@ -1,0 +1,83 @@
+"""Hypothesis over the public Python functions: any finite or non-finite number, wrong shapes and
+types give ValueError/TypeError or a documented status; nothing crashes the interpreter."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import rollmpc
+
+anyf = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6))
+plausible = lambda a, b: st.one_of(st.floats(a, b), anyf)  # noqa: E731
+junk = st.one_of(st.none(), st.text(max_size=3), st.just(object()),
+                 st.lists(anyf, max_size=6).filter(lambda l: len(l) not in (4, 5, 6)))
+VEH = rollmpc.VehicleParams.paper_equinox()
+TUNE = rollmpc.MpcTuning.paper_simulation()
+MPC = rollmpc.RolloverMpc(VEH, TUNE)
+EST = rollmpc.RollEstimator(VEH, rollmpc.EstimatorTuning.paper_simulation())
+
+
+@settings(max_examples=400, deadline=None)
+@given(plausible(-5, 60), plausible(-5, 5), plausible(-2, 2), plausible(-1, 1), plausible(-3, 3),
+       plausible(-0.5, 0.5), st.lists(plausible(-3000, 3000), min_size=4, max_size=4))
+def test_mpc_step_valueerror_or_finite_status(u, v, r, roll, rr, steer, drv):
+    try:
+        out = MPC.step(u, v, r, roll, rr, steer, drv)
+    except ValueError as e:
+        assert str(e)
+        return
+    assert isinstance(out.status, str)
+    assert np.all(np.isfinite(out.torque)) and np.all(np.isfinite(out.torque_adjustment))
+    if out.status in ("solved", "almost_solved", "solved_by_clarabel"):
+        assert np.all(out.torque <= VEH.t_max + 1e-9) and np.all(out.torque >= VEH.t_min - 1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(junk)
+def test_mpc_step_wrong_torque_types(bad):
+    with pytest.raises((ValueError, TypeError)):
+        MPC.step(20.0, 0.0, 0.1, 0.0, 0.0, 0.0, bad)
+
+
+@settings(max_examples=400, deadline=None)
+@given(plausible(1e-4, 0.05), plausible(-1, 1), plausible(-12, 12), plausible(-1, 1), plausible(0, 40),
+       plausible(-2, 2), plausible(-5, 5), plausible(-5, 5))
+def test_estimator_update_valueerror_or_finite(dt, rr, ay, r, u, v, ud, vd):
+    try:
+        phi = EST.update(dt, rr, ay, r, u, v, ud, vd)
+    except ValueError as e:
+        assert str(e)
+        return
+    assert math.isfinite(phi)
+
+
+@settings(max_examples=200, deadline=None)
+@given(plausible(-5, 60), plausible(-5, 5), plausible(-2, 2), plausible(-0.5, 0.5), plausible(1e-3, 0.1))
+def test_prediction_model_valueerror_or_finite(u, v, r, steer, ts):
+    try:
+        ad, bd, c = rollmpc.prediction_model(VEH, u, v, r, steer, ts)
+    except ValueError:
+        return
+    assert np.all(np.isfinite(ad)) and np.all(np.isfinite(bd))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from([f.name for f in __import__("dataclasses").fields(rollmpc.VehicleParams)]), anyf)
+def test_vehicle_params_any_value(field, value):
+    try:
+        p = VEH.replace(**{field: value})
+    except (ValueError, TypeError) as e:
+        assert field in str(e)
+        return
+    try:
+        rollmpc.RolloverMpc(p, TUNE)   # a valid vehicle builds a controller …
+    except ValueError as e:            # … unless its model is beyond discretisation (absurd values)
+        assert "operating point" in str(e)
+
+
+@settings(max_examples=150, deadline=None)
+@given(junk, junk)
+def test_condensed_qp_wrong_shapes(x0, drv):
+    with pytest.raises((ValueError, TypeError)):
+        rollmpc.condensed_qp(VEH, TUNE, 20.0, x0, 0.0, drv, np.zeros(5))
