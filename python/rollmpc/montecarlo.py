@@ -15,13 +15,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .maneuvers import DEG, MPH, Fishhook
+from .maneuvers import MPH, Fishhook
+from .monte_defaults import FISHHOOK_AMPLITUDE
 from .params import EstimatorTuning, MpcTuning
 from .plant_params import PlantParams
 from .sensors import SensorParams
 from .simulate import simulate
 
-NOMINAL_AMPLITUDE = 6.5 * 26.42 * DEG   # 6.5 × the nominal plant's SWA_0.3g
+NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
 NOMINAL_MU = 1.0                        # the calibrated tyre's friction level, "dry asphalt"
 
 

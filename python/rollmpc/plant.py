@@ -81,6 +81,8 @@ class Plant:
         self.handwheel = 0.0
         self.cmd = (0.0, 0.0, 0.0, 0.0)
         self.brake = (0.0, 0.0, 0.0, 0.0)
+        self.motor_min = (params.t_min,) * 4
+        self.motor_max = (params.t_max,) * 4
 
     def _precompute(self) -> None:
         p = self.p
@@ -226,7 +228,7 @@ class Plant:
             fade = math.tanh(omega / OMEGA_EPS)
             t_roll = p.rolling_resistance * fz[i] * p.r_e * fade
             ds[IW + i] = (s[ITM + i] + self.brake[i] * fade - t_roll - p.r_e * fx_s[i]) / p.wheel_inertia
-            tc = min(max(self.cmd[i], p.t_min), p.t_max)
+            tc = min(max(self.cmd[i], self.motor_min[i]), self.motor_max[i])
             ds[ITM + i] = (tc - s[ITM + i]) / p.motor_tau
         if full:
             return ds, rp, fz, a_x, targets
@@ -248,6 +250,13 @@ class Plant:
         self.delta = hw / self.p.steering_ratio
         self.cmd = cmd
         self.brake = brk
+
+    def set_motor_limits(self, t_min, t_max) -> None:
+        """What each motor can actually deliver [N·m] (a fault: dead, or saturating early)."""
+        lo, hi = _check_vec4("t_min", t_min), _check_vec4("t_max", t_max)
+        if any(a > b for a, b in zip(lo, hi)):
+            raise ValueError(f"t_min must be <= t_max per wheel, got {lo!r} and {hi!r}")
+        self.motor_min, self.motor_max = lo, hi
 
     def step(self) -> None:
         """One RK4 step of dt with the inputs held; then contact events and the roll-over check."""

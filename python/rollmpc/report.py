@@ -45,6 +45,7 @@ class RunResult:
     y: np.ndarray
     psi: np.ndarray
     slack: np.ndarray
+    est_degraded: np.ndarray
     fz: np.ndarray
     lift: np.ndarray
     torque_cmd: np.ndarray

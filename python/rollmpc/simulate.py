@@ -30,13 +30,15 @@ def eq16(veh, roll: float, a_y: float) -> float:
 def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool = True,
              mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
              sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
-             use_estimate: bool = True, progress=None, controller_model=None) -> RunResult:
+             use_estimate: bool = True, progress=None, controller_model=None, faults=()) -> RunResult:
     """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
 
     The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
     ``controller_model`` (a VehicleParams) is given, e.g. the nominal model of an uncertain plant. With
     ``use_estimate`` False the MPC is fed the true roll angle (for comparisons). ``progress`` is
-    called with the fraction done, now and then.
+    called with the fraction done, now and then. ``faults`` (see :mod:`rollmpc.faults`) are
+    applied in their time windows; the estimator and the MPC always run in their tolerant
+    (never-raising) mode.
     """
     pp = plant_params or PlantParams.paper_equinox()
     tune = mpc_tuning or MpcTuning.paper_simulation()
@@ -47,20 +49,27 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     sensors = Sensors(sp, seed)
     est = _core.RollEstimator(veh, est_tune)
     mpc = _core.RolloverMpc(veh, tune) if controller else None
+    mpc_fail = _core.RolloverMpc(veh, tune.replace(max_iter=1)) if controller and any(
+        f.kind == "qp_failure" for f in faults) else None
+    fault_memory: dict = {}
+    limits_now = None
+    good_gps = None
+    n_degraded = 0
     n = int(round(maneuver.duration / dt))
     mpc_every = max(1, int(round(tune.ts / dt)))
     ch = {k: np.full(n, np.nan) for k in (
         "t", "handwheel", "delta", "u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta",
         "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
-        "x", "y", "psi", "slack")}
+        "x", "y", "psi", "slack", "est_degraded")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque")}
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
     meas = sensors.imu(truth)
     gps = sensors.gps(truth)
+    good_gps = gps
     t_last_imu = 0.0
     est.update(1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"], meas["yaw_rate"], gps["u"], gps["v"],
-               gps["u_dot"], gps["v_dot"])
+               gps["u_dot"], gps["v_dot"], strict=False)
     adj = np.zeros(4)
     out = None
     k_done = 0
@@ -68,24 +77,44 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         t = plant.t
         hw, drive = maneuver.inputs(t, dt, truth)
         drv = np.full(4, drive)
+        for f in faults:
+            lim = f.motor_limits(t, pp.t_min, pp.t_max)
+            if lim != limits_now and (lim is not None or limits_now is not None):
+                plant_lim, told = lim if lim is not None else (([pp.t_min] * 4, [pp.t_max] * 4),) * 2
+                plant.set_motor_limits(*plant_lim)
+                if mpc is not None:
+                    mpc.set_motor_limits(*told)
+                limits_now = lim
         if sensors.gps_due(t):
             gps = sensors.gps(truth)
+            for f in faults:
+                gps = f.apply_gps(t, gps)
+            if all(math.isfinite(x) for x in gps.values()):
+                good_gps = gps
         if sensors.imu_due(t):
-            meas = sensors.imu(truth)
-            est.update(max(t - t_last_imu, 1e-6) if k else 1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"],
-                       meas["yaw_rate"], gps["u"], gps["v"], gps["u_dot"], gps["v_dot"])
-            t_last_imu = t
-        if mpc is not None and k % mpc_every == 0:
+            sample = sensors.imu(truth)
+            for f in faults:
+                sample = f.apply_imu(t, sample, fault_memory) if sample is not None else None
+            if sample is not None:
+                meas = sample
+                est.update(max(t - t_last_imu, 1e-6) if k else 1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"],
+                           meas["yaw_rate"], gps["u"], gps["v"], gps["u_dot"], gps["v_dot"], strict=False)
+                t_last_imu = t
+        if mpc is not None and k % mpc_every == 0 and not any(f.skip_mpc(t) for f in faults):
             roll_in = est.roll if use_estimate else truth["roll"]
+            # GPS lost: the last good velocities (documented in rollmpc.faults)
+            step_in = (good_gps["u"], good_gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
+                       hw / pp.steering_ratio)
+            ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc
             t0 = time.perf_counter()
-            step_in = (gps["u"], gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"], hw / pp.steering_ratio)
-            out = mpc.step(*step_in, drv)
+            out = ctl.step(*step_in, drv, strict=False)
             mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)
             mpc_iter.append(out.iterations)
             mpc_status.append(out.status)
             adj = out.torque_adjustment
+            n_degraded += out.status == "degraded"
         cmd = drv + adj
         plant.set_inputs(hw, cmd)
         # record the state the inputs act on
@@ -93,6 +122,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         for key in ("u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta", "a_x", "a_y", "sideslip", "x", "y", "psi"):
             ch[key][k] = truth[key]
         ch["roll_est"][k] = est.roll
+        ch["est_degraded"][k] = len(est.degraded) > 0
         ch["a_y_meas"][k] = meas["a_y"]
         ch["ri_true"][k] = truth["ri"]
         ch["ri_eq16"][k] = eq16(veh, truth["roll"], truth["a_y"])

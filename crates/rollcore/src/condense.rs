@@ -40,6 +40,9 @@ pub struct CondensedQp {
     pub phi: DMatrix<f64>,
     /// Markov parameters C·A_d^l·B_d, l = 0..N_p−1 (torque columns).
     markov: Vec<[f64; 4]>,
+    /// Per-wheel motor limits (min, max) [N·m] replacing the vehicle's t_min/t_max, e.g. a dead
+    /// motor (0, 0). None: the vehicle's limits on every wheel.
+    pub motor_limits: Option<([f64; 4], [f64; 4])>,
 }
 
 impl CondensedQp {
@@ -58,6 +61,7 @@ impl CondensedQp {
             y_free: DVector::zeros(n_p),
             phi: DMatrix::zeros(n_p, n),
             markov: vec![[0.0; 4]; n_p],
+            motor_limits: None,
         }
     }
 
@@ -97,14 +101,15 @@ impl CondensedQp {
         let tw = [tune.t_t, tune.t_t, tune.t_t, tune.t_t, tune.t_eps];
         let v = [driver[0], driver[1], driver[2], driver[3], 0.0];
         let w = [0.0, 0.0, 0.0, 0.0, tune.r1_eps];
+        let (t_lo, t_hi) = self.motor_limits.unwrap_or(([veh.t_min; 4], [veh.t_max; 4]));
         for i in 0..n_c {
             let mult = self.multiplicity(i);
             for c in 0..NU {
                 let j = NU * i + c;
                 self.h_diag[j] = mult * (rw[c] + tw[c]);
                 self.g[j] = mult * (w[c] - rw[c] * v[c] - tw[c] * prev[c]);
-                self.lb[j] = if c < 4 { veh.t_min + brake[c] } else { 0.0 };
-                self.ub[j] = if c < 4 { veh.t_max + brake[c] } else { tune.slack_max };
+                self.lb[j] = if c < 4 { t_lo[c] + brake[c] } else { 0.0 };
+                self.ub[j] = if c < 4 { t_hi[c] + brake[c] } else { tune.slack_max };
             }
         }
 

@@ -164,6 +164,24 @@ pub struct RollEstimator {
     /// How many updates were clipped since the last reset.
     pub clip_count: u64,
     pub n_updates: u64,
+    /// Signals replaced on the last `update_tolerant` (bits `DEGRADED_*`; 0: healthy).
+    pub degraded: u8,
+    /// Time the estimate has been degraded without a break [s].
+    pub degraded_time: f64,
+}
+
+pub const DEGRADED_DT: u8 = 1;
+pub const DEGRADED_GPS: u8 = 2;
+pub const DEGRADED_YAW_RATE: u8 = 4;
+pub const DEGRADED_A_Y: u8 = 8;
+pub const DEGRADED_ROLL_RATE: u8 = 16;
+
+/// Names of the `degraded` bits, for status strings.
+pub fn degraded_names(flags: u8) -> impl Iterator<Item = &'static str> {
+    [(DEGRADED_DT, "dt"), (DEGRADED_GPS, "gps"), (DEGRADED_YAW_RATE, "yaw_rate"), (DEGRADED_A_Y, "a_y"), (DEGRADED_ROLL_RATE, "roll_rate")]
+        .into_iter()
+        .filter(move |(b, _)| flags & b != 0)
+        .map(|(_, n)| n)
 }
 
 impl RollEstimator {
@@ -186,6 +204,8 @@ impl RollEstimator {
             clipped: false,
             clip_count: 0,
             n_updates: 0,
+            degraded: 0,
+            degraded_time: 0.0,
         })
     }
 
@@ -206,6 +226,8 @@ impl RollEstimator {
         self.clipped = false;
         self.clip_count = 0;
         self.n_updates = 0;
+        self.degraded = 0;
+        self.degraded_time = 0.0;
     }
 
     /// Filter states [φ̄_s, φ̂, φ̄̂] [rad] (zeros before the first sample).
@@ -237,6 +259,47 @@ impl RollEstimator {
         t.gamma_u - span * (-t.xi * sigma / (2.0 * tau * tau)).exp()
     }
 
+    /// One sample for the control loop: never fails. Invalid signals (non-finite or outside the
+    /// admissible ranges) are replaced, each in the way that keeps the estimate meaningful, and
+    /// flagged in `degraded` (bits `DEGRADED_*`): without GPS velocities or yaw rate the blend
+    /// uses eq. 3 alone (Γ₂ = 1); without a_y the stationary value is held; without roll rate the
+    /// observer integrates zero; a bad dt is replaced by the last good one. `degraded_time`
+    /// counts how long the estimate has been degraded without a break [s].
+    pub fn update_tolerant(&mut self, inp: &EstimatorInput) -> f64 {
+        let ok = |v: f64, lim: f64| v.is_finite() && v.abs() <= lim;
+        let mut flags = 0u8;
+        let mut x = *inp;
+        if !(inp.dt.is_finite() && inp.dt > 0.0 && inp.dt <= 1.0) {
+            flags |= DEGRADED_DT;
+            x.dt = self.cached.map(|(d, _)| d).unwrap_or(0.01);
+        }
+        if !(ok(inp.u, 100.0) && ok(inp.v, 100.0) && ok(inp.u_dot, 200.0) && ok(inp.v_dot, 200.0)) {
+            flags |= DEGRADED_GPS;
+            (x.u, x.v, x.u_dot, x.v_dot) = (0.0, 0.0, 0.0, 0.0);
+        }
+        if !ok(inp.yaw_rate, 10.0) {
+            flags |= DEGRADED_YAW_RATE;
+            x.yaw_rate = 0.0;
+        }
+        if !ok(inp.a_y, 200.0) {
+            flags |= DEGRADED_A_Y;
+            x.a_y = 0.0;
+        }
+        if !ok(inp.roll_rate, 20.0) {
+            flags |= DEGRADED_ROLL_RATE;
+            x.roll_rate = 0.0;
+        }
+        if !ok(inp.road_bank, 1.0) {
+            x.road_bank = 0.0;
+        }
+        let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE) != 0 { Some(1.0) } else { None };
+        let hold = flags & DEGRADED_A_Y != 0;
+        let phi = self.advance(&x, gamma, hold);
+        self.degraded = flags;
+        self.degraded_time = if flags != 0 { self.degraded_time + x.dt } else { 0.0 };
+        phi
+    }
+
     /// One sample; returns φ̂ [rad]. Non-finite inputs or dt ≤ 0 are an error and leave the
     /// estimator exactly as it was.
     pub fn update(&mut self, inp: &EstimatorInput) -> Result<f64> {
@@ -253,6 +316,18 @@ impl RollEstimator {
         input_in("u_dot", inp.u_dot, -200.0, 200.0)?;
         input_in("v_dot", inp.v_dot, -200.0, 200.0)?;
         input_in("road_bank", inp.road_bank, -1.0, 1.0)?;
+        self.degraded = 0;
+        self.degraded_time = 0.0;
+        Ok(self.advance(inp, None, false))
+    }
+
+    /// The estimator proper on checked inputs; `gamma2` overrides the blend weight, `hold_phi_s`
+    /// keeps the last stationary value (and leaves the variance window alone).
+    fn advance(&mut self, inp: &EstimatorInput, gamma2: Option<f64>, hold_phi_s: bool) -> f64 {
+        let dt = inp.dt;
+        if hold_phi_s && self.x.is_some() {
+            return self.filter(dt, self.phi_s, inp.roll_rate);
+        }
 
         // Eq. 1: a_y = v̇ + r·u + g·sin(φ + φ_r).
         let arg = (inp.a_y - inp.v_dot - inp.yaw_rate * inp.u) / G;
@@ -271,10 +346,14 @@ impl RollEstimator {
         self.window[self.head] = inp.a_y.abs();
         self.head = (self.head + 1) % n;
         self.count = (self.count + 1).min(n);
-        self.gamma2 = self.blend_weight(self.window_variance());
+        self.gamma2 = gamma2.unwrap_or_else(|| self.blend_weight(self.window_variance()));
         self.phi_s = (1.0 - self.gamma2) * self.phi_s1 + self.gamma2 * self.phi_s2;
+        self.filter(dt, self.phi_s, inp.roll_rate)
+    }
 
-        let w = Vector2::new(self.phi_s, inp.roll_rate);
+    /// Advances the linear part (module doc) by dt with inputs φ_s and φ̇_m; returns φ̂.
+    fn filter(&mut self, dt: f64, phi_s: f64, roll_rate: f64) -> f64 {
+        let w = Vector2::new(phi_s, roll_rate);
         let x = match self.x {
             // First sample: start at the stationary solution of the current inputs.
             None => {
@@ -292,7 +371,7 @@ impl RollEstimator {
         self.x = Some(x);
         self.w_prev = w;
         self.n_updates += 1;
-        Ok(x[1])
+        x[1]
     }
 }
 

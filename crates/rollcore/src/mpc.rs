@@ -39,17 +39,28 @@ pub enum MpcStatus {
     SolvedByClarabel,
     /// Speed below `min_speed`: the model is not valid; zero adjustment.
     Inactive,
+    /// Invalid inputs in `step_tolerant`: the last valid adjustment held for a bounded time.
+    Degraded,
     /// Any other solver outcome: zero adjustment (driver torque only).
     Failed(SolverStatus),
 }
 
+/// How many samples `step_tolerant` holds the last valid adjustment (100 ms at T_s = 20 ms).
+pub const HOLD_STEPS: u32 = 5;
+
 impl MpcStatus {
+    /// A solution was applied.
+    pub fn is_applied(&self) -> bool {
+        matches!(self, MpcStatus::Solved | MpcStatus::AlmostSolved | MpcStatus::SolvedByClarabel)
+    }
+
     pub fn as_str(&self) -> &'static str {
         match self {
             MpcStatus::Solved => "solved",
             MpcStatus::AlmostSolved => "almost_solved",
             MpcStatus::SolvedByClarabel => "solved_by_clarabel",
             MpcStatus::Inactive => "inactive",
+            MpcStatus::Degraded => "degraded",
             MpcStatus::Failed(s) => status_name(*s),
         }
     }
@@ -85,6 +96,9 @@ pub struct RolloverMpc {
     z_drv: Vec<f64>,
     alpha_lim: (f64, f64),
     x0: nalgebra::Vector6<f64>,
+    limits: ([f64; 4], [f64; 4]),
+    held: [f64; 4],
+    held_steps: u32,
     out: MpcOutput,
 }
 
@@ -125,6 +139,9 @@ impl RolloverMpc {
             z_drv: vec![0.0; n],
             alpha_lim: slip_limits(&veh, tune.friction_limit),
             x0: nalgebra::Vector6::zeros(),
+            limits: ([veh.t_min; 4], [veh.t_max; 4]),
+            held: [0.0; 4],
+            held_steps: 0,
             out: MpcOutput {
                 torque_adjustment: [0.0; 4],
                 torque: [0.0; 4],
@@ -162,9 +179,62 @@ impl RolloverMpc {
         [x[0], x[1], x[2], x[3], x[4], x[5]]
     }
 
-    /// Forgets the previous move u_p.
+    /// Forgets the previous move u_p and any held adjustment.
     pub fn reset(&mut self) {
         self.prev = None;
+        self.held = [0.0; 4];
+        self.held_steps = 0;
+    }
+
+    /// Tells the controller the current motor limits per wheel [N·m] (e.g. a dead motor: 0, 0).
+    pub fn set_motor_limits(&mut self, t_min: [f64; 4], t_max: [f64; 4]) -> Result<()> {
+        for w in 0..4 {
+            input_in("t_min", t_min[w], -MAX_TORQUE, MAX_TORQUE)?;
+            input_in("t_max", t_max[w], -MAX_TORQUE, MAX_TORQUE)?;
+            if t_min[w] > t_max[w] {
+                return Err(RollError::InvalidInput { field: "t_min", value: t_min[w], reason: "must be <= t_max" });
+            }
+        }
+        self.qp.motor_limits = Some((t_min, t_max));
+        self.limits = (t_min, t_max);
+        Ok(())
+    }
+
+    /// One controller sample that never fails, for the control loop. Invalid inputs (non-finite
+    /// or outside the admissible ranges) give status `Degraded`: the last valid adjustment is held
+    /// for at most `HOLD_STEPS` samples, then the adjustment is zero; a non-finite driver torque
+    /// is replaced by zero. The applied torque is always finite and within the motor limits.
+    pub fn step_tolerant(&mut self, inp: &MpcInput) -> &MpcOutput {
+        match self.step(inp) {
+            Ok(_) => {
+                if self.out.status.is_applied() {
+                    self.held = self.out.torque_adjustment;
+                    self.held_steps = 0;
+                }
+            }
+            Err(_) => {
+                let t0 = Instant::now();
+                let out = &mut self.out;
+                self.held_steps = self.held_steps.saturating_add(1);
+                let adj = if self.held_steps <= HOLD_STEPS { self.held } else { [0.0; 4] };
+                for w in 0..4 {
+                    let drv = if inp.driver_torque[w].is_finite() { inp.driver_torque[w] } else { 0.0 };
+                    let brk = if inp.brake_torque[w].is_finite() { inp.brake_torque[w].min(0.0) } else { 0.0 };
+                    let lo = self.limits.0[w] + brk;
+                    let hi = self.limits.1[w] + brk;
+                    let cmd = (drv + adj[w]).clamp(lo.min(hi), hi.max(lo));
+                    out.torque[w] = cmd;
+                    out.torque_adjustment[w] = cmd - drv;
+                }
+                out.slack = 0.0;
+                out.iterations = 0;
+                out.ri_predicted.fill(0.0);
+                out.status = MpcStatus::Degraded;
+                out.solve_time_s = t0.elapsed().as_secs_f64();
+                self.prev = None;
+            }
+        }
+        &self.out
     }
 
     /// One controller sample. Errors only for non-finite inputs or a positive brake torque;
@@ -408,5 +478,22 @@ mod fallback_tests {
         for w in 0..4 {
             assert!((out.torque[w] - want.torque[w]).abs() < 0.5);
         }
+    }
+}
+
+#[cfg(test)]
+mod tolerant_tests {
+    use super::*;
+
+    #[test]
+    fn motor_limits_bound_the_solution() {
+        let veh = VehicleParams::paper_equinox();
+        let mut mpc = RolloverMpc::new(veh, MpcTuning::paper_simulation()).unwrap();
+        mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
+        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4] };
+        let out = mpc.step(&inp).unwrap();
+        assert_eq!(out.status, MpcStatus::Solved);
+        assert_eq!(out.torque[0], 0.0);
+        assert!(mpc.set_motor_limits([1.0; 4], [0.0; 4]).is_err());
     }
 }

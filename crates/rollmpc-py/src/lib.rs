@@ -461,7 +461,10 @@ impl PyRolloverMpc {
     /// One controller sample. Inputs SI: u, v [m/s], yaw_rate [rad/s], roll [rad],
     /// roll_rate [rad/s], steer = front road-wheel angle [rad], driver_torque and
     /// brake_torque (≤ 0, default zeros) per wheel [N·m].
-    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None))]
+    /// strict=True: bad values raise ValueError. strict=False (the control loop): never raises
+    /// for bad values; status "degraded", the last valid adjustment held for 5 samples, then
+    /// none (arrays of the wrong length or type still raise: they are programming errors).
+    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true))]
     #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
@@ -474,6 +477,7 @@ impl PyRolloverMpc {
         steer: f64,
         driver_torque: &Bound<'_, PyAny>,
         brake_torque: Option<&Bound<'_, PyAny>>,
+        strict: bool,
     ) -> PyResult<PyMpcOutput> {
         let inp = MpcInput {
             u,
@@ -489,8 +493,19 @@ impl PyRolloverMpc {
             },
         };
         let inner = &mut self.inner;
-        let out = py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?;
+        let out = if strict {
+            py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?
+        } else {
+            py.detach(|| inner.step_tolerant(&inp).clone())
+        };
         Ok(PyMpcOutput { inner: out })
+    }
+
+    /// Tells the controller the motor limits per wheel [N·m], e.g. a dead motor: 0 and 0.
+    fn set_motor_limits(&mut self, t_min: &Bound<'_, PyAny>, t_max: &Bound<'_, PyAny>) -> PyResult<()> {
+        let lo: [f64; 4] = vector(t_min, "t_min")?;
+        let hi: [f64; 4] = vector(t_max, "t_max")?;
+        self.inner.set_motor_limits(lo, hi).py()
     }
 
     /// The QP of the last step, (H, g, A, b, lb, ub) in SI units as `condensed_qp` returns it.
@@ -552,11 +567,29 @@ impl PyRollEstimator {
     /// roll_rate [rad/s], a_y [m/s²] (accelerometer, with gravity), yaw_rate [rad/s],
     /// u, v [m/s], u_dot, v_dot [m/s²], road_bank [rad]. Bad input raises ValueError and
     /// changes nothing.
-    #[pyo3(signature = (dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank=0.0))]
+    /// strict=False (the control loop): never raises; bad signals are replaced and listed in
+    /// `degraded` (see rollcore's `update_tolerant`).
+    #[pyo3(signature = (dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank=0.0, strict=true))]
     #[allow(clippy::too_many_arguments)]
-    fn update(&mut self, dt: f64, roll_rate: f64, a_y: f64, yaw_rate: f64, u: f64, v: f64, u_dot: f64, v_dot: f64, road_bank: f64) -> PyResult<f64> {
+    fn update(&mut self, dt: f64, roll_rate: f64, a_y: f64, yaw_rate: f64, u: f64, v: f64, u_dot: f64, v_dot: f64, road_bank: f64, strict: bool) -> PyResult<f64> {
         let inp = EstimatorInput { dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank };
-        self.inner.update(&inp).py()
+        if strict {
+            self.inner.update(&inp).py()
+        } else {
+            Ok(self.inner.update_tolerant(&inp))
+        }
+    }
+
+    /// Signals replaced on the last tolerant update ("dt", "gps", "yaw_rate", "a_y", "roll_rate").
+    #[getter]
+    fn degraded(&self) -> Vec<&'static str> {
+        rollcore::estimator::degraded_names(self.inner.degraded).collect()
+    }
+
+    /// How long the estimate has been degraded without a break [s].
+    #[getter]
+    fn degraded_time(&self) -> f64 {
+        self.inner.degraded_time
     }
 
     /// Back to the state before the first sample.
