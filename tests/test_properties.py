@@ -81,3 +81,26 @@ def test_vehicle_params_any_value(field, value):
 def test_condensed_qp_wrong_shapes(x0, drv):
     with pytest.raises((ValueError, TypeError)):
         rollmpc.condensed_qp(VEH, TUNE, 20.0, x0, 0.0, drv, np.zeros(5))
+
+
+bad_speed = st.one_of(st.floats(max_value=0.0), st.floats(min_value=200.0001), st.just(float("nan")),
+                      st.just(float("inf")), st.text(alphabet="abc-+e.", min_size=1, max_size=4))
+
+
+@settings(max_examples=60, deadline=None)
+@given(bad_speed, st.sampled_from(["dlc", "flick"]))
+def test_cli_bad_numbers_exit_2_with_one_line(value, cmd):
+    import contextlib
+    import io
+
+    from rollmpc.cli import main
+    buf = io.StringIO()
+    text = repr(value) if isinstance(value, float) else value
+    with contextlib.redirect_stderr(buf):
+        try:
+            code = main([cmd, f"--speed-kmh={text}", "--out", "/tmp/rollmpc-hypo"])
+        except SystemExit as e:
+            code = e.code
+    err = buf.getvalue()
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

@@ -327,6 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # argparse drops a lone "--" value (--speed-kmh=--) without calling the type: check again
+    for name, check in (("speed_mph", _speed_mph), ("speed_kmh", _speed_kmh), ("h_cg", _h_cg)):
+        value = getattr(args, name, None)
+        if value is not None and not isinstance(value, float):
+            try:
+                setattr(args, name, check(str(value)))
+            except (argparse.ArgumentTypeError, ValueError):
+                print(f"rollmpc: error: argument --{name.replace('_', '-')}: invalid value {value!r}", file=sys.stderr)
+                return 2
     try:
         return args.func(args)
     except UserError as e:
