@@ -152,10 +152,11 @@ impl ContinuousModel {
             });
         }
         let (ac, bc) = self.explicit()?;
-        // nalgebra's exp needs a finite matrix of sane norm (it panics otherwise); at any
-        // admissible operating point ‖A_c·T_s‖ stays far below this bound.
+        // nalgebra's exp needs a finite matrix of sane norm (it panics otherwise), and e^‖M‖
+        // must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the controller's
+        // min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its validity anyway.
         let norm = (ac * ts).abs().max().max((bc * ts).abs().max());
-        if !(norm.is_finite() && norm < 1e6) {
+        if !(norm.is_finite() && norm < 100.0) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
                 value: norm,
@@ -166,6 +167,13 @@ impl ContinuousModel {
         m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
         m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
         let em = m.exp();
+        if !em.iter().all(|v| v.is_finite()) {
+            return Err(RollError::InvalidInput {
+                field: "operating point",
+                value: norm,
+                reason: "the discretised model is not finite",
+            });
+        }
         Ok(DiscreteModel {
             a: em.fixed_view::<6, 6>(0, 0).into_owned(),
             b: em.fixed_view::<6, 5>(0, 6).into_owned(),
