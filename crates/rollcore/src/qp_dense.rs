@@ -54,6 +54,8 @@ pub struct DenseQp {
     ds_aff: Vec<f64>,
     dl_aff: Vec<f64>,
     gz: Vec<f64>,
+    inv_s: Vec<f64>,
+    inv_diag: Vec<f64>,
     /// Solution in SI units after a solve.
     pub x: Vec<f64>,
     /// Multipliers in SI units: soft rows, then upper bounds, then lower bounds (as clarabel's).
@@ -94,6 +96,8 @@ impl DenseQp {
             ds_aff: v(m),
             dl_aff: v(m),
             gz: v(m),
+            inv_s: v(m),
+            inv_diag: v(n),
             x: v(n),
             duals: v(m),
         }
@@ -189,14 +193,15 @@ impl DenseQp {
                     return false;
                 }
                 rowj[j] = dsum.sqrt();
-                rowj[j]
+                1.0 / rowj[j]
             };
+            self.inv_diag[j] = l;
             for i in (j + 1)..n {
                 let (a, b) = self.k.split_at_mut(i * n);
                 let lj = &a[j * n..j * n + j];
                 let ri = &mut b[..n];
                 let dot: f64 = ri[..j].iter().zip(lj).map(|(x, y)| x * y).sum();
-                ri[j] = (ri[j] - dot) / l;
+                ri[j] = (ri[j] - dot) * l;
             }
         }
         true
@@ -206,18 +211,16 @@ impl DenseQp {
     fn back_solve(&mut self) {
         let n = self.n;
         for i in 0..n {
-            let mut v = self.rhs[i];
-            for p in 0..i {
-                v -= self.k[i * n + p] * self.rhs[p];
-            }
-            self.rhs[i] = v / self.k[i * n + i];
+            let row = &self.k[i * n..i * n + i];
+            let dot: f64 = row.iter().zip(&self.rhs[..i]).map(|(a, b)| a * b).sum();
+            self.rhs[i] = (self.rhs[i] - dot) * self.inv_diag[i];
         }
         for i in (0..n).rev() {
             let mut v = self.rhs[i];
             for p in (i + 1)..n {
                 v -= self.k[p * n + i] * self.rhs[p];
             }
-            self.rhs[i] = v / self.k[i * n + i];
+            self.rhs[i] = v * self.inv_diag[i];
         }
     }
 
@@ -226,7 +229,7 @@ impl DenseQp {
         let m = self.m();
         // rhs = −r_d − Gᵀ(W r_p − S⁻¹ r_c)
         for i in 0..m {
-            self.gz[i] = self.w[i] * self.rp[i] - self.rc[i] / self.s[i];
+            self.gz[i] = self.w[i] * self.rp[i] - self.rc[i] * self.inv_s[i];
         }
         let mut tmp = std::mem::take(&mut self.rhs);
         self.gt_mul(&self.gz, &mut tmp);
@@ -240,19 +243,20 @@ impl DenseQp {
         self.g_mul(&self.dz, &mut gdz);
         for i in 0..m {
             self.ds[i] = -self.rp[i] - gdz[i];
-            self.dl[i] = -(self.rc[i] + self.lam[i] * self.ds[i]) / self.s[i];
+            self.dl[i] = -(self.rc[i] + self.lam[i] * self.ds[i]) * self.inv_s[i];
         }
         self.gz = gdz;
     }
 
     fn max_step(&self, ds: &[f64], dl: &[f64]) -> f64 {
+        // divide only where the ratio would shorten the step
         let mut a: f64 = 1.0;
         for i in 0..self.m() {
-            if ds[i] < 0.0 {
-                a = a.min(-self.s[i] / ds[i]);
+            if ds[i] * a < -self.s[i] {
+                a = -self.s[i] / ds[i];
             }
-            if dl[i] < 0.0 {
-                a = a.min(-self.lam[i] / dl[i]);
+            if dl[i] * a < -self.lam[i] {
+                a = -self.lam[i] / dl[i];
             }
         }
         a
@@ -330,7 +334,8 @@ impl DenseQp {
             // that is already accurate to 1e-6/1e-7/1e-9 is accepted rather than lost.
             let acceptable = rd_max <= 1e3 * self.tol * gnorm && rp_max <= 1e2 * self.tol && mu <= self.tol;
             for i in 0..m {
-                self.w[i] = self.lam[i] / self.s[i];
+                self.inv_s[i] = 1.0 / self.s[i];
+                self.w[i] = self.lam[i] * self.inv_s[i];
             }
             if !self.factor() {
                 status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
