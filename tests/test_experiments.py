@@ -1,5 +1,4 @@
 """The paper's results reproduced on the real closed loop (issue 5, SPEC §9)."""
-import math
 
 import numpy as np
 import pytest

@@ -156,7 +156,7 @@ def cmd_nhtsa(args) -> int:
     runs = []
     log = out / "runs.jsonl"
     log.write_text("")
-    bar = _progress("nhtsa", 2 * len(speeds), args.json and False)
+    bar = _progress("nhtsa", 2 * len(speeds), False)
     try:
         for mph in speeds:
             for direction, d in (("left", 1), ("right", -1)):

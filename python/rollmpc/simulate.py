@@ -54,7 +54,6 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     fault_memory: dict = {}
     limits_now = None
     good_gps = None
-    n_degraded = 0
     n = int(round(maneuver.duration / dt))
     mpc_every = max(1, int(round(tune.ts / dt)))
     ch = {k: np.full(n, np.nan) for k in (
@@ -114,7 +113,6 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             mpc_iter.append(out.iterations)
             mpc_status.append(out.status)
             adj = out.torque_adjustment
-            n_degraded += out.status == "degraded"
         cmd = drv + adj
         plant.set_inputs(hw, cmd)
         # record the state the inputs act on
