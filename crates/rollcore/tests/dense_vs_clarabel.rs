@@ -7,19 +7,8 @@ use rollcore::qp_clarabel::ClarabelQp;
 use rollcore::qp_dense::{DenseQp, DenseStatus};
 use rollcore::{continuous_model, CondensedQp, MpcTuning, VehicleParams};
 
-/// Small deterministic generator (xorshift) so the test needs no extra crate.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
+mod common;
+use common::Rng;
 
 fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
     let mut v: f64 = 0.0;

@@ -6,14 +6,16 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator, RolloverMpc, SolverKind, VehicleParams};
 
-struct Rng(u64);
-impl Rng {
-    fn u64(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
+mod common;
+use common::Rng;
+
+/// Draws for the property test.
+trait AnyF64 {
+    fn any(&mut self) -> f64;
+    fn plausible(&mut self, a: f64, b: f64) -> f64;
+}
+
+impl AnyF64 for Rng {
     /// Any f64: special values, raw bit patterns, and ordinary magnitudes of either sign.
     fn any(&mut self) -> f64 {
         const SPECIAL: [f64; 12] = [
@@ -44,7 +46,7 @@ impl Rng {
         if self.u64() % 8 == 0 {
             self.any()
         } else {
-            a + (b - a) * ((self.u64() >> 11) as f64 / (1u64 << 53) as f64)
+            self.range(a, b)
         }
     }
 }
