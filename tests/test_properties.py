@@ -104,3 +104,69 @@ def test_cli_bad_numbers_exit_2_with_one_line(value, cmd):
     err = buf.getvalue()
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from([f.name for f in __import__("dataclasses").fields(rollmpc.MpcTuning)]),
+       st.one_of(anyf, st.text(max_size=3), st.none()))
+def test_mpc_tuning_any_value(field, value):
+    try:
+        t = TUNE.replace(**{field: value})
+    except (ValueError, TypeError) as e:
+        assert field in str(e)
+        return
+    rollmpc.RolloverMpc(VEH, t)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from([f.name for f in __import__("dataclasses").fields(rollmpc.EstimatorTuning)]),
+       st.one_of(anyf, st.text(max_size=3), st.none()))
+def test_estimator_tuning_any_value(field, value):
+    base = rollmpc.EstimatorTuning.paper_simulation()
+    try:
+        t = base.replace(**{field: value})
+    except (ValueError, TypeError) as e:
+        assert field in str(e)
+        return
+    est = rollmpc.RollEstimator(VEH, t)
+    assert math.isfinite(est.update(0.01, 0.0, 2.0, 0.1, 20.0, 0.0, 0.0, 0.0))
+    phi, g0, g1 = rollmpc.estimator_transition(t, 0.01)
+    assert np.all(np.isfinite(phi))
+
+
+@settings(max_examples=200, deadline=None)
+@given(plausible(-5, 60), plausible(-5, 5), plausible(-2, 2), plausible(-1, 1), plausible(-3, 3), plausible(-0.5, 0.5))
+def test_continuous_model_and_initial_state(u, v, r, roll, rr, steer):
+    try:
+        E, A, B, C = rollmpc.continuous_model(VEH, u, v, r, steer)
+        assert np.all(np.isfinite(E)) and np.all(np.isfinite(A))
+    except ValueError:
+        pass
+    x = rollmpc.initial_state(VEH, u, v, r, roll, rr, steer)   # a formula: returns, never crashes
+    assert x.shape == (6,)
+
+
+@settings(max_examples=100, deadline=None)
+@given(anyf, st.one_of(junk, st.lists(anyf, min_size=4, max_size=4)), st.one_of(junk, st.lists(anyf, min_size=4, max_size=4)))
+def test_plant_inputs(handwheel, torque, brake):
+    from rollmpc.plant import Plant
+    from rollmpc.plant_params import PlantParams
+    pl = Plant(PlantParams.paper_equinox(), 20.0)
+    try:
+        pl.set_inputs(handwheel, torque, brake)
+    except (ValueError, TypeError) as e:
+        assert str(e)
+        return
+    pl.step()
+    assert all(math.isfinite(x) for x in pl.s)
+
+
+@settings(max_examples=60, deadline=None)
+@given(anyf, anyf)
+def test_plant_construction(speed, dt):
+    from rollmpc.plant import Plant
+    from rollmpc.plant_params import PlantParams
+    try:
+        Plant(PlantParams.paper_equinox(), speed, dt)
+    except (ValueError, TypeError) as e:
+        assert "speed" in str(e) or "dt" in str(e)

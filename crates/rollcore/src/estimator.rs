@@ -65,10 +65,12 @@ impl EstimatorTuning {
 
     pub fn validate(&self) -> Result<()> {
         let t = self;
-        check_param("f1", t.f1, t.f1 > 0.0, "must be > 0")?;
-        check_param("f2", t.f2, t.f2 > 0.0, "must be > 0")?;
-        check_param("eta1", t.eta1, t.eta1 > 0.0, "must be > 0")?;
-        check_param("eta2", t.eta2, t.eta2 > 0.0, "must be > 0")?;
+        // gains above 1e5 1/s (a 10 µs time constant) are no filter an IMU can feed
+        let gain = |v: f64| v > 0.0 && v <= 1e5;
+        check_param("f1", t.f1, gain(t.f1), "must be in (0, 1e5] 1/s")?;
+        check_param("f2", t.f2, gain(t.f2), "must be in (0, 1e5] 1/s")?;
+        check_param("eta1", t.eta1, gain(t.eta1), "must be in (0, 1e5] 1/s")?;
+        check_param("eta2", t.eta2, gain(t.eta2), "must be in (0, 1e5] 1/s")?;
         check_param("gamma_l", t.gamma_l, (0.0..1.0).contains(&t.gamma_l), "must be in [0, 1)")?;
         check_param(
             "gamma_u",
@@ -125,6 +127,7 @@ pub fn estimator_matrices(t: &EstimatorTuning) -> (Matrix3<f64>, Matrix3x2<f64>)
 }
 
 /// Exact first-order-hold discretisation: the blocks of exp([[F·dt, G·dt, 0], [0, 0, I], [0, 0, 0]]).
+/// For validated gains (≤ 1e5 1/s) and dt in (0, 1] s, as `update` ensures.
 pub fn estimator_transition(t: &EstimatorTuning, dt: f64) -> EstimatorTransition {
     let (f, g) = estimator_matrices(t);
     let mut m = SMatrix::<f64, 7, 7>::zeros();

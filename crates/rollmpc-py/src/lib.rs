@@ -248,8 +248,8 @@ fn validate_estimator_tuning(tuning: &Bound<'_, PyAny>) -> PyResult<()> {
 #[pyfunction]
 fn estimator_transition<'py>(py: Python<'py>, tuning: &Bound<'py, PyAny>, dt: f64) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
     let t = estimator_tuning_from(tuning)?;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(CoreError(RollError::InvalidInput { field: "dt", value: dt, reason: "must be finite and > 0" }).into());
+    if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+        return Err(CoreError(RollError::InvalidInput { field: "dt", value: dt, reason: "must be in (0, 1] s" }).into());
     }
     let tr = rollcore::estimator::estimator_transition(&t, dt);
     Ok((mat(py, &tr.phi), mat(py, &tr.gamma0), mat(py, &tr.gamma1)))
