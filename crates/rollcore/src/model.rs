@@ -35,11 +35,12 @@ fn check_operating_point(u0: f64, v0: f64, r0: f64, steer: f64) -> Result<()> {
     finite_input("v", v0)?;
     finite_input("yaw_rate", r0)?;
     finite_input("steer", steer)?;
-    if u0 <= 0.0 {
+    // the slip-angle rates divide by u (eq. 14): below 1 cm/s they are meaningless and overflow
+    if u0 < 0.01 {
         return Err(RollError::InvalidInput {
             field: "u",
             value: u0,
-            reason: "the prediction model needs forward speed > 0",
+            reason: "the prediction model needs forward speed >= 0.01 m/s",
         });
     }
     Ok(())
