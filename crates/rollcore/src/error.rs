@@ -8,14 +8,14 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum RollError {
     /// A parameter (vehicle, tuning) is out of its physical or admissible range.
-    #[error("invalid parameter {field} = {value}: {reason}")]
+    #[error("invalid parameter {field} = {value:?}: {reason}")]
     InvalidParameter {
         field: &'static str,
         value: f64,
         reason: &'static str,
     },
     /// A run-time input (state, torque, time step) is not usable.
-    #[error("invalid input {field} = {value}: {reason}")]
+    #[error("invalid input {field} = {value:?}: {reason}")]
     InvalidInput {
         field: &'static str,
         value: f64,
