@@ -124,10 +124,22 @@ class RunResult:
         plot_runs([r for r in (other, self) if r is not None], path)
 
 
-def plot_runs(runs: list, path) -> None:
+def _pyplot():
+    """matplotlib's pyplot on the file-only Agg backend, imported on first use."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    _pyplot().close(fig)
+
+
+def plot_runs(runs: list, path) -> None:
+    plt = _pyplot()
 
     rows = [
         ("handwheel [deg] / a_y [m/s²]", lambda r, ax: (ax.plot(r.t, r.handwheel * DEG / 10, label="handwheel/10"),
@@ -155,16 +167,12 @@ def plot_runs(runs: list, path) -> None:
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="upper right")
         axes[-1, j].set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_sism(res, path) -> None:
     """Fig. 4: handwheel angle against lateral acceleration, with the 0.1–0.375 g fit."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for run, swa, label in ((res.left, res.swa_left, "left"), (res.right, res.swa_right, "right")):
@@ -178,16 +186,12 @@ def plot_sism(res, path) -> None:
     ax.set_ylim(0, 200)
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_mpc_time(run, path) -> None:
     """Fig. 17: time per MPC step and its iterations."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, ax = plt.subplots(figsize=(6, 3))
     ax.plot(run.mpc_t, run.mpc_step_s * 1e6, lw=1, label="step time [µs]")
@@ -198,9 +202,7 @@ def plot_mpc_time(run, path) -> None:
     ax2.set_ylabel("QP iterations")
     ax.set_title(f"MPC time per step, {run.maneuver}")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def write_report(out, sism_res, pairs: dict, seconds: float):
@@ -238,9 +240,7 @@ def write_report(out, sism_res, pairs: dict, seconds: float):
 
 def plot_montecarlo(rows: list, path) -> None:
     """Histogram of the peak true |RI| over the draws, controller off and on."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     bins = np.linspace(0.4, 1.0, 25)
@@ -250,6 +250,4 @@ def plot_montecarlo(rows: list, path) -> None:
     ax.set_ylabel("runs")
     ax.set_title(f"50 mph fishhook, {len(rows)} uncertain plants")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    _save(fig, path)
