@@ -72,3 +72,15 @@ def test_tolerant_estimator_replaces_signals(veh):
     assert set(est.degraded) == {"dt", "roll_rate", "a_y"} and np.isfinite(est.roll)
     assert abs(phi - est.roll) < 0.005      # a_y and roll rate lost: the estimate holds
     assert abs(phi0) < 0.01                 # (with GPS, a_y = r·u meant no roll: eq. 1 dominates)
+
+
+def test_a_dead_motor_stays_dead_beside_another_fault():
+    """Two faults at once: the sensor fault must not give the dead motor its torque back."""
+    from rollmpc.faults import fault_set
+    from rollmpc.maneuvers import DEG, MPH, Fishhook
+    from rollmpc.plant_params import PlantParams
+    from rollmpc.simulate import simulate
+    fs = fault_set(1.0)
+    dead = next(f for f in fs if f.kind == "motor_dead")
+    r = simulate(Fishhook(amplitude=171.7 * DEG, speed=50 * MPH), PlantParams.paper_equinox(), faults=[dead, fs[0]])
+    assert np.all(r.torque_cmd[:, 0] == 0.0) and not r.rolled_over

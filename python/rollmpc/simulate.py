@@ -53,7 +53,6 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         f.kind == "qp_failure" for f in faults) else None
     fault_memory: dict = {}
     limits_now = None
-    good_gps = None
     n = int(round(maneuver.duration / dt))
     mpc_every = max(1, int(round(tune.ts / dt)))
     ch = {k: np.full(n, np.nan) for k in (
@@ -76,14 +75,14 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         t = plant.t
         hw, drive = maneuver.inputs(t, dt, truth)
         drv = np.full(4, drive)
-        for f in faults:
-            lim = f.motor_limits(t, pp.t_min, pp.t_max)
-            if lim != limits_now and (lim is not None or limits_now is not None):
-                plant_lim, told = lim if lim is not None else (([pp.t_min] * 4, [pp.t_max] * 4),) * 2
-                plant.set_motor_limits(*plant_lim)
-                if mpc is not None:
-                    mpc.set_motor_limits(*told)
-                limits_now = lim
+        # the first active actuator fault sets the limits; none active: the healthy motors
+        lim = next((x for x in (f.motor_limits(t, pp.t_min, pp.t_max) for f in faults) if x is not None), None)
+        if lim != limits_now:
+            plant_lim, told = lim if lim is not None else (([pp.t_min] * 4, [pp.t_max] * 4),) * 2
+            plant.set_motor_limits(*plant_lim)
+            if mpc is not None:
+                mpc.set_motor_limits(*told)
+            limits_now = lim
         if sensors.gps_due(t):
             gps = sensors.gps(truth)
             for f in faults:
