@@ -299,19 +299,17 @@ impl RolloverMpc {
             self.sol_x.copy_from_slice(&self.solver.x);
             self.sol_duals.copy_from_slice(&self.solver.duals);
         }
-        let info = crate::qp_clarabel::SolveInfo { status, iterations: out.iterations };
-
         let x = &mut self.sol_x;
-        let usable = matches!(info.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+        let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
             && x.iter().all(|v| v.is_finite());
         if usable {
             // Interior-point iterates sit a hair inside or outside the box: clip to it.
             for (j, xj) in x.iter_mut().enumerate() {
                 *xj = xj.clamp(self.qp.lb[j], self.qp.ub[j]);
             }
-            out.status = if info.status == SolverStatus::Solved && by_clarabel {
+            out.status = if status == SolverStatus::Solved && by_clarabel {
                 MpcStatus::SolvedByClarabel
-            } else if info.status == SolverStatus::Solved {
+            } else if status == SolverStatus::Solved {
                 MpcStatus::Solved
             } else {
                 MpcStatus::AlmostSolved
@@ -324,10 +322,11 @@ impl RolloverMpc {
             self.qp.predict_into(x, &mut out.ri_predicted);
             self.prev = Some([x[0], x[1], x[2], x[3], x[4]]);
         } else {
-            out.status = if info.status == SolverStatus::Solved || info.status == SolverStatus::AlmostSolved {
+            // a "solved" answer with non-finite numbers is a numerical failure
+            out.status = if matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
                 MpcStatus::Failed(SolverStatus::NumericalError)
             } else {
-                MpcStatus::Failed(info.status)
+                MpcStatus::Failed(status)
             };
             for (j, z) in self.z_drv.iter_mut().enumerate() {
                 *z = if j % NU < 4 { drv[j % NU] } else { 0.0 };
