@@ -39,23 +39,25 @@ def sism(h_cg: float = SIM_HCG, seed: int = 0) -> SismResult:
 
 
 def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller: bool = True,
-             h_cg: float = SIM_HCG, seed: int = 0, use_estimate: bool = True) -> RunResult:
+             h_cg: float = SIM_HCG, seed: int = 0, use_estimate: bool = True,
+             plant: PlantParams | None = None, **sim) -> RunResult:
     """NHTSA fishhook at ``speed_mph`` with handwheel amplitude ``amplitude`` [rad], paper
-    simulation tuning (Table 2)."""
+    simulation tuning (Table 2). ``plant`` replaces the paper's Equinox at ``h_cg``; further
+    keywords (faults, sensor_params, controller_model) go to :func:`simulate`."""
     return simulate(Fishhook(amplitude=amplitude, speed=speed_mph * MPH, direction=direction),
-                    PlantParams.paper_equinox(h_cg), controller=controller,
+                    plant or PlantParams.paper_equinox(h_cg), controller=controller,
                     mpc_tuning=MpcTuning.paper_simulation(), estimator_tuning=EstimatorTuning.paper_simulation(),
-                    seed=seed, use_estimate=use_estimate)
+                    seed=seed, use_estimate=use_estimate, **sim)
 
 
 def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: float = EXP_HCG,
-                       seed: int = 0) -> tuple[RunResult, int]:
+                       seed: int = 0, **sim) -> tuple[RunResult, int]:
     """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); returns the run and the
-    number of cone hits."""
+    number of cone hits. Further keywords go to :func:`simulate`."""
     pp = PlantParams.paper_equinox(h_cg)
     m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
     r = simulate(m, pp, controller=controller, mpc_tuning=MpcTuning.paper_double_lane_change(),
-                 estimator_tuning=EstimatorTuning.paper_experiment(), seed=seed)
+                 estimator_tuning=EstimatorTuning.paper_experiment(), seed=seed, **sim)
     return r, m.cone_hits(r.x, r.y, r.psi)
 
 

@@ -106,25 +106,21 @@ def campaign(seed: int = 0) -> list[dict]:
     degraded, what the MPC reported."""
     import numpy as np
 
-    from .maneuvers import MPH, DoubleLaneChange, Fishhook
+    from . import experiments as ex
     from .monte_defaults import FISHHOOK_AMPLITUDE
-    from .params import EstimatorTuning, MpcTuning
+    from .params import MpcTuning
     from .plant_params import PlantParams
-    from .simulate import simulate
 
     cases = {
-        "fishhook 50 mph": (lambda: Fishhook(amplitude=FISHHOOK_AMPLITUDE, speed=50 * MPH),
-                            PlantParams.paper_equinox(), MpcTuning.paper_simulation(),
-                            EstimatorTuning.paper_simulation(), 1.0),
-        "DLC 55 km/h": (None, PlantParams.paper_equinox(0.647), MpcTuning.paper_double_lane_change(),
-                        EstimatorTuning.paper_experiment(), 6.8),
+        "fishhook 50 mph": (lambda fs: ex.fishhook(50.0, FISHHOOK_AMPLITUDE, seed=seed, faults=fs),
+                            PlantParams.paper_equinox(), MpcTuning.paper_simulation(), 1.0),
+        "DLC 55 km/h": (lambda fs: ex.double_lane_change(seed=seed, faults=fs)[0],
+                        PlantParams.paper_equinox(ex.EXP_HCG), MpcTuning.paper_double_lane_change(), 6.8),
     }
     rows = []
-    for name, (make, pp, tune, est, t_crit) in cases.items():
-        if make is None:
-            make = lambda pp=pp: DoubleLaneChange(steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)  # noqa: E731
+    for name, (run, pp, tune, t_crit) in cases.items():
         for f in [None, *fault_set(t_crit)]:
-            r = simulate(make(), pp, mpc_tuning=tune, estimator_tuning=est, seed=seed, faults=[f] if f else [])
+            r = run([f] if f else [])
             kf = r.key_figures()
             rows.append({
                 "maneuver": name, "fault": f.name if f else "none (healthy)",

@@ -15,12 +15,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .maneuvers import MPH, Fishhook
+from . import experiments as ex
 from .monte_defaults import FISHHOOK_AMPLITUDE
-from .params import EstimatorTuning, MpcTuning
 from .plant_params import PlantParams
 from .sensors import SensorParams
-from .simulate import simulate
 
 NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
 NOMINAL_MU = 1.0                        # the calibrated tyre's friction level, "dry asphalt"
@@ -67,9 +65,8 @@ def run_one(args: tuple[int, int, float]) -> dict:
     nominal = PlantParams.paper_equinox()
     row = {"run": i, **d.__dict__}
     for ctrl in (False, True):
-        r = simulate(Fishhook(amplitude=amplitude, speed=50 * MPH), plant, controller=ctrl,
-                     mpc_tuning=MpcTuning.paper_simulation(), estimator_tuning=EstimatorTuning.paper_simulation(),
-                     sensor_params=d.sensors(), seed=seed * 100003 + i, controller_model=nominal.prediction_params())
+        r = ex.fishhook(50.0, amplitude, 1, ctrl, seed=seed * 100003 + i, plant=plant,
+                        sensor_params=d.sensors(), controller_model=nominal.prediction_params())
         kf = r.key_figures()
         tag = "on" if ctrl else "off"
         row[f"two_inch_lift_{tag}"] = kf["two_inch_lift"]
