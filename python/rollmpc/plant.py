@@ -83,6 +83,7 @@ class Plant:
         self.brake = (0.0, 0.0, 0.0, 0.0)
         self.motor_min = (params.t_min,) * 4
         self.motor_max = (params.t_max,) * 4
+        self._full = None   # (state, full derivative) of the last ground-contact check
 
     def _precompute(self) -> None:
         p = self.p
@@ -250,6 +251,7 @@ class Plant:
         self.delta = hw / self.p.steering_ratio
         self.cmd = cmd
         self.brake = brk
+        self._full = None   # the inputs enter the derivative
 
     def set_motor_limits(self, t_min, t_max) -> None:
         """What each motor can actually deliver [N·m] (a fault: dead, or saturating early)."""
@@ -257,11 +259,13 @@ class Plant:
         if any(a > b for a, b in zip(lo, hi)):
             raise ValueError(f"t_min must be <= t_max per wheel, got {lo!r} and {hi!r}")
         self.motor_min, self.motor_max = lo, hi
+        self._full = None
 
     def step(self) -> None:
         """One RK4 step of dt with the inputs held; then contact events and the roll-over check."""
         if self.rolled_over:
             return
+        self._full = None
         s, h, side = self.s, self.dt, self.side
         k1 = self.derivative(s, side)
         k2 = self.derivative(s + 0.5 * h * k1, side)
@@ -296,17 +300,25 @@ class Plant:
             self._lift_check()
 
     def _lift_check(self) -> None:
-        _, rp, *_ = self.derivative(self.s, 0, full=True)
+        full = self.derivative(self.s, 0, full=True)
+        rp = full[1]
         if rp.lift_left:
             self.side = 1
         elif rp.lift_right:
             self.side = -1
+        else:
+            # on the ground, same state and inputs: truth() reuses this evaluation
+            self._full = (self.s.copy(), full)
 
     # --- outputs ---------------------------------------------------------------------------
     def truth(self) -> dict:
         """Ground truth now: states, loads, RI (eq. 15), wheel lift, roll and tip angles."""
         s = self.s
-        ds, rp, fz, a_x, targets = self.derivative(s, self.side, full=True)
+        cached = self._full
+        if cached is not None and self.side == 0 and np.array_equal(cached[0], s):
+            ds, rp, fz, a_x, targets = cached[1]
+        else:
+            ds, rp, fz, a_x, targets = self.derivative(s, self.side, full=True)
         total = rp.n_left + rp.n_right
         ri = (rp.n_right - rp.n_left) / total if total > 0 else 0.0
         th = s[ITH]
