@@ -106,7 +106,7 @@ def _emit(args, figures: dict, lines: list[str]) -> None:
             print(line)
 
 
-def _swa(args, out: Path):
+def _swa(args):
     if getattr(args, "swa_deg", None):
         return args.swa_deg * DEG / 6.5
     res = ex.sism(h_cg=ex.SIM_HCG if args.h_cg is None else args.h_cg, seed=args.seed)
@@ -138,7 +138,7 @@ def _run_line(kf: dict) -> str:
 
 def cmd_fishhook(args) -> int:
     out = _out_dir(args.out or "out/fishhook")
-    swa = _swa(args, out)
+    swa = _swa(args)
     d = 1 if args.direction == "left" else -1
     run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed)
     stem = f"fishhook_{args.speed_mph:g}mph_{args.direction}_{'on' if args.controller else 'off'}"
@@ -151,7 +151,7 @@ def cmd_fishhook(args) -> int:
 
 def cmd_nhtsa(args) -> int:
     out = _out_dir(args.out or "out/nhtsa")
-    swa = _swa(args, out)
+    swa = _swa(args)
     speeds = (35.0, 40.0, 45.0, 47.5, 50.0)
     runs = []
     log = out / "runs.jsonl"
