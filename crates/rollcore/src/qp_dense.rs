@@ -13,6 +13,7 @@ use crate::qp_clarabel::{to_si, TORQUE_SCALE};
 
 const START_SLACK: f64 = 0.1;
 const START_MU: f64 = 0.1;
+const START_MARGIN: f64 = 0.1;
 
 /// Outcome of a dense solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -282,10 +283,14 @@ impl DenseQp {
             self.bu[np + k] = qp.b[np + k];
         }
         // start: the unconstrained minimiser −g/h (H is diagonal) pulled inside the box, slacks
-        // at least START_SLACK, multipliers START_MU/s: a point near the central path
+        // at least START_SLACK, multipliers START_MU/s: a point near the central path. The margin
+        // from the box is at most START_MARGIN: a start 5 % into ε's wide range [0, slack_max]
+        // left every soft row far from binding, and the iterates then reached the active set
+        // badly centred (9–10 iterations, and Mehrotra cycling with longer steps); with the cap,
+        // 6–7 on the recorded traces and a mean of 7.4 over 15 000 random states.
         for j in 0..n {
             let (lo, hi) = (self.lo[j], self.hi[j]);
-            let margin = 0.05 * (hi - lo);
+            let margin = (0.05 * (hi - lo)).min(START_MARGIN);
             self.z[j] = (-self.g[j] / self.h[j]).clamp(lo + margin, hi - margin);
         }
         let mut gz = std::mem::take(&mut self.gz);
