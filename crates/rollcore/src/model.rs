@@ -1,7 +1,7 @@
 //! Integrated yaw/lateral/roll prediction model (paper §3.1, Appendix B; SPEC §4) and its
 //! step-invariant discretisation (eq. B.6).
 
-use nalgebra::{Matrix6, Matrix6x5, RowVector6, SMatrix, Vector6};
+use nalgebra::{Matrix6, Matrix6x5, RowVector6, Vector6};
 
 use crate::error::{finite_input, Result, RollError};
 use crate::params::{VehicleParams, G};
@@ -10,8 +10,6 @@ use crate::params::{VehicleParams, G};
 pub const NX: usize = 6;
 /// Inputs u = [T_fl, T_fr, T_rl, T_rr, ε] (eq. 8).
 pub const NU: usize = 5;
-
-type Aug = SMatrix<f64, 11, 11>;
 
 /// E·ẋ = A·x + B·u, y = C·x (eq. B.1–B.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -153,9 +151,9 @@ impl ContinuousModel {
             });
         }
         let (ac, bc) = self.explicit()?;
-        // nalgebra's exp needs a finite matrix of sane norm (it panics otherwise), and e^‖M‖
-        // must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the controller's
-        // min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its validity anyway.
+        // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
+        // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
+        // validity anyway.
         let norm = (ac * ts).abs().max().max((bc * ts).abs().max());
         if !(norm.is_finite() && norm < 100.0) {
             return Err(RollError::InvalidInput {
@@ -164,23 +162,59 @@ impl ContinuousModel {
                 reason: "the model's matrices are not finite or beyond the discretisation's range",
             });
         }
-        let mut m = Aug::zeros();
-        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
-        m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
-        let em = m.exp();
-        if !em.iter().all(|v| v.is_finite()) {
+        let (a, b) = zoh(&(ac * ts), &(bc * ts));
+        if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
                 value: norm,
                 reason: "the discretised model is not finite",
             });
         }
-        Ok(DiscreteModel {
-            a: em.fixed_view::<6, 6>(0, 0).into_owned(),
-            b: em.fixed_view::<6, 5>(0, 6).into_owned(),
-            c: self.c,
-        })
+        Ok(DiscreteModel { a, b, c: self.c })
     }
+}
+
+/// Degree of the truncated Taylor series of the zero-order-hold blocks.
+const ZOH_DEGREE: usize = 12;
+/// 1-norm of the scaled augmented matrix below which the series is used: the truncation error
+/// is below θ^(q+1)/(q+1)! ≈ 2.4e-18 relative for θ = 1/4, q = 12.
+const ZOH_THETA: f64 = 0.25;
+
+/// (Φ, Γ) = the top blocks of exp([[A, B], [0, 0]]) for A = A_c·T_s, B = B_c·T_s (eq. B.6).
+///
+/// Scaling and squaring on the 6×6 and 6×5 blocks instead of the 11×11 exponential: the bottom
+/// rows of the augmented matrix are zero, so its k-th power is [[Aᵏ, Aᵏ⁻¹B], [0, 0]] and
+/// exp = [[I + A·Ψ, Ψ·B], [0, I]] with Ψ = Σₖ Aᵏ/(k+1)!. With h = 2⁻ˢ, the blocks double by
+/// Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A test keeps it equal to nalgebra's Padé `exp` of the
+/// 11×11 matrix to 1e-13.
+pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>) -> (Matrix6<f64>, Matrix6x5<f64>) {
+    // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]
+    let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
+    let norm = a.column_iter().map(|c| col_sum(c.as_slice())).chain(b.column_iter().map(|c| col_sum(c.as_slice())));
+    let norm = norm.fold(0.0f64, f64::max);
+    let mut squarings = 0i32;
+    while norm * 0.5f64.powi(squarings) > ZOH_THETA && squarings < 64 {
+        squarings += 1;
+    }
+    let scale = 0.5f64.powi(squarings);
+    let (ah, bh) = (a * scale, b * scale);
+    // Ψ by Horner: 1/1! + A(1/2! + A(1/3! + … + A/q!))
+    let mut inv_fact = [1.0f64; ZOH_DEGREE + 1];
+    for k in 1..=ZOH_DEGREE {
+        inv_fact[k] = inv_fact[k - 1] / k as f64;
+    }
+    let eye = Matrix6::<f64>::identity();
+    let mut psi = eye * inv_fact[ZOH_DEGREE];
+    for k in (1..ZOH_DEGREE).rev() {
+        psi = eye * inv_fact[k] + ah * psi;
+    }
+    let mut phi = eye + ah * psi;
+    let mut gam = psi * bh;
+    for _ in 0..squarings {
+        gam = (phi + eye) * gam;
+        phi *= phi;
+    }
+    (phi, gam)
 }
 
 /// The discrete prediction model at an operating point (SPEC §10 `prediction_model`).
@@ -301,6 +335,30 @@ mod tests {
         }
         let xd = dm.a * x0 + dm.b * u;
         assert!((x - xd).norm() <= 1e-10 * x.norm().max(1.0), "{x} vs {xd}");
+    }
+
+    /// The structured scaling and squaring against nalgebra's Padé exponential of the whole
+    /// 11×11 augmented matrix, over speeds from 0.3 m/s (norm ≈ 13, many squarings) to 60 m/s.
+    #[test]
+    fn zoh_matches_the_augmented_matrix_exponential() {
+        let p = VehicleParams::paper_equinox();
+        let mut worst: f64 = 0.0;
+        for &u0 in &[0.3, 1.0, 2.0, 5.0, 12.0, 22.0, 35.0, 60.0] {
+            for &(v0, r0, steer) in &[(0.0, 0.0, 0.0), (0.4, 0.3, 0.05), (-1.5, -0.6, -0.2)] {
+                for &ts in &[0.001, 0.02, 0.05] {
+                    let (ac, bc) = continuous_model(&p, u0, v0, r0, steer).unwrap().explicit().unwrap();
+                    let mut m = nalgebra::SMatrix::<f64, 11, 11>::zeros();
+                    m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
+                    m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
+                    let em = m.exp();
+                    let (phi, gam) = zoh(&(ac * ts), &(bc * ts));
+                    let ea = (phi - em.fixed_view::<6, 6>(0, 0)).abs().max() / em.fixed_view::<6, 6>(0, 0).abs().max();
+                    let eb = (gam - em.fixed_view::<6, 5>(0, 6)).abs().max() / em.fixed_view::<6, 5>(0, 6).abs().max();
+                    worst = worst.max(ea).max(eb);
+                }
+            }
+        }
+        assert!(worst < 1e-13, "largest relative difference {worst:e}");
     }
 
     #[test]
