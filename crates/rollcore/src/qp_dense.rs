@@ -2,8 +2,9 @@
 //! roll-over QP:  min ½ zᵀHz + gᵀz  s.t.  A z ≤ b,  lb ≤ z ≤ ub,  H diagonal.
 //!
 //! Each iteration factors the small reduced matrix H + Aᵀ·W·A + W_box (n = 5·N_c, 15 at the
-//! paper's sizes) by an in-place Cholesky; the soft rows come in ± pairs that share their ε
-//! column, so Aᵀ·W·A is formed from Φ once per pair. Every buffer is allocated at construction:
+//! paper's sizes) by an in-place Cholesky of its packed lower triangle; the soft rows come in ±
+//! pairs that share their ε column, so Aᵀ·W·A is formed once per pair, from the outer products
+//! of Φ's rows computed once per solve. Every buffer is allocated at construction:
 //! a solve allocates nothing and takes a deterministic number of iterations for the same input.
 //! Variables are scaled like the clarabel path (torques in kN·m).
 
@@ -14,6 +15,8 @@ use crate::qp_clarabel::{to_si, TORQUE_SCALE};
 const START_SLACK: f64 = 0.1;
 const START_MU: f64 = 0.1;
 const START_MARGIN: f64 = 0.1;
+/// Largest number of stored outer-product entries (8 B each): 13 rows × 120 at the paper's sizes.
+const OUTER_BUDGET: usize = 1 << 16;
 
 /// Outcome of a dense solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,7 +50,12 @@ pub struct DenseQp {
     rp: Vec<f64>,
     rc: Vec<f64>,
     w: Vec<f64>,
+    /// K, then its Cholesky factor: packed lower triangle, row-major.
     k: Vec<f64>,
+    tri: usize,
+    /// Packed outer products φ_k φ_kᵀ of the rows of Φ, refreshed per solve (empty beyond
+    /// OUTER_BUDGET entries: K is then formed row by row).
+    outer: Vec<f64>,
     rhs: Vec<f64>,
     dz: Vec<f64>,
     ds: Vec<f64>,
@@ -89,7 +97,9 @@ impl DenseQp {
             rp: v(m),
             rc: v(m),
             w: v(m),
-            k: v(n * n),
+            k: v(n * (n + 1) / 2),
+            tri: n * (n + 1) / 2,
+            outer: if n_p * n * (n + 1) / 2 <= OUTER_BUDGET { v(n_p * n * (n + 1) / 2) } else { Vec::new() },
             rhs: v(n),
             dz: v(n),
             ds: v(m),
@@ -155,55 +165,62 @@ impl DenseQp {
         }
     }
 
-    /// K = H + Gᵀ·W·G, then its Cholesky factor in place (lower triangle). False if not PD.
+    /// K = H + Gᵀ·W·G, then its Cholesky factor in place. False if not PD.
+    ///
+    /// K and its factor are kept as a packed lower triangle, row by row (row i at i(i+1)/2).
+    /// Row k of Φ is zero past `row_len(k)` columns, so its outer product φφᵀ fills only the
+    /// first row_len(k)·(row_len(k)+1)/2 packed entries: with the products precomputed per solve
+    /// (`outer`), the soft rows' part Σ (w₊+w₋)·φφᵀ is one contiguous multiply-add per row.
     fn factor(&mut self) -> bool {
         let (n, np) = (self.n, self.n_p);
         self.k.fill(0.0);
-        for j in 0..n {
-            self.k[j * n + j] = self.h[j] + self.w[2 * np + j] + self.w[2 * np + n + j];
-        }
         for k in 0..np {
             let (wp, wm) = (self.w[k], self.w[np + k]);
             let (sum, diff) = (wp + wm, wm - wp);
-            let e = self.eps_col(k);
             let len = self.row_len(k);
-            let row = &self.phi[k * n..k * n + len];
-            for i in 0..len {
-                let ri = sum * row[i];
-                for (kij, rj) in self.k[i * n..i * n + i + 1].iter_mut().zip(&row[..=i]) {
-                    *kij += ri * rj;
+            let tri = len * (len + 1) / 2;
+            if self.outer.is_empty() {
+                let row = &self.phi[k * n..k * n + len];
+                for i in 0..len {
+                    let ri = sum * row[i];
+                    let off = i * (i + 1) / 2;
+                    for (kij, rj) in self.k[off..off + i + 1].iter_mut().zip(&row[..=i]) {
+                        *kij += ri * rj;
+                    }
+                }
+            } else {
+                let outer = &self.outer[k * self.tri..k * self.tri + tri];
+                for (kij, o) in self.k[..tri].iter_mut().zip(outer) {
+                    *kij += sum * o;
                 }
             }
             // cross terms of the ± pair with its ε column: (w₋ − w₊)·(φ eᵀ + e φᵀ), and (w₊ + w₋)·e eᵀ
-            for i in 0..len {
-                let c = diff * row[i];
-                if i >= e {
-                    self.k[i * n + e] += c;
-                } else {
-                    self.k[e * n + i] += c;
-                }
+            let e = self.eps_col(k);
+            let row = &self.phi[k * n..k * n + len];
+            for (i, r) in row.iter().enumerate() {
+                let at = if i >= e { i * (i + 1) / 2 + e } else { e * (e + 1) / 2 + i };
+                self.k[at] += diff * r;
             }
-            self.k[e * n + e] += sum; // φ is zero in its own ε column
+            self.k[e * (e + 1) / 2 + e] += sum; // φ is zero in its own ε column
         }
-        // in-place Cholesky, lower triangle (row-major: row i holds L[i][0..=i])
-        for j in 0..n {
-            let l = {
-                let rowj = &mut self.k[j * n..j * n + n];
-                let dsum = rowj[j] - rowj[..j].iter().map(|v| v * v).sum::<f64>();
-                if !(dsum > 0.0 && dsum.is_finite()) {
-                    return false;
-                }
-                rowj[j] = dsum.sqrt();
-                1.0 / rowj[j]
-            };
-            self.inv_diag[j] = l;
-            for i in (j + 1)..n {
-                let (a, b) = self.k.split_at_mut(i * n);
-                let lj = &a[j * n..j * n + j];
-                let ri = &mut b[..n];
+        // Cholesky, row by row: L[i][j] = (K[i][j] − L[i][..j]·L[j][..j]) / L[j][j]
+        for i in 0..n {
+            let oi = i * (i + 1) / 2;
+            self.k[oi + i] += self.h[i] + self.w[2 * np + i] + self.w[2 * np + n + i];
+            let (done, rest) = self.k.split_at_mut(oi);
+            let ri = &mut rest[..=i];
+            for j in 0..i {
+                let oj = j * (j + 1) / 2;
+                let lj = &done[oj..oj + j];
                 let dot: f64 = ri[..j].iter().zip(lj).map(|(x, y)| x * y).sum();
-                ri[j] = (ri[j] - dot) * l;
+                ri[j] = (ri[j] - dot) * self.inv_diag[j];
             }
+            let d = ri[i] - ri[..i].iter().map(|v| v * v).sum::<f64>();
+            if !(d > 0.0 && d.is_finite()) {
+                return false;
+            }
+            ri[i] = d.sqrt();
+            self.inv_diag[i] = 1.0 / ri[i];
         }
         true
     }
@@ -212,16 +229,18 @@ impl DenseQp {
     fn back_solve(&mut self) {
         let n = self.n;
         for i in 0..n {
-            let row = &self.k[i * n..i * n + i];
-            let dot: f64 = row.iter().zip(&self.rhs[..i]).map(|(a, b)| a * b).sum();
+            let oi = i * (i + 1) / 2;
+            let dot: f64 = self.k[oi..oi + i].iter().zip(&self.rhs[..i]).map(|(a, b)| a * b).sum();
             self.rhs[i] = (self.rhs[i] - dot) * self.inv_diag[i];
         }
+        // Lᵀx = y by columns of Lᵀ, i.e. the contiguous rows of L
         for i in (0..n).rev() {
-            let mut v = self.rhs[i];
-            for p in (i + 1)..n {
-                v -= self.k[p * n + i] * self.rhs[p];
+            let oi = i * (i + 1) / 2;
+            let xi = self.rhs[i] * self.inv_diag[i];
+            self.rhs[i] = xi;
+            for (x, l) in self.rhs[..i].iter_mut().zip(&self.k[oi..oi + i]) {
+                *x -= l * xi;
             }
-            self.rhs[i] = v * self.inv_diag[i];
         }
     }
 
@@ -281,6 +300,20 @@ impl DenseQp {
             }
             self.bu[k] = qp.b[k];
             self.bu[np + k] = qp.b[np + k];
+        }
+        if !self.outer.is_empty() {
+            for k in 0..np {
+                let len = self.row_len(k);
+                let row = &self.phi[k * n..k * n + len];
+                let out = &mut self.outer[k * self.tri..(k + 1) * self.tri];
+                let mut at = 0;
+                for i in 0..len {
+                    for j in 0..=i {
+                        out[at] = row[i] * row[j];
+                        at += 1;
+                    }
+                }
+            }
         }
         // start: the unconstrained minimiser −g/h (H is diagonal) pulled inside the box, slacks
         // at least START_SLACK, multipliers START_MU/s: a point near the central path. The margin

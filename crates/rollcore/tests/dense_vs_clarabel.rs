@@ -67,6 +67,21 @@ fn random_states_match_clarabel() {
     assert!(active > 300, "only {active} cases had an active RI constraint");
 }
 
+/// Long horizons: beyond its budget of stored outer products the solver forms H + GᵀWG row by
+/// row (60 × 1275 entries here) — the same answers.
+#[test]
+fn long_horizons_match_clarabel() {
+    let veh = VehicleParams::paper_equinox();
+    let mut rng = Rng(0xD1B54A32D192ED03);
+    for tune in [MpcTuning { n_p: 60, n_c: 10, ..MpcTuning::paper_simulation() }, MpcTuning { n_p: 40, n_c: 1, ..MpcTuning::paper_simulation() }] {
+        for _ in 0..60 {
+            let st = [rng.range(4.0, 40.0), rng.range(-2.0, 2.0), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15)];
+            let drv = [rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0)];
+            check(&veh, &tune, st, drv, [0.0; 5], [0.0; 4]);
+        }
+    }
+}
+
 #[test]
 fn edge_cases_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
