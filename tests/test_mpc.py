@@ -4,6 +4,7 @@ import threading
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 import rollmpc
 
@@ -190,3 +191,32 @@ def test_dense_and_clarabel_agree_on_the_recorded_points(veh):
 def test_unknown_solver_name_is_a_value_error(tune, veh):
     with pytest.raises(ValueError, match="solver"):
         tune.replace(solver="qpoases")
+
+
+_f = lambda a, b: st.floats(a, b, allow_nan=False)  # noqa: E731
+
+
+@settings(max_examples=2000, deadline=None)
+@given(u=_f(4.0, 40.0), v=_f(-2.0, 2.0), r=_f(-0.8, 0.8), roll=_f(-0.15, 0.15), rr=_f(-0.8, 0.8),
+       steer=_f(-0.15, 0.15), drv=st.lists(_f(-900.0, 900.0), min_size=4, max_size=4),
+       brake=st.lists(_f(-1500.0, 0.0), min_size=4, max_size=4), lane_change=st.booleans())
+def test_dense_matches_clarabel_on_random_states(veh, u, v, r, roll, rr, steer, drv, brake, lane_change):
+    """Issue 7's checks from Python over 2000 hypothesis states: the dense solver itself solves
+    (no clarabel fallback), objective within 1e-6 relative of clarabel's, first move within
+    0.5 N·m, constraint violation below 1e-7 (SI units, N·m and RI). The absolute floor of the
+    objective check is clarabel's own gap tolerance, 1e-8: where nothing binds the optimum is
+    about 0 and clarabel stops up to 1e-8 above it (hypothesis found one at 3.8e-9, the dense
+    solver's at 4.3e-10)."""
+    t = rollmpc.MpcTuning.paper_double_lane_change() if lane_change else rollmpc.MpcTuning.paper_simulation()
+    dense, clar = rollmpc.RolloverMpc(veh, t), rollmpc.RolloverMpc(veh, t.replace(solver="clarabel"))
+    a = dense.step(u, v, r, roll, rr, steer, drv, brake)
+    b = clar.step(u, v, r, roll, rr, steer, drv, brake)
+    assert a.status == "solved" and b.status == "solved"
+    H, g, A, bb, lb, ub = dense.last_qp()
+    Hm = np.diag(H) if H.ndim == 1 else H
+    za, zb = dense.last_solution()[0], clar.last_solution()[0]
+    obj = lambda z: 0.5 * z @ Hm @ z + g @ z  # noqa: E731
+    assert abs(obj(za) - obj(zb)) <= 1e-6 * abs(obj(zb)) + 1e-8
+    assert np.max(np.abs(a.torque - b.torque)) <= 0.5
+    viol = max(np.max(A @ za - bb), np.max(lb - za), np.max(za - ub))
+    assert viol < 1e-7
