@@ -38,7 +38,7 @@ pub struct DenseQp {
     h: Vec<f64>,
     g: Vec<f64>,
     phi: Vec<f64>, // N_p × n row-major: the forced response in scaled variables
-    bu: Vec<f64>,  // 2 N_p right-hand sides of the soft rows
+    hv: Vec<f64>,  // right-hand sides h of G z ≤ h: soft rows (2 N_p), upper, −lower
     lo: Vec<f64>,
     hi: Vec<f64>,
     // iterate: z, slacks and multipliers of [soft rows (2N_p); upper (n); lower (n)]
@@ -87,7 +87,7 @@ impl DenseQp {
             h: v(n),
             g: v(n),
             phi: v(n_p * n),
-            bu: v(2 * n_p),
+            hv: v(m),
             lo: v(n),
             hi: v(n),
             z: v(n),
@@ -141,17 +141,19 @@ impl DenseQp {
             out[k] = p - e;
             out[np + k] = -p - e;
         }
-        for j in 0..n {
-            out[2 * np + j] = v[j];
-            out[2 * np + n + j] = -v[j];
+        let (up, lo) = out[2 * np..].split_at_mut(n);
+        for ((u, l), x) in up.iter_mut().zip(lo).zip(&v[..n]) {
+            *u = *x;
+            *l = -x;
         }
     }
 
     /// out = Gᵀ·y.
     fn gt_mul(&self, y: &[f64], out: &mut [f64]) {
         let (n, np) = (self.n, self.n_p);
-        for j in 0..n {
-            out[j] = y[2 * np + j] - y[2 * np + n + j];
+        let (up, lo) = y[2 * np..].split_at(n);
+        for (o, (u, l)) in out[..n].iter_mut().zip(up.iter().zip(lo)) {
+            *o = u - l;
         }
         for k in 0..np {
             let (yp, ym) = (y[k], y[np + k]);
@@ -195,13 +197,17 @@ impl DenseQp {
                 }
             }
             // cross terms of the ± pair with its ε column: (w₋ − w₊)·(φ eᵀ + e φᵀ), and (w₊ + w₋)·e eᵀ
+            // (φ is zero in its own ε column: row e of K takes φ[..e], column e takes φ[e+1..])
             let e = self.eps_col(k);
+            let oe = e * (e + 1) / 2;
             let row = &self.phi[k * n..k * n + len];
-            for (i, r) in row.iter().enumerate() {
-                let at = if i >= e { i * (i + 1) / 2 + e } else { e * (e + 1) / 2 + i };
-                self.k[at] += diff * r;
+            for (kk, r) in self.k[oe..oe + e.min(len)].iter_mut().zip(row) {
+                *kk += diff * r;
             }
-            self.k[e * (e + 1) / 2 + e] += sum; // φ is zero in its own ε column
+            for (i, r) in row.iter().enumerate().skip(e + 1) {
+                self.k[i * (i + 1) / 2 + e] += diff * r;
+            }
+            self.k[oe + e] += sum;
         }
         // Cholesky, row by row: L[i][j] = (K[i][j] − L[i][..j]·L[j][..j]) / L[j][j]
         for i in 0..n {
@@ -246,24 +252,28 @@ impl DenseQp {
 
     /// Newton direction for the current r_d, r_p and r_c (factor already done).
     fn direction(&mut self) {
-        let m = self.m();
         // rhs = −r_d − Gᵀ(W r_p − S⁻¹ r_c)
-        for i in 0..m {
-            self.gz[i] = self.w[i] * self.rp[i] - self.rc[i] * self.inv_s[i];
+        for (gz, ((w, rp), (rc, inv))) in self.gz.iter_mut().zip(self.w.iter().zip(&self.rp).zip(self.rc.iter().zip(&self.inv_s))) {
+            *gz = w * rp - rc * inv;
         }
         let mut tmp = std::mem::take(&mut self.rhs);
         self.gt_mul(&self.gz, &mut tmp);
-        for j in 0..self.n {
-            tmp[j] = -self.rd[j] - tmp[j];
+        for (t, rd) in tmp.iter_mut().zip(&self.rd) {
+            *t = -rd - *t;
         }
         self.rhs = tmp;
         self.back_solve();
         self.dz.copy_from_slice(&self.rhs);
         let mut gdz = std::mem::take(&mut self.gz);
         self.g_mul(&self.dz, &mut gdz);
-        for i in 0..m {
-            self.ds[i] = -self.rp[i] - gdz[i];
-            self.dl[i] = -(self.rc[i] + self.lam[i] * self.ds[i]) * self.inv_s[i];
+        for ((ds, dl), ((rp, g), ((rc, l), inv))) in self
+            .ds
+            .iter_mut()
+            .zip(&mut self.dl)
+            .zip(self.rp.iter().zip(&gdz).zip(self.rc.iter().zip(&self.lam).zip(&self.inv_s)))
+        {
+            *ds = -rp - g;
+            *dl = -(rc + l * *ds) * inv;
         }
         self.gz = gdz;
     }
@@ -271,12 +281,12 @@ impl DenseQp {
     fn max_step(&self, ds: &[f64], dl: &[f64]) -> f64 {
         // divide only where the ratio would shorten the step
         let mut a: f64 = 1.0;
-        for i in 0..self.m() {
-            if ds[i] * a < -self.s[i] {
-                a = -self.s[i] / ds[i];
+        for ((s, l), (ds, dl)) in self.s.iter().zip(&self.lam).zip(ds.iter().zip(dl)) {
+            if ds * a < -s {
+                a = -s / ds;
             }
-            if dl[i] * a < -self.lam[i] {
-                a = -self.lam[i] / dl[i];
+            if dl * a < -l {
+                a = -l / dl;
             }
         }
         a
@@ -298,8 +308,12 @@ impl DenseQp {
             for j in 0..n {
                 self.phi[k * n + j] = qp.phi[(k, j)] * self.d[j];
             }
-            self.bu[k] = qp.b[k];
-            self.bu[np + k] = qp.b[np + k];
+            self.hv[k] = qp.b[k];
+            self.hv[np + k] = qp.b[np + k];
+        }
+        for j in 0..n {
+            self.hv[2 * np + j] = self.hi[j];
+            self.hv[2 * np + n + j] = -self.lo[j];
         }
         if !self.outer.is_empty() {
             for k in 0..np {
@@ -328,10 +342,9 @@ impl DenseQp {
         }
         let mut gz = std::mem::take(&mut self.gz);
         self.g_mul(&self.z, &mut gz);
-        for i in 0..m {
-            let h = self.h_rhs(i);
-            self.s[i] = (h - gz[i]).max(START_SLACK);
-            self.lam[i] = START_MU / self.s[i];
+        for ((s, l), (h, gzi)) in self.s.iter_mut().zip(&mut self.lam).zip(self.hv.iter().zip(&gz)) {
+            *s = (h - gzi).max(START_SLACK);
+            *l = START_MU / *s;
         }
         self.gz = gz;
         let gnorm = self.g.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1.0);
@@ -342,18 +355,18 @@ impl DenseQp {
             // residuals
             let mut tmp = std::mem::take(&mut self.rd);
             self.gt_mul(&self.lam, &mut tmp);
-            for j in 0..n {
-                tmp[j] += self.h[j] * self.z[j] + self.g[j];
+            for (t, ((h, z), g)) in tmp.iter_mut().zip(self.h.iter().zip(&self.z).zip(&self.g)) {
+                *t += h * z + g;
             }
             self.rd = tmp;
             let mut gz = std::mem::take(&mut self.gz);
             self.g_mul(&self.z, &mut gz);
             let mut mu = 0.0;
             let mut rp_max: f64 = 0.0;
-            for i in 0..m {
-                self.rp[i] = gz[i] + self.s[i] - self.h_rhs(i);
-                rp_max = rp_max.max(self.rp[i].abs());
-                mu += self.s[i] * self.lam[i];
+            for ((rp, (gzi, h)), (s, l)) in self.rp.iter_mut().zip(gz.iter().zip(&self.hv)).zip(self.s.iter().zip(&self.lam)) {
+                *rp = gzi + s - h;
+                rp_max = rp_max.max(rp.abs());
+                mu += s * l;
             }
             self.gz = gz;
             mu /= m as f64;
@@ -371,31 +384,33 @@ impl DenseQp {
             // Near the end the normal equations lose digits (W spans ~16 decades): an iterate
             // that is already accurate to 1e-6/1e-7/1e-9 is accepted rather than lost.
             let acceptable = rd_max <= 1e3 * self.tol * gnorm && rp_max <= 1e2 * self.tol && mu <= self.tol;
-            for i in 0..m {
-                self.inv_s[i] = 1.0 / self.s[i];
-                self.w[i] = self.lam[i] * self.inv_s[i];
+            for ((inv, w), (s, l)) in self.inv_s.iter_mut().zip(&mut self.w).zip(self.s.iter().zip(&self.lam)) {
+                *inv = 1.0 / s;
+                *w = l * *inv;
             }
             if !self.factor() {
                 status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
                 break;
             }
             // predictor
-            for i in 0..m {
-                self.rc[i] = self.s[i] * self.lam[i];
+            for (rc, (s, l)) in self.rc.iter_mut().zip(self.s.iter().zip(&self.lam)) {
+                *rc = s * l;
             }
             self.direction();
             let a_aff = self.max_step(&self.ds, &self.dl);
             let mut mu_aff = 0.0;
-            for i in 0..m {
-                mu_aff += (self.s[i] + a_aff * self.ds[i]) * (self.lam[i] + a_aff * self.dl[i]);
+            for ((s, l), (ds, dl)) in self.s.iter().zip(&self.lam).zip(self.ds.iter().zip(&self.dl)) {
+                mu_aff += (s + a_aff * ds) * (l + a_aff * dl);
             }
             mu_aff /= m as f64;
             let sigma = (mu_aff / mu).powi(3).min(1.0);
-            self.ds_aff.copy_from_slice(&self.ds);
-            self.dl_aff.copy_from_slice(&self.dl);
+            // the affine direction is kept for the corrector's second-order term; direction()
+            // overwrites ds and dl entirely
+            std::mem::swap(&mut self.ds, &mut self.ds_aff);
+            std::mem::swap(&mut self.dl, &mut self.dl_aff);
             // corrector
-            for i in 0..m {
-                self.rc[i] = self.s[i] * self.lam[i] + self.ds_aff[i] * self.dl_aff[i] - sigma * mu;
+            for ((rc, (s, l)), (da, la)) in self.rc.iter_mut().zip(self.s.iter().zip(&self.lam)).zip(self.ds_aff.iter().zip(&self.dl_aff)) {
+                *rc = s * l + da * la - sigma * mu;
             }
             self.direction();
             let a = (0.99 * self.max_step(&self.ds, &self.dl)).min(1.0);
@@ -403,29 +418,16 @@ impl DenseQp {
                 status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
                 break;
             }
-            for j in 0..n {
-                self.z[j] += a * self.dz[j];
+            for (z, dz) in self.z.iter_mut().zip(&self.dz) {
+                *z += a * dz;
             }
-            for i in 0..m {
-                self.s[i] += a * self.ds[i];
-                self.lam[i] += a * self.dl[i];
+            for ((s, l), (ds, dl)) in self.s.iter_mut().zip(&mut self.lam).zip(self.ds.iter().zip(&self.dl)) {
+                *s += a * ds;
+                *l += a * dl;
             }
             iters = it + 1;
         }
         to_si(&self.d, 2 * np, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, iters)
-    }
-
-    /// Right-hand side h_i of row i of G z ≤ h (scaled).
-    #[inline]
-    fn h_rhs(&self, i: usize) -> f64 {
-        let (n, np) = (self.n, self.n_p);
-        if i < 2 * np {
-            self.bu[i]
-        } else if i < 2 * np + n {
-            self.hi[i - 2 * np]
-        } else {
-            -self.lo[i - 2 * np - n]
-        }
     }
 }
