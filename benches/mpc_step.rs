@@ -260,8 +260,28 @@ fn criterion_benches(c: &mut Criterion, tr: &Trace) {
     g.finish();
 }
 
+/// One pass of the default (dense) MPC step over both traces, nothing else: for counting
+/// instructions, which unlike wall time do not depend on what else the VM runs —
+/// `valgrind --tool=callgrind <bench binary> --replay` (see docs/performance.md).
+fn replay(traces: &[Trace]) {
+    for tr in traces {
+        let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+        let (mut iters, mut solved) = (0u64, 0usize);
+        for p in &tr.points {
+            let out = mpc.step(p).unwrap();
+            iters += u64::from(out.iterations);
+            solved += usize::from(out.status == rollcore::MpcStatus::Solved);
+        }
+        println!("{}: {} steps, {solved} solved by the dense solver, {iters} iterations", tr.name, tr.points.len());
+    }
+}
+
 fn main() {
     let traces = [load("fishhook_50mph", "fishhook_50mph.csv"), load("dlc_55kmh", "dlc_55kmh.csv")];
+    if std::env::args().any(|a| a == "--replay") {
+        replay(&traces);
+        return;
+    }
     for tr in &traces {
         stage_stats(tr, 5);
     }
