@@ -2,8 +2,8 @@
 //! repository root). The points are every controller step of the controlled 50 mph fishhook and
 //! of the double lane change (`benches/data/*.csv`, written by `benches/record_points.py`).
 //!
-//! First a per-call pass prints median, p99 and max per stage and the solver's iteration
-//! histogram; then criterion measures the same stages.
+//! First a per-call pass prints median, p99 and max per stage (and the slowest point's median
+//! over the passes) and the solvers' iteration histograms; then criterion measures the same stages.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -70,10 +70,29 @@ fn pct(sorted: &[f64], q: f64) -> f64 {
     sorted[i]
 }
 
-fn report(stage: &str, mut t: Vec<f64>) {
+fn report(stage: &str, t: Vec<f64>) {
+    report_points(stage, t, 1)
+}
+
+/// p50, p99 and max over all calls; with `points` > 1 (t holds the passes one after the other)
+/// also the worst point's median over its passes: a preemption of the VM hits one call, rarely
+/// the same point in every pass, so this is the slowest step without the machine's noise.
+fn report_points(stage: &str, mut t: Vec<f64>, points: usize) {
+    let worst = if points > 1 {
+        let passes = t.len() / points;
+        let mut worst: f64 = 0.0;
+        for i in 0..points {
+            let mut per: Vec<f64> = (0..passes).map(|p| t[p * points + i]).collect();
+            per.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            worst = worst.max(per[passes / 2]);
+        }
+        format!("   worst point {:8.2} us", worst * 1e6)
+    } else {
+        String::new()
+    };
     t.sort_by(|a, b| a.partial_cmp(b).unwrap());
     println!(
-        "  {stage:<28} p50 {:8.2} us   p99 {:8.2} us   max {:8.2} us   (n={})",
+        "  {stage:<28} p50 {:8.2} us   p99 {:8.2} us   max {:8.2} us{worst}   (n={})",
         pct(&t, 0.5) * 1e6,
         pct(&t, 0.99) * 1e6,
         t[t.len() - 1] * 1e6,
@@ -128,12 +147,12 @@ fn stage_stats(tr: &Trace, passes: usize) {
         }
     }
     println!("{} ({} points x {passes} passes):", tr.name, tr.points.len());
-    report("model + discretisation", t_model);
-    report("condensing", t_cond);
-    report("QP solve (clarabel)", t_solve);
-    report("QP solve (dense)", t_dense);
-    report("whole MPC step (dense)", t_step);
-    report("whole MPC step (clarabel)", t_step_cl);
+    report_points("model + discretisation", t_model, tr.points.len());
+    report_points("condensing", t_cond, tr.points.len());
+    report_points("QP solve (clarabel)", t_solve, tr.points.len());
+    report_points("QP solve (dense)", t_dense, tr.points.len());
+    report_points("whole MPC step (dense)", t_step, tr.points.len());
+    report_points("whole MPC step (clarabel)", t_step_cl, tr.points.len());
     let h: Vec<String> = hist.iter().map(|(k, v)| format!("{k}:{v}")).collect();
     println!("  clarabel iterations (count of steps): {}", h.join(" "));
     let h: Vec<String> = hist_dense.iter().map(|(k, v)| format!("{k}:{v}")).collect();
