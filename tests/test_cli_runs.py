@@ -131,3 +131,12 @@ def test_interrupted_sweep_keeps_finished_runs(tmp_path):
     for x in lines:
         stem = f"fishhook_{x['speed_mph']:g}mph_{x['direction']}_on"
         assert (out / f"{stem}.csv").exists()
+
+
+def test_default_output_folder_is_created_on_a_fresh_checkout(tmp_path):
+    """README's first command runs `rollmpc demo` in a fresh clone, where no out/ exists yet:
+    the default folder out/<command> is created (flick: the shortest run that writes files)."""
+    r = subprocess.run([sys.executable, "-m", "rollmpc", "flick"], capture_output=True, text=True,
+                       timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out" / "flick").is_dir() and any((tmp_path / "out" / "flick").iterdir())

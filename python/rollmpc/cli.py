@@ -50,7 +50,13 @@ def _h_cg(text: str) -> float:
     return v
 
 
-def _out_dir(path: str) -> Path:
+def _out_dir(path: str | None, default: str) -> Path:
+    """The output folder: ``--out`` if given (its parent must exist, so a mistyped path does not
+    grow a tree of folders), else ``default`` under ``out/``, which is created as needed — on a
+    fresh checkout ``rollmpc demo`` must just work."""
+    if path is None:
+        Path(default).parent.mkdir(parents=True, exist_ok=True)
+        path = default
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise UserError(f"--out {path}: exists and is not a folder")
@@ -114,7 +120,7 @@ def _swa(args):
 
 
 def cmd_sism(args) -> int:
-    out = _out_dir(args.out or "out/sism")
+    out = _out_dir(args.out, "out/sism")
     res = ex.sism(h_cg=args.h_cg or ex.SIM_HCG, seed=args.seed)
     res.left.to_csv(out / "sism_left.csv")
     res.right.to_csv(out / "sism_right.csv")
@@ -137,7 +143,7 @@ def _run_line(kf: dict) -> str:
 
 
 def cmd_fishhook(args) -> int:
-    out = _out_dir(args.out or "out/fishhook")
+    out = _out_dir(args.out, "out/fishhook")
     swa = _swa(args)
     d = 1 if args.direction == "left" else -1
     run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed)
@@ -150,7 +156,7 @@ def cmd_fishhook(args) -> int:
 
 
 def cmd_nhtsa(args) -> int:
-    out = _out_dir(args.out or "out/nhtsa")
+    out = _out_dir(args.out, "out/nhtsa")
     swa = _swa(args)
     speeds = (35.0, 40.0, 45.0, 47.5, 50.0)
     runs = []
@@ -188,7 +194,7 @@ def cmd_nhtsa(args) -> int:
 
 
 def cmd_dlc(args) -> int:
-    out = _out_dir(args.out or "out/dlc")
+    out = _out_dir(args.out, "out/dlc")
     run, cones = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed)
     stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
@@ -199,7 +205,7 @@ def cmd_dlc(args) -> int:
 
 
 def cmd_flick(args) -> int:
-    out = _out_dir(args.out or "out/flick")
+    out = _out_dir(args.out, "out/flick")
     run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed)
     stem = f"flick_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
@@ -212,7 +218,7 @@ def cmd_montecarlo(args) -> int:
     import csv
 
     from . import montecarlo as mc
-    out = _out_dir(args.out or "out/montecarlo")
+    out = _out_dir(args.out, "out/montecarlo")
     if args.runs < 1:
         raise UserError(f"--runs must be >= 1, got {args.runs}")
     if args.workers < 1:
@@ -246,7 +252,7 @@ def cmd_montecarlo(args) -> int:
 
 def cmd_demo(args) -> int:
     from .report import write_report
-    out = _out_dir(args.out or "out/demo")
+    out = _out_dir(args.out, "out/demo")
     t0 = time.perf_counter()
     bar = _progress("demo", 7, False)
     step = (lambda: bar.update(1)) if bar is not None else (lambda: None)
@@ -288,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(sp, hcg_help):
-        sp.add_argument("--out", help="output folder (created if its parent exists)")
+        sp.add_argument("--out", help="output folder, created if its parent exists (default: out/<command>, created as needed)")
         sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
         sp.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
         sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
