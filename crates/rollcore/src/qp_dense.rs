@@ -76,6 +76,7 @@ impl DenseQp {
         let n = qp.n_vars();
         let n_p = qp.n_p;
         let m = 2 * n_p + 2 * n;
+        let tri = n * (n + 1) / 2;
         let v = |len| vec![0.0; len];
         Self {
             n,
@@ -97,9 +98,9 @@ impl DenseQp {
             rp: v(m),
             rc: v(m),
             w: v(m),
-            k: v(n * (n + 1) / 2),
-            tri: n * (n + 1) / 2,
-            outer: if n_p * n * (n + 1) / 2 <= OUTER_BUDGET { v(n_p * n * (n + 1) / 2) } else { Vec::new() },
+            k: v(tri),
+            tri,
+            outer: if n_p * tri <= OUTER_BUDGET { v(n_p * tri) } else { Vec::new() },
             rhs: v(n),
             dz: v(n),
             ds: v(m),
@@ -253,7 +254,8 @@ impl DenseQp {
     /// Newton direction for the current r_d, r_p and r_c (factor already done).
     fn direction(&mut self) {
         // rhs = −r_d − Gᵀ(W r_p − S⁻¹ r_c)
-        for (gz, ((w, rp), (rc, inv))) in self.gz.iter_mut().zip(self.w.iter().zip(&self.rp).zip(self.rc.iter().zip(&self.inv_s))) {
+        let terms = self.w.iter().zip(&self.rp).zip(self.rc.iter().zip(&self.inv_s));
+        for (gz, ((w, rp), (rc, inv))) in self.gz.iter_mut().zip(terms) {
             *gz = w * rp - rc * inv;
         }
         let mut tmp = std::mem::take(&mut self.rhs);
@@ -342,7 +344,8 @@ impl DenseQp {
         }
         let mut gz = std::mem::take(&mut self.gz);
         self.g_mul(&self.z, &mut gz);
-        for ((s, l), (h, gzi)) in self.s.iter_mut().zip(&mut self.lam).zip(self.hv.iter().zip(&gz)) {
+        let start = self.s.iter_mut().zip(&mut self.lam);
+        for ((s, l), (h, gzi)) in start.zip(self.hv.iter().zip(&gz)) {
             *s = (h - gzi).max(START_SLACK);
             *l = START_MU / *s;
         }
@@ -363,7 +366,8 @@ impl DenseQp {
             self.g_mul(&self.z, &mut gz);
             let mut mu = 0.0;
             let mut rp_max: f64 = 0.0;
-            for ((rp, (gzi, h)), (s, l)) in self.rp.iter_mut().zip(gz.iter().zip(&self.hv)).zip(self.s.iter().zip(&self.lam)) {
+            let rows = self.rp.iter_mut().zip(gz.iter().zip(&self.hv));
+            for ((rp, (gzi, h)), (s, l)) in rows.zip(self.s.iter().zip(&self.lam)) {
                 *rp = gzi + s - h;
                 rp_max = rp_max.max(rp.abs());
                 mu += s * l;
@@ -384,7 +388,8 @@ impl DenseQp {
             // Near the end the normal equations lose digits (W spans ~16 decades): an iterate
             // that is already accurate to 1e-6/1e-7/1e-9 is accepted rather than lost.
             let acceptable = rd_max <= 1e3 * self.tol * gnorm && rp_max <= 1e2 * self.tol && mu <= self.tol;
-            for ((inv, w), (s, l)) in self.inv_s.iter_mut().zip(&mut self.w).zip(self.s.iter().zip(&self.lam)) {
+            let weights = self.inv_s.iter_mut().zip(&mut self.w);
+            for ((inv, w), (s, l)) in weights.zip(self.s.iter().zip(&self.lam)) {
                 *inv = 1.0 / s;
                 *w = l * *inv;
             }
@@ -409,7 +414,8 @@ impl DenseQp {
             std::mem::swap(&mut self.ds, &mut self.ds_aff);
             std::mem::swap(&mut self.dl, &mut self.dl_aff);
             // corrector
-            for ((rc, (s, l)), (da, la)) in self.rc.iter_mut().zip(self.s.iter().zip(&self.lam)).zip(self.ds_aff.iter().zip(&self.dl_aff)) {
+            let rows = self.rc.iter_mut().zip(self.s.iter().zip(&self.lam));
+            for ((rc, (s, l)), (da, la)) in rows.zip(self.ds_aff.iter().zip(&self.dl_aff)) {
                 *rc = s * l + da * la - sigma * mu;
             }
             self.direction();
