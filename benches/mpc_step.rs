@@ -159,6 +159,25 @@ fn stage_stats(tr: &Trace, passes: usize) {
     println!("  dense iterations (count of steps):    {}", h.join(" "));
 }
 
+/// The whole step (dense) after 4 MiB of other memory traffic, twice this machine's per-core L2:
+/// what a controller task sees when other tasks run between its calls (its data and code come
+/// back from L3), against the hot loop above.
+fn cold_stats(tr: &Trace) {
+    let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+    let mut other = vec![0u8; 4 << 20];
+    let mut t = Vec::with_capacity(tr.points.len());
+    for (k, p) in tr.points.iter().enumerate() {
+        for line in other.chunks_mut(64) {
+            line[0] = line[0].wrapping_add(k as u8);
+        }
+        black_box(&other);
+        let t0 = Instant::now();
+        black_box(mpc.step(p).unwrap().torque[0]);
+        t.push(t0.elapsed().as_secs_f64());
+    }
+    report("whole MPC step, cold caches", t);
+}
+
 /// One clarabel setting changed at a time, against the default: solve time, iterations, and how
 /// far the first move moves (N·m).
 fn clarabel_settings_study(traces: &[Trace]) {
@@ -303,6 +322,7 @@ fn main() {
     }
     for tr in &traces {
         stage_stats(tr, 5);
+        cold_stats(tr);
     }
     clarabel_settings_study(&traces);
     estimator_stats();
