@@ -154,7 +154,8 @@ impl ContinuousModel {
         // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
         // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
         // validity anyway.
-        let norm = (ac * ts).abs().max().max((bc * ts).abs().max());
+        let (a_ts, b_ts) = (ac * ts, bc * ts);
+        let norm = a_ts.abs().max().max(b_ts.abs().max());
         if !(norm.is_finite() && norm < 100.0) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
@@ -162,7 +163,7 @@ impl ContinuousModel {
                 reason: "the model's matrices are not finite or beyond the discretisation's range",
             });
         }
-        let (a, b) = zoh(&(ac * ts), &(bc * ts));
+        let (a, b) = zoh(&a_ts, &b_ts);
         if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
@@ -179,6 +180,16 @@ const ZOH_DEGREE: usize = 12;
 /// 1-norm of the scaled augmented matrix below which the series is used: the truncation error
 /// is below θ^(q+1)/(q+1)! ≈ 2.4e-18 relative for θ = 1/4, q = 12.
 const ZOH_THETA: f64 = 0.25;
+/// 1/k! for k = 0..=ZOH_DEGREE.
+const INV_FACT: [f64; ZOH_DEGREE + 1] = {
+    let mut f = [1.0f64; ZOH_DEGREE + 1];
+    let mut k = 1;
+    while k <= ZOH_DEGREE {
+        f[k] = f[k - 1] / k as f64;
+        k += 1;
+    }
+    f
+};
 
 /// (Φ, Γ) = the top blocks of exp([[A, B], [0, 0]]) for A = A_c·T_s, B = B_c·T_s (eq. B.6).
 ///
@@ -199,14 +210,10 @@ pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>) -> (Matrix6<f64>, Matrix6x5<f64
     let scale = 0.5f64.powi(squarings);
     let (ah, bh) = (a * scale, b * scale);
     // Ψ by Horner: 1/1! + A(1/2! + A(1/3! + … + A/q!))
-    let mut inv_fact = [1.0f64; ZOH_DEGREE + 1];
-    for k in 1..=ZOH_DEGREE {
-        inv_fact[k] = inv_fact[k - 1] / k as f64;
-    }
     let eye = Matrix6::<f64>::identity();
-    let mut psi = eye * inv_fact[ZOH_DEGREE];
+    let mut psi = eye * INV_FACT[ZOH_DEGREE];
     for k in (1..ZOH_DEGREE).rev() {
-        psi = eye * inv_fact[k] + ah * psi;
+        psi = eye * INV_FACT[k] + ah * psi;
     }
     let mut phi = eye + ah * psi;
     let mut gam = psi * bh;
