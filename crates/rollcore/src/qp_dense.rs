@@ -52,7 +52,6 @@ pub struct DenseQp {
     w: Vec<f64>,
     /// K, then its Cholesky factor: packed lower triangle, row-major.
     k: Vec<f64>,
-    tri: usize,
     /// Packed outer products φ_k φ_kᵀ of the rows of Φ, refreshed per solve (empty beyond
     /// OUTER_BUDGET entries: K is then formed row by row).
     outer: Vec<f64>,
@@ -99,7 +98,6 @@ impl DenseQp {
             rc: v(m),
             w: v(m),
             k: v(tri),
-            tri,
             outer: if n_p * tri <= OUTER_BUDGET { v(n_p * tri) } else { Vec::new() },
             rhs: v(n),
             dz: v(n),
@@ -192,7 +190,8 @@ impl DenseQp {
                     }
                 }
             } else {
-                let outer = &self.outer[k * self.tri..k * self.tri + tri];
+                let at = k * self.k.len();
+                let outer = &self.outer[at..at + tri];
                 for (kij, o) in self.k[..tri].iter_mut().zip(outer) {
                     *kij += sum * o;
                 }
@@ -321,7 +320,8 @@ impl DenseQp {
             for k in 0..np {
                 let len = self.row_len(k);
                 let row = &self.phi[k * n..k * n + len];
-                let out = &mut self.outer[k * self.tri..(k + 1) * self.tri];
+                let all = self.k.len();
+                let out = &mut self.outer[k * all..(k + 1) * all];
                 let mut at = 0;
                 for i in 0..len {
                     for j in 0..=i {
