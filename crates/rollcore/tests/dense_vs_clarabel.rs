@@ -48,6 +48,13 @@ fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], pre
     })
 }
 
+/// A random operating point [u, v, r, φ, φ̇, δ] and driver torques, the same ranges for every test.
+fn random_state(rng: &mut Rng) -> ([f64; 6], [f64; 4]) {
+    let st = [rng.range(4.0, 40.0), rng.range(-2.0, 2.0), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15)];
+    let drv = [rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0)];
+    (st, drv)
+}
+
 #[test]
 fn random_states_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
@@ -55,8 +62,7 @@ fn random_states_match_clarabel() {
     let mut active = 0;
     for tune in [MpcTuning::paper_simulation(), MpcTuning::paper_double_lane_change(), MpcTuning { n_p: 20, n_c: 5, ..MpcTuning::paper_simulation() }] {
         for _ in 0..700 {
-            let st = [rng.range(4.0, 40.0), rng.range(-2.0, 2.0), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15)];
-            let drv = [rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0)];
+            let (st, drv) = random_state(&mut rng);
             let prev = [rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(0.0, 0.5)];
             let brake = if rng.next() < 0.3 { [-rng.range(0.0, 1500.0), 0.0, -rng.range(0.0, 1500.0), 0.0] } else { [0.0; 4] };
             if check(&veh, &tune, st, drv, prev, brake) {
@@ -75,8 +81,7 @@ fn long_horizons_match_clarabel() {
     let mut rng = Rng(0xD1B54A32D192ED03);
     for tune in [MpcTuning { n_p: 60, n_c: 10, ..MpcTuning::paper_simulation() }, MpcTuning { n_p: 40, n_c: 1, ..MpcTuning::paper_simulation() }] {
         for _ in 0..60 {
-            let st = [rng.range(4.0, 40.0), rng.range(-2.0, 2.0), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15)];
-            let drv = [rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0)];
+            let (st, drv) = random_state(&mut rng);
             check(&veh, &tune, st, drv, [0.0; 5], [0.0; 4]);
         }
     }
