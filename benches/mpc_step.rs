@@ -160,8 +160,8 @@ fn stage_stats(tr: &Trace, passes: usize) {
 }
 
 /// The whole step (dense) after 4 MiB of other memory traffic, twice this machine's per-core L2:
-/// what a controller task sees when other tasks run between its calls (its data and code come
-/// back from L3), against the hot loop above.
+/// its data come back from L3, as for a controller task whose core runs other work between its
+/// calls (the instruction cache and branch predictors stay warm here), against the hot loop above.
 fn cold_stats(tr: &Trace) {
     let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
     let mut other = vec![0u8; 4 << 20];
