@@ -12,9 +12,9 @@ KEYS = ("peak_abs_ri_true peak_abs_ri_predicted peak_abs_roll_deg two_inch_lift 
         "roll_est_max_err_deg peak_abs_sideslip_deg exit_speed_mph mpc_step_us_median mpc_step_us_max").split()
 
 
-def run(*args, timeout=600):
+def run(*args, timeout=600, cwd=None):
     return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=timeout, cwd=cwd)
 
 
 def last_json(r):
@@ -136,7 +136,6 @@ def test_interrupted_sweep_keeps_finished_runs(tmp_path):
 def test_default_output_folder_is_created_on_a_fresh_checkout(tmp_path):
     """README's first command runs `rollmpc demo` in a fresh clone, where no out/ exists yet:
     the default folder out/<command> is created (flick: the shortest run that writes files)."""
-    r = subprocess.run([sys.executable, "-m", "rollmpc", "flick"], capture_output=True, text=True,
-                       timeout=600, cwd=tmp_path)
+    r = run("flick", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out" / "flick").is_dir() and any((tmp_path / "out" / "flick").iterdir())

@@ -213,9 +213,8 @@ def test_dense_matches_clarabel_on_random_states(veh, u, v, r, roll, rr, steer, 
     b = clar.step(u, v, r, roll, rr, steer, drv, brake)
     assert a.status == "solved" and b.status == "solved"
     H, g, A, bb, lb, ub = dense.last_qp()
-    Hm = np.diag(H) if H.ndim == 1 else H
     za, zb = dense.last_solution()[0], clar.last_solution()[0]
-    obj = lambda z: 0.5 * z @ Hm @ z + g @ z  # noqa: E731
+    obj = lambda z: 0.5 * z @ H @ z + g @ z  # noqa: E731
     assert abs(obj(za) - obj(zb)) <= 1e-6 * abs(obj(zb)) + 1e-8
     assert np.max(np.abs(a.torque - b.torque)) <= 0.5
     viol = max(np.max(A @ za - bb), np.max(lb - za), np.max(za - ub))
