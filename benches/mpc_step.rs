@@ -59,6 +59,7 @@ fn load(name: &'static str, file: &str) -> Trace {
                 steer: v[5],
                 driver_torque: [v[6], v[7], v[8], v[9]],
                 brake_torque: [0.0; 4],
+                lateral_accel: None,
             }
         })
         .collect();

@@ -67,9 +67,18 @@ class MpcTuning:
 
     ts [s]; n_p, n_c [steps]; ri_max [-]; r_t, t_t [1/(N·m)²]; r1_eps, r2_eps, t_eps [-];
     min_speed [m/s] below which the controller is inactive; slack_max [-] finite slack bound;
-    max_iter: QP iteration cap; friction_limit [-]: the model's initial slip angles are limited
-    to ±friction_limit·F_z,axle/C_α, the end of the linear tyre range; solver: "dense" (the
-    dense interior point, clarabel re-solving any step it does not finish) or "clarabel".
+    max_iter: QP iteration cap; solver: "dense" (the dense interior point, clarabel re-solving
+    any step it does not finish) or "clarabel".
+
+    tyre_model: the prediction model's lateral tyre, "brush" (default: an axle brush tyre
+    linearised at the current slip angle, docs/theory.md) or "linear" (the paper's eq. 12 as
+    printed); mu [-]: the road's peak friction the brush tyre assumes (1.0, dry asphalt);
+    friction_limit [-]: optional clamp of the model's initial slip angles to
+    ±friction_limit·F_z,axle/C_α (0, the default, turns it off; kept for comparisons only);
+    steer_preview [s]: the driver's last steer rate continued over the horizon, fading with this
+    time constant (0: the paper's constant steer); estimate_friction: the brush tyre's friction
+    estimated online from the measured lateral acceleration (``step(..., lateral_accel=...)``),
+    starting from mu.
     """
 
     ts: float
@@ -86,6 +95,10 @@ class MpcTuning:
     max_iter: int = field(default=_SIM["max_iter"])
     friction_limit: float = field(default=_SIM["friction_limit"])
     solver: str = field(default=_SIM["solver"])
+    tyre_model: str = field(default=_SIM["tyre_model"])
+    mu: float = field(default=_SIM["mu"])
+    steer_preview: float = field(default=_SIM["steer_preview"])
+    estimate_friction: bool = field(default=_SIM["estimate_friction"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)

@@ -310,6 +310,11 @@ class Plant:
             # on the ground, same state and inputs: truth() reuses this evaluation
             self._full = (self.s.copy(), full)
 
+    @property
+    def finished(self) -> str | None:
+        """"rolled_over" once the body passed ``rollover_limit_deg``, else None."""
+        return "rolled_over" if self.rolled_over else None
+
     # --- outputs ---------------------------------------------------------------------------
     def truth(self) -> dict:
         """Ground truth now: states, loads, RI (eq. 15), wheel lift, roll and tip angles."""

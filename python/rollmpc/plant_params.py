@@ -100,6 +100,16 @@ class PlantParams:
                 raise ValueError(f"unknown PlantParams field {k!r}")
         return dataclasses.replace(self, **changes)
 
+    # --- the plant spec protocol (rollmpc.plants) ---------------------------------------------
+    @property
+    def name(self) -> str:
+        return "equinox"
+
+    def build(self, speed: float, dt: float = 0.001):
+        """Our plant (rollmpc.plant.Plant) at ``speed`` [m/s] with step ``dt`` [s]."""
+        from .plant import Plant
+        return Plant(self, speed, dt)
+
     # --- derived quantities ----------------------------------------------------------------
     @property
     def m_u(self) -> float:

@@ -57,11 +57,16 @@ class RunResult:
     mpc_status: np.ndarray
     # the MPC's inputs per step: u, v, yaw_rate, roll, roll_rate, steer, driver torque fl..rr
     mpc_inputs: np.ndarray
+    # the plant and why the run ended early ("" when it ran to the end)
+    plant: str = "equinox"
+    ended: str = ""
 
     # --- verdicts --------------------------------------------------------------------------
     @property
     def two_inch_lift(self) -> bool:
         """Both wheels of one side ≥ 5.08 cm off the ground at the same time (NHTSA)."""
+        if self.ended == "two_inch_lift":   # the plant stopped the run at that step
+            return True
         left = np.minimum(self.lift[:, 0], self.lift[:, 2])
         right = np.minimum(self.lift[:, 1], self.lift[:, 3])
         return bool(np.any(left >= TWO_INCH) or np.any(right >= TWO_INCH))

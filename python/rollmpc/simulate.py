@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _core
 from .params import EstimatorTuning, MpcTuning
-from .plant import Plant
+from .plants import PlantSpec
 from .plant_params import PlantParams
 from .report import RunResult
 from .sensors import SensorParams, Sensors
@@ -30,7 +30,7 @@ def eq16(veh, roll: float, a_y: float) -> float:
 def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool = True,
              mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
              sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
-             use_estimate: bool = True, progress=None, controller_model=None, faults=()) -> RunResult:
+             use_estimate: bool = True, progress=None, controller_model=None, faults=(), plant=None) -> RunResult:
     """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
 
     The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
@@ -38,14 +38,20 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     ``use_estimate`` False the MPC is fed the true roll angle (for comparisons). ``progress`` is
     called with the fraction done, now and then. ``faults`` (see :mod:`rollmpc.faults`) are
     applied in their time windows; the estimator and the MPC always run in their tolerant
-    (never-raising) mode.
+    (never-raising) mode. ``plant`` is a plant spec (:mod:`rollmpc.plants`): our
+    :class:`PlantParams` or the CommonRoad adapter's ``CommonRoadVehicle``; it replaces
+    ``plant_params``.
     """
-    pp = plant_params or PlantParams.paper_equinox()
+    if plant is not None and plant_params is not None:
+        raise ValueError("give plant or plant_params, not both")
+    pp = plant or plant_params or PlantParams.paper_equinox()
+    if not isinstance(pp, PlantSpec):
+        raise TypeError(f"plant must be a plant spec (PlantParams, CommonRoadVehicle), got {type(pp).__name__}")
     tune = mpc_tuning or MpcTuning.paper_simulation()
     est_tune = estimator_tuning or EstimatorTuning.paper_simulation()
     sp = sensor_params or SensorParams()
     veh = controller_model or pp.prediction_params()
-    plant = Plant(pp, maneuver.speed, dt)
+    plant = pp.build(maneuver.speed, dt)
     sensors = Sensors(sp, seed)
     est = _core.RollEstimator(veh, est_tune)
     mpc = _core.RolloverMpc(veh, tune) if controller else None
@@ -105,7 +111,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
                        hw / pp.steering_ratio)
             ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc
             t0 = time.perf_counter()
-            out = ctl.step(*step_in, drv, strict=False)
+            out = ctl.step(*step_in, drv, strict=False, lateral_accel=meas["a_y"])
             mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)
@@ -133,7 +139,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         k_done = k + 1
         if progress is not None and k % 500 == 0:
             progress(k / n)
-        if plant.rolled_over:
+        if plant.finished:
             break
     sl = slice(0, k_done)
     return RunResult(
@@ -143,4 +149,5 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         mpc_t=np.array(mpc_t), mpc_step_s=np.array(mpc_dt), mpc_iterations=np.array(mpc_iter, dtype=int),
         mpc_status=np.array(mpc_status, dtype=object),
         mpc_inputs=np.array(mpc_in, dtype=float).reshape(-1, 10),
+        plant=pp.name, ended=plant.finished or "",
     )

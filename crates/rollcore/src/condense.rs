@@ -114,12 +114,15 @@ impl CondensedQp {
         }
 
         // Prediction (C.9–C.12): y_{k+1} = C A^{k+1} x₀ + Σ_{j≤k} C A^{k−j} B u_j.
+        // The affine tyre offsets add Σ_{j≤k} C·A^j·e_d + y₀ (zero with the linear tyre).
         let mut ca: RowVector6<f64> = model.c;
+        let mut offset = model.y0;
         for k in 0..n_p {
             let h = ca * model.b;
             self.markov[k] = [h[0], h[1], h[2], h[3]];
+            offset += (ca * model.e)[0];
             ca *= model.a;
-            self.y_free[k] = (ca * x0)[0];
+            self.y_free[k] = (ca * x0)[0] + offset;
         }
         self.phi.fill(0.0);
         for k in 0..n_p {

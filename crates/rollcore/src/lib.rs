@@ -7,9 +7,12 @@
 pub mod error;
 pub mod model;
 pub mod params;
+pub mod tyre;
+pub mod friction;
 
 pub use error::{Result, RollError};
-pub use model::{continuous_model, prediction_model, ContinuousModel, DiscreteModel};
+pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel};
+pub use tyre::{AxleTyres, TyreModel};
 pub use params::{MpcTuning, SolverKind, VehicleParams, G};
 pub mod condense;
 pub mod estimator;

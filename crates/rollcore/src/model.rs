@@ -5,27 +5,33 @@ use nalgebra::{Matrix6, Matrix6x5, RowVector6, Vector6};
 
 use crate::error::{finite_input, Result, RollError};
 use crate::params::{VehicleParams, G};
+use crate::tyre::AxleTyres;
 
 /// States x = [r, v, α_f, α_r, φ̇, φ] (eq. 7).
 pub const NX: usize = 6;
 /// Inputs u = [T_fl, T_fr, T_rl, T_rr, ε] (eq. 8).
 pub const NU: usize = 5;
 
-/// E·ẋ = A·x + B·u, y = C·x (eq. B.1–B.5).
+/// E·ẋ = A·x + B·u + d, y = C·x + y₀ (eq. B.1–B.5; d = 0, y₀ = 0 with the paper's linear tyre,
+/// the offsets of the affine tyre lines otherwise, see [`crate::tyre`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContinuousModel {
     pub e: Matrix6<f64>,
     pub a: Matrix6<f64>,
     pub b: Matrix6x5<f64>,
     pub c: RowVector6<f64>,
+    pub d: Vector6<f64>,
+    pub y0: f64,
 }
 
-/// x_{k+1} = A_d·x_k + B_d·u_k, y_k = C·x_k (eq. 17).
+/// x_{k+1} = A_d·x_k + B_d·u_k + e_d, y_k = C·x_k + y₀ (eq. 17, plus the affine tyre offsets).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscreteModel {
     pub a: Matrix6<f64>,
     pub b: Matrix6x5<f64>,
     pub c: RowVector6<f64>,
+    pub e: Vector6<f64>,
+    pub y0: f64,
 }
 
 fn check_operating_point(u0: f64, v0: f64, r0: f64, steer: f64) -> Result<()> {
@@ -87,7 +93,25 @@ pub fn continuous_model(
     r0: f64,
     steer: f64,
 ) -> Result<ContinuousModel> {
+    continuous_model_with(p, u0, v0, r0, steer, &AxleTyres::linear(p), 0.0)
+}
+
+/// [`continuous_model`] with the axle forces F_i = c_i·α_i + d_i of `tyres` in place of C_αi·α_i
+/// (eq. 9–12): the slopes replace C_αf, C_αr in A and C, the offsets enter d and y₀; and with
+/// the driver's steer moving at `steer_rate` [rad/s] over the horizon instead of held (it adds
+/// directly to α̇_f, since α_f = δ − atan((v + L_f·r)/u)).
+pub fn continuous_model_with(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    steer: f64,
+    tyres: &AxleTyres,
+    steer_rate: f64,
+) -> Result<ContinuousModel> {
     check_operating_point(u0, v0, r0, steer)?;
+    finite_input("steer_rate", steer_rate)?;
+    let (cf, cr) = (tyres.c_f, tyres.c_r);
     let (c, s) = (steer.cos(), steer.sin());
     let h_r = p.h_r();
     let d_f = u0 + (v0 + p.l_f * r0).powi(2) / u0;
@@ -105,13 +129,13 @@ pub fn continuous_model(
     e[(4, 5)] = p.b_phi;
 
     let mut a = Matrix6::<f64>::zeros();
-    a[(0, 2)] = p.c_alpha_f * p.l_f * c;
-    a[(0, 3)] = -p.c_alpha_r * p.l_r;
+    a[(0, 2)] = cf * p.l_f * c;
+    a[(0, 3)] = -cr * p.l_r;
     a[(1, 0)] = -u0;
-    a[(1, 2)] = p.c_alpha_f * c / p.m;
-    a[(1, 3)] = p.c_alpha_r / p.m;
-    a[(4, 2)] = p.c_alpha_f * c * p.m_s * h_r / p.m;
-    a[(4, 3)] = p.c_alpha_r * p.m_s * h_r / p.m;
+    a[(1, 2)] = cf * c / p.m;
+    a[(1, 3)] = cr / p.m;
+    a[(4, 2)] = cf * c * p.m_s * h_r / p.m;
+    a[(4, 3)] = cr * p.m_s * h_r / p.m;
     a[(4, 5)] = p.m_s * G * h_r - p.k_phi;
     a[(5, 4)] = 1.0;
 
@@ -123,8 +147,18 @@ pub fn continuous_model(
     b[(0, 3)] = p.w_r / (2.0 * p.r_e);
 
     let k = 2.0 * h_r / (p.m * p.l_s * G);
-    let cm = RowVector6::new(0.0, 0.0, k * p.c_alpha_f * c, k * p.c_alpha_r, 0.0, 2.0 * h_r / p.l_s);
-    Ok(ContinuousModel { e, a, b, c: cm })
+    let cm = RowVector6::new(0.0, 0.0, k * cf * c, k * cr, 0.0, 2.0 * h_r / p.l_s);
+    // The lateral force the offsets add: its yaw moment, its lateral and roll excitation.
+    let fy = tyres.d_f * c + tyres.d_r;
+    let d = Vector6::new(
+        tyres.d_f * p.l_f * c - tyres.d_r * p.l_r,
+        fy / p.m,
+        steer_rate,
+        0.0,
+        fy * p.m_s * h_r / p.m,
+        0.0,
+    );
+    Ok(ContinuousModel { e, a, b, c: cm, d, y0: k * fy })
 }
 
 impl ContinuousModel {
@@ -140,6 +174,11 @@ impl ContinuousModel {
         Ok((ac, bc))
     }
 
+    /// E⁻¹d, the constant part of ẋ.
+    pub fn explicit_offset(&self) -> Result<Vector6<f64>> {
+        self.e.lu().solve(&self.d).ok_or_else(|| RollError::SolverSetup("E is singular".into()))
+    }
+
     /// Step-invariant (zero-order hold) discretisation, eq. B.6: the top blocks of
     /// exp([[A_c, B_c], [0, 0]]·T_s).
     pub fn discretise(&self, ts: f64) -> Result<DiscreteModel> {
@@ -151,6 +190,7 @@ impl ContinuousModel {
             });
         }
         let (ac, bc) = self.explicit()?;
+        let dc = self.explicit_offset()?;
         // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
         // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
         // validity anyway.
@@ -163,15 +203,15 @@ impl ContinuousModel {
                 reason: "the model's matrices are not finite or beyond the discretisation's range",
             });
         }
-        let (a, b) = zoh(&a_ts, &b_ts);
-        if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
+        let (a, b, e) = zoh(&a_ts, &b_ts, &(dc * ts));
+        if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite()) && e.iter().all(|v| v.is_finite())) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
                 value: norm,
                 reason: "the discretised model is not finite",
             });
         }
-        Ok(DiscreteModel { a, b, c: self.c })
+        Ok(DiscreteModel { a, b, c: self.c, e, y0: self.y0 })
     }
 }
 
@@ -198,17 +238,22 @@ const INV_FACT: [f64; ZOH_DEGREE + 1] = {
 /// exp = [[I + A·Ψ, Ψ·B], [0, I]] with Ψ = Σₖ Aᵏ/(k+1)!. With h = 2⁻ˢ, the blocks double by
 /// Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A test keeps it equal to nalgebra's Padé `exp` of the
 /// 11×11 matrix to 1e-13.
-pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>) -> (Matrix6<f64>, Matrix6x5<f64>) {
+/// The constant input d = d_c·T_s is one more column of B: its block e comes out the same way.
+pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
     // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]
     let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
-    let norm = a.column_iter().map(|c| col_sum(c.as_slice())).chain(b.column_iter().map(|c| col_sum(c.as_slice())));
+    let norm = a
+        .column_iter()
+        .map(|c| col_sum(c.as_slice()))
+        .chain(b.column_iter().map(|c| col_sum(c.as_slice())))
+        .chain(std::iter::once(col_sum(d.as_slice())));
     let norm = norm.fold(0.0f64, f64::max);
     let mut squarings = 0i32;
     while norm * 0.5f64.powi(squarings) > ZOH_THETA && squarings < 64 {
         squarings += 1;
     }
     let scale = 0.5f64.powi(squarings);
-    let (ah, bh) = (a * scale, b * scale);
+    let (ah, bh, dh) = (a * scale, b * scale, d * scale);
     // Ψ by Horner: 1/1! + A(1/2! + A(1/3! + … + A/q!))
     let eye = Matrix6::<f64>::identity();
     let mut psi = eye * INV_FACT[ZOH_DEGREE];
@@ -217,11 +262,14 @@ pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>) -> (Matrix6<f64>, Matrix6x5<f64
     }
     let mut phi = eye + ah * psi;
     let mut gam = psi * bh;
+    let mut off = psi * dh;
     for _ in 0..squarings {
-        gam = (phi + eye) * gam;
+        let pe = phi + eye;
+        gam = pe * gam;
+        off = pe * off;
         phi *= phi;
     }
-    (phi, gam)
+    (phi, gam, off)
 }
 
 /// The discrete prediction model at an operating point (SPEC §10 `prediction_model`).
@@ -358,7 +406,7 @@ mod tests {
                     m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
                     m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
                     let em = m.exp();
-                    let (phi, gam) = zoh(&(ac * ts), &(bc * ts));
+                    let (phi, gam, _) = zoh(&(ac * ts), &(bc * ts), &Vector6::zeros());
                     let ea = (phi - em.fixed_view::<6, 6>(0, 0)).abs().max() / em.fixed_view::<6, 6>(0, 0).abs().max();
                     let eb = (gam - em.fixed_view::<6, 5>(0, 6)).abs().max() / em.fixed_view::<6, 5>(0, 6).abs().max();
                     worst = worst.max(ea).max(eb);

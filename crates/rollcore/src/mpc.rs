@@ -7,7 +7,9 @@ use clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, input_in, Result, RollError};
-use crate::model::{continuous_model, initial_state, slip_limits, NU};
+use crate::model::{continuous_model, continuous_model_with, initial_state, slip_limits, NU};
+use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
+use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, SolverKind, VehicleParams};
 use crate::qp_dense::{DenseQp, DenseStatus};
 use crate::qp_clarabel::{status_name, ClarabelQp};
@@ -25,6 +27,10 @@ pub struct MpcInput {
     pub driver_torque: [f64; 4],
     /// Hydraulic brake torque per wheel, ≤ 0 (shifts the torque bounds, eq. 21).
     pub brake_torque: [f64; 4],
+    /// The accelerometer's lateral acceleration as measured (with g·sin φ, as the estimator
+    /// takes it) [m/s²]. When given, the brush tyre's friction is estimated online from it
+    /// (`crate::friction`); None keeps the tuning's μ.
+    pub lateral_accel: Option<f64>,
 }
 
 /// What the step did.
@@ -99,6 +105,8 @@ pub struct RolloverMpc {
     limits: ([f64; 4], [f64; 4]),
     held: [f64; 4],
     held_steps: u32,
+    friction: FrictionEstimator,
+    prev_steer: Option<f64>,
     out: MpcOutput,
 }
 
@@ -107,6 +115,7 @@ pub const MAX_SPEED: f64 = 100.0; // m/s
 pub const MAX_YAW_RATE: f64 = 10.0; // rad/s
 pub const MAX_ROLL_RATE: f64 = 20.0; // rad/s
 pub const MAX_TORQUE: f64 = 1e5; // N·m
+pub const MAX_ACCEL: f64 = 100.0; // m/s²
 
 fn check_torques(field: &'static str, t: &[f64; 4]) -> Result<()> {
     for &x in t {
@@ -142,6 +151,8 @@ impl RolloverMpc {
             limits: ([veh.t_min; 4], [veh.t_max; 4]),
             held: [0.0; 4],
             held_steps: 0,
+            friction: FrictionEstimator::new(tune.mu),
+            prev_steer: None,
             out: MpcOutput {
                 torque_adjustment: [0.0; 4],
                 torque: [0.0; 4],
@@ -179,8 +190,16 @@ impl RolloverMpc {
         [x[0], x[1], x[2], x[3], x[4], x[5]]
     }
 
-    /// Forgets the previous move u_p and any held adjustment.
+    /// The brush tyre's peak friction (front, rear) the model uses now [-]: the tuning's μ until
+    /// `lateral_accel` inputs have shown an axle beyond its linear range.
+    pub fn friction_estimate(&self) -> (f64, f64) {
+        self.friction.mu
+    }
+
+    /// Forgets the previous move u_p, any held adjustment and the friction estimate.
     pub fn reset(&mut self) {
+        self.friction.reset();
+        self.prev_steer = None;
         self.prev = None;
         self.held = [0.0; 4];
         self.held_steps = 0;
@@ -249,6 +268,9 @@ impl RolloverMpc {
         input_in("steer", inp.steer, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)?;
         check_torques("driver_torque", &inp.driver_torque)?;
         check_torques("brake_torque", &inp.brake_torque)?;
+        if let Some(a) = inp.lateral_accel {
+            input_in("lateral_accel", a, -MAX_ACCEL, MAX_ACCEL)?;
+        }
         if let Some(&bad) = inp.brake_torque.iter().find(|&&x| x > 0.0) {
             return Err(RollError::InvalidInput {
                 field: "brake_torque",
@@ -272,12 +294,30 @@ impl RolloverMpc {
             return Ok(&self.out);
         }
 
-        let model = continuous_model(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.steer)?
-            .discretise(self.tune.ts)?;
         let mut x0 = initial_state(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
-        x0[2] = x0[2].clamp(-self.alpha_lim.0, self.alpha_lim.0);
-        x0[3] = x0[3].clamp(-self.alpha_lim.1, self.alpha_lim.1);
+        if self.tune.friction_limit > 0.0 {
+            x0[2] = x0[2].clamp(-self.alpha_lim.0, self.alpha_lim.0);
+            x0[3] = x0[3].clamp(-self.alpha_lim.1, self.alpha_lim.1);
+        }
         self.x0 = x0;
+        if let (Some(a_sensor), true) = (inp.lateral_accel, self.tune.estimate_friction) {
+            // the torques that acted since the last sample: the last applied move
+            let t = self.prev.unwrap_or(drv_move);
+            let (sd, cd) = inp.steer.sin_cos();
+            let v = &self.veh;
+            let m_z = ((2.0 * v.l_f * sd - v.w_f * cd) * t[0] + (2.0 * v.l_f * sd + v.w_f * cd) * t[1]
+                + v.w_r * (t[3] - t[2]))
+                / (2.0 * v.r_e);
+            let a_y = lateral_accel_from_sensor(a_sensor, inp.roll);
+            self.friction.update(v, self.tune.ts, inp.yaw_rate, a_y, inp.steer, m_z, x0[2], x0[3]);
+        }
+        let tyres = model_tyres(&self.veh, &self.tune, self.friction.mu, x0[2], x0[3]);
+        let steer_rate = match self.prev_steer.replace(inp.steer) {
+            Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
+            None => 0.0,
+        };
+        let model = continuous_model_with(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, steer_rate)?
+            .discretise(self.tune.ts)?;
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
         let mut status = SolverStatus::Unsolved;
@@ -339,6 +379,30 @@ impl RolloverMpc {
     }
 }
 
+/// Largest steer rate the preview continues [rad/s]: 1000°/s at the handwheel with a 14:1 ratio.
+pub const MAX_STEER_RATE: f64 = 1.25;
+
+/// The constant steer rate over the horizon [rad/s] that gives the same steer at its end as
+/// `rate` fading with the time constant τ = `steer_preview`: rate·τ·(1 − e^(−T/τ))/T.
+pub fn preview_rate(tune: &MpcTuning, rate: f64) -> f64 {
+    let tau = tune.steer_preview;
+    if !(tau > 0.0) || !rate.is_finite() {
+        return 0.0;
+    }
+    let rate = rate.clamp(-MAX_STEER_RATE, MAX_STEER_RATE);
+    let horizon = tune.n_p as f64 * tune.ts;
+    rate * tau * (1.0 - (-horizon / tau).exp()) / horizon
+}
+
+/// The axle tyre lines of the tuning's tyre model at the model's initial slip angles, with
+/// the axles' peak friction `mu` (front, rear).
+pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f64, ar0: f64) -> AxleTyres {
+    match tune.tyre_model {
+        TyreModel::Linear => AxleTyres::linear(veh),
+        TyreModel::Brush => AxleTyres::brush(veh, mu, af0, ar0),
+    }
+}
+
 /// The condensed QP at an operating point (SPEC §10 `condensed_qp`); the model is evaluated at
 /// u, v = x0[1], r = x0[0] and the given steer.
 #[allow(clippy::too_many_arguments)]
@@ -362,7 +426,8 @@ pub fn condensed_qp(
     for &x in prev {
         finite_input("previous_move", x)?;
     }
-    let model = continuous_model(veh, u, x0[1], x0[0], steer)?.discretise(tune.ts)?;
+    let tyres = model_tyres(veh, tune, (tune.mu, tune.mu), x0[2], x0[3]);
+    let model = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, 0.0)?.discretise(tune.ts)?;
     let mut qp = CondensedQp::new(tune);
     let x = nalgebra::Vector6::from_column_slice(x0);
     qp.update(veh, tune, &model, &x, driver, prev, brake);
@@ -383,6 +448,7 @@ mod tests {
             steer,
             driver_torque: [100.0; 4],
             brake_torque: [0.0; 4],
+            lateral_accel: None,
         }
     }
 
@@ -405,19 +471,23 @@ mod tests {
         ];
         let mz: f64 = (0..4).map(|w| b[w] * out.torque_adjustment[w]).sum();
         assert!(mz < -100.0, "yaw moment {mz} N·m should oppose the left turn");
-        // Explicit rollout of (A_d, B_d, C) with the held moves reproduces the prediction.
-        let model = crate::prediction_model(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, tune.ts).unwrap();
-        let mut x = nalgebra::Vector6::from_column_slice(&mpc.last_state());
-        let (lf, lr) = slip_limits(&veh, tune.friction_limit);
+        // Explicit rollout of the affine model (A_d, B_d, e_d, C, y₀) at the brush tyres' operating
+        // point with the held moves reproduces the prediction; no clamp by default.
         let raw = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
-        assert_eq!(x[2], raw[2].clamp(-lf, lf));
-        assert_eq!(x[3], raw[3].clamp(-lr, lr));
+        assert_eq!(mpc.last_state(), [raw[0], raw[1], raw[2], raw[3], raw[4], raw[5]]);
+        let tyres = model_tyres(&veh, &tune, (tune.mu, tune.mu), raw[2], raw[3]);
+        assert!(tyres.d_f.abs() > 1.0, "the brush tyre is affine at this slip: {tyres:?}");
+        let model = continuous_model_with(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, 0.0)
+            .unwrap()
+            .discretise(tune.ts)
+            .unwrap();
+        let mut x = raw;
         let z = mpc.sol_x.clone();
         for k in 0..tune.n_p {
             let blk = k.min(tune.n_c - 1);
             let u = nalgebra::Vector5::from_column_slice(&z[NU * blk..NU * blk + NU]);
-            x = model.a * x + model.b * u;
-            let y = (model.c * x)[0];
+            x = model.a * x + model.b * u + model.e;
+            let y = (model.c * x)[0] + model.y0;
             assert!((y - out.ri_predicted[k]).abs() < 1e-12, "k={k}: {y} vs {}", out.ri_predicted[k]);
         }
     }
@@ -466,6 +536,7 @@ mod fallback_tests {
             steer: 0.12,
             driver_torque: [0.0; 4],
             brake_torque: [0.0; 4],
+            lateral_accel: None,
         };
         let mut reference = RolloverMpc::new(veh, tune).unwrap();
         let want = reference.step(&inp).unwrap().clone();
@@ -489,7 +560,7 @@ mod tolerant_tests {
         let veh = VehicleParams::paper_equinox();
         let mut mpc = RolloverMpc::new(veh, MpcTuning::paper_simulation()).unwrap();
         mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
-        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4] };
+        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None };
         let out = mpc.step(&inp).unwrap();
         assert_eq!(out.status, MpcStatus::Solved);
         assert_eq!(out.torque[0], 0.0);

@@ -5,6 +5,7 @@
 //! reason next to it.
 
 use crate::error::{check_param, Result};
+pub use crate::tyre::TyreModel;
 
 /// Gravitational acceleration used throughout (paper nomenclature: 9.81 m/s²).
 pub const G: f64 = 9.81;
@@ -182,10 +183,22 @@ pub struct MpcTuning {
     pub slack_max: f64,
     /// Iteration cap of the QP solver.
     pub max_iter: u32,
-    /// Friction coefficient the controller assumes for its tyres [-]. The model's initial slip
-    /// angles are limited to ±friction_limit·F_z,axle/C_α: past that the linear tyre of eq. 12
-    /// would predict more lateral force than the road can give (SPEC §5 practicality).
+    /// Optional clamp of the model's initial slip angles to ±friction_limit·F_z,axle/C_α, the end
+    /// of the linear tyre range [-]; 0 turns it off (the default). It was the earlier answer to
+    /// the linear tyre's over-prediction and is kept only for comparisons: it under-predicts the
+    /// force (a brush tyre peaks at three times that slip), see docs/theory.md.
     pub friction_limit: f64,
+    /// Lateral tyre of the prediction model: `Brush` (default, linearised at the current slip)
+    /// or `Linear` (the paper's eq. 12).
+    pub tyre_model: TyreModel,
+    /// Road peak friction μ of the brush tyre [-] (dry asphalt about 1.0); unused by `Linear`.
+    pub mu: f64,
+    /// Preview of the driver's steer [s]: the steer rate of the last sample continued over the
+    /// horizon, fading with this time constant (0: off — the paper's constant δ).
+    pub steer_preview: f64,
+    /// Estimate the axles' peak friction online from the measured lateral acceleration
+    /// (`crate::friction`), starting from `mu`; false keeps `mu`.
+    pub estimate_friction: bool,
     /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
     pub solver: SolverKind,
 }
@@ -210,9 +223,17 @@ impl MpcTuning {
             slack_max: 100.0,
             // Not in the paper: interior point converges in 8–20 iterations on this problem.
             max_iter: 50,
-            // Not in the paper: dry asphalt. In a fishhook the front slip angle reaches 10°,
-            // where the linear model would predict twice the lateral acceleration the tyres give.
-            friction_limit: 1.0,
+            // Not in the paper: no clamp; the brush tyre saturates by itself.
+            friction_limit: 0.0,
+            // Not in the paper: in a fishhook the front slip angle reaches 10°, where the linear
+            // tyre would predict twice the lateral force the road gives (docs/theory.md).
+            tyre_model: TyreModel::Brush,
+            // Not in the paper: dry asphalt.
+            mu: 1.0,
+            // Not in the paper: a driver's steer ramp lasts 0.2–0.5 s (a fishhook's 720°/s to
+            // 170° is 0.24 s); 0.1 s lets the preview fade before the ramp usually ends.
+            steer_preview: 0.2,
+            estimate_friction: false,
             solver: SolverKind::Dense,
         }
     }
@@ -270,7 +291,9 @@ impl MpcTuning {
         check_param("t_eps", t.t_eps, t.t_eps >= 0.0, "must be >= 0")?;
         check_param("min_speed", t.min_speed, t.min_speed > 0.0, "must be > 0")?;
         check_param("slack_max", t.slack_max, t.slack_max > 0.0, "must be > 0")?;
-        check_param("friction_limit", t.friction_limit, t.friction_limit > 0.0, "must be > 0")?;
+        check_param("friction_limit", t.friction_limit, t.friction_limit >= 0.0, "must be >= 0 (0: no clamp)")?;
+        check_param("mu", t.mu, t.mu >= 0.1 && t.mu <= 2.0, "must be in [0.1, 2.0]")?;
+        check_param("steer_preview", t.steer_preview, (0.0..=10.0).contains(&t.steer_preview), "must be in [0, 10] s (0: off)")?;
         check_param(
             "max_iter",
             t.max_iter as f64,

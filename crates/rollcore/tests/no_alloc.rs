@@ -81,6 +81,7 @@ fn mpc_step_allocations() {
         steer: 0.12 * (k as f64 * 0.1).sin(),
         driver_torque: [100.0; 4],
         brake_torque: [0.0; 4],
+        lateral_accel: None,
     };
     let mut dense = RolloverMpc::new(veh, tune).unwrap();
     dense.step(&inp(0)).unwrap();

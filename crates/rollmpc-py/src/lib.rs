@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollError, SolverKind, VehicleParams};
+use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollError, SolverKind, TyreModel, VehicleParams};
 
 create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
 create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
@@ -114,6 +114,22 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
                 ParameterError::new_err(format!("invalid parameter solver = {name:?}: must be \"dense\" or \"clarabel\""))
             })?
         },
+        tyre_model: {
+            let v = field(obj, "tyre_model")?;
+            let name: String = v
+                .extract()
+                .map_err(|_| PyTypeError::new_err(format!("field tyre_model must be a str, got {}", repr(&v))))?;
+            TyreModel::parse(&name).ok_or_else(|| {
+                ParameterError::new_err(format!("invalid parameter tyre_model = {name:?}: must be \"brush\" or \"linear\""))
+            })?
+        },
+        mu: f64_field(obj, "mu")?,
+        steer_preview: f64_field(obj, "steer_preview")?,
+        estimate_friction: {
+            let v = field(obj, "estimate_friction")?;
+            v.extract::<bool>()
+                .map_err(|_| PyTypeError::new_err(format!("field estimate_friction must be a bool, got {}", repr(&v))))?
+        },
     };
     t.validate().py()?;
     Ok(t)
@@ -191,6 +207,8 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
         ("min_speed", t.min_speed),
         ("slack_max", t.slack_max),
         ("friction_limit", t.friction_limit),
+        ("mu", t.mu),
+        ("steer_preview", t.steer_preview),
     ] {
         d.set_item(k, v)?;
     }
@@ -198,6 +216,8 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
     d.set_item("n_c", t.n_c)?;
     d.set_item("max_iter", t.max_iter)?;
     d.set_item("solver", t.solver.as_str())?;
+    d.set_item("tyre_model", t.tyre_model.as_str())?;
+    d.set_item("estimate_friction", t.estimate_friction)?;
     Ok(d)
 }
 
@@ -464,7 +484,9 @@ impl PyRolloverMpc {
     /// strict=True: bad values raise ValueError. strict=False (the control loop): never raises
     /// for bad values; status "degraded", the last valid adjustment held for 5 samples, then
     /// none (arrays of the wrong length or type still raise: they are programming errors).
-    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true))]
+    /// lateral_accel: the accelerometer's a_y as measured (with g·sin φ) [m/s²]; when given,
+    /// the brush tyre's peak friction is estimated online (see `friction_estimate`).
+    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true, lateral_accel=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
@@ -478,6 +500,7 @@ impl PyRolloverMpc {
         driver_torque: &Bound<'_, PyAny>,
         brake_torque: Option<&Bound<'_, PyAny>>,
         strict: bool,
+        lateral_accel: Option<f64>,
     ) -> PyResult<PyMpcOutput> {
         let inp = MpcInput {
             u,
@@ -491,6 +514,7 @@ impl PyRolloverMpc {
                 Some(b) if !b.is_none() => vector(b, "brake_torque")?,
                 _ => [0.0; 4],
             },
+            lateral_accel,
         };
         let inner = &mut self.inner;
         let out = if strict {
@@ -499,6 +523,12 @@ impl PyRolloverMpc {
             py.detach(|| inner.step_tolerant(&inp).clone())
         };
         Ok(PyMpcOutput { inner: out })
+    }
+
+    /// The brush tyre's peak friction (front, rear) the model uses now [-].
+    #[getter]
+    fn friction_estimate(&self) -> (f64, f64) {
+        self.inner.friction_estimate()
     }
 
     /// Tells the controller the motor limits per wheel [N·m], e.g. a dead motor: 0 and 0.
