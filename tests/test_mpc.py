@@ -77,25 +77,33 @@ def test_adjustment_opposes_the_yaw_rate(veh, tune, sign):
 
 
 def test_prediction_is_an_explicit_rollout(veh, tune):
+    """The step's prediction is the rollout of the affine model at the unclamped slip angles
+    (the first step has no steer preview: no previous steer)."""
     mpc = rollmpc.RolloverMpc(veh, tune)
     st = (21.0, -0.4, 0.5, 0.1, 0.2, 0.14)
     out = mpc.step(*st, [300.0, 300.0, 300.0, 300.0])
     z, *_ = mpc.last_solution()
     u, v, r, roll, roll_rate, steer = st
-    Ad, Bd, C = rollmpc.prediction_model(veh, u, v, r, steer, tune.ts)
     x = mpc.last_state()
     raw = rollmpc.initial_state(veh, u, v, r, roll, roll_rate, steer)
-    # the slip angles are limited to the linear tyre range ±μ·F_z,axle/C_α (MpcTuning.friction_limit)
-    L = veh.l_f + veh.l_r
-    lim = np.array([veh.m * 9.81 * veh.l_r / L / veh.c_alpha_f, veh.m * 9.81 * veh.l_f / L / veh.c_alpha_r]) * tune.friction_limit
-    np.testing.assert_allclose(x[2:4], np.clip(raw[2:4], -lim, lim), rtol=1e-12)
-    np.testing.assert_array_equal(np.delete(x, [2, 3]), np.delete(raw, [2, 3]))
+    np.testing.assert_array_equal(x, raw)   # no clamp by default (friction_limit 0)
+    Ad, Bd, C, e, y0 = rollmpc.affine_prediction_model(veh, tune, u, v, r, steer, raw[2], raw[3])
+    assert abs(y0) > 0.01   # the front axle is past its linear range here: the model is affine
     ys = []
     for k in range(tune.n_p):
         i = min(k, tune.n_c - 1)
-        x = Ad @ x + Bd @ z[5 * i:5 * i + 5]
-        ys.append(float(C[0] @ x))
+        x = Ad @ x + Bd @ z[5 * i:5 * i + 5] + e
+        ys.append(float(C[0] @ x) + y0)
     np.testing.assert_allclose(out.ri_predicted, ys, rtol=0, atol=1e-12)
+
+
+def test_linear_tyre_is_the_papers_model(veh, tune):
+    lin = tune.replace(tyre_model="linear")
+    Ad, Bd, C, e, y0 = rollmpc.affine_prediction_model(veh, lin, 21.0, -0.4, 0.5, 0.14, 0.1, 0.05)
+    A2, B2, C2 = rollmpc.prediction_model(veh, 21.0, -0.4, 0.5, 0.14, lin.ts)
+    np.testing.assert_array_equal(Ad, A2)
+    np.testing.assert_array_equal(Bd, B2)
+    assert np.all(e == 0) and y0 == 0
 
 
 def test_low_speed_is_inactive(veh, tune):

@@ -16,6 +16,7 @@ from ._core import (
     estimator_transition,
     initial_state,
     prediction_model,
+    affine_prediction_model,
 )
 from .params import EstimatorTuning, MpcTuning, VehicleParams
 
@@ -37,4 +38,5 @@ __all__ = [
     "estimator_transition",
     "initial_state",
     "prediction_model",
+    "affine_prediction_model",
 ]

@@ -38,6 +38,11 @@ def condensed_qp(
     brake_torque: Sequence[float] | Arr | None = None,
 ) -> tuple[Arr, Arr, Arr, Arr, Arr, Arr]: ...
 
+def affine_prediction_model(
+    vehicle: Any, tuning: Any, u: float, v: float, yaw_rate: float, steer: float, alpha_f: float, alpha_r: float,
+    steer_rate: float = 0.0, mu: tuple[float, float] | None = None,
+) -> tuple[Arr, Arr, Arr, Arr, float]: ...
+
 class MpcOutput:
     @property
     def torque_adjustment(self) -> Arr: ...

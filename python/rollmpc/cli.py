@@ -250,6 +250,39 @@ def cmd_montecarlo(args) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    from . import validation as va
+    known_p, known_m = va.all_plant_names(), list(va.MANEUVERS)
+    if args.quick:
+        plants, mans, speeds = va.QUICK["plants"], va.QUICK["maneuvers"], va.QUICK["speeds"]
+    else:
+        plants = args.plants.split(",") if args.plants else known_p
+        mans = args.maneuvers.split(",") if args.maneuvers else known_m
+        speeds = va.default_speeds(plants)
+    for p_ in plants:
+        if p_ not in known_p:
+            raise UserError(f"--plants: unknown plant {p_!r}; known: {', '.join(known_p)}")
+    for m_ in mans:
+        if m_ not in known_m:
+            raise UserError(f"--maneuvers: unknown maneuver {m_!r}; known: {', '.join(known_m)}")
+    if not 1 <= args.workers <= max(1, os.cpu_count() or 1):
+        raise UserError(f"--workers must be in [1, {os.cpu_count() or 1}] (the CPU count), got {args.workers}")
+    out = _out_dir(args.out, "out/validate")
+    n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.CONTROLLERS)
+    bar = _progress("validate", n, False)
+    res = va.run(plants, mans, speeds, workers=args.workers, progress=(lambda: bar.update(1)) if bar is not None else None)
+    if bar is not None:
+        bar.close()
+    command = "rollmpc validate" + (" --quick" if args.quick else "")
+    (out / "validation.md").write_text(va.markdown(res, command))
+    (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
+    lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
+    lines += [f"  failed: {f}" for f in res["failed"]]
+    lines.append(f"wrote {out / 'validation.md'}")
+    _emit(args, res, lines)
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .report import write_report
     out = _out_dir(args.out, "out/demo")
@@ -321,6 +354,13 @@ def build_parser() -> argparse.ArgumentParser:
     mcp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
     mcp.add_argument("--dask-scheduler", default=None, help="run on this Dask scheduler (pip install 'rollmpc[dask]')")
     mcp.set_defaults(func=cmd_montecarlo)
+    va = sub.add_parser("validate", help="plants x maneuvers x controller {off, linear, brush}: docs/validation.md")
+    common(va, "unused (each plant has its own)")
+    va.add_argument("--quick", action="store_true", help="the CI subset (two plants, the fishhook)")
+    va.add_argument("--plants", default=None, help="comma-separated plant names (default: all)")
+    va.add_argument("--maneuvers", default=None, help="comma-separated: fishhook, j_turn, sine_with_dwell (default: all)")
+    va.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    va.set_defaults(func=cmd_validate)
     for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
         f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
         common(f, "sprung-mass C.G. height [m] (default 0.647)")

@@ -261,3 +261,72 @@ class Flick:
         else:
             hw = 0.0
         return hw, self._hold.torque(dt, truth["u"]) / 4.0
+
+
+@dataclass
+class JTurn:
+    """NHTSA J-turn: coast from the entry speed; steer at ``rate`` (1000°/s) to the amplitude
+    (8 × SWA_0.3g) and hold it for ``hold`` s, then return to zero. direction +1 steers left."""
+
+    amplitude: float = 200.0 * DEG
+    speed: float = 50.0 * MPH
+    direction: int = 1
+    rate: float = 1000.0 * DEG
+    hold: float = 3.0
+    t_start: float = 0.5
+    tail: float = 0.5
+    name: str = "j_turn"
+
+    @property
+    def duration(self) -> float:
+        return self.t_start + 2 * self.amplitude / self.rate + self.hold + self.tail
+
+    def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
+        a, r = self.amplitude, self.rate
+        t1 = self.t_start + a / r
+        t2 = t1 + self.hold
+        if t < self.t_start:
+            angle = 0.0
+        elif t < t1:
+            angle = r * (t - self.t_start)
+        elif t < t2:
+            angle = a
+        else:
+            angle = max(a - r * (t - t2), 0.0)
+        return self.direction * angle, 0.0
+
+
+@dataclass
+class SineWithDwell:
+    """Sine with dwell of FMVSS 126 / UN R140: a 0.7 Hz sine of the handwheel; after its first
+    three quarters (at the second peak) the angle dwells ``dwell`` (500 ms), then the last quarter
+    returns it to zero. Coasting. direction +1 steers left first."""
+
+    amplitude: float = 150.0 * DEG
+    speed: float = 50.0 * MPH
+    direction: int = 1
+    frequency: float = 0.7
+    dwell: float = 0.5
+    t_start: float = 0.5
+    tail: float = 2.0
+    name: str = "sine_with_dwell"
+
+    @property
+    def duration(self) -> float:
+        return self.t_start + 1.0 / self.frequency + self.dwell + self.tail
+
+    def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
+        w = 2 * math.pi * self.frequency
+        tau = t - self.t_start
+        t34 = 0.75 / self.frequency
+        if tau < 0:
+            angle = 0.0
+        elif tau < t34:
+            angle = math.sin(w * tau)
+        elif tau < t34 + self.dwell:
+            angle = -1.0
+        elif tau < t34 + self.dwell + 0.25 / self.frequency:
+            angle = math.sin(w * (tau - self.dwell))
+        else:
+            angle = 0.0
+        return self.direction * self.amplitude * angle, 0.0

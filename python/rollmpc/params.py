@@ -78,7 +78,9 @@ class MpcTuning:
     steer_preview [s]: the driver's last steer rate continued over the horizon, fading with this
     time constant (0: the paper's constant steer); estimate_friction: the brush tyre's friction
     estimated online from the measured lateral acceleration (``step(..., lateral_accel=...)``),
-    starting from mu.
+    starting from mu; torque_friction_share [-]: the share κ of each wheel's friction μ·F_z
+    (F_z from the static load shifted by the current RI) the torque adjustment may use, which
+    leaves the tyre √(1 − κ²) of its lateral grip (0: off, the paper's motor limits only).
     """
 
     ts: float
@@ -99,6 +101,7 @@ class MpcTuning:
     mu: float = field(default=_SIM["mu"])
     steer_preview: float = field(default=_SIM["steer_preview"])
     estimate_friction: bool = field(default=_SIM["estimate_friction"])
+    torque_friction_share: float = field(default=_SIM["torque_friction_share"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)

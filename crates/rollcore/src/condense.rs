@@ -43,6 +43,10 @@ pub struct CondensedQp {
     /// Per-wheel motor limits (min, max) [N·m] replacing the vehicle's t_min/t_max, e.g. a dead
     /// motor (0, 0). None: the vehicle's limits on every wheel.
     pub motor_limits: Option<([f64; 4], [f64; 4])>,
+    /// Per-wheel torque the tyres can carry on top of a lateral force [N·m] (see
+    /// `MpcTuning::torque_friction_share`): each wheel's torque stays within
+    /// [min(T_drv, −cap), max(T_drv, cap)] as well as the motor limits. None: motor limits only.
+    pub friction_caps: Option<[f64; 4]>,
 }
 
 impl CondensedQp {
@@ -62,6 +66,7 @@ impl CondensedQp {
             phi: DMatrix::zeros(n_p, n),
             markov: vec![[0.0; 4]; n_p],
             motor_limits: None,
+            friction_caps: None,
         }
     }
 
@@ -101,7 +106,17 @@ impl CondensedQp {
         let tw = [tune.t_t, tune.t_t, tune.t_t, tune.t_t, tune.t_eps];
         let v = [driver[0], driver[1], driver[2], driver[3], 0.0];
         let w = [0.0, 0.0, 0.0, 0.0, tune.r1_eps];
-        let (t_lo, t_hi) = self.motor_limits.unwrap_or(([veh.t_min; 4], [veh.t_max; 4]));
+        let (mut t_lo, mut t_hi) = self.motor_limits.unwrap_or(([veh.t_min; 4], [veh.t_max; 4]));
+        if let Some(cap) = self.friction_caps {
+            for w in 0..4 {
+                let lo = t_lo[w].max(driver[w].min(-cap[w]));
+                let hi = t_hi[w].min(driver[w].max(cap[w]));
+                // a motor fault's range outside the tyre's: the fault's range stands
+                if lo <= hi {
+                    (t_lo[w], t_hi[w]) = (lo, hi);
+                }
+            }
+        }
         for i in 0..n_c {
             let mult = self.multiplicity(i);
             for c in 0..NU {

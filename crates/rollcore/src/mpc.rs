@@ -318,6 +318,7 @@ impl RolloverMpc {
         };
         let model = continuous_model_with(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, steer_rate)?
             .discretise(self.tune.ts)?;
+        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0);
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
         let mut status = SolverStatus::Unsolved;
@@ -379,6 +380,26 @@ impl RolloverMpc {
     }
 }
 
+/// The per-wheel torque caps of `MpcTuning::torque_friction_share` at the model's current RI
+/// (C·x₀ + y₀): static wheel loads, the left side unloaded by RI, the right loaded.
+pub fn friction_caps(
+    veh: &VehicleParams,
+    tune: &MpcTuning,
+    mu: (f64, f64),
+    model: &crate::model::DiscreteModel,
+    x0: &nalgebra::Vector6<f64>,
+) -> Option<[f64; 4]> {
+    let k = tune.torque_friction_share;
+    if !(k > 0.0) {
+        return None;
+    }
+    let ri = ((model.c * x0)[0] + model.y0).clamp(-1.0, 1.0);
+    let (fzf, fzr) = crate::tyre::static_axle_loads(veh);
+    let (left, right) = (1.0 - ri, 1.0 + ri);
+    let cap = |fz_axle: f64, mu: f64, share: f64| k * mu * 0.5 * fz_axle * share * veh.r_e;
+    Some([cap(fzf, mu.0, left), cap(fzf, mu.0, right), cap(fzr, mu.1, left), cap(fzr, mu.1, right)])
+}
+
 /// Largest steer rate the preview continues [rad/s]: 1000°/s at the handwheel with a 14:1 ratio.
 pub const MAX_STEER_RATE: f64 = 1.25;
 
@@ -430,6 +451,7 @@ pub fn condensed_qp(
     let model = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, 0.0)?.discretise(tune.ts)?;
     let mut qp = CondensedQp::new(tune);
     let x = nalgebra::Vector6::from_column_slice(x0);
+    qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &model, &x);
     qp.update(veh, tune, &model, &x, driver, prev, brake);
     Ok(qp)
 }

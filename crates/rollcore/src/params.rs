@@ -199,6 +199,12 @@ pub struct MpcTuning {
     /// Estimate the axles' peak friction online from the measured lateral acceleration
     /// (`crate::friction`), starting from `mu`; false keeps `mu`.
     pub estimate_friction: bool,
+    /// Share κ of each wheel's friction μ·F_z the torque adjustment may use [-]: a wheel's torque
+    /// stays within κ·μ·F_z·R_e of zero (or of the driver's own request), F_z from the static
+    /// load shifted by the model's current RI, so that the tyre keeps √(1 − κ²) of its lateral
+    /// grip (friction circle) and a lifted wheel gets nothing; 0 turns it off (the paper's
+    /// motor limits only).
+    pub torque_friction_share: f64,
     /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
     pub solver: SolverKind,
 }
@@ -234,6 +240,8 @@ impl MpcTuning {
             // 170° is 0.24 s); 0.1 s lets the preview fade before the ramp usually ends.
             steer_preview: 0.2,
             estimate_friction: false,
+            // Not in the paper: half the friction for the torques keeps 87 % of the lateral grip.
+            torque_friction_share: 0.5,
             solver: SolverKind::Dense,
         }
     }
@@ -293,6 +301,12 @@ impl MpcTuning {
         check_param("slack_max", t.slack_max, t.slack_max > 0.0, "must be > 0")?;
         check_param("friction_limit", t.friction_limit, t.friction_limit >= 0.0, "must be >= 0 (0: no clamp)")?;
         check_param("mu", t.mu, t.mu >= 0.1 && t.mu <= 2.0, "must be in [0.1, 2.0]")?;
+        check_param(
+            "torque_friction_share",
+            t.torque_friction_share,
+            (0.0..=1.0).contains(&t.torque_friction_share),
+            "must be in [0, 1] (0: off)",
+        )?;
         check_param("steer_preview", t.steer_preview, (0.0..=10.0).contains(&t.steer_preview), "must be in [0, 10] s (0: off)")?;
         check_param(
             "max_iter",

@@ -125,6 +125,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         },
         mu: f64_field(obj, "mu")?,
         steer_preview: f64_field(obj, "steer_preview")?,
+        torque_friction_share: f64_field(obj, "torque_friction_share")?,
         estimate_friction: {
             let v = field(obj, "estimate_friction")?;
             v.extract::<bool>()
@@ -209,6 +210,7 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
         ("friction_limit", t.friction_limit),
         ("mu", t.mu),
         ("steer_preview", t.steer_preview),
+        ("torque_friction_share", t.torque_friction_share),
     ] {
         d.set_item(k, v)?;
     }
@@ -334,6 +336,35 @@ fn continuous_model<'py>(
     let p = vehicle_from(vehicle)?;
     let cm = rollcore::continuous_model(&p, u, v, yaw_rate, steer).py()?;
     Ok((mat(py, &cm.e), mat(py, &cm.a), mat(py, &cm.b), mat(py, &cm.c)))
+}
+
+/// The model the MPC step uses (docs/theory.md): the tuning's tyre model linearised at the slip
+/// angles (alpha_f, alpha_r) [rad] with friction mu = (front, rear) (default: the tuning's mu),
+/// the steer moving at steer_rate [rad/s] over the horizon. Returns the discrete
+/// (A_d, B_d, C, e_d, y0) of x_{k+1} = A_d·x_k + B_d·u_k + e_d, y_k = C·x_k + y0.
+#[pyfunction]
+#[pyo3(signature = (vehicle, tuning, u, v, yaw_rate, steer, alpha_f, alpha_r, steer_rate=0.0, mu=None))]
+#[allow(clippy::too_many_arguments)]
+fn affine_prediction_model<'py>(
+    py: Python<'py>,
+    vehicle: &Bound<'py, PyAny>,
+    tuning: &Bound<'py, PyAny>,
+    u: f64,
+    v: f64,
+    yaw_rate: f64,
+    steer: f64,
+    alpha_f: f64,
+    alpha_r: f64,
+    steer_rate: f64,
+    mu: Option<(f64, f64)>,
+) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Vec1<'py>, f64)> {
+    let p = vehicle_from(vehicle)?;
+    let t = tuning_from(tuning)?;
+    let tyres = rollcore::mpc::model_tyres(&p, &t, mu.unwrap_or((t.mu, t.mu)), alpha_f, alpha_r);
+    let dm = rollcore::continuous_model_with(&p, u, v, yaw_rate, steer, &tyres, steer_rate)
+        .and_then(|m| m.discretise(t.ts))
+        .py()?;
+    Ok((mat(py, &dm.a), mat(py, &dm.b), mat(py, &dm.c), vec1(py, dm.e.as_slice()), dm.y0))
 }
 
 /// Discrete prediction model (eq. 17, B.6) at (u, v, yaw_rate, steer) for sample time ts.
@@ -690,6 +721,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_mpc_tuning, m)?)?;
     m.add_function(wrap_pyfunction!(continuous_model, m)?)?;
     m.add_function(wrap_pyfunction!(prediction_model, m)?)?;
+    m.add_function(wrap_pyfunction!(affine_prediction_model, m)?)?;
     m.add_function(wrap_pyfunction!(initial_state, m)?)?;
     m.add_function(wrap_pyfunction!(condensed_qp, m)?)?;
     m.add_class::<PyMpcOutput>()?;

@@ -1,0 +1,226 @@
+"""The validation matrix: plants × maneuvers × speeds × controller {off, "linear", "brush"}.
+
+Plants: our Equinox, variants of it whose controller model stays the nominal one (a user never
+knows their car exactly), and the CommonRoad multibody vehicles (``rollmpc.plants.commonroad``).
+Maneuvers: the NHTSA fishhook at each plant's own 6.5 × SWA_0.3g, the NHTSA J-turn (1000°/s to
+8 × SWA_0.3g, held), the sine with dwell of FMVSS 126 (0.7 Hz, 500 ms dwell, 6.5 × SWA_0.3g).
+Each plant's SWA_0.3g comes from its own SISM at 50 mph.
+
+A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
+uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
+"""
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .maneuvers import DEG, MPH, Fishhook, JTurn, Sism, SineWithDwell, sism_swa_at
+from .params import EstimatorTuning, MpcTuning
+from .plant_params import PlantParams
+from .simulate import simulate
+from .tyre import TyreParams
+
+SPIN_DEG = 10.0
+CONTROLLERS = ("off", "linear", "brush")
+MANEUVERS = ("fishhook", "j_turn", "sine_with_dwell")
+
+
+def _equinox(**kw) -> PlantParams:
+    return PlantParams.paper_equinox(0.747).replace(**kw)
+
+
+def our_plants() -> dict:
+    """Our plant and its variants (name → PlantParams); the controller keeps the nominal model."""
+    base = TyreParams()
+    return {
+        "equinox": _equinox(),
+        # peak friction 0.8 and 1.1 (longitudinal in proportion)
+        "equinox_mu0.8": _equinox(tyre=base.with_(mu_y=0.8, mu_x=0.8 * base.mu_x / base.mu_y)),
+        "equinox_mu1.1": _equinox(tyre=base.with_(mu_y=1.1, mu_x=1.1 * base.mu_x / base.mu_y)),
+        # the book's small-car load sensitivity of μ_y (−0.145 instead of −0.06)
+        "equinox_load_sensitive": _equinox(tyre=base.with_(p_dy2=-0.145)),
+        "equinox_equal_mu": _equinox(lambda_mu_rear=1.0),
+        "equinox_stiff_carcass": _equinox(lambda_ky_front=0.93 * 1.2, lambda_ky_rear=1.25 * 1.2),
+        "equinox_soft_carcass": _equinox(lambda_ky_front=0.93 * 0.8, lambda_ky_rear=1.25 * 0.8),
+        # mass and inertias ±10 %, C.G. ±5 cm
+        "equinox_mass_up": _equinox(m=2270.0 * 1.1, m_s=2060.0 * 1.1, i_z=4690 * 1.1, i_xx=990.0),
+        "equinox_mass_down": _equinox(m=2270.0 * 0.9, m_s=2060.0 * 0.9, i_z=4690 * 0.9, i_xx=810.0),
+        "equinox_hcg_up": _equinox(h_cg=0.797),
+        "equinox_hcg_down": _equinox(h_cg=0.697),
+    }
+
+
+def commonroad_plants() -> dict:
+    from .plants.commonroad import CommonRoadVehicle, VEHICLES
+    return {f"commonroad_{VEHICLES[v]}": CommonRoadVehicle(v) for v in sorted(VEHICLES)}
+
+
+def all_plant_names() -> list[str]:
+    return list(our_plants()) + ["commonroad_ford_escort", "commonroad_bmw_320i", "commonroad_vw_vanagon"]
+
+
+def plant_spec(name: str):
+    ours = our_plants()
+    if name in ours:
+        return ours[name]
+    if name.startswith("commonroad_"):
+        crs = commonroad_plants()
+        if name in crs:
+            return crs[name]
+    raise ValueError(f"unknown plant {name!r}; known: {', '.join(all_plant_names())}")
+
+
+def controller_model(name: str):
+    """The controller's VehicleParams for a plant: the nominal Equinox for every variant of ours
+    (the C.G. variants keep the nominal C.G. too), the published numbers for CommonRoad's."""
+    spec = plant_spec(name)
+    if isinstance(spec, PlantParams):
+        return _equinox().prediction_params()
+    return spec.prediction_params()
+
+
+def swa_03g(name: str) -> float:
+    """SWA_0.3g [rad] of the plant from a left SISM at 50 mph (2 ms steps)."""
+    r = simulate(Sism(direction=1), plant=plant_spec(name), controller=False, dt=0.002)
+    return sism_swa_at(r.handwheel, r.a_y)
+
+
+def maneuver(kind: str, swa: float, speed_mph: float, direction: int = 1):
+    v = speed_mph * MPH
+    if kind == "fishhook":
+        return Fishhook(amplitude=6.5 * swa, speed=v, direction=direction)
+    if kind == "j_turn":
+        return JTurn(amplitude=8.0 * swa, speed=v, direction=direction)
+    if kind == "sine_with_dwell":
+        return SineWithDwell(amplitude=6.5 * swa, speed=v, direction=direction)
+    raise ValueError(f"unknown maneuver {kind!r}; known: {', '.join(MANEUVERS)}")
+
+
+def tuning(controller: str) -> MpcTuning | None:
+    if controller == "off":
+        return None
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
+    return MpcTuning.paper_simulation().replace(tyre_model=controller)
+
+
+@dataclass(frozen=True)
+class Cell:
+    plant: str
+    maneuver: str
+    speed_mph: float
+    controller: str
+    swa_rad: float
+
+
+def run_cell(cell: Cell) -> dict:
+    """One cell's figures (a plant that goes non-finite is reported, not raised)."""
+    tune = tuning(cell.controller)
+    try:
+        r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=plant_spec(cell.plant),
+                     controller=tune is not None, mpc_tuning=tune,
+                     estimator_tuning=EstimatorTuning.paper_simulation(),
+                     controller_model=controller_model(cell.plant))
+    except (ValueError, FloatingPointError, OverflowError) as e:
+        return {**cell.__dict__, "error": str(e), "ended": "error"}
+    dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
+    lifted = np.max(r.lift, axis=1) > 0.001
+    beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
+    facing_back = bool(len(r.u) and r.u[-1] < 0)
+    return {
+        "plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "controller": cell.controller,
+        "peak_abs_ri_true": float(np.nanmax(np.abs(r.ri_true))),
+        "two_inch_lift": bool(r.two_inch_lift), "lifted_wheel_s": float(lifted.sum() * dt),
+        "rolled_over": bool(r.rolled_over), "peak_abs_roll_deg": float(np.nanmax(np.abs(r.roll)) / DEG),
+        "peak_abs_sideslip_deg": beta, "spin": bool(beta > SPIN_DEG or facing_back),
+        "peak_abs_yaw_rate": float(np.nanmax(np.abs(r.yaw_rate))),
+        "exit_speed_mph": float(r.u[-1] / MPH), "ended": r.ended,
+    }
+
+
+def cells(plants, maneuvers, speeds: dict, swa: dict) -> list[Cell]:
+    return [Cell(p, m, s, c, swa[p]) for p in plants for m in maneuvers for s in speeds[p] for c in CONTROLLERS]
+
+
+def verdicts(rows: list[dict]) -> list[dict]:
+    """Adds per row the yaw-rate loss against the uncontrolled run and the cell's pass/fail."""
+    off = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "off"}
+    for r in rows:
+        o = off.get((r["plant"], r["maneuver"], r["speed_mph"]))
+        r["yaw_rate_loss"] = (1.0 - r["peak_abs_yaw_rate"] / o["peak_abs_yaw_rate"]
+                              if o and r.get("peak_abs_yaw_rate") and o.get("peak_abs_yaw_rate") else float("nan"))
+        if r["controller"] == "off" or "error" in r:
+            r["pass"] = None if r["controller"] == "off" else False
+            continue
+        off_lifts = bool(o and o.get("lifted_wheel_s", 0) > 0)
+        ok = not r["spin"]
+        if off_lifts:
+            ok = ok and not r["rolled_over"] and not r["two_inch_lift"]
+        r["pass"] = ok
+    return rows
+
+
+def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None) -> dict:
+    """The matrix: SWA per plant, then every cell (on the local pool when workers > 1)."""
+    swa = {p: swa_03g(p) for p in plants}
+    todo = cells(plants, maneuvers, speeds, swa)
+    rows = []
+    if workers <= 1:
+        for c in todo:
+            rows.append(run_cell(c))
+            if progress:
+                progress()
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            for r in ex.map(run_cell, todo):
+                rows.append(r)
+                if progress:
+                    progress()
+    rows = verdicts(rows)
+    graded = [r for r in rows if r["pass"] is not None]
+    return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows,
+            "pass": bool(graded) and all(r["pass"] for r in graded),
+            "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {r['controller']}"
+                       for r in graded if not r["pass"] and r["controller"] == "brush"]}
+
+
+QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],
+         "speeds": {"equinox": [50.0], "commonroad_vw_vanagon": [35.0]}}
+FULL_SPEEDS = {"equinox": [47.5, 50.0], "commonroad_vw_vanagon": [30.0, 35.0],
+               "commonroad_bmw_320i": [45.0, 50.0], "commonroad_ford_escort": [45.0, 50.0]}
+
+
+def default_speeds(plants) -> dict:
+    """Full matrix speeds [mph]: for our plants the paper's lowest roll-over speed and the one
+    above; for the CommonRoad vehicles the lowest NHTSA-grid speed at which the uncontrolled
+    fishhook lifts a wheel and one step above (found by the runs written in docs/validation.md)."""
+    return {p: FULL_SPEEDS.get(p, FULL_SPEEDS["equinox"]) for p in plants}
+
+
+def markdown(res: dict, command: str) -> str:
+    lines = ["# Validation matrix", "", f"Made by `{command}`. Each plant's SWA_0.3g from its own SISM at 50 mph; "
+             "controller model: the nominal Equinox for our plant's variants, the published numbers for CommonRoad's "
+             "vehicles. A cell fails on a spin (peak sideslip > 10° or facing back), and where the uncontrolled car lifts "
+             "a wheel, on a roll-over or a two-inch lift.", "",
+             f"Overall: **{'pass' if res['pass'] else 'FAIL'}**" + (f" — failed: {', '.join(res['failed'])}" if res["failed"] else ""), ""]
+    plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
+    for p in plants:
+        lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
+                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | exit mph | ended | pass |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in res["cells"]:
+            if r["plant"] != p:
+                continue
+            if "error" in r:
+                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {r['controller']} | error: {r['error']} |||||||||")
+                continue
+            ps = "—" if r["pass"] is None else ("yes" if r["pass"] else "**no**")
+            loss = "" if not math.isfinite(r["yaw_rate_loss"]) else f"{100 * r['yaw_rate_loss']:.0f} %"
+            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {r['controller']} | {r['peak_abs_ri_true']:.3f} | "
+                         f"{'yes' if r['two_inch_lift'] else 'no'} | {r['lifted_wheel_s']:.2f} | {r['peak_abs_roll_deg']:.1f} | "
+                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} |")
+        lines.append("")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,75 @@
+"""The brush tyre of the prediction model and the affine model built on it, against an
+independent numpy/scipy reference (docs/theory.md, "Tyre model of the prediction")."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+import rollmpc
+
+G = 9.81
+
+
+def brush(c, fmax, a):
+    """Fiala brush: C·α − C²|α|α/(3F) + C³α³/(27F²) up to 3F/C, F beyond (written as the
+    textbook polynomial, not the project's factored form)."""
+    a_sl = 3 * fmax / c
+    if abs(a) >= a_sl:
+        return fmax * np.sign(a)
+    return c * a - c * c * abs(a) * a / (3 * fmax) + c ** 3 * a ** 3 / (27 * fmax * fmax)
+
+
+def reference_affine(veh, tune, u, v, r, steer, af, ar, steer_rate):
+    """E ẋ = A x + B u + d rebuilt from the equations of motion with each axle force replaced by
+    its tangent line at (af, ar); discretised by scipy's expm of the augmented matrix."""
+    L = veh.l_f + veh.l_r
+    fz = (veh.m * G * veh.l_r / L, veh.m * G * veh.l_f / L)
+    lines = []
+    for c, f, a in ((veh.c_alpha_f, fz[0] * tune.mu, af), (veh.c_alpha_r, fz[1] * tune.mu, ar)):
+        h = 1e-7
+        slope = (brush(c, f, a + h) - brush(c, f, a - h)) / (2 * h)
+        lines.append((slope, brush(c, f, a) - slope * a))
+    (cf, df), (cr, dr) = lines
+    # a saturated axle has slope 0, which VehicleParams rejects: 1e-9 N/rad is numerically 0 here
+    E, A, B, C = rollmpc.continuous_model(veh.replace(c_alpha_f=max(cf, 1e-9), c_alpha_r=max(cr, 1e-9)), u, v, r, steer)
+    cs = np.cos(steer)
+    hr = veh.h_cg - veh.h_roll_axis
+    fy = df * cs + dr
+    d = np.array([df * veh.l_f * cs - dr * veh.l_r, fy / veh.m, steer_rate, 0.0, fy * veh.m_s * hr / veh.m, 0.0])
+    Ei = np.linalg.inv(E)
+    M = np.zeros((12, 12))
+    M[:6, :6] = Ei @ A
+    M[:6, 6:11] = Ei @ B
+    M[:6, 11] = Ei @ d
+    X = expm(M * tune.ts)
+    y0 = 2 * hr / (veh.m * veh.l_s * G) * fy
+    return X[:6, :6], X[:6, 6:11], C, X[:6, 11], y0
+
+
+@pytest.mark.parametrize("af,ar,rate", [(0.0, 0.0, 0.0), (0.04, 0.01, 0.3), (-0.12, -0.05, -0.8), (0.3, 0.2, 0.0)])
+def test_affine_model_matches_the_reference(veh, tune, af, ar, rate):
+    got = rollmpc.affine_prediction_model(veh, tune, 21.0, -0.4, 0.5, 0.1, af, ar, steer_rate=rate)
+    want = reference_affine(veh, tune, 21.0, -0.4, 0.5, 0.1, af, ar, rate)
+    # 1e-6 relative: the reference's slope is a central difference (h = 1e-7 rad)
+    for g_, w_ in zip(got[:4], want[:4]):
+        np.testing.assert_allclose(g_, w_, rtol=1e-6, atol=1e-9 * max(1.0, np.max(np.abs(w_))))
+    assert got[4] == pytest.approx(want[4], rel=1e-6, abs=1e-12)
+
+
+def test_brush_force_saturates_where_the_linear_tyre_does_not(veh, tune):
+    """Past both axles' sliding slip (20°) the model's force is μ·F_z, a constant."""
+    a = np.radians(20.0)
+    *_, y_brush = rollmpc.affine_prediction_model(veh, tune, 22.0, 0.0, 0.0, a, a, a)
+    *_, y_lin = rollmpc.affine_prediction_model(veh, tune.replace(tyre_model="linear"), 22.0, 0.0, 0.0, a, a, a)
+    assert y_lin == 0.0
+    L = veh.l_f + veh.l_r
+    hr = veh.h_cg - veh.h_roll_axis
+    # saturated axles: slope 0, so the whole force is in the offset
+    want = 2 * hr / (veh.m * veh.l_s * G) * (veh.m * G * veh.l_r / L * np.cos(a) + veh.m * G * veh.l_f / L)
+    assert y_brush == pytest.approx(want, rel=1e-9)
+
+
+def test_bad_tyre_model_is_named():
+    with pytest.raises(ValueError, match="tyre_model"):
+        rollmpc.MpcTuning.paper_simulation().replace(tyre_model="magic")
+    with pytest.raises(ValueError, match="torque_friction_share"):
+        rollmpc.MpcTuning.paper_simulation().replace(torque_friction_share=1.5)
