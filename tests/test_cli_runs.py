@@ -139,3 +139,36 @@ def test_default_output_folder_is_created_on_a_fresh_checkout(tmp_path):
     r = run("flick", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out" / "flick").is_dir() and any((tmp_path / "out" / "flick").iterdir())
+
+
+@pytest.mark.slow
+def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
+    """The CI subset of the validation matrix (docs/validation.md): with the default controller
+    no spin, and no two-inch lift where the uncontrolled car lifts."""
+    import json as _json
+    import subprocess
+    import sys as _sys
+    p = subprocess.run([_sys.executable, "-m", "rollmpc", "validate", "--quick", "--json", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    res = _json.loads(p.stdout)
+    cells = res["cells"]
+    assert {c["controller"] for c in cells} == {"off", "linear", "brush"}
+    for c in cells:
+        for key in ("plant", "maneuver", "speed_mph", "peak_abs_ri_true", "two_inch_lift", "lifted_wheel_s",
+                    "rolled_over", "peak_abs_roll_deg", "peak_abs_sideslip_deg"):
+            assert key in c
+    brush = [c for c in cells if c["controller"] == "brush"]
+    assert all(not c["spin"] and not c["two_inch_lift"] for c in brush), brush
+    # the uncontrolled cars do lift in these cells (else the test would prove nothing)
+    assert all(c["two_inch_lift"] for c in cells if c["controller"] == "off")
+    assert res["pass"] is True
+    assert (tmp_path / "validation.md").exists()
+
+
+def test_validate_unknown_plant_is_one_line_exit_2():
+    import subprocess
+    import sys as _sys
+    p = subprocess.run([_sys.executable, "-m", "rollmpc", "validate", "--plants", "tesla"], capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "unknown plant 'tesla'" in p.stderr and len(p.stderr.strip().splitlines()) == 1

@@ -1,0 +1,80 @@
+"""The CommonRoad multibody adapter (rollmpc.plants.commonroad): conventions, contact, verdicts."""
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("vehiclemodels")
+
+from rollmpc.maneuvers import MPH, Fishhook  # noqa: E402
+from rollmpc.plants import PlantLike, PlantSpec  # noqa: E402
+from rollmpc.plants.commonroad import CommonRoadVehicle  # noqa: E402
+from rollmpc.simulate import simulate  # noqa: E402
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def van():
+    return CommonRoadVehicle(3)
+
+
+def test_protocol_and_static_equilibrium(van):
+    assert isinstance(van, PlantSpec)
+    pl = van.build(20.0, 0.001)
+    assert isinstance(pl, PlantLike)
+    tr = pl.truth()
+    p = van.published()
+    # at rest on the road the tyres carry the whole weight, left equal to right (0.5 % of m·g)
+    assert sum(tr["fz"]) == pytest.approx(p.m * G, rel=5e-3)
+    assert tr["fz"][0] == pytest.approx(tr["fz"][1], rel=1e-9)
+    assert tr["ri"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_left_turn_in_our_conventions(van):
+    """A left steer gives r > 0, a_y > 0, the body rolls right (φ > 0), the right wheels are loaded
+    (RI > 0): SPEC's ISO 8855 conventions, whatever the model's own."""
+    pl = van.build(20.0, 0.001)
+    for _ in range(1500):
+        pl.set_inputs(math.radians(20.0))
+        pl.step()
+    tr = pl.truth()
+    assert tr["yaw_rate"] > 0.1 and tr["a_y"] > 2.0
+    assert tr["roll"] > 0.01 and tr["ri"] > 0.2
+    assert tr["fz"][1] > tr["fz"][0] and tr["fz"][3] > tr["fz"][2]
+    # steady turn: a_y ≈ u·r (within 5 %: the sideslip rate is small but not zero)
+    assert tr["a_y"] == pytest.approx(tr["u"] * tr["yaw_rate"], rel=0.05)
+
+
+def test_drive_torque_on_the_right_wheels_yaws_left(van):
+    pl = van.build(20.0, 0.001)
+    for _ in range(300):
+        pl.set_inputs(0.0, (-500.0, 500.0, -500.0, 500.0))
+        pl.step()
+    assert pl.truth()["yaw_rate"] > 0.02
+
+
+def test_uncontrolled_fishhook_lifts_two_inches_and_ends_the_run(van):
+    r = simulate(Fishhook(amplitude=math.radians(6.5 * 16.1), speed=35 * MPH), plant=van, controller=False)
+    assert r.ended == "two_inch_lift" and r.two_inch_lift
+    assert not r.rolled_over   # the model has no tip-over: the verdict is the lift
+    # a lifted wheel carries no load: no negative F_z ever reported
+    assert np.all(r.fz >= 0.0)
+
+
+def test_bad_parameters_are_named():
+    with pytest.raises(ValueError, match="vehicle"):
+        CommonRoadVehicle(7)
+    with pytest.raises(ValueError, match="steering_ratio"):
+        CommonRoadVehicle(3, steering_ratio=float("nan"))
+    with pytest.raises(ValueError, match="speed"):
+        CommonRoadVehicle(3).build(-1.0, 0.001)
+
+
+def test_controller_model_from_published_numbers(van):
+    vp = van.prediction_params()
+    p = van.published()
+    assert vp.m == p.m and vp.l_f == p.a and vp.h_cg == p.h_s
+    # the tyre's slope at static load: |p_ky1|·F_z per tyre in this MF version (γ = 0)
+    fzf = p.m_s * G * p.b / (p.a + p.b) + p.m_uf * G
+    assert vp.c_alpha_f == pytest.approx(abs(p.tire.p_ky1) * fzf, rel=1e-3)
