@@ -153,13 +153,17 @@ def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
     assert p.returncode == 0, p.stderr
     res = _json.loads(p.stdout)
     cells = res["cells"]
-    assert {c["controller"] for c in cells} == {"off", "linear", "brush"}
+    assert {c["controller"] for c in cells} == {"off", "linear", "brush", "default"}
     for c in cells:
         for key in ("plant", "maneuver", "speed_mph", "peak_abs_ri_true", "two_inch_lift", "lifted_wheel_s",
                     "rolled_over", "peak_abs_roll_deg", "peak_abs_sideslip_deg"):
             assert key in c
-    brush = [c for c in cells if c["controller"] == "brush"]
-    assert all(not c["spin"] and not c["two_inch_lift"] for c in brush), brush
+    default = [c for c in cells if c["controller"] == "default"]
+    assert all(not c["spin"] and not c["two_inch_lift"] for c in default), default
+    # the paper's controller as printed (linear tyre, constant steer, motor limits only) holds
+    # the RI on our plant by spinning the car: the failure the friction bounds remove
+    paper = next(c for c in cells if c["controller"] == "linear" and c["plant"] == "equinox")
+    assert paper["spin"] and paper["pass"] is False
     # the uncontrolled cars do lift in these cells (else the test would prove nothing)
     assert all(c["two_inch_lift"] for c in cells if c["controller"] == "off")
     assert res["pass"] is True

@@ -28,7 +28,7 @@ tunings = st.sampled_from(["paper_simulation", "paper_double_lane_change", "pape
 @given(states, tunings)
 def test_condensed_qp_matches_reference(veh, s, tname):
     # the reference condenses the paper's model: linear tyre, the motor limits as the only box
-    tune = getattr(rollmpc.MpcTuning, tname)().replace(tyre_model="linear", torque_friction_share=0.0)
+    tune = getattr(rollmpc.MpcTuning, tname)().replace(tyre_model="linear", friction_share_front=0.0, friction_share_rear=0.0)
     x0 = rollmpc.initial_state(veh, s["u"], s["v"], s["r"], s["roll"], s["roll_rate"], s["steer"])
     prev = np.append(s["prev"], s["prev_eps"])
     got = rollmpc.condensed_qp(veh, tune, s["u"], x0, s["steer"], s["drv"], prev, s["brake"])

@@ -71,5 +71,5 @@ def test_brush_force_saturates_where_the_linear_tyre_does_not(veh, tune):
 def test_bad_tyre_model_is_named():
     with pytest.raises(ValueError, match="tyre_model"):
         rollmpc.MpcTuning.paper_simulation().replace(tyre_model="magic")
-    with pytest.raises(ValueError, match="torque_friction_share"):
-        rollmpc.MpcTuning.paper_simulation().replace(torque_friction_share=1.5)
+    with pytest.raises(ValueError, match="friction_share_rear"):
+        rollmpc.MpcTuning.paper_simulation().replace(friction_share_rear=1.5)

@@ -10,7 +10,6 @@ depend on how many workers share the runs, or whether they are local processes o
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -18,6 +17,7 @@ import numpy as np
 from . import experiments as ex
 from .monte_defaults import FISHHOOK_AMPLITUDE
 from .plant_params import PlantParams
+from .pool import pool_map
 from .sensors import SensorParams
 
 NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
@@ -97,19 +97,8 @@ def run(runs: int, seed: int = 0, workers: int = 1, dask_scheduler: str | None =
         with Client(dask_scheduler) as client:
             futures = client.map(run_one, jobs, pure=False)
             rows = client.gather(futures)
-    elif workers <= 1:
-        rows = []
-        for j in jobs:
-            rows.append(run_one(j))
-            if progress:
-                progress()
     else:
-        with ProcessPoolExecutor(max_workers=workers) as ex:
-            rows = []
-            for r in ex.map(run_one, jobs):
-                rows.append(r)
-                if progress:
-                    progress()
+        rows = pool_map(run_one, jobs, workers, progress)
     return sorted(rows, key=lambda r: r["run"])
 
 

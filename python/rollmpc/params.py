@@ -70,17 +70,19 @@ class MpcTuning:
     max_iter: QP iteration cap; solver: "dense" (the dense interior point, clarabel re-solving
     any step it does not finish) or "clarabel".
 
-    tyre_model: the prediction model's lateral tyre, "brush" (default: an axle brush tyre
-    linearised at the current slip angle, docs/theory.md) or "linear" (the paper's eq. 12 as
-    printed); mu [-]: the road's peak friction the brush tyre assumes (1.0, dry asphalt);
+    tyre_model: the prediction model's lateral tyre, "linear" (default, the paper's eq. 12 as
+    printed) or "brush" (an axle brush tyre linearised at the current slip angle; the
+    validation matrix, docs/validation.md, keeps it an option); mu [-]: the road's peak friction
+    the brush tyre and the torque bounds assume (1.0, dry asphalt);
     friction_limit [-]: optional clamp of the model's initial slip angles to
     ±friction_limit·F_z,axle/C_α (0, the default, turns it off; kept for comparisons only);
     steer_preview [s]: the driver's last steer rate continued over the horizon, fading with this
     time constant (0: the paper's constant steer); estimate_friction: the brush tyre's friction
     estimated online from the measured lateral acceleration (``step(..., lateral_accel=...)``),
-    starting from mu; torque_friction_share [-]: the share κ of each wheel's friction μ·F_z
-    (F_z from the static load shifted by the current RI) the torque adjustment may use, which
-    leaves the tyre √(1 − κ²) of its lateral grip (0: off, the paper's motor limits only).
+    starting from mu; friction_share_front, friction_share_rear [-]: the share κ of each wheel's
+    friction μ·F_z (F_z from the static load shifted by the current RI) its torque may use; the
+    rear's 0.5 leaves its tyres √(1 − κ²) = 87 % of their lateral grip, the front's 1.0 lets a
+    braked outer front wheel give up lateral force (0: no cap on that axle).
     """
 
     ts: float
@@ -101,7 +103,8 @@ class MpcTuning:
     mu: float = field(default=_SIM["mu"])
     steer_preview: float = field(default=_SIM["steer_preview"])
     estimate_friction: bool = field(default=_SIM["estimate_friction"])
-    torque_friction_share: float = field(default=_SIM["torque_friction_share"])
+    friction_share_front: float = field(default=_SIM["friction_share_front"])
+    friction_share_rear: float = field(default=_SIM["friction_share_rear"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)

@@ -1,4 +1,4 @@
-"""The validation matrix: plants × maneuvers × speeds × controller {off, "linear", "brush"}.
+"""The validation matrix: plants × maneuvers × speeds × controller {off, "linear", "brush", "default"}.
 
 Plants: our Equinox, variants of it whose controller model stays the nominal one (a user never
 knows their car exactly), and the CommonRoad multibody vehicles (``rollmpc.plants.commonroad``).
@@ -12,7 +12,6 @@ uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two 
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,11 +19,16 @@ import numpy as np
 from .maneuvers import DEG, MPH, Fishhook, JTurn, Sism, SineWithDwell, sism_swa_at
 from .params import EstimatorTuning, MpcTuning
 from .plant_params import PlantParams
+from .pool import pool_map
 from .simulate import simulate
 from .tyre import TyreParams
 
 SPIN_DEG = 10.0
-CONTROLLERS = ("off", "linear", "brush")
+RI_MAX = 0.80   # the simulation tuning's (Table 2)
+# off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
+# "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
+# defaults (the paper's tyre, the steer preview, the friction bounds: docs/theory.md).
+CONTROLLERS = ("off", "linear", "brush", "default")
 MANEUVERS = ("fishhook", "j_turn", "sine_with_dwell")
 
 
@@ -104,7 +108,12 @@ def tuning(controller: str) -> MpcTuning | None:
         return None
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
-    return MpcTuning.paper_simulation().replace(tyre_model=controller)
+    base = MpcTuning.paper_simulation()
+    if controller == "linear":
+        return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0)
+    if controller == "brush":
+        return base.replace(tyre_model="brush")
+    return base
 
 
 @dataclass(frozen=True)
@@ -148,6 +157,7 @@ def cells(plants, maneuvers, speeds: dict, swa: dict) -> list[Cell]:
 def verdicts(rows: list[dict]) -> list[dict]:
     """Adds per row the yaw-rate loss against the uncontrolled run and the cell's pass/fail."""
     off = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "off"}
+    lin_rows = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "linear"}
     for r in rows:
         o = off.get((r["plant"], r["maneuver"], r["speed_mph"]))
         r["yaw_rate_loss"] = (1.0 - r["peak_abs_yaw_rate"] / o["peak_abs_yaw_rate"]
@@ -160,6 +170,10 @@ def verdicts(rows: list[dict]) -> list[dict]:
         if off_lifts:
             ok = ok and not r["rolled_over"] and not r["two_inch_lift"]
         r["pass"] = ok
+        # the stricter targets, reported beside the verdict
+        r["ri_within_ri_max_0.10"] = (not off_lifts) or r["peak_abs_ri_true"] <= RI_MAX + 0.10
+        lin = lin_rows.get((r["plant"], r["maneuver"], r["speed_mph"]))
+        r["ri_minus_linear"] = r["peak_abs_ri_true"] - lin["peak_abs_ri_true"] if lin and "error" not in lin else float("nan")
     return rows
 
 
@@ -167,24 +181,15 @@ def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None) -> dic
     """The matrix: SWA per plant, then every cell (on the local pool when workers > 1)."""
     swa = {p: swa_03g(p) for p in plants}
     todo = cells(plants, maneuvers, speeds, swa)
-    rows = []
-    if workers <= 1:
-        for c in todo:
-            rows.append(run_cell(c))
-            if progress:
-                progress()
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as ex:
-            for r in ex.map(run_cell, todo):
-                rows.append(r)
-                if progress:
-                    progress()
+    rows = pool_map(run_cell, todo, workers, progress)
     rows = verdicts(rows)
-    graded = [r for r in rows if r["pass"] is not None]
+    graded = [r for r in rows if r["controller"] == "default"]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows,
             "pass": bool(graded) and all(r["pass"] for r in graded),
+            "fails_by_controller": {c: sum(1 for r in rows if r["controller"] == c and r["pass"] is False)
+                                    for c in CONTROLLERS if c != "off"},
             "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {r['controller']}"
-                       for r in graded if not r["pass"] and r["controller"] == "brush"]}
+                       for r in graded if not r["pass"] and r["controller"] == "default"]}
 
 
 QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],
@@ -205,12 +210,15 @@ def markdown(res: dict, command: str) -> str:
              "controller model: the nominal Equinox for our plant's variants, the published numbers for CommonRoad's "
              "vehicles. A cell fails on a spin (peak sideslip > 10° or facing back), and where the uncontrolled car lifts "
              "a wheel, on a roll-over or a two-inch lift.", "",
-             f"Overall: **{'pass' if res['pass'] else 'FAIL'}**" + (f" — failed: {', '.join(res['failed'])}" if res["failed"] else ""), ""]
+             f"Overall (the default controller): **{'pass' if res['pass'] else 'FAIL'}**"
+             + (f" — failed: {', '.join(res['failed'])}" if res["failed"] else ""), "",
+             "Failed cells per controller: " + ", ".join(f"{c} {n}" for c, n in res["fails_by_controller"].items())
+             + f" (of {sum(1 for r in res['cells'] if r['controller'] == 'default')} each).", ""]
     plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
     for p in plants:
         lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
-                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | exit mph | ended | pass |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | exit mph | ended | pass | RI − linear |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in res["cells"]:
             if r["plant"] != p:
                 continue
@@ -218,9 +226,11 @@ def markdown(res: dict, command: str) -> str:
                 lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {r['controller']} | error: {r['error']} |||||||||")
                 continue
             ps = "—" if r["pass"] is None else ("yes" if r["pass"] else "**no**")
+            dl = r.get("ri_minus_linear", float("nan"))
+            dl = f"{dl:+.3f}" if r["controller"] in ("brush", "default") and math.isfinite(dl) else ""
             loss = "" if not math.isfinite(r["yaw_rate_loss"]) else f"{100 * r['yaw_rate_loss']:.0f} %"
             lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {r['controller']} | {r['peak_abs_ri_true']:.3f} | "
                          f"{'yes' if r['two_inch_lift'] else 'no'} | {r['lifted_wheel_s']:.2f} | {r['peak_abs_roll_deg']:.1f} | "
-                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} |")
+                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} |")
         lines.append("")
     return "\n".join(lines) + "\n"

@@ -44,7 +44,7 @@ pub struct CondensedQp {
     /// motor (0, 0). None: the vehicle's limits on every wheel.
     pub motor_limits: Option<([f64; 4], [f64; 4])>,
     /// Per-wheel torque the tyres can carry on top of a lateral force [N·m] (see
-    /// `MpcTuning::torque_friction_share`): each wheel's torque stays within
+    /// `MpcTuning::friction_share_front`): each wheel's torque stays within
     /// [min(T_drv, −cap), max(T_drv, cap)] as well as the motor limits. None: motor limits only.
     pub friction_caps: Option<[f64; 4]>,
 }

@@ -13,6 +13,13 @@
 //! q = C_α·|α|/(3·F_z) and y = |α|/α_sl = q/μ, 1 − y + y²/3 = ρ gives
 //! y = 3/2·(1 − √(1 − 4(1 − ρ)/3)); a sliding axle (ρ ≤ 1/3) gives μ = |F|/F_z directly. Near
 //! the linear range the force says nothing about μ, and the estimate keeps its value.
+//!
+//! The estimate never goes below the prior (the tuning's μ, dry asphalt): for roll-over the
+//! dangerous error is a model with *less* lateral force than the road gives (it under-predicts
+//! the RI), and a road with less friction than the prior cannot roll a passenger car over anyway
+//! (its lateral acceleration stays below μ·g); there the prior over-predicts the force, which
+//! errs toward intervening. On our plant an estimate allowed to fall converged in the fishhook's
+//! hold to the axles' effective 0.9 and let the transient RI peak higher (docs/theory.md).
 
 use crate::params::{VehicleParams, G};
 use crate::tyre::static_axle_loads;
@@ -86,7 +93,7 @@ impl FrictionEstimator {
         let fr = (p.l_f * p.m * a_y - p.i_z * r_dot + m_z) / l;
         let (fzf, fzr) = static_axle_loads(p);
         let k = (dt / TAU).min(1.0);
-        let (lo, hi) = MU_RANGE;
+        let (lo, hi) = (MU_RANGE.0.max(self.prior), MU_RANGE.1.max(self.prior));
         let steady = |a: f64, a_prev: f64| (a - a_prev).abs() <= MAX_SLIP_RATE * dt;
         if let (Some(m), true) = (mu_from_force(p.c_alpha_f, fzf, af, ff), steady(af, af_prev)) {
             self.mu.0 = (self.mu.0 + k * (m.clamp(lo, hi) - self.mu.0)).clamp(lo, hi);
@@ -139,12 +146,18 @@ mod tests {
         let fr = p.l_f * ff / p.l_r;
         let a_y = (ff + fr) / p.m;
         let ar = 0.9 * 3.0 * mu * fzr / p.c_alpha_r;
-        let mut est = FrictionEstimator::new(1.0);
+        let mut est = FrictionEstimator::new(0.5);
         for _ in 0..100 {
             est.update(&p, 0.02, 0.4, a_y, 0.0, 0.0, af, ar);
         }
         assert!((est.mu.0 - mu).abs() < 1e-3, "front {}", est.mu.0);
         est.reset();
-        assert_eq!(est.mu, (1.0, 1.0));
+        assert_eq!(est.mu, (0.5, 0.5));
+        // below the prior the estimate stays at the prior
+        let mut est = FrictionEstimator::new(1.0);
+        for _ in 0..100 {
+            est.update(&p, 0.02, 0.4, a_y, 0.0, 0.0, af, ar);
+        }
+        assert_eq!(est.mu.0, 1.0);
     }
 }

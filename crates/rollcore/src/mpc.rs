@@ -380,8 +380,9 @@ impl RolloverMpc {
     }
 }
 
-/// The per-wheel torque caps of `MpcTuning::torque_friction_share` at the model's current RI
-/// (C·x₀ + y₀): static wheel loads, the left side unloaded by RI, the right loaded.
+/// The per-wheel torque caps of `MpcTuning::friction_share_front/_rear` at the model's current
+/// RI (C·x₀ + y₀): static wheel loads, the left side unloaded by RI, the right loaded; an axle
+/// with share 0 is capped by the motors only.
 pub fn friction_caps(
     veh: &VehicleParams,
     tune: &MpcTuning,
@@ -389,15 +390,21 @@ pub fn friction_caps(
     model: &crate::model::DiscreteModel,
     x0: &nalgebra::Vector6<f64>,
 ) -> Option<[f64; 4]> {
-    let k = tune.torque_friction_share;
-    if !(k > 0.0) {
+    let (kf, kr) = (tune.friction_share_front, tune.friction_share_rear);
+    if !(kf > 0.0 || kr > 0.0) {
         return None;
     }
     let ri = ((model.c * x0)[0] + model.y0).clamp(-1.0, 1.0);
     let (fzf, fzr) = crate::tyre::static_axle_loads(veh);
     let (left, right) = (1.0 - ri, 1.0 + ri);
-    let cap = |fz_axle: f64, mu: f64, share: f64| k * mu * 0.5 * fz_axle * share * veh.r_e;
-    Some([cap(fzf, mu.0, left), cap(fzf, mu.0, right), cap(fzr, mu.1, left), cap(fzr, mu.1, right)])
+    let cap = |k: f64, fz_axle: f64, mu: f64, share: f64| {
+        if k > 0.0 {
+            k * mu * 0.5 * fz_axle * share * veh.r_e
+        } else {
+            MAX_TORQUE
+        }
+    };
+    Some([cap(kf, fzf, mu.0, left), cap(kf, fzf, mu.0, right), cap(kr, fzr, mu.1, left), cap(kr, fzr, mu.1, right)])
 }
 
 /// Largest steer rate the preview continues [rad/s]: 1000°/s at the handwheel with a 14:1 ratio.

@@ -188,8 +188,10 @@ pub struct MpcTuning {
     /// the linear tyre's over-prediction and is kept only for comparisons: it under-predicts the
     /// force (a brush tyre peaks at three times that slip), see docs/theory.md.
     pub friction_limit: f64,
-    /// Lateral tyre of the prediction model: `Brush` (default, linearised at the current slip)
-    /// or `Linear` (the paper's eq. 12).
+    /// Lateral tyre of the prediction model: `Linear` (default, the paper's eq. 12) or `Brush`
+    /// (an axle brush tyre linearised at the current slip). The validation matrix chose the
+    /// linear one: the brush under-predicts the RI where the road gives more than μ·F_z
+    /// (docs/theory.md, docs/validation.md).
     pub tyre_model: TyreModel,
     /// Road peak friction μ of the brush tyre [-] (dry asphalt about 1.0); unused by `Linear`.
     pub mu: f64,
@@ -199,12 +201,15 @@ pub struct MpcTuning {
     /// Estimate the axles' peak friction online from the measured lateral acceleration
     /// (`crate::friction`), starting from `mu`; false keeps `mu`.
     pub estimate_friction: bool,
-    /// Share κ of each wheel's friction μ·F_z the torque adjustment may use [-]: a wheel's torque
+    /// Share κ of each front wheel's friction μ·F_z the torques may use [-]: a wheel's torque
     /// stays within κ·μ·F_z·R_e of zero (or of the driver's own request), F_z from the static
-    /// load shifted by the model's current RI, so that the tyre keeps √(1 − κ²) of its lateral
-    /// grip (friction circle) and a lifted wheel gets nothing; 0 turns it off (the paper's
-    /// motor limits only).
-    pub torque_friction_share: f64,
+    /// load shifted by the model's current RI, so a lifted wheel gets nothing; 0 turns the cap
+    /// off on that axle (the paper's motor limits only). Front 1: the whole friction (a braked
+    /// outer front wheel gives up lateral force, which turns the car less: understeer).
+    pub friction_share_front: f64,
+    /// The same for the rear wheels. Rear 0.5 keeps √(1 − κ²) = 87 % of the rear tyres' lateral
+    /// grip (friction circle): a rear axle that loses it spins the car.
+    pub friction_share_rear: f64,
     /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
     pub solver: SolverKind,
 }
@@ -231,17 +236,19 @@ impl MpcTuning {
             max_iter: 50,
             // Not in the paper: no clamp; the brush tyre saturates by itself.
             friction_limit: 0.0,
-            // Not in the paper: in a fishhook the front slip angle reaches 10°, where the linear
-            // tyre would predict twice the lateral force the road gives (docs/theory.md).
-            tyre_model: TyreModel::Brush,
+            // The paper's. Its over-prediction past the tyre's peak errs toward acting early;
+            // the brush tyre's truer force let wheels lift on the independent plant
+            // (docs/validation.md).
+            tyre_model: TyreModel::Linear,
             // Not in the paper: dry asphalt.
             mu: 1.0,
             // Not in the paper: a driver's steer ramp lasts 0.2–0.5 s (a fishhook's 720°/s to
             // 170° is 0.24 s); 0.1 s lets the preview fade before the ramp usually ends.
             steer_preview: 0.2,
             estimate_friction: false,
-            // Not in the paper: half the friction for the torques keeps 87 % of the lateral grip.
-            torque_friction_share: 0.5,
+            // Not in the paper: docs/theory.md, "Torques within the tyres' friction".
+            friction_share_front: 1.0,
+            friction_share_rear: 0.5,
             solver: SolverKind::Dense,
         }
     }
@@ -301,12 +308,9 @@ impl MpcTuning {
         check_param("slack_max", t.slack_max, t.slack_max > 0.0, "must be > 0")?;
         check_param("friction_limit", t.friction_limit, t.friction_limit >= 0.0, "must be >= 0 (0: no clamp)")?;
         check_param("mu", t.mu, t.mu >= 0.1 && t.mu <= 2.0, "must be in [0.1, 2.0]")?;
-        check_param(
-            "torque_friction_share",
-            t.torque_friction_share,
-            (0.0..=1.0).contains(&t.torque_friction_share),
-            "must be in [0, 1] (0: off)",
-        )?;
+        for (name, v) in [("friction_share_front", t.friction_share_front), ("friction_share_rear", t.friction_share_rear)] {
+            check_param(name, v, (0.0..=1.0).contains(&v), "must be in [0, 1] (0: no cap)")?;
+        }
         check_param("steer_preview", t.steer_preview, (0.0..=10.0).contains(&t.steer_preview), "must be in [0, 10] s (0: off)")?;
         check_param(
             "max_iter",

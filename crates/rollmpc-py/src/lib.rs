@@ -125,7 +125,8 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         },
         mu: f64_field(obj, "mu")?,
         steer_preview: f64_field(obj, "steer_preview")?,
-        torque_friction_share: f64_field(obj, "torque_friction_share")?,
+        friction_share_front: f64_field(obj, "friction_share_front")?,
+        friction_share_rear: f64_field(obj, "friction_share_rear")?,
         estimate_friction: {
             let v = field(obj, "estimate_friction")?;
             v.extract::<bool>()
@@ -210,7 +211,8 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
         ("friction_limit", t.friction_limit),
         ("mu", t.mu),
         ("steer_preview", t.steer_preview),
-        ("torque_friction_share", t.torque_friction_share),
+        ("friction_share_front", t.friction_share_front),
+        ("friction_share_rear", t.friction_share_rear),
     ] {
         d.set_item(k, v)?;
     }
