@@ -64,7 +64,8 @@ def test_blend_weight_rises_with_excitation_and_stays_in_bounds(veh, est_tune):
         assert g2s[-1] == pytest.approx(g_ref, rel=1e-9)
         weights.append(g2s[-1])
     assert weights[0] == pytest.approx(est_tune.gamma_l)
-    assert all(b > a for a, b in zip(weights, weights[1:]))
+    # strictly rising until it saturates at Γ_u (to 1e-9: the exponential is below 1e-12 there)
+    assert all(b > a or abs(b - est_tune.gamma_u) < 1e-9 for a, b in zip(weights, weights[1:]))
     assert weights[-1] == pytest.approx(est_tune.gamma_u, abs=1e-6)
 
 

@@ -79,6 +79,7 @@ def test_adjustment_opposes_the_yaw_rate(veh, tune, sign):
 def test_prediction_is_an_explicit_rollout(veh, tune):
     """The step's prediction is the rollout of the affine model at the unclamped slip angles
     (the first step has no steer preview: no previous steer)."""
+    tune = tune.replace(tyre_model="brush")   # the affine case; the linear one has e = 0, y0 = 0
     mpc = rollmpc.RolloverMpc(veh, tune)
     st = (21.0, -0.4, 0.5, 0.1, 0.2, 0.14)
     out = mpc.step(*st, [300.0, 300.0, 300.0, 300.0])

@@ -9,6 +9,12 @@ import rollmpc
 G = 9.81
 
 
+@pytest.fixture
+def tune():
+    """The brush tyre option (the default tuning keeps the paper's linear tyre)."""
+    return rollmpc.MpcTuning.paper_simulation().replace(tyre_model="brush")
+
+
 def brush(c, fmax, a):
     """Fiala brush: C·α − C²|α|α/(3F) + C³α³/(27F²) up to 3F/C, F beyond (written as the
     textbook polynomial, not the project's factored form)."""

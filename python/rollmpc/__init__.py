@@ -19,6 +19,10 @@ from ._core import (
     affine_prediction_model,
 )
 from .params import EstimatorTuning, MpcTuning, VehicleParams
+from .plant_params import PlantParams
+from .sensors import SensorParams
+# the closed loop; the module stays importable as rollmpc.simulate's own path
+from .simulate import simulate  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -28,6 +32,9 @@ __all__ = [
     "InputError",
     "MpcOutput",
     "MpcTuning",
+    "PlantParams",
+    "SensorParams",
+    "simulate",
     "ParameterError",
     "RollEstimator",
     "RolloverMpc",

@@ -146,7 +146,8 @@ def cmd_fishhook(args) -> int:
     out = _out_dir(args.out, "out/fishhook")
     swa = _swa(args)
     d = 1 if args.direction == "left" else -1
-    run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed)
+    run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed,
+                      sensors=args.sensors)
     stem = f"fishhook_{args.speed_mph:g}mph_{args.direction}_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     kf["swa_fishhook_deg"] = 6.5 * swa / DEG
@@ -166,7 +167,8 @@ def cmd_nhtsa(args) -> int:
     try:
         for mph in speeds:
             for direction, d in (("left", 1), ("right", -1)):
-                run = ex.fishhook(mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed)
+                run = ex.fishhook(mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed,
+                      sensors=args.sensors)
                 stem = f"fishhook_{mph:g}mph_{direction}_{'on' if args.controller else 'off'}"
                 kf = _clean(_write_run(run, out, stem))
                 kf.update(speed_mph=mph, direction=direction, controller=args.controller)
@@ -195,7 +197,8 @@ def cmd_nhtsa(args) -> int:
 
 def cmd_dlc(args) -> int:
     out = _out_dir(args.out, "out/dlc")
-    run, cones = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed)
+    run, cones = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed,
+                                       sensors=args.sensors)
     stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     kf["cone_hits"] = cones
@@ -206,7 +209,7 @@ def cmd_dlc(args) -> int:
 
 def cmd_flick(args) -> int:
     out = _out_dir(args.out, "out/flick")
-    run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed)
+    run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed, sensors=args.sensors)
     stem = f"flick_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     _emit(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
@@ -292,13 +295,13 @@ def cmd_demo(args) -> int:
     sres = ex.sism(seed=args.seed)
     step()
     pairs = {}
-    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed) for c in (False, True)]
+    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed, sensors=args.sensors) for c in (False, True)]
     step(); step()
     pairs["fishhook 50 mph (C.G. 0.747 m, RI_max 0.80)"] = fh
-    dl = [ex.double_lane_change(controller=c, seed=args.seed)[0] for c in (False, True)]
+    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=args.sensors)[0] for c in (False, True)]
     step(); step()
     pairs["double lane change 55 km/h (C.G. 0.647 m, RI_max 0.65)"] = dl
-    fl = [ex.flick(controller=c, seed=args.seed) for c in (False, True)]
+    fl = [ex.flick(controller=c, seed=args.seed, sensors=args.sensors) for c in (False, True)]
     step(); step()
     pairs["flick 45 km/h (C.G. 0.647 m, RI_max 0.60)"] = fl
     if bar is not None:
@@ -331,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
         sp.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
         sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
+        sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default="perfect",
+                        help="sensor preset (SensorParams): perfect (the paper's comparisons), rt (RT3000-class "
+                             "GPS/INS), consumer (ESC-grade IMU in the console, low-cost GNSS)")
 
     d = sub.add_parser("demo", help="fishhook 50 mph, double lane change and flick, controller off and on; a report")
     common(d, "unused (the demo uses the paper's C.G. heights)")

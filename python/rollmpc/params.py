@@ -134,7 +134,11 @@ class EstimatorTuning:
     """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (SPEC §3).
 
     f1, f2, eta1, eta2 [1/s]; gamma_u, gamma_l [-] bounds of the roll-dynamics weight Γ₂;
-    xi [s⁴/m²] its transition rate with the variance of |a_y|; n_a [samples] the variance window.
+    xi [s⁴/m²] its transition rate with the variance of |a_y|; n_a [samples] the variance window;
+    imu_height [m]: the accelerometer's height above the roll axis, imu_x [m]: its distance ahead
+    of the C.G. (both compensated from the filtered derivatives of the measured roll and yaw
+    rates; 0: on the axis); min_speed [m/s]: below it eq. 3 alone and the estimate reports
+    "low_speed" in ``degraded``.
     The chosen blend constants and their reasons are in ``crates/rollcore/src/estimator.rs``.
     """
 
@@ -146,6 +150,9 @@ class EstimatorTuning:
     gamma_l: float
     xi: float
     n_a: int
+    imu_height: float = 0.0
+    imu_x: float = 0.0
+    min_speed: float = 3.0
 
     def __post_init__(self) -> None:
         _core.validate_estimator_tuning(self)

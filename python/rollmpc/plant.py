@@ -334,6 +334,7 @@ class Plant:
             t=self.t, x=s[IX], y=s[IY], psi=s[IPSI], u=s[IU], v=s[IV], yaw_rate=s[IR],
             phi=s[IPHI], theta=th, roll=roll, roll_rate=s[IPHID] + s[ITHD],
             a_x=a_x, a_y=rp.a_y, v_dot=ds[IV], u_dot=ds[IU],
+            roll_accel=ds[IPHID] + ds[ITHD], yaw_accel=ds[IR],
             fz=fz, ri=ri, lift=lifts, sideslip=math.atan2(s[IV], max(abs(s[IU]), V_FLOOR)),
             delta=self.delta, handwheel=self.handwheel, motor_torque=tuple(s[ITM:ITM + 4]),
             omega=tuple(s[IW:IW + 4]), fx=tuple(s[IFX:IFX + 4]), fy=tuple(s[IFY:IFY + 4]),

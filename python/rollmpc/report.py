@@ -60,6 +60,10 @@ class RunResult:
     # the plant and why the run ended early ("" when it ran to the end)
     plant: str = "equinox"
     ended: str = ""
+    # the estimator's blend weight Γ₂ of eq. 4 [-]
+    gamma2: np.ndarray | None = None
+    # the sensor preset (SensorParams.name)
+    sensors: str = "perfect"
 
     # --- verdicts --------------------------------------------------------------------------
     @property
@@ -82,6 +86,7 @@ class RunResult:
         return {
             "maneuver": self.maneuver,
             "controller": self.controller,
+            "sensors": self.sensors,
             "entry_speed_mph": self.speed_entry / MPH,
             "peak_abs_ri_true": float(np.max(np.abs(self.ri_true))),
             "peak_abs_ri_predicted": float(np.nanmax(np.abs(self.ri_predicted))) if np.any(np.isfinite(self.ri_predicted)) else float(np.max(np.abs(self.ri_eq16))),

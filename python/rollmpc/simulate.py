@@ -64,7 +64,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     ch = {k: np.full(n, np.nan) for k in (
         "t", "handwheel", "delta", "u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta",
         "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
-        "x", "y", "psi", "slack", "est_degraded")}
+        "x", "y", "psi", "slack", "est_degraded", "gamma2")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque")}
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
@@ -89,6 +89,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             if mpc is not None:
                 mpc.set_motor_limits(*told)
             limits_now = lim
+        sensors.observe(truth)
         if sensors.gps_due(t):
             gps = sensors.gps(truth)
             for f in faults:
@@ -125,6 +126,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         for key in ("u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta", "a_x", "a_y", "sideslip", "x", "y", "psi"):
             ch[key][k] = truth[key]
         ch["roll_est"][k] = est.roll
+        ch["gamma2"][k] = est.gamma2
         ch["est_degraded"][k] = len(est.degraded) > 0
         ch["a_y_meas"][k] = meas["a_y"]
         ch["ri_true"][k] = truth["ri"]
@@ -149,5 +151,5 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         mpc_t=np.array(mpc_t), mpc_step_s=np.array(mpc_dt), mpc_iterations=np.array(mpc_iter, dtype=int),
         mpc_status=np.array(mpc_status, dtype=object),
         mpc_inputs=np.array(mpc_in, dtype=float).reshape(-1, 10),
-        plant=pp.name, ended=plant.finished or "",
+        plant=pp.name, ended=plant.finished or "", sensors=sp.name,
     )

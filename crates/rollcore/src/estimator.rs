@@ -19,6 +19,14 @@ use nalgebra::{Matrix3, Matrix3x2, SMatrix, Vector2, Vector3};
 use crate::error::{check_param, finite_input, input_in, Result, RollError};
 use crate::params::{VehicleParams, G};
 
+/// Default `min_speed` [m/s] (11 km/h): below walking-to-parking speeds r·u and v̇ are the GPS's
+/// noise; roll-over needs far more speed.
+pub const MIN_SPEED: f64 = 3.0;
+/// Time constant of the filtered derivatives of the roll and yaw rates that compensate the
+/// accelerometer's lever arms [s]: 30 ms passes a fishhook's roll acceleration (1–2 Hz) and
+/// keeps the differentiated gyro noise (0.1°/s at 100 Hz: 14°/s² raw) below 1°/s².
+pub const LEVER_ARM_TAU: f64 = 0.03;
+
 /// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorTuning {
@@ -38,29 +46,44 @@ pub struct EstimatorTuning {
     pub xi: f64,
     /// Window of the moving variance of |a_y| [samples].
     pub n_a: usize,
+    /// Accelerometer height above the roll axis [m] (0: on the axis). The accelerometer then
+    /// reads −h·φ̈ more; it is added back from a filtered derivative of the measured roll rate.
+    pub imu_height: f64,
+    /// Accelerometer distance ahead of the C.G. [m]: it reads x·ṙ more, removed the same way
+    /// from the derivative of the measured yaw rate.
+    pub imu_x: f64,
+    /// Below this forward speed eq. 1 (which needs r·u and v̇) is not trusted: Γ₂ = 1 (eq. 3
+    /// alone) and the estimate reports itself degraded (`DEGRADED_LOW_SPEED`) [m/s].
+    pub min_speed: f64,
 }
 
 impl EstimatorTuning {
-    /// Not in the paper, shared by both presets (chosen on the synthetic fishhook of the tests):
-    /// Γ₂ between 0.05 and 0.30. This vehicle's roll mode is lightly damped (ζ ≈ 0.16 from
-    /// Table 1), so eq. 3's quasi-static value misses the roll overshoot in transients, while
-    /// eq. 1 is exact up to the noise of v̇ and r: it keeps most of the weight. ξ = 0.3 s⁴/m²
-    /// puts the mid-point of the transition at a variance of |a_y| of about 1.5 (m/s²)², a
-    /// fishhook's; N_a = 50 samples is a 0.5 s window at a 100 Hz IMU (scale it with the rate).
+    /// Not in the paper, shared by both presets. Γ₂ between Γ_l = 0.05 (quiet driving: eq. 1,
+    /// exact up to the noise of v̇ and r) and Γ_u = 0.9 (transients: eq. 3, which needs no v̇, so
+    /// a late or differentiated GPS velocity and an accelerometer bias hardly reach it: 0.08
+    /// m/s² of bias is 0.04° through eq. 3 and 0.47° through eq. 1). With τ = 1/(√(2π)·(Γ_u − Γ_l))
+    /// Γ₂ is half-way when ξ·σ/(2τ²) = ln 2, so ξ = 2τ²·ln 2/σ_mid; σ_mid = 0.5 (m/s²)², the
+    /// variance of |a_y| over 0.5 s that a steer of 0.2 g in 0.5 s already gives (a fishhook's
+    /// reaches 5–10). N_a = 50 samples is a 0.5 s window at a 100 Hz IMU (scale it with the
+    /// rate). (The first wave's ξ = 0.3 with Γ_u = 0.3 put the mid-point at 11.8 (m/s²)², so Γ₂
+    /// never passed 0.13 in the controlled fishhook.)
     fn blend() -> (f64, f64, f64, usize) {
-        (0.30, 0.05, 0.3, 50)
+        let (gamma_u, gamma_l) = (0.9, 0.05);
+        let tau = 1.0 / ((2.0 * std::f64::consts::PI).sqrt() * (gamma_u - gamma_l));
+        let sigma_mid = 0.5;
+        (gamma_u, gamma_l, 2.0 * tau * tau * std::f64::consts::LN_2 / sigma_mid, 50)
     }
 
     /// Table 2, simulation: f₁ 183, f₂ 152, η₁ 9.4, η₂ 38.5.
     pub fn paper_simulation() -> Self {
         let (gamma_u, gamma_l, xi, n_a) = Self::blend();
-        Self { f1: 183.0, f2: 152.0, eta1: 9.4, eta2: 38.5, gamma_u, gamma_l, xi, n_a }
+        Self { f1: 183.0, f2: 152.0, eta1: 9.4, eta2: 38.5, gamma_u, gamma_l, xi, n_a, imu_height: 0.0, imu_x: 0.0, min_speed: MIN_SPEED }
     }
 
     /// Table 2, experiment: f₁ 218, f₂ 165, η₁ 10.6, η₂ 52.
     pub fn paper_experiment() -> Self {
         let (gamma_u, gamma_l, xi, n_a) = Self::blend();
-        Self { f1: 218.0, f2: 165.0, eta1: 10.6, eta2: 52.0, gamma_u, gamma_l, xi, n_a }
+        Self { f1: 218.0, f2: 165.0, eta1: 10.6, eta2: 52.0, gamma_u, gamma_l, xi, n_a, imu_height: 0.0, imu_x: 0.0, min_speed: MIN_SPEED }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -80,6 +103,9 @@ impl EstimatorTuning {
         )?;
         check_param("xi", t.xi, t.xi >= 0.0, "must be >= 0")?;
         check_param("n_a", t.n_a as f64, (2..=100_000).contains(&t.n_a), "must be in 2..=100000")?;
+        check_param("imu_height", t.imu_height, (-3.0..=3.0).contains(&t.imu_height), "must be in [-3, 3] m")?;
+        check_param("imu_x", t.imu_x, (-5.0..=5.0).contains(&t.imu_x), "must be in [-5, 5] m")?;
+        check_param("min_speed", t.min_speed, (0.0..=30.0).contains(&t.min_speed), "must be in [0, 30] m/s")?;
         Ok(())
     }
 }
@@ -150,6 +176,9 @@ pub struct RollEstimator {
     tune: EstimatorTuning,
     /// m_s·h_R / k_φ: eq. 3 with the roll-corrected a_y eliminated (see `update`).
     k_s2: f64,
+    /// b_φ / k_φ [s] and (I_xx + m_s·h_R²) / k_φ [s²]: the roll model's rate and inertia terms.
+    k_b: f64,
+    k_i: f64,
     window: Vec<f64>,
     head: usize,
     count: usize,
@@ -171,6 +200,11 @@ pub struct RollEstimator {
     pub degraded: u8,
     /// Time the estimate has been degraded without a break [s].
     pub degraded_time: f64,
+    /// Previous (roll rate, yaw rate) and their filtered derivatives (φ̈, ṙ) for the lever arms.
+    prev_rates: Option<(f64, f64)>,
+    pub rate_derivatives: (f64, f64),
+    /// The lateral acceleration eq. 1 and eq. 3 used last, lever arms removed [m/s²].
+    pub a_y_compensated: f64,
 }
 
 pub const DEGRADED_DT: u8 = 1;
@@ -178,10 +212,19 @@ pub const DEGRADED_GPS: u8 = 2;
 pub const DEGRADED_YAW_RATE: u8 = 4;
 pub const DEGRADED_A_Y: u8 = 8;
 pub const DEGRADED_ROLL_RATE: u8 = 16;
+/// Forward speed below `min_speed`: eq. 3 alone.
+pub const DEGRADED_LOW_SPEED: u8 = 32;
 
 /// Names of the `degraded` bits, for status strings.
 pub fn degraded_names(flags: u8) -> impl Iterator<Item = &'static str> {
-    [(DEGRADED_DT, "dt"), (DEGRADED_GPS, "gps"), (DEGRADED_YAW_RATE, "yaw_rate"), (DEGRADED_A_Y, "a_y"), (DEGRADED_ROLL_RATE, "roll_rate")]
+    [
+        (DEGRADED_DT, "dt"),
+        (DEGRADED_GPS, "gps"),
+        (DEGRADED_YAW_RATE, "yaw_rate"),
+        (DEGRADED_A_Y, "a_y"),
+        (DEGRADED_ROLL_RATE, "roll_rate"),
+        (DEGRADED_LOW_SPEED, "low_speed"),
+    ]
         .into_iter()
         .filter(move |(b, _)| flags & b != 0)
         .map(|(_, n)| n)
@@ -194,6 +237,8 @@ impl RollEstimator {
         Ok(Self {
             tune,
             k_s2: veh.m_s * veh.h_r() / veh.k_phi,
+            k_b: veh.b_phi / veh.k_phi,
+            k_i: (veh.i_xx + veh.m_s * veh.h_r() * veh.h_r()) / veh.k_phi,
             window: vec![0.0; tune.n_a],
             head: 0,
             count: 0,
@@ -209,6 +254,9 @@ impl RollEstimator {
             n_updates: 0,
             degraded: 0,
             degraded_time: 0.0,
+            prev_rates: None,
+            rate_derivatives: (0.0, 0.0),
+            a_y_compensated: 0.0,
         })
     }
 
@@ -231,6 +279,9 @@ impl RollEstimator {
         self.n_updates = 0;
         self.degraded = 0;
         self.degraded_time = 0.0;
+        self.prev_rates = None;
+        self.rate_derivatives = (0.0, 0.0);
+        self.a_y_compensated = 0.0;
     }
 
     /// Filter states [φ̄_s, φ̂, φ̄̂] [rad] (zeros before the first sample).
@@ -295,7 +346,10 @@ impl RollEstimator {
         if !ok(inp.road_bank, 1.0) {
             x.road_bank = 0.0;
         }
-        let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE) != 0 { Some(1.0) } else { None };
+        if x.u < self.tune.min_speed {
+            flags |= DEGRADED_LOW_SPEED;
+        }
+        let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE | DEGRADED_LOW_SPEED) != 0 { Some(1.0) } else { None };
         let hold = flags & DEGRADED_A_Y != 0;
         let phi = self.advance(&x, gamma, hold);
         self.degraded = flags;
@@ -319,21 +373,31 @@ impl RollEstimator {
         input_in("u_dot", inp.u_dot, -200.0, 200.0)?;
         input_in("v_dot", inp.v_dot, -200.0, 200.0)?;
         input_in("road_bank", inp.road_bank, -1.0, 1.0)?;
-        self.degraded = 0;
-        self.degraded_time = 0.0;
-        Ok(self.advance(inp, None, false))
+        let slow = inp.u < self.tune.min_speed;
+        self.degraded = if slow { DEGRADED_LOW_SPEED } else { 0 };
+        self.degraded_time = if slow { self.degraded_time + dt } else { 0.0 };
+        Ok(self.advance(inp, if slow { Some(1.0) } else { None }, false))
     }
 
     /// The estimator proper on checked inputs; `gamma2` overrides the blend weight, `hold_phi_s`
     /// keeps the last stationary value (and leaves the variance window alone).
     fn advance(&mut self, inp: &EstimatorInput, gamma2: Option<f64>, hold_phi_s: bool) -> f64 {
         let dt = inp.dt;
+        // lever arms: the accelerometer reads a_y + x·ṙ − h·φ̈ (sensors at a mounting point)
+        if let Some((p0, r0)) = self.prev_rates {
+            let k = dt / (LEVER_ARM_TAU + dt);
+            let (pd, rd) = self.rate_derivatives;
+            self.rate_derivatives = (pd + k * ((inp.roll_rate - p0) / dt - pd), rd + k * ((inp.yaw_rate - r0) / dt - rd));
+        }
+        self.prev_rates = Some((inp.roll_rate, inp.yaw_rate));
+        let a_y = inp.a_y + self.tune.imu_height * self.rate_derivatives.0 - self.tune.imu_x * self.rate_derivatives.1;
+        self.a_y_compensated = a_y;
         if hold_phi_s && self.x.is_some() {
             return self.filter(dt, self.phi_s, inp.roll_rate);
         }
 
         // Eq. 1: a_y = v̇ + r·u + g·sin(φ + φ_r).
-        let arg = (inp.a_y - inp.v_dot - inp.yaw_rate * inp.u) / G;
+        let arg = (a_y - inp.v_dot - inp.yaw_rate * inp.u) / G;
         self.clipped = arg.abs() > 1.0;
         if self.clipped {
             self.clip_count += 1;
@@ -343,10 +407,15 @@ impl RollEstimator {
         // gravity in its m_s·g·h_R·φ term). Eliminating it with sin φ ≈ φ gives the stationary
         // roll straight from the accelerometer, with no v̇ noise and no feedback of φ̂:
         // m_s·h_R·(a_y − g·φ)/(k_φ − m_s·g·h_R) = φ  ⇔  φ = m_s·h_R·a_y/k_φ.
-        self.phi_s2 = self.k_s2 * (inp.a_y - G * inp.road_bank.sin());
+        // The roll model's own damping and inertia terms, from the measured roll rate and its
+        // filtered derivative, make eq. 3 hold in transients too (the quasi-static value misses
+        // this lightly damped mode's overshoot): k_φ·φ = m_s·h_R·a_y − b_φ·φ̇ − I·φ̈.
+        self.phi_s2 = self.k_s2 * (a_y - G * inp.road_bank.sin())
+            - self.k_b * inp.roll_rate
+            - self.k_i * self.rate_derivatives.0;
 
         let n = self.window.len();
-        self.window[self.head] = inp.a_y.abs();
+        self.window[self.head] = a_y.abs();
         self.head = (self.head + 1) % n;
         self.count = (self.count + 1).min(n);
         self.gamma2 = gamma2.unwrap_or_else(|| self.blend_weight(self.window_variance()));

@@ -380,6 +380,11 @@ impl RolloverMpc {
     }
 }
 
+/// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero
+/// width (lower = upper bound) stalls the interior points (clarabel reported insufficient
+/// progress on such a state); 10 N·m on a wheel in the air moves nothing.
+pub const MIN_FRICTION_CAP: f64 = 10.0;
+
 /// The per-wheel torque caps of `MpcTuning::friction_share_front/_rear` at the model's current
 /// RI (C·x₀ + y₀): static wheel loads, the left side unloaded by RI, the right loaded; an axle
 /// with share 0 is capped by the motors only.
@@ -399,7 +404,7 @@ pub fn friction_caps(
     let (left, right) = (1.0 - ri, 1.0 + ri);
     let cap = |k: f64, fz_axle: f64, mu: f64, share: f64| {
         if k > 0.0 {
-            k * mu * 0.5 * fz_axle * share * veh.r_e
+            (k * mu * 0.5 * fz_axle * share * veh.r_e).max(MIN_FRICTION_CAP)
         } else {
             MAX_TORQUE
         }

@@ -147,6 +147,9 @@ fn estimator_tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<EstimatorTuning> {
         gamma_l: f64_field(obj, "gamma_l")?,
         xi: f64_field(obj, "xi")?,
         n_a: int_field(obj, "n_a")?,
+        imu_height: f64_field(obj, "imu_height")?,
+        imu_x: f64_field(obj, "imu_x")?,
+        min_speed: f64_field(obj, "min_speed")?,
     };
     t.validate().py()?;
     Ok(t)
@@ -255,7 +258,7 @@ fn estimator_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'
         _ => return Err(PyValueError::new_err(format!("unknown estimator tuning preset {name:?}"))),
     };
     let d = PyDict::new(py);
-    for (k, v) in [("f1", t.f1), ("f2", t.f2), ("eta1", t.eta1), ("eta2", t.eta2), ("gamma_u", t.gamma_u), ("gamma_l", t.gamma_l), ("xi", t.xi)] {
+    for (k, v) in [("f1", t.f1), ("f2", t.f2), ("eta1", t.eta1), ("eta2", t.eta2), ("gamma_u", t.gamma_u), ("gamma_l", t.gamma_l), ("xi", t.xi), ("imu_height", t.imu_height), ("imu_x", t.imu_x), ("min_speed", t.min_speed)] {
         d.set_item(k, v)?;
     }
     d.set_item("n_a", t.n_a)?;

@@ -263,7 +263,8 @@ class CommonRoadPlant:
         if not np.all(np.isfinite(s)):
             nan = float("nan")
             return dict(t=self.t, x=nan, y=nan, psi=nan, u=nan, v=nan, yaw_rate=nan, phi=nan, theta=0.0, roll=nan,
-                        roll_rate=nan, a_x=nan, a_y=nan, v_dot=nan, u_dot=nan, fz=(nan,) * 4, ri=nan,
+                        roll_rate=nan, a_x=nan, a_y=nan, v_dot=nan, u_dot=nan, roll_accel=nan, yaw_accel=nan,
+                        fz=(nan,) * 4, ri=nan,
                         lift=(nan,) * 4, sideslip=nan, delta=nan, handwheel=self.handwheel)
         f, fz = self._derivative(s)
         fz = fz[OURS_TO_MODEL]
@@ -276,6 +277,7 @@ class CommonRoadPlant:
             # the body's roll over the ground: the sprung mass's (the model's x7, mirrored)
             phi=-s[6], theta=0.0, roll=-s[6], roll_rate=-s[7],
             a_x=f[3] - r * v, a_y=f[10] + r * u, v_dot=f[10], u_dot=f[3],
+            roll_accel=-f[7], yaw_accel=f[5],
             fz=tuple(load), ri=float(ri), lift=tuple(self._lift(fz)),
             sideslip=math.atan2(v, max(abs(u), 0.5)), delta=s[2], handwheel=self.handwheel,
             side=0, rolled_over=False,
