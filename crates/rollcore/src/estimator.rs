@@ -346,7 +346,8 @@ impl RollEstimator {
         if !ok(inp.road_bank, 1.0) {
             x.road_bank = 0.0;
         }
-        if x.u < self.tune.min_speed {
+        // a lost GPS already means eq. 3 alone; its replaced u = 0 says nothing about the speed
+        if flags & DEGRADED_GPS == 0 && x.u < self.tune.min_speed {
             flags |= DEGRADED_LOW_SPEED;
         }
         let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE | DEGRADED_LOW_SPEED) != 0 { Some(1.0) } else { None };
@@ -385,9 +386,11 @@ impl RollEstimator {
         let dt = inp.dt;
         // lever arms: the accelerometer reads a_y + x·ṙ − h·φ̈ (sensors at a mounting point)
         if let Some((p0, r0)) = self.prev_rates {
-            let k = dt / (LEVER_ARM_TAU + dt);
+            // x' = x + dt/(τ + dt)·(Δ/dt − x), written without dividing by dt (any dt > 0)
+            let den = LEVER_ARM_TAU + dt;
             let (pd, rd) = self.rate_derivatives;
-            self.rate_derivatives = (pd + k * ((inp.roll_rate - p0) / dt - pd), rd + k * ((inp.yaw_rate - r0) / dt - rd));
+            let next = (pd + (inp.roll_rate - p0 - pd * dt) / den, rd + (inp.yaw_rate - r0 - rd * dt) / den);
+            self.rate_derivatives = if next.0.is_finite() && next.1.is_finite() { next } else { (0.0, 0.0) };
         }
         self.prev_rates = Some((inp.roll_rate, inp.yaw_rate));
         let a_y = inp.a_y + self.tune.imu_height * self.rate_derivatives.0 - self.tune.imu_x * self.rate_derivatives.1;

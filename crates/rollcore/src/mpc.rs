@@ -489,7 +489,8 @@ mod tests {
     #[test]
     fn hard_left_turn_is_opposed_and_prediction_is_a_rollout() {
         let veh = VehicleParams::paper_equinox();
-        let tune = MpcTuning::paper_simulation();
+        // the brush tyre: the affine case of the rollout (the linear one has no offsets)
+        let tune = MpcTuning { tyre_model: TyreModel::Brush, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
         let inp = input(22.0, 0.45, 0.12, 0.12);
         let out = mpc.step(&inp).unwrap().clone();
