@@ -62,15 +62,16 @@ impl EstimatorTuning {
     /// exact up to the noise of v̇ and r) and Γ_u = 0.9 (transients: eq. 3, which needs no v̇, so
     /// a late or differentiated GPS velocity and an accelerometer bias hardly reach it: 0.08
     /// m/s² of bias is 0.04° through eq. 3 and 0.47° through eq. 1). With τ = 1/(√(2π)·(Γ_u − Γ_l))
-    /// Γ₂ is half-way when ξ·σ/(2τ²) = ln 2, so ξ = 2τ²·ln 2/σ_mid; σ_mid = 0.5 (m/s²)², the
-    /// variance of |a_y| over 0.5 s that a steer of 0.2 g in 0.5 s already gives (a fishhook's
-    /// reaches 5–10). N_a = 50 samples is a 0.5 s window at a 100 Hz IMU (scale it with the
+    /// Γ₂ is half-way when ξ·σ/(2τ²) = ln 2, so ξ = 2τ²·ln 2/σ_mid; σ_mid = 0.1 (m/s²)², the
+    /// variance over 0.5 s of a lateral acceleration ramping by 1 m/s² (a fishhook's reaches
+    /// 5–10 within its first steer; an ESC-grade accelerometer's noise is 0.001, a rough road's
+    /// vibration about 0.01). σ also counts the variance of v̇ (`window_variance`). N_a = 50 samples is a 0.5 s window at a 100 Hz IMU (scale it with the
     /// rate). (The first wave's ξ = 0.3 with Γ_u = 0.3 put the mid-point at 11.8 (m/s²)², so Γ₂
     /// never passed 0.13 in the controlled fishhook.)
     fn blend() -> (f64, f64, f64, usize) {
         let (gamma_u, gamma_l) = (0.9, 0.05);
         let tau = 1.0 / ((2.0 * std::f64::consts::PI).sqrt() * (gamma_u - gamma_l));
-        let sigma_mid = 0.5;
+        let sigma_mid = 0.1;
         (gamma_u, gamma_l, 2.0 * tau * tau * std::f64::consts::LN_2 / sigma_mid, 50)
     }
 
@@ -180,6 +181,8 @@ pub struct RollEstimator {
     k_b: f64,
     k_i: f64,
     window: Vec<f64>,
+    /// The v̇ inputs over the same window.
+    window_vd: Vec<f64>,
     head: usize,
     count: usize,
     /// Filter states [φ̄_s, φ̂, φ̄̂]; None before the first sample.
@@ -240,6 +243,7 @@ impl RollEstimator {
             k_b: veh.b_phi / veh.k_phi,
             k_i: (veh.i_xx + veh.m_s * veh.h_r() * veh.h_r()) / veh.k_phi,
             window: vec![0.0; tune.n_a],
+            window_vd: vec![0.0; tune.n_a],
             head: 0,
             count: 0,
             x: None,
@@ -294,15 +298,21 @@ impl RollEstimator {
         self.states()[1]
     }
 
-    /// Variance of |a_y| over the window (population variance of what it holds).
+    /// σ of eq. 4: the variance of |a_y| over the window (population variance of what it
+    /// holds), plus that of the v̇ input. Eq. 1 is only as good as v̇, which a GPS gives late and
+    /// differentiated: when v̇ moves (a controller modulating the torques in a held turn moves
+    /// it while |a_y| stays put), eq. 3 takes the weight too. With exact v̇ the second term only
+    /// adds where |a_y| moves anyway.
     fn window_variance(&self) -> f64 {
         let n = self.count.min(self.window.len());
         if n < 2 {
             return 0.0;
         }
-        let s = &self.window[..n];
-        let mean = s.iter().sum::<f64>() / n as f64;
-        s.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64
+        let var = |s: &[f64]| {
+            let mean = s.iter().sum::<f64>() / n as f64;
+            s.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64
+        };
+        var(&self.window[..n]) + var(&self.window_vd[..n])
     }
 
     /// Γ₂ = Γ_u − (Γ_u − Γ_l)·exp(−ξ·σ/(2τ²)), τ = 1/(√(2π)·(Γ_u − Γ_l)) (after eq. 4).
@@ -419,6 +429,7 @@ impl RollEstimator {
 
         let n = self.window.len();
         self.window[self.head] = a_y.abs();
+        self.window_vd[self.head] = inp.v_dot;
         self.head = (self.head + 1) % n;
         self.count = (self.count + 1).min(n);
         self.gamma2 = gamma2.unwrap_or_else(|| self.blend_weight(self.window_variance()));
