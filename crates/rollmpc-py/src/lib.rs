@@ -53,6 +53,18 @@ fn f64_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<f64> {
         .map_err(|_| PyTypeError::new_err(format!("field {name} must be a real number, got {}", repr(&v))))
 }
 
+fn str_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
+    let v = field(obj, name)?;
+    v.extract::<String>()
+        .map_err(|_| PyTypeError::new_err(format!("field {name} must be a str, got {}", repr(&v))))
+}
+
+/// A str field naming one of a few choices, parsed by `parse`; `allowed` lists them for the error.
+fn choice_field<T>(obj: &Bound<'_, PyAny>, name: &'static str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
+    let value = str_field(obj, name)?;
+    parse(&value).ok_or_else(|| ParameterError::new_err(format!("invalid parameter {name} = {value:?}: must be {allowed}")))
+}
+
 fn int_field<T: TryFrom<i64>>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<T> {
     let v = field(obj, name)?;
     let i = v
@@ -105,24 +117,8 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         slack_max: f64_field(obj, "slack_max")?,
         max_iter: int_field(obj, "max_iter")?,
         friction_limit: f64_field(obj, "friction_limit")?,
-        solver: {
-            let v = field(obj, "solver")?;
-            let name: String = v
-                .extract()
-                .map_err(|_| PyTypeError::new_err(format!("field solver must be a str, got {}", repr(&v))))?;
-            SolverKind::parse(&name).ok_or_else(|| {
-                ParameterError::new_err(format!("invalid parameter solver = {name:?}: must be \"dense\" or \"clarabel\""))
-            })?
-        },
-        tyre_model: {
-            let v = field(obj, "tyre_model")?;
-            let name: String = v
-                .extract()
-                .map_err(|_| PyTypeError::new_err(format!("field tyre_model must be a str, got {}", repr(&v))))?;
-            TyreModel::parse(&name).ok_or_else(|| {
-                ParameterError::new_err(format!("invalid parameter tyre_model = {name:?}: must be \"brush\" or \"linear\""))
-            })?
-        },
+        solver: choice_field(obj, "solver", SolverKind::parse, "\"dense\" or \"clarabel\"")?,
+        tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
         mu: f64_field(obj, "mu")?,
         steer_preview: f64_field(obj, "steer_preview")?,
         friction_share_front: f64_field(obj, "friction_share_front")?,
