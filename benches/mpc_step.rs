@@ -11,7 +11,8 @@ use std::time::Instant;
 
 use criterion::Criterion;
 
-use rollcore::model::{initial_state, slip_limits};
+use rollcore::model::slip_limits;
+use rollcore::mpc::{friction_caps, model_state, step_model};
 use rollcore::qp_clarabel::{ClarabelConfig, ClarabelQp};
 use rollcore::qp_dense::DenseQp;
 use rollcore::SolverKind;
@@ -119,11 +120,10 @@ fn stage_stats(tr: &Trace, passes: usize) {
         mpc_cl.reset();
         for p in &tr.points {
             let t0 = Instant::now();
-            let m = continuous_model(veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
+            let x0 = model_state(veh, tune, lim, p);
+            let m = step_model(veh, tune, (tune.mu, tune.mu), p, &x0, 0.0).unwrap();
             let t1 = Instant::now();
-            let mut x0 = initial_state(veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
-            x0[2] = x0[2].clamp(-lim.0, lim.0);
-            x0[3] = x0[3].clamp(-lim.1, lim.1);
+            qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0);
             qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
             let t2 = Instant::now();
             let info = black_box(solver.solve(&qp));
@@ -203,10 +203,9 @@ fn clarabel_settings_study(traces: &[Trace]) {
             let mut qp = CondensedQp::new(tune);
             let mut solver = ClarabelQp::with_config(tune, &qp, *cfg).unwrap();
             for p in &tr.points {
-                let m = continuous_model(veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
-                let mut x0 = initial_state(veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
-                x0[2] = x0[2].clamp(-lim.0, lim.0);
-                x0[3] = x0[3].clamp(-lim.1, lim.1);
+                let x0 = model_state(veh, tune, lim, p);
+                let m = step_model(veh, tune, (tune.mu, tune.mu), p, &x0, 0.0).unwrap();
+                qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0);
                 qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
                 let t0 = Instant::now();
                 let info = solver.solve(&qp);

@@ -165,6 +165,9 @@ def plot_runs(runs: list, path) -> None:
                                                    for i, w in enumerate(("fl", "fr", "rl", "rr"))]),
         ("yaw rate [deg/s] / sideslip [deg]", lambda r, ax: (ax.plot(r.t, r.yaw_rate * DEG, label="yaw rate"),
                                                             ax.plot(r.t, r.sideslip * DEG, label="sideslip"))),
+        # eq. 4's blend: 0 trusts the kinematics (eq. 1), 1 the roll dynamics (eq. 3)
+        ("estimator blend Γ₂ [-]", lambda r, ax: ax.plot(r.t, r.gamma2, label=f"Γ₂ (sensors {r.sensors})")
+         if r.gamma2 is not None else ()),
     ]
     fig, axes = plt.subplots(len(rows), len(runs), figsize=(6 * len(runs), 2.3 * len(rows)), sharex="col", squeeze=False)
     for j, r in enumerate(runs):

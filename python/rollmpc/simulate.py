@@ -112,7 +112,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
                        hw / pp.steering_ratio)
             ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc
             t0 = time.perf_counter()
-            out = ctl.step(*step_in, drv, strict=False, lateral_accel=meas["a_y"])
+            out = ctl.step(*step_in, drv, strict=False,
+                           lateral_accel=meas["a_y"] if tune.estimate_friction else None)
             mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)

@@ -29,7 +29,8 @@ pub struct MpcInput {
     pub brake_torque: [f64; 4],
     /// The accelerometer's lateral acceleration as measured (with g·sin φ, as the estimator
     /// takes it) [m/s²]. When given, the brush tyre's friction is estimated online from it
-    /// (`crate::friction`); None keeps the tuning's μ.
+    /// (`crate::friction`); None keeps the tuning's μ, and so does a non-finite value or one
+    /// beyond ±`MAX_ACCEL` (that sample is skipped; the step does not fail for it).
     pub lateral_accel: Option<f64>,
 }
 
@@ -268,9 +269,6 @@ impl RolloverMpc {
         input_in("steer", inp.steer, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)?;
         check_torques("driver_torque", &inp.driver_torque)?;
         check_torques("brake_torque", &inp.brake_torque)?;
-        if let Some(a) = inp.lateral_accel {
-            input_in("lateral_accel", a, -MAX_ACCEL, MAX_ACCEL)?;
-        }
         if let Some(&bad) = inp.brake_torque.iter().find(|&&x| x > 0.0) {
             return Err(RollError::InvalidInput {
                 field: "brake_torque",
@@ -294,13 +292,12 @@ impl RolloverMpc {
             return Ok(&self.out);
         }
 
-        let mut x0 = initial_state(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
-        if self.tune.friction_limit > 0.0 {
-            x0[2] = x0[2].clamp(-self.alpha_lim.0, self.alpha_lim.0);
-            x0[3] = x0[3].clamp(-self.alpha_lim.1, self.alpha_lim.1);
-        }
+        let x0 = model_state(&self.veh, &self.tune, self.alpha_lim, inp);
         self.x0 = x0;
-        if let (Some(a_sensor), true) = (inp.lateral_accel, self.tune.estimate_friction) {
+        // an optional input for the friction estimate only: a broken sample is skipped, it never
+        // fails the step
+        let a_ok = inp.lateral_accel.filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL);
+        if let (Some(a_sensor), true) = (a_ok, self.tune.estimate_friction) {
             // the torques that acted since the last sample: the last applied move
             let t = self.prev.unwrap_or(drv_move);
             let (sd, cd) = inp.steer.sin_cos();
@@ -311,13 +308,11 @@ impl RolloverMpc {
             let a_y = lateral_accel_from_sensor(a_sensor, inp.roll);
             self.friction.update(v, self.tune.ts, inp.yaw_rate, a_y, inp.steer, m_z, x0[2], x0[3]);
         }
-        let tyres = model_tyres(&self.veh, &self.tune, self.friction.mu, x0[2], x0[3]);
         let steer_rate = match self.prev_steer.replace(inp.steer) {
             Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
-        let model = continuous_model_with(&self.veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, steer_rate)?
-            .discretise(self.tune.ts)?;
+        let model = step_model(&self.veh, &self.tune, self.friction.mu, inp, &x0, steer_rate)?;
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0);
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
@@ -378,6 +373,31 @@ impl RolloverMpc {
         out.solve_time_s = t0.elapsed().as_secs_f64();
         Ok(&self.out)
     }
+}
+
+/// The model state x₀ of a step: the measured operating point, the slip angles clamped only when
+/// `friction_limit` > 0 (`lim` = `slip_limits(veh, friction_limit)`).
+pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: &MpcInput) -> nalgebra::Vector6<f64> {
+    let mut x0 = initial_state(veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+    if tune.friction_limit > 0.0 {
+        x0[2] = x0[2].clamp(-lim.0, lim.0);
+        x0[3] = x0[3].clamp(-lim.1, lim.1);
+    }
+    x0
+}
+
+/// The discrete model of a step: the tuning's tyre at x₀'s slip angles with friction `mu`, the
+/// steer moving at `steer_rate` [rad/s] over the horizon.
+pub fn step_model(
+    veh: &VehicleParams,
+    tune: &MpcTuning,
+    mu: (f64, f64),
+    inp: &MpcInput,
+    x0: &nalgebra::Vector6<f64>,
+    steer_rate: f64,
+) -> Result<crate::model::DiscreteModel> {
+    let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
+    continuous_model_with(veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, steer_rate)?.discretise(tune.ts)
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero
@@ -589,6 +609,18 @@ mod fallback_tests {
 #[cfg(test)]
 mod tolerant_tests {
     use super::*;
+
+    #[test]
+    fn a_broken_lateral_accel_is_skipped_not_an_error() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning { estimate_friction: true, tyre_model: TyreModel::Brush, ..MpcTuning::paper_simulation() };
+        let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+        let mut inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: Some(f64::NAN) };
+        assert_eq!(mpc.step(&inp).unwrap().status, MpcStatus::Solved);
+        inp.lateral_accel = Some(1e9);
+        assert_eq!(mpc.step(&inp).unwrap().status, MpcStatus::Solved);
+        assert_eq!(mpc.friction_estimate(), (tune.mu, tune.mu));
+    }
 
     #[test]
     fn motor_limits_bound_the_solution() {
