@@ -9,7 +9,7 @@ HEAD = """# Robustness: faults in the closed loop
 
 Every fault of `rollmpc.faults.fault_set` on the controlled 50 mph fishhook (paper simulation,
 C.G. 0.747 m; faults from t = 1.0 s, the counter-steer) and on the controlled 55 km/h double lane
-change (experiment, C.G. 0.647 m; faults from t = 6.8 s, the second lane change), beside the
+change (experiment, C.G. 0.647 m; faults from t = 6.8 s, the second lane change), `rt` sensors, beside the
 healthy run. Written by `python benches/robustness.py` (seed 0); asserted by
 `tests/test_faults.py`. What the loop does with each fault is in the docstring of
 `python/rollmpc/faults.py`.

@@ -151,3 +151,91 @@ def test_low_speed_is_reported_degraded_not_silently_wrong(veh):
         phi = est.update(0.01, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, float(rng.normal(0, 2.0)))
     assert "low_speed" in est.degraded
     assert abs(phi) < 0.01 * DEG
+
+
+def _estimate_through(veh, sp, seed=0, t_end=5.0):
+    """The scipy roll reference (a 0.3 s rise to a steady 6 m/s² turn at 20 m/s, 5 s) sampled by
+    `Sensors(sp)` at 1 kHz truth, the estimator told the installation (for_sensors); returns
+    (t, estimate − truth) at the IMU samples."""
+    ts, ay, phi, phid, phidd = roll_reference(veh, t_end=t_end)
+    u = 20.0
+    tune = rollmpc.EstimatorTuning.paper_simulation().for_sensors(veh, sp)
+    est = rollmpc.RollEstimator(veh, tune)
+    s = Sensors(sp, seed=seed)
+    r_prev, gps, t_last, out = 0.0, None, 0.0, []
+    for k, t in enumerate(ts):
+        r = ay[k] / u
+        tr = truth(t, a_y=ay[k], roll=phi[k], roll_rate=phid[k], roll_accel=phidd[k], yaw_rate=r,
+                   yaw_accel=(r - r_prev) / 0.001 if k else 0.0, u=u)
+        r_prev = r
+        s.observe(tr)
+        if s.gps_due(t) or gps is None:
+            gps = s.gps(tr)
+        if s.imu_due(t):
+            m = s.imu(tr)
+            e = est.update(max(t - t_last, 0.01) if k else 0.01, m["roll_rate"], m["a_y"], m["yaw_rate"],
+                           gps["u"], gps["v"], gps["u_dot"], gps["v_dot"])
+            t_last = t
+            out.append((t, e - phi[k]))
+    t, err = np.array(out).T
+    return t, err, tune
+
+
+def _one(name):
+    """The consumer installation with only `name` of its imperfections (the rest exact)."""
+    full = SensorParams.consumer()
+    exact = full.noiseless().replace(imu_height=0.0, imu_x=0.0, gps_latency=0.0, gps_rate_hz=100.0,
+                                     velocity_rate_source="ins")
+    groups = {
+        "accel_bias": dict(accel_bias=full.accel_bias),
+        "yaw_rate_bias": dict(yaw_rate_bias=full.yaw_rate_bias),
+        "roll_rate_bias": dict(roll_rate_bias=full.roll_rate_bias),
+        "mounting": dict(imu_height=full.imu_height, imu_x=full.imu_x),
+        "late_differentiated_gps": dict(gps_latency=full.gps_latency, gps_rate_hz=full.gps_rate_hz,
+                                        velocity_rate_source="differentiated", velocity_rate_tau=full.velocity_rate_tau),
+        "quantisation": dict(accel_lsb=full.accel_lsb, gyro_lsb=full.gyro_lsb, velocity_lsb=full.velocity_lsb),
+    }
+    return exact.replace(**groups[name])
+
+
+def _steady_bound(veh, sp, tune):
+    """The steady error each imperfection can cause through eq. 1 (weight 1 − Γ_l) and eq. 3
+    (weight Γ_l) in a steady turn, from the sensor's numbers: a_y bias b_a → b_a/g and
+    (m_s·h_R/k_φ)·b_a; yaw-gyro bias b_r → u·b_r/g through r·u; roll-gyro bias b_p → b_p/η₂ +
+    (b_φ/k_φ)·b_p; LSBs → half an LSB through the same paths. Mounting and GPS lag cause none
+    once the turn is steady."""
+    g1 = 1.0 - tune.gamma_l
+    ks2 = veh.m_s * (veh.h_cg - veh.h_roll_axis) / veh.k_phi
+    ba = sp.accel_bias + 0.5 * sp.accel_lsb
+    bias = g1 * (ba / G + 20.0 * (sp.yaw_rate_bias + 0.5 * sp.gyro_lsb) / G) + tune.gamma_l * ks2 * ba
+    bp = sp.roll_rate_bias + 0.5 * sp.gyro_lsb
+    bias += bp / tune.eta2 + veh.b_phi / veh.k_phi * bp
+    return bias
+
+
+@pytest.mark.parametrize("name", ["accel_bias", "yaw_rate_bias", "roll_rate_bias", "mounting",
+                                  "late_differentiated_gps", "quantisation"])
+def test_each_imperfection_alone_against_the_scipy_roll(veh, name):
+    """Steady part of the turn (t ≥ 4 s, 3 s after the rise: the roll mode has settled): the error stays within the bound the sensor's own
+    numbers give (`_steady_bound`) plus 0.03° for the reference's sampling and the roll mode's last ~1 %; in the transient
+    within 1.5° (the consumer target's max error)."""
+    sp = _one(name)
+    t, err, tune = _estimate_through(veh, sp)
+    steady = np.abs(err[t >= 4.0]).max()
+    assert steady <= _steady_bound(veh, sp, tune) + 0.03 * DEG, (name, steady / DEG, _steady_bound(veh, sp, tune) / DEG)
+    assert np.abs(err).max() <= 1.5 * DEG, (name, np.abs(err).max() / DEG)
+
+
+def test_all_imperfections_together_against_the_scipy_roll(veh):
+    """The whole consumer installation, noise included: the steady error within the sum of the
+    bounds plus three standard deviations of the noise through eq. 1 (σ_a/g·(1 − Γ_l)) and eq. 3,
+    and the transient within 1.5°."""
+    sp = SensorParams.consumer()
+    t, err, tune = _estimate_through(veh, sp, seed=3)
+    ks2 = veh.m_s * (veh.h_cg - veh.h_roll_axis) / veh.k_phi
+    noise = 3 * ((1 - tune.gamma_l) * sp.accel_noise / G + tune.gamma_l * ks2 * sp.accel_noise
+                 + sp.roll_rate_noise / tune.eta2)
+    drift = (1 - tune.gamma_l) * sp.accel_drift * math.sqrt(5.0) / G + tune.gamma_l * ks2 * sp.accel_drift * math.sqrt(5.0)
+    bound = _steady_bound(veh, sp, tune) + noise + 3 * drift + 0.02 * DEG
+    assert np.abs(err[t >= 4.0]).max() <= bound, (np.abs(err[t >= 4.0]).max() / DEG, bound / DEG)
+    assert np.abs(err).max() <= 1.5 * DEG

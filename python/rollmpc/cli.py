@@ -334,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
         sp.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
         sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
-        sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default="perfect",
+        sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default="rt",
                         help="sensor preset (SensorParams): perfect (the paper's comparisons), rt (RT3000-class "
                              "GPS/INS), consumer (ESC-grade IMU in the console, low-cost GNSS)")
 

@@ -31,11 +31,17 @@ class SismResult:
                 "swa_03g_deg": self.swa / DEG, "swa_fishhook_deg": 6.5 * self.swa / DEG}
 
 
-def sensing(sensors, estimator: EstimatorTuning) -> dict:
+def sensing(sensors, estimator: EstimatorTuning, vehicle=None) -> dict:
     """simulate()'s sensor_params and estimator_tuning for a sensor preset name (perfect, rt,
-    consumer) or a SensorParams: the estimator told where the accelerometer is mounted."""
+    consumer) or a SensorParams: the estimator told where the accelerometer is mounted and given
+    the blend's steady weight from the sensors' error budget (``EstimatorTuning.for_sensors``),
+    for ``vehicle`` (default: the paper's Equinox). ``perfect`` keeps the paper's tuning as it
+    is (the paper's comparisons)."""
     sp = sensors if isinstance(sensors, SensorParams) else SensorParams.preset(sensors)
-    return {"sensor_params": sp, "estimator_tuning": estimator.replace(imu_height=sp.imu_height, imu_x=sp.imu_x)}
+    if sp.name == "perfect":
+        return {"sensor_params": sp, "estimator_tuning": estimator}
+    from .params import VehicleParams
+    return {"sensor_params": sp, "estimator_tuning": estimator.for_sensors(vehicle or VehicleParams.paper_equinox(), sp)}
 
 
 def sism(h_cg: float = SIM_HCG, seed: int = 0) -> SismResult:
@@ -48,12 +54,13 @@ def sism(h_cg: float = SIM_HCG, seed: int = 0) -> SismResult:
 
 def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller: bool = True,
              h_cg: float = SIM_HCG, seed: int = 0, use_estimate: bool = True,
-             plant: PlantParams | None = None, sensors="perfect", **sim) -> RunResult:
+             plant: PlantParams | None = None, sensors="rt", **sim) -> RunResult:
     """NHTSA fishhook at ``speed_mph`` with handwheel amplitude ``amplitude`` [rad], paper
     simulation tuning (Table 2). ``plant`` replaces the paper's Equinox at ``h_cg``; ``sensors`` a
     preset name or SensorParams (see :func:`sensing`); further keywords (faults, sensor_params,
     controller_model) go to :func:`simulate`."""
-    kw = sensing(sensors, EstimatorTuning.paper_simulation())
+    # a SensorParams given the simulate() way is the installation too
+    kw = sensing(sim.pop("sensor_params", sensors), EstimatorTuning.paper_simulation())
     kw.update(sim)
     return simulate(Fishhook(amplitude=amplitude, speed=speed_mph * MPH, direction=direction),
                     plant or PlantParams.paper_equinox(h_cg), controller=controller,
@@ -61,19 +68,20 @@ def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller:
 
 
 def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: float = EXP_HCG,
-                       seed: int = 0, sensors="perfect", **sim) -> tuple[RunResult, int]:
+                       seed: int = 0, sensors="rt", **sim) -> tuple[RunResult, int]:
     """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); returns the run and the
     number of cone hits. Further keywords go to :func:`simulate`."""
     pp = PlantParams.paper_equinox(h_cg)
     m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
-    kw = sensing(sensors, EstimatorTuning.paper_experiment())
+    # a SensorParams given the simulate() way is the installation too
+    kw = sensing(sim.pop("sensor_params", sensors), EstimatorTuning.paper_experiment())
     kw.update(sim)
     r = simulate(m, pp, controller=controller, mpc_tuning=MpcTuning.paper_double_lane_change(), seed=seed, **kw)
     return r, m.cone_hits(r.x, r.y, r.psi)
 
 
 def flick(speed_kmh: float = 45.0, controller: bool = True, h_cg: float = EXP_HCG, seed: int = 0,
-          sensors="perfect") -> RunResult:
+          sensors="rt") -> RunResult:
     """The paper's flick, experiment tuning (RI_max 0.60)."""
     return simulate(Flick(speed=speed_kmh * KMH), PlantParams.paper_equinox(h_cg), controller=controller,
                     mpc_tuning=MpcTuning.paper_flick(), seed=seed,

@@ -7,6 +7,7 @@ bad value raises ``ValueError`` naming the field.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from . import _core
@@ -166,6 +167,46 @@ class EstimatorTuning:
     def paper_experiment(cls) -> "EstimatorTuning":
         """Table 2, experiment: f₁ 218, f₂ 165, η₁ 10.6, η₂ 52."""
         return cls(**_core.estimator_tuning_preset("paper_experiment"))
+
+    def for_sensors(self, vehicle: "VehicleParams", sensors) -> "EstimatorTuning":
+        """This tuning told where the accelerometer is mounted (``imu_height``, ``imu_x``) and
+        with Γ_l, the steady-driving weight of eq. 3 against eq. 1, from the sensors' error
+        budget (docs/theory.md, "Roll estimate with real sensors"): inverse-variance weights of
+        the two stationary values' steady errors,
+
+        - eq. 1: σ₁ = √(b_ay² + (u_ref·b_r)² + σ_v̇² + (t_lag·v̈_ref)²)/g — accelerometer and
+          yaw-gyro biases (the latter through r·u, u_ref = 20 m/s), the noise of the v̇ the GPS/INS
+          gives (its own, or its velocity's differentiated and smoothed, quantisation included),
+          and that v̇'s lag t_lag (latency, half a sample, the smoothing's time constant) on a
+          lane change's v̈_ref = 10 m/s³ (v̇ swinging 5 m/s² in 0.5 s);
+        - eq. 3: σ₃ = √((m_s·h_R/k_φ·b_ay)² + (0.1·φ_ref)²) — the bias through eq. 3 and a 10 %
+          error of the roll model on a hard turn's φ_ref = 3° (the vehicle is never known exactly);
+
+        Γ_l = σ₁²/(σ₁² + σ₃²), within [0.05, 0.98]; Γ_u at least Γ_l + 0.02.
+        """
+        sp = sensors
+        u_ref, phi_ref, model_err, vddot_ref = 20.0, math.radians(3.0), 0.1, 10.0
+        h = 1.0 / sp.gps_rate_hz
+        if sp.velocity_rate_source == "ins":
+            s_vdot = sp.velocity_rate_noise
+            lag = sp.gps_latency
+        else:
+            lag = sp.gps_latency + 0.5 * h + sp.velocity_rate_tau
+            if sp.velocity_noise_tau > 0:
+                a = math.exp(-h / sp.velocity_noise_tau)
+                step_v = sp.velocity_noise * math.sqrt(1 - a * a)   # innovation of the correlated error
+            else:
+                step_v = sp.velocity_noise * math.sqrt(2.0)
+            step_q = sp.velocity_lsb / math.sqrt(12.0) * math.sqrt(2.0)
+            k = h / (sp.velocity_rate_tau + h)
+            s_vdot = math.hypot(step_v, step_q) / h * math.sqrt(k / (2.0 - k))
+        g = 9.81
+        s1 = math.sqrt(sp.accel_bias ** 2 + (u_ref * sp.yaw_rate_bias) ** 2 + s_vdot ** 2 + (lag * vddot_ref) ** 2) / g
+        k_s2 = vehicle.m_s * vehicle.h_r / vehicle.k_phi
+        s3 = math.hypot(k_s2 * sp.accel_bias, model_err * phi_ref)
+        gamma_l = min(max(s1 * s1 / (s1 * s1 + s3 * s3), 0.05), 0.98)
+        gamma_u = min(max(self.gamma_u, gamma_l + 0.02), 1.0)
+        return self.replace(imu_height=sp.imu_height, imu_x=sp.imu_x, gamma_l=gamma_l, gamma_u=gamma_u)
 
     def replace(self, **changes: float) -> "EstimatorTuning":
         """A copy with some fields changed."""

@@ -4,7 +4,8 @@ Plants: our Equinox, variants of it whose controller model stays the nominal one
 knows their car exactly), and the CommonRoad multibody vehicles (``rollmpc.plants.commonroad``).
 Maneuvers: the NHTSA fishhook at each plant's own 6.5 × SWA_0.3g, the NHTSA J-turn (1000°/s to
 8 × SWA_0.3g, held), the sine with dwell of FMVSS 126 (0.7 Hz, 500 ms dwell, 6.5 × SWA_0.3g).
-Each plant's SWA_0.3g comes from its own SISM at 50 mph.
+Each plant's SWA_0.3g comes from its own SISM at 50 mph. Sensors: the ``rt`` preset, the
+estimator told its mounting and error budget (``EstimatorTuning.for_sensors``).
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
 uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
@@ -21,9 +22,11 @@ from .params import EstimatorTuning, MpcTuning
 from .plant_params import PlantParams
 from .pool import pool_map
 from .simulate import simulate
+from .experiments import sensing
 from .tyre import TyreParams
 
 SPIN_DEG = 10.0
+SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.sensors)
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
 # off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
@@ -128,11 +131,11 @@ class Cell:
 def run_cell(cell: Cell) -> dict:
     """One cell's figures (a plant that goes non-finite is reported, not raised)."""
     tune = tuning(cell.controller)
+    model = controller_model(cell.plant)
     try:
         r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=plant_spec(cell.plant),
-                     controller=tune is not None, mpc_tuning=tune,
-                     estimator_tuning=EstimatorTuning.paper_simulation(),
-                     controller_model=controller_model(cell.plant))
+                     controller=tune is not None, mpc_tuning=tune, controller_model=model,
+                     **sensing(SENSORS, EstimatorTuning.paper_simulation(), model))
     except (ValueError, FloatingPointError, OverflowError) as e:
         return {**cell.__dict__, "error": str(e), "ended": "error"}
     dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
@@ -206,7 +209,7 @@ def default_speeds(plants) -> dict:
 
 
 def markdown(res: dict, command: str) -> str:
-    lines = ["# Validation matrix", "", f"Made by `{command}`. Each plant's SWA_0.3g from its own SISM at 50 mph; "
+    lines = ["# Validation matrix", "", f"Made by `{command}`. Sensors: the `{SENSORS}` preset. Each plant's SWA_0.3g from its own SISM at 50 mph; "
              "controller model: the nominal Equinox for our plant's variants, the published numbers for CommonRoad's "
              "vehicles. A cell fails on a spin (peak sideslip > 10° or facing back), and where the uncontrolled car lifts "
              "a wheel, on a roll-over or a two-inch lift.", "",
