@@ -29,25 +29,34 @@ class UserError(Exception):
     """A bad argument found after parsing: reported in one line with exit code 2."""
 
 
-def _speed_mph(text: str) -> float:
-    v = float(text)
-    if not (math.isfinite(v) and 0.0 < v <= MAX_KMH / 1.609344):
-        raise argparse.ArgumentTypeError(f"speed must be in (0, {MAX_KMH / 1.609344:.1f}] mph, got {text}")
-    return v
 
 
-def _speed_kmh(text: str) -> float:
-    v = float(text)
-    if not (math.isfinite(v) and 0.0 < v <= MAX_KMH):
-        raise argparse.ArgumentTypeError(f"speed must be in (0, {MAX_KMH:.0f}] km/h, got {text}")
-    return v
+def _bounded(kind, lo, hi, what: str, unit: str = ""):
+    """An argparse type: a number of `kind` in [lo, hi], else one line naming the range."""
+    span = f"[{lo}, {hi}]" if kind is int else f"[{lo:g}, {hi:g}]"
+    noun = "an integer" if kind is int else "a number"
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(f"{what} must be {noun} in {span}{unit}, got {text!r}") from None
+        if not (isinstance(v, int) or math.isfinite(v)) or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{what} must be in {span}{unit}, got {text}")
+        return v
+    parse.__name__ = what   # argparse names the type in its own messages
+    return parse
 
 
-def _h_cg(text: str) -> float:
-    v = float(text)
-    if not (math.isfinite(v) and 0.2 < v <= 1.5):
-        raise argparse.ArgumentTypeError(f"h_cg must be in (0.2, 1.5] m, got {text}")
-    return v
+MAX_WORKERS = max(1, os.cpu_count() or 1)
+# Speeds from walking pace (the controller is inactive below 2 m/s) to 200 km/h.
+_speed_mph = _bounded(float, 1.0, round(MAX_KMH / 1.609344, 1), "speed", " mph")
+_speed_kmh = _bounded(float, 1.0, MAX_KMH, "speed", " km/h")
+_h_cg = _bounded(float, 0.25, 1.5, "h_cg", " m")
+_seed = _bounded(int, 0, 2**32 - 1, "seed")
+_swa_deg = _bounded(float, 1.0, 720.0, "fishhook amplitude", " deg")
+_runs = _bounded(int, 1, 100_000, "runs")
+_workers = _bounded(int, 1, MAX_WORKERS, "workers", " (the CPU count)")
 
 
 def _out_dir(path: str | None, default: str) -> Path:
@@ -222,10 +231,6 @@ def cmd_montecarlo(args) -> int:
 
     from . import montecarlo as mc
     out = _out_dir(args.out, "out/montecarlo")
-    if args.runs < 1:
-        raise UserError(f"--runs must be >= 1, got {args.runs}")
-    if args.workers < 1:
-        raise UserError(f"--workers must be >= 1, got {args.workers}")
     bar = _progress("montecarlo", args.runs, False)
     rows = mc.run(args.runs, args.seed, args.workers, args.dask_scheduler,
                   progress=(lambda: bar.update(1)) if bar is not None else None)
@@ -268,8 +273,6 @@ def cmd_validate(args) -> int:
     for m_ in mans:
         if m_ not in known_m:
             raise UserError(f"--maneuvers: unknown maneuver {m_!r}; known: {', '.join(known_m)}")
-    if not 1 <= args.workers <= max(1, os.cpu_count() or 1):
-        raise UserError(f"--workers must be in [1, {os.cpu_count() or 1}] (the CPU count), got {args.workers}")
     out = _out_dir(args.out, "out/validate")
     n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.CONTROLLERS)
     bar = _progress("validate", n, False)
@@ -332,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     def common(sp, hcg_help):
         sp.add_argument("--out", help="output folder, created if its parent exists (default: out/<command>, created as needed)")
         sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
-        sp.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
+        sp.add_argument("--seed", type=_seed, default=0, help="sensor-noise seed, 0 to 2^32-1")
         sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
         sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default="rt",
                         help="sensor preset (SensorParams): perfect (the paper's comparisons), rt (RT3000-class "
@@ -352,12 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
             f.add_argument("--speed-mph", type=_speed_mph, default=50.0, help="entry speed [mph]")
             f.add_argument("--direction", choices=("left", "right"), default="left", help="first steer direction")
         f.add_argument("--controller", action=argparse.BooleanOptionalAction, default=True, help="MPC on/off")
-        f.add_argument("--swa-deg", type=float, default=None, help="fishhook amplitude [deg] (default 6.5 x SISM)")
+        f.add_argument("--swa-deg", type=_swa_deg, default=None,
+                       help="fishhook amplitude [deg], 1 to 720 (default 6.5 x SISM)")
         f.set_defaults(func=func)
     mcp = sub.add_parser("montecarlo", help="the 50 mph fishhook over an uncertain plant, controller off and on")
     common(mcp, "unused (drawn per run around 0.747 m)")
-    mcp.add_argument("--runs", type=int, default=100, help="number of plant draws")
-    mcp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    mcp.add_argument("--runs", type=_runs, default=100, help="number of plant draws, 1 to 100000")
+    mcp.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
     mcp.add_argument("--dask-scheduler", default=None, help="run on this Dask scheduler (pip install 'rollmpc[dask]')")
     mcp.set_defaults(func=cmd_montecarlo)
     va = sub.add_parser("validate", help="plants x maneuvers x controller {off, linear, brush}: docs/validation.md")
@@ -365,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--quick", action="store_true", help="the CI subset (two plants, the fishhook)")
     va.add_argument("--plants", default=None, help="comma-separated plant names (default: all)")
     va.add_argument("--maneuvers", default=None, help="comma-separated: fishhook, j_turn, sine_with_dwell (default: all)")
-    va.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
+    va.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
     va.set_defaults(func=cmd_validate)
     for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
         f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
@@ -380,9 +384,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     # argparse drops a lone "--" value (--speed-kmh=--) without calling the type: check again
-    for name, check in (("speed_mph", _speed_mph), ("speed_kmh", _speed_kmh), ("h_cg", _h_cg)):
+    for name, check in (("speed_mph", _speed_mph), ("speed_kmh", _speed_kmh), ("h_cg", _h_cg), ("seed", _seed),
+                        ("swa_deg", _swa_deg), ("runs", _runs), ("workers", _workers)):
         value = getattr(args, name, None)
-        if value is not None and not isinstance(value, float):
+        # a lone "--" reaches here unparsed (a str or an empty list)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
             try:
                 setattr(args, name, check(str(value)))
             except (argparse.ArgumentTypeError, ValueError):

@@ -8,6 +8,8 @@ def pool_map(fn, jobs: list, workers: int = 1, progress=None) -> list:
     """fn over jobs, in this process when workers <= 1, else on that many processes; progress()
     after each result."""
     rows = []
+    # never more processes than jobs
+    workers = min(workers, len(jobs))
     if workers <= 1:
         for j in jobs:
             rows.append(fn(j))
