@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import experiments as ex
+from .pool import Interrupted
 from .maneuvers import DEG
 
 MAX_KMH = 200.0
@@ -232,14 +233,28 @@ def cmd_montecarlo(args) -> int:
     from . import montecarlo as mc
     out = _out_dir(args.out, "out/montecarlo")
     bar = _progress("montecarlo", args.runs, False)
-    rows = mc.run(args.runs, args.seed, args.workers, args.dask_scheduler,
-                  progress=(lambda: bar.update(1)) if bar is not None else None)
+
+    def write_csv(rows):
+        with open(out / "montecarlo.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+
+    try:
+        rows = mc.run(args.runs, args.seed, args.workers, args.dask_scheduler,
+                      progress=(lambda: bar.update(1)) if bar is not None else None)
+    except Interrupted as e:
+        if bar is not None:
+            bar.close()
+        kept = sorted(e.rows, key=lambda r: r["run"])
+        if kept:
+            write_csv(kept)
+        print(f"rollmpc: interrupted; workers stopped, {len(kept)} of {args.runs} finished runs kept"
+              + (f" in {out / 'montecarlo.csv'}" if kept else ""), file=sys.stderr)
+        return 128 + e.signum
     if bar is not None:
         bar.close()
-    with open(out / "montecarlo.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(rows)
     from .report import plot_montecarlo
     plot_montecarlo(rows, out / "montecarlo.png")
     res = mc.summary(rows)
@@ -276,7 +291,16 @@ def cmd_validate(args) -> int:
     out = _out_dir(args.out, "out/validate")
     n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.CONTROLLERS)
     bar = _progress("validate", n, False)
-    res = va.run(plants, mans, speeds, workers=args.workers, progress=(lambda: bar.update(1)) if bar is not None else None)
+    try:
+        res = va.run(plants, mans, speeds, workers=args.workers,
+                     progress=(lambda: bar.update(1)) if bar is not None else None)
+    except Interrupted as e:
+        if bar is not None:
+            bar.close()
+        (out / "validation.json").write_text(json.dumps({"cells": e.rows, "interrupted": True}, indent=1, default=float))
+        print(f"rollmpc: interrupted; workers stopped, {len(e.rows)} of {n} finished cells kept in "
+              f"{out / 'validation.json'}", file=sys.stderr)
+        return 128 + e.signum
     if bar is not None:
         bar.close()
     command = "rollmpc validate" + (" --quick" if args.quick else "")

@@ -1,24 +1,88 @@
-"""The local worker pool that `montecarlo` and `validate` share: results in job order."""
+"""The local worker pool that `montecarlo` and `validate` share: results in job order, and an
+interrupted run (Ctrl-C, SIGTERM, a dead parent) leaves no worker behind.
+
+- Workers ignore SIGINT (the parent decides) and ask the kernel for SIGTERM when their parent dies
+  (Linux ``prctl(PR_SET_PDEATHSIG)``): a ``kill -9`` of the parent still ends them.
+- In the parent, SIGTERM is turned into an exception while the pool runs; on any interruption the
+  workers are terminated, the jobs not started are cancelled, and :class:`Interrupted` carries the
+  results that were finished, so the caller can keep them.
+"""
 from __future__ import annotations
 
+import ctypes
+import os
+import signal
+import threading
 from concurrent.futures import ProcessPoolExecutor
+
+PR_SET_PDEATHSIG = 1
+
+
+class Interrupted(Exception):
+    """The pool was stopped by a signal; ``rows`` holds the finished results (job order),
+    ``signum`` the signal (SIGINT or SIGTERM)."""
+
+    def __init__(self, rows: list, signum: int):
+        super().__init__(f"interrupted by signal {signum}")
+        self.rows = rows
+        self.signum = signum
+
+
+class _Terminated(Exception):
+    pass
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a forked worker inherits the parent's SIGTERM handler: it must die on SIGTERM instead
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):   # not Linux: the parent's own cleanup still applies
+        pass
+    if os.getppid() == 1:               # the parent died before prctl took effect
+        os._exit(1)
 
 
 def pool_map(fn, jobs: list, workers: int = 1, progress=None) -> list:
-    """fn over jobs, in this process when workers <= 1, else on that many processes; progress()
-    after each result."""
-    rows = []
-    # never more processes than jobs
+    """fn over jobs, in this process when workers <= 1, else on that many processes (never more
+    than jobs); progress() after each result. Raises :class:`Interrupted` on Ctrl-C or SIGTERM."""
     workers = min(workers, len(jobs))
-    if workers <= 1:
-        for j in jobs:
-            rows.append(fn(j))
-            if progress:
-                progress()
+    rows: list = []
+    done: list = []
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
+    try:
+        if workers <= 1:
+            for j in jobs:
+                rows.append(fn(j))
+                if progress:
+                    progress()
+            return rows
+        ex = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+        futures = []
+        try:
+            futures = [ex.submit(fn, j) for j in jobs]
+            for f in futures:
+                rows.append(f.result())
+                if progress:
+                    progress()
+        except BaseException:
+            done = [f.result() for f in futures if f.done() and not f.cancelled() and f.exception() is None]
+            for p in list(getattr(ex, "_processes", {}).values()):
+                p.terminate()
+            ex.shutdown(wait=False, cancel_futures=True)
+            raise
+        ex.shutdown()
         return rows
-    with ProcessPoolExecutor(max_workers=workers) as ex:
-        for r in ex.map(fn, jobs):
-            rows.append(r)
-            if progress:
-                progress()
-    return rows
+    except KeyboardInterrupt:
+        raise Interrupted(done or rows, signal.SIGINT) from None
+    except _Terminated:
+        raise Interrupted(done or rows, signal.SIGTERM) from None
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, old)
