@@ -52,6 +52,24 @@ class Sism:
         return hw, self._hold.torque(dt, truth["u"]) / 4.0
 
 
+def check_direction(direction) -> int:
+    """+1 (left first) or −1 (right first); "left"/"right" are accepted too."""
+    named = {"left": 1, "right": -1}
+    if isinstance(direction, str) and direction in named:
+        return named[direction]
+    if isinstance(direction, bool) or direction not in (1, -1):
+        raise ValueError(f"direction must be 1 or 'left' (left first), -1 or 'right', got {direction!r}")
+    return int(direction)
+
+
+def check_amplitude(amplitude) -> float:
+    """A handwheel amplitude in (0, 720°], in rad."""
+    if isinstance(amplitude, bool) or not isinstance(amplitude, (int, float)) or not (
+            math.isfinite(amplitude) and 0.0 < amplitude <= 720.0 * DEG):
+        raise ValueError(f"amplitude must be in (0, 720] deg as rad (0, {720 * DEG:.2f}], got {amplitude!r}")
+    return float(amplitude)
+
+
 @dataclass
 class Fishhook:
     """NHTSA fishhook with roll-rate feedback (SPEC §8): coast; steer at 720°/s to the amplitude,
@@ -70,6 +88,10 @@ class Fishhook:
     _phase: int = field(default=0, init=False)
     _t_phase: float = field(default=0.0, init=False)
     _angle: float = field(default=0.0, init=False)
+
+    def __post_init__(self):
+        self.direction = check_direction(self.direction)
+        self.amplitude = check_amplitude(self.amplitude)
 
     @property
     def duration(self) -> float:
@@ -277,6 +299,10 @@ class JTurn:
     tail: float = 0.5
     name: str = "j_turn"
 
+    def __post_init__(self):
+        self.direction = check_direction(self.direction)
+        self.amplitude = check_amplitude(self.amplitude)
+
     @property
     def duration(self) -> float:
         return self.t_start + 2 * self.amplitude / self.rate + self.hold + self.tail
@@ -310,6 +336,10 @@ class SineWithDwell:
     t_start: float = 0.5
     tail: float = 2.0
     name: str = "sine_with_dwell"
+
+    def __post_init__(self):
+        self.direction = check_direction(self.direction)
+        self.amplitude = check_amplitude(self.amplitude)
 
     @property
     def duration(self) -> float:

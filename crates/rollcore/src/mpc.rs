@@ -238,10 +238,13 @@ impl RolloverMpc {
                 self.held_steps = self.held_steps.saturating_add(1);
                 let adj = if self.held_steps <= HOLD_STEPS { self.held } else { [0.0; 4] };
                 for w in 0..4 {
-                    let drv = if inp.driver_torque[w].is_finite() { inp.driver_torque[w] } else { 0.0 };
                     let brk = if inp.brake_torque[w].is_finite() { inp.brake_torque[w].min(0.0) } else { 0.0 };
                     let lo = self.limits.0[w] + brk;
                     let hi = self.limits.1[w] + brk;
+                    // the driver's request as the motors can deliver it: an absurd request (1e9 N·m)
+                    // must not turn into an absurd adjustment
+                    let drv = if inp.driver_torque[w].is_finite() { inp.driver_torque[w] } else { 0.0 };
+                    let drv = drv.clamp(lo.min(hi), hi.max(lo));
                     let cmd = (drv + adj[w]).clamp(lo.min(hi), hi.max(lo));
                     out.torque[w] = cmd;
                     out.torque_adjustment[w] = cmd - drv;

@@ -298,7 +298,8 @@ impl MpcTuning {
             t.n_c >= 1 && t.n_c <= t.n_p,
             "must be >= 1 and <= n_p",
         )?;
-        check_param("ri_max", t.ri_max, t.ri_max > 0.0, "must be > 0")?;
+        // |RI| cannot exceed 1 (eq. 15): a bound above it would never act
+        check_param("ri_max", t.ri_max, t.ri_max > 0.0 && t.ri_max <= 1.0, "must be in (0, 1]")?;
         check_param("r_t", t.r_t, t.r_t > 0.0, "must be > 0")?;
         check_param("r1_eps", t.r1_eps, t.r1_eps >= 0.0, "must be >= 0")?;
         check_param("r2_eps", t.r2_eps, t.r2_eps > 0.0, "must be > 0")?;

@@ -49,6 +49,10 @@ fn field<'py>(obj: &Bound<'py, PyAny>, name: &'static str) -> PyResult<Bound<'py
 
 fn f64_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<f64> {
     let v = field(obj, name)?;
+    // True/False would pass as 1.0/0.0 and give a confusing error on another field, or none
+    if v.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(PyTypeError::new_err(format!("field {name} must be a real number, got {}", repr(&v))));
+    }
     v.extract::<f64>()
         .map_err(|_| PyTypeError::new_err(format!("field {name} must be a real number, got {}", repr(&v))))
 }
@@ -67,6 +71,9 @@ fn choice_field<T>(obj: &Bound<'_, PyAny>, name: &'static str, parse: fn(&str) -
 
 fn int_field<T: TryFrom<i64>>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<T> {
     let v = field(obj, name)?;
+    if v.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(PyTypeError::new_err(format!("field {name} must be an integer, got {}", repr(&v))));
+    }
     let i = v
         .extract::<i64>()
         .map_err(|_| PyTypeError::new_err(format!("field {name} must be an integer, got {}", repr(&v))))?;
