@@ -52,6 +52,7 @@ def test_a_signal_ends_every_worker_and_keeps_the_finished_runs(tmp_path, sig):
     _, err = p.communicate(timeout=30)
     assert p.returncode == 128 + sig, err
     assert gone_within(str(out), 3.0), processes_with(str(out))
+    assert "Traceback" not in err and "Exception ignored" not in err, err
     last = err.strip().splitlines()[-1]
     assert "interrupted" in last and "workers stopped" in last, err
     csv = out / "montecarlo.csv"

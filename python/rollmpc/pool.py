@@ -75,7 +75,10 @@ def pool_map(fn, jobs: list, workers: int = 1, progress=None) -> list:
             done = [f.result() for f in futures if f.done() and not f.cancelled() and f.exception() is None]
             for p in list(getattr(ex, "_processes", {}).values()):
                 p.terminate()
-            ex.shutdown(wait=False, cancel_futures=True)
+            # wait for the pool's manager thread: with its workers gone it ends at once, and an
+            # unjoined one races the interpreter's exit (a traceback from concurrent.futures'
+            # atexit hook writing to a closed pipe)
+            ex.shutdown(wait=True, cancel_futures=True)
             raise
         ex.shutdown()
         return rows
