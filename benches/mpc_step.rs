@@ -121,7 +121,7 @@ fn stage_stats(tr: &Trace, passes: usize) {
         for p in &tr.points {
             let t0 = Instant::now();
             let x0 = model_state(veh, tune, lim, p);
-            let m = step_model(veh, tune, (tune.mu, tune.mu), p, &x0, 0.0).unwrap();
+            let m = step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0).unwrap();
             let t1 = Instant::now();
             qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0);
             qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
@@ -204,7 +204,7 @@ fn clarabel_settings_study(traces: &[Trace]) {
             let mut solver = ClarabelQp::with_config(tune, &qp, *cfg).unwrap();
             for p in &tr.points {
                 let x0 = model_state(veh, tune, lim, p);
-                let m = step_model(veh, tune, (tune.mu, tune.mu), p, &x0, 0.0).unwrap();
+                let m = step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0).unwrap();
                 qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0);
                 qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
                 let t0 = Instant::now();

@@ -81,6 +81,18 @@ pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
     (mu * fzf / p.c_alpha_f, mu * fzr / p.c_alpha_r)
 }
 
+/// Yaw moment per unit wheel torque [N·m per N·m], fl, fr, rl, rr: the longitudinal tyre forces
+/// F_x = T/R_e at their wheels (eq. 10), the fronts turned by the steer δ. Row 1 of B.
+pub fn torque_yaw_arms(p: &VehicleParams, steer: f64) -> [f64; 4] {
+    let (s, c) = steer.sin_cos();
+    [
+        (2.0 * p.l_f * s - p.w_f * c) / (2.0 * p.r_e),
+        (2.0 * p.l_f * s + p.w_f * c) / (2.0 * p.r_e),
+        -p.w_r / (2.0 * p.r_e),
+        p.w_r / (2.0 * p.r_e),
+    ]
+}
+
 /// Continuous-time matrices at the operating point (u₀, v₀, r₀, δ), SPEC §4.
 ///
 /// Slip-angle rates (eq. 14) use D_i = u₀ + (v₀ + ξ_i·L_i·r₀)²/u₀ with k_iv = −1/D_i and
@@ -112,7 +124,7 @@ pub fn continuous_model_with(
     check_operating_point(u0, v0, r0, steer)?;
     finite_input("steer_rate", steer_rate)?;
     let (cf, cr) = (tyres.c_f, tyres.c_r);
-    let (c, s) = (steer.cos(), steer.sin());
+    let c = steer.cos();
     let h_r = p.h_r();
     let d_f = u0 + (v0 + p.l_f * r0).powi(2) / u0;
     let d_r = u0 + (v0 - p.l_r * r0).powi(2) / u0;
@@ -139,12 +151,10 @@ pub fn continuous_model_with(
     a[(4, 5)] = p.m_s * G * h_r - p.k_phi;
     a[(5, 4)] = 1.0;
 
-    // Yaw moment of the longitudinal tyre forces F_x = T/R_e (eq. 10).
     let mut b = Matrix6x5::<f64>::zeros();
-    b[(0, 0)] = (2.0 * p.l_f * s - p.w_f * c) / (2.0 * p.r_e);
-    b[(0, 1)] = (2.0 * p.l_f * s + p.w_f * c) / (2.0 * p.r_e);
-    b[(0, 2)] = -p.w_r / (2.0 * p.r_e);
-    b[(0, 3)] = p.w_r / (2.0 * p.r_e);
+    for (w, k) in torque_yaw_arms(p, steer).into_iter().enumerate() {
+        b[(0, w)] = k;
+    }
 
     let k = 2.0 * h_r / (p.m * p.l_s * G);
     let cm = RowVector6::new(0.0, 0.0, k * cf * c, k * cr, 0.0, 2.0 * h_r / p.l_s);

@@ -7,7 +7,7 @@ use clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, input_in, Result, RollError};
-use crate::model::{continuous_model, continuous_model_with, initial_state, slip_limits, NU};
+use crate::model::{continuous_model, continuous_model_with, initial_state, slip_limits, torque_yaw_arms, NU};
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, SolverKind, VehicleParams};
@@ -303,11 +303,8 @@ impl RolloverMpc {
         if let (Some(a_sensor), true) = (a_ok, self.tune.estimate_friction) {
             // the torques that acted since the last sample: the last applied move
             let t = self.prev.unwrap_or(drv_move);
-            let (sd, cd) = inp.steer.sin_cos();
             let v = &self.veh;
-            let m_z = ((2.0 * v.l_f * sd - v.w_f * cd) * t[0] + (2.0 * v.l_f * sd + v.w_f * cd) * t[1]
-                + v.w_r * (t[3] - t[2]))
-                / (2.0 * v.r_e);
+            let m_z: f64 = torque_yaw_arms(v, inp.steer).iter().zip(&t).map(|(k, t)| k * t).sum();
             let a_y = lateral_accel_from_sensor(a_sensor, inp.roll);
             self.friction.update(v, self.tune.ts, inp.yaw_rate, a_y, inp.steer, m_z, x0[2], x0[3]);
         }
@@ -315,7 +312,7 @@ impl RolloverMpc {
             Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
-        let model = step_model(&self.veh, &self.tune, self.friction.mu, inp, &x0, steer_rate)?;
+        let model = step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate)?;
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0);
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
@@ -389,18 +386,20 @@ pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: 
     x0
 }
 
-/// The discrete model of a step: the tuning's tyre at x₀'s slip angles with friction `mu`, the
-/// steer moving at `steer_rate` [rad/s] over the horizon.
+/// The discrete model of a step at forward speed `u` and steer `steer`, with v, r and the
+/// slip angles from x₀: the tuning's tyre at x₀'s slip angles with friction `mu`, the steer
+/// moving at `steer_rate` [rad/s] over the horizon.
 pub fn step_model(
     veh: &VehicleParams,
     tune: &MpcTuning,
     mu: (f64, f64),
-    inp: &MpcInput,
+    u: f64,
+    steer: f64,
     x0: &nalgebra::Vector6<f64>,
     steer_rate: f64,
 ) -> Result<crate::model::DiscreteModel> {
     let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
-    continuous_model_with(veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, steer_rate)?.discretise(tune.ts)
+    continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, steer_rate)?.discretise(tune.ts)
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero
@@ -482,10 +481,9 @@ pub fn condensed_qp(
     for &x in prev {
         finite_input("previous_move", x)?;
     }
-    let tyres = model_tyres(veh, tune, (tune.mu, tune.mu), x0[2], x0[3]);
-    let model = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, 0.0)?.discretise(tune.ts)?;
-    let mut qp = CondensedQp::new(tune);
     let x = nalgebra::Vector6::from_column_slice(x0);
+    let model = step_model(veh, tune, (tune.mu, tune.mu), u, steer, &x, 0.0)?;
+    let mut qp = CondensedQp::new(tune);
     qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &model, &x);
     qp.update(veh, tune, &model, &x, driver, prev, brake);
     Ok(qp)
