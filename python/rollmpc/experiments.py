@@ -31,6 +31,12 @@ class SismResult:
                 "swa_03g_deg": self.swa / DEG, "swa_fishhook_deg": 6.5 * self.swa / DEG}
 
 
+def _check_speed(name: str, value, hi: float, unit: str) -> None:
+    """An entry speed in [1, hi] in the argument's own unit, else a ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 1.0 <= value <= hi:
+        raise ValueError(f"{name} must be in [1, {hi:g}] {unit}, got {value!r}")
+
+
 def sensing(sensors, estimator: EstimatorTuning, vehicle=None) -> dict:
     """simulate()'s sensor_params and estimator_tuning for a sensor preset name (perfect, rt,
     consumer) or a SensorParams: the estimator told where the accelerometer is mounted and given
@@ -60,8 +66,7 @@ def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller:
     preset name or SensorParams (see :func:`sensing`); further keywords (faults, sensor_params,
     controller_model) go to :func:`simulate`."""
     # a SensorParams given the simulate() way is the installation too
-    if isinstance(speed_mph, bool) or not isinstance(speed_mph, (int, float)) or not 1.0 <= speed_mph <= 124.0:
-        raise ValueError(f"speed_mph must be in [1, 124] mph, got {speed_mph!r}")
+    _check_speed("speed_mph", speed_mph, 124.0, "mph")
     kw = sensing(sim.pop("sensor_params", sensors), EstimatorTuning.paper_simulation())
     kw.update(sim)
     return simulate(Fishhook(amplitude=amplitude, speed=speed_mph * MPH, direction=direction),
@@ -73,8 +78,7 @@ def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: f
                        seed: int = 0, sensors="rt", **sim) -> tuple[RunResult, int]:
     """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); returns the run and the
     number of cone hits. Further keywords go to :func:`simulate`."""
-    if isinstance(speed_kmh, bool) or not isinstance(speed_kmh, (int, float)) or not 1.0 <= speed_kmh <= 200.0:
-        raise ValueError(f"speed_kmh must be in [1, 200] km/h, got {speed_kmh!r}")
+    _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
     pp = PlantParams.paper_equinox(h_cg)
     m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
     # a SensorParams given the simulate() way is the installation too
@@ -87,8 +91,7 @@ def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: f
 def flick(speed_kmh: float = 45.0, controller: bool = True, h_cg: float = EXP_HCG, seed: int = 0,
           sensors="rt") -> RunResult:
     """The paper's flick, experiment tuning (RI_max 0.60)."""
-    if isinstance(speed_kmh, bool) or not isinstance(speed_kmh, (int, float)) or not 1.0 <= speed_kmh <= 200.0:
-        raise ValueError(f"speed_kmh must be in [1, 200] km/h, got {speed_kmh!r}")
+    _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
     return simulate(Flick(speed=speed_kmh * KMH), PlantParams.paper_equinox(h_cg), controller=controller,
                     mpc_tuning=MpcTuning.paper_flick(), seed=seed,
                     **sensing(sensors, EstimatorTuning.paper_experiment()))

@@ -70,8 +70,16 @@ def check_amplitude(amplitude) -> float:
     return float(amplitude)
 
 
+class _SteerChecks:
+    """The argument checks of the handwheel maneuvers (a dataclass's __post_init__)."""
+
+    def __post_init__(self):
+        self.direction = check_direction(self.direction)
+        self.amplitude = check_amplitude(self.amplitude)
+
+
 @dataclass
-class Fishhook:
+class Fishhook(_SteerChecks):
     """NHTSA fishhook with roll-rate feedback (SPEC §8): coast; steer at 720°/s to the amplitude,
     dwell until |roll rate| ≤ 1.5°/s, counter-steer at 720°/s to −amplitude, hold 3 s, return to
     zero at 720°/s. direction +1 steers left first."""
@@ -88,10 +96,6 @@ class Fishhook:
     _phase: int = field(default=0, init=False)
     _t_phase: float = field(default=0.0, init=False)
     _angle: float = field(default=0.0, init=False)
-
-    def __post_init__(self):
-        self.direction = check_direction(self.direction)
-        self.amplitude = check_amplitude(self.amplitude)
 
     @property
     def duration(self) -> float:
@@ -286,7 +290,7 @@ class Flick:
 
 
 @dataclass
-class JTurn:
+class JTurn(_SteerChecks):
     """NHTSA J-turn: coast from the entry speed; steer at ``rate`` (1000°/s) to the amplitude
     (8 × SWA_0.3g) and hold it for ``hold`` s, then return to zero. direction +1 steers left."""
 
@@ -298,10 +302,6 @@ class JTurn:
     t_start: float = 0.5
     tail: float = 0.5
     name: str = "j_turn"
-
-    def __post_init__(self):
-        self.direction = check_direction(self.direction)
-        self.amplitude = check_amplitude(self.amplitude)
 
     @property
     def duration(self) -> float:
@@ -323,7 +323,7 @@ class JTurn:
 
 
 @dataclass
-class SineWithDwell:
+class SineWithDwell(_SteerChecks):
     """Sine with dwell of FMVSS 126 / UN R140: a 0.7 Hz sine of the handwheel; after its first
     three quarters (at the second peak) the angle dwells ``dwell`` (500 ms), then the last quarter
     returns it to zero. Coasting. direction +1 steers left first."""
@@ -336,10 +336,6 @@ class SineWithDwell:
     t_start: float = 0.5
     tail: float = 2.0
     name: str = "sine_with_dwell"
-
-    def __post_init__(self):
-        self.direction = check_direction(self.direction)
-        self.amplitude = check_amplitude(self.amplitude)
 
     @property
     def duration(self) -> float:
