@@ -50,3 +50,15 @@ def test_directions_by_name_and_the_maneuvers_check_their_own():
         ex.flick(speed_kmh=-3)
     with pytest.raises(ValueError, match="speed_kmh"):
         ex.double_lane_change(speed_kmh=0)
+
+
+@pytest.mark.parametrize("field,value", [("ri_constraint", "wheel"), ("ri_output", "eq15")])
+def test_an_unknown_ri_option_is_named(field, value):
+    with pytest.raises(ValueError, match=field):
+        rollmpc.MpcTuning.paper_simulation().replace(**{field: value})
+
+
+def test_chi_front_must_be_a_share():
+    with pytest.raises(ValueError, match="chi_front"):
+        rollmpc.VehicleParams.paper_equinox().replace(chi_front=1.0)
+    assert rollmpc.VehicleParams.paper_equinox().chi_front == 0.55

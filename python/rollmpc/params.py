@@ -11,18 +11,21 @@ import math
 from dataclasses import dataclass, field
 
 from . import _core
+from .files import TomlMixin
 
 _SIM = _core.mpc_tuning_preset("paper_simulation")
 
 
 @dataclass(frozen=True)
-class VehicleParams:
+class VehicleParams(TomlMixin):
     """Prediction-model vehicle parameters, all SI.
 
     m, m_s [kg]; i_z, i_xx [kg·m²] (i_xx about the sprung-mass C.G.); k_phi [N·m/rad];
     b_phi [N·m·s/rad]; l_f, l_r, w_f, w_r, h_cg, h_roll_axis, l_s, r_e [m];
-    c_alpha_f, c_alpha_r [N/rad] per axle; t_max, t_min [N·m] motor limits per wheel.
-    h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
+    c_alpha_f, c_alpha_r [N/rad] per axle; t_max, t_min [N·m] motor limits per wheel;
+    chi_front [-]: the front axle's share of the lateral load transfer (about its share of the
+    roll stiffness; 0.5 unless given), which the axle-wise RI bound uses (docs/theory.md,
+    "Wheel lift per axle"). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
     """
 
     m: float
@@ -43,6 +46,7 @@ class VehicleParams:
     c_alpha_r: float
     t_max: float
     t_min: float
+    chi_front: float = 0.5
 
     def __post_init__(self) -> None:
         _core.validate_vehicle(self)
@@ -63,7 +67,7 @@ class VehicleParams:
 
 
 @dataclass(frozen=True)
-class MpcTuning:
+class MpcTuning(TomlMixin):
     """MPC tuning (Table 2) and the practicalities of SPEC §5.
 
     ts [s]; n_p, n_c [steps]; ri_max [-]; r_t, t_t [1/(N·m)²]; r1_eps, r2_eps, t_eps [-];
@@ -83,7 +87,10 @@ class MpcTuning:
     starting from mu; friction_share_front, friction_share_rear [-]: the share κ of each wheel's
     friction μ·F_z (F_z from the static load shifted by the current RI) its torque may use; the
     rear's 0.5 leaves its tyres √(1 − κ²) = 87 % of their lateral grip, the front's 1.0 lets a
-    braked outer front wheel give up lateral force (0: no cap on that axle).
+    braked outer front wheel give up lateral force (0: no cap on that axle);
+    ri_constraint: what eq. 20 bounds, "car" (default: the whole car's RI, the paper's) or
+    "axle" (each axle's RI with the torques' longitudinal load transfer; docs/theory.md "Wheel
+    lift per axle" says why it is not the default).
     """
 
     ts: float
@@ -106,6 +113,8 @@ class MpcTuning:
     estimate_friction: bool = field(default=_SIM["estimate_friction"])
     friction_share_front: float = field(default=_SIM["friction_share_front"])
     friction_share_rear: float = field(default=_SIM["friction_share_rear"])
+    ri_constraint: str = field(default=_SIM["ri_constraint"])
+    ri_output: str = field(default=_SIM["ri_output"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)
@@ -131,7 +140,7 @@ class MpcTuning:
 
 
 @dataclass(frozen=True)
-class EstimatorTuning:
+class EstimatorTuning(TomlMixin):
     """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (SPEC §3).
 
     f1, f2, eta1, eta2 [1/s]; gamma_u, gamma_l [-] bounds of the roll-dynamics weight Γ₂;

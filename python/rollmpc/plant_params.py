@@ -12,12 +12,13 @@ from dataclasses import dataclass, field
 
 from .params import VehicleParams
 from .tyre import TyreParams, cornering_stiffness
+from .files import TomlMixin
 
 GRAVITY = 9.81
 
 
 @dataclass(frozen=True)
-class PlantParams:
+class PlantParams(TomlMixin):
     """Physical vehicle, all SI. Geometry in ISO 8855 axes; wheel order fl, fr, rl, rr."""
 
     # --- paper Table 1 ---------------------------------------------------------------------
@@ -176,5 +177,5 @@ class PlantParams:
             h_roll_axis=self.h_roll_axis, l_s=l_s, r_e=self.r_e,
             c_alpha_f=2.0 * cornering_stiffness(self.tyre_front(), sf),
             c_alpha_r=2.0 * cornering_stiffness(self.tyre_rear(), sr),
-            t_max=self.t_max, t_min=self.t_min,
+            t_max=self.t_max, t_min=self.t_min, chi_front=self.chi_front,
         )

@@ -23,13 +23,14 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from .files import TomlMixin
 
 DEG = math.pi / 180.0
 G = 9.81
 
 
 @dataclass(frozen=True)
-class SensorParams:
+class SensorParams(TomlMixin):
     """Rates [Hz], white-noise standard deviations, biases, drifts (random-walk densities per √s),
     mounting [m], latency [s], LSBs (SI; 0 turns a term off). The defaults are ``perfect()``."""
 

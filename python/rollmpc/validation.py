@@ -113,7 +113,8 @@ def tuning(controller: str) -> MpcTuning | None:
         raise ValueError(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
     base = MpcTuning.paper_simulation()
     if controller == "linear":
-        return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0)
+        return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0,
+                            ri_constraint="car")
     if controller == "brush":
         return base.replace(tyre_model="brush")
     return base

@@ -7,13 +7,23 @@
 //! min ½ zᵀ H z + gᵀ z   s.t.   A z ≤ b,   lb ≤ z ≤ ub
 //! ```
 //!
-//! with H diagonal, 2·N_p rows `±y_k − ε_k ≤ RI_max` (eq. 20, 23b) and the box of eq. 21.
+//! with H diagonal, the soft RI rows of eq. 20/23b and the box of eq. 21. The soft rows come in
+//! ± pairs, one pair per prediction step and bounded quantity:
+//!
+//! ```text
+//! ±y_k + s·ΣT_k − ε_k ≤ B        (ΣT_k: the four torques of move block(k))
+//! ```
+//!
+//! With `RiConstraint::Car` one pair per step, s = 0, B = RI_max (the paper's eq. 20). With
+//! `RiConstraint::Axle` two pairs per step, one per axle: axle a carries the share χ_a of the
+//! lateral load transfer y·m·g and the load F_a = m·g·L_other/L ∓ h·ΣT/(L·R_e) (the torques'
+//! longitudinal load transfer), and χ_a·m·g·|y| ≤ RI_max·F_a divided by χ_a·m·g gives
+//! B = RI_max·L_other/(L·χ_a), s = ±RI_max·h/(L·R_e·χ_a·m·g) (+ front, − rear).
 
 use nalgebra::{DMatrix, DVector, RowVector6, Vector6};
 
 use crate::model::{DiscreteModel, NU};
-use crate::params::MpcTuning;
-use crate::params::VehicleParams;
+use crate::params::{MpcTuning, RiConstraint, VehicleParams, G};
 
 /// Which condensed move a prediction step k (0-based, y_{k+1}) uses.
 #[inline]
@@ -29,7 +39,11 @@ pub struct CondensedQp {
     /// Diagonal of H (5·N_c).
     pub h_diag: DVector<f64>,
     pub g: DVector<f64>,
-    /// Inequality rows (2·N_p × 5·N_c): first +y rows, then −y rows.
+    /// Soft-row pairs: N_p (car) or 2·N_p (axle: front pairs, then rear pairs).
+    pub n_pairs: usize,
+    /// Coefficient s of each pair on the torques of its move block (0 for the car's RI).
+    pub pair_s: Vec<f64>,
+    /// Inequality rows (2·n_pairs × 5·N_c): first the + rows of every pair, then the − rows.
     pub a: DMatrix<f64>,
     pub b: DVector<f64>,
     pub lb: DVector<f64>,
@@ -53,13 +67,19 @@ impl CondensedQp {
     pub fn new(tuning: &MpcTuning) -> Self {
         let (n_p, n_c) = (tuning.n_p, tuning.n_c);
         let n = NU * n_c;
+        let n_pairs = match tuning.ri_constraint {
+            RiConstraint::Car => n_p,
+            RiConstraint::Axle => 2 * n_p,
+        };
         Self {
             n_p,
             n_c,
             h_diag: DVector::zeros(n),
             g: DVector::zeros(n),
-            a: DMatrix::zeros(2 * n_p, n),
-            b: DVector::zeros(2 * n_p),
+            n_pairs,
+            pair_s: vec![0.0; n_pairs],
+            a: DMatrix::zeros(2 * n_pairs, n),
+            b: DVector::zeros(2 * n_pairs),
             lb: DVector::zeros(n),
             ub: DVector::zeros(n),
             y_free: DVector::zeros(n_p),
@@ -72,6 +92,30 @@ impl CondensedQp {
 
     pub fn n_vars(&self) -> usize {
         NU * self.n_c
+    }
+
+    /// Prediction step (0-based, y_{k+1}) of soft-row pair p.
+    #[inline]
+    pub fn pair_step(&self, p: usize) -> usize {
+        p % self.n_p
+    }
+
+    /// Number of soft rows, 2·n_pairs.
+    pub fn n_soft(&self) -> usize {
+        2 * self.n_pairs
+    }
+
+    /// (s, B) of each pair kind: the car's RI, or the front's and the rear's axle RI.
+    fn pair_bounds(veh: &VehicleParams, tune: &MpcTuning) -> [(f64, f64); 2] {
+        match tune.ri_constraint {
+            RiConstraint::Car => [(0.0, tune.ri_max); 2],
+            RiConstraint::Axle => {
+                let l = veh.wheelbase();
+                let (xf, xr) = (veh.chi_front, 1.0 - veh.chi_front);
+                let shift = tune.ri_max * veh.h_cg / (l * veh.r_e * veh.m * G);
+                [(shift / xf, tune.ri_max * veh.l_r / (l * xf)), (-shift / xr, tune.ri_max * veh.l_f / (l * xr))]
+            }
+        }
     }
 
     /// How many prediction steps use condensed move i.
@@ -159,19 +203,28 @@ impl CondensedQp {
             }
         }
 
-        // ±y_k − ε_k ≤ RI_max (C.13–C.15).
+        // ±y_k + s·ΣT_k − ε_k ≤ B (C.13–C.15; the module's head for s and B).
         self.a.fill(0.0);
-        for k in 0..n_p {
-            let eps_col = NU * block_of(k, n_c) + 4;
+        let bounds = Self::pair_bounds(veh, tune);
+        let np2 = self.n_pairs;
+        for p in 0..np2 {
+            let k = self.pair_step(p);
+            let (s, bound) = bounds[p / n_p];
+            self.pair_s[p] = s;
+            let blk = NU * block_of(k, n_c);
             for j in 0..self.n_vars() {
-                let p = self.phi[(k, j)];
-                self.a[(k, j)] = p;
-                self.a[(n_p + k, j)] = -p;
+                let f = self.phi[(k, j)];
+                self.a[(p, j)] = f;
+                self.a[(np2 + p, j)] = -f;
             }
-            self.a[(k, eps_col)] = -1.0;
-            self.a[(n_p + k, eps_col)] = -1.0;
-            self.b[k] = tune.ri_max - self.y_free[k];
-            self.b[n_p + k] = tune.ri_max + self.y_free[k];
+            for w in 0..4 {
+                self.a[(p, blk + w)] += s;
+                self.a[(np2 + p, blk + w)] += s;
+            }
+            self.a[(p, blk + 4)] = -1.0;
+            self.a[(np2 + p, blk + 4)] = -1.0;
+            self.b[p] = bound - self.y_free[k];
+            self.b[np2 + p] = bound + self.y_free[k];
         }
     }
 
@@ -192,5 +245,50 @@ impl CondensedQp {
             .enumerate()
             .map(|(j, zj)| 0.5 * self.h_diag[j] * zj * zj + self.g[j] * zj)
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{continuous_model, initial_state};
+
+    /// Each axle row, times χ_a·m·g, is that axle's lateral load transfer less RI_max times its
+    /// load, the load computed here directly from the static split and the torques' transfer.
+    #[test]
+    fn axle_rows_are_load_transfer_against_axle_load() {
+        let veh = VehicleParams { chi_front: 0.62, ..VehicleParams::paper_equinox() };
+        let tune = MpcTuning { ri_constraint: RiConstraint::Axle, ..MpcTuning::paper_simulation() };
+        let m = continuous_model(&veh, 22.0, -0.4, 0.45, 0.1).unwrap().discretise(tune.ts).unwrap();
+        let x0 = initial_state(&veh, 22.0, -0.4, 0.45, 0.05, 0.2, 0.1);
+        let mut qp = CondensedQp::new(&tune);
+        qp.update(&veh, &tune, &m, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+        assert_eq!((qp.n_pairs, qp.b.len()), (2 * tune.n_p, 4 * tune.n_p));
+        // a plan with net braking in move 0, net drive after, no slack
+        let mut z = vec![0.0; qp.n_vars()];
+        for i in 0..tune.n_c {
+            for w in 0..4 {
+                z[NU * i + w] = if i == 0 { -900.0 + 100.0 * w as f64 } else { 700.0 - 50.0 * w as f64 };
+            }
+        }
+        let mut y = vec![0.0; tune.n_p];
+        qp.predict_into(&z, &mut y);
+        let (l, mg) = (veh.wheelbase(), veh.m * G);
+        for p in 0..qp.n_pairs {
+            let k = qp.pair_step(p);
+            let blk = NU * block_of(k, tune.n_c);
+            let sum_t: f64 = z[blk..blk + 4].iter().sum();
+            let (chi, load) = if p < tune.n_p {
+                (veh.chi_front, mg * veh.l_r / l - veh.h_cg * sum_t / (l * veh.r_e))
+            } else {
+                (1.0 - veh.chi_front, mg * veh.l_f / l + veh.h_cg * sum_t / (l * veh.r_e))
+            };
+            for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
+                let az: f64 = (0..z.len()).map(|j| qp.a[(row, j)] * z[j]).sum();
+                let lhs = (az - qp.b[row]) * chi * mg;
+                let direct = chi * mg * sign * y[k] - tune.ri_max * load;
+                assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "pair {p}: {lhs} vs {direct}");
+            }
+        }
     }
 }

@@ -10,7 +10,7 @@ use crate::error::{finite_input, input_in, Result, RollError};
 use crate::model::{continuous_model, continuous_model_with, initial_state, slip_limits, torque_yaw_arms, NU};
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::tyre::{AxleTyres, TyreModel};
-use crate::params::{MpcTuning, SolverKind, VehicleParams};
+use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
 use crate::qp_dense::{DenseQp, DenseStatus};
 use crate::qp_clarabel::{status_name, ClarabelQp};
 
@@ -137,6 +137,7 @@ impl RolloverMpc {
         let solver = ClarabelQp::new(&tune, &qp)?;
         let dense = DenseQp::new(&qp, tune.max_iter);
         let n = qp.n_vars();
+        let n_soft = qp.n_soft();
         Ok(Self {
             veh,
             tune,
@@ -144,7 +145,7 @@ impl RolloverMpc {
             solver,
             dense,
             sol_x: vec![0.0; n],
-            sol_duals: vec![0.0; 2 * tune.n_p + 2 * n],
+            sol_duals: vec![0.0; n_soft + 2 * n],
             prev: None,
             z_drv: vec![0.0; n],
             alpha_lim: slip_limits(&veh, tune.friction_limit),
@@ -399,7 +400,13 @@ pub fn step_model(
     steer_rate: f64,
 ) -> Result<crate::model::DiscreteModel> {
     let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
-    continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, steer_rate)?.discretise(tune.ts)
+    let mut model = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, steer_rate)?.discretise(tune.ts)?;
+    if tune.ri_output == RiOutput::Suspension {
+        let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
+        model.c = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
+        model.y0 = 0.0;
+    }
+    Ok(model)
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero

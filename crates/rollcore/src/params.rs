@@ -49,6 +49,10 @@ pub struct VehicleParams {
     pub t_max: f64,
     /// Minimum (most negative) motor torque per wheel [N·m].
     pub t_min: f64,
+    /// Front axle's share χ_f of the lateral load transfer [-] (the rear carries 1 − χ_f): about
+    /// the front's share of the roll stiffness. The axle-wise RI bound uses it
+    /// (`RiConstraint::Axle`, docs/theory.md "Wheel lift per axle").
+    pub chi_front: f64,
 }
 
 impl VehicleParams {
@@ -81,6 +85,9 @@ impl VehicleParams {
             c_alpha_r: 2.028626e5,
             t_max: 1800.0,
             t_min: -1800.0,
+            // Not in the paper: front-biased roll stiffness, as on most SUVs (understeer); the
+            // plant's value (python/rollmpc/plant_params.py, chi_front).
+            chi_front: 0.55,
         }
     }
 
@@ -126,6 +133,7 @@ impl VehicleParams {
         check_param("c_alpha_r", p.c_alpha_r, p.c_alpha_r > 0.0, "must be > 0")?;
         check_param("t_max", p.t_max, true, "")?;
         check_param("t_min", p.t_min, p.t_min <= p.t_max, "must be <= t_max")?;
+        check_param("chi_front", p.chi_front, p.chi_front > 0.0 && p.chi_front < 1.0, "must be in (0, 1)")?;
         Ok(())
     }
 }
@@ -151,6 +159,62 @@ impl SolverKind {
         match s {
             "dense" => Some(SolverKind::Dense),
             "clarabel" => Some(SolverKind::Clarabel),
+            _ => None,
+        }
+    }
+}
+
+/// What the soft RI bound of eq. 20 constrains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RiConstraint {
+    /// The paper's eq. 20 as printed: the whole car's RI (eq. 15), |y_k| ≤ RI_max.
+    Car,
+    /// Each axle's own RI, ΔF_z,axle / F_z,axle, with the axle loads shifted by the longitudinal
+    /// load transfer of the wheel torques: |RI_f|, |RI_r| ≤ RI_max. A wheel lifts when its axle's
+    /// RI reaches 1, which the whole car's RI does not see when braking unloads the rear.
+    Axle,
+}
+
+impl RiConstraint {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RiConstraint::Car => "car",
+            RiConstraint::Axle => "axle",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "car" => Some(RiConstraint::Car),
+            "axle" => Some(RiConstraint::Axle),
+            _ => None,
+        }
+    }
+}
+
+/// The prediction model's roll-over index (the output y of eq. 17).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RiOutput {
+    /// Eq. 16 as printed: from the lateral force and the roll angle (Rajamani's approximation).
+    Eq16,
+    /// The load transfer the suspension carries, 2·(k_φ·φ + b_φ·φ̇)/(m_s·g·l_s): eq. 16 less
+    /// the sprung mass's roll inertia term (the same in steady state), so that it follows the
+    /// damper's share and the roll overshoot of a fast transient (docs/theory.md).
+    Suspension,
+}
+
+impl RiOutput {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RiOutput::Eq16 => "eq16",
+            RiOutput::Suspension => "suspension",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "eq16" => Some(RiOutput::Eq16),
+            "suspension" => Some(RiOutput::Suspension),
             _ => None,
         }
     }
@@ -210,6 +274,10 @@ pub struct MpcTuning {
     /// The same for the rear wheels. Rear 0.5 keeps √(1 − κ²) = 87 % of the rear tyres' lateral
     /// grip (friction circle): a rear axle that loses it spins the car.
     pub friction_share_rear: f64,
+    /// The model's RI output: eq. 16 or the suspension's load transfer.
+    pub ri_output: RiOutput,
+    /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
+    pub ri_constraint: RiConstraint,
     /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
     pub solver: SolverKind,
 }
@@ -249,6 +317,10 @@ impl MpcTuning {
             // Not in the paper: docs/theory.md, "Torques within the tyres' friction".
             friction_share_front: 1.0,
             friction_share_rear: 0.5,
+            // The paper's. The axle-wise bound (an option) failed 5 cells of the validation
+            // matrix against 2 (docs/theory.md "Wheel lift per axle").
+            ri_constraint: RiConstraint::Car,
+            ri_output: RiOutput::Eq16,
             solver: SolverKind::Dense,
         }
     }

@@ -57,7 +57,7 @@ pub struct ClarabelQp {
     b: Vec<f64>,
     /// Solution in SI units after [`ClarabelQp::solve`].
     pub x: Vec<f64>,
-    /// Multipliers in SI units after a solve: the 2·N_p RI rows, then the n upper-bound rows,
+    /// Multipliers in SI units after a solve: the soft RI rows (`CondensedQp::n_soft`), then the n upper-bound rows,
     /// then the n lower-bound rows, so that H·x + g + Aᵀλ + μ_ub − μ_lb = 0.
     pub duals: Vec<f64>,
 }
@@ -78,8 +78,8 @@ impl ClarabelQp {
     /// As `new`, with other solver settings (for the timing study).
     pub fn with_config(tune: &MpcTuning, qp: &CondensedQp, cfg: ClarabelConfig) -> Result<Self> {
         let n = qp.n_vars();
-        let (n_p, n_c) = (qp.n_p, qp.n_c);
-        let n_ineq = 2 * n_p;
+        let (n_pairs, n_c) = (qp.n_pairs, qp.n_c);
+        let n_ineq = qp.n_soft();
         let scale: Vec<f64> = (0..n)
             .map(|j| if j % NU < 4 { cfg.torque_scale } else { 1.0 })
             .collect();
@@ -92,15 +92,16 @@ impl ClarabelQp {
         for j in 0..n {
             let (blk, comp) = (j / NU, j % NU);
             for half in 0..2 {
-                for k in 0..n_p {
+                for p in 0..n_pairs {
+                    let k = qp.pair_step(p);
                     let touches = if comp < 4 {
                         k >= blk
                     } else {
                         block_of(k, n_c) == blk
                     };
                     if touches {
-                        rowval.push(half * n_p + k);
-                        src.push(Src::Ineq(half * n_p + k, j));
+                        rowval.push(half * n_pairs + p);
+                        src.push(Src::Ineq(half * n_pairs + p, j));
                     }
                 }
             }

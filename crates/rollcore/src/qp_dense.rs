@@ -3,8 +3,9 @@
 //!
 //! Each iteration factors the small reduced matrix H + Aᵀ·W·A + W_box (n = 5·N_c, 15 at the
 //! paper's sizes) by an in-place Cholesky of its packed lower triangle; the soft rows come in ±
-//! pairs that share their ε column, so Aᵀ·W·A is formed once per pair, from the outer products
-//! of Φ's rows computed once per solve. Every buffer is allocated at construction:
+//! pairs ±φ_k + ĉ_p (ĉ_p: the pair's coefficient s on its block's torques and −1 on its ε), so
+//! Aᵀ·W·A is formed per pair from the outer products of Φ's rows, computed once per solve and
+//! shared by the pairs of one prediction step. Every buffer is allocated at construction:
 //! a solve allocates nothing and takes a deterministic number of iterations for the same input.
 //! Variables are scaled like the clarabel path (torques in kN·m).
 
@@ -31,6 +32,11 @@ pub struct DenseQp {
     n: usize,
     n_p: usize,
     n_c: usize,
+    /// Soft-row pairs (`CondensedQp::n_pairs`) and their torque coefficient s (scaled).
+    n_pairs: usize,
+    pair_s: Vec<f64>,
+    /// Σ over the pairs of a step of (w₊ + w₋): the weight of that step's φφᵀ.
+    step_w: Vec<f64>,
     max_iter: u32,
     tol: f64,
     d: Vec<f64>,
@@ -38,10 +44,10 @@ pub struct DenseQp {
     h: Vec<f64>,
     g: Vec<f64>,
     phi: Vec<f64>, // N_p × n row-major: the forced response in scaled variables
-    hv: Vec<f64>,  // right-hand sides h of G z ≤ h: soft rows (2 N_p), upper, −lower
+    hv: Vec<f64>,  // right-hand sides h of G z ≤ h: soft rows (2 n_pairs), upper, −lower
     lo: Vec<f64>,
     hi: Vec<f64>,
-    // iterate: z, slacks and multipliers of [soft rows (2N_p); upper (n); lower (n)]
+    // iterate: z, slacks and multipliers of [soft rows (2 n_pairs); upper (n); lower (n)]
     z: Vec<f64>,
     s: Vec<f64>,
     lam: Vec<f64>,
@@ -74,13 +80,16 @@ impl DenseQp {
     pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
         let n = qp.n_vars();
         let n_p = qp.n_p;
-        let m = 2 * n_p + 2 * n;
+        let m = qp.n_soft() + 2 * n;
         let tri = n * (n + 1) / 2;
         let v = |len| vec![0.0; len];
         Self {
             n,
             n_p,
             n_c: qp.n_c,
+            n_pairs: qp.n_pairs,
+            pair_s: v(qp.n_pairs),
+            step_w: v(n_p),
             max_iter,
             tol: 1e-9,
             d: (0..n).map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 }).collect(),
@@ -114,10 +123,16 @@ impl DenseQp {
     }
 
     fn m(&self) -> usize {
-        2 * self.n_p + 2 * self.n
+        2 * self.n_pairs + 2 * self.n
     }
 
-    /// eps column of soft-row pair k.
+    /// Prediction step of soft-row pair p.
+    #[inline]
+    fn step_of(&self, p: usize) -> usize {
+        p % self.n_p
+    }
+
+    /// eps column of prediction step k.
     #[inline]
     fn eps_col(&self, k: usize) -> usize {
         NU * block_of(k, self.n_c) + 4
@@ -129,18 +144,28 @@ impl DenseQp {
         NU * (block_of(k, self.n_c) + 1)
     }
 
-    /// G·v for G = [Φ − E; −Φ − E; I; −I] (scaled).
+    /// ĉ_p·v: the pair's s times its block's torques, less its ε.
+    #[inline]
+    fn c_dot(&self, p: usize, v: &[f64]) -> f64 {
+        let e = self.eps_col(self.step_of(p));
+        let s = self.pair_s[p];
+        let t = if s != 0.0 { s * v[e - 4..e].iter().sum::<f64>() } else { 0.0 };
+        t - v[e]
+    }
+
+    /// G·v for G = [Φ + Ĉ; −Φ + Ĉ; I; −I] (scaled).
     fn g_mul(&self, v: &[f64], out: &mut [f64]) {
-        let (n, np) = (self.n, self.n_p);
-        for k in 0..np {
+        let (n, npr) = (self.n, self.n_pairs);
+        for p in 0..npr {
+            let k = self.step_of(p);
             let len = self.row_len(k);
             let row = &self.phi[k * n..k * n + len];
-            let p: f64 = row.iter().zip(&v[..len]).map(|(a, b)| a * b).sum();
-            let e = v[self.eps_col(k)];
-            out[k] = p - e;
-            out[np + k] = -p - e;
+            let f: f64 = row.iter().zip(&v[..len]).map(|(a, b)| a * b).sum();
+            let c = self.c_dot(p, v);
+            out[p] = f + c;
+            out[npr + p] = -f + c;
         }
-        let (up, lo) = out[2 * np..].split_at_mut(n);
+        let (up, lo) = out[2 * npr..].split_at_mut(n);
         for ((u, l), x) in up.iter_mut().zip(lo).zip(&v[..n]) {
             *u = *x;
             *l = -x;
@@ -149,20 +174,28 @@ impl DenseQp {
 
     /// out = Gᵀ·y.
     fn gt_mul(&self, y: &[f64], out: &mut [f64]) {
-        let (n, np) = (self.n, self.n_p);
-        let (up, lo) = y[2 * np..].split_at(n);
+        let (n, npr) = (self.n, self.n_pairs);
+        let (up, lo) = y[2 * npr..].split_at(n);
         for (o, (u, l)) in out[..n].iter_mut().zip(up.iter().zip(lo)) {
             *o = u - l;
         }
-        for k in 0..np {
-            let (yp, ym) = (y[k], y[np + k]);
+        for p in 0..npr {
+            let k = self.step_of(p);
+            let (yp, ym) = (y[p], y[npr + p]);
             let len = self.row_len(k);
             let row = &self.phi[k * n..k * n + len];
             let dy = yp - ym;
             for (o, r) in out[..len].iter_mut().zip(row) {
                 *o += r * dy;
             }
-            out[self.eps_col(k)] -= yp + ym;
+            let e = self.eps_col(k);
+            let s = self.pair_s[p];
+            if s != 0.0 {
+                for o in &mut out[e - 4..e] {
+                    *o += s * (yp + ym);
+                }
+            }
+            out[e] -= yp + ym;
         }
     }
 
@@ -173,11 +206,15 @@ impl DenseQp {
     /// first row_len(k)·(row_len(k)+1)/2 packed entries: with the products precomputed per solve
     /// (`outer`), the soft rows' part Σ (w₊+w₋)·φφᵀ is one contiguous multiply-add per row.
     fn factor(&mut self) -> bool {
-        let (n, np) = (self.n, self.n_p);
+        let (n, np, npr) = (self.n, self.n_p, self.n_pairs);
         self.k.fill(0.0);
+        // φ_kφ_kᵀ once per prediction step, weighted by Σ (w₊ + w₋) over the step's pairs
+        self.step_w.fill(0.0);
+        for p in 0..npr {
+            self.step_w[p % np] += self.w[p] + self.w[npr + p];
+        }
         for k in 0..np {
-            let (wp, wm) = (self.w[k], self.w[np + k]);
-            let (sum, diff) = (wp + wm, wm - wp);
+            let sum = self.step_w[k];
             let len = self.row_len(k);
             let tri = len * (len + 1) / 2;
             if self.outer.is_empty() {
@@ -196,8 +233,15 @@ impl DenseQp {
                     *kij += sum * o;
                 }
             }
-            // cross terms of the ± pair with its ε column: (w₋ − w₊)·(φ eᵀ + e φᵀ), and (w₊ + w₋)·e eᵀ
-            // (φ is zero in its own ε column: row e of K takes φ[..e], column e takes φ[e+1..])
+        }
+        // per pair, with ĉ = s·1_T − e: (w₊ + w₋)·ĉĉᵀ + (w₊ − w₋)·(φĉᵀ + ĉφᵀ)
+        for p in 0..npr {
+            let k = p % np;
+            let (wp, wm) = (self.w[p], self.w[npr + p]);
+            let (sum, diff) = (wp + wm, wm - wp);
+            let len = self.row_len(k);
+            // the ε part: (w₋ − w₊)·(φ eᵀ + e φᵀ) and (w₊ + w₋)·e eᵀ (φ is zero in its own ε
+            // column: row e of K takes φ[..e], column e takes φ[e+1..])
             let e = self.eps_col(k);
             let oe = e * (e + 1) / 2;
             let row = &self.phi[k * n..k * n + len];
@@ -208,11 +252,29 @@ impl DenseQp {
                 self.k[i * (i + 1) / 2 + e] += diff * r;
             }
             self.k[oe + e] += sum;
+            let s = self.pair_s[p];
+            if s != 0.0 {
+                // the torque part: (w₊ − w₋)·s·(φ 1ᵀ + 1 φᵀ) over the block's torques T, then
+                // (w₊ + w₋)·(s²·1 1ᵀ − s·(1 eᵀ + e 1ᵀ)); the block's torques are e−4..e
+                let c = -diff * s;
+                for t in e - 4..e {
+                    for (j, r) in row.iter().enumerate() {
+                        let (a, b) = if j >= t { (j, t) } else { (t, j) };
+                        self.k[a * (a + 1) / 2 + b] += c * r;
+                    }
+                    self.k[t * (t + 1) / 2 + t] += c * row[t];
+                    let ot = t * (t + 1) / 2;
+                    for kk in &mut self.k[ot + e - 4..=ot + t] {
+                        *kk += sum * s * s;
+                    }
+                    self.k[oe + t] -= sum * s;
+                }
+            }
         }
         // Cholesky, row by row: L[i][j] = (K[i][j] − L[i][..j]·L[j][..j]) / L[j][j]
         for i in 0..n {
             let oi = i * (i + 1) / 2;
-            self.k[oi + i] += self.h[i] + self.w[2 * np + i] + self.w[2 * np + n + i];
+            self.k[oi + i] += self.h[i] + self.w[2 * npr + i] + self.w[2 * npr + n + i];
             let (done, rest) = self.k.split_at_mut(oi);
             let ri = &mut rest[..=i];
             for j in 0..i {
@@ -309,12 +371,15 @@ impl DenseQp {
             for j in 0..n {
                 self.phi[k * n + j] = qp.phi[(k, j)] * self.d[j];
             }
-            self.hv[k] = qp.b[k];
-            self.hv[np + k] = qp.b[np + k];
+        }
+        let npr = self.n_pairs;
+        self.hv[..2 * npr].copy_from_slice(qp.b.as_slice());
+        for (ps, qs) in self.pair_s.iter_mut().zip(&qp.pair_s) {
+            *ps = qs * TORQUE_SCALE;
         }
         for j in 0..n {
-            self.hv[2 * np + j] = self.hi[j];
-            self.hv[2 * np + n + j] = -self.lo[j];
+            self.hv[2 * npr + j] = self.hi[j];
+            self.hv[2 * npr + n + j] = -self.lo[j];
         }
         if !self.outer.is_empty() {
             for k in 0..np {
@@ -433,7 +498,7 @@ impl DenseQp {
             }
             iters = it + 1;
         }
-        to_si(&self.d, 2 * np, &self.z, &self.lam, &mut self.x, &mut self.duals);
+        to_si(&self.d, 2 * npr, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, iters)
     }
 }

@@ -5,7 +5,7 @@
 use rollcore::model::initial_state;
 use rollcore::qp_clarabel::ClarabelQp;
 use rollcore::qp_dense::{DenseQp, DenseStatus};
-use rollcore::{continuous_model, CondensedQp, MpcTuning, VehicleParams};
+use rollcore::{continuous_model, CondensedQp, MpcTuning, RiConstraint, VehicleParams};
 
 mod common;
 use common::Rng;
@@ -60,7 +60,8 @@ fn random_states_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0x9E3779B97F4A7C15);
     let mut active = 0;
-    for tune in [MpcTuning::paper_simulation(), MpcTuning::paper_double_lane_change(), MpcTuning { n_p: 20, n_c: 5, ..MpcTuning::paper_simulation() }] {
+    let axle = MpcTuning { ri_constraint: RiConstraint::Axle, ..MpcTuning::paper_simulation() };
+    for tune in [MpcTuning::paper_simulation(), MpcTuning::paper_double_lane_change(), MpcTuning { n_p: 20, n_c: 5, ..MpcTuning::paper_simulation() }, axle] {
         for _ in 0..700 {
             let (st, drv) = random_state(&mut rng);
             let prev = [rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(0.0, 0.5)];
@@ -70,7 +71,25 @@ fn random_states_match_clarabel() {
             }
         }
     }
-    assert!(active > 300, "only {active} cases had an active RI constraint");
+    assert!(active > 400, "only {active} cases had an active RI constraint");
+}
+
+/// The axle-wise rows (two ± pairs per step with a torque term) on states where the torques'
+/// longitudinal load transfer decides which axle binds: hard braking and hard drive.
+#[test]
+fn axle_rows_match_clarabel() {
+    let veh = VehicleParams { chi_front: 0.6, ..VehicleParams::paper_equinox() };
+    let tune = MpcTuning { ri_constraint: RiConstraint::Axle, ..MpcTuning::paper_simulation() };
+    let mut rng = Rng(0x2545F4914F6CDD1D);
+    let mut active = 0;
+    for _ in 0..300 {
+        let (st, _) = random_state(&mut rng);
+        let t = rng.range(-1800.0, 1800.0);
+        if check(&veh, &tune, st, [t; 4], [t, t, t, t, 0.0], [0.0; 4]) {
+            active += 1;
+        }
+    }
+    assert!(active > 100, "only {active} cases had an active RI constraint");
 }
 
 /// Long horizons: beyond its budget of stored outer products the solver forms H + GᵀWG row by
