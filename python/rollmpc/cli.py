@@ -60,6 +60,11 @@ _runs = _bounded(int, 1, 100_000, "runs")
 _workers = _bounded(int, 1, MAX_WORKERS, "workers", " (the CPU count)")
 
 
+def _library() -> list[str]:
+    from .vehicles import names
+    return names()
+
+
 def _out_dir(path: str | None, default: str) -> Path:
     """The output folder: ``--out`` if given (its parent must exist, so a mistyped path does not
     grow a tree of folders), else ``default`` under ``out/``, which is created as needed — on a
@@ -122,16 +127,38 @@ def _emit(args, figures: dict, lines: list[str]) -> None:
             print(line)
 
 
-def _swa(args):
+def _params(args) -> dict:
+    """The tables of ``--vehicle`` (a parameter file or a library name, :mod:`rollmpc.vehicles`);
+    {} without it. An explicit ``--sensors`` wins over the file's [sensors]."""
+    if not getattr(args, "vehicle", None):
+        return {}
+    from . import files, vehicles
+    try:
+        tables = files.load_all(vehicles.resolve(args.vehicle))
+    except (ValueError, TypeError) as e:
+        raise UserError(f"--vehicle {args.vehicle}: {e}") from None
+    if getattr(args, "h_cg", None) is not None and "plant" in tables:
+        raise UserError(f"--h-cg and the [plant] table of --vehicle {args.vehicle} both set the C.G.: give one")
+    if args.sensors is not None:
+        tables.pop("sensors", None)
+    return tables
+
+
+def _sensors(args) -> str:
+    return args.sensors or "rt"
+
+
+def _swa(args, params: dict):
     if getattr(args, "swa_deg", None):
         return args.swa_deg * DEG / 6.5
-    res = ex.sism(h_cg=ex.SIM_HCG if args.h_cg is None else args.h_cg, seed=args.seed)
+    res = ex.sism(h_cg=ex.SIM_HCG if args.h_cg is None else args.h_cg, seed=args.seed, params=params)
     return res.swa
 
 
 def cmd_sism(args) -> int:
+    params = _params(args)
     out = _out_dir(args.out, "out/sism")
-    res = ex.sism(h_cg=args.h_cg or ex.SIM_HCG, seed=args.seed)
+    res = ex.sism(h_cg=args.h_cg or ex.SIM_HCG, seed=args.seed, params=params)
     res.left.to_csv(out / "sism_left.csv")
     res.right.to_csv(out / "sism_right.csv")
     from .report import plot_sism
@@ -153,11 +180,12 @@ def _run_line(kf: dict) -> str:
 
 
 def cmd_fishhook(args) -> int:
+    params = _params(args)
     out = _out_dir(args.out, "out/fishhook")
-    swa = _swa(args)
+    swa = _swa(args, params)
     d = 1 if args.direction == "left" else -1
     run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed,
-                      sensors=args.sensors)
+                      sensors=_sensors(args), params=params)
     stem = f"fishhook_{args.speed_mph:g}mph_{args.direction}_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     kf["swa_fishhook_deg"] = 6.5 * swa / DEG
@@ -167,8 +195,9 @@ def cmd_fishhook(args) -> int:
 
 
 def cmd_nhtsa(args) -> int:
+    params = _params(args)
     out = _out_dir(args.out, "out/nhtsa")
-    swa = _swa(args)
+    swa = _swa(args, params)
     speeds = (35.0, 40.0, 45.0, 47.5, 50.0)
     runs = []
     log = out / "runs.jsonl"
@@ -178,7 +207,7 @@ def cmd_nhtsa(args) -> int:
         for mph in speeds:
             for direction, d in (("left", 1), ("right", -1)):
                 run = ex.fishhook(mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed,
-                      sensors=args.sensors)
+                                  sensors=_sensors(args), params=params)
                 stem = f"fishhook_{mph:g}mph_{direction}_{'on' if args.controller else 'off'}"
                 kf = _clean(_write_run(run, out, stem))
                 kf.update(speed_mph=mph, direction=direction, controller=args.controller)
@@ -206,9 +235,10 @@ def cmd_nhtsa(args) -> int:
 
 
 def cmd_dlc(args) -> int:
+    params = _params(args)
     out = _out_dir(args.out, "out/dlc")
     run, cones = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed,
-                                       sensors=args.sensors)
+                                       sensors=_sensors(args), params=params)
     stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     kf["cone_hits"] = cones
@@ -218,8 +248,10 @@ def cmd_dlc(args) -> int:
 
 
 def cmd_flick(args) -> int:
+    params = _params(args)
     out = _out_dir(args.out, "out/flick")
-    run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed, sensors=args.sensors)
+    run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed, sensors=_sensors(args),
+                   params=params)
     stem = f"flick_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     _emit(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
@@ -231,6 +263,7 @@ def cmd_montecarlo(args) -> int:
     import csv
 
     from . import montecarlo as mc
+    params = _params(args)
     out = _out_dir(args.out, "out/montecarlo")
     bar = _progress("montecarlo", args.runs, False)
 
@@ -242,7 +275,8 @@ def cmd_montecarlo(args) -> int:
 
     try:
         rows = mc.run(args.runs, args.seed, args.workers, args.dask_scheduler,
-                      progress=(lambda: bar.update(1)) if bar is not None else None)
+                      progress=(lambda: bar.update(1)) if bar is not None else None,
+                      nominal=params.get("plant"), model=params.get("vehicle"))
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -259,7 +293,8 @@ def cmd_montecarlo(args) -> int:
     plot_montecarlo(rows, out / "montecarlo.png")
     res = mc.summary(rows)
     (out / "montecarlo.json").write_text(json.dumps(res, indent=1, default=float))
-    lines = [f"{res['runs']} runs of the 50 mph fishhook, uncertain plant, nominal controller (seed {args.seed}):"]
+    lines = [f"{res['runs']} runs of the 50 mph fishhook, uncertain plant"
+             + (f" around {args.vehicle}" if params.get("plant") else "") + f", nominal controller (seed {args.seed}):"]
     for tag in ("off", "on"):
         lo, hi = res[f"pass_rate_{tag}_ci95"]
         lines.append(f"  controller {tag:>3}: pass rate (no two-inch lift) {res[f'pass_rate_{tag}']:.2f} "
@@ -275,7 +310,18 @@ def cmd_montecarlo(args) -> int:
 
 def cmd_validate(args) -> int:
     from . import validation as va
+    params = _params(args)
     known_p, known_m = va.all_plant_names(), list(va.MANEUVERS)
+    custom = {}
+    if params:
+        if "plant" not in params:
+            raise UserError(f"--vehicle {args.vehicle}: validate needs a [plant] table (the car to simulate)")
+        if args.quick or args.plants:
+            raise UserError("--vehicle replaces the matrix's plants: not with --quick or --plants")
+        name = "file_" + Path(args.vehicle).stem
+        custom = {name: (params["plant"], params.get("vehicle") or params["plant"].prediction_params())}
+        args.plants = name
+        known_p = known_p + [name]
     if args.quick:
         plants, mans, speeds = va.QUICK["plants"], va.QUICK["maneuvers"], va.QUICK["speeds"]
     else:
@@ -293,7 +339,7 @@ def cmd_validate(args) -> int:
     bar = _progress("validate", n, False)
     try:
         res = va.run(plants, mans, speeds, workers=args.workers,
-                     progress=(lambda: bar.update(1)) if bar is not None else None)
+                     progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom)
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -303,7 +349,7 @@ def cmd_validate(args) -> int:
         return 128 + e.signum
     if bar is not None:
         bar.close()
-    command = "rollmpc validate" + (" --quick" if args.quick else "")
+    command = "rollmpc validate" + (" --quick" if args.quick else "") + (f" --vehicle {args.vehicle}" if params else "")
     (out / "validation.md").write_text(va.markdown(res, command))
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
@@ -315,22 +361,26 @@ def cmd_validate(args) -> int:
 
 def cmd_demo(args) -> int:
     from .report import write_report
+    params = _params(args)
     out = _out_dir(args.out, "out/demo")
     t0 = time.perf_counter()
     bar = _progress("demo", 7, False)
     step = (lambda: bar.update(1)) if bar is not None else (lambda: None)
-    sres = ex.sism(seed=args.seed)
+    sres = ex.sism(seed=args.seed, params=params)
     step()
     pairs = {}
-    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed, sensors=args.sensors) for c in (False, True)]
+    sens = _sensors(args)
+    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed, sensors=sens, params=params) for c in (False, True)]
     step(); step()
-    pairs["fishhook 50 mph (C.G. 0.747 m, RI_max 0.80)"] = fh
-    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=args.sensors)[0] for c in (False, True)]
+    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=sens, params=params)[0] for c in (False, True)]
     step(); step()
-    pairs["double lane change 55 km/h (C.G. 0.647 m, RI_max 0.65)"] = dl
-    fl = [ex.flick(controller=c, seed=args.seed, sensors=args.sensors) for c in (False, True)]
+    fl = [ex.flick(controller=c, seed=args.seed, sensors=sens, params=params) for c in (False, True)]
     step(); step()
-    pairs["flick 45 km/h (C.G. 0.647 m, RI_max 0.60)"] = fl
+    for name, runs, hcg in (("fishhook 50 mph", fh, ex.SIM_HCG), ("double lane change 55 km/h", dl, ex.EXP_HCG),
+                            ("flick 45 km/h", fl, ex.EXP_HCG)):
+        if "plant" in params:
+            hcg = params["plant"].h_cg
+        pairs[f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"] = runs
     if bar is not None:
         bar.close()
     path = write_report(out, sres, pairs, time.perf_counter() - t0)
@@ -361,9 +411,14 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
         sp.add_argument("--seed", type=_seed, default=0, help="sensor-noise seed, 0 to 2^32-1")
         sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
-        sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default="rt",
+        sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default=None,
                         help="sensor preset (SensorParams): perfect (the paper's comparisons), rt (RT3000-class "
-                             "GPS/INS), consumer (ESC-grade IMU in the console, low-cost GNSS)")
+                             "GPS/INS, the default), consumer (ESC-grade IMU in the console, low-cost GNSS); "
+                             "wins over a [sensors] table of --vehicle")
+        sp.add_argument("--vehicle", default=None, metavar="FILE.toml",
+                        help="parameter file (or a library name: " + ", ".join(_library()) + "): [plant] the "
+                             "simulated car, [vehicle] the controller's model, [mpc], [estimator], [sensors] "
+                             "replace the command's defaults")
 
     d = sub.add_parser("demo", help="fishhook 50 mph, double lane change and flick, controller off and on; a report")
     common(d, "unused (the demo uses the paper's C.G. heights)")

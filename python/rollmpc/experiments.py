@@ -50,9 +50,27 @@ def sensing(sensors, estimator: EstimatorTuning, vehicle=None) -> dict:
     return {"sensor_params": sp, "estimator_tuning": estimator.for_sensors(vehicle or VehicleParams.paper_equinox(), sp)}
 
 
-def sism(h_cg: float = SIM_HCG, seed: int = 0) -> SismResult:
-    """SISM at 50 mph left and right (2 ms step: a slow maneuver)."""
-    pp = PlantParams.paper_equinox(h_cg)
+def _files(params: dict | None, plant, mpc: MpcTuning, est: EstimatorTuning, sensors):
+    """The plant and simulate()'s keywords with a parameter file's tables (:mod:`rollmpc.files`,
+    ``files.load_all``) in place of the experiment's defaults: [plant] the simulated car, [vehicle]
+    the controller's model (default: derived from the plant), [mpc], [estimator], [sensors]."""
+    params = params or {}
+    unknown = set(params) - {"vehicle", "mpc", "estimator", "plant", "sensors"}
+    if unknown:
+        raise ValueError(f"params: unknown table {sorted(unknown)[0]!r}")
+    plant = params.get("plant") or plant
+    model = params.get("vehicle")
+    # the estimator's error budget with the file's car; without a file the paper's Equinox, as
+    # the paper's experiments have always been run
+    car = model or (plant.prediction_params() if "plant" in params else None)
+    kw = sensing(params.get("sensors") or sensors, params.get("estimator") or est, car)
+    return plant, dict(controller_model=model, mpc_tuning=params.get("mpc") or mpc, **kw)
+
+
+def sism(h_cg: float = SIM_HCG, seed: int = 0, params: dict | None = None) -> SismResult:
+    """SISM at 50 mph left and right (2 ms step: a slow maneuver); ``params`` as in
+    :func:`fishhook` (only its [plant] matters: the controller is off)."""
+    pp = (params or {}).get("plant") or PlantParams.paper_equinox(h_cg)
     runs = [simulate(Sism(direction=d), pp, controller=False, dt=0.002, seed=seed) for d in (1, -1)]
     return SismResult(runs[0], runs[1], sism_swa_at(runs[0].handwheel, runs[0].a_y),
                       sism_swa_at(runs[1].handwheel, runs[1].a_y))
@@ -60,38 +78,39 @@ def sism(h_cg: float = SIM_HCG, seed: int = 0) -> SismResult:
 
 def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller: bool = True,
              h_cg: float = SIM_HCG, seed: int = 0, use_estimate: bool = True,
-             plant: PlantParams | None = None, sensors="rt", **sim) -> RunResult:
+             plant: PlantParams | None = None, sensors="rt", params: dict | None = None, **sim) -> RunResult:
     """NHTSA fishhook at ``speed_mph`` with handwheel amplitude ``amplitude`` [rad], paper
     simulation tuning (Table 2). ``plant`` replaces the paper's Equinox at ``h_cg``; ``sensors`` a
-    preset name or SensorParams (see :func:`sensing`); further keywords (faults, sensor_params,
-    controller_model) go to :func:`simulate`."""
-    # a SensorParams given the simulate() way is the installation too
+    preset name or SensorParams (see :func:`sensing`); ``params`` a parameter file's tables
+    (``files.load_all``: [plant], [vehicle], [mpc], [estimator], [sensors]) in place of these
+    defaults; further keywords (faults, sensor_params, controller_model) go to :func:`simulate`."""
     _check_speed("speed_mph", speed_mph, 124.0, "mph")
-    kw = sensing(sim.pop("sensor_params", sensors), EstimatorTuning.paper_simulation())
+    # a SensorParams given the simulate() way is the installation too
+    pp, kw = _files(params, plant or PlantParams.paper_equinox(h_cg), MpcTuning.paper_simulation(),
+                    EstimatorTuning.paper_simulation(), sim.pop("sensor_params", sensors))
     kw.update(sim)
     return simulate(Fishhook(amplitude=amplitude, speed=speed_mph * MPH, direction=direction),
-                    plant or PlantParams.paper_equinox(h_cg), controller=controller,
-                    mpc_tuning=MpcTuning.paper_simulation(), seed=seed, use_estimate=use_estimate, **kw)
+                    pp, controller=controller, seed=seed, use_estimate=use_estimate, **kw)
 
 
 def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: float = EXP_HCG,
-                       seed: int = 0, sensors="rt", **sim) -> tuple[RunResult, int]:
+                       seed: int = 0, sensors="rt", params: dict | None = None, **sim) -> tuple[RunResult, int]:
     """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); returns the run and the
-    number of cone hits. Further keywords go to :func:`simulate`."""
+    number of cone hits. ``params`` as in :func:`fishhook`; further keywords go to :func:`simulate`."""
     _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
-    pp = PlantParams.paper_equinox(h_cg)
-    m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
     # a SensorParams given the simulate() way is the installation too
-    kw = sensing(sim.pop("sensor_params", sensors), EstimatorTuning.paper_experiment())
+    pp, kw = _files(params, PlantParams.paper_equinox(h_cg), MpcTuning.paper_double_lane_change(),
+                    EstimatorTuning.paper_experiment(), sim.pop("sensor_params", sensors))
     kw.update(sim)
-    r = simulate(m, pp, controller=controller, mpc_tuning=MpcTuning.paper_double_lane_change(), seed=seed, **kw)
+    m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
+    r = simulate(m, pp, controller=controller, seed=seed, **kw)
     return r, m.cone_hits(r.x, r.y, r.psi)
 
 
 def flick(speed_kmh: float = 45.0, controller: bool = True, h_cg: float = EXP_HCG, seed: int = 0,
-          sensors="rt") -> RunResult:
-    """The paper's flick, experiment tuning (RI_max 0.60)."""
+          sensors="rt", params: dict | None = None) -> RunResult:
+    """The paper's flick, experiment tuning (RI_max 0.60); ``params`` as in :func:`fishhook`."""
     _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
-    return simulate(Flick(speed=speed_kmh * KMH), PlantParams.paper_equinox(h_cg), controller=controller,
-                    mpc_tuning=MpcTuning.paper_flick(), seed=seed,
-                    **sensing(sensors, EstimatorTuning.paper_experiment()))
+    pp, kw = _files(params, PlantParams.paper_equinox(h_cg), MpcTuning.paper_flick(),
+                    EstimatorTuning.paper_experiment(), sensors)
+    return simulate(Flick(speed=speed_kmh * KMH), pp, controller=controller, seed=seed, **kw)

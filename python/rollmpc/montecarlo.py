@@ -22,6 +22,7 @@ from .sensors import SensorParams
 
 NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
 NOMINAL_MU = 1.0                        # the calibrated tyre's friction level, "dry asphalt"
+NOMINAL_HCG = 0.747                     # m, the Equinox's (the draws' C.G. heights are around it)
 
 
 @dataclass(frozen=True)
@@ -33,12 +34,14 @@ class Draw:
     stiffness_scale: float
     noise_scale: float
 
-    def plant(self) -> PlantParams:
-        p = PlantParams.paper_equinox()
+    def plant(self, nominal: PlantParams | None = None) -> PlantParams:
+        """This draw's plant around ``nominal`` (default: the paper's Equinox); the C.G. height
+        is drawn as an offset from the nominal's 0.747 m and applied to ``nominal``."""
+        p = nominal or PlantParams.paper_equinox()
         k = self.friction / NOMINAL_MU
         tyre = p.tyre.with_(mu_y=p.tyre.mu_y * k, mu_x=p.tyre.mu_x * k)
         return p.replace(m=p.m * self.mass_scale, m_s=p.m_s * self.mass_scale, i_z=p.i_z * self.mass_scale,
-                         h_cg=self.h_cg, i_xx=p.i_xx * self.i_xx_scale, tyre=tyre,
+                         h_cg=self.h_cg if nominal is None else p.h_cg + (self.h_cg - NOMINAL_HCG), i_xx=p.i_xx * self.i_xx_scale, tyre=tyre,
                          lambda_ky_front=p.lambda_ky_front * self.stiffness_scale,
                          lambda_ky_rear=p.lambda_ky_rear * self.stiffness_scale)
 
@@ -52,21 +55,23 @@ class Draw:
 
 def draw(seed: int, i: int) -> Draw:
     rng = np.random.default_rng([seed, i])
-    return Draw(mass_scale=rng.uniform(0.9, 1.1), h_cg=0.747 + rng.uniform(-0.05, 0.05),
+    return Draw(mass_scale=rng.uniform(0.9, 1.1), h_cg=NOMINAL_HCG + rng.uniform(-0.05, 0.05),
                 i_xx_scale=rng.uniform(0.8, 1.2), friction=rng.uniform(0.8, 1.1),
                 stiffness_scale=rng.uniform(0.8, 1.2), noise_scale=2.0)
 
 
-def run_one(args: tuple[int, int, float]) -> dict:
-    """One draw, controller off and on: the row of the results table."""
-    seed, i, amplitude = args
+def run_one(args: tuple) -> dict:
+    """One draw, controller off and on: the row of the results table. ``args``: (seed, run,
+    amplitude [rad]) and optionally the nominal plant and the controller's model."""
+    seed, i, amplitude = args[:3]
+    nominal, model = (args[3], args[4]) if len(args) > 3 else (None, None)
     d = draw(seed, i)
-    plant = d.plant()
-    nominal = PlantParams.paper_equinox()
+    plant = d.plant(nominal)
+    model = model or (nominal or PlantParams.paper_equinox()).prediction_params()
     row = {"run": i, **d.__dict__}
     for ctrl in (False, True):
         r = ex.fishhook(50.0, amplitude, 1, ctrl, seed=seed * 100003 + i, plant=plant,
-                        sensor_params=d.sensors(), controller_model=nominal.prediction_params())
+                        sensor_params=d.sensors(), controller_model=model)
         kf = r.key_figures()
         tag = "on" if ctrl else "off"
         row[f"two_inch_lift_{tag}"] = kf["two_inch_lift"]
@@ -88,9 +93,13 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 
 def run(runs: int, seed: int = 0, workers: int = 1, dask_scheduler: str | None = None,
-        amplitude: float = NOMINAL_AMPLITUDE, progress=None) -> list[dict]:
-    """All rows, in run order, whatever the workers."""
-    jobs = [(seed, i, amplitude) for i in range(runs)]
+        amplitude: float = NOMINAL_AMPLITUDE, progress=None, nominal: PlantParams | None = None,
+        model=None) -> list[dict]:
+    """All rows, in run order, whatever the workers. ``nominal``: the plant the draws vary
+    (default the paper's Equinox); ``model``: the controller's VehicleParams (default derived
+    from the nominal plant)."""
+    jobs = [(seed, i, amplitude) + ((nominal, model) if nominal is not None or model is not None else ())
+            for i in range(runs)]
     if dask_scheduler:
         from distributed import Client
 

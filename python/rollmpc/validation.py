@@ -89,9 +89,9 @@ def controller_model(name: str):
     return spec.prediction_params()
 
 
-def swa_03g(name: str) -> float:
-    """SWA_0.3g [rad] of the plant from a left SISM at 50 mph (2 ms steps)."""
-    r = simulate(Sism(direction=1), plant=plant_spec(name), controller=False, dt=0.002)
+def swa_03g(name: str, spec=None) -> float:
+    """SWA_0.3g [rad] of the plant (or of ``spec``) from a left SISM at 50 mph (2 ms steps)."""
+    r = simulate(Sism(direction=1), plant=spec or plant_spec(name), controller=False, dt=0.002)
     return sism_swa_at(r.handwheel, r.a_y)
 
 
@@ -127,18 +127,23 @@ class Cell:
     speed_mph: float
     controller: str
     swa_rad: float
+    # a plant that is not in the registry (``validate --vehicle FILE``): its spec and the
+    # controller's model travel with the cell to the worker
+    spec: object = None
+    model: object = None
 
 
 def run_cell(cell: Cell) -> dict:
     """One cell's figures (a plant that goes non-finite is reported, not raised)."""
     tune = tuning(cell.controller)
-    model = controller_model(cell.plant)
+    model = cell.model or controller_model(cell.plant)
     try:
-        r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=plant_spec(cell.plant),
+        r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
                      controller=tune is not None, mpc_tuning=tune, controller_model=model,
                      **sensing(SENSORS, EstimatorTuning.paper_simulation(), model))
     except (ValueError, FloatingPointError, OverflowError) as e:
-        return {**cell.__dict__, "error": str(e), "ended": "error"}
+        return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph,
+                "controller": cell.controller, "swa_rad": cell.swa_rad, "error": str(e), "ended": "error"}
     dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
     lifted = np.max(r.lift, axis=1) > 0.001
     beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
@@ -154,8 +159,10 @@ def run_cell(cell: Cell) -> dict:
     }
 
 
-def cells(plants, maneuvers, speeds: dict, swa: dict) -> list[Cell]:
-    return [Cell(p, m, s, c, swa[p]) for p in plants for m in maneuvers for s in speeds[p] for c in CONTROLLERS]
+def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None) -> list[Cell]:
+    custom = custom or {}
+    return [Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)))
+            for p in plants for m in maneuvers for s in speeds[p] for c in CONTROLLERS]
 
 
 def verdicts(rows: list[dict]) -> list[dict]:
@@ -181,10 +188,12 @@ def verdicts(rows: list[dict]) -> list[dict]:
     return rows
 
 
-def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None) -> dict:
-    """The matrix: SWA per plant, then every cell (on the local pool when workers > 1)."""
-    swa = {p: swa_03g(p) for p in plants}
-    todo = cells(plants, maneuvers, speeds, swa)
+def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None) -> dict:
+    """The matrix: SWA per plant, then every cell (on the local pool when workers > 1).
+    ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams)."""
+    custom = custom or {}
+    swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
+    todo = cells(plants, maneuvers, speeds, swa, custom)
     rows = pool_map(run_cell, todo, workers, progress)
     rows = verdicts(rows)
     graded = [r for r in rows if r["controller"] == "default"]

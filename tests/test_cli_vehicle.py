@@ -1,0 +1,76 @@
+"""``--vehicle FILE.toml`` on the command line: the file's tables replace the defaults."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from rollmpc import MpcTuning, PlantParams, VehicleParams, files
+
+TIMING = ("mpc_step_us_median", "mpc_step_us_max")
+
+
+def run(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def figures(r):
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    return {k: v for k, v in d.items() if k not in TIMING}
+
+
+def test_a_file_with_the_default_car_gives_the_default_run(tmp_path):
+    # the lane change's car (C.G. 0.647 m) written out and read back: the same run, bit for bit
+    p = tmp_path / "car.toml"
+    files.write(p, plant=PlantParams.paper_equinox(0.647))
+    base = figures(run("dlc", "--json", "--out", tmp_path / "a"))
+    assert figures(run("dlc", "--json", "--vehicle", p, "--out", tmp_path / "b")) == base
+
+
+def test_the_mpc_table_changes_the_controller(tmp_path):
+    p = tmp_path / "tuning.toml"
+    files.write(p, mpc=MpcTuning.paper_double_lane_change().replace(ri_max=0.45))
+    base = figures(run("dlc", "--json", "--out", tmp_path / "a"))
+    tight = figures(run("dlc", "--json", "--vehicle", p, "--out", tmp_path / "b"))
+    # RI_max 0.45 instead of 0.65: the controller holds the true RI lower
+    assert tight["peak_abs_ri_true"] < base["peak_abs_ri_true"] - 0.05
+
+
+def test_a_bad_file_is_one_line_naming_the_key(tmp_path):
+    p = tmp_path / "bad.toml"
+    VehicleParams.paper_equinox().to_toml(p)
+    p.write_text(p.read_text().replace("k_phi", "k_roll"))
+    r = run("fishhook", "--vehicle", p, "--swa-deg", 100)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "unknown key 'k_roll'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_validate_needs_a_plant_table(tmp_path):
+    p = tmp_path / "v.toml"
+    VehicleParams.paper_equinox().to_toml(p)
+    r = run("validate", "--vehicle", p)
+    assert r.returncode == 2 and "needs a [plant] table" in r.stderr
+
+
+@pytest.mark.slow
+def test_validate_and_montecarlo_run_a_file_car(tmp_path):
+    p = tmp_path / "heavy.toml"
+    files.write(p, plant=PlantParams.paper_equinox().replace(m=2400.0, m_s=2190.0))
+    r = run("validate", "--vehicle", p, "--maneuvers", "fishhook", "--json", "--out", tmp_path / "v")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert {c["plant"] for c in d["cells"]} == {"file_heavy"} and len(d["cells"]) == 8
+    r = run("montecarlo", "--vehicle", p, "--runs", 1, "--workers", 1, "--out", tmp_path / "m")
+    assert r.returncode == 0, r.stderr
+    assert f"uncertain plant around {p}" in r.stdout
+
+
+def test_montecarlo_draws_around_the_nominal():
+    from rollmpc import montecarlo as mc
+    heavy = PlantParams.paper_equinox().replace(m=2400.0, m_s=2190.0, h_cg=0.8)
+    d = mc.draw(0, 3)
+    assert d.plant().h_cg == d.h_cg                     # the default: exactly as before
+    p = d.plant(heavy)
+    assert p.m == pytest.approx(2400.0 * d.mass_scale) and p.h_cg == pytest.approx(0.8 + d.h_cg - 0.747)
