@@ -63,7 +63,8 @@ def test_dlc_and_flick_json(tmp_path):
         d = last_json(r)
         for k in KEYS:
             assert k in d
-    assert "cone_hits" in d or cmd == "flick"
+        if cmd == "dlc":
+            assert isinstance(d["cone_hits"], int) and 0 <= d["cone_hits"] <= 40
 
 
 @pytest.mark.slow

@@ -25,12 +25,18 @@ def stationary_reference(veh, tune, a_y, v_dot, r, u, sigma):
     return (1 - g2) * phi1 + g2 * phi2, g2
 
 
-def test_eq3_roll_corrected_equals_spec_form(veh):
-    """φ = m_s h_R a_meas / k_φ solves eq. 3 with a_y = a_meas − g·φ (the roll-corrected value)."""
-    a_meas = 6.0
+@pytest.mark.parametrize("gammas", [(0.05, 0.3), (0.9, 1.0)])
+def test_eq3_with_the_roll_corrected_accel_is_the_closed_form(veh, est_tune, gammas):
+    """Eq. 3 with a_y = a_meas − g·φ has the closed form φ = m_s·h_R·a_meas/k_φ. With the yaw rate
+    chosen so that eq. 1 gives the same angle (r·u = a_meas − g·sin φ), the estimator must settle
+    on it whatever the blend weight (1e-9 rad)."""
+    a_meas, u = 6.0, 20.0
     phi = veh.m_s * veh.h_r * a_meas / veh.k_phi
-    spec = veh.m_s * veh.h_r * (a_meas - G * phi) / (veh.k_phi - veh.m_s * G * veh.h_r)
-    assert phi == pytest.approx(spec, rel=1e-12)
+    r = (a_meas - G * np.sin(phi)) / u
+    est = rollmpc.RollEstimator(veh, est_tune.replace(gamma_l=gammas[0], gamma_u=gammas[1]))
+    for _ in range(600):
+        got = est.update(0.01, 0.0, a_meas, r, u, 0.0, 0.0, 0.0)
+    assert abs(got - phi) < 1e-9
 
 
 @pytest.mark.parametrize("gammas", [(0.05, 0.3), (0.4, 0.9), (0.0, 1.0), (0.9, 1.0)])

@@ -57,10 +57,21 @@ def flick():
     return {c: ex.flick(controller=c) for c in (False, True)}
 
 
+# The thresholds, derived rather than read off today's output:
+# - uncontrolled, the paper's experiments exceed their RI_max (Fig. 15, Fig. 19): off > RI_max;
+# - controlled, the validation matrix's rule (docs/validation.md): peak true RI ≤ RI_max + 0.10;
+# - and the controller must lower the peak by a margin (0.05) far above the seed-to-seed scatter
+#   of the sensors (< 0.002 over seeds 0, 7, 8, 9 for both runs).
+MARGIN = 0.05
+
+
 def test_double_lane_change(dlc):
     off, on = dlc[False][0].key_figures(), dlc[True][0].key_figures()
-    assert off["peak_abs_ri_true"] > 0.70, off
-    assert on["peak_abs_ri_true"] <= 0.72, on
+    ri_max = dlc[True][0].ri_max
+    assert ri_max == 0.65
+    assert off["peak_abs_ri_true"] > ri_max, off
+    assert on["peak_abs_ri_true"] <= ri_max + 0.10, on
+    assert on["peak_abs_ri_true"] <= off["peak_abs_ri_true"] - MARGIN
     # The paper's car drifted less with the controller; ours, braking the outer front wheel up to
     # its friction (friction_share_front 1), drifts more (1.96° -> 5.8°, README "Not reproduced"),
     # but stays far from a spin.
@@ -72,8 +83,11 @@ def test_double_lane_change(dlc):
 
 def test_flick(flick):
     off, on = flick[False].key_figures(), flick[True].key_figures()
-    assert off["peak_abs_ri_true"] > 0.65, off
-    assert on["peak_abs_ri_true"] <= 0.67, on
+    ri_max = flick[True].ri_max
+    assert ri_max == 0.60
+    assert off["peak_abs_ri_true"] > ri_max, off
+    assert on["peak_abs_ri_true"] <= ri_max + 0.10, on
+    assert on["peak_abs_ri_true"] <= off["peak_abs_ri_true"] - MARGIN
     for kf in (off, on):
         assert kf["roll_est_rms_deg"] <= 0.3 and kf["roll_est_max_err_deg"] <= 1.0, kf
 

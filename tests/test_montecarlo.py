@@ -29,7 +29,10 @@ def test_same_seed_same_results_whatever_the_workers():
     b = mc.run(3, seed=11, workers=2)
     assert a == b
     s = mc.summary(a)
-    assert s["runs"] == 3 and 0 <= s["pass_rate_on"] <= 1
+    passed = sum(not r["two_inch_lift_on"] for r in a)
+    assert s["runs"] == 3 and s["pass_rate_on"] == passed / 3
+    lo, hi = s["pass_rate_on_ci95"]
+    assert (lo, hi) == mc.wilson(passed, 3) and lo <= passed / 3 <= hi
 
 
 def test_dask_local_cluster_equals_the_local_run():

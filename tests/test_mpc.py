@@ -9,11 +9,6 @@ from hypothesis import given, settings, strategies as st
 import rollmpc
 
 
-def eq16(veh, x):
-    _, _, C = rollmpc.prediction_model(veh, 20.0, 0.0, 0.0, 0.0, 0.02)
-    return float(C[0] @ x)
-
-
 @pytest.mark.parametrize("seed", range(60))
 def test_always_feasible_far_outside_normal_driving(veh, tune, seed):
     rng = np.random.default_rng(1000 + seed)

@@ -66,8 +66,19 @@ def test_small_angle_cornering_matches_linear_theory(pp):
     assert tr["roll"] == pytest.approx(phi_ss, rel=0.05)
     ltr = 2.0 / pp.track * (pp.h_total * ay / G + pp.m_s / pp.m * pp.h_r * tr["roll"])
     assert tr["ri"] == pytest.approx(ltr, rel=0.05)
-    # eq. 16 with the plant-derived l_s reads the same steady RI
-    assert eq16(veh, tr["roll"], ay) == pytest.approx(tr["ri"], rel=0.05)
+
+
+def test_eq16_holds_beyond_the_linear_range(pp):
+    """l_s is derived from the small-angle quasi-static load transfer (prediction_params); at
+    0.6 g, where the tyres and the roll are no longer linear, eq. 16 from the plant's own roll
+    and lateral acceleration must still read the true RI within 0.03 (the paper's Fig. 15
+    shows eq. 16 on the measured RI to a few hundredths)."""
+    from rollmpc.maneuvers import Sism
+    veh = pp.prediction_params()
+    r = simulate(Sism(direction=1), pp, controller=False, dt=0.002)
+    k = int(np.argmin(np.abs(r.a_y - 0.6 * G)))
+    assert abs(r.a_y[k] - 0.6 * G) < 0.05
+    assert abs(eq16(veh, r.roll[k], r.a_y[k]) - r.ri_true[k]) < 0.03
 
 
 def tilt_table(pp, a_lat, ramp=3.0, hold_s=3.0):
@@ -99,11 +110,18 @@ def test_tipping_threshold_of_a_steady_lateral_acceleration(pp):
     assert rolled
 
 
-def test_normal_loads_never_negative_and_ri_bounded(pp):
+def test_loads_carry_the_weight_and_ri_stays_at_one_through_the_roll_over(pp):
+    """While every wheel is down the normal loads carry the weight (within 4 %: the sprung
+    mass's heave and roll accelerations move them a little); once a side has left the ground in
+    a roll-over, RI is ±1 to the end — it must not fall back to eq. 15's 0/0 when the body is on
+    its side."""
     r = simulate(Fishhook(amplitude=173 * DEG, speed=50 * MPH), pp, controller=False)
     assert r.rolled_over
-    assert np.all(r.fz >= 0.0)
-    assert np.all(np.abs(r.ri_true) <= 1.0 + 1e-12)
+    down = r.lift.max(axis=1) == 0.0
+    assert down.sum() > 1000
+    np.testing.assert_allclose(r.fz[down].sum(axis=1), pp.m * G, rtol=0.04)
+    k = int(np.argmax(np.abs(r.ri_true) >= 1.0))
+    assert k > 0 and np.all(np.abs(r.ri_true[k:]) == 1.0)
 
 
 def test_energy_of_the_roll_plane_is_conserved_without_damping(pp):

@@ -22,11 +22,18 @@ EST = rollmpc.RollEstimator(VEH, rollmpc.EstimatorTuning.paper_simulation())
 @given(plausible(-5, 60), plausible(-5, 5), plausible(-2, 2), plausible(-1, 1), plausible(-3, 3),
        plausible(-0.5, 0.5), st.lists(plausible(-3000, 3000), min_size=4, max_size=4))
 def test_mpc_step_valueerror_or_finite_status(u, v, r, roll, rr, steer, drv):
+    # the admissible ranges of the step's inputs (crates/rollcore/src/mpc.rs, MAX_*): inside
+    # them the step must not raise, outside it must, naming the input
+    ranges = {"u": (u, 100), "v": (v, 100), "yaw_rate": (r, 10), "roll": (roll, math.pi),
+              "roll_rate": (rr, 20), "steer": (steer, math.pi / 2)}
+    bad = [k for k, (x, lim) in ranges.items() if not (math.isfinite(x) and abs(x) <= lim)]
+    bad += ["driver_torque"] * (not all(math.isfinite(x) and abs(x) <= 1e5 for x in drv))
     try:
         out = MPC.step(u, v, r, roll, rr, steer, drv)
     except ValueError as e:
-        assert str(e)
+        assert bad and any(k in str(e) for k in bad), (str(e), bad)
         return
+    assert not bad
     assert isinstance(out.status, str)
     assert np.all(np.isfinite(out.torque)) and np.all(np.isfinite(out.torque_adjustment))
     if out.status in ("solved", "almost_solved", "solved_by_clarabel"):
@@ -44,21 +51,33 @@ def test_mpc_step_wrong_torque_types(bad):
 @given(plausible(1e-4, 0.05), plausible(-1, 1), plausible(-12, 12), plausible(-1, 1), plausible(0, 40),
        plausible(-2, 2), plausible(-5, 5), plausible(-5, 5))
 def test_estimator_update_valueerror_or_finite(dt, rr, ay, r, u, v, ud, vd):
+    # the estimator's admissible ranges (crates/rollcore/src/estimator.rs, update)
+    ranges = {"roll_rate": (rr, 20), "a_y": (ay, 200), "yaw_rate": (r, 10), "u": (u, 100), "v": (v, 100),
+              "u_dot": (ud, 200), "v_dot": (vd, 200)}
+    bad = [k for k, (x, lim) in ranges.items() if not (math.isfinite(x) and abs(x) <= lim)]
+    bad += ["dt"] * (not (math.isfinite(dt) and 0 < dt <= 1))
     try:
         phi = EST.update(dt, rr, ay, r, u, v, ud, vd)
     except ValueError as e:
-        assert str(e)
+        assert bad and any(k in str(e) for k in bad), (str(e), bad)
         return
+    assert not bad
     assert math.isfinite(phi)
 
 
 @settings(max_examples=200, deadline=None)
 @given(plausible(-5, 60), plausible(-5, 5), plausible(-2, 2), plausible(-0.5, 0.5), plausible(1e-3, 0.1))
 def test_prediction_model_valueerror_or_finite(u, v, r, steer, ts):
+    finite = all(math.isfinite(x) for x in (u, v, r, steer, ts))
+    # surely inside the model's range: the controller's speeds, T_s up to 0.1 s, driving states
+    sure = finite and 2.0 <= u <= 100.0 and 0 < ts <= 0.1 and abs(v) <= 5 and abs(r) <= 2 and abs(steer) <= 0.5
     try:
         ad, bd, c = rollmpc.prediction_model(VEH, u, v, r, steer, ts)
-    except ValueError:
+    except ValueError as e:
+        assert not sure, str(e)
+        assert any(k in str(e) for k in ("u", "v", "yaw_rate", "steer", "ts", "operating point")), str(e)
         return
+    assert finite and u >= 0.01 and ts > 0
     assert np.all(np.isfinite(ad)) and np.all(np.isfinite(bd))
 
 
@@ -137,11 +156,15 @@ def test_estimator_tuning_any_value(field, value):
 @settings(max_examples=200, deadline=None)
 @given(plausible(-5, 60), plausible(-5, 5), plausible(-2, 2), plausible(-1, 1), plausible(-3, 3), plausible(-0.5, 0.5))
 def test_continuous_model_and_initial_state(u, v, r, roll, rr, steer):
+    # the model is defined for finite inputs and u >= 0.01 m/s (eq. 14 divides by u)
+    valid = all(math.isfinite(x) for x in (u, v, r, steer)) and u >= 0.01
     try:
         E, A, B, C = rollmpc.continuous_model(VEH, u, v, r, steer)
+    except ValueError as e:
+        assert not valid, str(e)
+    else:
+        assert valid
         assert np.all(np.isfinite(E)) and np.all(np.isfinite(A))
-    except ValueError:
-        pass
     x = rollmpc.initial_state(VEH, u, v, r, roll, rr, steer)   # a formula: returns, never crashes
     assert x.shape == (6,)
 
@@ -166,7 +189,13 @@ def test_plant_inputs(handwheel, torque, brake):
 def test_plant_construction(speed, dt):
     from rollmpc.plant import Plant
     from rollmpc.plant_params import PlantParams
+    valid = (not isinstance(speed, bool) and isinstance(speed, (int, float)) and math.isfinite(speed)
+             and 0.0 <= speed <= 200 / 3.6 and isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 0.01)
     try:
-        Plant(PlantParams.paper_equinox(), speed, dt)
+        pl = Plant(PlantParams.paper_equinox(), speed, dt)
     except (ValueError, TypeError) as e:
-        assert "speed" in str(e) or "dt" in str(e)
+        assert not valid and ("speed" in str(e) or "dt" in str(e)), str(e)
+        return
+    assert valid
+    truth = pl.truth()
+    assert truth["u"] == pytest.approx(speed) and pl.dt == dt and truth["roll"] == 0.0

@@ -114,9 +114,42 @@ def _progress(desc: str, total: int, quiet: bool):
 
 
 def _write_run(run, out: Path, stem: str, other=None) -> dict:
+    """The run's CSV, figure and key figures (``<stem>.json``); its setup is kept for run.json."""
     run.to_csv(out / f"{stem}.csv")
     run.plot(out / f"{stem}.png", other=other)
-    return run.key_figures()
+    kf = run.key_figures()
+    (out / f"{stem}.json").write_text(json.dumps(_clean(kf), indent=1))
+    _SETUPS[stem] = run.setup
+    return kf
+
+
+# setups of the runs written by this command, and its arguments, for run.json
+_SETUPS: dict = {}
+_ARGV: list | None = None
+
+
+def _write_provenance(out: Path, args, extra: dict | None = None) -> None:
+    """``run.json``: what produced the folder — rollmpc's version, the command line, the options,
+    the --vehicle file's text, the platform, and each run's setup (plant, controller's model,
+    tunings, sensors, seed)."""
+    import platform
+    from importlib import metadata
+    try:
+        version = metadata.version("rollmpc")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
+        version = "unknown"
+    opts = {k: v for k, v in vars(args).items() if k != "func"}
+    vehicle_file = None
+    if getattr(args, "vehicle", None):
+        from .vehicles import resolve
+        path = resolve(args.vehicle)
+        vehicle_file = {"path": str(path), "text": path.read_text()}
+    # the command as typed (``rollmpc ...`` and ``python -m rollmpc ...`` are the same program)
+    doc = {"rollmpc": version, "command": ["rollmpc", *(_ARGV if _ARGV is not None else sys.argv[1:])], "options": opts, "vehicle_file": vehicle_file,
+           "platform": {"python": platform.python_version(), "numpy": np.__version__,
+                        "system": platform.platform(), "machine": platform.machine()},
+           "runs": dict(_SETUPS), **(extra or {})}
+    (out / "run.json").write_text(json.dumps(doc, indent=1, default=str))
 
 
 def _emit(args, figures: dict, lines: list[str]) -> None:
@@ -161,6 +194,7 @@ def cmd_sism(args) -> int:
     res = ex.sism(h_cg=args.h_cg or ex.SIM_HCG, seed=args.seed, params=params)
     res.left.to_csv(out / "sism_left.csv")
     res.right.to_csv(out / "sism_right.csv")
+    _SETUPS.update(sism_left=res.left.setup, sism_right=res.right.setup)
     from .report import plot_sism
     plot_sism(res, out / "sism.png")
     kf = res.key_figures()
@@ -168,6 +202,7 @@ def cmd_sism(args) -> int:
     _emit(args, kf, [f"SWA_0.3g left {kf['swa_03g_left_deg']:.2f} deg, right {kf['swa_03g_right_deg']:.2f} deg, "
                      f"average {kf['swa_03g_deg']:.2f} deg (paper 26.76 / 26.51); fishhook amplitude "
                      f"{kf['swa_fishhook_deg']:.1f} deg", f"wrote {out}"])
+    _write_provenance(out, args)
     return 0
 
 
@@ -191,6 +226,7 @@ def cmd_fishhook(args) -> int:
     kf["swa_fishhook_deg"] = 6.5 * swa / DEG
     _emit(args, kf, [f"fishhook {args.speed_mph:g} mph {args.direction}, controller {'on' if args.controller else 'off'}: "
                      + _run_line(kf), f"wrote {out / stem}.csv/.png"])
+    _write_provenance(out, args)
     return 0
 
 
@@ -231,6 +267,7 @@ def cmd_nhtsa(args) -> int:
                      f"  peak roll {r['peak_abs_roll_deg']:5.1f} deg")
     lines.append(f"wrote {out}")
     _emit(args, res, lines)
+    _write_provenance(out, args)
     return 0
 
 
@@ -244,6 +281,7 @@ def cmd_dlc(args) -> int:
     kf["cone_hits"] = cones
     _emit(args, kf, [f"double lane change {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: "
                      + _run_line(kf) + f", cone hits {cones}", f"wrote {out / stem}.csv/.png"])
+    _write_provenance(out, args)
     return 0
 
 
@@ -256,6 +294,7 @@ def cmd_flick(args) -> int:
     kf = _write_run(run, out, stem)
     _emit(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
                      f"wrote {out / stem}.csv/.png"])
+    _write_provenance(out, args)
     return 0
 
 
@@ -305,6 +344,7 @@ def cmd_montecarlo(args) -> int:
         f"I_xx x{r['i_xx_scale']:.2f})" for r in res["worst_controlled"]))
     lines.append(f"wrote {out}")
     _emit(args, res, lines)
+    _write_provenance(out, args)
     return 0
 
 
@@ -356,6 +396,7 @@ def cmd_validate(args) -> int:
     lines += [f"  failed: {f}" for f in res["failed"]]
     lines.append(f"wrote {out / 'validation.md'}")
     _emit(args, res, lines)
+    _write_provenance(out, args)
     return 0
 
 
@@ -387,6 +428,10 @@ def cmd_demo(args) -> int:
     figures = {name: {("on" if r.controller else "off"): _clean(r.key_figures()) for r in runs}
                for name, runs in pairs.items()}
     figures["sism"] = _clean(sres.key_figures())
+    (out / "demo.json").write_text(json.dumps(figures, indent=1))
+    for name, runs in pairs.items():
+        for r in runs:
+            _SETUPS[f"{name}, controller {'on' if r.controller else 'off'}"] = r.setup
     lines = [f"SWA_0.3g {sres.swa / DEG:.2f} deg (paper 26.6), fishhook amplitude {6.5 * sres.swa / DEG:.1f} deg"]
     for name, (off, on) in pairs.items():
         a, b = off.key_figures(), on.key_figures()
@@ -398,6 +443,7 @@ def cmd_demo(args) -> int:
         print(json.dumps(figures))
     else:
         print("\n".join(lines))
+    _write_provenance(out, args)
     return 0
 
 
@@ -460,6 +506,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    global _ARGV
+    _ARGV = list(argv) if argv is not None else sys.argv[1:]
+    _SETUPS.clear()
     parser = build_parser()
     args = parser.parse_args(argv)
     # argparse drops a lone "--" value (--speed-kmh=--) without calling the type: check again

@@ -325,8 +325,10 @@ class Plant:
         else:
             ds, rp, fz, a_x, targets = self.derivative(s, self.side, full=True)
         total = rp.n_left + rp.n_right
-        ri = (rp.n_right - rp.n_left) / total if total > 0 else 0.0
         th = s[ITH]
+        # no load on either side: the body is past its tipping point (or airborne), a wheel
+        # side off the ground: RI is ±1 toward the side it tips to, not 0 (eq. 15's 0/0)
+        ri = (rp.n_right - rp.n_left) / total if total > 0 else math.copysign(1.0, th if th != 0 else s[IPHI])
         lift = self.w * math.sin(abs(th))
         lifts = (lift if th > 0 else 0.0, lift if th < 0 else 0.0, lift if th > 0 else 0.0, lift if th < 0 else 0.0)
         roll = s[IPHI] + th

@@ -13,6 +13,18 @@ MPH = 0.44704
 TWO_INCH = 0.0508
 
 
+# The unit of each time series in the CSV column names: s, m, rad, mps (m/s), radps (rad/s),
+# mps2 (m/s²), N, Nm (N·m); "" for a dimensionless one.
+UNITS = {
+    "t": "s", "handwheel": "rad", "delta": "rad", "u": "mps", "v": "mps", "yaw_rate": "radps", "roll": "rad",
+    "roll_rate": "radps", "phi": "rad", "theta": "rad", "roll_est": "rad", "a_x": "mps2", "a_y": "mps2",
+    "a_y_meas": "mps2", "ri_true": "", "ri_eq16": "", "ri_predicted": "", "sideslip": "rad", "x": "m", "y": "m",
+    "psi": "rad", "slack": "", "est_degraded": "", "gamma2": "", "fz": "N", "lift": "m", "torque_cmd": "Nm",
+    "adjustment": "Nm", "driver_torque": "Nm", "u_meas": "mps", "v_meas": "mps", "u_dot_meas": "mps2",
+    "v_dot_meas": "mps2", "yaw_rate_meas": "radps", "roll_rate_meas": "radps",
+}
+
+
 @dataclass
 class RunResult:
     """One closed-loop run. Time series are sampled every plant step; angles in rad, torques in
@@ -64,6 +76,17 @@ class RunResult:
     gamma2: np.ndarray | None = None
     # the sensor preset (SensorParams.name)
     sensors: str = "perfect"
+    # what the sensors gave at each plant step (the last sample: IMU rate, GPS/INS rate):
+    # u, v [m/s], u̇, v̇ [m/s²] from the GPS/INS; yaw and roll rate [rad/s] from the gyros
+    u_meas: np.ndarray | None = None
+    v_meas: np.ndarray | None = None
+    u_dot_meas: np.ndarray | None = None
+    v_dot_meas: np.ndarray | None = None
+    yaw_rate_meas: np.ndarray | None = None
+    roll_rate_meas: np.ndarray | None = None
+    # what ran: plant, controller's model, tunings, sensors, seed, step (SI, as dicts), so that
+    # the run can be repeated (the CLI writes it to run.json)
+    setup: dict | None = None
 
     # --- verdicts --------------------------------------------------------------------------
     @property
@@ -108,19 +131,25 @@ class RunResult:
 
     # --- files -----------------------------------------------------------------------------
     def series(self) -> dict:
+        """The time series by CSV column name: the field, the wheel (fl, fr, rl, rr) for the
+        per-wheel ones, and the unit (:data:`UNITS`), e.g. ``roll_rad``, ``fz_fl_N``."""
         cols = {}
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, np.ndarray) and len(v) == len(self.t) and f.name not in ("mpc_t",):
+                unit = UNITS[f.name]
+                tail = f"_{unit}" if unit else ""
                 if v.ndim == 2:
                     for i, w in enumerate(("fl", "fr", "rl", "rr")):
-                        cols[f"{f.name}_{w}"] = v[:, i]
+                        cols[f"{f.name}_{w}{tail}"] = v[:, i]
                 else:
-                    cols[f.name] = v
+                    cols[f"{f.name}{tail}"] = v
         return cols
 
     def to_csv(self, path) -> None:
-        """Time series, one row per plant step, SI units, columns named after the fields."""
+        """Time series, one row per plant step, SI units, each column named after its field and
+        unit (:data:`UNITS`: ``t_s``, ``u_mps``, ``roll_rad``, ``a_y_mps2``, ``torque_cmd_fl_Nm``;
+        no suffix for a dimensionless one, e.g. ``ri_true``)."""
         cols = self.series()
         names = list(cols)
         with open(path, "w", newline="") as fh:

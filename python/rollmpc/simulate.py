@@ -64,7 +64,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     ch = {k: np.full(n, np.nan) for k in (
         "t", "handwheel", "delta", "u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta",
         "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
-        "x", "y", "psi", "slack", "est_degraded", "gamma2")}
+        "x", "y", "psi", "slack", "est_degraded", "gamma2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
+        "yaw_rate_meas", "roll_rate_meas")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque")}
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
@@ -130,6 +131,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         ch["gamma2"][k] = est.gamma2
         ch["est_degraded"][k] = len(est.degraded) > 0
         ch["a_y_meas"][k] = meas["a_y"]
+        ch["yaw_rate_meas"][k], ch["roll_rate_meas"][k] = meas["yaw_rate"], meas["roll_rate"]
+        ch["u_meas"][k], ch["v_meas"][k] = gps["u"], gps["v"]
+        ch["u_dot_meas"][k], ch["v_dot_meas"][k] = gps["u_dot"], gps["v_dot"]
         ch["ri_true"][k] = truth["ri"]
         ch["ri_eq16"][k] = eq16(veh, truth["roll"], truth["a_y"])
         if out is not None:
@@ -153,4 +157,26 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         mpc_status=np.array(mpc_status, dtype=object),
         mpc_inputs=np.array(mpc_in, dtype=float).reshape(-1, 10),
         plant=pp.name, ended=plant.finished or "", sensors=sp.name,
+        setup={"maneuver": _fields(maneuver), "plant": {"kind": type(pp).__name__, **_fields(pp)},
+               "controller_model": _fields(veh), "mpc": _fields(tune) if controller else None,
+               "estimator": _fields(est_tune), "sensors": _fields(sp), "seed": seed, "dt_s": dt,
+               "use_estimate": use_estimate, "faults": [_fields(f) for f in faults]},
     )
+
+
+def _fields(obj) -> dict:
+    """A parameter object's fields as plain values (nested dataclasses as dicts), for run.json."""
+    import dataclasses
+    if not dataclasses.is_dataclass(obj):
+        return {"type": type(obj).__name__}
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            v = _fields(v)
+        elif isinstance(v, (np.floating, np.integer)):
+            v = v.item()
+        elif not isinstance(v, (int, float, str, bool, type(None), dict, list, tuple)):
+            v = repr(v)
+        out[f.name] = v
+    return out

@@ -114,8 +114,9 @@ fn edge_cases_match_clarabel() {
     assert!(!check(&veh, &tune, [15.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 5], [0.0; 4]));
     // slack active: far beyond what torque can fix
     assert!(check(&veh, &tune, [25.0, -1.0, 0.9, 0.3, 0.5, 0.3], [0.0; 4], [0.0; 5], [0.0; 4]));
-    // torque bounds active on every wheel: driver asks beyond the motors, hard turn
-    check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [2500.0, -2500.0, 2500.0, -2500.0], [0.0; 5], [0.0; 4]);
+    // torque bounds active on every wheel: driver asks beyond the motors, hard turn (an RI row
+    // binds too: the turn is beyond RI_max)
+    assert!(check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [2500.0, -2500.0, 2500.0, -2500.0], [0.0; 5], [0.0; 4]));
     // brake torque shifting the bounds
-    check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [0.0; 4], [0.0; 5], [-1200.0, -300.0, -1200.0, -300.0]);
+    assert!(check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [0.0; 4], [0.0; 5], [-1200.0, -300.0, -1200.0, -300.0]));
 }

@@ -1,6 +1,7 @@
 //! Property test: the MPC step and the estimator update never panic, whatever f64 they get
 //! (NaN, ±inf, huge, tiny, negative, ordinary). Bad input is an `Err`; everything else is a
-//! status with finite torques inside the bounds.
+//! status with finite torques: inside the bounds of eq. 21 when a solution is applied, the
+//! driver's own otherwise. An accepted estimator input gives a finite estimate.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -58,6 +59,7 @@ fn mpc_step_never_panics() {
     for solver in [SolverKind::Dense, SolverKind::Clarabel] {
         let tune = MpcTuning { solver, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+        let mut applied = 0u32;
         for case in 0..4000 {
             let wild = case % 2 == 0;
             let mut f = |a: f64, b: f64| if wild { rng.any() } else { rng.plausible(a, b) };
@@ -78,9 +80,23 @@ fn mpc_step_never_panics() {
                 for w in 0..4 {
                     assert!(o.torque[w].is_finite(), "non-finite torque for {inp:?}: {o:?}");
                     assert!(o.torque_adjustment[w].is_finite());
+                    if o.status.is_applied() {
+                        // the box of eq. 21: the motors' range shifted by the brake torque
+                        let (lo, hi) = (veh.t_min + inp.brake_torque[w], veh.t_max + inp.brake_torque[w]);
+                        assert!(o.torque[w] >= lo - 1e-6 && o.torque[w] <= hi + 1e-6, "torque outside [{lo}, {hi}] for {inp:?}: {o:?}");
+                    } else {
+                        // no solution applied: the driver's torque, unchanged
+                        assert_eq!((o.torque[w], o.torque_adjustment[w]), (inp.driver_torque[w], 0.0), "{o:?}");
+                    }
+                    assert!((o.torque[w] - inp.driver_torque[w] - o.torque_adjustment[w]).abs() <= 1e-9 * o.torque[w].abs().max(1.0));
                 }
+                applied += o.status.is_applied() as u32;
             }
         }
+        // the solver path is reached: in the plausible half each of 14 inputs is wild with
+        // probability 1/8, so about 2000·(7/8)^14 ≈ 310 steps are plausible throughout (the
+        // rest of the applied ones had a wild value inside the admissible range)
+        assert!(applied > 300, "only {applied} steps applied a solution");
     }
 }
 
@@ -106,7 +122,8 @@ fn estimator_update_never_panics() {
         let r = catch_unwind(AssertUnwindSafe(|| est.update(&inp)));
         let out = r.unwrap_or_else(|_| panic!("estimator panicked on {inp:?}"));
         if let Ok(phi) = out {
-            assert!(!phi.is_nan() || !inp.dt.is_normal(), "NaN estimate from {inp:?}");
+            // an accepted input gives a finite roll estimate
+            assert!(phi.is_finite(), "estimate {phi} from {inp:?}");
         }
         if case % 997 == 0 {
             est.reset();

@@ -272,7 +272,8 @@ class CommonRoadPlant:
         fz = fz[OURS_TO_MODEL]
         load = np.maximum(fz, 0.0)
         total = load.sum()
-        ri = (load[1] + load[3] - load[0] - load[2]) / total if total > 0 else 0.0
+        # all four wheels unloaded (airborne): ±1 toward the body's roll, not eq. 15's 0/0
+        ri = (load[1] + load[3] - load[0] - load[2]) / total if total > 0 else math.copysign(1.0, -s[6])
         u, v, r = s[3], s[10], s[5]
         return dict(
             t=self.t, x=s[0], y=s[1], psi=s[4], u=u, v=v, yaw_rate=r,
