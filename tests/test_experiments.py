@@ -66,8 +66,8 @@ MARGIN = 0.05
 
 
 def test_double_lane_change(dlc):
-    off, on = dlc[False][0].key_figures(), dlc[True][0].key_figures()
-    ri_max = dlc[True][0].ri_max
+    off, on = dlc[False].key_figures(), dlc[True].key_figures()
+    ri_max = dlc[True].ri_max
     assert ri_max == 0.65
     assert off["peak_abs_ri_true"] > ri_max, off
     assert on["peak_abs_ri_true"] <= ri_max + 0.10, on

@@ -62,3 +62,18 @@ def test_chi_front_must_be_a_share():
     with pytest.raises(ValueError, match="chi_front"):
         rollmpc.VehicleParams.paper_equinox().replace(chi_front=1.0)
     assert rollmpc.VehicleParams.paper_equinox().chi_front == 0.55
+
+
+def test_the_lane_changes_reference_path_hits_no_cone():
+    # the cone hits of the closed loop are the driver's tracking, not the course: the path the
+    # driver aims at keeps the body inside every lane
+    from rollmpc.maneuvers import KMH, DoubleLaneChange
+    pp = rollmpc.PlantParams.paper_equinox(0.647)
+    m = DoubleLaneChange(speed=55 * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
+    x = np.linspace(0.0, 140.0, 4000)
+    y = np.array([m.reference(xi) for xi in x])
+    psi = np.arctan(np.gradient(y, x))
+    assert m.cone_hits(x - m.x0(), y, psi) == 0
+    # shifted 1 m to the left, the body crosses the first lane's left boundary first
+    hits = m.cone_crossings(x - m.x0(), y + 1.0, psi)
+    assert (0, 1) in hits and hits[(0, 1)][0] == pytest.approx(0.0, abs=3.0)

@@ -207,7 +207,9 @@ def cmd_sism(args) -> int:
 
 
 def _run_line(kf: dict) -> str:
-    return (f"peak |RI| {kf['peak_abs_ri_true']:.3f} (predicted {kf['peak_abs_ri_predicted']:.3f}), peak roll "
+    pred = kf["peak_abs_ri_predicted"]
+    pred = f" (predicted {pred:.3f})" if pred is not None and math.isfinite(pred) else ""
+    return (f"peak |RI| {kf['peak_abs_ri_true']:.3f}{pred}, peak roll "
             f"{kf['peak_abs_roll_deg']:.1f} deg, two-inch lift {'yes' if kf['two_inch_lift'] else 'no'}, rolled over "
             f"{'yes' if kf['rolled_over'] else 'no'}, roll estimate RMS {kf['roll_est_rms_deg']:.2f} deg "
             f"(max {kf['roll_est_max_err_deg']:.2f}), sideslip {kf['peak_abs_sideslip_deg']:.1f} deg, "
@@ -274,13 +276,12 @@ def cmd_nhtsa(args) -> int:
 def cmd_dlc(args) -> int:
     params = _params(args)
     out = _out_dir(args.out, "out/dlc")
-    run, cones = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed,
+    run = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed,
                                        sensors=_sensors(args), params=params)
     stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
-    kf["cone_hits"] = cones
     _emit(args, kf, [f"double lane change {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: "
-                     + _run_line(kf) + f", cone hits {cones}", f"wrote {out / stem}.csv/.png"])
+                     + _run_line(kf) + f", cone hits {run.cone_hits}", f"wrote {out / stem}.csv/.png"])
     _write_provenance(out, args)
     return 0
 
@@ -413,7 +414,7 @@ def cmd_demo(args) -> int:
     sens = _sensors(args)
     fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed, sensors=sens, params=params) for c in (False, True)]
     step(); step()
-    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=sens, params=params)[0] for c in (False, True)]
+    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=sens, params=params) for c in (False, True)]
     step(); step()
     fl = [ex.flick(controller=c, seed=args.seed, sensors=sens, params=params) for c in (False, True)]
     step(); step()

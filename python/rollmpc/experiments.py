@@ -94,9 +94,10 @@ def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller:
 
 
 def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: float = EXP_HCG,
-                       seed: int = 0, sensors="rt", params: dict | None = None, **sim) -> tuple[RunResult, int]:
-    """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); returns the run and the
-    number of cone hits. ``params`` as in :func:`fishhook`; further keywords go to :func:`simulate`."""
+                       seed: int = 0, sensors="rt", params: dict | None = None, **sim) -> RunResult:
+    """ISO 3888-1 double lane change, experiment tuning (RI_max 0.65); the run carries its course
+    and the cones it hit (``run.cone_hits``, ``run.cone_crossings``). ``params`` as in
+    :func:`fishhook`; further keywords go to :func:`simulate`."""
     _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
     # a SensorParams given the simulate() way is the installation too
     pp, kw = _files(params, PlantParams.paper_equinox(h_cg), MpcTuning.paper_double_lane_change(),
@@ -104,7 +105,9 @@ def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: f
     kw.update(sim)
     m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
     r = simulate(m, pp, controller=controller, seed=seed, **kw)
-    return r, m.cone_hits(r.x, r.y, r.psi)
+    r.course = m
+    r.cone_crossings = m.cone_crossings(r.x, r.y, r.psi)
+    return r
 
 
 def flick(speed_kmh: float = 45.0, controller: bool = True, h_cg: float = EXP_HCG, seed: int = 0,

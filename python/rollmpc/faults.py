@@ -114,7 +114,7 @@ def campaign(seed: int = 0) -> list[dict]:
     cases = {
         "fishhook 50 mph": (lambda fs: ex.fishhook(50.0, FISHHOOK_AMPLITUDE, seed=seed, faults=fs),
                             PlantParams.paper_equinox(), MpcTuning.paper_simulation(), 1.0),
-        "DLC 55 km/h": (lambda fs: ex.double_lane_change(seed=seed, faults=fs)[0],
+        "DLC 55 km/h": (lambda fs: ex.double_lane_change(seed=seed, faults=fs),
                         PlantParams.paper_equinox(ex.EXP_HCG), MpcTuning.paper_double_lane_change(), 6.8),
     }
     rows = []

@@ -224,8 +224,13 @@ class DoubleLaneChange:
 
     def cone_hits(self, x, y, psi, l_front: float = 1.6 + 0.95, l_rear: float = 1.577 + 1.05) -> int:
         """Number of (section, side) boundaries that a body corner crossed."""
+        return len(self.cone_crossings(x, y, psi, l_front, l_rear))
+
+    def cone_crossings(self, x, y, psi, l_front: float = 1.6 + 0.95, l_rear: float = 1.577 + 1.05) -> dict:
+        """The (section, side) boundaries a body corner crossed, each with the first point of the
+        crossing (course x past the first gate, y) [m]; side +1 the left boundary, −1 the right."""
         x = np.asarray(x) + self.x0()
-        hits = set()
+        hits: dict = {}
         hw = 0.5 * self.vehicle_width
         for lx in (l_front, -l_rear):
             for ly in (hw, -hw):
@@ -238,8 +243,10 @@ class DoubleLaneChange:
                     c, w = lane
                     if abs(yi - c) > 0.5 * w:
                         sec = 0 if xi <= self.x_sections[1] else (2 if xi <= self.x_sections[3] else 4)
-                        hits.add((sec, 1 if yi > c else -1))
-        return len(hits)
+                        key = (sec, 1 if yi > c else -1)
+                        if key not in hits or xi < hits[key][0]:
+                            hits[key] = (float(xi), float(yi))
+        return hits
 
 
 @dataclass

@@ -87,6 +87,15 @@ class RunResult:
     # what ran: plant, controller's model, tunings, sensors, seed, step (SI, as dicts), so that
     # the run can be repeated (the CLI writes it to run.json)
     setup: dict | None = None
+    # the lane change's course (a DoubleLaneChange) and the cones the body hit, (section,
+    # side) → first point; None for other maneuvers
+    course: object = None
+    cone_crossings: dict | None = None
+
+    @property
+    def cone_hits(self) -> int | None:
+        """Cone boundaries hit in an ISO 3888-1 lane change (None for other maneuvers)."""
+        return None if self.cone_crossings is None else len(self.cone_crossings)
 
     # --- verdicts --------------------------------------------------------------------------
     @property
@@ -112,7 +121,8 @@ class RunResult:
             "sensors": self.sensors,
             "entry_speed_mph": self.speed_entry / MPH,
             "peak_abs_ri_true": float(np.max(np.abs(self.ri_true))),
-            "peak_abs_ri_predicted": float(np.nanmax(np.abs(self.ri_predicted))) if np.any(np.isfinite(self.ri_predicted)) else float(np.max(np.abs(self.ri_eq16))),
+            # what the MPC predicted; without a controller nothing was predicted (JSON null)
+            "peak_abs_ri_predicted": float(np.nanmax(np.abs(self.ri_predicted))) if np.any(np.isfinite(self.ri_predicted)) else float("nan"),
             "peak_abs_ri_eq16": float(np.max(np.abs(self.ri_eq16))),
             "peak_abs_roll_deg": float(np.max(np.abs(self.roll)) * DEG),
             "two_inch_lift": self.two_inch_lift,
@@ -127,6 +137,7 @@ class RunResult:
             "mpc_steps_solved": int(np.sum(self.mpc_status == "solved")) if len(self.mpc_status) else 0,
             "mpc_steps": int(len(self.mpc_status)),
             "peak_abs_adjustment_nm": float(np.max(np.abs(self.adjustment))),
+            **({"cone_hits": self.cone_hits} if self.cone_crossings is not None else {}),
         }
 
     # --- files -----------------------------------------------------------------------------
@@ -159,8 +170,30 @@ class RunResult:
                 w.writerow([f"{x:.9g}" for x in row])
 
     def plot(self, path, other: "RunResult | None" = None) -> None:
-        """Figures like the paper's, this run (and ``other``, e.g. controller off) side by side."""
-        plot_runs([r for r in (other, self) if r is not None], path)
+        """Figures like the paper's, this run (and ``other``, e.g. controller off) overlaid; a
+        lane change also gets its path with the cones, ``<path>_path.png``."""
+        from pathlib import Path
+        runs = [r for r in (other, self) if r is not None]
+        plot_runs(runs, path)
+        if self.course is not None:
+            p = Path(path)
+            plot_path(runs, p.with_name(p.stem + "_path.png"))
+
+    def opposing_yaw_share(self, threshold: float = 200.0) -> float:
+        """Share of the samples with a torque adjustment's yaw moment above ``threshold`` [N·m]
+        in which that moment opposes the yaw rate (the paper's Fig. 9 and 16), with the arms of
+        eq. 10 for the controller's model; NaN when the controller never acted."""
+        v = (self.setup or {}).get("controller_model")
+        if v is None:
+            return float("nan")
+        c, s = np.cos(self.delta), np.sin(self.delta)
+        arms = np.stack([(2 * v["l_f"] * s - v["w_f"] * c), (2 * v["l_f"] * s + v["w_f"] * c),
+                         -v["w_r"] * np.ones_like(c), v["w_r"] * np.ones_like(c)], axis=1) / (2 * v["r_e"])
+        mz = np.sum(arms * self.adjustment, axis=1)
+        active = np.abs(mz) > threshold
+        if not np.any(active):
+            return float("nan")
+        return float(np.mean(np.sign(mz[active]) != np.sign(self.yaw_rate[active])))
 
 
 def _pyplot():
@@ -177,38 +210,98 @@ def _save(fig, path) -> None:
     _pyplot().close(fig)
 
 
-def plot_runs(runs: list, path) -> None:
-    plt = _pyplot()
+def _style(r):
+    """Controller off: grey, thin; on: colour."""
+    return dict(color="0.55", lw=0.9) if not r.controller else dict(lw=1.2)
 
-    rows = [
-        ("handwheel [deg] / a_y [m/s²]", lambda r, ax: (ax.plot(r.t, r.handwheel * DEG / 10, label="handwheel/10"),
-                                                      ax.plot(r.t, r.a_y, label="a_y"))),
-        ("roll [deg] / roll rate [deg/s]/10", lambda r, ax: (ax.plot(r.t, r.roll * DEG, label="roll, truth"),
-                                      ax.plot(r.t, r.roll_est * DEG, "--", label="roll, estimate"),
-                                      ax.plot(r.t, r.roll_rate * DEG / 10, ":", label="roll rate/10"))),
-        ("RI [-]", lambda r, ax: (ax.plot(r.t, r.ri_true, label="true (eq. 15)"),
-                                  ax.plot(r.t, r.ri_eq16, "--", label="eq. 16"),
-                                  [ax.axhline(s * r.ri_max, color="k", lw=0.6, ls=":") for s in (1, -1)
-                                   if math.isfinite(r.ri_max)])),
-        ("torque adjustment [N·m]", lambda r, ax: [ax.plot(r.t, r.adjustment[:, i], label=w)
-                                                   for i, w in enumerate(("fl", "fr", "rl", "rr"))]),
-        ("yaw rate [deg/s] / sideslip [deg]", lambda r, ax: (ax.plot(r.t, r.yaw_rate * DEG, label="yaw rate"),
-                                                            ax.plot(r.t, r.sideslip * DEG, label="sideslip"))),
+
+def _tag(r) -> str:
+    return f"{'on' if r.controller else 'off'}{', rolled over' if r.rolled_over else ''}"
+
+
+def plot_runs(runs: list, path) -> None:
+    """The paper's panels (Fig. 5–9, 12–16) with every run overlaid on the same axes: controller
+    off in grey, on in colour; RI_max drawn and labelled; the MPC's prediction for the
+    controlled run only."""
+    plt = _pyplot()
+    on = [r for r in runs if r.controller]
+
+    def steer(ax):
+        for r in runs:
+            st = _style(r)
+            ax.plot(r.t, r.handwheel * DEG, label=f"handwheel [deg], {_tag(r)}", **st)
+        ax2 = ax.twinx()
+        for r in runs:
+            ax2.plot(r.t, r.a_y, ls="--", label=f"a_y [m/s²], {_tag(r)}", **_style(r))
+        ax2.set_ylabel("a_y [m/s²] (dashed)", fontsize=8)
+
+    def roll(ax):
+        for r in runs:
+            ax.plot(r.t, r.roll * DEG, label=f"true, {_tag(r)}", **_style(r))
+            ax.plot(r.t, r.roll_est * DEG, ls="--", label=f"estimate, {_tag(r)}", **_style(r))
+
+    def ri(ax):
+        for r in runs:
+            ax.plot(r.t, r.ri_true, label=f"true (eq. 15), {_tag(r)}", **_style(r))
+        for r in on:
+            ax.plot(r.t, r.ri_predicted, ls=":", label="MPC prediction y₁, on", lw=1.0)
+        for r in on[:1]:
+            for s in (1, -1):
+                ax.axhline(s * r.ri_max, color="k", lw=0.7, ls="-.")
+            ax.text(r.t[0], r.ri_max, f" RI_max = {r.ri_max:.2f}", va="bottom", fontsize=7)
+        ax.set_ylim(-1.1, 1.1)
+
+    def torque(ax):
+        for r in on:
+            for i, w in enumerate(("fl", "fr", "rl", "rr")):
+                ax.plot(r.t, r.adjustment[:, i], label=w, lw=1.0)
+
+    def yaw(ax):
+        for r in runs:
+            ax.plot(r.t, r.yaw_rate * DEG, label=f"yaw rate [deg/s], {_tag(r)}", **_style(r))
+            ax.plot(r.t, r.sideslip * DEG, ls="--", label=f"sideslip [deg], {_tag(r)}", **_style(r))
+
+    def blend(ax):
         # eq. 4's blend: 0 trusts the kinematics (eq. 1), 1 the roll dynamics (eq. 3)
-        ("estimator blend Γ₂ [-]", lambda r, ax: ax.plot(r.t, r.gamma2, label=f"Γ₂ (sensors {r.sensors})")
-         if r.gamma2 is not None else ()),
-    ]
-    fig, axes = plt.subplots(len(rows), len(runs), figsize=(6 * len(runs), 2.3 * len(rows)), sharex="col", squeeze=False)
-    for j, r in enumerate(runs):
-        axes[0, j].set_title(f"{r.maneuver}, controller {'on' if r.controller else 'off'}"
-                             f"{', rolled over' if r.rolled_over else ''}")
-        for i, (label, fn) in enumerate(rows):
-            ax = axes[i, j]
-            fn(r, ax)
-            ax.set_ylabel(label, fontsize=8)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="upper right")
-        axes[-1, j].set_xlabel("t [s]")
+        for r in runs:
+            if r.gamma2 is not None:
+                ax.plot(r.t, r.gamma2, label=f"Γ₂ (sensors {r.sensors}), {_tag(r)}", **_style(r))
+
+    rows = [("handwheel [deg]", steer), ("roll [deg]", roll), ("RI [-]", ri),
+            ("torque adjustment [N·m]", torque), ("yaw rate, sideslip", yaw), ("estimator blend Γ₂ [-]", blend)]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
+    axes[0].set_title(f"{runs[0].maneuver}: controller " + " and ".join(_tag(r) for r in runs))
+    for ax, (label, fn) in zip(axes, rows):
+        fn(ax)
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    _save(fig, path)
+
+
+def plot_path(runs: list, path) -> None:
+    """The lane change seen from above: the cones' lanes, each run's C.G. path, and where a body
+    corner first crossed a lane boundary (×)."""
+    plt = _pyplot()
+    course = next(r.course for r in runs if r.course is not None)
+    xs = course.x_sections
+    fig, ax = plt.subplots(figsize=(10, 3.2))
+    for (a, b), (c, w) in zip(((xs[0], xs[1]), (xs[2], xs[3]), (xs[4], xs[5])),
+                              ((0.0, course.lane_widths[0]), (course.offset, course.lane_widths[1]),
+                               (0.0, course.lane_widths[2]))):
+        cx = np.linspace(a, b, max(2, int((b - a) / 2.5) + 1))
+        for side in (1, -1):
+            ax.plot(cx, np.full_like(cx, c + side * w / 2), "^", color="tab:orange", ms=4)
+    for r in runs:
+        ax.plot(r.x + course.x0(), r.y, label=f"C.G. path, controller {_tag(r)}, {r.cone_hits} cone hits", **_style(r))
+        for (sec, side), (x, y) in (r.cone_crossings or {}).items():
+            ax.plot(x, y, "x", color="k" if r.controller else "0.55", ms=8)
+    ax.set_xlim(xs[0] - 10, xs[5] + 10)
+    ax.set_xlabel("x past the first gate [m]")
+    ax.set_ylabel("y [m] (stretched)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
     _save(fig, path)
 
 
@@ -247,8 +340,79 @@ def plot_mpc_time(run, path) -> None:
     _save(fig, path)
 
 
+def _f(v, fmt="{:.2f}") -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return fmt.format(v) if v is not None and math.isfinite(v) else "-"
+
+
+def paper_vs_here(sism_res, pairs: dict) -> list[str]:
+    """A table row per figure of the paper: what the paper reports, what this run shows."""
+    by = {}
+    for off, on in pairs.values():
+        by["dlc" if on.course is not None else on.maneuver] = (off, on)
+    rows = [("Fig. 4 (SISM)", "SWA_0.3g 26.76° left, 26.51° right",
+             f"{sism_res.swa_left * DEG:.2f}° left, {sism_res.swa_right * DEG:.2f}° right")]
+
+    def peak(r, name, scale=1.0):
+        return float(np.nanmax(np.abs(getattr(r, name)))) * scale
+
+    if "fishhook" in by:
+        off, on = by["fishhook"]
+        rows += [
+            ("Fig. 5 (fishhook steer, a_y)", "same steer off and on; a_y lower with the controller",
+             f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
+            ("Fig. 6–7 (roll)", "off: rolls over (roll to 80°); on: roll about 6°; estimate on CarSim's",
+             f"off: {'rolls over' if off.rolled_over else 'stays up'} (peak {peak(off, 'roll', DEG):.0f}°); on: "
+             f"{peak(on, 'roll', DEG):.1f}°; estimate RMS {_f(on.key_figures()['roll_est_rms_deg'])}°"),
+            ("Fig. 8 (RI)", "on: held after the counter-steer (RI_max 0.80); off: high, then roll-over",
+             f"peak true RI off {peak(off, 'ri_true'):.2f}, on {peak(on, 'ri_true'):.2f}"),
+            ("Fig. 9 (torques)", "the adjustments oppose the yaw rate",
+             f"opposing in {100 * on.opposing_yaw_share():.0f} % of the active samples"),
+        ]
+    if "dlc" in by:
+        off, on = by["dlc"]
+        kf_off, kf_on = off.key_figures(), on.key_figures()
+        rows += [
+            ("Fig. 12 (DLC steer, a_y)", "similar steer; a_y peaks slightly lower with the controller",
+             f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
+            ("Fig. 13 (yaw rate, sideslip)", "sideslip about 13° off, smaller on",
+             f"sideslip off {kf_off['peak_abs_sideslip_deg']:.1f}°, on {kf_on['peak_abs_sideslip_deg']:.1f}°"
+             + (" (more with the controller: not reproduced)" if kf_on["peak_abs_sideslip_deg"] > kf_off["peak_abs_sideslip_deg"] else "")),
+            ("Fig. 14 (roll)", "estimate agrees with the suspension-travel measurement",
+             f"estimate RMS {kf_on['roll_est_rms_deg']:.2f}°, max {kf_on['roll_est_max_err_deg']:.2f}°"),
+            ("Fig. 15 (RI)", "on: limited near RI_max 0.65; eq. 16 agrees with the measured RI",
+             f"peak true RI off {peak(off, 'ri_true'):.2f}, on {peak(on, 'ri_true'):.2f}; "
+             f"largest eq. 16 − true gap {float(np.nanmax(np.abs(on.ri_eq16 - on.ri_true))):.2f}"),
+            ("Fig. 16 (torques)", "the adjustments oppose the yaw rate",
+             f"opposing in {100 * on.opposing_yaw_share():.0f} % of the active samples"),
+            ("Fig. 17 (computation)", "more time when constraints are active (dSpace MicroAutoBox)",
+             f"MPC step median {kf_on['mpc_step_us_median']:.0f} µs, max {kf_on['mpc_step_us_max']:.0f} µs (this machine)"),
+            ("cones (ISO 3888-1)", "not reported",
+             f"off {off.cone_hits}, on {on.cone_hits} boundary hits; the driver's reference path hits none "
+             "(the pure-pursuit driver's tracking causes them, with or without the controller)"
+             if off.cone_hits == on.cone_hits else f"off {off.cone_hits}, on {on.cone_hits} boundary hits"),
+        ]
+    if "flick" in by:
+        off, on = by["flick"]
+        rows += [
+            ("Fig. 18 (flick steer, a_y)", "a_y peaks slightly lower with the controller",
+             f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
+            ("Fig. 19 (yaw rate, sideslip)", "yaw rate slightly reduced (t ≈ 3.5 s)",
+             f"peak yaw rate off {peak(off, 'yaw_rate', DEG):.1f}, on {peak(on, 'yaw_rate', DEG):.1f} °/s"),
+            ("Fig. 20 (roll)", "roll slightly less with the controller; estimate agrees",
+             f"peak roll off {peak(off, 'roll', DEG):.1f}°, on {peak(on, 'roll', DEG):.1f}°"),
+            ("Fig. 21 (RI)", "on: held near RI_max 0.60",
+             f"peak true RI off {peak(off, 'ri_true'):.2f}, on {peak(on, 'ri_true'):.2f}"),
+        ]
+    out = ["| paper's figure | paper | here |", "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return out
+
+
 def write_report(out, sism_res, pairs: dict, seconds: float):
-    """Markdown report: the figures and a table of the key figures, controller off beside on."""
+    """Markdown report: the paper against this run figure by figure, then the figures and a
+    table of the key figures, controller off beside on."""
     from pathlib import Path
 
     out = Path(out)
@@ -256,25 +420,30 @@ def write_report(out, sism_res, pairs: dict, seconds: float):
     lines = ["# rollmpc demo report", "",
              f"SISM at 50 mph: SWA_0.3g left {sism_res.swa_left * DEG:.2f} deg, right {sism_res.swa_right * DEG:.2f} deg "
              f"(paper 26.76 / 26.51); fishhook amplitude 6.5 x average = {6.5 * sism_res.swa * DEG:.1f} deg (paper 173.1).",
-             "", "![SISM](sism.png)", ""]
-    keys = ["peak_abs_ri_true", "peak_abs_ri_eq16", "peak_abs_roll_deg", "two_inch_lift", "rolled_over",
-            "roll_est_rms_deg", "roll_est_max_err_deg", "peak_abs_sideslip_deg", "exit_speed_mph",
-            "mpc_step_us_median", "mpc_step_us_max"]
+             "", "## The paper's figures and this run", "", *paper_vs_here(sism_res, pairs), "",
+             "![SISM](sism.png)", ""]
+    keys = ["peak_abs_ri_true", "peak_abs_ri_predicted", "peak_abs_ri_eq16", "peak_abs_roll_deg", "two_inch_lift",
+            "rolled_over", "roll_est_rms_deg", "roll_est_max_err_deg", "peak_abs_sideslip_deg", "exit_speed_mph",
+            "cone_hits", "mpc_step_us_median", "mpc_step_us_max"]
     for i, (name, (off, on)) in enumerate(pairs.items()):
         stem = f"run{i}"
-        plot_runs([off, on], out / f"{stem}.png")
+        on.plot(out / f"{stem}.png", other=off)
         off.to_csv(out / f"{stem}_off.csv")
         on.to_csv(out / f"{stem}_on.csv")
         plot_mpc_time(on, out / f"{stem}_mpc_time.png")
         a, b = off.key_figures(), on.key_figures()
         lines += [f"## {name}", "", "| figure | controller off | controller on |", "|---|---|---|"]
         for k in keys:
-            fa, fb = a[k], b[k]
-            fmt = (lambda v: "yes" if v else "no") if isinstance(fa, bool) else (
-                lambda v: f"{v:.3f}" if math.isfinite(v) else "-")
-            lines.append(f"| {k} | {fmt(fa)} | {fmt(fb)} |")
-        lines += ["", f"![{name}]({stem}.png)", "", f"![MPC time]({stem}_mpc_time.png)", ""]
-    lines.append(f"Generated in {seconds:.0f} s; time series in the CSV files beside this report (SI units).")
+            if k not in a:
+                continue
+            fmt = "{:d}" if k == "cone_hits" else "{:.3f}"
+            lines.append(f"| {k} | {_f(a[k], fmt)} | {_f(b[k], fmt)} |")
+        lines += ["", f"![{name}]({stem}.png)", ""]
+        if on.course is not None:
+            lines += [f"![{name}, path]({stem}_path.png)", ""]
+        lines += [f"![MPC time]({stem}_mpc_time.png)", ""]
+    lines.append(f"Generated in {seconds:.0f} s; time series in the CSV files beside this report (SI units, "
+                 "the unit in each column's name).")
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
