@@ -37,7 +37,7 @@ def load(name):
 
 
 def numpy_qp(p, t, pt, prev):
-    """Model (SPEC §4), discretisation (eq. B.6) and condensed QP (App. C) in numpy/scipy."""
+    """Model (docs/theory.md §4), discretisation (eq. B.6) and condensed QP (App. C) in numpy/scipy."""
     u, v, r, roll, rr, d = pt[:6]
     drv = pt[6:10]
     c, s = np.cos(d), np.sin(d)

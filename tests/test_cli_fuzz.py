@@ -18,9 +18,14 @@ OPTIONS = {
     "sism": ["--seed", "--h-cg"],
     "montecarlo": ["--runs", "--workers", "--seed"],
     "validate": ["--workers", "--seed"],
+    "testlog": ["--seed", "--speed-mph", "--amplitude-deg"],
+    "identify": ["--imu-height", "--imu-x"],
 }
 CMDS = {"fishhook": "cmd_fishhook", "nhtsa": "cmd_nhtsa", "dlc": "cmd_dlc", "flick": "cmd_flick",
-        "sism": "cmd_sism", "montecarlo": "cmd_montecarlo", "validate": "cmd_validate"}
+        "sism": "cmd_sism", "montecarlo": "cmd_montecarlo", "validate": "cmd_validate", "testlog": "cmd_testlog",
+        "identify": "cmd_identify"}
+# the arguments a command needs besides the option under test
+REQUIRED = {"testlog": ["step", "--out", "log.csv"], "identify": ["log.csv", "--out", "fitted.toml"]}
 texts = st.one_of(st.text(max_size=12), st.floats(allow_nan=True, allow_infinity=True).map(repr),
                   st.integers(-10**12, 10**12).map(str), st.sampled_from(["--", "", "nan", "inf", "-0", "1e5", "0x10"]))
 
@@ -33,7 +38,7 @@ def test_any_string_in_any_numeric_option(monkeypatch, capsys, cmd, data, text):
     ran = []
     monkeypatch.setattr(cli, CMDS[cmd], lambda args: ran.append(args) or 0)
     try:
-        code = cli.main([cmd, f"{opt}={text}"])
+        code = cli.main([cmd, *REQUIRED.get(cmd, []), f"{opt}={text}"])
     except SystemExit as e:      # argparse's own exit (e.g. a value argparse reads as an option)
         code = e.code
     finally:

@@ -1,4 +1,4 @@
-"""The command line of SPEC §10 end to end: JSON keys, files, bad input, interrupted sweeps."""
+"""The command line of docs/theory.md §10 end to end: JSON keys, files, bad input, interrupted sweeps."""
 import json
 import os
 import signal

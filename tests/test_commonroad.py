@@ -33,7 +33,7 @@ def test_protocol_and_static_equilibrium(van):
 
 def test_left_turn_in_our_conventions(van):
     """A left steer gives r > 0, a_y > 0, the body rolls right (φ > 0), the right wheels are loaded
-    (RI > 0): SPEC's ISO 8855 conventions, whatever the model's own."""
+    (RI > 0): the ISO 8855 conventions of docs/theory.md §1, whatever the model's own."""
     pl = van.build(20.0, 0.001)
     for _ in range(1500):
         pl.set_inputs(math.radians(20.0))

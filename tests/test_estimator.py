@@ -1,4 +1,4 @@
-"""Roll-angle estimator (paper §2, App. A; SPEC §3) against physics and an independent scipy
+"""Roll-angle estimator (paper §2, App. A; docs/theory.md §3) against physics and an independent scipy
 reference. Tolerances are stated per test."""
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The paper's results reproduced on the real closed loop (issue 5, SPEC §9)."""
+"""The paper's results reproduced on the real closed loop (issue 5, docs/theory.md §9)."""
 
 import numpy as np
 import pytest

@@ -1,6 +1,6 @@
 """Prediction model and discretisation against the independent numpy/scipy reference.
 
-Tolerance: 1e-9 relative to the largest entry of each matrix (matrix-wise), SPEC/issue 2.
+Tolerance: 1e-9 relative to the largest entry of each matrix (matrix-wise), docs/theory.md §4.
 """
 import numpy as np
 import pytest
@@ -30,7 +30,7 @@ def test_continuous_model_matches_reference(veh, op):
     assert ok, f"E^-1 B rel err {err:.2e}"
     ok, err = close(C, C_ref)
     assert ok, f"C rel err {err:.2e}"
-    # the structure of SPEC §4: E has ones where the states integrate plainly
+    # the structure of docs/theory.md §4: E has ones where the states integrate plainly
     assert E[0, 0] == veh.i_z and E[5, 5] == 1.0 and E[4, 5] == veh.b_phi
 
 
@@ -48,7 +48,7 @@ def test_discretisation_matches_scipy_expm(veh, op):
 
 
 def test_slip_rate_sign_against_finite_differences(veh):
-    """k_iv < 0 (SPEC §4): E⁻¹A's slip rows equal d/dt of α(v, r) by central differences."""
+    """k_iv < 0 (docs/theory.md §4): E⁻¹A's slip rows equal d/dt of α(v, r) by central differences."""
     u, v, r, d = 20.0, 0.4, 0.3, 0.06
     E, A, _, _ = rollmpc.continuous_model(veh, u, v, r, d)
     Ac = np.linalg.solve(E, A)

@@ -11,7 +11,7 @@ def test_equinox_preset_is_table_1(veh):
     assert (veh.m, veh.m_s, veh.i_z, veh.k_phi, veh.b_phi) == (2270.0, 2060.0, 4690.0, 1.44e5, 4.51e3)
     assert (veh.l_f, veh.l_r, veh.w_f, veh.w_r, veh.h_cg, veh.r_e) == (1.600, 1.577, 1.586, 1.584, 0.747, 0.339)
     assert (veh.t_max, veh.t_min) == (1800.0, -1800.0)
-    # SPEC §2 ranges for what the paper leaves open
+    # docs/theory.md §2 ranges for what the paper leaves open
     assert 740 <= veh.i_xx <= 1160
     assert 0.15 <= veh.h_roll_axis <= 0.35
     assert 1.5e5 <= veh.c_alpha_f <= 2.5e5 and 1.5e5 <= veh.c_alpha_r <= 2.5e5

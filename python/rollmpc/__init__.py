@@ -1,7 +1,7 @@
 """rollmpc — predictive roll-over prevention after Jalali et al. (2018).
 
 Rust core (``rollmpc._core``): prediction model, discretisation, condensed QP and its clarabel
-solve, and the roll-angle estimator. Conventions: ISO 8855 axes, SI units, wheel order fl, fr, rl, rr (SPEC §1).
+solve, and the roll-angle estimator. Conventions: ISO 8855 axes, SI units, wheel order fl, fr, rl, rr (docs/theory.md §1).
 """
 from ._core import (
     GRAVITY,
@@ -19,7 +19,10 @@ from ._core import (
     affine_prediction_model,
 )
 from .params import EstimatorTuning, MpcTuning, VehicleParams
+from .plant import Plant
 from .plant_params import PlantParams
+from .plants import PlantLike, PlantSpec
+from .report import RunResult
 from .sensors import SensorParams
 # the closed loop; the module stays importable as rollmpc.simulate's own path
 from .simulate import simulate  # noqa: E402
@@ -32,7 +35,11 @@ __all__ = [
     "InputError",
     "MpcOutput",
     "MpcTuning",
+    "Plant",
+    "PlantLike",
     "PlantParams",
+    "PlantSpec",
+    "RunResult",
     "SensorParams",
     "simulate",
     "ParameterError",

@@ -1,4 +1,4 @@
-"""Command line (SPEC §10): ``rollmpc demo|sism|fishhook|nhtsa|dlc|flick`` (also
+"""Command line (docs/theory.md §10): ``rollmpc demo|sism|fishhook|nhtsa|dlc|flick`` (also
 ``python -m rollmpc``). Each writes PNG figures and CSV time series under ``--out``; ``--json``
 prints the key figures as one JSON object on the last line. Units at this edge: mph, km/h, deg.
 """
@@ -58,6 +58,9 @@ _seed = _bounded(int, 0, 2**32 - 1, "seed")
 _swa_deg = _bounded(float, 1.0, 720.0, "fishhook amplitude", " deg")
 _runs = _bounded(int, 1, 100_000, "runs")
 _workers = _bounded(int, 1, MAX_WORKERS, "workers", " (the CPU count)")
+_amplitude = _bounded(float, 1.0, 270.0, "amplitude", " deg")
+_imu_height = _bounded(float, -2.0, 2.0, "imu-height", " m")
+_imu_x = _bounded(float, -3.0, 3.0, "imu-x", " m")
 
 
 def _library() -> list[str]:
@@ -128,8 +131,8 @@ _SETUPS: dict = {}
 _ARGV: list | None = None
 
 
-def _write_provenance(out: Path, args, extra: dict | None = None) -> None:
-    """``run.json``: what produced the folder — rollmpc's version, the command line, the options,
+def _write_provenance(out: Path, args, extra: dict | None = None, name: str = "run.json") -> None:
+    """``run.json`` (or ``name``): what produced the folder — rollmpc's version, the command line, the options,
     the --vehicle file's text, the platform, and each run's setup (plant, controller's model,
     tunings, sensors, seed)."""
     import platform
@@ -149,7 +152,7 @@ def _write_provenance(out: Path, args, extra: dict | None = None) -> None:
            "platform": {"python": platform.python_version(), "numpy": np.__version__,
                         "system": platform.platform(), "machine": platform.machine()},
            "runs": dict(_SETUPS), **(extra or {})}
-    (out / "run.json").write_text(json.dumps(doc, indent=1, default=str))
+    (out / name).write_text(json.dumps(doc, indent=1, default=str))
 
 
 def _emit(args, figures: dict, lines: list[str]) -> None:
@@ -401,6 +404,82 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def _log_path(path: str, what: str) -> Path:
+    p = Path(path)
+    if p.is_dir():
+        raise UserError(f"{what} {path}: is a folder, give a file name")
+    if not p.absolute().parent.is_dir():
+        raise UserError(f"{what} {path}: its folder {p.absolute().parent} does not exist")
+    return p
+
+
+def cmd_testlog(args) -> int:
+    from .maneuvers import MPH, SineSweep, Sism, StepSteer
+    from .plant_params import PlantParams
+    from .sensors import SensorParams
+    from .simulate import simulate
+    params = _params(args)
+    out = _log_path(args.out, "--out")
+    plant = params.get("plant") or PlantParams.paper_equinox()
+    sensors = SensorParams.preset(args.sensors) if args.sensors else params.get("sensors") or SensorParams.rt()
+    d = 1 if args.direction == "left" else -1
+    speed = args.speed_mph * MPH
+    amp = None if args.amplitude_deg is None else args.amplitude_deg * DEG
+    if args.kind == "sism":
+        m = Sism(speed=speed, direction=d)
+    elif args.kind == "sweep":
+        m = SineSweep(speed=speed, direction=d, **({"amplitude": amp} if amp else {}))
+    else:
+        m = StepSteer(speed=speed, direction=d, **({"amplitude": amp} if amp else {}))
+    run = simulate(m, plant, controller=False, sensor_params=sensors, seed=args.seed,
+                   dt=0.002 if args.kind == "sism" else 0.001)
+    run.to_csv(out)
+    _SETUPS[out.stem] = run.setup
+    _write_provenance(out.absolute().parent, args, name=out.stem + ".run.json")
+    kf = {"log": str(out), "kind": args.kind, "samples": int(len(run.t)), "duration_s": float(run.t[-1]),
+          "peak_abs_a_y_mps2": float(np.max(np.abs(run.a_y))), "sensors": sensors.name}
+    _emit(args, kf, [f"testlog {args.kind}: {len(run.t)} samples over {run.t[-1]:.1f} s, peak |a_y| "
+                     f"{kf['peak_abs_a_y_mps2']:.2f} m/s², sensors {sensors.name}", f"wrote {out}"])
+    return 0
+
+
+def cmd_identify(args) -> int:
+    from . import files, vehicles
+    from . import identify as idf
+    from .params import VehicleParams
+    out = _log_path(args.out, "--out")
+    base, imu = VehicleParams.paper_equinox(), (0.0, 0.0)
+    if args.base:
+        try:
+            tables = files.load_all(vehicles.resolve(args.base))
+        except (ValueError, TypeError) as e:
+            raise UserError(f"--base {args.base}: {e}") from None
+        if "vehicle" not in tables:
+            raise UserError(f"--base {args.base}: no [vehicle] table (the base the fit starts from)")
+        base = tables["vehicle"]
+        if "sensors" in tables:
+            imu = (tables["sensors"].imu_height, tables["sensors"].imu_x)
+    imu = (args.imu_height if args.imu_height is not None else imu[0], args.imu_x if args.imu_x is not None else imu[1])
+    try:
+        res = idf.identify(args.logs, base, imu=imu, use_roll=args.with_roll)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    files.write(out, vehicle=res.vehicle)
+    if args.report:
+        folder = _out_dir(args.report, "out/identify")
+        idf.write_report(res, folder, imu)
+    doc = res.to_json()
+    lines = [f"fitted {len(res.fitted)} parameters from {len(res.logs)} logs (accelerometer {imu[0]:g} m above the roll "
+             f"axis, {imu[1]:g} m ahead of the C.G.):"]
+    for k, v in res.fitted.items():
+        lo, hi = res.ci95[k]
+        lines.append(f"  {k:12s} {v:12.6g}   95 % [{lo:.6g}, {hi:.6g}]")
+    lines.append(f"  held at the base value (the logs do not determine them): {', '.join(res.held) or 'none'}")
+    lines.append(f"wrote {out}")
+    _emit(args, doc, lines)
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .report import write_report
     params = _params(args)
@@ -497,6 +576,35 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--maneuvers", default=None, help="comma-separated: fishhook, j_turn, sine_with_dwell (default: all)")
     va.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
     va.set_defaults(func=cmd_validate)
+    tl = sub.add_parser("testlog", help="record an identification test (sism, sweep, step) on the plant with "
+                                        "realistic sensors, controller off, as a CSV log")
+    tl.add_argument("kind", choices=("sism", "sweep", "step"))
+    tl.add_argument("--out", required=True, metavar="LOG.csv", help="the log file (its folder must exist)")
+    tl.add_argument("--json", action="store_true", help="print the log's summary as one JSON object")
+    tl.add_argument("--seed", type=_seed, default=0, help="sensor-noise seed, 0 to 2^32-1")
+    tl.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default=None,
+                    help="sensor preset (default rt, or the [sensors] table of --vehicle)")
+    tl.add_argument("--vehicle", default=None, metavar="FILE.toml", help="[plant]: the car to record (default the paper's Equinox)")
+    tl.add_argument("--speed-mph", type=_speed_mph, default=50.0, help="speed, held [mph]")
+    tl.add_argument("--direction", choices=("left", "right"), default="left")
+    tl.add_argument("--amplitude-deg", type=_amplitude, default=None,
+                    help="handwheel amplitude of sweep/step [deg], 1 to 270 (default 25)")
+    tl.set_defaults(func=cmd_testlog, h_cg=None)
+    idp = sub.add_parser("identify", help="fit the prediction model's unknowns (cornering and roll stiffness, roll "
+                                          "damping, h_R, I_xx, l_s) to test logs")
+    idp.add_argument("logs", nargs="+", metavar="LOG.csv")
+    idp.add_argument("--base", default=None, metavar="BASE.toml",
+                     help="[vehicle]: start and everything not fitted (default the paper's Equinox); its [sensors] "
+                          "table gives the accelerometer's mounting")
+    idp.add_argument("--out", required=True, metavar="FITTED.toml", help="the fitted vehicle, a [vehicle] table")
+    idp.add_argument("--json", action="store_true", help="print the fitted fields, ci95 and held as JSON")
+    idp.add_argument("--report", default=None, metavar="DIR", help="measured against fitted per signal, and the table")
+    idp.add_argument("--imu-height", type=_imu_height, default=None,
+                     help="accelerometer height above the roll axis [m] (default from --base, else 0)")
+    idp.add_argument("--imu-x", type=_imu_x, default=None,
+                     help="accelerometer distance ahead of the C.G. [m]")
+    idp.add_argument("--with-roll", action="store_true", help="also fit the logs' roll_rad (a measured roll angle)")
+    idp.set_defaults(func=cmd_identify)
     for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
         f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
         common(f, "sprung-mass C.G. height [m] (default 0.647)")
@@ -514,7 +622,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     # argparse drops a lone "--" value (--speed-kmh=--) without calling the type: check again
     for name, check in (("speed_mph", _speed_mph), ("speed_kmh", _speed_kmh), ("h_cg", _h_cg), ("seed", _seed),
-                        ("swa_deg", _swa_deg), ("runs", _runs), ("workers", _workers)):
+                        ("swa_deg", _swa_deg), ("runs", _runs), ("workers", _workers), ("amplitude_deg", _amplitude),
+                        ("imu_height", _imu_height), ("imu_x", _imu_x)):
         value = getattr(args, name, None)
         # a lone "--" reaches here unparsed (a str or an empty list)
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):

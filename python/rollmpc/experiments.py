@@ -1,4 +1,4 @@
-"""The paper's experiments as functions (SPEC §8–§9): SISM, the fishhook and its NHTSA sweep,
+"""The paper's experiments as functions (docs/theory.md §8–§9): SISM, the fishhook and its NHTSA sweep,
 the double lane change and the flick, with the settings of the paper for each."""
 from __future__ import annotations
 

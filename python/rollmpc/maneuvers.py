@@ -1,4 +1,4 @@
-"""Driver inputs of the standard tests (SPEC §8): handwheel angle and drive torque as functions
+"""Driver inputs of the standard tests (docs/theory.md §8): handwheel angle and drive torque as functions
 of time and of what the driver sees. Angles in the definitions are degrees and speeds mph or
 km/h (test-procedure units), converted once, here; everything returned is SI.
 """
@@ -29,7 +29,7 @@ class SpeedHold:
 
 @dataclass
 class Sism:
-    """Slowly increasing steer (SPEC §8): hold the speed, then the handwheel rises at 13.5°/s
+    """Slowly increasing steer (docs/theory.md §8): hold the speed, then the handwheel rises at 13.5°/s
     from 0 to 270°. direction +1 steers left, −1 right."""
 
     speed: float = 50.0 * MPH
@@ -80,7 +80,7 @@ class _SteerChecks:
 
 @dataclass
 class Fishhook(_SteerChecks):
-    """NHTSA fishhook with roll-rate feedback (SPEC §8): coast; steer at 720°/s to the amplitude,
+    """NHTSA fishhook with roll-rate feedback (docs/theory.md §8): coast; steer at 720°/s to the amplitude,
     dwell until |roll rate| ≤ 1.5°/s, counter-steer at 720°/s to −amplitude, hold 3 s, return to
     zero at 720°/s. direction +1 steers left first."""
 
@@ -126,7 +126,7 @@ class Fishhook(_SteerChecks):
 
 def sism_swa_at(handwheel, a_y, level_g: float = 0.3, lo_g: float = 0.1, hi_g: float = 0.375) -> float:
     """Handwheel angle [rad] at |a_y| = level_g from a straight-line fit of |handwheel| against
-    |a_y| over lo_g..hi_g (SPEC §8), using the samples before |a_y| first exceeds hi_g."""
+    |a_y| over lo_g..hi_g (docs/theory.md §8), using the samples before |a_y| first exceeds hi_g."""
     ay = np.abs(np.asarray(a_y)) / 9.81
     hw = np.abs(np.asarray(handwheel))
     above = np.nonzero(ay > hi_g)[0]
@@ -146,7 +146,7 @@ def _smoothstep(s: float) -> float:
 
 @dataclass
 class DoubleLaneChange:
-    """ISO 3888-1 double lane change with a pure-pursuit driver (SPEC §8).
+    """ISO 3888-1 double lane change with a pure-pursuit driver (docs/theory.md §8).
 
     Sections 15, 30, 25, 25, 30 m; lane widths 1.1·W+0.25, 1.2·W+0.25, 1.3·W+0.25 m (W the
     vehicle width); the side lane's centre 3.5 m to the left. The driver holds the entry speed
@@ -251,7 +251,7 @@ class DoubleLaneChange:
 
 @dataclass
 class Flick:
-    """Scandinavian flick (the paper's own test, SPEC §8): from 45 km/h, steer right, then
+    """Scandinavian flick (the paper's own test, docs/theory.md §8): from 45 km/h, steer right, then
     counter-steer left and hold, with a little drive torque to hold the speed.
     Profile (handwheel): at t_start steer to −first at `rate`, hold `pause`, steer to +second
     at `rate`, hold `hold`, return to zero."""
@@ -363,3 +363,65 @@ class SineWithDwell(_SteerChecks):
         else:
             angle = 0.0
         return self.direction * self.amplitude * angle, 0.0
+
+
+@dataclass
+class SineSweep:
+    """Sine sweep of the handwheel (ISO 7401's frequency response test, as a chirp): after
+    ``t_start`` of straight driving, amplitude ``amplitude`` at a frequency rising linearly from
+    ``f_start`` to ``f_end`` over ``sweep_time``; the speed held. For identification logs."""
+
+    amplitude: float = 25.0 * DEG
+    speed: float = 50.0 * MPH
+    f_start: float = 0.2          # Hz
+    f_end: float = 2.0            # Hz
+    sweep_time: float = 20.0      # s
+    t_start: float = 1.0
+    tail: float = 1.0
+    direction: int = 1
+    name: str = "sweep"
+
+    def __post_init__(self):
+        self.direction = check_direction(self.direction)
+        self.amplitude = check_amplitude(self.amplitude)
+        self._hold = SpeedHold(self.speed)
+
+    @property
+    def duration(self) -> float:
+        return self.t_start + self.sweep_time + self.tail
+
+    def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
+        tau = t - self.t_start
+        hw = 0.0
+        if 0.0 <= tau <= self.sweep_time:
+            k = (self.f_end - self.f_start) / self.sweep_time
+            hw = self.direction * self.amplitude * math.sin(2 * math.pi * (self.f_start * tau + 0.5 * k * tau * tau))
+        return hw, self._hold.torque(dt, truth["u"]) / 4.0
+
+
+@dataclass
+class StepSteer:
+    """Step steer (ISO 7401): straight, then the handwheel ramps at ``rate`` to ``amplitude`` and
+    holds for ``hold``; the speed held. For identification logs (the default amplitude stays in the
+    tyres' linear range on the paper's car, about 0.3 g at 50 mph)."""
+
+    amplitude: float = 25.0 * DEG
+    speed: float = 50.0 * MPH
+    rate: float = 500.0 * DEG
+    hold: float = 4.0
+    t_start: float = 1.0
+    direction: int = 1
+    name: str = "step"
+
+    def __post_init__(self):
+        self.direction = check_direction(self.direction)
+        self.amplitude = check_amplitude(self.amplitude)
+        self._hold = SpeedHold(self.speed)
+
+    @property
+    def duration(self) -> float:
+        return self.t_start + self.amplitude / self.rate + self.hold
+
+    def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
+        hw = self.direction * min(max(t - self.t_start, 0.0) * self.rate, self.amplitude)
+        return hw, self._hold.torque(dt, truth["u"]) / 4.0

@@ -1,4 +1,4 @@
-"""Vehicle and controller parameters (paper Table 1 and Table 2; SPEC §2, §6, §10).
+"""Vehicle and controller parameters (paper Table 1 and Table 2; docs/theory.md §2, §6, §10).
 
 The preset numbers live once, in ``crates/rollcore/src/params.rs`` (each unknown with its
 reason); these frozen dataclasses load them from there and validate every field in Rust, so a
@@ -68,7 +68,7 @@ class VehicleParams(TomlMixin):
 
 @dataclass(frozen=True)
 class MpcTuning(TomlMixin):
-    """MPC tuning (Table 2) and the practicalities of SPEC §5.
+    """MPC tuning (Table 2) and the practicalities of docs/theory.md §5.
 
     ts [s]; n_p, n_c [steps]; ri_max [-]; r_t, t_t [1/(N·m)²]; r1_eps, r2_eps, t_eps [-];
     min_speed [m/s] below which the controller is inactive; slack_max [-] finite slack bound;
@@ -141,7 +141,7 @@ class MpcTuning(TomlMixin):
 
 @dataclass(frozen=True)
 class EstimatorTuning(TomlMixin):
-    """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (SPEC §3).
+    """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (docs/theory.md §3).
 
     f1, f2, eta1, eta2 [1/s]; gamma_u, gamma_l [-] bounds of the roll-dynamics weight Γ₂;
     xi [s⁴/m²] its transition rate with the variance of |a_y|; n_a [samples] the variance window;

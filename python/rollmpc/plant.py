@@ -1,4 +1,4 @@
-"""Nonlinear vehicle plant that can really roll over (SPEC §7): the simulator standing in for
+"""Nonlinear vehicle plant that can really roll over (docs/theory.md §7): the simulator standing in for
 the paper's CarSim model.
 
 Planar motion (u, v, r) with four wheel spins, Magic Formula tyres with first-order force

@@ -36,7 +36,7 @@ class PlantParams(TomlMixin):
     r_e: float = 0.339           # effective wheel radius [m]
     t_max: float = 1800.0        # motor torque limits per wheel [N·m]
     t_min: float = -1800.0
-    # --- not in the paper, inside SPEC §2's ranges -------------------------------------------
+    # --- not in the paper, inside docs/theory.md §2's ranges -------------------------------------------
     i_xx: float = 900.0          # sprung roll inertia about its C.G. [kg·m²]: radius of gyration 0.66 m
     h_roll_axis: float = 0.15    # roll-axis height at the C.G. [m]: SUV roll centres 0.1–0.35 m;
     #                              the low end gives a 5.2°/g roll gradient, typical of an SUV
@@ -45,7 +45,7 @@ class PlantParams(TomlMixin):
     #                              210 kg at about ±0.7 m
     chi_front: float = 0.55      # front share of the lateral load transfer: front-biased roll
     #                              stiffness, as on most SUVs (understeer)
-    steering_ratio: float = 16.5  # handwheel / road wheel [-], SPEC §2: 14–20; puts SWA_0.3g at 26.6°
+    steering_ratio: float = 16.5  # handwheel / road wheel [-], docs/theory.md §2: 14–20; puts SWA_0.3g at 26.6°
     wheel_inertia: float = 1.8   # spin inertia per wheel incl. in-wheel motor rotor [kg·m²]
     motor_tau: float = 0.010     # motor torque lag [s] ("short": electric motors respond in ms)
     relax_y: float = 0.40        # lateral relaxation length [m]: ≈ C_α/c_y of a car tyre
@@ -155,7 +155,7 @@ class PlantParams(TomlMixin):
         return self.m_s * self.h_r / (self.k_phi - self.m_s * GRAVITY * self.h_r)
 
     def prediction_params(self) -> VehicleParams:
-        """The controller's model parameters, derived from this plant (SPEC §2, §10).
+        """The controller's model parameters, derived from this plant (docs/theory.md §2, §10).
 
         - C_αf, C_αr: the plant's tyres at static load, two per axle.
         - h_roll_axis, i_xx and the Table 1 values: as in the plant.

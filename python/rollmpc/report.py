@@ -1,4 +1,4 @@
-"""Results of a run as numpy arrays, their key figures (SPEC §10), CSV and figures like the
+"""Results of a run as numpy arrays, their key figures (docs/theory.md §10), CSV and figures like the
 paper's (Fig. 5, 7, 8, 9, 13)."""
 from __future__ import annotations
 
@@ -108,7 +108,7 @@ class RunResult:
         return bool(np.any(left >= TWO_INCH) or np.any(right >= TWO_INCH))
 
     def key_figures(self) -> dict:
-        """The run's key figures with the names of SPEC §10 (degrees, mph, µs at this edge)."""
+        """The run's key figures with the names of docs/theory.md §10 (degrees, mph, µs at this edge)."""
         err = (self.roll_est - self.roll) * DEG
         # the estimate is judged while the vehicle is on its wheels (it is not meant for a
         # vehicle on its side)

@@ -1,4 +1,4 @@
-//! The condensed QP of paper §3.2–3.4 and Appendix C (SPEC §5), in SI units.
+//! The condensed QP of paper §3.2–3.4 and Appendix C (docs/theory.md §5), in SI units.
 //!
 //! Decision variables z = [u_0, …, u_{N_c−1}], u_i = [T_fl, T_fr, T_rl, T_rr, ε]; moves after the
 //! control window repeat u_{N_c−1} (eq. 19). The problem is

@@ -1,4 +1,4 @@
-//! Roll-angle estimator of paper §2 and Appendix A (SPEC §3).
+//! Roll-angle estimator of paper §2 and Appendix A (docs/theory.md §3).
 //!
 //! Stationary roll from kinematics (eq. 1) and from the roll dynamics (eq. 3), blended by an
 //! excitation-dependent weight (eq. 4), filtered, and fused with the integrated roll rate by the

@@ -104,7 +104,7 @@ impl FrictionEstimator {
     }
 }
 
-/// The accelerometer's a_y (which carries g·sin φ, SPEC §3) less gravity: the vehicle's lateral
+/// The accelerometer's a_y (which carries g·sin φ, docs/theory.md §3) less gravity: the vehicle's lateral
 /// acceleration [m/s²].
 pub fn lateral_accel_from_sensor(a_y_sensor: f64, roll: f64) -> f64 {
     (a_y_sensor - G * roll.sin()) / roll.cos().max(0.5)

@@ -2,7 +2,7 @@
 //! Jalali et al. (2018), "Model predictive control of vehicle roll-over with experimental
 //! verification", Control Engineering Practice 77, 95–108.
 //!
-//! Conventions (SPEC §1): ISO 8855 axes, SI units, wheel order fl, fr, rl, rr.
+//! Conventions (docs/theory.md §1): ISO 8855 axes, SI units, wheel order fl, fr, rl, rr.
 
 pub mod error;
 pub mod model;

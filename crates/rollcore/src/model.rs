@@ -1,4 +1,4 @@
-//! Integrated yaw/lateral/roll prediction model (paper §3.1, Appendix B; SPEC §4) and its
+//! Integrated yaw/lateral/roll prediction model (paper §3.1, Appendix B; docs/theory.md §4) and its
 //! step-invariant discretisation (eq. B.6).
 
 use nalgebra::{Matrix6, Matrix6x5, RowVector6, Vector6};
@@ -50,7 +50,7 @@ fn check_operating_point(u0: f64, v0: f64, r0: f64, steer: f64) -> Result<()> {
     Ok(())
 }
 
-/// Slip angles of the model's initial state (SPEC §4): α_f0 = δ − atan((v₀ + L_f·r₀)/u₀),
+/// Slip angles of the model's initial state (docs/theory.md §4): α_f0 = δ − atan((v₀ + L_f·r₀)/u₀),
 /// α_r0 = −atan((v₀ − L_r·r₀)/u₀).
 pub fn initial_slip_angles(p: &VehicleParams, u0: f64, v0: f64, r0: f64, steer: f64) -> (f64, f64) {
     let af = steer - ((v0 + p.l_f * r0) / u0).atan();
@@ -93,7 +93,7 @@ pub fn torque_yaw_arms(p: &VehicleParams, steer: f64) -> [f64; 4] {
     ]
 }
 
-/// Continuous-time matrices at the operating point (u₀, v₀, r₀, δ), SPEC §4.
+/// Continuous-time matrices at the operating point (u₀, v₀, r₀, δ), docs/theory.md §4.
 ///
 /// Slip-angle rates (eq. 14) use D_i = u₀ + (v₀ + ξ_i·L_i·r₀)²/u₀ with k_iv = −1/D_i and
 /// k_ir = −ξ_i·L_i/D_i: the paper prints k_iv without its minus sign, but
@@ -282,7 +282,7 @@ pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f
     (phi, gam, off)
 }
 
-/// The discrete prediction model at an operating point (SPEC §10 `prediction_model`).
+/// The discrete prediction model at an operating point (docs/theory.md §10 `prediction_model`).
 pub fn prediction_model(
     p: &VehicleParams,
     u0: f64,

@@ -465,7 +465,7 @@ pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f
     }
 }
 
-/// The condensed QP at an operating point (SPEC §10 `condensed_qp`); the model is evaluated at
+/// The condensed QP at an operating point (docs/theory.md §10 `condensed_qp`); the model is evaluated at
 /// u, v = x0[1], r = x0[0] and the given steer.
 #[allow(clippy::too_many_arguments)]
 pub fn condensed_qp(

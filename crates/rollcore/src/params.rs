@@ -1,7 +1,7 @@
 //! Vehicle and controller parameters with the paper's presets (Table 1, Table 2).
 //!
 //! This file is the single source of the preset numbers: the Python dataclasses load them from
-//! here. Values the paper does not give are chosen inside the ranges of SPEC §2, each with its
+//! here. Values the paper does not give are chosen inside the ranges of docs/theory.md §2, each with its
 //! reason next to it.
 
 use crate::error::{check_param, Result};
@@ -10,7 +10,7 @@ pub use crate::tyre::TyreModel;
 /// Gravitational acceleration used throughout (paper nomenclature: 9.81 m/s²).
 pub const G: f64 = 9.81;
 
-/// Vehicle parameters of the prediction model (SPEC §2, §10). All SI.
+/// Vehicle parameters of the prediction model (docs/theory.md §2, §10). All SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleParams {
     /// Total mass m [kg].
@@ -62,7 +62,7 @@ impl VehicleParams {
             m: 2270.0,
             m_s: 2060.0,
             i_z: 4690.0,
-            // Not in the paper: SPEC §2 nominal, radius of gyration sqrt(900/2060) = 0.66 m.
+            // Not in the paper: docs/theory.md §2 nominal, radius of gyration sqrt(900/2060) = 0.66 m.
             i_xx: 900.0,
             k_phi: 1.44e5,
             b_phi: 4.51e3,
@@ -80,7 +80,7 @@ impl VehicleParams {
             l_s: 1.361066,
             r_e: 0.339,
             // Not in the paper: the plant's Magic Formula tyres at static load, two per axle,
-            // inside SPEC §2's 1.5e5–2.5e5 N/rad; rear stiffer (understeer, SISM calibration).
+            // inside docs/theory.md §2's 1.5e5–2.5e5 N/rad; rear stiffer (understeer, SISM calibration).
             c_alpha_f: 1.505618e5,
             c_alpha_r: 2.028626e5,
             t_max: 1800.0,
@@ -220,7 +220,7 @@ impl RiOutput {
     }
 }
 
-/// Controller tuning (SPEC §6, Table 2) plus the practicalities of SPEC §5.
+/// Controller tuning (docs/theory.md §6, Table 2) plus the practicalities of docs/theory.md §5.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcTuning {
     /// Controller sample time T_s [s].
@@ -243,7 +243,7 @@ pub struct MpcTuning {
     pub t_eps: f64,
     /// Below this longitudinal speed the model is not valid and the controller is inactive [m/s].
     pub min_speed: f64,
-    /// Finite upper bound on the slack (SPEC §5: keep every bound finite) [-].
+    /// Finite upper bound on the slack (docs/theory.md §5: keep every bound finite) [-].
     pub slack_max: f64,
     /// Iteration cap of the QP solver.
     pub max_iter: u32,

@@ -1,7 +1,7 @@
 //! The condensed QP handed to clarabel, built once and updated in place each step.
 //!
 //! Torques enter the solver in kN·m: with r_T = 2e-8 beside r₂ε = 3 the raw problem spans ten
-//! decades, which interior-point and first-order solvers alike handle badly (SPEC §5).
+//! decades, which interior-point and first-order solvers alike handle badly (docs/theory.md §5).
 //! The sparsity pattern is fixed by (N_p, N_c), so every update only rewrites values.
 
 use clarabel::algebra::CscMatrix;

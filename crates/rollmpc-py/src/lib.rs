@@ -336,7 +336,7 @@ fn qp_tuple<'py>(py: Python<'py>, qp: &rollcore::CondensedQp) -> QpTuple<'py> {
     )
 }
 
-/// Continuous model E·ẋ = A·x + B·u, y = C·x at (u, v, yaw_rate, steer), SPEC §4.
+/// Continuous model E·ẋ = A·x + B·u, y = C·x at (u, v, yaw_rate, steer), docs/theory.md §4.
 /// Returns (E, A, B, C) with shapes (6,6), (6,6), (6,5), (1,6).
 #[pyfunction]
 fn continuous_model<'py>(
@@ -398,7 +398,7 @@ fn prediction_model<'py>(
     Ok((mat(py, &dm.a), mat(py, &dm.b), mat(py, &dm.c)))
 }
 
-/// Model state x₀ = [r, v, α_f, α_r, φ̇, φ] from measured quantities (SPEC §4).
+/// Model state x₀ = [r, v, α_f, α_r, φ̇, φ] from measured quantities (docs/theory.md §4).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
 fn initial_state<'py>(
@@ -416,7 +416,7 @@ fn initial_state<'py>(
     Ok(vec1(py, x.as_slice()))
 }
 
-/// The condensed QP (SPEC §5) in SI units:
+/// The condensed QP (docs/theory.md §5) in SI units:
 /// min ½ zᵀHz + gᵀz  s.t.  A z ≤ b, lb ≤ z ≤ ub, z = [u_0 … u_{N_c−1}], u_i = [T_fl, T_fr, T_rl, T_rr, ε].
 /// Returns (H, g, A, b, lb, ub).
 #[pyfunction]
@@ -501,7 +501,7 @@ impl PyMpcOutput {
     }
 }
 
-/// The roll-over MPC of paper §3 (SPEC §5). Build once; call `step` every T_s.
+/// The roll-over MPC of paper §3 (docs/theory.md §5). Build once; call `step` every T_s.
 #[pyclass(module = "rollmpc._core", name = "RolloverMpc")]
 struct PyRolloverMpc {
     inner: rollcore::RolloverMpc,
@@ -623,7 +623,7 @@ impl PyRolloverMpc {
     }
 }
 
-/// Roll-angle estimator of paper §2 (SPEC §3). Call `update` at the IMU rate.
+/// Roll-angle estimator of paper §2 (docs/theory.md §3). Call `update` at the IMU rate.
 #[pyclass(module = "rollmpc._core", name = "RollEstimator")]
 struct PyRollEstimator {
     inner: rollcore::RollEstimator,

@@ -1,0 +1,364 @@
+"""Identification of the prediction model from test logs: what a user cannot measure directly.
+
+From the IMU, GPS/INS and steer signals of SISM, sine-sweep and step-steer logs this fits the
+cornering stiffnesses ``c_alpha_f``, ``c_alpha_r``, the roll stiffness and damping ``k_phi``,
+``b_phi``, the C.G. height above the roll axis h_R (written as ``h_roll_axis = h_cg − h_R``) and
+the roll inertia ``i_xx``; and ``l_s`` of eq. 16 where the log has the true RI (wheel-force
+transducers). Everything else (mass, geometry, C.G. height, motor limits) comes from the base
+vehicle: a spec sheet and a scale give them.
+
+Method. The model is the controller's own (docs/theory.md §4) in its small-angle form, with the
+log's mean speed (the standard tests hold it; the spread is reported):
+
+    v̇ = (F_f + F_r)/m − u·r,  I_z·ṙ = L_f·F_f − L_r·F_r,  F_f = C_αf·(δ − (v + L_f·r)/u),  F_r = −C_αr·(v − L_r·r)/u
+    (I_xx + m_s·h_R²)·φ̈ = m_s·h_R·(F_f + F_r)/m + m_s·g·h_R·φ − k_φ·φ − b_φ·φ̇
+
+and its outputs are what the sensors read: r and φ̇ (gyros), v (GPS/INS), and the accelerometer's
+a_y = (F_f + F_r)/m + g·φ − h·φ̈ + x·ṙ at the mounting (h above the roll axis, x ahead of the C.G.).
+``scipy.optimize.least_squares`` minimises the simulation error of these four signals over every
+log (each signal scaled by its RMS), on the samples of the linear range (until |a_y| first passes
+``AY_LIMIT``). 95 % intervals come from the Jacobian (σ²·(JᵀJ)⁻¹, σ² from the residuals; the
+residuals are correlated in time, so they are optimistic). A parameter whose interval is wider
+than ``MAX_REL_CI`` of its value, or that sits at a bound, is not determined by the logs: it is held
+at the base value, listed under ``held``, and the rest refitted — never returned as if fitted.
+
+The log: the CSV :meth:`rollmpc.report.RunResult.to_csv` writes (the measured columns
+``*_meas_*`` are used where present), or a user's own with at least the columns of
+:data:`LOG_COLUMNS` (SI, the unit in the name): ``t_s, u_mps, v_mps, yaw_rate_radps,
+roll_rate_radps, a_y_meas_mps2, delta_rad`` (road-wheel steer); optional ``ri_true`` (for l_s) and
+``roll_rad`` (a measured roll, used with ``use_roll=True``).
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import VehicleParams
+
+G = 9.81
+AY_LIMIT = 0.4 * G        # m/s²: the linear range of the tyres the model assumes
+MAX_REL_CI = 0.25         # an interval wider than ±25 % of the value: not determined
+# Which parameter to hold when the logs leave a direction undetermined, among those in it: the one
+# a user knows best without a test. The roll dynamics give three combinations of four unknowns
+# (m_s·h_R/I_e, b_φ/I_e, (k_φ − m_s·g·h_R)/I_e with I_e = I_xx + m_s·h_R²), so one of them is always
+# held: I_xx first (a radius of gyration of 0.6–0.75 m is known to ±10 %), then h_R.
+HOLD_ORDER = ("i_xx", "h_r", "b_phi", "k_phi", "c_alpha_r", "c_alpha_f")
+QUASI_STATIC = 2.0        # m/s³: |da_y/dt| below which (over 1 s) a sample counts as steady for l_s (SISM: 1.5)
+RATE_HZ = 100.0           # the fit's sample rate (logs are resampled to it)
+FITTED = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "h_r", "i_xx")
+
+# quantity -> accepted columns, the first present is used (measured before true)
+LOG_COLUMNS = {
+    "t": ("t_s",),
+    "u": ("u_meas_mps", "u_mps"),
+    "v": ("v_meas_mps", "v_mps"),
+    "yaw_rate": ("yaw_rate_meas_radps", "yaw_rate_radps"),
+    "roll_rate": ("roll_rate_meas_radps", "roll_rate_radps"),
+    "a_y": ("a_y_meas_mps2",),
+    "steer": ("delta_rad",),
+}
+OPTIONAL_COLUMNS = {"ri": ("ri_true",), "roll": ("roll_rad",)}
+
+
+@dataclass
+class Log:
+    """One test log resampled to :data:`RATE_HZ`, the fit window applied."""
+
+    name: str
+    t: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    yaw_rate: np.ndarray
+    roll_rate: np.ndarray
+    a_y: np.ndarray
+    steer: np.ndarray
+    ri: np.ndarray | None = None
+    roll: np.ndarray | None = None
+
+
+def read_log(path) -> Log:
+    """A log file as a :class:`Log`; a missing column or a non-number is a ValueError naming it."""
+    path = os.fspath(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise ValueError(f"log {path!r} does not exist") from None
+    if len(rows) < 3:
+        raise ValueError(f"log {path}: needs a header and at least two rows")
+    header = [h.strip() for h in rows[0]]
+    try:
+        data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
+    except ValueError as e:
+        raise ValueError(f"log {path}: not all values are numbers ({e})") from None
+    if data.shape[1] != len(header):
+        raise ValueError(f"log {path}: {data.shape[1]} values per row for {len(header)} columns")
+
+    def column(names, required=True):
+        for n in names:
+            if n in header:
+                return data[:, header.index(n)]
+        if required:
+            raise ValueError(f"log {path}: missing column {names[-1]!r} (accepted: {', '.join(names)})")
+        return None
+
+    cols = {q: column(names) for q, names in LOG_COLUMNS.items()}
+    cols.update({q: column(names, required=False) for q, names in OPTIONAL_COLUMNS.items()})
+    t = cols["t"]
+    if not np.all(np.diff(t) > 0):
+        raise ValueError(f"log {path}: t_s must increase")
+    for q, x in cols.items():
+        if x is not None and not np.all(np.isfinite(x)):
+            raise ValueError(f"log {path}: column for {q} has non-finite values")
+    # resample to the fit's rate (the dynamics are below 3 Hz; the logs are 100 Hz–1 kHz)
+    tr = np.arange(t[0], t[-1], 1.0 / RATE_HZ)
+    res = {q: (np.interp(tr, t, x) if x is not None else None) for q, x in cols.items() if q != "t"}
+    # the fit window: the linear range, up to the first |a_y| beyond AY_LIMIT
+    over = np.nonzero(np.abs(res["a_y"]) > AY_LIMIT)[0]
+    end = int(over[0]) if len(over) else len(tr)
+    if end < 2 * RATE_HZ:
+        raise ValueError(f"log {path}: less than 2 s in the linear range (|a_y| ≤ {AY_LIMIT:.2f} m/s²)")
+    if np.min(res["u"][:end]) < 5.0:
+        raise ValueError(f"log {path}: the model needs speed ≥ 5 m/s in the fit window")
+    sl = slice(0, end)
+    return Log(name=os.path.basename(path), t=tr[sl] - tr[0],
+               **{q: (x[sl] if x is not None else None) for q, x in res.items()})
+
+
+def _matrices(p: dict, base: VehicleParams, u: float, imu: tuple[float, float]):
+    """Continuous (A, B) of x = [v, r, φ, φ̇, F_f, F_r] with input δ, and the outputs' (C, D)
+    for [r, v, φ̇, a_y at the accelerometer, φ]. The axle forces follow their steady values
+    C_α·α with the tyres' relaxation, Ḟ = (u/σ)·(C_α·α − F): a nuisance parameter here (σ is
+    not in the controller's model), without which a sweep through the roll resonance (≈ 1.4 Hz)
+    reads the relaxation's phase lag as roll damping."""
+    m, ms, iz = base.m, base.m_s, base.i_z
+    lf, lr = base.l_f, base.l_r
+    cf, cr, k, b, hr, ixx = (p[n] for n in FITTED)
+    lam = u / p["relax"]
+    ie = ixx + ms * hr * hr
+    # rows over [v, r, φ, φ̇, F_f, F_r, δ]
+    fy = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0])
+    vdot = fy / m + np.array([0.0, -u, 0.0, 0.0, 0.0, 0.0, 0.0])
+    rdot = np.array([0.0, 0.0, 0.0, 0.0, lf, -lr, 0.0]) / iz
+    phidd = (ms * hr * fy / m + np.array([0.0, 0.0, ms * G * hr - k, -b, 0.0, 0.0, 0.0])) / ie
+    phid = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    ffd = lam * np.array([-cf / u, -cf * lf / u, 0.0, 0.0, -1.0, 0.0, cf])
+    frd = lam * np.array([-cr / u, cr * lr / u, 0.0, 0.0, 0.0, -1.0, 0.0])
+    rows = np.vstack([vdot, rdot, phid, phidd, ffd, frd])
+    a, bm = rows[:, :6], rows[:, 6:]
+    h, x = imu
+    ay = fy / m + np.array([0.0, 0.0, G, 0.0, 0.0, 0.0, 0.0]) - h * phidd + x * rdot
+    e = np.eye(7)
+    out = np.vstack([e[1], e[0], e[3], ay, e[2]])
+    return a, bm, out[:, :6], out[:, 6:]
+
+
+def simulate_log(p: dict, base: VehicleParams, log: Log, imu=(0.0, 0.0)) -> np.ndarray:
+    """The model's [r, v, φ̇, a_y, φ] over the log (rows: samples), from rest, zero-order hold."""
+    from scipy.linalg import expm
+    u = float(np.mean(log.u))
+    a, b, c, d = _matrices(p, base, u, imu)
+    dt = 1.0 / RATE_HZ
+    ns = a.shape[0]
+    aug = np.zeros((ns + 1, ns + 1))
+    aug[:ns, :ns], aug[:ns, ns:] = a * dt, b * dt
+    e = expm(aug)
+    ad, bd = e[:ns, :ns], e[:ns, ns]
+    n = len(log.t)
+    x = np.zeros(ns)
+    xs = np.empty((n, ns))
+    for i, delta in enumerate(log.steer):
+        xs[i] = x
+        x = ad @ x + bd * delta
+    return xs @ c.T + np.outer(log.steer, d[:, 0])
+
+
+def _steady(a_y: np.ndarray, window_s: float = 1.0) -> np.ndarray:
+    """Samples where |da_y/dt| (of a_y smoothed over 0.2 s: the raw derivative is the sensor's
+    noise) stayed below QUASI_STATIC over the last ``window_s``, with |a_y| above 0.5 m/s²."""
+    k = int(0.2 * RATE_HZ)
+    smooth = np.convolve(a_y, np.ones(k) / k, mode="same")
+    rate = np.abs(np.gradient(smooth, 1.0 / RATE_HZ))
+    n = max(1, int(window_s * RATE_HZ))
+    worst = np.array([rate[max(0, i - n):i + 1].max() for i in range(len(rate))])
+    return (worst < QUASI_STATIC) & (np.abs(smooth) > 0.5)
+
+
+RELAX0 = 0.4   # m, the start of the relaxation length (a car tyre's is 0.3–0.6 m)
+
+
+def _values(base: VehicleParams) -> dict:
+    return {"c_alpha_f": base.c_alpha_f, "c_alpha_r": base.c_alpha_r, "k_phi": base.k_phi, "b_phi": base.b_phi,
+            "h_r": base.h_r, "i_xx": base.i_xx, "relax": RELAX0}
+
+
+@dataclass
+class Identification:
+    """What :func:`identify` found: the fitted vehicle, the fitted values with their 95 %
+    intervals, what the logs could not determine, and the fit's error per signal."""
+
+    vehicle: VehicleParams
+    fitted: dict
+    ci95: dict
+    held: list
+    rms: dict
+    logs: list
+    speed_spread: dict
+    # fitted quantities the controller's model does not have (the tyres' relaxation length)
+    nuisance: dict
+
+    def model_values(self) -> dict:
+        """Every model quantity of the fit (vehicle fields and the nuisance ones)."""
+        return {**_values(self.vehicle), "relax": self.nuisance["relaxation_length_m"]}
+
+    def to_json(self) -> dict:
+        return {**self.fitted, "ci95": self.ci95, "held": self.held, "rms": self.rms,
+                "logs": [lg.name for lg in self.logs], "speed_spread": self.speed_spread, "nuisance": self.nuisance}
+
+
+SIGNALS = ("yaw_rate", "v", "roll_rate", "a_y")
+
+
+def identify(logs, base: VehicleParams | None = None, imu=(0.0, 0.0), use_roll: bool = False,
+             hold=()) -> Identification:
+    """Fits the model to ``logs`` (paths or :class:`Log`) from ``base`` (default: the paper's
+    Equinox) as the start and for everything not fitted; ``imu`` = (height above the roll axis,
+    distance ahead of the C.G.) [m] of the accelerometer; ``hold``: fields to keep at the base
+    value from the start (VehicleParams names, e.g. "i_xx")."""
+    from scipy.optimize import least_squares
+    base = base or VehicleParams.paper_equinox()
+    logs = [lg if isinstance(lg, Log) else read_log(lg) for lg in logs]
+    if not logs:
+        raise ValueError("identify needs at least one log")
+    p0 = _values(base)
+    signals = SIGNALS + (("roll",) if use_roll else ())
+    meas = []
+    for lg in logs:
+        cols = [lg.yaw_rate, lg.v, lg.roll_rate, lg.a_y] + ([lg.roll] if use_roll else [])
+        if any(c is None for c in cols):
+            raise ValueError(f"log {lg.name}: use_roll needs a roll_rad column")
+        meas.append(np.column_stack(cols))
+    scale = np.sqrt(np.mean(np.vstack(meas) ** 2, axis=0)) + 1e-9
+
+    names = {"h_roll_axis": "h_r"}
+    unknown = [h for h in hold if names.get(h, h) not in FITTED]
+    if unknown:
+        raise ValueError(f"hold: {unknown[0]!r} is not a fitted field ({', '.join(f if f != 'h_r' else 'h_roll_axis' for f in FITTED)})")
+    held: list[str] = [names.get(h, h) for h in hold]
+    free = [n for n in FITTED if n not in held] + ["relax"]
+    while True:
+        def residuals(z):
+            p = dict(p0)
+            p.update({n: p0[n] * zi for n, zi in zip(free, z)})
+            out = []
+            for lg, mm in zip(logs, meas):
+                sim = simulate_log(p, base, lg, imu)[:, :mm.shape[1]]
+                out.append(((sim - mm) / scale).ravel())
+            return np.concatenate(out)
+
+        res = least_squares(residuals, np.ones(len(free)), bounds=(0.2, 5.0), x_scale=1.0, method="trf")
+        n_obs, n_par = res.fun.size, len(free)
+        s2 = 2 * res.cost / max(n_obs - n_par, 1)
+        jtj = res.jac.T @ res.jac
+        try:
+            cov = np.linalg.inv(jtj) * s2
+            half = 1.96 * np.sqrt(np.clip(np.diag(cov), 0, None)) / np.maximum(np.abs(res.x), 1e-12)
+        except np.linalg.LinAlgError:
+            half = np.full(n_par, np.inf)
+        at_bound = (res.x <= 0.2 + 1e-6) | (res.x >= 5.0 - 1e-6)
+        bad = np.where((half > MAX_REL_CI) | at_bound | ~np.isfinite(half))[0]
+        if len(bad) == 0 or len(free) == 1:
+            break
+        # the least determined direction of the scaled problem and the parameters in it
+        w, vec = np.linalg.eigh(jtj)
+        bad_names = {free[i] for i in bad}
+        weak = {free[i] for i in np.nonzero(np.abs(vec[:, 0]) > 0.3)[0]} | bad_names
+        pick = next((n for n in HOLD_ORDER if n in weak), None)
+        if pick is None or bad_names == {"relax"}:
+            pick = "relax"        # only the nuisance relaxation length is undetermined: keep its start
+        held.append(free.pop(free.index(pick)))
+    if len(bad):
+        held.append(free.pop(int(bad[0])))
+        res = None
+    fitted_p = dict(p0)
+    fitted, ci = {}, {}
+    if res is not None:
+        for i, n in enumerate(free):
+            v = p0[n] * res.x[i]
+            fitted_p[n] = v
+            if n == "relax":      # the nuisance parameter: reported, not a vehicle field
+                continue
+            lo, hi = v * (1 - half[i]), v * (1 + half[i])
+            name = "h_roll_axis" if n == "h_r" else n
+            if n == "h_r":
+                v, lo, hi = base.h_cg - v, base.h_cg - hi, base.h_cg - lo
+            fitted[name] = float(v)
+            ci[name] = [float(lo), float(hi)]
+    held = ["h_roll_axis" if n == "h_r" else n for n in held if n != "relax"]
+    changes = {("h_roll_axis" if n == "h_r" else n): (base.h_cg - fitted_p[n] if n == "h_r" else fitted_p[n])
+               for n in FITTED if n in free}
+    # l_s from the true RI where the log has it: eq. 16 reads RI = (2·h_R/l_s)·a_y,meas/g in the
+    # linear range (a_y,meas carries g·φ), a regression through the origin
+    # (steady samples only: in a transient the true RI leads and lags eq. 16, docs/theory.md §11)
+    with_ri = [lg for lg in logs if lg.ri is not None]
+    steady = [_steady(lg.a_y) for lg in with_ri]
+    if with_ri and sum(int(s.sum()) for s in steady) > RATE_HZ:
+        hr = fitted_p["h_r"]
+        x = np.concatenate([2 * hr * lg.a_y[s] / G for lg, s in zip(with_ri, steady)])
+        y = np.concatenate([lg.ri[s] for lg, s in zip(with_ri, steady)])
+        inv = float(x @ y / (x @ x))
+        r = y - inv * x
+        se = math.sqrt(float(r @ r) / max(len(x) - 1, 1) / float(x @ x))
+        l_s = 1.0 / inv
+        half_ls = 1.96 * se / abs(inv)
+        if half_ls <= MAX_REL_CI:
+            changes["l_s"] = l_s
+            fitted["l_s"] = l_s
+            ci["l_s"] = [l_s / (1 + half_ls), l_s / (1 - half_ls) if half_ls < 1 else float("inf")]
+        else:
+            held.append("l_s")
+    else:
+        held.append("l_s")
+    vehicle = dataclasses.replace(base, **changes)
+    rms = {}
+    for lg, mm in zip(logs, meas):
+        sim = simulate_log(fitted_p, base, lg, imu)
+        rms[lg.name] = {s: float(np.sqrt(np.mean((sim[:, i] - mm[:, i]) ** 2))) for i, s in enumerate(signals)}
+    spread = {lg.name: float((np.max(lg.u) - np.min(lg.u)) / np.mean(lg.u)) for lg in logs}
+    return Identification(vehicle, fitted, ci, held, rms, logs, spread, {"relaxation_length_m": fitted_p["relax"]})
+
+
+def write_report(result: Identification, folder, imu=(0.0, 0.0)) -> None:
+    """Measured against fitted per signal and log (PNG), and the parameter table (report.md)."""
+    from pathlib import Path
+
+    from .report import _pyplot, _save
+    folder = Path(folder)
+    plt = _pyplot()
+    p = result.model_values()
+    labels = {"yaw_rate": "yaw rate [rad/s]", "v": "v [m/s]", "roll_rate": "roll rate [rad/s]", "a_y": "a_y meas [m/s²]"}
+    lines = ["# Identification", "", "| parameter | fitted | 95 % interval |", "|---|---|---|"]
+    for k, v in result.fitted.items():
+        lo, hi = result.ci95[k]
+        lines.append(f"| {k} | {v:.6g} | {lo:.6g} – {hi:.6g} |")
+    lines += ["", f"Held at the base value (not determined by the logs): {', '.join(result.held) or 'none'}.", ""]
+    for i, lg in enumerate(result.logs):
+        sim = simulate_log(p, result.vehicle, lg, imu)
+        fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
+        for j, (s, ax) in enumerate(zip(SIGNALS, axes)):
+            ax.plot(lg.t, getattr(lg, s), color="0.5", lw=0.8, label="measured")
+            ax.plot(lg.t, sim[:, j], lw=1.0, label="fitted model")
+            ax.set_ylabel(labels[s], fontsize=8)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0].set_title(lg.name)
+        axes[-1].set_xlabel("t [s]")
+        _save(fig, folder / f"log{i}.png")
+        rms = ", ".join(f"{s} {v:.3g}" for s, v in result.rms[lg.name].items())
+        lines += [f"## {lg.name}", "", f"RMS error: {rms}", "", f"![{lg.name}](log{i}.png)", ""]
+    (folder / "report.md").write_text("\n".join(lines) + "\n")

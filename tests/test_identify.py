@@ -1,0 +1,133 @@
+"""Identification of the prediction model from test logs (rollmpc.identify, rollmpc testlog /
+identify): recovery on our plant with realistic sensors, held parameters, the fitted file in the
+loop, bad logs."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rollmpc import PlantParams, SensorParams, VehicleParams, files, simulate
+from rollmpc import identify as idf
+from rollmpc.maneuvers import SineSweep, Sism
+
+PLANTS = {
+    "equinox": PlantParams.paper_equinox(),
+    "heavier_taller": PlantParams.paper_equinox().replace(m=2497.0, m_s=2266.0, i_z=5159.0, i_xx=990.0, h_cg=0.80),
+    "lower": PlantParams.paper_equinox().replace(h_cg=0.69),
+}
+RT_MOUNT = (SensorParams.rt().imu_height, SensorParams.rt().imu_x)
+
+
+def start_from(truth: VehicleParams) -> VehicleParams:
+    """What a user starts from: the spec sheet right, the unknowns wrong (cornering stiffness
+    ±25 %, roll stiffness −25 %, damping +40 %, roll axis 10 cm high, I_xx +10 %)."""
+    return truth.replace(c_alpha_f=1.25 * truth.c_alpha_f, c_alpha_r=0.8 * truth.c_alpha_r, k_phi=0.75 * truth.k_phi,
+                         b_phi=1.4 * truth.b_phi, h_roll_axis=truth.h_roll_axis + 0.1, i_xx=1.1 * truth.i_xx)
+
+
+@pytest.fixture(scope="module")
+def fits(tmp_path_factory):
+    out = {}
+    for name, plant in PLANTS.items():
+        d = tmp_path_factory.mktemp(name)
+        logs = []
+        for m, dt in ((Sism(), 0.002), (SineSweep(), 0.001)):
+            r = simulate(m, plant, controller=False, sensor_params=SensorParams.rt(), seed=3, dt=dt)
+            path = d / f"{m.name}.csv"
+            r.to_csv(path)
+            logs.append(path)
+        truth = plant.prediction_params()
+        base = start_from(truth)
+        out[name] = (truth, base, idf.identify(logs, base, imu=RT_MOUNT))
+    return out
+
+
+@pytest.mark.parametrize("name", list(PLANTS))
+def test_cornering_and_roll_stiffness_are_recovered(fits, name):
+    """Issue 16's targets: C_αf, C_αr within ±10 % of the plant's (PlantParams.prediction_params),
+    k_φ within ±15 %, from SISM and sweep logs with the rt sensors."""
+    truth, base, res = fits[name]
+    for field, tol in (("c_alpha_f", 0.10), ("c_alpha_r", 0.10), ("k_phi", 0.15)):
+        assert field in res.fitted, (field, res.held)
+        assert res.fitted[field] == pytest.approx(getattr(truth, field), rel=tol), (field, res.fitted)
+        lo, hi = res.ci95[field]
+        assert lo < res.fitted[field] < hi
+
+
+@pytest.mark.xfail(strict=True, reason="issue 16 open: the plant's effective roll damping in a 0.2-2 Hz sweep is "
+                                       "about 1.4 x its b_phi (docs/theory.md §11, Identification)")
+def test_roll_damping_is_recovered(fits):
+    truth, base, res = fits["equinox"]
+    assert res.fitted["b_phi"] == pytest.approx(truth.b_phi, rel=0.15)
+
+
+def test_what_the_logs_cannot_determine_is_held_at_the_base(fits):
+    truth, base, res = fits["equinox"]
+    # the roll dynamics give three combinations of four unknowns: one of them is held, I_xx first
+    assert "i_xx" in res.held
+    assert res.vehicle.i_xx == base.i_xx
+    for field in res.held:
+        assert field not in res.fitted and getattr(res.vehicle, field) == getattr(base, field)
+    assert set(res.ci95) == set(res.fitted)
+    # eq. 16 depends on h_R/l_s only: with h_R held, the fitted l_s keeps the ratio of the plant's
+    if "l_s" in res.fitted:
+        assert res.vehicle.h_r / res.vehicle.l_s == pytest.approx(truth.h_r / truth.l_s, rel=0.05)
+
+
+def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):
+    """Issue 16: the MPC configured from the fitted file: 50 mph fishhook, no two-inch lift,
+    true RI ≤ 0.80 (the same targets as with the derived parameters)."""
+    from rollmpc import experiments as ex
+    from rollmpc.maneuvers import DEG
+    truth, base, res = fits["equinox"]
+    r = ex.fishhook(50.0, 6.5 * 26.42 * DEG, 1, True, controller_model=res.vehicle)
+    kf = r.key_figures()
+    assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.80, kf
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_testlog_and_identify_on_the_command_line(tmp_path):
+    log = tmp_path / "step.csv"
+    r = run("testlog", "step", "--out", log, "--json")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "step.run.json").exists()
+    header = log.read_text().splitlines()[0].split(",")
+    for col in ("t_s", "u_meas_mps", "yaw_rate_meas_radps", "a_y_meas_mps2", "delta_rad", "ri_true"):
+        assert col in header
+    fitted = tmp_path / "fitted.toml"
+    r = run("identify", log, "--out", fitted, "--json", "--imu-height", 0.25, "--report", tmp_path / "rep")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert {"ci95", "held"} <= d.keys() and set(d["ci95"]) == {k for k in d if k in d["ci95"]}
+    v = VehicleParams.from_toml(fitted)
+    for k in d["ci95"]:
+        assert getattr(v, k) == pytest.approx(d[k])
+    assert (tmp_path / "rep" / "report.md").exists() and (tmp_path / "rep" / "log0.png").exists()
+
+
+def test_a_log_without_a_column_is_one_line_naming_it(tmp_path):
+    p = tmp_path / "bad.csv"
+    p.write_text("t_s,u_mps,v_mps\n0,20,0\n0.01,20,0\n0.02,20,0\n")
+    r = run("identify", p, "--out", tmp_path / "f.toml")
+    assert r.returncode == 2 and "missing column" in r.stderr and "yaw_rate_radps" in r.stderr
+    assert r.stderr.count("\n") == 1
+
+
+def test_a_users_minimal_log_is_read(tmp_path):
+    # the documented minimal columns only, 100 Hz, no RI: l_s cannot be fitted
+    res = simulate(SineSweep(sweep_time=8.0), PlantParams.paper_equinox(), controller=False,
+                   sensor_params=SensorParams.perfect())
+    k = slice(None, None, 10)
+    cols = {"t_s": res.t[k], "u_mps": res.u[k], "v_mps": res.v[k], "yaw_rate_radps": res.yaw_rate[k],
+            "roll_rate_radps": res.roll_rate[k], "a_y_meas_mps2": res.a_y_meas[k], "delta_rad": res.delta[k]}
+    p = tmp_path / "mine.csv"
+    np.savetxt(p, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="")
+    fit = idf.identify([p], PlantParams.paper_equinox().prediction_params())
+    assert "l_s" in fit.held
+    assert fit.fitted["c_alpha_f"] == pytest.approx(PlantParams.paper_equinox().prediction_params().c_alpha_f, rel=0.10)
