@@ -123,7 +123,7 @@ fn stage_stats(tr: &Trace, passes: usize) {
             let x0 = model_state(veh, tune, lim, p);
             let m = step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0).unwrap();
             let t1 = Instant::now();
-            qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0);
+            qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
             qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
             let t2 = Instant::now();
             let info = black_box(solver.solve(&qp));
@@ -205,7 +205,7 @@ fn clarabel_settings_study(traces: &[Trace]) {
             for p in &tr.points {
                 let x0 = model_state(veh, tune, lim, p);
                 let m = step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0).unwrap();
-                qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0);
+                qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
                 qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
                 let t0 = Instant::now();
                 let info = solver.solve(&qp);

@@ -92,7 +92,10 @@ def condensed(p, t, u, x0, delta, drv, prev, brake=np.zeros(4)):
     H = M.T @ Hfull @ M
     g = M.T @ gfull
     A = Au @ M
-    lb1 = np.append(p.t_min + brake, 0.0)
+    # the layout's box (docs/theory.md §11): the motors, and the brakes below them by default
+    assert t.actuators in ("in_wheel_awd", "in_wheel_awd_brakes"), t.actuators
+    lo = p.t_min - (p.brake_max if t.actuators == "in_wheel_awd_brakes" else 0.0)
+    lb1 = np.append(lo + brake, 0.0)
     ub1 = np.append(p.t_max + brake, t.slack_max)
     return H, g, A, bu, np.tile(lb1, n_c), np.tile(ub1, n_c), Sx, Su @ M
 

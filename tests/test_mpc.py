@@ -21,7 +21,8 @@ def test_always_feasible_far_outside_normal_driving(veh, tune, seed):
     x0 = rollmpc.initial_state(veh, u, st["v"], st["yaw_rate"], st["roll"], st["roll_rate"], st["steer"])
     out = mpc.step(u, **st, driver_torque=drv, brake_torque=brake)
     assert out.status == "solved", (out, x0)
-    assert np.all(out.torque >= veh.t_min + brake - 1e-9) and np.all(out.torque <= veh.t_max + brake + 1e-9)
+    # the default layout's box: the motors, and the hydraulic brakes below them (docs/theory.md §11)
+    assert np.all(out.torque >= veh.t_min - veh.brake_max + brake - 1e-9) and np.all(out.torque <= veh.t_max + brake + 1e-9)
     assert out.slack >= 0.0
     assert np.all(np.isfinite(out.ri_predicted)) and np.all(np.isfinite(out.torque))
 

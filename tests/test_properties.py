@@ -37,7 +37,7 @@ def test_mpc_step_valueerror_or_finite_status(u, v, r, roll, rr, steer, drv):
     assert isinstance(out.status, str)
     assert np.all(np.isfinite(out.torque)) and np.all(np.isfinite(out.torque_adjustment))
     if out.status in ("solved", "almost_solved", "solved_by_clarabel"):
-        assert np.all(out.torque <= VEH.t_max + 1e-9) and np.all(out.torque >= VEH.t_min - 1e-9)
+        assert np.all(out.torque <= VEH.t_max + 1e-9) and np.all(out.torque >= VEH.t_min - VEH.brake_max - 1e-9)
 
 
 @settings(max_examples=200, deadline=None)

@@ -378,12 +378,17 @@ def cmd_validate(args) -> int:
     for m_ in mans:
         if m_ not in known_m:
             raise UserError(f"--maneuvers: unknown maneuver {m_!r}; known: {', '.join(known_m)}")
+    from .actuators import LAYOUTS
+    layouts = args.layouts.split(",") if args.layouts else []
+    for lay in layouts:
+        if lay not in LAYOUTS:
+            raise UserError(f"--layouts: unknown layout {lay!r}; known: {', '.join(LAYOUTS)}")
     out = _out_dir(args.out, "out/validate")
-    n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.CONTROLLERS)
+    n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.controllers(layouts))
     bar = _progress("validate", n, False)
     try:
         res = va.run(plants, mans, speeds, workers=args.workers,
-                     progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom)
+                     progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts)
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -393,7 +398,10 @@ def cmd_validate(args) -> int:
         return 128 + e.signum
     if bar is not None:
         bar.close()
-    command = "rollmpc validate" + (" --quick" if args.quick else "") + (f" --vehicle {args.vehicle}" if params else "")
+    command = ("rollmpc validate" + (" --quick" if args.quick else "") + (f" --vehicle {args.vehicle}" if params else "")
+               + (f" --plants {args.plants}" if args.plants and not params else "")
+               + (f" --maneuvers {args.maneuvers}" if args.maneuvers else "")
+               + (f" --layouts {args.layouts}" if args.layouts else ""))
     (out / "validation.md").write_text(va.markdown(res, command))
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
@@ -575,6 +583,8 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--plants", default=None, help="comma-separated plant names (default: all)")
     va.add_argument("--maneuvers", default=None, help="comma-separated: fishhook, j_turn, sine_with_dwell (default: all)")
     va.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
+    va.add_argument("--layouts", default=None, help="comma-separated actuator layouts for the default controller: "
+                                                     "in_wheel_awd, in_wheel_awd_brakes (the default controller's own), brakes, rear_tv")
     va.set_defaults(func=cmd_validate)
     tl = sub.add_parser("testlog", help="record an identification test (sism, sweep, step) on the plant with "
                                         "realistic sensors, controller off, as a CSV log")

@@ -130,7 +130,11 @@ def campaign(seed: int = 0) -> list[dict]:
                 "estimator_degraded_s": float(np.sum(r.est_degraded) * (r.t[1] - r.t[0])),
                 "mpc_statuses": sorted(set(r.mpc_status)),
                 "torque_finite": bool(np.all(np.isfinite(r.torque_cmd))),
-                "torque_within_limits": bool(np.all(r.torque_cmd <= pp.t_max + 1e-6) and np.all(r.torque_cmd >= pp.t_min - 1e-6)),
+                # the layout's box: the motors' range, and the hydraulic brakes' below it
+                "torque_within_limits": bool(np.all(r.torque_cmd <= pp.t_max + 1e-6)
+                                             and np.all(r.torque_cmd >= pp.t_min - r.setup["controller_model"]["brake_max"] - 1e-6)
+                                             and np.all(r.brake <= 0.0)
+                                             and np.all(r.brake >= -r.setup["controller_model"]["brake_max"] - 1e-6)),
                 "_run": r,
             })
     return rows

@@ -365,8 +365,16 @@ class SineWithDwell(_SteerChecks):
         return self.direction * self.amplitude * angle, 0.0
 
 
+class _HeldSpeedSteer(_SteerChecks):
+    """The identification maneuvers' checks, and their speed held by the driver."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        self._hold = SpeedHold(self.speed)
+
+
 @dataclass
-class SineSweep:
+class SineSweep(_HeldSpeedSteer):
     """Sine sweep of the handwheel (ISO 7401's frequency response test, as a chirp): after
     ``t_start`` of straight driving, amplitude ``amplitude`` at a frequency rising linearly from
     ``f_start`` to ``f_end`` over ``sweep_time``; the speed held. For identification logs."""
@@ -381,10 +389,6 @@ class SineSweep:
     direction: int = 1
     name: str = "sweep"
 
-    def __post_init__(self):
-        self.direction = check_direction(self.direction)
-        self.amplitude = check_amplitude(self.amplitude)
-        self._hold = SpeedHold(self.speed)
 
     @property
     def duration(self) -> float:
@@ -400,7 +404,7 @@ class SineSweep:
 
 
 @dataclass
-class StepSteer:
+class StepSteer(_HeldSpeedSteer):
     """Step steer (ISO 7401): straight, then the handwheel ramps at ``rate`` to ``amplitude`` and
     holds for ``hold``; the speed held. For identification logs (the default amplitude stays in the
     tyres' linear range on the paper's car, about 0.3 g at 50 mph)."""
@@ -413,10 +417,6 @@ class StepSteer:
     direction: int = 1
     name: str = "step"
 
-    def __post_init__(self):
-        self.direction = check_direction(self.direction)
-        self.amplitude = check_amplitude(self.amplitude)
-        self._hold = SpeedHold(self.speed)
 
     @property
     def duration(self) -> float:

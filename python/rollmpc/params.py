@@ -25,7 +25,8 @@ class VehicleParams(TomlMixin):
     c_alpha_f, c_alpha_r [N/rad] per axle; t_max, t_min [N·m] motor limits per wheel;
     chi_front [-]: the front axle's share of the lateral load transfer (about its share of the
     roll stiffness; 0.5 unless given), which the axle-wise RI bound uses (docs/theory.md,
-    "Wheel lift per axle"). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
+    "Wheel lift per axle"); brake_max [N·m]: the largest hydraulic brake torque per wheel (the
+    brake layouts' authority). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
     """
 
     m: float
@@ -47,6 +48,7 @@ class VehicleParams(TomlMixin):
     t_max: float
     t_min: float
     chi_front: float = 0.5
+    brake_max: float = 3000.0
 
     def __post_init__(self) -> None:
         _core.validate_vehicle(self)
@@ -90,7 +92,11 @@ class MpcTuning(TomlMixin):
     braked outer front wheel give up lateral force (0: no cap on that axle);
     ri_constraint: what eq. 20 bounds, "car" (default: the whole car's RI, the paper's) or
     "axle" (each axle's RI with the torques' longitudinal load transfer; docs/theory.md "Wheel
-    lift per axle" says why it is not the default).
+    lift per axle" says why it is not the default); ri_output: "eq16" (default) or "suspension";
+    actuators: the layout the torques act through, "in_wheel_awd_brakes" (default: the paper's four
+    motors and the car's hydraulic brakes), "in_wheel_awd" (the motors only, the paper's), "brakes" (four hydraulic brakes: the driver's torque stays, the controller only takes
+    torque off) or "rear_tv" (a torque-vectoring rear axle and brakes); see
+    :mod:`rollmpc.actuators`.
     """
 
     ts: float
@@ -115,6 +121,7 @@ class MpcTuning(TomlMixin):
     friction_share_rear: float = field(default=_SIM["friction_share_rear"])
     ri_constraint: str = field(default=_SIM["ri_constraint"])
     ri_output: str = field(default=_SIM["ri_output"])
+    actuators: str = field(default=_SIM["actuators"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)

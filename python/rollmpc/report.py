@@ -21,7 +21,7 @@ UNITS = {
     "a_y_meas": "mps2", "ri_true": "", "ri_eq16": "", "ri_predicted": "", "sideslip": "rad", "x": "m", "y": "m",
     "psi": "rad", "slack": "", "est_degraded": "", "gamma2": "", "fz": "N", "lift": "m", "torque_cmd": "Nm",
     "adjustment": "Nm", "driver_torque": "Nm", "u_meas": "mps", "v_meas": "mps", "u_dot_meas": "mps2",
-    "v_dot_meas": "mps2", "yaw_rate_meas": "radps", "roll_rate_meas": "radps",
+    "v_dot_meas": "mps2", "yaw_rate_meas": "radps", "roll_rate_meas": "radps", "brake": "Nm",
 }
 
 
@@ -78,6 +78,8 @@ class RunResult:
     sensors: str = "perfect"
     # what the sensors gave at each plant step (the last sample: IMU rate, GPS/INS rate):
     # u, v [m/s], u̇, v̇ [m/s²] from the GPS/INS; yaw and roll rate [rad/s] from the gyros
+    # the hydraulic brake torque applied per wheel [N·m] (≤ 0; the brake layouts)
+    brake: np.ndarray | None = None
     u_meas: np.ndarray | None = None
     v_meas: np.ndarray | None = None
     u_dot_meas: np.ndarray | None = None

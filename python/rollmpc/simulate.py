@@ -15,6 +15,7 @@ from .params import EstimatorTuning, MpcTuning
 from .plants import PlantSpec
 from .plant_params import PlantParams
 from .report import RunResult
+from .actuators import BrakeActuator, BrakeDynamics, split
 from .sensors import SensorParams, Sensors
 
 G = 9.81
@@ -30,7 +31,8 @@ def eq16(veh, roll: float, a_y: float) -> float:
 def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool = True,
              mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
              sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
-             use_estimate: bool = True, progress=None, controller_model=None, faults=(), plant=None) -> RunResult:
+             use_estimate: bool = True, progress=None, controller_model=None, faults=(), plant=None,
+             brake_dynamics: BrakeDynamics | None = None) -> RunResult:
     """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
 
     The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
@@ -40,7 +42,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     applied in their time windows; the estimator and the MPC always run in their tolerant
     (never-raising) mode. ``plant`` is a plant spec (:mod:`rollmpc.plants`): our
     :class:`PlantParams` or the CommonRoad adapter's ``CommonRoadVehicle``; it replaces
-    ``plant_params``.
+    ``plant_params``. The controller's torques reach the plant through its actuator layout
+    (``mpc_tuning.actuators``, :mod:`rollmpc.actuators`): motors through the plant's motor lag,
+    brakes through ``brake_dynamics`` (default: a production ESC hydraulic unit).
     """
     if plant is not None and plant_params is not None:
         raise ValueError("give plant or plant_params, not both")
@@ -66,7 +70,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
         "x", "y", "psi", "slack", "est_degraded", "gamma2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
         "yaw_rate_meas", "roll_rate_meas")}
-    four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque")}
+    four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake")}
+    layout = tune.actuators if controller else "in_wheel_awd"
+    brakes = BrakeActuator(brake_dynamics or BrakeDynamics(), dt)
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
     meas = sensors.imu(truth)
@@ -122,7 +128,10 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             mpc_status.append(out.status)
             adj = out.torque_adjustment
         cmd = drv + adj
-        plant.set_inputs(hw, cmd)
+        motor_min = limits_now[0][0] if limits_now is not None else [pp.t_min] * 4
+        motor_cmd, brake_cmd = split(layout, drv, cmd, motor_min, veh.brake_max)
+        brake_now = brakes.step(brake_cmd)
+        plant.set_inputs(hw, motor_cmd, brake_now)
         # record the state the inputs act on
         ch["t"][k], ch["handwheel"][k], ch["delta"][k] = t, hw, hw / pp.steering_ratio
         for key in ("u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta", "a_x", "a_y", "sideslip", "x", "y", "psi"):
@@ -141,6 +150,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             ch["slack"][k] = out.slack
         four["fz"][k], four["lift"][k] = truth["fz"], truth["lift"]
         four["torque_cmd"][k], four["adjustment"][k], four["driver_torque"][k] = cmd, adj, drv
+        four["brake"][k] = brake_now
         plant.step()
         truth = plant.truth()
         k_done = k + 1
@@ -160,7 +170,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         setup={"maneuver": _fields(maneuver), "plant": {"kind": type(pp).__name__, **_fields(pp)},
                "controller_model": _fields(veh), "mpc": _fields(tune) if controller else None,
                "estimator": _fields(est_tune), "sensors": _fields(sp), "seed": seed, "dt_s": dt,
-               "use_estimate": use_estimate, "faults": [_fields(f) for f in faults]},
+               "use_estimate": use_estimate, "faults": [_fields(f) for f in faults],
+               "brake_dynamics": _fields(brake_dynamics or BrakeDynamics())},
     )
 
 

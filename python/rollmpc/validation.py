@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .maneuvers import DEG, MPH, Fishhook, JTurn, Sism, SineWithDwell, sism_swa_at
+from .actuators import LAYOUTS
 from .params import EstimatorTuning, MpcTuning
 from .plant_params import PlantParams
 from .pool import pool_map
@@ -30,7 +31,8 @@ SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.sensors)
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
 # off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
-# defaults (the paper's tyre, the steer preview, the friction bounds: docs/theory.md).
+# defaults (the paper's tyre, the steer preview, the friction bounds, motors and brakes:
+# docs/theory.md §11); "default/<layout>" the default on another actuator layout (--layouts).
 CONTROLLERS = ("off", "linear", "brush", "default")
 MANEUVERS = ("fishhook", "j_turn", "sine_with_dwell")
 
@@ -107,14 +109,21 @@ def maneuver(kind: str, swa: float, speed_mph: float, direction: int = 1):
 
 
 def tuning(controller: str) -> MpcTuning | None:
+    """The MpcTuning of a controller name; "default/<layout>" is the default controller on another
+    actuator layout (rollmpc.actuators)."""
     if controller == "off":
         return None
+    if "/" in controller:
+        name, layout = controller.split("/", 1)
+        if name != "default" or layout not in LAYOUTS:
+            raise ValueError(f"unknown controller {controller!r}; layouts: {', '.join(LAYOUTS)}")
+        return MpcTuning.paper_simulation().replace(actuators=layout)
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
     base = MpcTuning.paper_simulation()
     if controller == "linear":
         return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0,
-                            ri_constraint="car")
+                            ri_constraint="car", actuators="in_wheel_awd")
     if controller == "brush":
         return base.replace(tyre_model="brush")
     return base
@@ -159,10 +168,17 @@ def run_cell(cell: Cell) -> dict:
     }
 
 
-def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None) -> list[Cell]:
+def controllers(layouts=()) -> tuple:
+    """The matrix's controllers: CONTROLLERS, and the default on each other layout."""
+    own = MpcTuning.paper_simulation().actuators
+    return CONTROLLERS + tuple(f"default/{lay}" for lay in layouts if lay != own)
+
+
+def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None,
+          layouts=()) -> list[Cell]:
     custom = custom or {}
     return [Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)))
-            for p in plants for m in maneuvers for s in speeds[p] for c in CONTROLLERS]
+            for p in plants for m in maneuvers for s in speeds[p] for c in controllers(layouts)]
 
 
 def verdicts(rows: list[dict]) -> list[dict]:
@@ -188,21 +204,22 @@ def verdicts(rows: list[dict]) -> list[dict]:
     return rows
 
 
-def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None) -> dict:
+def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None,
+        layouts=()) -> dict:
     """The matrix: SWA per plant, then every cell (on the local pool when workers > 1).
     ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams)."""
     custom = custom or {}
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
-    todo = cells(plants, maneuvers, speeds, swa, custom)
+    todo = cells(plants, maneuvers, speeds, swa, custom, layouts)
     rows = pool_map(run_cell, todo, workers, progress)
     rows = verdicts(rows)
-    graded = [r for r in rows if r["controller"] == "default"]
+    graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows,
             "pass": bool(graded) and all(r["pass"] for r in graded),
             "fails_by_controller": {c: sum(1 for r in rows if r["controller"] == c and r["pass"] is False)
-                                    for c in CONTROLLERS if c != "off"},
+                                    for c in controllers(layouts) if c != "off"},
             "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {r['controller']}"
-                       for r in graded if not r["pass"] and r["controller"] == "default"]}
+                       for r in graded if not r["pass"]]}
 
 
 QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],

@@ -23,7 +23,7 @@
 use nalgebra::{DMatrix, DVector, RowVector6, Vector6};
 
 use crate::model::{DiscreteModel, NU};
-use crate::params::{MpcTuning, RiConstraint, VehicleParams, G};
+use crate::params::{Actuators, MpcTuning, RiConstraint, VehicleParams, G};
 
 /// Which condensed move a prediction step k (0-based, y_{k+1}) uses.
 #[inline]
@@ -151,6 +151,15 @@ impl CondensedQp {
         let v = [driver[0], driver[1], driver[2], driver[3], 0.0];
         let w = [0.0, 0.0, 0.0, 0.0, tune.r1_eps];
         let (mut t_lo, mut t_hi) = self.motor_limits.unwrap_or(([veh.t_min; 4], [veh.t_max; 4]));
+        // the layout: a wheel without a controllable motor keeps the driver's torque and can
+        // only be braked, down to brake_max below it; a motor wheel with brakes reaches further
+        for w in 0..4 {
+            if !tune.actuators.has_motor(w) {
+                (t_lo[w], t_hi[w]) = (driver[w] - veh.brake_max, driver[w]);
+            } else if tune.actuators != Actuators::InWheelAwd {
+                t_lo[w] -= veh.brake_max;
+            }
+        }
         if let Some(cap) = self.friction_caps {
             for w in 0..4 {
                 let lo = t_lo[w].max(driver[w].min(-cap[w]));

@@ -13,7 +13,7 @@ pub mod friction;
 pub use error::{Result, RollError};
 pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel};
 pub use tyre::{AxleTyres, TyreModel};
-pub use params::{MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
+pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
 pub mod condense;
 pub mod estimator;
 pub mod mpc;

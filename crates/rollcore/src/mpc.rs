@@ -314,7 +314,8 @@ impl RolloverMpc {
             None => 0.0,
         };
         let model = step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate)?;
-        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0);
+        let applied: f64 = self.prev.unwrap_or(drv_move)[..4].iter().sum();
+        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0, applied);
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
         let mut status = SolverStatus::Unsolved;
@@ -415,21 +416,27 @@ pub fn step_model(
 pub const MIN_FRICTION_CAP: f64 = 10.0;
 
 /// The per-wheel torque caps of `MpcTuning::friction_share_front/_rear` at the model's current
-/// RI (C·x₀ + y₀): static wheel loads, the left side unloaded by RI, the right loaded; an axle
-/// with share 0 is capped by the motors only.
+/// RI (C·x₀ + y₀) and the longitudinal load transfer of the torques applied last step
+/// (`applied_torque`, their sum [N·m]: a_x = ΣT/(m·R_e) moves h·ΣT/(L·R_e) between the axles —
+/// hard braking unloads the rear, whose cap must shrink with it): the axle loads so shifted,
+/// the left side unloaded by RI, the right loaded; an axle with share 0 is capped by the
+/// motors only.
 pub fn friction_caps(
     veh: &VehicleParams,
     tune: &MpcTuning,
     mu: (f64, f64),
     model: &crate::model::DiscreteModel,
     x0: &nalgebra::Vector6<f64>,
+    applied_torque: f64,
 ) -> Option<[f64; 4]> {
     let (kf, kr) = (tune.friction_share_front, tune.friction_share_rear);
     if !(kf > 0.0 || kr > 0.0) {
         return None;
     }
     let ri = ((model.c * x0)[0] + model.y0).clamp(-1.0, 1.0);
-    let (fzf, fzr) = crate::tyre::static_axle_loads(veh);
+    let (fzf0, fzr0) = crate::tyre::static_axle_loads(veh);
+    let shift = if applied_torque.is_finite() { veh.h_cg * applied_torque / (veh.wheelbase() * veh.r_e) } else { 0.0 };
+    let (fzf, fzr) = ((fzf0 - shift).clamp(0.0, fzf0 + fzr0), (fzr0 + shift).clamp(0.0, fzf0 + fzr0));
     let (left, right) = (1.0 - ri, 1.0 + ri);
     let cap = |k: f64, fz_axle: f64, mu: f64, share: f64| {
         if k > 0.0 {
@@ -491,7 +498,8 @@ pub fn condensed_qp(
     let x = nalgebra::Vector6::from_column_slice(x0);
     let model = step_model(veh, tune, (tune.mu, tune.mu), u, steer, &x, 0.0)?;
     let mut qp = CondensedQp::new(tune);
-    qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &model, &x);
+    let applied: f64 = prev[..4].iter().sum();
+    qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &model, &x, applied);
     qp.update(veh, tune, &model, &x, driver, prev, brake);
     Ok(qp)
 }
@@ -499,6 +507,25 @@ pub fn condensed_qp(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Braking moves load from the rear axle to the front: the rear caps shrink and the front
+    /// ones grow by h·ΣT/(L·R_e), against a direct evaluation of the axle loads.
+    #[test]
+    fn friction_caps_follow_the_longitudinal_load_transfer() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning::paper_simulation();
+        let x0 = initial_state(&veh, 22.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let model = step_model(&veh, &tune, (1.0, 1.0), 22.0, 0.0, &x0, 0.0).unwrap();
+        let still = friction_caps(&veh, &tune, (1.0, 1.0), &model, &x0, 0.0).unwrap();
+        let braking = friction_caps(&veh, &tune, (1.0, 1.0), &model, &x0, -6000.0).unwrap();
+        let (fzf, fzr) = crate::tyre::static_axle_loads(&veh);
+        let shift = veh.h_cg * 6000.0 / (veh.wheelbase() * veh.r_e);
+        let want_front = tune.friction_share_front * 0.5 * (fzf + shift) * veh.r_e;
+        let want_rear = tune.friction_share_rear * 0.5 * (fzr - shift) * veh.r_e;
+        assert!((braking[0] - want_front).abs() < 1e-9 * want_front, "{braking:?}");
+        assert!((braking[2] - want_rear).abs() < 1e-9 * want_rear, "{braking:?}");
+        assert!(braking[2] < still[2] && braking[0] > still[0]);
+    }
 
     fn input(u: f64, r: f64, roll: f64, steer: f64) -> MpcInput {
         MpcInput {
@@ -633,12 +660,18 @@ mod tolerant_tests {
     #[test]
     fn motor_limits_bound_the_solution() {
         let veh = VehicleParams::paper_equinox();
-        let mut mpc = RolloverMpc::new(veh, MpcTuning::paper_simulation()).unwrap();
+        let motors_only = MpcTuning { actuators: crate::params::Actuators::InWheelAwd, ..MpcTuning::paper_simulation() };
+        let mut mpc = RolloverMpc::new(veh, motors_only).unwrap();
         mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
         let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None };
         let out = mpc.step(&inp).unwrap();
         assert_eq!(out.status, MpcStatus::Solved);
         assert_eq!(out.torque[0], 0.0);
         assert!(mpc.set_motor_limits([1.0; 4], [0.0; 4]).is_err());
+        // with the brakes (the default) a dead motor's wheel can still be braked, never driven
+        let mut mpc = RolloverMpc::new(veh, MpcTuning::paper_simulation()).unwrap();
+        mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
+        let out = mpc.step(&inp).unwrap();
+        assert!(out.torque[0] <= 1e-6 && out.torque[0] >= -veh.brake_max - 1e-6, "{:?}", out.torque);
     }
 }

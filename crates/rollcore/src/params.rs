@@ -49,6 +49,9 @@ pub struct VehicleParams {
     pub t_max: f64,
     /// Minimum (most negative) motor torque per wheel [N·m].
     pub t_min: f64,
+    /// Largest hydraulic brake torque per wheel [N·m] (> 0): the authority of the brake layouts
+    /// (`Actuators::Brakes`, `Actuators::RearTv`).
+    pub brake_max: f64,
     /// Front axle's share χ_f of the lateral load transfer [-] (the rear carries 1 − χ_f): about
     /// the front's share of the roll stiffness. The axle-wise RI bound uses it
     /// (`RiConstraint::Axle`, docs/theory.md "Wheel lift per axle").
@@ -88,6 +91,10 @@ impl VehicleParams {
             // Not in the paper: front-biased roll stiffness, as on most SUVs (understeer); the
             // plant's value (python/rollmpc/plant_params.py, chi_front).
             chi_front: 0.55,
+            // Not in the paper (its car brakes only through the driver): an SUV's disc brakes
+            // reach 3–4 kN·m per front wheel at full pressure, more than a 6 kN wheel load can
+            // carry (μ·F_z·R_e ≈ 2 kN·m); the friction bounds act first.
+            brake_max: 3000.0,
         }
     }
 
@@ -134,6 +141,7 @@ impl VehicleParams {
         check_param("t_max", p.t_max, true, "")?;
         check_param("t_min", p.t_min, p.t_min <= p.t_max, "must be <= t_max")?;
         check_param("chi_front", p.chi_front, p.chi_front > 0.0 && p.chi_front < 1.0, "must be in (0, 1)")?;
+        check_param("brake_max", p.brake_max, p.brake_max > 0.0 && p.brake_max <= 1e5, "must be in (0, 1e5] N·m")?;
         Ok(())
     }
 }
@@ -188,6 +196,52 @@ impl RiConstraint {
             "car" => Some(RiConstraint::Car),
             "axle" => Some(RiConstraint::Axle),
             _ => None,
+        }
+    }
+}
+
+/// What the controller's torques act through (its actuator layout).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Actuators {
+    /// The paper's four in-wheel motors: each wheel's torque within the motor limits.
+    InWheelAwd,
+    /// Four hydraulic brakes and no controllable motor: the driver's torque stays, the
+    /// controller can only take torque off, down to `brake_max` below it.
+    Brakes,
+    /// A torque-vectoring rear axle (a motor per rear wheel) and brakes: the rear wheels as in
+    /// `InWheelAwd` (and braked down to `brake_max` more), the front wheels as in `Brakes`.
+    RearTv,
+    /// The paper's four in-wheel motors and the car's hydraulic brakes: each wheel from
+    /// t_min − brake_max to t_max.
+    InWheelAwdBrakes,
+}
+
+impl Actuators {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Actuators::InWheelAwd => "in_wheel_awd",
+            Actuators::Brakes => "brakes",
+            Actuators::RearTv => "rear_tv",
+            Actuators::InWheelAwdBrakes => "in_wheel_awd_brakes",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "in_wheel_awd" => Some(Actuators::InWheelAwd),
+            "brakes" => Some(Actuators::Brakes),
+            "rear_tv" => Some(Actuators::RearTv),
+            "in_wheel_awd_brakes" => Some(Actuators::InWheelAwdBrakes),
+            _ => None,
+        }
+    }
+
+    /// Whether wheel w (fl, fr, rl, rr) has a controllable motor.
+    pub fn has_motor(&self, w: usize) -> bool {
+        match self {
+            Actuators::InWheelAwd | Actuators::InWheelAwdBrakes => true,
+            Actuators::Brakes => false,
+            Actuators::RearTv => w >= 2,
         }
     }
 }
@@ -276,6 +330,9 @@ pub struct MpcTuning {
     pub friction_share_rear: f64,
     /// The model's RI output: eq. 16 or the suspension's load transfer.
     pub ri_output: RiOutput,
+    /// The actuator layout the torques act through (default: the paper's in-wheel motors and the
+    /// car's hydraulic brakes).
+    pub actuators: Actuators,
     /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
     pub ri_constraint: RiConstraint,
     /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
@@ -321,6 +378,11 @@ impl MpcTuning {
             // matrix against 2 (docs/theory.md "Wheel lift per axle").
             ri_constraint: RiConstraint::Car,
             ri_output: RiOutput::Eq16,
+            // Not the paper's (its controller uses the motors only): the car's hydraulic brakes as
+            // well, through an ESC unit. The motors' ±1800 N·m cannot brake a heavily loaded outer
+            // front wheel to its friction (≈ 3 kN·m); with the brakes every cell of the four main
+            // plants of the validation matrix passes (docs/theory.md §11 "Actuator layouts").
+            actuators: Actuators::InWheelAwdBrakes,
             solver: SolverKind::Dense,
         }
     }

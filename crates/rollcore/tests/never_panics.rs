@@ -81,8 +81,9 @@ fn mpc_step_never_panics() {
                     assert!(o.torque[w].is_finite(), "non-finite torque for {inp:?}: {o:?}");
                     assert!(o.torque_adjustment[w].is_finite());
                     if o.status.is_applied() {
-                        // the box of eq. 21: the motors' range shifted by the brake torque
-                        let (lo, hi) = (veh.t_min + inp.brake_torque[w], veh.t_max + inp.brake_torque[w]);
+                        // the box of eq. 21: the motors' range (and the hydraulic brakes' below it,
+                        // in the default layout) shifted by the driver's brake torque
+                        let (lo, hi) = (veh.t_min - veh.brake_max + inp.brake_torque[w], veh.t_max + inp.brake_torque[w]);
                         assert!(o.torque[w] >= lo - 1e-6 && o.torque[w] <= hi + 1e-6, "torque outside [{lo}, {hi}] for {inp:?}: {o:?}");
                     } else {
                         // no solution applied: the driver's torque, unchanged

@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, SolverKind, TyreModel, VehicleParams};
+use rollcore::{Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, SolverKind, TyreModel, VehicleParams};
 
 create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
 create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
@@ -105,6 +105,7 @@ fn vehicle_from(obj: &Bound<'_, PyAny>) -> PyResult<VehicleParams> {
         t_max: f64_field(obj, "t_max")?,
         t_min: f64_field(obj, "t_min")?,
         chi_front: f64_field(obj, "chi_front")?,
+        brake_max: f64_field(obj, "brake_max")?,
     };
     p.validate().py()?;
     Ok(p)
@@ -129,6 +130,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
         ri_constraint: choice_field(obj, "ri_constraint", RiConstraint::parse, "\"car\" or \"axle\"")?,
         ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\" or \"suspension\"")?,
+        actuators: choice_field(obj, "actuators", Actuators::parse, "\"in_wheel_awd\", \"in_wheel_awd_brakes\", \"brakes\" or \"rear_tv\"")?,
         mu: f64_field(obj, "mu")?,
         steer_preview: f64_field(obj, "steer_preview")?,
         friction_share_front: f64_field(obj, "friction_share_front")?,
@@ -200,6 +202,7 @@ fn vehicle_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'py, 
         ("t_max", p.t_max),
         ("t_min", p.t_min),
         ("chi_front", p.chi_front),
+        ("brake_max", p.brake_max),
     ] {
         d.set_item(k, v)?;
     }
@@ -233,6 +236,7 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
     d.set_item("tyre_model", t.tyre_model.as_str())?;
     d.set_item("ri_constraint", t.ri_constraint.as_str())?;
     d.set_item("ri_output", t.ri_output.as_str())?;
+    d.set_item("actuators", t.actuators.as_str())?;
     d.set_item("estimate_friction", t.estimate_friction)?;
     Ok(d)
 }

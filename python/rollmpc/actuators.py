@@ -1,0 +1,101 @@
+"""Actuator layouts and the hydraulic brakes' dynamics between the controller and the plant.
+
+The layout (``MpcTuning.actuators``) decides what the controller's wheel torques act through; the
+QP's bounds follow it in Rust (``crates/rollcore/src/condense.rs``), and :func:`split` here sends
+each wheel's torque to its motor and its brake:
+
+- ``"in_wheel_awd"``: the paper's four in-wheel motors take the whole torque;
+- ``"in_wheel_awd_brakes"``: the same motors and the car's hydraulic brakes, which take what is
+  beyond the motors' braking;
+- ``"brakes"``: four hydraulic brakes and no controllable motor — the drivetrain keeps the
+  driver's torque, the controller's (negative) adjustment goes to the brakes;
+- ``"rear_tv"``: a torque-vectoring rear axle (a motor per rear wheel) and brakes — the rear
+  wheels as in-wheel motors (what is beyond the motors' braking goes to the brakes), the front
+  wheels as ``"brakes"``.
+
+Hydraulic brakes do not act at once: :class:`BrakeDynamics` is a dead time, a first-order lag and
+a rate limit per wheel, with the figures of a production ESC hydraulic unit. Source: an ESC unit
+with an active booster "obtains an active brake pressure within 0.1 seconds" (Volvo DSTC service
+description, active servo unit, 2002–2009): here 10 ms dead time (valve switching and the
+pump's start) and a 30 ms lag, which reach 95 % in 100 ms, and a rate of at most 20 kN·m/s per
+wheel (full front brake torque of 2 kN·m in 0.1 s).
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+LAYOUTS = ("in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv")
+
+
+def has_motor(layout: str, wheel: int) -> bool:
+    """Whether ``wheel`` (0..3: fl, fr, rl, rr) has a motor the controller commands."""
+    if layout not in LAYOUTS:
+        raise ValueError(f"actuators must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+    return layout in ("in_wheel_awd", "in_wheel_awd_brakes") or (layout == "rear_tv" and wheel >= 2)
+
+
+def split(layout: str, driver, torque, motor_min, brake_max: float = float("inf")) -> tuple[np.ndarray, np.ndarray]:
+    """(motor command, brake command in [−brake_max, 0]) per wheel for the controller's total
+    wheel torques ``torque`` [N·m] and the driver's ``driver``: a wheel without a controllable
+    motor keeps the driver's torque on its motor and brakes the rest; a motor wheel takes what its
+    motor can (down to ``motor_min``, which a fault may have narrowed) and brakes the rest, as far
+    as the brake reaches."""
+    driver, torque, motor_min = (np.asarray(x, dtype=float) for x in (driver, torque, motor_min))
+    motor = np.empty(4)
+    brake = np.zeros(4)
+    for w in range(4):
+        if layout == "in_wheel_awd":
+            motor[w] = torque[w]
+        elif has_motor(layout, w):
+            motor[w] = max(torque[w], motor_min[w])
+            brake[w] = min(max(torque[w] - motor[w], -brake_max), 0.0)
+        else:
+            motor[w] = driver[w]
+            brake[w] = min(max(torque[w] - driver[w], -brake_max), 0.0)
+    return motor, brake
+
+
+@dataclass(frozen=True)
+class BrakeDynamics:
+    """A hydraulic brake per wheel: dead time [s], first-order lag time constant [s] and rate
+    limit [N·m/s] (the module's docstring gives the source)."""
+
+    dead_time: float = 0.010
+    tau: float = 0.030
+    rate: float = 2.0e4
+
+    def __post_init__(self):
+        for name, lo in (("dead_time", 0.0), ("tau", 0.0), ("rate", 0.0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v >= lo and v < float("inf")):
+                raise ValueError(f"BrakeDynamics.{name} must be a finite number >= {lo}, got {v!r}")
+        if self.rate == 0:
+            raise ValueError("BrakeDynamics.rate must be > 0 N·m/s")
+
+    @classmethod
+    def instant(cls) -> "BrakeDynamics":
+        """Brakes that act at once (for comparisons: no hydraulic brake does)."""
+        return cls(dead_time=0.0, tau=0.0, rate=1e12)
+
+
+class BrakeActuator:
+    """The four brakes' torque, stepped at the plant's dt."""
+
+    def __init__(self, dyn: BrakeDynamics, dt: float):
+        self.dyn, self.dt = dyn, dt
+        n = int(round(dyn.dead_time / dt))
+        self._queue = deque([np.zeros(4)] * n)
+        self.torque = np.zeros(4)
+
+    def step(self, command) -> np.ndarray:
+        """Advances one dt toward ``command`` (≤ 0 per wheel); returns the torque now."""
+        self._queue.append(np.asarray(command, dtype=float))
+        target = self._queue.popleft()
+        d = self.dyn
+        step = (target - self.torque) if d.tau <= 0 else (target - self.torque) * (1.0 - np.exp(-self.dt / d.tau))
+        lim = d.rate * self.dt
+        self.torque = np.minimum(self.torque + np.clip(step, -lim, lim), 0.0)
+        return self.torque.copy()

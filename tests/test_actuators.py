@@ -1,0 +1,88 @@
+"""Actuator layouts (rollmpc.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
+the split sends each torque where it can go, the hydraulic brakes lag as specified, and the brake
+layouts hold the 50 mph fishhook on our plant."""
+import numpy as np
+import pytest
+
+import rollmpc
+from rollmpc.actuators import BrakeActuator, BrakeDynamics, split
+
+VEH = rollmpc.VehicleParams.paper_equinox()
+
+
+def bounds(layout, drv):
+    tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout, friction_share_front=0.0,
+                                                         friction_share_rear=0.0)
+    x0 = rollmpc.initial_state(VEH, 22.0, 0.0, 0.3, 0.05, 0.0, 0.05)
+    H, g, A, b, lb, ub = rollmpc.condensed_qp(VEH, tune, 22.0, x0, 0.05, np.asarray(drv, float), np.zeros(5))
+    return lb[:4], ub[:4]
+
+
+def test_the_qp_bounds_follow_the_layout():
+    drv = [300.0, 300.0, 300.0, 300.0]
+    lb, ub = bounds("in_wheel_awd", drv)
+    np.testing.assert_allclose(lb, [-1800] * 4) and np.testing.assert_allclose(ub, [1800] * 4)
+    # brakes: the driver's torque is the most a wheel gets; brake_max below it the least
+    lb, ub = bounds("brakes", drv)
+    np.testing.assert_allclose(ub, drv)
+    np.testing.assert_allclose(lb, np.asarray(drv) - VEH.brake_max)
+    # rear torque vectoring: the front as brakes, the rear motors plus brakes
+    lb, ub = bounds("rear_tv", drv)
+    np.testing.assert_allclose(ub, [300, 300, 1800, 1800])
+    np.testing.assert_allclose(lb, [300 - VEH.brake_max] * 2 + [-1800 - VEH.brake_max] * 2)
+
+
+def test_an_unknown_layout_is_named():
+    with pytest.raises(ValueError, match="actuators"):
+        rollmpc.MpcTuning.paper_simulation().replace(actuators="front_diff")
+
+
+def test_the_split_sends_each_torque_where_it_can_go():
+    drv = np.array([100.0, 100.0, 100.0, 100.0])
+    cmd = np.array([-900.0, 100.0, -2500.0, 800.0])
+    m, b = split("in_wheel_awd", drv, cmd, [-1800] * 4)
+    np.testing.assert_array_equal(m, cmd) and np.testing.assert_array_equal(b, 0)
+    m, b = split("brakes", drv, cmd, [-1800] * 4)
+    np.testing.assert_array_equal(m, drv)
+    np.testing.assert_array_equal(b, [-1000.0, 0.0, -2600.0, 0.0])      # the positive request is impossible
+    m, b = split("rear_tv", drv, cmd, [-1800] * 4)
+    np.testing.assert_array_equal(m, [100.0, 100.0, -1800.0, 800.0])
+    np.testing.assert_array_equal(b, [-1000.0, 0.0, -700.0, 0.0])
+    np.testing.assert_allclose(m + b, np.minimum(cmd, np.where([1, 1, 0, 0], drv, cmd)))
+    # a brake reaches no further than brake_max (a narrowed motor is not made up beyond it)
+    m, b = split("in_wheel_awd_brakes", drv, [-5000.0, 0.0, 0.0, 0.0], [-900.0, -1800, -1800, -1800], brake_max=3000.0)
+    assert (m[0], b[0]) == (-900.0, -3000.0)
+
+
+def test_the_brakes_lag_as_specified():
+    """Dead time, then a first-order lag limited in rate: nothing for 10 ms, 95 % by 100 ms for a
+    small step (lag-bound), a large step rate-limited at 20 kN·m/s."""
+    dt = 0.001
+    act = BrakeActuator(BrakeDynamics(), dt)
+    out = np.array([act.step([-200.0, -3000.0, 0.0, 0.0]) for _ in range(200)])
+    t = (np.arange(200) + 1) * dt
+    assert np.all(out[t <= 0.0100 + 1e-9] == 0.0)
+    k95 = int(np.argmax(out[:, 0] <= -0.95 * 200.0))
+    assert 0.08 <= t[k95] <= 0.105
+    rate = -np.diff(out[:, 1]) / dt
+    assert rate.max() <= 2.0e4 + 1e-6 and rate.max() >= 0.99 * 2.0e4
+    assert np.all(out <= 0.0)
+    inst = BrakeActuator(BrakeDynamics.instant(), dt)
+    np.testing.assert_array_equal(inst.step([-500.0, 0, 0, 0]), [-500.0, 0, 0, 0])
+    with pytest.raises(ValueError, match="tau"):
+        BrakeDynamics(tau=-1.0)
+
+
+@pytest.mark.parametrize("layout", ["brakes", "rear_tv"])
+def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
+    """Issue 18's targets on our plant, with the brakes' dynamics: no two-inch lift, true RI ≤ 0.85,
+    no spin (sideslip ≤ 10°); the drive torque is the driver's (no controllable motor at the front)."""
+    from rollmpc import experiments as ex
+    from rollmpc.maneuvers import DEG
+    tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
+    r = ex.fishhook(50.0, 6.5 * 26.42 * DEG, 1, True, mpc_tuning=tune)
+    kf = r.key_figures()
+    assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.85 and kf["peak_abs_sideslip_deg"] <= 10.0, kf
+    assert np.all(r.brake <= 0.0) and np.min(r.brake) < -200.0          # the brakes did the work
+    front_adj = r.torque_cmd[:, :2] - r.driver_torque[:, :2]
+    assert np.all(front_adj <= 1e-6)                                     # never more than the driver's torque
