@@ -16,11 +16,11 @@ from rollmpc import SensorParams, simulate  # noqa: E402
 from rollmpc import identify as idf  # noqa: E402
 from rollmpc.maneuvers import SineSweep, Sism  # noqa: E402
 
-FIELDS = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "l_s")
+FIELDS = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "i_xx", "h_roll_axis", "l_s")
 
 if __name__ == "__main__":
-    print("| plant | C_αf | C_αr | k_φ | b_φ | l_s | held |")
-    print("|---|---|---|---|---|---|---|")
+    print("| plant | C_αf | C_αr | k_φ | b_φ | I_xx | h_roll_axis | l_s | held |")
+    print("|---|---|---|---|---|---|---|---|---|")
     with TemporaryDirectory() as d:
         for name, plant in PLANTS.items():
             logs = []
@@ -31,6 +31,12 @@ if __name__ == "__main__":
                 logs.append(path)
             truth = plant.prediction_params()
             res = idf.identify(logs, start_from(truth), imu=RT_MOUNT)
-            cells = [f"{100 * (res.fitted[k] / getattr(truth, k) - 1):+.1f} %" if k in res.fitted else "held"
-                     for k in FIELDS]
+            # h_roll_axis as the error of h_R = h_cg − h_roll_axis (the quantity the model uses)
+            def err(k):
+                if k not in res.fitted:
+                    return "held"
+                if k == "h_roll_axis":
+                    return f"h_R {100 * ((truth.h_cg - res.fitted[k]) / truth.h_r - 1):+.1f} %"
+                return f"{100 * (res.fitted[k] / getattr(truth, k) - 1):+.1f} %"
+            cells = [err(k) for k in FIELDS]
             print(f"| {name} | " + " | ".join(cells) + f" | {', '.join(res.held)} |")

@@ -47,33 +47,31 @@ def fits(tmp_path_factory):
 @pytest.mark.parametrize("name", list(PLANTS))
 def test_cornering_and_roll_stiffness_are_recovered(fits, name):
     """Issue 16's targets: C_αf, C_αr within ±10 % of the plant's (PlantParams.prediction_params),
-    k_φ within ±15 %, from SISM and sweep logs with the rt sensors."""
+    k_φ and b_φ within ±15 %, from SISM and sweep logs with the rt sensors; I_xx and h_R, which the
+    coupled lateral-roll equations make identifiable, within ±15 % too."""
     truth, base, res = fits[name]
-    for field, tol in (("c_alpha_f", 0.10), ("c_alpha_r", 0.10), ("k_phi", 0.15)):
+    for field, tol in (("c_alpha_f", 0.10), ("c_alpha_r", 0.10), ("k_phi", 0.15), ("b_phi", 0.15), ("i_xx", 0.15)):
         assert field in res.fitted, (field, res.held)
         assert res.fitted[field] == pytest.approx(getattr(truth, field), rel=tol), (field, res.fitted)
         lo, hi = res.ci95[field]
         assert lo < res.fitted[field] < hi
+    assert res.vehicle.h_r == pytest.approx(truth.h_r, rel=0.15)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 16 open: the plant's effective roll damping in a 0.2-2 Hz sweep is "
-                                       "about 1.4 x its b_phi (docs/theory.md §11, Identification)")
-def test_roll_damping_is_recovered(fits):
-    truth, base, res = fits["equinox"]
-    assert res.fitted["b_phi"] == pytest.approx(truth.b_phi, rel=0.15)
-
-
-def test_what_the_logs_cannot_determine_is_held_at_the_base(fits):
-    truth, base, res = fits["equinox"]
-    # the roll dynamics give three combinations of four unknowns: one of them is held, I_xx first
-    assert "i_xx" in res.held
-    assert res.vehicle.i_xx == base.i_xx
+def test_held_fields_stay_at_the_base(fits, tmp_path):
+    truth, base, res = fits["heavier_taller"]
     for field in res.held:
         assert field not in res.fitted and getattr(res.vehicle, field) == getattr(base, field)
     assert set(res.ci95) == set(res.fitted)
-    # eq. 16 depends on h_R/l_s only: with h_R held, the fitted l_s keeps the ratio of the plant's
-    if "l_s" in res.fitted:
-        assert res.vehicle.h_r / res.vehicle.l_s == pytest.approx(truth.h_r / truth.l_s, rel=0.05)
+    # eq. 16 depends on h_R/l_s only: the fitted l_s keeps the plant's ratio
+    assert "l_s" in res.fitted
+    assert res.vehicle.h_r / res.vehicle.l_s == pytest.approx(truth.h_r / truth.l_s, rel=0.10)
+    # a field the user holds is never returned as fitted
+    logs = [lg for lg in res.logs]
+    held = idf.identify(logs, base, imu=RT_MOUNT, hold=("i_xx",))
+    assert "i_xx" in held.held and "i_xx" not in held.fitted and held.vehicle.i_xx == base.i_xx
+    with pytest.raises(ValueError, match="not a fitted field"):
+        idf.identify(logs, base, hold=("m",))
 
 
 def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):

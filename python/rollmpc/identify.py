@@ -7,11 +7,14 @@ the roll inertia ``i_xx``; and ``l_s`` of eq. 16 where the log has the true RI (
 transducers). Everything else (mass, geometry, C.G. height, motor limits) comes from the base
 vehicle: a spec sheet and a scale give them.
 
-Method. The model is the controller's own (docs/theory.md §4) in its small-angle form, with the
-log's mean speed (the standard tests hold it; the spread is reported):
+Method. The model is the controller's (docs/theory.md §4) in its small-angle form, with the log's
+mean speed (the standard tests hold it; the spread is reported), and with the lateral and roll
+equations coupled as in a car (the sprung mass's roll moves the C.G. sideways; the paper's model
+leaves the coupling out):
 
-    v̇ = (F_f + F_r)/m − u·r,  I_z·ṙ = L_f·F_f − L_r·F_r,  F_f = C_αf·(δ − (v + L_f·r)/u),  F_r = −C_αr·(v − L_r·r)/u
-    (I_xx + m_s·h_R²)·φ̈ = m_s·h_R·(F_f + F_r)/m + m_s·g·h_R·φ − k_φ·φ − b_φ·φ̇
+    m·(v̇ + u·r) = F_f + F_r + m_s·h_R·φ̈,  I_z·ṙ = L_f·F_f − L_r·F_r,
+    (I_xx + m_s·h_R²·(1 − m_s/m))·φ̈ = m_s·h_R·(F_f + F_r)/m + m_s·g·h_R·φ − k_φ·φ − b_φ·φ̇,
+    F_f, F_r relaxing to C_αf·(δ − (v + L_f·r)/u) and −C_αr·(v − L_r·r)/u
 
 and its outputs are what the sensors read: r and φ̇ (gyros), v (GPS/INS), and the accelerometer's
 a_y = (F_f + F_r)/m + g·φ − h·φ̈ + x·ṙ at the mounting (h above the roll axis, x ahead of the C.G.).
@@ -44,9 +47,10 @@ G = 9.81
 AY_LIMIT = 0.4 * G        # m/s²: the linear range of the tyres the model assumes
 MAX_REL_CI = 0.25         # an interval wider than ±25 % of the value: not determined
 # Which parameter to hold when the logs leave a direction undetermined, among those in it: the one
-# a user knows best without a test. The roll dynamics give three combinations of four unknowns
-# (m_s·h_R/I_e, b_φ/I_e, (k_φ − m_s·g·h_R)/I_e with I_e = I_xx + m_s·h_R²), so one of them is always
-# held: I_xx first (a radius of gyration of 0.6–0.75 m is known to ±10 %), then h_R.
+# a user knows best without a test — I_xx first (a radius of gyration of 0.6–0.75 m is known to
+# ±10 %), then h_R. (The roll equation alone gives three combinations of the four roll unknowns;
+# the lateral equation's m_s·h_R·φ̈ term, which the accelerometer and the GPS/INS see, gives the
+# fourth: with the logs of SISM and a sweep all are determined.)
 HOLD_ORDER = ("i_xx", "h_r", "b_phi", "k_phi", "c_alpha_r", "c_alpha_f")
 QUASI_STATIC = 2.0        # m/s³: |da_y/dt| below which (over 1 s) a sample counts as steady for l_s (SISM: 1.5)
 RATE_HZ = 100.0           # the fit's sample rate (logs are resampled to it)
@@ -140,19 +144,22 @@ def _matrices(p: dict, base: VehicleParams, u: float, imu: tuple[float, float]):
     lf, lr = base.l_f, base.l_r
     cf, cr, k, b, hr, ixx = (p[n] for n in FITTED)
     lam = u / p["relax"]
-    ie = ixx + ms * hr * hr
+    # the sprung mass's roll moves the C.G. sideways: m·a_y = ΣF_y + m_s·h_R·φ̈ beside the roll
+    # equation, so the roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m)
+    ie = ixx + ms * hr * hr * (1.0 - ms / m)
     # rows over [v, r, φ, φ̇, F_f, F_r, δ]
     fy = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0])
-    vdot = fy / m + np.array([0.0, -u, 0.0, 0.0, 0.0, 0.0, 0.0])
-    rdot = np.array([0.0, 0.0, 0.0, 0.0, lf, -lr, 0.0]) / iz
     phidd = (ms * hr * fy / m + np.array([0.0, 0.0, ms * G * hr - k, -b, 0.0, 0.0, 0.0])) / ie
+    ay_frame = (fy + ms * hr * phidd) / m
+    vdot = ay_frame + np.array([0.0, -u, 0.0, 0.0, 0.0, 0.0, 0.0])
+    rdot = np.array([0.0, 0.0, 0.0, 0.0, lf, -lr, 0.0]) / iz
     phid = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     ffd = lam * np.array([-cf / u, -cf * lf / u, 0.0, 0.0, -1.0, 0.0, cf])
     frd = lam * np.array([-cr / u, cr * lr / u, 0.0, 0.0, 0.0, -1.0, 0.0])
     rows = np.vstack([vdot, rdot, phid, phidd, ffd, frd])
     a, bm = rows[:, :6], rows[:, 6:]
     h, x = imu
-    ay = fy / m + np.array([0.0, 0.0, G, 0.0, 0.0, 0.0, 0.0]) - h * phidd + x * rdot
+    ay = ay_frame + np.array([0.0, 0.0, G, 0.0, 0.0, 0.0, 0.0]) - h * phidd + x * rdot
     e = np.eye(7)
     out = np.vstack([e[1], e[0], e[3], ay, e[2]])
     return a, bm, out[:, :6], out[:, 6:]
