@@ -96,7 +96,8 @@ class MpcTuning(TomlMixin):
     actuators: the layout the torques act through, "in_wheel_awd_brakes" (default: the paper's four
     motors and the car's hydraulic brakes), "in_wheel_awd" (the motors only, the paper's), "brakes" (four hydraulic brakes: the driver's torque stays, the controller only takes
     torque off) or "rear_tv" (a torque-vectoring rear axle and brakes); see
-    :mod:`rollmpc.actuators`.
+    :mod:`rollmpc.actuators`; roll_coupling: the lateral and roll equations coupled as in a car
+    (an option; False, the default, is the paper's App. B as printed).
     """
 
     ts: float
@@ -122,6 +123,7 @@ class MpcTuning(TomlMixin):
     ri_constraint: str = field(default=_SIM["ri_constraint"])
     ri_output: str = field(default=_SIM["ri_output"])
     actuators: str = field(default=_SIM["actuators"])
+    roll_coupling: bool = field(default=_SIM["roll_coupling"])
 
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)

@@ -123,7 +123,7 @@ def tuning(controller: str) -> MpcTuning | None:
     base = MpcTuning.paper_simulation()
     if controller == "linear":
         return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0,
-                            ri_constraint="car", actuators="in_wheel_awd")
+                            ri_constraint="car", actuators="in_wheel_awd", roll_coupling=False)
     if controller == "brush":
         return base.replace(tyre_model="brush")
     return base

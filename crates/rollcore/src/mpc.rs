@@ -401,13 +401,27 @@ pub fn step_model(
     steer_rate: f64,
 ) -> Result<crate::model::DiscreteModel> {
     let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
-    let mut model = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, steer_rate)?.discretise(tune.ts)?;
+    let mut cm = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, steer_rate)?;
+    if tune.roll_coupling {
+        couple_lateral_roll(veh, &mut cm);
+    }
+    let mut model = cm.discretise(tune.ts)?;
     if tune.ri_output == RiOutput::Suspension {
         let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
         model.c = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
         model.y0 = 0.0;
     }
     Ok(model)
+}
+
+/// The sprung mass's roll moves the C.G. sideways: m·(v̇ + u·r) = ΣF_y + m_s·h_R·φ̈ (row v of E
+/// gains −m_s·h_R/m in the φ̈ column), and with (v̇ + u·r) eliminated from the roll equation the
+/// roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m). The paper's App. B leaves the coupling out;
+/// identification from logs (docs/theory.md §11) and the validation matrix need it.
+pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut crate::model::ContinuousModel) {
+    let h_r = p.h_r();
+    cm.e[(1, 4)] = -p.m_s * h_r / p.m;
+    cm.e[(4, 4)] = p.i_xx + p.m_s * h_r * h_r * (1.0 - p.m_s / p.m);
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero
@@ -508,6 +522,26 @@ pub fn condensed_qp(
 mod tests {
     use super::*;
 
+    /// The coupled model satisfies the two equations it comes from, uneliminated: the lateral
+    /// m·(v̇ + u·r) = ΣF_y + m_s·h_R·φ̈ and the roll (I_xx + m_s·h_R²)·φ̈ + b_φ·φ̇ =
+    /// m_s·h_R·(v̇ + u·r) + (m_s·g·h_R − k_φ)·φ, at an arbitrary state (1e-9 relative).
+    #[test]
+    fn lateral_roll_coupling_satisfies_both_equations() {
+        let veh = VehicleParams::paper_equinox();
+        let (u, v, r, d) = (21.0, -0.4, 0.35, 0.08);
+        let mut cm = continuous_model(&veh, u, v, r, d).unwrap();
+        couple_lateral_roll(&veh, &mut cm);
+        let x = initial_state(&veh, u, v, r, 0.05, 0.3, d);
+        let xd = cm.e.try_inverse().unwrap() * (cm.a * x);
+        let h = veh.h_r();
+        let fy = veh.c_alpha_f * d.cos() * x[2] + veh.c_alpha_r * x[3];
+        let lat = veh.m * (xd[1] + u * x[0]) - fy - veh.m_s * h * xd[4];
+        assert!(lat.abs() < 1e-9 * fy.abs().max(1.0), "lateral residual {lat}");
+        let roll = (veh.i_xx + veh.m_s * h * h) * xd[4] + veh.b_phi * x[4]
+            - veh.m_s * h * (xd[1] + u * x[0]) - (veh.m_s * crate::params::G * h - veh.k_phi) * x[5];
+        assert!(roll.abs() < 1e-9 * (veh.k_phi * x[5]).abs().max(1.0), "roll residual {roll}");
+    }
+
     /// Braking moves load from the rear axle to the front: the rear caps shrink and the front
     /// ones grow by h·ΣT/(L·R_e), against a direct evaluation of the axle loads.
     #[test]
@@ -567,10 +601,11 @@ mod tests {
         assert_eq!(mpc.last_state(), [raw[0], raw[1], raw[2], raw[3], raw[4], raw[5]]);
         let tyres = model_tyres(&veh, &tune, (tune.mu, tune.mu), raw[2], raw[3]);
         assert!(tyres.d_f.abs() > 1.0, "the brush tyre is affine at this slip: {tyres:?}");
-        let model = continuous_model_with(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, 0.0)
-            .unwrap()
-            .discretise(tune.ts)
-            .unwrap();
+        let mut cm = continuous_model_with(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, 0.0).unwrap();
+        if tune.roll_coupling {
+            couple_lateral_roll(&veh, &mut cm);
+        }
+        let model = cm.discretise(tune.ts).unwrap();
         let mut x = raw;
         let z = mpc.sol_x.clone();
         for k in 0..tune.n_p {

@@ -333,6 +333,9 @@ pub struct MpcTuning {
     /// The actuator layout the torques act through (default: the paper's in-wheel motors and the
     /// car's hydraulic brakes).
     pub actuators: Actuators,
+    /// The lateral and roll equations coupled as in a car (`mpc::couple_lateral_roll`); false
+    /// (default): the paper's App. B as printed.
+    pub roll_coupling: bool,
     /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
     pub ri_constraint: RiConstraint,
     /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
@@ -383,6 +386,9 @@ impl MpcTuning {
             // front wheel to its friction (≈ 3 kN·m); with the brakes every cell of the four main
             // plants of the validation matrix passes (docs/theory.md §11 "Actuator layouts").
             actuators: Actuators::InWheelAwdBrakes,
+            // The paper's (off): the coupling helps the validation matrix but costs the ISO lane
+            // change (docs/theory.md §11 "Lateral–roll coupling").
+            roll_coupling: false,
             solver: SolverKind::Dense,
         }
     }

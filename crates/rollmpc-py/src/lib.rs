@@ -140,6 +140,11 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
             v.extract::<bool>()
                 .map_err(|_| PyTypeError::new_err(format!("field estimate_friction must be a bool, got {}", repr(&v))))?
         },
+        roll_coupling: {
+            let v = field(obj, "roll_coupling")?;
+            v.extract::<bool>()
+                .map_err(|_| PyTypeError::new_err(format!("field roll_coupling must be a bool, got {}", repr(&v))))?
+        },
     };
     t.validate().py()?;
     Ok(t)
@@ -238,6 +243,7 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
     d.set_item("ri_output", t.ri_output.as_str())?;
     d.set_item("actuators", t.actuators.as_str())?;
     d.set_item("estimate_friction", t.estimate_friction)?;
+    d.set_item("roll_coupling", t.roll_coupling)?;
     Ok(d)
 }
 
