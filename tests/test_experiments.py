@@ -65,31 +65,30 @@ def flick():
 MARGIN = 0.05
 
 
-def test_double_lane_change(dlc):
-    off, on = dlc[False].key_figures(), dlc[True].key_figures()
-    ri_max = dlc[True].ri_max
-    assert ri_max == 0.65
+def _ri_held(runs: dict, ri_max: float):
+    """The key figures (off, on) after the three RI checks above, and the estimator's in both."""
+    off, on = runs[False].key_figures(), runs[True].key_figures()
+    assert runs[True].ri_max == ri_max
     assert off["peak_abs_ri_true"] > ri_max, off
     assert on["peak_abs_ri_true"] <= ri_max + 0.10, on
     assert on["peak_abs_ri_true"] <= off["peak_abs_ri_true"] - MARGIN
+    for kf in (off, on):
+        assert kf["roll_est_rms_deg"] <= 0.3 and kf["roll_est_max_err_deg"] <= 1.0, kf
+    return off, on
+
+
+def test_double_lane_change(dlc):
+    off, on = _ri_held(dlc, 0.65)
     # The paper's car drifted less with the controller; ours, braking the outer front wheel up to
-    # its friction (friction_share_front 1), drifts more (1.96° -> 5.8°, README "Not reproduced"),
+    # its friction (friction_share_front 1), drifts more (1.96° -> 3.9°, README "Not reproduced"),
     # but stays far from a spin.
     assert on["peak_abs_sideslip_deg"] <= 7.0, on
     for kf in (off, on):
-        assert kf["roll_est_rms_deg"] <= 0.3 and kf["roll_est_max_err_deg"] <= 1.0, kf
         assert not kf["rolled_over"]
 
 
 def test_flick(flick):
-    off, on = flick[False].key_figures(), flick[True].key_figures()
-    ri_max = flick[True].ri_max
-    assert ri_max == 0.60
-    assert off["peak_abs_ri_true"] > ri_max, off
-    assert on["peak_abs_ri_true"] <= ri_max + 0.10, on
-    assert on["peak_abs_ri_true"] <= off["peak_abs_ri_true"] - MARGIN
-    for kf in (off, on):
-        assert kf["roll_est_rms_deg"] <= 0.3 and kf["roll_est_max_err_deg"] <= 1.0, kf
+    _ri_held(flick, 0.60)
 
 
 def test_closed_loop_is_reproducible_bit_for_bit():

@@ -62,9 +62,8 @@ def draw(seed: int, i: int) -> Draw:
 
 def run_one(args: tuple) -> dict:
     """One draw, controller off and on: the row of the results table. ``args``: (seed, run,
-    amplitude [rad]) and optionally the nominal plant and the controller's model."""
-    seed, i, amplitude = args[:3]
-    nominal, model = (args[3], args[4]) if len(args) > 3 else (None, None)
+    amplitude [rad], nominal plant or None, controller's model or None)."""
+    seed, i, amplitude, nominal, model = args
     d = draw(seed, i)
     plant = d.plant(nominal)
     model = model or (nominal or PlantParams.paper_equinox()).prediction_params()
@@ -98,8 +97,7 @@ def run(runs: int, seed: int = 0, workers: int = 1, dask_scheduler: str | None =
     """All rows, in run order, whatever the workers. ``nominal``: the plant the draws vary
     (default the paper's Equinox); ``model``: the controller's VehicleParams (default derived
     from the nominal plant)."""
-    jobs = [(seed, i, amplitude) + ((nominal, model) if nominal is not None or model is not None else ())
-            for i in range(runs)]
+    jobs = [(seed, i, amplitude, nominal, model) for i in range(runs)]
     if dask_scheduler:
         from distributed import Client
 
