@@ -198,6 +198,11 @@ impl RolloverMpc {
         self.friction.mu
     }
 
+    /// What the last step returned (zeros and status `Inactive` before the first).
+    pub fn last_output(&self) -> &MpcOutput {
+        &self.out
+    }
+
     /// Forgets the previous move u_p, any held adjustment and the friction estimate.
     pub fn reset(&mut self) {
         self.friction.reset();

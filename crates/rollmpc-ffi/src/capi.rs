@@ -1,0 +1,763 @@
+//! The C API (include/rollmpc.h, docs/integration.md). Opaque handles, plain structs in SI units,
+//! every function returns a `ROLLMPC_*` code and leaves a message for `rollmpc_last_error`.
+//! No panic crosses the boundary (each body runs under `catch_unwind`), every pointer is checked.
+
+use std::cell::RefCell;
+use std::ffi::{c_char, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use rollcore::{
+    Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, RollEstimator,
+    RolloverMpc, SolverKind, TyreModel, VehicleParams,
+};
+
+use crate::instance::status_code;
+
+/// Success.
+pub const ROLLMPC_OK: i32 = 0;
+/// A pointer argument was NULL.
+pub const ROLLMPC_ERR_NULL_POINTER: i32 = 1;
+/// A parameter (vehicle, tuning) is out of range; the message names it.
+pub const ROLLMPC_ERR_INVALID_PARAMETER: i32 = 2;
+/// A run-time input is unusable (strict calls only); the message names it.
+pub const ROLLMPC_ERR_INVALID_INPUT: i32 = 3;
+/// The QP solver could not be built.
+pub const ROLLMPC_ERR_SOLVER_SETUP: i32 = 4;
+/// A bug inside the library was caught before it crossed the boundary; the handle may be
+/// inconsistent: free it.
+pub const ROLLMPC_ERR_PANIC: i32 = 5;
+/// A caller's buffer is too small.
+pub const ROLLMPC_ERR_BUFFER_TOO_SMALL: i32 = 6;
+
+/// `RollmpcMpcOutput.status`: optimal moves applied.
+pub const ROLLMPC_STATUS_SOLVED: i32 = 0;
+/// The solver's reduced-accuracy solution, applied.
+pub const ROLLMPC_STATUS_ALMOST_SOLVED: i32 = 1;
+/// The dense solver hit its cap; clarabel solved the step.
+pub const ROLLMPC_STATUS_SOLVED_BY_CLARABEL: i32 = 2;
+/// Speed below `min_speed`: no adjustment.
+pub const ROLLMPC_STATUS_INACTIVE: i32 = 3;
+/// Unusable inputs (non-strict step): the last adjustment held for at most 5 samples.
+pub const ROLLMPC_STATUS_DEGRADED: i32 = 4;
+/// The solver failed: the driver's torque is applied.
+pub const ROLLMPC_STATUS_FAILED: i32 = 5;
+
+pub const ROLLMPC_SOLVER_DENSE: i32 = 0;
+pub const ROLLMPC_SOLVER_CLARABEL: i32 = 1;
+pub const ROLLMPC_TYRE_LINEAR: i32 = 0;
+pub const ROLLMPC_TYRE_BRUSH: i32 = 1;
+pub const ROLLMPC_RI_CONSTRAINT_CAR: i32 = 0;
+pub const ROLLMPC_RI_CONSTRAINT_AXLE: i32 = 1;
+pub const ROLLMPC_RI_OUTPUT_EQ16: i32 = 0;
+pub const ROLLMPC_RI_OUTPUT_SUSPENSION: i32 = 1;
+pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD: i32 = 0;
+pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD_BRAKES: i32 = 1;
+pub const ROLLMPC_ACTUATORS_BRAKES: i32 = 2;
+pub const ROLLMPC_ACTUATORS_REAR_TV: i32 = 3;
+
+/// Vehicle parameters of the prediction model, SI (docs/theory.md §2, §10); fields as
+/// `rollmpc.VehicleParams`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct RollmpcVehicleParams {
+    pub m: f64,
+    pub m_s: f64,
+    pub i_z: f64,
+    pub i_xx: f64,
+    pub k_phi: f64,
+    pub b_phi: f64,
+    pub l_f: f64,
+    pub l_r: f64,
+    pub w_f: f64,
+    pub w_r: f64,
+    pub h_cg: f64,
+    pub h_roll_axis: f64,
+    pub l_s: f64,
+    pub r_e: f64,
+    pub c_alpha_f: f64,
+    pub c_alpha_r: f64,
+    pub t_max: f64,
+    pub t_min: f64,
+    pub chi_front: f64,
+    pub brake_max: f64,
+}
+
+/// MPC tuning (docs/theory.md §5, §6); fields as `rollmpc.MpcTuning`, the string choices as
+/// `ROLLMPC_SOLVER_*`, `ROLLMPC_TYRE_*`, `ROLLMPC_RI_*`, `ROLLMPC_ACTUATORS_*` codes and the
+/// booleans as 0/1.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct RollmpcMpcTuning {
+    pub ts: f64,
+    pub n_p: u32,
+    pub n_c: u32,
+    pub ri_max: f64,
+    pub r_t: f64,
+    pub r1_eps: f64,
+    pub r2_eps: f64,
+    pub t_t: f64,
+    pub t_eps: f64,
+    pub min_speed: f64,
+    pub slack_max: f64,
+    pub max_iter: u32,
+    pub friction_limit: f64,
+    pub tyre_model: i32,
+    pub mu: f64,
+    pub steer_preview: f64,
+    pub estimate_friction: i32,
+    pub friction_share_front: f64,
+    pub friction_share_rear: f64,
+    pub ri_output: i32,
+    pub actuators: i32,
+    pub roll_coupling: i32,
+    pub ri_constraint: i32,
+    pub solver: i32,
+}
+
+/// Estimator tuning (docs/theory.md §3, §6); fields as `rollmpc.EstimatorTuning`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct RollmpcEstimatorTuning {
+    pub f1: f64,
+    pub f2: f64,
+    pub eta1: f64,
+    pub eta2: f64,
+    pub gamma_u: f64,
+    pub gamma_l: f64,
+    pub xi: f64,
+    pub n_a: u32,
+    pub imu_height: f64,
+    pub imu_x: f64,
+    pub min_speed: f64,
+}
+
+/// One estimator sample (SI): dt [s], rates [rad/s], accelerations [m/s²], speeds [m/s],
+/// road bank [rad].
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct RollmpcEstimatorInput {
+    pub dt: f64,
+    pub roll_rate: f64,
+    pub a_y: f64,
+    pub yaw_rate: f64,
+    pub u: f64,
+    pub v: f64,
+    pub u_dot: f64,
+    pub v_dot: f64,
+    pub road_bank: f64,
+}
+
+/// One MPC sample (SI), as `RolloverMpc.step`: wheel order fl, fr, rl, rr; brake_torque ≤ 0;
+/// `lateral_accel` (measured a_y) is used only when `has_lateral_accel` is 1.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct RollmpcMpcInput {
+    pub u: f64,
+    pub v: f64,
+    pub yaw_rate: f64,
+    pub roll: f64,
+    pub roll_rate: f64,
+    pub steer: f64,
+    pub driver_torque: [f64; 4],
+    pub brake_torque: [f64; 4],
+    pub lateral_accel: f64,
+    pub has_lateral_accel: i32,
+}
+
+/// What one MPC sample did; the whole predicted RI via `rollmpc_mpc_ri_predicted`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct RollmpcMpcOutput {
+    pub torque_adjustment: [f64; 4],
+    pub torque: [f64; 4],
+    pub slack: f64,
+    /// RI predicted one sample ahead, y_1.
+    pub ri_predicted_first: f64,
+    /// Largest |RI| predicted over the horizon.
+    pub ri_predicted_peak: f64,
+    /// A `ROLLMPC_STATUS_*` code.
+    pub status: i32,
+    pub iterations: u32,
+    pub solve_time_s: f64,
+}
+
+/// The MPC (opaque).
+pub struct RollmpcMpc {
+    inner: RolloverMpc,
+}
+
+/// The roll-angle estimator (opaque).
+pub struct RollmpcEstimator {
+    inner: RollEstimator,
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn set_error(msg: &str) {
+    let c = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = c);
+}
+
+fn code_of(e: &RollError) -> i32 {
+    match e {
+        RollError::InvalidParameter { .. } => ROLLMPC_ERR_INVALID_PARAMETER,
+        RollError::InvalidInput { .. } | RollError::WrongLength { .. } => ROLLMPC_ERR_INVALID_INPUT,
+        RollError::SolverSetup(_) => ROLLMPC_ERR_SOLVER_SETUP,
+    }
+}
+
+/// An error to report: code and message.
+struct Fail(i32, String);
+
+impl From<RollError> for Fail {
+    fn from(e: RollError) -> Self {
+        Fail(code_of(&e), e.to_string())
+    }
+}
+
+fn null(name: &str) -> Fail {
+    Fail(ROLLMPC_ERR_NULL_POINTER, format!("{name} is NULL"))
+}
+
+/// Runs `f` so that neither a panic nor an error escapes: returns the code, sets the message.
+fn guard(f: impl FnOnce() -> Result<(), Fail>) -> i32 {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => {
+            set_error("");
+            ROLLMPC_OK
+        }
+        Ok(Err(Fail(code, msg))) => {
+            set_error(&msg);
+            code
+        }
+        Err(p) => {
+            let what = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
+            set_error(&format!("internal error (please report): {what}"));
+            ROLLMPC_ERR_PANIC
+        }
+    }
+}
+
+unsafe fn r<'a, T>(p: *const T, name: &str) -> Result<&'a T, Fail> {
+    p.as_ref().ok_or_else(|| null(name))
+}
+
+unsafe fn w<'a, T>(p: *mut T, name: &str) -> Result<&'a mut T, Fail> {
+    p.as_mut().ok_or_else(|| null(name))
+}
+
+fn choice<T>(field: &'static str, code: i32, table: &[T]) -> Result<T, Fail>
+where
+    T: Copy,
+{
+    usize::try_from(code)
+        .ok()
+        .and_then(|i| table.get(i).copied())
+        .ok_or_else(|| Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter {field} = {code}: must be 0..={}", table.len() - 1)))
+}
+
+fn flag(field: &'static str, v: i32) -> Result<bool, Fail> {
+    match v {
+        0 => Ok(false),
+        1 => Ok(true),
+        _ => Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter {field} = {v}: must be 0 or 1"))),
+    }
+}
+
+impl From<&RollmpcVehicleParams> for VehicleParams {
+    fn from(c: &RollmpcVehicleParams) -> Self {
+        VehicleParams {
+            m: c.m,
+            m_s: c.m_s,
+            i_z: c.i_z,
+            i_xx: c.i_xx,
+            k_phi: c.k_phi,
+            b_phi: c.b_phi,
+            l_f: c.l_f,
+            l_r: c.l_r,
+            w_f: c.w_f,
+            w_r: c.w_r,
+            h_cg: c.h_cg,
+            h_roll_axis: c.h_roll_axis,
+            l_s: c.l_s,
+            r_e: c.r_e,
+            c_alpha_f: c.c_alpha_f,
+            c_alpha_r: c.c_alpha_r,
+            t_max: c.t_max,
+            t_min: c.t_min,
+            chi_front: c.chi_front,
+            brake_max: c.brake_max,
+        }
+    }
+}
+
+impl From<&VehicleParams> for RollmpcVehicleParams {
+    fn from(p: &VehicleParams) -> Self {
+        RollmpcVehicleParams {
+            m: p.m,
+            m_s: p.m_s,
+            i_z: p.i_z,
+            i_xx: p.i_xx,
+            k_phi: p.k_phi,
+            b_phi: p.b_phi,
+            l_f: p.l_f,
+            l_r: p.l_r,
+            w_f: p.w_f,
+            w_r: p.w_r,
+            h_cg: p.h_cg,
+            h_roll_axis: p.h_roll_axis,
+            l_s: p.l_s,
+            r_e: p.r_e,
+            c_alpha_f: p.c_alpha_f,
+            c_alpha_r: p.c_alpha_r,
+            t_max: p.t_max,
+            t_min: p.t_min,
+            chi_front: p.chi_front,
+            brake_max: p.brake_max,
+        }
+    }
+}
+
+const SOLVERS: [SolverKind; 2] = [SolverKind::Dense, SolverKind::Clarabel];
+const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
+const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
+const RI_OUTPUTS: [RiOutput; 2] = [RiOutput::Eq16, RiOutput::Suspension];
+const ACTUATORS: [Actuators; 4] = [Actuators::InWheelAwd, Actuators::InWheelAwdBrakes, Actuators::Brakes, Actuators::RearTv];
+
+fn code_in<T: PartialEq>(table: &[T], v: &T) -> i32 {
+    table.iter().position(|x| x == v).map(|i| i as i32).unwrap_or(-1)
+}
+
+fn mpc_tuning(c: &RollmpcMpcTuning) -> Result<MpcTuning, Fail> {
+    Ok(MpcTuning {
+        ts: c.ts,
+        n_p: c.n_p as usize,
+        n_c: c.n_c as usize,
+        ri_max: c.ri_max,
+        r_t: c.r_t,
+        r1_eps: c.r1_eps,
+        r2_eps: c.r2_eps,
+        t_t: c.t_t,
+        t_eps: c.t_eps,
+        min_speed: c.min_speed,
+        slack_max: c.slack_max,
+        max_iter: c.max_iter,
+        friction_limit: c.friction_limit,
+        tyre_model: choice("tyre_model", c.tyre_model, &TYRES)?,
+        mu: c.mu,
+        steer_preview: c.steer_preview,
+        estimate_friction: flag("estimate_friction", c.estimate_friction)?,
+        friction_share_front: c.friction_share_front,
+        friction_share_rear: c.friction_share_rear,
+        ri_output: choice("ri_output", c.ri_output, &RI_OUTPUTS)?,
+        actuators: choice("actuators", c.actuators, &ACTUATORS)?,
+        roll_coupling: flag("roll_coupling", c.roll_coupling)?,
+        ri_constraint: choice("ri_constraint", c.ri_constraint, &RI_CONSTRAINTS)?,
+        solver: choice("solver", c.solver, &SOLVERS)?,
+    })
+}
+
+fn c_mpc_tuning(t: &MpcTuning) -> RollmpcMpcTuning {
+    RollmpcMpcTuning {
+        ts: t.ts,
+        n_p: t.n_p as u32,
+        n_c: t.n_c as u32,
+        ri_max: t.ri_max,
+        r_t: t.r_t,
+        r1_eps: t.r1_eps,
+        r2_eps: t.r2_eps,
+        t_t: t.t_t,
+        t_eps: t.t_eps,
+        min_speed: t.min_speed,
+        slack_max: t.slack_max,
+        max_iter: t.max_iter,
+        friction_limit: t.friction_limit,
+        tyre_model: code_in(&TYRES, &t.tyre_model),
+        mu: t.mu,
+        steer_preview: t.steer_preview,
+        estimate_friction: t.estimate_friction as i32,
+        friction_share_front: t.friction_share_front,
+        friction_share_rear: t.friction_share_rear,
+        ri_output: code_in(&RI_OUTPUTS, &t.ri_output),
+        actuators: code_in(&ACTUATORS, &t.actuators),
+        roll_coupling: t.roll_coupling as i32,
+        ri_constraint: code_in(&RI_CONSTRAINTS, &t.ri_constraint),
+        solver: code_in(&SOLVERS, &t.solver),
+    }
+}
+
+fn estimator_tuning(c: &RollmpcEstimatorTuning) -> EstimatorTuning {
+    EstimatorTuning {
+        f1: c.f1,
+        f2: c.f2,
+        eta1: c.eta1,
+        eta2: c.eta2,
+        gamma_u: c.gamma_u,
+        gamma_l: c.gamma_l,
+        xi: c.xi,
+        n_a: c.n_a as usize,
+        imu_height: c.imu_height,
+        imu_x: c.imu_x,
+        min_speed: c.min_speed,
+    }
+}
+
+fn c_estimator_tuning(t: &EstimatorTuning) -> RollmpcEstimatorTuning {
+    RollmpcEstimatorTuning {
+        f1: t.f1,
+        f2: t.f2,
+        eta1: t.eta1,
+        eta2: t.eta2,
+        gamma_u: t.gamma_u,
+        gamma_l: t.gamma_l,
+        xi: t.xi,
+        n_a: t.n_a as u32,
+        imu_height: t.imu_height,
+        imu_x: t.imu_x,
+        min_speed: t.min_speed,
+    }
+}
+
+/// The library's version, e.g. "0.1.0" (static string).
+#[no_mangle]
+pub extern "C" fn rollmpc_version() -> *const c_char {
+    concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}
+
+/// The message of the last call on this thread that failed ("" after a success). Valid until
+/// the next rollmpc call on this thread; never NULL.
+#[no_mangle]
+pub extern "C" fn rollmpc_last_error() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// Name of a `ROLLMPC_STATUS_*` code ("solved", ...; "unknown" otherwise; static string).
+#[no_mangle]
+pub extern "C" fn rollmpc_status_name(status: i32) -> *const c_char {
+    let s: &'static [u8] = match status {
+        ROLLMPC_STATUS_SOLVED => b"solved\0",
+        ROLLMPC_STATUS_ALMOST_SOLVED => b"almost_solved\0",
+        ROLLMPC_STATUS_SOLVED_BY_CLARABEL => b"solved_by_clarabel\0",
+        ROLLMPC_STATUS_INACTIVE => b"inactive\0",
+        ROLLMPC_STATUS_DEGRADED => b"degraded\0",
+        ROLLMPC_STATUS_FAILED => b"failed\0",
+        _ => b"unknown\0",
+    };
+    s.as_ptr().cast()
+}
+
+/// Fills `out` with the paper's 2010 Chevrolet Equinox EV (Table 1, C.G. at 0.747 m).
+///
+/// # Safety
+/// `out` must be NULL or point to writable memory for one struct.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_vehicle_params_paper_equinox(out: *mut RollmpcVehicleParams) -> i32 {
+    guard(|| {
+        *w(out, "out")? = (&VehicleParams::paper_equinox()).into();
+        Ok(())
+    })
+}
+
+/// Fills `out` with a Table 2 preset: `which` 0 simulation, 1 double lane change, 2 flick.
+///
+/// # Safety
+/// `out` must be NULL or point to writable memory for one struct.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut RollmpcMpcTuning) -> i32 {
+    guard(|| {
+        let t = match which {
+            0 => MpcTuning::paper_simulation(),
+            1 => MpcTuning::paper_double_lane_change(),
+            2 => MpcTuning::paper_flick(),
+            _ => return Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter which = {which}: must be 0, 1 or 2"))),
+        };
+        *w(out, "out")? = c_mpc_tuning(&t);
+        Ok(())
+    })
+}
+
+/// Fills `out` with a Table 2 estimator preset: `which` 0 simulation, 1 experiment.
+///
+/// # Safety
+/// `out` must be NULL or point to writable memory for one struct.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(which: i32, out: *mut RollmpcEstimatorTuning) -> i32 {
+    guard(|| {
+        let t = match which {
+            0 => EstimatorTuning::paper_simulation(),
+            1 => EstimatorTuning::paper_experiment(),
+            _ => return Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter which = {which}: must be 0 or 1"))),
+        };
+        *w(out, "out")? = c_estimator_tuning(&t);
+        Ok(())
+    })
+}
+
+/// Creates an MPC; `*out` is the handle (NULL on failure). Every field is checked: the message
+/// names the first one out of range.
+///
+/// # Safety
+/// Pointers must be NULL or valid for the struct they name.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_new(vehicle: *const RollmpcVehicleParams, tuning: *const RollmpcMpcTuning, out: *mut *mut RollmpcMpc) -> i32 {
+    guard(|| {
+        let out = w(out, "out")?;
+        *out = std::ptr::null_mut();
+        let veh = VehicleParams::from(r(vehicle, "vehicle")?);
+        let tune = mpc_tuning(r(tuning, "tuning")?)?;
+        let inner = RolloverMpc::new(veh, tune)?;
+        *out = Box::into_raw(Box::new(RollmpcMpc { inner }));
+        Ok(())
+    })
+}
+
+/// One controller sample. strict = 1: an unusable input is an error (ROLLMPC_ERR_INVALID_INPUT,
+/// the output untouched, the controller unchanged). strict = 0 (the control loop): never an
+/// error for values; status DEGRADED, the last valid adjustment held for at most 5 samples.
+///
+/// # Safety
+/// `mpc` must come from `rollmpc_mpc_new` and not be freed; the others NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_step(mpc: *mut RollmpcMpc, input: *const RollmpcMpcInput, strict: i32, out: *mut RollmpcMpcOutput) -> i32 {
+    guard(|| {
+        let m = w(mpc, "mpc")?;
+        let i = r(input, "input")?;
+        let o = w(out, "out")?;
+        let inp = MpcInput {
+            u: i.u,
+            v: i.v,
+            yaw_rate: i.yaw_rate,
+            roll: i.roll,
+            roll_rate: i.roll_rate,
+            steer: i.steer,
+            driver_torque: i.driver_torque,
+            brake_torque: i.brake_torque,
+            lateral_accel: if flag("has_lateral_accel", i.has_lateral_accel)? { Some(i.lateral_accel) } else { None },
+        };
+        let res = if strict != 0 { m.inner.step(&inp)? } else { m.inner.step_tolerant(&inp) };
+        *o = RollmpcMpcOutput {
+            torque_adjustment: res.torque_adjustment,
+            torque: res.torque,
+            slack: res.slack,
+            ri_predicted_first: res.ri_predicted.first().copied().unwrap_or(0.0),
+            ri_predicted_peak: res.ri_predicted.iter().fold(0.0f64, |a, x| a.max(x.abs())),
+            status: status_code(&res.status),
+            iterations: res.iterations,
+            solve_time_s: res.solve_time_s,
+        };
+        Ok(())
+    })
+}
+
+/// Copies the RI predicted by the last step, y_1..y_Np, into `buf` (`len` ≥ N_p); `*n` = N_p.
+///
+/// # Safety
+/// `mpc` from `rollmpc_mpc_new`; `buf` valid for `len` doubles; `n` NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_ri_predicted(mpc: *const RollmpcMpc, buf: *mut f64, len: usize, n: *mut usize) -> i32 {
+    guard(|| {
+        let m = r(mpc, "mpc")?;
+        let ri = m.inner.last_output().ri_predicted.as_slice();
+        if let Some(n) = n.as_mut() {
+            *n = ri.len();
+        }
+        if buf.is_null() {
+            return Err(null("buf"));
+        }
+        if len < ri.len() {
+            return Err(Fail(ROLLMPC_ERR_BUFFER_TOO_SMALL, format!("buf holds {len} values, the horizon has {}", ri.len())));
+        }
+        std::slice::from_raw_parts_mut(buf, ri.len()).copy_from_slice(ri);
+        Ok(())
+    })
+}
+
+/// The motor limits per wheel [N·m] (fl, fr, rl, rr), e.g. a failed motor: 0 and 0.
+///
+/// # Safety
+/// `mpc` from `rollmpc_mpc_new`; `t_min`, `t_max` NULL or valid for 4 doubles.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_set_motor_limits(mpc: *mut RollmpcMpc, t_min: *const f64, t_max: *const f64) -> i32 {
+    guard(|| {
+        let m = w(mpc, "mpc")?;
+        let lo = *r(t_min.cast::<[f64; 4]>(), "t_min")?;
+        let hi = *r(t_max.cast::<[f64; 4]>(), "t_max")?;
+        m.inner.set_motor_limits(lo, hi)?;
+        Ok(())
+    })
+}
+
+/// Forgets the previous move, any held adjustment and the friction estimate (a new run).
+///
+/// # Safety
+/// `mpc` NULL or from `rollmpc_mpc_new`.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_reset(mpc: *mut RollmpcMpc) -> i32 {
+    guard(|| {
+        w(mpc, "mpc")?.inner.reset();
+        Ok(())
+    })
+}
+
+/// Frees an MPC (NULL: nothing).
+///
+/// # Safety
+/// `mpc` NULL or from `rollmpc_mpc_new`, not freed before; not used after.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_mpc_free(mpc: *mut RollmpcMpc) {
+    if !mpc.is_null() {
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(mpc))));
+    }
+}
+
+/// Creates a roll-angle estimator; `*out` is the handle (NULL on failure).
+///
+/// # Safety
+/// Pointers must be NULL or valid for the struct they name.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const RollmpcVehicleParams, tuning: *const RollmpcEstimatorTuning, out: *mut *mut RollmpcEstimator) -> i32 {
+    guard(|| {
+        let out = w(out, "out")?;
+        *out = std::ptr::null_mut();
+        let veh = VehicleParams::from(r(vehicle, "vehicle")?);
+        let tune = estimator_tuning(r(tuning, "tuning")?);
+        let inner = RollEstimator::new(&veh, tune)?;
+        *out = Box::into_raw(Box::new(RollmpcEstimator { inner }));
+        Ok(())
+    })
+}
+
+/// One estimator sample; `*roll` = the roll estimate [rad]. strict = 1: an unusable signal is
+/// an error and changes nothing; strict = 0: never an error for values, bad signals replaced
+/// and flagged (`rollmpc_estimator_degraded`).
+///
+/// # Safety
+/// `est` from `rollmpc_estimator_new`; the others NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_update(est: *mut RollmpcEstimator, input: *const RollmpcEstimatorInput, strict: i32, roll: *mut f64) -> i32 {
+    guard(|| {
+        let e = w(est, "est")?;
+        let i = r(input, "input")?;
+        let roll = w(roll, "roll")?;
+        let inp = EstimatorInput {
+            dt: i.dt,
+            roll_rate: i.roll_rate,
+            a_y: i.a_y,
+            yaw_rate: i.yaw_rate,
+            u: i.u,
+            v: i.v,
+            u_dot: i.u_dot,
+            v_dot: i.v_dot,
+            road_bank: i.road_bank,
+        };
+        *roll = if strict != 0 { e.inner.update(&inp)? } else { e.inner.update_tolerant(&inp) };
+        Ok(())
+    })
+}
+
+/// Bits of the signals the last update replaced: 1 dt, 2 GPS, 4 yaw rate, 8 a_y, 16 roll rate,
+/// 32 low speed (0: healthy).
+///
+/// # Safety
+/// `est` from `rollmpc_estimator_new`; `flags` NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_degraded(est: *const RollmpcEstimator, flags: *mut u32) -> i32 {
+    guard(|| {
+        *w(flags, "flags")? = r(est, "est")?.inner.degraded as u32;
+        Ok(())
+    })
+}
+
+/// Back to the state before the first sample.
+///
+/// # Safety
+/// `est` NULL or from `rollmpc_estimator_new`.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_reset(est: *mut RollmpcEstimator) -> i32 {
+    guard(|| {
+        w(est, "est")?.inner.reset();
+        Ok(())
+    })
+}
+
+/// Frees an estimator (NULL: nothing).
+///
+/// # Safety
+/// `est` NULL or from `rollmpc_estimator_new`, not freed before; not used after.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_free(est: *mut RollmpcEstimator) {
+    if !est.is_null() {
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(est))));
+    }
+}
+
+/// For tests of the boundary: the message as Rust sees it.
+pub fn last_error() -> String {
+    unsafe { CStr::from_ptr(rollmpc_last_error()) }.to_string_lossy().into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn defaults() -> (RollmpcVehicleParams, RollmpcMpcTuning, RollmpcEstimatorTuning) {
+        let mut v = std::mem::MaybeUninit::uninit();
+        let mut t = std::mem::MaybeUninit::uninit();
+        let mut e = std::mem::MaybeUninit::uninit();
+        unsafe {
+            assert_eq!(rollmpc_vehicle_params_paper_equinox(v.as_mut_ptr()), ROLLMPC_OK);
+            assert_eq!(rollmpc_mpc_tuning_paper(0, t.as_mut_ptr()), ROLLMPC_OK);
+            assert_eq!(rollmpc_estimator_tuning_paper(0, e.as_mut_ptr()), ROLLMPC_OK);
+            (v.assume_init(), t.assume_init(), e.assume_init())
+        }
+    }
+
+    #[test]
+    fn presets_round_trip_through_the_c_structs() {
+        let (v, t, e) = defaults();
+        assert_eq!(VehicleParams::from(&v), VehicleParams::paper_equinox());
+        assert_eq!(mpc_tuning(&t).ok().unwrap(), MpcTuning::paper_simulation());
+        assert_eq!(estimator_tuning(&e), EstimatorTuning::paper_simulation());
+    }
+
+    #[test]
+    fn errors_are_codes_with_named_messages() {
+        let (mut v, mut t, _) = defaults();
+        let mut h: *mut RollmpcMpc = std::ptr::null_mut();
+        unsafe {
+            assert_eq!(rollmpc_mpc_new(std::ptr::null(), &t, &mut h), ROLLMPC_ERR_NULL_POINTER);
+            assert!(last_error().contains("vehicle"));
+            v.h_cg = f64::NAN;
+            assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
+            assert!(last_error().contains("h_cg"), "{}", last_error());
+            assert!(h.is_null());
+            v.h_cg = 0.747;
+            t.actuators = 9;
+            assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
+            assert!(last_error().contains("actuators = 9"), "{}", last_error());
+            t.actuators = ROLLMPC_ACTUATORS_BRAKES;
+            assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_OK);
+            assert_eq!(last_error(), "");
+            let mut inp = RollmpcMpcInput { u: 20.0, v: 0.0, yaw_rate: 0.3, roll: 0.05, roll_rate: 0.1, steer: 0.05, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: 0.0, has_lateral_accel: 0 };
+            let mut out = std::mem::zeroed::<RollmpcMpcOutput>();
+            assert_eq!(rollmpc_mpc_step(h, &inp, 1, &mut out), ROLLMPC_OK);
+            assert_eq!(out.status, ROLLMPC_STATUS_SOLVED);
+            inp.u = f64::NAN;
+            assert_eq!(rollmpc_mpc_step(h, &inp, 1, &mut out), ROLLMPC_ERR_INVALID_INPUT);
+            assert!(last_error().contains("u = NaN"), "{}", last_error());
+            assert_eq!(rollmpc_mpc_step(h, &inp, 0, &mut out), ROLLMPC_OK);
+            assert_eq!(out.status, ROLLMPC_STATUS_DEGRADED);
+            assert!(out.torque.iter().all(|x| x.is_finite()));
+            let mut buf = [0.0; 4];
+            let mut n = 0usize;
+            assert_eq!(rollmpc_mpc_ri_predicted(h, buf.as_mut_ptr(), buf.len(), &mut n), ROLLMPC_ERR_BUFFER_TOO_SMALL);
+            assert_eq!(n, 13);
+            assert_eq!(rollmpc_mpc_step(std::ptr::null_mut(), &inp, 0, &mut out), ROLLMPC_ERR_NULL_POINTER);
+            assert_eq!(rollmpc_mpc_set_motor_limits(h, [1.0; 4].as_ptr(), [0.0; 4].as_ptr()), ROLLMPC_ERR_INVALID_INPUT);
+            rollmpc_mpc_free(h);
+            rollmpc_mpc_free(std::ptr::null_mut());
+        }
+    }
+}
