@@ -488,6 +488,25 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_fmu(args) -> int:
+    from . import fmu
+    tables = _params(args)
+    if "plant" in tables and "vehicle" not in tables:
+        tables["vehicle"] = tables["plant"].prediction_params()
+    out = Path(args.out)
+    try:
+        fmu.build_fmu(out, tables.get("vehicle"), tables.get("mpc"), tables.get("estimator"))
+    except (ValueError, RuntimeError) as e:
+        raise UserError(str(e)) from None
+    guid, _, _ = fmu.model_files(tables.get("vehicle"), tables.get("mpc"), tables.get("estimator"))
+    if args.json:
+        print(json.dumps({"fmu": str(out), "guid": guid, "fmi_version": "2.0", "platform": fmu.PLATFORM,
+                          "bytes": out.stat().st_size}))
+    else:
+        print(f"wrote {out} (FMI 2.0 co-simulation, {fmu.PLATFORM}, guid {guid})")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .report import write_report
     params = _params(args)
@@ -615,6 +634,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="accelerometer distance ahead of the C.G. [m]")
     idp.add_argument("--with-roll", action="store_true", help="also fit the logs' roll_rad (a measured roll angle)")
     idp.set_defaults(func=cmd_identify)
+    fm = sub.add_parser("fmu", help="the estimator and MPC as an FMI 2.0 co-simulation FMU (docs/integration.md)")
+    fm.add_argument("--out", required=True, metavar="FILE.fmu", help="the FMU to write")
+    fm.add_argument("--vehicle", default=None, metavar="FILE.toml",
+                    help="parameter file (or a library name): [vehicle] (else derived from [plant]), [mpc], "
+                         "[estimator] become the FMU's parameter start values (default: the paper's presets)")
+    fm.add_argument("--json", action="store_true", help="print the path, GUID and size as JSON")
+    fm.set_defaults(func=cmd_fmu, sensors=None, h_cg=None)
     for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
         f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
         common(f, "sprung-mass C.G. height [m] (default 0.647)")

@@ -732,6 +732,25 @@ impl PyRollEstimator {
     }
 }
 
+/// The FMU's binary for this platform (rollmpc-ffi's cdylib, built with this extension).
+static FMU_BINARY: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/rollmpc_fmu.so"));
+
+/// The FMU's binary (bytes of binaries/linux64/rollmpc.so).
+#[pyfunction]
+fn fmu_binary(py: Python<'_>) -> Bound<'_, pyo3::types::PyBytes> {
+    pyo3::types::PyBytes::new(py, FMU_BINARY)
+}
+
+/// (guid, modelDescription.xml, resources/rollmpc_parameters.txt) of an FMU with these start
+/// values; the parameters are validated first (ValueError naming the field).
+#[pyfunction]
+fn fmu_files(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>, estimator: &Bound<'_, PyAny>) -> PyResult<(String, String, String)> {
+    let p = rollmpc::Params { vehicle: vehicle_from(vehicle)?, mpc: tuning_from(tuning)?, estimator: estimator_tuning_from(estimator)? };
+    let guid = rollmpc::guid_of(&rollmpc::resource_text(&p, ""));
+    let text = rollmpc::resource_text(&p, &guid);
+    Ok((guid.clone(), rollmpc::model_description(&p, &guid, env!("CARGO_PKG_VERSION")), text))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -754,5 +773,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(estimator_tuning_preset, m)?)?;
     m.add_function(wrap_pyfunction!(validate_estimator_tuning, m)?)?;
     m.add_function(wrap_pyfunction!(estimator_transition, m)?)?;
+    m.add_function(wrap_pyfunction!(fmu_binary, m)?)?;
+    m.add_function(wrap_pyfunction!(fmu_files, m)?)?;
     Ok(())
 }
