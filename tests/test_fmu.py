@@ -257,3 +257,10 @@ def test_cli_fmu_writes_the_vehicle_files_values(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "rollmpc", "fmu", "--out", str(tmp_path / "nowhere" / "x.fmu")],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "does not exist" in bad.stderr
+
+
+def test_docs_list_every_variable():
+    from pathlib import Path
+    from rollmpc.fmu import variable_table
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "integration.md").read_text()
+    assert variable_table() in doc, "docs/integration.md: regenerate the variable table (see its Variables section)"

@@ -59,3 +59,17 @@ def build_fmu(path, vehicle: VehicleParams | None = None, mpc: MpcTuning | None 
             z.writestr(info, data)
     os.replace(tmp, path)
     return path
+
+
+def variable_table() -> str:
+    """The FMU's variables as the Markdown table of docs/integration.md (a test keeps the doc
+    current): name, causality, variability, type, unit, start (the paper's presets), description."""
+    import xml.etree.ElementTree as ET
+    _, description, _ = model_files()
+    rows = ["| name | causality | variability | type | unit | start | description |",
+            "|---|---|---|---|---|---|---|"]
+    for sv in ET.fromstring(description).find("ModelVariables"):
+        typed = sv[0]
+        rows.append(f"| `{sv.get('name')}` | {sv.get('causality')} | {sv.get('variability')} | {typed.tag} | "
+                    f"{typed.get('unit', '')} | {typed.get('start', '')} | {sv.get('description')} |")
+    return "\n".join(rows) + "\n"
