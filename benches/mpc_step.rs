@@ -13,8 +13,9 @@ use criterion::Criterion;
 
 use rollcore::model::slip_limits;
 use rollcore::mpc::{friction_caps, model_state, step_model};
-use rollcore::qp_clarabel::{ClarabelConfig, ClarabelQp};
-use rollcore::qp_dense::DenseQp;
+use rollcore::qp::clarabel::{ClarabelConfig, ClarabelQp};
+use rollcore::qp::active_set::ActiveSetQp;
+use rollcore::qp::dense::DenseQp;
 use rollcore::SolverKind;
 use rollcore::{
     continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
@@ -109,15 +110,21 @@ fn stage_stats(tr: &Trace, passes: usize) {
     let mut qp = CondensedQp::new(tune);
     let mut solver = ClarabelQp::new(tune, &qp).unwrap();
     let mut dense = DenseQp::new(&qp, tune.max_iter);
-    let mut mpc = RolloverMpc::new(*veh, *tune).unwrap();
+    let mut active = ActiveSetQp::new(&qp, 500);
+    let mut mpc = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::Dense, ..*tune }).unwrap();
+    let mut mpc_as = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::ActiveSet, ..*tune }).unwrap();
     let mut mpc_cl = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::Clarabel, ..*tune }).unwrap();
     let (mut t_model, mut t_cond, mut t_solve, mut t_step) = (vec![], vec![], vec![], vec![]);
     let (mut t_dense, mut t_step_cl) = (vec![], vec![]);
+    let (mut t_active, mut t_step_as) = (vec![], vec![]);
+    let mut hist_as = std::collections::BTreeMap::<u32, usize>::new();
     let mut hist = std::collections::BTreeMap::<u32, usize>::new();
     let mut hist_dense = std::collections::BTreeMap::<u32, usize>::new();
     for pass in 0..passes {
         mpc.reset();
         mpc_cl.reset();
+        mpc_as.reset();
+        active.forget();
         for p in &tr.points {
             let t0 = Instant::now();
             let x0 = model_state(veh, tune, lim, p);
@@ -129,6 +136,16 @@ fn stage_stats(tr: &Trace, passes: usize) {
             let info = black_box(solver.solve(&qp));
             let t3 = Instant::now();
             let (_, dit) = black_box(dense.solve(&qp));
+            let t3b = Instant::now();
+            let (_, ait) = black_box(active.solve(&qp));
+            let t3c = Instant::now();
+            black_box(mpc_as.step(p).unwrap());
+            let t3d = Instant::now();
+            t_active.push((t3c - t3b).as_secs_f64());
+            t_step_as.push((t3d - t3c).as_secs_f64());
+            if pass == 0 {
+                *hist_as.entry(ait).or_default() += 1;
+            }
             let t3b = Instant::now();
             let out = mpc.step(p).unwrap();
             let t4 = Instant::now();
@@ -154,6 +171,11 @@ fn stage_stats(tr: &Trace, passes: usize) {
     report_points("QP solve (dense)", t_dense, tr.points.len());
     report_points("whole MPC step (dense)", t_step, tr.points.len());
     report_points("whole MPC step (clarabel)", t_step_cl, tr.points.len());
+    report_points("QP solve (active set)", t_active, tr.points.len());
+    report_points("whole MPC step (active set)", t_step_as, tr.points.len());
+    let h: Vec<String> = hist_as.iter().map(|(k, v)| format!("{k}:{v}")).collect();
+    println!("  active-set working-set changes (count of steps): {}", h.join(" "));
+    println!("  active-set MPC fallbacks: {}", mpc_as.fallback_count());
     let h: Vec<String> = hist.iter().map(|(k, v)| format!("{k}:{v}")).collect();
     println!("  clarabel iterations (count of steps): {}", h.join(" "));
     let h: Vec<String> = hist_dense.iter().map(|(k, v)| format!("{k}:{v}")).collect();

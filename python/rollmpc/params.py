@@ -74,8 +74,10 @@ class MpcTuning(TomlMixin):
 
     ts [s]; n_p, n_c [steps]; ri_max [-]; r_t, t_t [1/(N·m)²]; r1_eps, r2_eps, t_eps [-];
     min_speed [m/s] below which the controller is inactive; slack_max [-] finite slack bound;
-    max_iter: QP iteration cap; solver: "dense" (the dense interior point, clarabel re-solving
-    any step it does not finish) or "clarabel".
+    max_iter: QP iteration cap (of the interior points); solver: "active_set" (a dual active-set
+    method hot-started from the previous step's working set, the dense interior point and then
+    clarabel re-solving any step it does not finish), "dense" (the dense interior point, clarabel
+    re-solving any step it does not finish) or "clarabel".
 
     tyre_model: the prediction model's lateral tyre, "linear" (default, the paper's eq. 12 as
     printed) or "brush" (an axle brush tyre linearised at the current slip angle; the

@@ -17,8 +17,7 @@ pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, Vehic
 pub mod condense;
 pub mod estimator;
 pub mod mpc;
-pub mod qp_clarabel;
-pub mod qp_dense;
+pub mod qp;
 
 pub use condense::CondensedQp;
 pub use mpc::{condensed_qp, MpcInput, MpcOutput, MpcStatus, RolloverMpc};

@@ -11,8 +11,10 @@ use crate::model::{continuous_model, continuous_model_with, initial_state, slip_
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
-use crate::qp_dense::{DenseQp, DenseStatus};
-use crate::qp_clarabel::{status_name, ClarabelQp};
+use crate::qp::active_set::ActiveSetQp;
+use crate::qp::clarabel::{status_name, ClarabelQp};
+use crate::qp::dense::DenseQp;
+use crate::qp::{QpSolver, QpStatus};
 
 /// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
 /// angle; torques per wheel fl, fr, rl, rr).
@@ -96,6 +98,9 @@ pub struct RolloverMpc {
     qp: CondensedQp,
     solver: ClarabelQp,
     dense: DenseQp,
+    active: ActiveSetQp,
+    /// Steps the first-choice solver did not finish (a fallback solved them or none did).
+    fallbacks: u64,
     /// The applied solution and its multipliers (SI), from whichever solver produced it.
     sol_x: Vec<f64>,
     sol_duals: Vec<f64>,
@@ -137,6 +142,8 @@ impl RolloverMpc {
         let solver = ClarabelQp::new(&tune, &qp)?;
         let dense = DenseQp::new(&qp, tune.max_iter);
         let n = qp.n_vars();
+        // working-set changes: each constraint in and out a few times at most
+        let active = ActiveSetQp::new(&qp, (4 * (qp.n_soft() + 2 * n)) as u32);
         let n_soft = qp.n_soft();
         Ok(Self {
             veh,
@@ -144,6 +151,8 @@ impl RolloverMpc {
             qp,
             solver,
             dense,
+            active,
+            fallbacks: 0,
             sol_x: vec![0.0; n],
             sol_duals: vec![0.0; n_soft + 2 * n],
             prev: None,
@@ -203,8 +212,16 @@ impl RolloverMpc {
         &self.out
     }
 
-    /// Forgets the previous move u_p, any held adjustment and the friction estimate.
+    /// Steps since construction on which the first-choice solver (`MpcTuning::solver`) did not
+    /// finish and a fallback was asked (the dense interior point, then clarabel).
+    pub fn fallback_count(&self) -> u64 {
+        self.fallbacks
+    }
+
+    /// Forgets the previous move u_p, any held adjustment, the friction estimate and the active
+    /// set's working set.
     pub fn reset(&mut self) {
+        self.active.forget();
         self.friction.reset();
         self.prev_steer = None;
         self.prev = None;
@@ -323,24 +340,38 @@ impl RolloverMpc {
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0, applied);
         let prev = self.prev.unwrap_or(drv_move);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
+        // the first choice, then the dense interior point, then clarabel
+        let chain: &[SolverKind] = match self.tune.solver {
+            SolverKind::ActiveSet => &[SolverKind::ActiveSet, SolverKind::Dense, SolverKind::Clarabel],
+            SolverKind::Dense => &[SolverKind::Dense, SolverKind::Clarabel],
+            SolverKind::Clarabel => &[SolverKind::Clarabel],
+        };
         let mut status = SolverStatus::Unsolved;
         let mut by_clarabel = false;
-        if self.tune.solver == SolverKind::Dense {
-            let (st, it) = self.dense.solve(&self.qp);
-            out.iterations = it;
-            if st == DenseStatus::Solved {
-                status = SolverStatus::Solved;
-                self.sol_x.copy_from_slice(&self.dense.x);
-                self.sol_duals.copy_from_slice(&self.dense.duals);
+        for (rank, kind) in chain.iter().enumerate() {
+            let solver: &mut dyn QpSolver = match kind {
+                SolverKind::ActiveSet => &mut self.active,
+                SolverKind::Dense => &mut self.dense,
+                SolverKind::Clarabel => &mut self.solver,
+            };
+            let (st, it) = solver.solve_qp(&self.qp);
+            out.iterations += it;
+            let last = rank + 1 == chain.len();
+            let done = st == QpStatus::Solved || (last && st == QpStatus::AlmostSolved);
+            if done || last {
+                status = match st {
+                    QpStatus::Solved => SolverStatus::Solved,
+                    QpStatus::AlmostSolved => SolverStatus::AlmostSolved,
+                    QpStatus::Failed(f) => f,
+                };
+                self.sol_x.copy_from_slice(solver.x());
+                self.sol_duals.copy_from_slice(solver.duals());
+                by_clarabel = rank > 0 && *kind == SolverKind::Clarabel;
+                if rank > 0 {
+                    self.fallbacks += 1;
+                }
+                break;
             }
-        }
-        if status != SolverStatus::Solved {
-            let info = self.solver.solve(&self.qp);
-            out.iterations += info.iterations;
-            status = info.status;
-            by_clarabel = self.tune.solver == SolverKind::Dense;
-            self.sol_x.copy_from_slice(&self.solver.x);
-            self.sol_duals.copy_from_slice(&self.solver.duals);
         }
         let x = &mut self.sol_x;
         let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)

@@ -149,10 +149,13 @@ impl VehicleParams {
 /// Which QP solver the MPC uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolverKind {
-    /// The dense interior-point solver of `qp_dense`, with clarabel as its fallback.
+    /// The dense interior-point solver of `qp::dense`, with clarabel as its fallback.
     Dense,
     /// clarabel alone.
     Clarabel,
+    /// The dual active-set solver of `qp::active_set`, hot-started from the previous step's
+    /// working set; the dense interior point and then clarabel take a step it does not finish.
+    ActiveSet,
 }
 
 impl SolverKind {
@@ -160,6 +163,7 @@ impl SolverKind {
         match self {
             SolverKind::Dense => "dense",
             SolverKind::Clarabel => "clarabel",
+            SolverKind::ActiveSet => "active_set",
         }
     }
 
@@ -167,6 +171,7 @@ impl SolverKind {
         match s {
             "dense" => Some(SolverKind::Dense),
             "clarabel" => Some(SolverKind::Clarabel),
+            "active_set" => Some(SolverKind::ActiveSet),
             _ => None,
         }
     }

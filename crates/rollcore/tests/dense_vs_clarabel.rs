@@ -1,10 +1,14 @@
-//! The dense interior-point solver against clarabel on random operating points and the edge cases
-//! of the issue: objective within 1e-6 relative (plus 1e-8 absolute), first move within 0.5 N·m,
-//! constraint violation below 1e-7.
+//! The dense interior-point solver and the active-set solver (cold, and hot-started from a
+//! neighbouring state's working set) against clarabel on random operating points and the edge
+//! cases of the issues: objective within 1e-6 relative (plus 1e-8 absolute), first move within
+//! 0.5 N·m, constraint violation below 1e-7 (1e-9 for the active set, whose iterates sit on the
+//! constraints).
 
 use rollcore::model::initial_state;
-use rollcore::qp_clarabel::ClarabelQp;
-use rollcore::qp_dense::{DenseQp, DenseStatus};
+use rollcore::qp::clarabel::ClarabelQp;
+use rollcore::qp::active_set::ActiveSetQp;
+use rollcore::qp::dense::{DenseQp, DenseStatus};
+use rollcore::qp::QpStatus;
 use rollcore::{continuous_model, CondensedQp, MpcTuning, RiConstraint, VehicleParams};
 
 mod common;
@@ -42,6 +46,25 @@ fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], pre
         assert!((cl.x[w] - de.x[w]).abs() <= 0.5, "first move {:?} vs {:?}", &de.x[..4], &cl.x[..4]);
     }
     assert!(violation(&qp, &de.x) < 1e-7, "violation {}", violation(&qp, &de.x));
+    // the active set, cold, then hot from the working set of a neighbouring state (20 ms on)
+    let mut asq = ActiveSetQp::new(&qp, 500);
+    let check_as = |asq: &mut ActiveSetQp, qp: &CondensedQp, what: &str| {
+        let (st_as, _) = asq.solve(qp);
+        assert_eq!(st_as, QpStatus::Solved, "active set ({what}) failed at {st:?}");
+        let oa = qp.objective(&asq.x);
+        assert!((oc - oa).abs() <= 1e-6 * oc.abs() + 1e-8, "active set ({what}) objective {oa} vs clarabel {oc} at {st:?}");
+        for w in 0..4 {
+            assert!((cl.x[w] - asq.x[w]).abs() <= 0.5, "active set ({what}) first move {:?} vs {:?}", &asq.x[..4], &cl.x[..4]);
+        }
+        assert!(violation(qp, &asq.x) < 1e-9, "active set ({what}) violation {}", violation(qp, &asq.x));
+    };
+    check_as(&mut asq, &qp, "cold");
+    let mut near = CondensedQp::new(tune);
+    let mn = continuous_model(veh, u + 0.2, v * 0.9, r * 0.95, d * 0.9).unwrap().discretise(tune.ts).unwrap();
+    near.update(veh, tune, &mn, &initial_state(veh, u + 0.2, v * 0.9, r * 0.95, roll * 0.97, rr * 0.9, d * 0.9), &drv, &prev, &brake);
+    asq.forget();
+    let _ = asq.solve(&near);
+    check_as(&mut asq, &qp, "hot");
     // did a soft row bind?
     (0..qp.b.len()).any(|i| {
         let az: f64 = (0..de.x.len()).map(|j| qp.a[(i, j)] * de.x[j]).sum();

@@ -60,14 +60,14 @@ fn estimator_update_allocates_nothing() {
     assert_eq!(after - before, 0, "estimator allocated {} times in 2000 updates", after - before);
 }
 
-/// With the dense solver (the default) the whole MPC step allocates nothing after construction.
+/// With the active-set and the dense solvers the whole MPC step allocates nothing after construction.
 /// With clarabel it allocates exactly what a bare clarabel solve of the same QP allocates
 /// (clarabel 0.11 rebuilds its timer tree in every `solve`, one heap allocation; that is inside
 /// the solver crate and not ours to remove).
 #[test]
 fn mpc_step_allocations() {
     use rollcore::model::initial_state;
-    use rollcore::qp_clarabel::ClarabelQp;
+    use rollcore::qp::clarabel::ClarabelQp;
     use rollcore::{continuous_model, CondensedQp, MpcInput, MpcTuning, RolloverMpc};
     use rollcore::SolverKind;
     let veh = VehicleParams::paper_equinox();
@@ -83,13 +83,16 @@ fn mpc_step_allocations() {
         brake_torque: [0.0; 4],
         lateral_accel: None,
     };
-    let mut dense = RolloverMpc::new(veh, tune).unwrap();
-    dense.step(&inp(0)).unwrap();
-    let before = allocs();
-    for k in 1..50 {
-        assert_eq!(dense.step(&inp(k)).unwrap().status.as_str(), "solved");
+    for kind in [SolverKind::Dense, SolverKind::ActiveSet] {
+        let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: kind, ..tune }).unwrap();
+        mpc.step(&inp(0)).unwrap();
+        let before = allocs();
+        for k in 1..50 {
+            assert_eq!(mpc.step(&inp(k)).unwrap().status.as_str(), "solved");
+        }
+        assert_eq!(allocs() - before, 0, "the {} MPC step allocated", kind.as_str());
+        assert_eq!(mpc.fallback_count(), 0);
     }
-    assert_eq!(allocs() - before, 0, "the dense MPC step allocated");
 
     let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: SolverKind::Clarabel, ..tune }).unwrap();
     mpc.step(&inp(0)).unwrap();

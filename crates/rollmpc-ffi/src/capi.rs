@@ -44,6 +44,7 @@ pub const ROLLMPC_STATUS_FAILED: i32 = 5;
 
 pub const ROLLMPC_SOLVER_DENSE: i32 = 0;
 pub const ROLLMPC_SOLVER_CLARABEL: i32 = 1;
+pub const ROLLMPC_SOLVER_ACTIVE_SET: i32 = 2;
 pub const ROLLMPC_TYRE_LINEAR: i32 = 0;
 pub const ROLLMPC_TYRE_BRUSH: i32 = 1;
 pub const ROLLMPC_RI_CONSTRAINT_CAR: i32 = 0;
@@ -320,7 +321,7 @@ impl From<&VehicleParams> for RollmpcVehicleParams {
     }
 }
 
-const SOLVERS: [SolverKind; 2] = [SolverKind::Dense, SolverKind::Clarabel];
+const SOLVERS: [SolverKind; 3] = [SolverKind::Dense, SolverKind::Clarabel, SolverKind::ActiveSet];
 const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
 const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
 const RI_OUTPUTS: [RiOutput; 2] = [RiOutput::Eq16, RiOutput::Suspension];

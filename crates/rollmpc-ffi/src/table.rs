@@ -167,7 +167,7 @@ pub static BOOL_PARAMS: &[BoolParam] = &[
 ];
 
 pub static STR_PARAMS: &[StrParam] = &[
-    choice!(mpc.solver, SolverKind, ["dense", "clarabel"], "QP solver"),
+    choice!(mpc.solver, SolverKind, ["dense", "clarabel", "active_set"], "QP solver"),
     choice!(mpc.tyre_model, TyreModel, ["linear", "brush"], "lateral tyre of the prediction model"),
     choice!(mpc.ri_constraint, RiConstraint, ["car", "axle"], "what eq. 20 bounds"),
     choice!(mpc.ri_output, RiOutput, ["eq16", "suspension"], "the model's RI output"),

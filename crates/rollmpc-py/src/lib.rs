@@ -126,7 +126,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         slack_max: f64_field(obj, "slack_max")?,
         max_iter: int_field(obj, "max_iter")?,
         friction_limit: f64_field(obj, "friction_limit")?,
-        solver: choice_field(obj, "solver", SolverKind::parse, "\"dense\" or \"clarabel\"")?,
+        solver: choice_field(obj, "solver", SolverKind::parse, "\"active_set\", \"dense\" or \"clarabel\"")?,
         tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
         ri_constraint: choice_field(obj, "ri_constraint", RiConstraint::parse, "\"car\" or \"axle\"")?,
         ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\" or \"suspension\"")?,
@@ -578,6 +578,12 @@ impl PyRolloverMpc {
             py.detach(|| inner.step_tolerant(&inp).clone())
         };
         Ok(PyMpcOutput { inner: out })
+    }
+
+    /// Steps on which the first-choice solver did not finish and a fallback was asked.
+    #[getter]
+    fn fallback_count(&self) -> u64 {
+        self.inner.fallback_count()
     }
 
     /// The brush tyre's peak friction (front, rear) the model uses now [-].

@@ -13,9 +13,7 @@ use crate::condense::{block_of, CondensedQp};
 use crate::error::{Result, RollError};
 use crate::model::NU;
 use crate::params::MpcTuning;
-
-/// Torque unit inside the solver [N·m].
-pub const TORQUE_SCALE: f64 = 1000.0;
+use super::{to_si, QpSolver, QpStatus, TORQUE_SCALE};
 
 /// The clarabel settings that matter here; `Default` is what the MPC uses. The timing study of
 /// `cargo bench` varies them one at a time (docs/performance.md).
@@ -81,7 +79,7 @@ impl ClarabelQp {
         let (n_pairs, n_c) = (qp.n_pairs, qp.n_c);
         let n_ineq = qp.n_soft();
         let scale: Vec<f64> = (0..n)
-            .map(|j| if j % NU < 4 { cfg.torque_scale } else { 1.0 })
+            .map(|j| if j % NU < 4 { cfg.torque_scale } else { 1.0 }) // `scales` at the default
             .collect();
 
         // Column-major pattern: RI rows the variable can touch, then its two box rows.
@@ -181,18 +179,6 @@ impl ClarabelQp {
     }
 }
 
-/// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower) in SI.
-/// The box rows are in solver units, so their multipliers scale by 1/d.
-pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f64], duals: &mut [f64]) {
-    let n = d.len();
-    for j in 0..n {
-        x[j] = z[j] * d[j];
-        duals[n_soft + j] = lam[n_soft + j] / d[j];
-        duals[n_soft + n + j] = lam[n_soft + n + j] / d[j];
-    }
-    duals[..n_soft].copy_from_slice(&lam[..n_soft]);
-}
-
 fn fill_nz(src: &[Src], scale: &[f64], qp: &CondensedQp, nz: &mut [f64]) {
     for (v, s) in nz.iter_mut().zip(src.iter()) {
         *v = match *s {
@@ -209,6 +195,24 @@ fn fill_qb(n: usize, n_ineq: usize, scale: &[f64], qp: &CondensedQp, q: &mut [f6
         b[n_ineq + n + j] = -qp.lb[j] / scale[j];
     }
     b[..n_ineq].copy_from_slice(qp.b.as_slice());
+}
+
+impl QpSolver for ClarabelQp {
+    fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
+        let info = self.solve(qp);
+        let st = match info.status {
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
+            other => QpStatus::Failed(other),
+        };
+        (st, info.iterations)
+    }
+    fn x(&self) -> &[f64] {
+        &self.x
+    }
+    fn duals(&self) -> &[f64] {
+        &self.duals
+    }
 }
 
 /// snake_case name of a solver status, used as the MPC status string.

@@ -11,7 +11,7 @@
 
 use crate::condense::{block_of, CondensedQp};
 use crate::model::NU;
-use crate::qp_clarabel::{to_si, TORQUE_SCALE};
+use super::{scales, to_si, QpSolver, QpStatus};
 
 const START_SLACK: f64 = 0.1;
 const START_MU: f64 = 0.1;
@@ -92,7 +92,7 @@ impl DenseQp {
             step_w: v(n_p),
             max_iter,
             tol: 1e-9,
-            d: (0..n).map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 }).collect(),
+            d: scales(n),
             h: v(n),
             g: v(n),
             phi: v(n_p * n),
@@ -375,7 +375,7 @@ impl DenseQp {
         let npr = self.n_pairs;
         self.hv[..2 * npr].copy_from_slice(qp.b.as_slice());
         for (ps, qs) in self.pair_s.iter_mut().zip(&qp.pair_s) {
-            *ps = qs * TORQUE_SCALE;
+            *ps = qs * super::TORQUE_SCALE;
         }
         for j in 0..n {
             self.hv[2 * npr + j] = self.hi[j];
@@ -500,5 +500,23 @@ impl DenseQp {
         }
         to_si(&self.d, 2 * npr, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, iters)
+    }
+}
+
+impl QpSolver for DenseQp {
+    fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
+        let (st, it) = self.solve(qp);
+        let st = match st {
+            DenseStatus::Solved => QpStatus::Solved,
+            DenseStatus::MaxIterations => QpStatus::Failed(::clarabel::solver::SolverStatus::MaxIterations),
+            DenseStatus::NumericalError => QpStatus::Failed(::clarabel::solver::SolverStatus::NumericalError),
+        };
+        (st, it)
+    }
+    fn x(&self) -> &[f64] {
+        &self.x
+    }
+    fn duals(&self) -> &[f64] {
+        &self.duals
     }
 }

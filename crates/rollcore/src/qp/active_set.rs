@@ -1,0 +1,446 @@
+//! A dual active-set solver for the condensed QP (docs/theory.md §5), after Goldfarb and Idnani
+//! (1983), "A numerically stable dual method for solving strictly convex quadratic programs",
+//! Math. Programming 27, 1–33: start from the unconstrained minimiser −H⁻¹g, add the most
+//! violated constraint, step in the primal and dual until it is satisfied, dropping a constraint
+//! whose multiplier would turn negative. Every iterate is the minimiser over its working set, so
+//! the objective rises monotonically and the method ends after finitely many steps; it needs no
+//! feasible start, which is what makes a hot start simple:
+//!
+//! **Hot start.** The previous step's working set W is added first, each constraint with the
+//! full step that makes it an equality (the equality-constrained minimiser over W, with its
+//! multipliers). If a multiplier is negative the set is not dual feasible: those constraints are
+//! left out and the rest is added again (at most `HOT_TRIES` times, then a cold start). From
+//! there the dual method goes on as from a cold start. The working set is kept by constraint
+//! identity (the soft row of prediction step k, the bound of variable j), not shifted: with
+//! N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
+//! operating point moves little between steps, so the same constraints stay active.
+//!
+//! **Representation.** With H = L·Lᵀ (L diagonal here: H is) and N the normals of the working
+//! set, J = L⁻ᵀ·Q and R come from the QR factors of L⁻¹·N: Jᵀ·N = [R; 0]. Adding a constraint
+//! appends a column to R after Givens rotations of J's trailing columns; dropping one removes a
+//! column of R and restores its triangle by Givens rotations of rows, applied to J's columns too.
+//! Nothing is refactored from scratch inside a solve. J is column-major (the rotations and the
+//! step z = J₂·d₂ run along contiguous columns).
+//!
+//! Constraints are taken as nᵢᵀz ≥ bᵢ: the soft rows aᵢᵀz ≤ bᵢ as −aᵢᵀz ≥ −bᵢ, the bounds as
+//! −z_j ≥ −ub_j and z_j ≥ lb_j. Variables are scaled as by every solver here (`super::scales`).
+//! Every buffer is allocated at construction; a solve allocates nothing and, for the same inputs
+//! and the same previous working set, takes the same steps.
+
+use ::clarabel::solver::SolverStatus;
+
+use super::{scales, to_si, QpSolver, QpStatus};
+use crate::condense::CondensedQp;
+
+/// Hot-start attempts before a cold start.
+const HOT_TRIES: usize = 3;
+/// A constraint is violated when its slack is below −FEAS_TOL (scaled units: RI for the soft
+/// rows, kN·m and the slack's own unit for the bounds).
+const FEAS_TOL: f64 = 1e-10;
+/// Below this ‖d₂‖² a constraint's normal lies in the span of the working set's.
+const DEP_TOL: f64 = 1e-12;
+
+pub struct ActiveSetQp {
+    n: usize,
+    /// Soft rows (2·n_pairs).
+    m_soft: usize,
+    max_iter: u32,
+    d: Vec<f64>,
+    // scaled problem
+    h: Vec<f64>,
+    g: Vec<f64>,
+    a: Vec<f64>, // m_soft × n, row-major
+    b: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    // state
+    z: Vec<f64>,
+    j: Vec<f64>, // n × n, column-major
+    r: Vec<f64>, // n × n, column-major, upper triangle used
+    act: Vec<usize>,
+    u: Vec<f64>,
+    q: usize,
+    is_active: Vec<bool>,
+    /// Working set of the last solve, for the next one's hot start.
+    prev: Vec<usize>,
+    prev_len: usize,
+    // work
+    dv: Vec<f64>,
+    zs: Vec<f64>,
+    rv: Vec<f64>,
+    keep: Vec<usize>,
+    lam: Vec<f64>,
+    /// Solution in SI units after a solve.
+    pub x: Vec<f64>,
+    /// Multipliers in SI units: soft rows, upper bounds, lower bounds.
+    pub duals: Vec<f64>,
+    /// Whether the last solve started from the previous working set.
+    pub hot: bool,
+}
+
+enum Step {
+    Done,
+    Fail(SolverStatus),
+}
+
+impl ActiveSetQp {
+    /// `max_iter` caps the working-set changes of one solve (adds and drops).
+    pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
+        let n = qp.n_vars();
+        let m_soft = qp.n_soft();
+        let m = m_soft + 2 * n;
+        let v = |len| vec![0.0; len];
+        Self {
+            n,
+            m_soft,
+            max_iter,
+            d: scales(n),
+            h: v(n),
+            g: v(n),
+            a: v(m_soft * n),
+            b: v(m_soft),
+            lo: v(n),
+            hi: v(n),
+            z: v(n),
+            j: v(n * n),
+            r: v(n * n),
+            act: vec![0; n],
+            u: v(n),
+            q: 0,
+            is_active: vec![false; m],
+            prev: vec![0; n],
+            prev_len: 0,
+            dv: v(n),
+            zs: v(n),
+            rv: v(n),
+            keep: vec![0; n],
+            lam: v(m),
+            x: v(n),
+            duals: v(m),
+            hot: false,
+        }
+    }
+
+    /// Forgets the working set: the next solve starts cold (a new run).
+    pub fn forget(&mut self) {
+        self.prev_len = 0;
+    }
+
+    fn m(&self) -> usize {
+        self.m_soft + 2 * self.n
+    }
+
+    /// Slack nᵢᵀz − bᵢ of constraint i at z (≥ 0: satisfied).
+    #[inline]
+    fn slack(&self, i: usize) -> f64 {
+        let n = self.n;
+        if i < self.m_soft {
+            let row = &self.a[i * n..(i + 1) * n];
+            self.b[i] - row.iter().zip(&self.z).map(|(a, z)| a * z).sum::<f64>()
+        } else if i < self.m_soft + n {
+            let k = i - self.m_soft;
+            self.hi[k] - self.z[k]
+        } else {
+            let k = i - self.m_soft - n;
+            self.z[k] - self.lo[k]
+        }
+    }
+
+    /// dv = Jᵀ·nᵢ.
+    fn jt_normal(&mut self, i: usize) {
+        let n = self.n;
+        if i < self.m_soft {
+            let row = &self.a[i * n..(i + 1) * n];
+            for (k, dk) in self.dv.iter_mut().enumerate() {
+                let col = &self.j[k * n..(k + 1) * n];
+                *dk = -col.iter().zip(row).map(|(c, a)| c * a).sum::<f64>();
+            }
+        } else {
+            let (row, sign) = if i < self.m_soft + n { (i - self.m_soft, -1.0) } else { (i - self.m_soft - n, 1.0) };
+            for (k, dk) in self.dv.iter_mut().enumerate() {
+                *dk = sign * self.j[k * n + row];
+            }
+        }
+    }
+
+    fn cold_start(&mut self) {
+        let n = self.n;
+        self.j.fill(0.0);
+        self.r.fill(0.0);
+        for k in 0..n {
+            self.j[k * n + k] = 1.0 / self.h[k].sqrt();
+            self.z[k] = -self.g[k] / self.h[k];
+        }
+        for &i in &self.act[..self.q] {
+            self.is_active[i] = false;
+        }
+        self.q = 0;
+    }
+
+    /// The step for constraint i from dv = Jᵀnᵢ: zs = J₂·d₂ (primal), rv = R⁻¹·d₁ (dual);
+    /// returns ‖d₂‖² = zsᵀnᵢ.
+    fn directions(&mut self) -> f64 {
+        let (n, q) = (self.n, self.q);
+        self.zs.fill(0.0);
+        let mut ns = 0.0;
+        for k in q..n {
+            let dk = self.dv[k];
+            ns += dk * dk;
+            if dk != 0.0 {
+                let col = &self.j[k * n..(k + 1) * n];
+                for (z, c) in self.zs.iter_mut().zip(col) {
+                    *z += dk * c;
+                }
+            }
+        }
+        for i in (0..q).rev() {
+            let mut s = self.dv[i];
+            for k in i + 1..q {
+                s -= self.r[k * n + i] * self.rv[k];
+            }
+            self.rv[i] = s / self.r[i * n + i];
+        }
+        ns
+    }
+
+    /// Appends constraint i (dv = Jᵀnᵢ, directions done) with multiplier u to the working set.
+    fn add(&mut self, i: usize, u: f64) {
+        let (n, q) = (self.n, self.q);
+        // rotate dv[q..] onto dv[q], J's trailing columns alike
+        for k in (q + 1..n).rev() {
+            let (a, b) = (self.dv[k - 1], self.dv[k]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (c, s) = (a / h, b / h);
+            self.dv[k - 1] = h;
+            self.dv[k] = 0.0;
+            let (left, right) = self.j.split_at_mut(k * n);
+            let cx = &mut left[(k - 1) * n..];
+            for (x, y) in cx.iter_mut().zip(&mut right[..n]) {
+                let (xv, yv) = (*x, *y);
+                *x = c * xv + s * yv;
+                *y = -s * xv + c * yv;
+            }
+        }
+        self.r[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
+        self.act[q] = i;
+        self.u[q] = u;
+        self.is_active[i] = true;
+        self.q = q + 1;
+    }
+
+    /// Removes the working set's constraint at position k.
+    fn drop_at(&mut self, k: usize) {
+        let (n, q) = (self.n, self.q);
+        self.is_active[self.act[k]] = false;
+        for p in k..q - 1 {
+            self.act[p] = self.act[p + 1];
+            self.u[p] = self.u[p + 1];
+            self.r.copy_within((p + 1) * n..(p + 1) * n + p + 2, p * n);
+        }
+        self.r[(q - 1) * n..q * n].fill(0.0);
+        // R is now upper Hessenberg from column k: rotate rows (p, p+1) back to a triangle
+        for p in k..q - 1 {
+            let (a, b) = (self.r[p * n + p], self.r[p * n + p + 1]);
+            let h = a.hypot(b);
+            if h == 0.0 {
+                continue;
+            }
+            let (c, s) = (a / h, b / h);
+            for col in p..q - 1 {
+                let (x, y) = (self.r[col * n + p], self.r[col * n + p + 1]);
+                self.r[col * n + p] = c * x + s * y;
+                self.r[col * n + p + 1] = -s * x + c * y;
+            }
+            let (left, right) = self.j.split_at_mut((p + 1) * n);
+            for (x, y) in left[p * n..].iter_mut().zip(&mut right[..n]) {
+                let (xv, yv) = (*x, *y);
+                *x = c * xv + s * yv;
+                *y = -s * xv + c * yv;
+            }
+        }
+        for p in 0..q - 1 {
+            self.r[p * n + q - 1] = 0.0;
+        }
+        self.q = q - 1;
+    }
+
+    /// Adds the constraints `keep[..len]` with the full step that makes each an equality; false
+    /// if a multiplier came out negative (the set is not dual feasible).
+    fn hot_start(&mut self, len: usize) -> bool {
+        for idx in 0..len {
+            let i = self.keep[idx];
+            if self.is_active[i] {
+                continue;
+            }
+            self.jt_normal(i);
+            let ns = self.directions();
+            if ns <= DEP_TOL {
+                continue;
+            }
+            let t = -self.slack(i) / ns;
+            for (z, s) in self.z.iter_mut().zip(&self.zs) {
+                *z += t * s;
+            }
+            for p in 0..self.q {
+                self.u[p] -= t * self.rv[p];
+            }
+            self.add(i, t);
+        }
+        let mut ok = true;
+        for p in 0..self.q {
+            if self.u[p] < -FEAS_TOL {
+                ok = false;
+            } else if self.u[p] < 0.0 {
+                self.u[p] = 0.0;
+            }
+        }
+        ok
+    }
+
+    /// The dual method from the current state; counts changes of the working set in `iters`.
+    fn run(&mut self, iters: &mut u32) -> Step {
+        let m = self.m();
+        loop {
+            // the most violated constraint outside the working set
+            let mut p = usize::MAX;
+            let mut worst = -FEAS_TOL;
+            for i in 0..m {
+                if !self.is_active[i] {
+                    let s = self.slack(i);
+                    if s < worst {
+                        worst = s;
+                        p = i;
+                    }
+                }
+            }
+            if p == usize::MAX {
+                return Step::Done;
+            }
+            if !worst.is_finite() {
+                return Step::Fail(SolverStatus::NumericalError);
+            }
+            let mut u_plus = 0.0;
+            loop {
+                *iters += 1;
+                if *iters > self.max_iter {
+                    return Step::Fail(SolverStatus::MaxIterations);
+                }
+                self.jt_normal(p);
+                let ns = self.directions();
+                // the largest dual step keeping every multiplier ≥ 0
+                let mut t1 = f64::INFINITY;
+                let mut k_drop = usize::MAX;
+                for k in 0..self.q {
+                    if self.rv[k] > 0.0 {
+                        let t = self.u[k] / self.rv[k];
+                        if t < t1 {
+                            t1 = t;
+                            k_drop = k;
+                        }
+                    }
+                }
+                let t2 = if ns > DEP_TOL { -self.slack(p) / ns } else { f64::INFINITY };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    // no primal step and no multiplier to drop: the constraints contradict
+                    return Step::Fail(SolverStatus::PrimalInfeasible);
+                }
+                if t2.is_finite() {
+                    for (z, s) in self.z.iter_mut().zip(&self.zs) {
+                        *z += t * s;
+                    }
+                }
+                for k in 0..self.q {
+                    self.u[k] -= t * self.rv[k];
+                }
+                u_plus += t;
+                if t2 <= t1 {
+                    self.add(p, u_plus);
+                    break;
+                }
+                self.u[k_drop] = 0.0;
+                self.drop_at(k_drop);
+            }
+        }
+    }
+
+    /// Loads `qp` (SI), solves, and leaves the SI solution in `x`. Returns the status and the
+    /// working-set changes taken (hot-start additions included).
+    pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
+        let (n, ms) = (self.n, self.m_soft);
+        for k in 0..n {
+            let d = self.d[k];
+            self.h[k] = qp.h_diag[k] * d * d;
+            self.g[k] = qp.g[k] * d;
+            self.lo[k] = qp.lb[k] / d;
+            self.hi[k] = qp.ub[k] / d;
+        }
+        for i in 0..ms {
+            for k in 0..n {
+                self.a[i * n + k] = qp.a[(i, k)] * self.d[k];
+            }
+            self.b[i] = qp.b[i];
+        }
+        if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
+            return (QpStatus::Failed(SolverStatus::NumericalError), 0);
+        }
+        let mut iters = 0u32;
+        self.hot = false;
+        self.cold_start();
+        let mut len = self.prev_len;
+        self.keep[..len].copy_from_slice(&self.prev[..len]);
+        for _ in 0..HOT_TRIES {
+            if len == 0 {
+                break;
+            }
+            if self.hot_start(len) {
+                self.hot = true;
+                break;
+            }
+            // keep the constraints with a non-negative multiplier, in their order
+            let mut kept = 0;
+            for p in 0..self.q {
+                if self.u[p] >= 0.0 {
+                    self.keep[kept] = self.act[p];
+                    kept += 1;
+                }
+            }
+            len = kept;
+            self.cold_start();
+        }
+        iters += self.q as u32;
+        let status = match self.run(&mut iters) {
+            Step::Done => QpStatus::Solved,
+            Step::Fail(s) => QpStatus::Failed(s),
+        };
+        let finite = self.z.iter().all(|v| v.is_finite());
+        let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
+        self.lam.fill(0.0);
+        for p in 0..self.q {
+            self.lam[self.act[p]] = self.u[p];
+        }
+        if status == QpStatus::Solved {
+            self.prev[..self.q].copy_from_slice(&self.act[..self.q]);
+            self.prev_len = self.q;
+        } else {
+            self.prev_len = 0;
+        }
+        to_si(&self.d, ms, &self.z, &self.lam, &mut self.x, &mut self.duals);
+        (status, iters)
+    }
+}
+
+impl QpSolver for ActiveSetQp {
+    fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
+        self.solve(qp)
+    }
+    fn x(&self) -> &[f64] {
+        &self.x
+    }
+    fn duals(&self) -> &[f64] {
+        &self.duals
+    }
+}

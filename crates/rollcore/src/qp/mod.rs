@@ -1,0 +1,63 @@
+//! The condensed QP's solvers behind one interface (docs/theory.md §5):
+//!
+//!   min ½ zᵀHz + gᵀz   s.t.   A z ≤ b (the soft RI rows),   lb ≤ z ≤ ub,   H diagonal,
+//!
+//! as `CondensedQp` holds it in SI units. Each solver works on the same scaled problem (torques
+//! in kN·m, `scales`) and reports its solution and multipliers in SI through `to_si`, the
+//! multipliers in one order: soft rows, then the n upper bounds, then the n lower bounds.
+//!
+//! - `active_set`: a dual active-set method (Goldfarb–Idnani), hot-started from the previous
+//!   step's working set: the default's first choice.
+//! - `dense`: a dense primal-dual interior point (Mehrotra).
+//! - `clarabel`: the clarabel interior-point solver, the reference and last fallback.
+
+pub mod active_set;
+pub mod clarabel;
+pub mod dense;
+
+use ::clarabel::solver::SolverStatus;
+
+use crate::condense::CondensedQp;
+use crate::model::NU;
+
+/// Torque unit inside the solvers [N·m]. With r_T = 2e-8 beside r₂ε = 3 the raw problem spans
+/// ten decades; in kN·m every variable is of order one.
+pub const TORQUE_SCALE: f64 = 1000.0;
+
+/// Unit of each decision variable in the solvers: kN·m for torques, 1 for the slack.
+pub fn scales(n: usize) -> Vec<f64> {
+    (0..n).map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 }).collect()
+}
+
+/// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower) in SI.
+/// The box rows are in solver units, so their multipliers scale by 1/d.
+pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f64], duals: &mut [f64]) {
+    let n = d.len();
+    for j in 0..n {
+        x[j] = z[j] * d[j];
+        duals[n_soft + j] = lam[n_soft + j] / d[j];
+        duals[n_soft + n + j] = lam[n_soft + n + j] / d[j];
+    }
+    duals[..n_soft].copy_from_slice(&lam[..n_soft]);
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpStatus {
+    /// Solved to the solver's tolerances.
+    Solved,
+    /// clarabel's reduced-accuracy solution.
+    AlmostSolved,
+    /// Anything else, named as clarabel names its outcomes (max_iterations, numerical_error, …).
+    Failed(SolverStatus),
+}
+
+/// A solver of the condensed QP. Implementations allocate at construction only.
+pub trait QpSolver {
+    /// Solves `qp`; returns the outcome and the iterations taken.
+    fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32);
+    /// The solution of the last solve, SI.
+    fn x(&self) -> &[f64];
+    /// Its multipliers, SI: soft rows, upper bounds, lower bounds.
+    fn duals(&self) -> &[f64];
+}
