@@ -323,25 +323,146 @@ fn criterion_benches(c: &mut Criterion, tr: &Trace) {
 /// One pass of the default (dense) MPC step over both traces, nothing else: for counting
 /// instructions, which unlike wall time do not depend on what else the VM runs —
 /// `valgrind --tool=callgrind <bench binary> --replay` (see docs/performance.md).
-fn replay(traces: &[Trace]) {
+fn replay(traces: &[Trace], solver: SolverKind) {
     for tr in traces {
-        let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+        let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver, ..tr.tune }).unwrap();
         let (mut iters, mut solved) = (0u64, 0usize);
         for p in &tr.points {
             let out = mpc.step(p).unwrap();
             iters += u64::from(out.iterations);
             solved += usize::from(out.status == rollcore::MpcStatus::Solved);
         }
-        println!("{}: {} steps, {solved} solved by the dense solver, {iters} iterations", tr.name, tr.points.len());
+        println!("{}: {} steps, {solved} solved by {}, {iters} iterations, {} fallbacks", tr.name, tr.points.len(), solver.as_str(), mpc.fallback_count());
+    }
+}
+
+/// 10 000 random operating points (the ranges of the solver tests), paper simulation tuning.
+fn random_trace() -> Trace {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut range = |lo: f64, hi: f64| lo + (hi - lo) * next();
+    let points = (0..10_000)
+        .map(|_| {
+            let (u, v, r, roll, rr, d) = (range(4.0, 40.0), range(-2.0, 2.0), range(-0.8, 0.8), range(-0.15, 0.15), range(-0.8, 0.8), range(-0.15, 0.15));
+            let drv = [range(-900.0, 900.0), range(-900.0, 900.0), range(-900.0, 900.0), range(-900.0, 900.0)];
+            MpcInput { u, v, yaw_rate: r, roll, roll_rate: rr, steer: d, driver_torque: drv, brake_torque: [0.0; 4], lateral_accel: None }
+        })
+        .collect();
+    Trace { name: "random_10000", veh: VehicleParams::paper_equinox(), tune: MpcTuning::paper_simulation(), points }
+}
+
+/// Work a controller's core does between two calls on an ECU: a pass over 8 MiB (evicts the
+/// data caches, L2 and most of L3), and unrelated code — a sort, a hash map, formatting — that
+/// takes over the instruction cache and the branch predictors.
+struct OtherWork {
+    memory: Vec<u8>,
+    keys: Vec<u32>,
+    map: std::collections::HashMap<u32, u64>,
+    text: String,
+}
+
+impl OtherWork {
+    fn new() -> Self {
+        Self { memory: vec![0u8; 8 << 20], keys: (0..4096u32).map(|k| k.wrapping_mul(2_654_435_761)).collect(), map: Default::default(), text: String::new() }
+    }
+
+    fn run(&mut self, k: usize) {
+        for line in self.memory.chunks_mut(64) {
+            line[0] = line[0].wrapping_add(k as u8);
+        }
+        self.keys.rotate_left(k % 97 + 1);
+        let mut sorted = self.keys.clone();
+        sorted.sort_unstable();
+        for &key in sorted.iter().step_by(16) {
+            *self.map.entry(key ^ k as u32).or_default() += 1;
+        }
+        self.text.clear();
+        for key in sorted.iter().take(64) {
+            use std::fmt::Write;
+            let _ = write!(self.text, "{key:08x},");
+        }
+        black_box((&self.memory, &self.map, &self.text));
+        if self.map.len() > 100_000 {
+            self.map.clear();
+        }
+    }
+}
+
+/// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
+/// (back to back) and between other work, for the active-set and the dense solvers; each point
+/// 5 times, the slowest point's median beside p50 and p99.
+fn headline(traces: &[Trace], random: &Trace) {
+    println!("== whole MPC step: hot, and between other work (8 MiB pass + unrelated code before each call)");
+    let mut other = OtherWork::new();
+    for kind in [SolverKind::ActiveSet, SolverKind::Dense] {
+        for between in [false, true] {
+            let (mut all, mut worst, mut n_pts, mut fallbacks) = (Vec::new(), 0.0f64, 0usize, 0u64);
+            let mut per_trace = Vec::new();
+            for tr in traces.iter().chain(std::iter::once(random)) {
+                let mut mine = Vec::with_capacity(5 * tr.points.len());
+                let mut iters = std::collections::BTreeMap::<u32, usize>::new();
+                let passes = 5;
+                let mut per_point = vec![Vec::with_capacity(passes); tr.points.len()];
+                for _ in 0..passes {
+                    let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: kind, ..tr.tune }).unwrap();
+                    for (k, p) in tr.points.iter().enumerate() {
+                        if between {
+                            other.run(k);
+                        }
+                        let t0 = Instant::now();
+                        let it = black_box(mpc.step(p).unwrap().iterations);
+                        let dt = t0.elapsed().as_secs_f64();
+                        per_point[k].push(dt);
+                        all.push(dt);
+                        mine.push(dt);
+                        *iters.entry(it).or_default() += 1;
+                    }
+                    fallbacks += mpc.fallback_count();
+                }
+                for t in per_point.iter_mut() {
+                    t.sort_by(f64::total_cmp);
+                    worst = worst.max(t[t.len() / 2]);
+                }
+                n_pts += tr.points.len();
+                mine.sort_by(f64::total_cmp);
+                let mean_it = iters.iter().map(|(k, v)| *k as f64 * *v as f64).sum::<f64>() / mine.len() as f64;
+                per_trace.push(format!("{} p50 {:.2}, p99 {:.2} us, {:.1} iterations on average", tr.name, pct(&mine, 0.5) * 1e6, pct(&mine, 0.99) * 1e6, mean_it));
+            }
+            all.sort_by(f64::total_cmp);
+            println!(
+                "  {:10} {:22} p50 {:7.2} us   p99 {:7.2} us   slowest point's median {:7.2} us   ({} points x 5, {} fallbacks)",
+                kind.as_str(),
+                if between { "between other work" } else { "hot" },
+                pct(&all, 0.5) * 1e6,
+                pct(&all, 0.99) * 1e6,
+                worst * 1e6,
+                n_pts,
+                fallbacks
+            );
+            println!("      {}", per_trace.join("; "));
+        }
     }
 }
 
 fn main() {
     let traces = [load("fishhook_50mph", "fishhook_50mph.csv"), load("dlc_55kmh", "dlc_55kmh.csv")];
-    if std::env::args().any(|a| a == "--replay") {
-        replay(&traces);
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--replay") {
+        // --replay [active_set|dense|clarabel] [--random]
+        let solver = args.get(i + 1).and_then(|s| SolverKind::parse(s)).unwrap_or(SolverKind::ActiveSet);
+        if args.iter().any(|a| a == "--random") {
+            replay(&[random_trace()], solver);
+        } else {
+            replay(&traces, solver);
+        }
         return;
     }
+    headline(&traces, &random_trace());
     for tr in &traces {
         stage_stats(tr, 5);
         cold_stats(tr);

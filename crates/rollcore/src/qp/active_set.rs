@@ -8,9 +8,9 @@
 //!
 //! **Hot start.** The previous step's working set W is added first, each constraint with the
 //! full step that makes it an equality (the equality-constrained minimiser over W, with its
-//! multipliers). If a multiplier is negative the set is not dual feasible: those constraints are
-//! left out and the rest is added again (at most `HOT_TRIES` times, then a cold start). From
-//! there the dual method goes on as from a cold start. The working set is kept by constraint
+//! multipliers). If a multiplier is negative the set is not dual feasible: the method starts
+//! cold instead and, among the violated constraints, takes the old set's first. From there
+//! the dual method goes on as from a cold start. The working set is kept by constraint
 //! identity (the soft row of prediction step k, the bound of variable j), not shifted: with
 //! N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
 //! operating point moves little between steps, so the same constraints stay active.
@@ -32,8 +32,6 @@ use ::clarabel::solver::SolverStatus;
 use super::{scales, to_si, QpSolver, QpStatus};
 use crate::condense::CondensedQp;
 
-/// Hot-start attempts before a cold start.
-const HOT_TRIES: usize = 3;
 /// A constraint is violated when its slack is below −FEAS_TOL (scaled units: RI for the soft
 /// rows, kN·m and the slack's own unit for the bounds).
 const FEAS_TOL: f64 = 1e-10;
@@ -64,7 +62,17 @@ pub struct ActiveSetQp {
     /// Working set of the last solve, for the next one's hot start.
     prev: Vec<usize>,
     prev_len: usize,
+    /// J and R after the bounds of a hot start alone, with the bounds and the H they belong to:
+    /// they depend on nothing else (H is fixed by the tuning), so the next step with the same
+    /// active bounds copies them instead of rotating them in again.
+    cache_ids: Vec<usize>,
+    cache_len: usize,
+    cache_h: Vec<f64>,
+    cache_j: Vec<f64>,
+    cache_r: Vec<f64>,
     // work
+    /// Slacks of every constraint at z, refreshed once per step of the dual method.
+    sv: Vec<f64>,
     dv: Vec<f64>,
     zs: Vec<f64>,
     rv: Vec<f64>,
@@ -76,6 +84,8 @@ pub struct ActiveSetQp {
     pub duals: Vec<f64>,
     /// Whether the last solve started from the previous working set.
     pub hot: bool,
+    /// Factor updates (constraints rotated in or out) of the last solve.
+    updates: u32,
 }
 
 enum Step {
@@ -84,7 +94,7 @@ enum Step {
 }
 
 impl ActiveSetQp {
-    /// `max_iter` caps the working-set changes of one solve (adds and drops).
+    /// `max_iter` caps the dual method's steps in one solve (after the hot start).
     pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
         let n = qp.n_vars();
         let m_soft = qp.n_soft();
@@ -110,6 +120,12 @@ impl ActiveSetQp {
             is_active: vec![false; m],
             prev: vec![0; n],
             prev_len: 0,
+            cache_ids: vec![0; n],
+            cache_len: usize::MAX,
+            cache_h: v(n),
+            cache_j: v(n * n),
+            cache_r: v(n * n),
+            sv: v(m),
             dv: v(n),
             zs: v(n),
             rv: v(n),
@@ -118,6 +134,7 @@ impl ActiveSetQp {
             x: v(n),
             duals: v(m),
             hot: false,
+            updates: 0,
         }
     }
 
@@ -143,6 +160,20 @@ impl ActiveSetQp {
         } else {
             let k = i - self.m_soft - n;
             self.z[k] - self.lo[k]
+        }
+    }
+
+    /// All slacks at z into `sv`: the soft rows in one pass over the contiguous rows of A.
+    fn slacks(&mut self) {
+        let (n, ms) = (self.n, self.m_soft);
+        let z = &self.z;
+        for ((sv, row), b) in self.sv[..ms].iter_mut().zip(self.a.chunks_exact(n)).zip(&self.b) {
+            *sv = b - row.iter().zip(z).map(|(a, z)| a * z).sum::<f64>();
+        }
+        let (up, lo) = self.sv[ms..].split_at_mut(n);
+        for k in 0..n {
+            up[k] = self.hi[k] - z[k];
+            lo[k] = z[k] - self.lo[k];
         }
     }
 
@@ -212,7 +243,8 @@ impl ActiveSetQp {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            // no hypot: these are O(1) numbers, far from overflow, and hypot is slow
+            let h = (a * a + b * b).sqrt();
             let (c, s) = (a / h, b / h);
             self.dv[k - 1] = h;
             self.dv[k] = 0.0;
@@ -229,6 +261,7 @@ impl ActiveSetQp {
         self.u[q] = u;
         self.is_active[i] = true;
         self.q = q + 1;
+        self.updates += 1;
     }
 
     /// Removes the working set's constraint at position k.
@@ -244,7 +277,7 @@ impl ActiveSetQp {
         // R is now upper Hessenberg from column k: rotate rows (p, p+1) back to a triangle
         for p in k..q - 1 {
             let (a, b) = (self.r[p * n + p], self.r[p * n + p + 1]);
-            let h = a.hypot(b);
+            let h = (a * a + b * b).sqrt();
             if h == 0.0 {
                 continue;
             }
@@ -265,29 +298,74 @@ impl ActiveSetQp {
             self.r[p * n + q - 1] = 0.0;
         }
         self.q = q - 1;
+        self.updates += 1;
     }
 
-    /// Adds the constraints `keep[..len]` with the full step that makes each an equality; false
-    /// if a multiplier came out negative (the set is not dual feasible).
+    /// Adds constraint i with the full step that makes it an equality (any sign of step).
+    fn add_as_equality(&mut self, i: usize) {
+        if self.is_active[i] {
+            return;
+        }
+        self.jt_normal(i);
+        let ns = self.directions();
+        if ns <= DEP_TOL {
+            return;
+        }
+        let t = -self.slack(i) / ns;
+        for (z, s) in self.z.iter_mut().zip(&self.zs) {
+            *z += t * s;
+        }
+        for p in 0..self.q {
+            self.u[p] -= t * self.rv[p];
+        }
+        self.add(i, t);
+    }
+
+    /// Adds the constraints `keep[..len]` as equalities, the bounds first (from the cache when
+    /// the same bounds were active last time), then the soft rows; false if a multiplier came
+    /// out negative (the set is not dual feasible). Starts from `cold_start`'s state.
     fn hot_start(&mut self, len: usize) -> bool {
+        let (n, ms) = (self.n, self.m_soft);
+        // the bounds of the set, in their order, to the front of keep
+        let mut nb = 0;
         for idx in 0..len {
             let i = self.keep[idx];
-            if self.is_active[i] {
-                continue;
+            if i >= ms {
+                self.keep.copy_within(nb..idx, nb + 1);
+                self.keep[nb] = i;
+                nb += 1;
             }
-            self.jt_normal(i);
-            let ns = self.directions();
-            if ns <= DEP_TOL {
-                continue;
+        }
+        let cached = self.cache_len == nb && self.cache_ids[..nb] == self.keep[..nb] && self.cache_h == self.h;
+        if cached {
+            self.j.copy_from_slice(&self.cache_j);
+            self.r.copy_from_slice(&self.cache_r);
+            // the minimiser with these bounds as equalities: the bounded variables at their
+            // bounds, the others at −g/h (H is diagonal); multipliers from H z + g = N u
+            for p in 0..nb {
+                let i = self.keep[p];
+                let (k, upper) = if i < ms + n { (i - ms, true) } else { (i - ms - n, false) };
+                self.z[k] = if upper { self.hi[k] } else { self.lo[k] };
+                let grad = self.h[k] * self.z[k] + self.g[k];
+                self.u[p] = if upper { -grad } else { grad };
+                self.act[p] = i;
+                self.is_active[i] = true;
             }
-            let t = -self.slack(i) / ns;
-            for (z, s) in self.z.iter_mut().zip(&self.zs) {
-                *z += t * s;
+            self.q = nb;
+        } else {
+            for idx in 0..nb {
+                self.add_as_equality(self.keep[idx]);
             }
-            for p in 0..self.q {
-                self.u[p] -= t * self.rv[p];
+            if self.q == nb {
+                self.cache_ids[..nb].copy_from_slice(&self.keep[..nb]);
+                self.cache_len = nb;
+                self.cache_h.copy_from_slice(&self.h);
+                self.cache_j.copy_from_slice(&self.j);
+                self.cache_r.copy_from_slice(&self.r);
             }
-            self.add(i, t);
+        }
+        for idx in nb..len {
+            self.add_as_equality(self.keep[idx]);
         }
         let mut ok = true;
         for p in 0..self.q {
@@ -300,17 +378,28 @@ impl ActiveSetQp {
         ok
     }
 
-    /// The dual method from the current state; counts changes of the working set in `iters`.
-    fn run(&mut self, iters: &mut u32) -> Step {
+    /// The dual method from the current state; counts its steps in `iters`. While one of
+    /// `keep[..prefer]` (the previous working set, after a failed hot start) is violated, the
+    /// most violated of those is added first: the method stays the dual method, and it usually
+    /// rebuilds the old working set in as many steps as it has constraints.
+    fn run(&mut self, iters: &mut u32, prefer: usize) -> Step {
         let m = self.m();
         loop {
-            // the most violated constraint outside the working set
+            self.slacks();
             let mut p = usize::MAX;
             let mut worst = -FEAS_TOL;
-            for i in 0..m {
-                if !self.is_active[i] {
-                    let s = self.slack(i);
-                    if s < worst {
+            for idx in 0..prefer {
+                let i = self.keep[idx];
+                let s = self.sv[i];
+                if !self.is_active[i] && s < worst {
+                    worst = s;
+                    p = i;
+                }
+            }
+            // else the most violated constraint outside the working set
+            if p == usize::MAX {
+                for (i, (&s, &on)) in self.sv[..m].iter().zip(&self.is_active).enumerate() {
+                    if !on && s < worst {
                         worst = s;
                         p = i;
                     }
@@ -368,7 +457,9 @@ impl ActiveSetQp {
     }
 
     /// Loads `qp` (SI), solves, and leaves the SI solution in `x`. Returns the status and the
-    /// working-set changes taken (hot-start additions included).
+    /// factor updates taken (constraints rotated in or out, the hot start's included; bounds
+    /// restored from the cache are not updates). The cap `max_iter` counts the dual method's
+    /// steps after the hot start.
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let (n, ms) = (self.n, self.m_soft);
         for k in 0..n {
@@ -388,31 +479,22 @@ impl ActiveSetQp {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
         }
         let mut iters = 0u32;
+        self.updates = 0;
         self.hot = false;
         self.cold_start();
-        let mut len = self.prev_len;
+        let len = self.prev_len;
         self.keep[..len].copy_from_slice(&self.prev[..len]);
-        for _ in 0..HOT_TRIES {
-            if len == 0 {
-                break;
-            }
+        let mut prefer = 0;
+        if len > 0 {
             if self.hot_start(len) {
                 self.hot = true;
-                break;
+            } else {
+                // not dual feasible: from the cold start, the old set's constraints first
+                self.cold_start();
+                prefer = len;
             }
-            // keep the constraints with a non-negative multiplier, in their order
-            let mut kept = 0;
-            for p in 0..self.q {
-                if self.u[p] >= 0.0 {
-                    self.keep[kept] = self.act[p];
-                    kept += 1;
-                }
-            }
-            len = kept;
-            self.cold_start();
         }
-        iters += self.q as u32;
-        let status = match self.run(&mut iters) {
+        let status = match self.run(&mut iters, prefer) {
             Step::Done => QpStatus::Solved,
             Step::Fail(s) => QpStatus::Failed(s),
         };
@@ -429,7 +511,7 @@ impl ActiveSetQp {
             self.prev_len = 0;
         }
         to_si(&self.d, ms, &self.z, &self.lam, &mut self.x, &mut self.duals);
-        (status, iters)
+        (status, self.updates)
     }
 }
 
