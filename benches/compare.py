@@ -156,10 +156,86 @@ def pct(x, q):
     return float(np.percentile(np.asarray(x) * 1e6, q))
 
 
+def solver_table() -> str:
+    """The QPs the MPC built on the recorded traces (``RolloverMpc.last_qp``, exactly) solved by
+    rollmpc's active set (hot, as in the MPC, and cold), its dense interior point, clarabel, and
+    DAQP (hot: one ``daqp.Model`` updated step by step, which keeps its working set; cold:
+    ``daqp.solve``). Solve times are each solver's own (Rust ``Instant`` for rollmpc, DAQP's
+    ``solve_time``); "Python call" adds the call from Python. qpOASES: no package on PyPI reaches
+    it here (``pip download qpoases``: no matching distribution, 2026-12-15)."""
+    import daqp
+    rec = {}
+    n_points = 0
+
+    def note(key, t_solver, t_call, iters, z, z_ref):
+        r = rec.setdefault(key, {"solve": [], "call": [], "iters": [], "dmove": 0.0, "failed": 0})
+        r["solve"].append(t_solver)
+        r["call"].append(t_call)
+        r["iters"].append(iters)
+        if z is None:
+            r["failed"] += 1
+        else:
+            r["dmove"] = max(r["dmove"], float(np.max(np.abs(np.asarray(z)[:4] - z_ref[:4]))))
+
+    for trace in ("fishhook_50mph", "dlc_55kmh"):
+        veh, tune, pts = load(trace)
+        mpc = rollmpc.RolloverMpc(veh, tune)
+        hot, cold = rollmpc._core.QpRunner(tune), rollmpc._core.QpRunner(tune)
+        model = None
+        n_points += len(pts)
+        for pt in pts:
+            mpc.step(*pt[:6], pt[6:10])
+            H, g, A, b, lb, ub = mpc.last_qp()
+            h = np.diag(H).copy() if H.ndim == 2 else H
+            _, _, _, z_ref = hot.solve(mpc, "clarabel")
+            for key, runner, kind in (("rollmpc active set, hot", hot, "active_set"),
+                                      ("rollmpc active set, cold", cold, "active_set"),
+                                      ("rollmpc dense interior point", hot, "dense"),
+                                      ("rollmpc clarabel", hot, "clarabel")):
+                if runner is cold:
+                    cold.forget()
+                t0 = time.perf_counter()
+                st, it, dt, z = runner.solve(mpc, kind)
+                call = time.perf_counter() - t0
+                note(key, dt, call, it, z if st == "solved" else None, z_ref)
+            # DAQP on the same problem in kN·m (as rollmpc scales it)
+            d = np.where(np.arange(len(g)) % 5 < 4, 1000.0, 1.0)
+            Hs, gs, As = np.diag(h * d * d), g * d, A * d
+            bu, bl = np.concatenate([ub / d, b]), np.concatenate([lb / d, np.full(len(b), -1e30)])
+            t0 = time.perf_counter()
+            if model is None:
+                model = daqp.Model()
+                model.setup(Hs, gs, As, bu, bl, np.zeros(len(bu), dtype=np.int32))
+            else:
+                model.update(H=Hs, f=gs, A=As, bupper=bu, blower=bl)
+            x, _, flag, info = model.solve()
+            call = time.perf_counter() - t0
+            note("DAQP, hot (Model reused)", info["solve_time"], call, info["iterations"], x * d if flag >= 1 else None, z_ref)
+            t0 = time.perf_counter()
+            x, _, flag, info = daqp.solve(Hs, gs, As, bu, bl, np.zeros(len(bu), dtype=np.int32))
+            call = time.perf_counter() - t0
+            note("DAQP, cold (daqp.solve)", info["solve_time"], call, info["iterations"], x * d if flag >= 1 else None, z_ref)
+    base = np.median(rec["rollmpc active set, hot"]["solve"])
+    lines = [f"The {n_points} QPs the MPC built on the recorded traces, one run (`python benches/compare.py`):", "",
+             "| QP solver | solve p50 µs | solve p99 µs | p50 / active set (hot) | Python call p50 µs | mean iterations | failed | max Δ first move vs clarabel N·m |",
+             "|---|---|---|---|---|---|---|---|"]
+    for key, r in rec.items():
+        lines.append(f"| {key} | {pct(r['solve'], 50):.2f} | {pct(r['solve'], 99):.2f} | {np.median(r['solve']) / base:.2f} | "
+                     f"{pct(r['call'], 50):.1f} | {np.mean(r['iters']):.1f} | {r['failed']} | {r['dmove']:.2g} |")
+    lines.append("")
+    lines.append("qpOASES: not measured; no package on PyPI reaches it here (`pip download qpoases`: no matching distribution).")
+    return "\n".join(lines)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--markdown", help="write the table as markdown to this file")
+    ap.add_argument("--solvers-only", action="store_true", help="only the table of QP solvers on the same QPs")
     args = ap.parse_args()
+    table = solver_table()
+    print(table)
+    if args.solvers_only:
+        return
     rows = {}
     agree = {}
     n_points = 0
@@ -225,7 +301,7 @@ def main():
         if not a:
             extra = " | | | "
         lines.append(f"| {key} | {pct(t, 50):.1f} | {pct(t, 99):.1f} | {np.median(t) / base:.2f} | {extra} |")
-    text = "\n".join(lines)
+    text = "\n".join(lines) + "\n\n" + table
     print(text)
     if args.markdown:
         Path(args.markdown).write_text(text + "\n")

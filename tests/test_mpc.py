@@ -178,19 +178,22 @@ def test_numpy_inputs_accepted(veh, tune):
     assert isinstance(out.status, str) and isinstance(out.iterations, int) and out.solve_time_s > 0
 
 
-def test_dense_and_clarabel_agree_on_the_recorded_points(veh):
-    """The default dense interior point against clarabel over the recorded fishhook: first move
-    within 0.5 N·m, predicted RI within 1e-6."""
+@pytest.mark.parametrize("solver", ["active_set", "dense"])
+def test_solvers_and_clarabel_agree_on_the_recorded_points(veh, solver):
+    """The default active set (hot-started step to step, as in the loop) and the dense interior
+    point against clarabel over the recorded fishhook: first move within 0.5 N·m, predicted RI
+    within 1e-6, no fallback."""
     from pathlib import Path
     pts = np.loadtxt(Path(__file__).parent.parent / "benches" / "data" / "fishhook_50mph.csv", delimiter=",", skiprows=2)
     t = rollmpc.MpcTuning.paper_simulation()
-    assert t.solver == "dense"
-    dense, clar = rollmpc.RolloverMpc(veh, t), rollmpc.RolloverMpc(veh, t.replace(solver="clarabel"))
+    assert t.solver == "active_set"
+    mine, clar = rollmpc.RolloverMpc(veh, t.replace(solver=solver)), rollmpc.RolloverMpc(veh, t.replace(solver="clarabel"))
     for p in pts:
-        a, b = dense.step(*p[:6], p[6:10]), clar.step(*p[:6], p[6:10])
+        a, b = mine.step(*p[:6], p[6:10]), clar.step(*p[:6], p[6:10])
         assert a.status == "solved" and b.status == "solved"
         assert np.max(np.abs(a.torque - b.torque)) < 0.5
         np.testing.assert_allclose(a.ri_predicted, b.ri_predicted, atol=1e-6)
+    assert mine.fallback_count == 0
 
 
 def test_unknown_solver_name_is_a_value_error(tune, veh):

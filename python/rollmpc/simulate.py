@@ -59,7 +59,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     sensors = Sensors(sp, seed)
     est = _core.RollEstimator(veh, est_tune)
     mpc = _core.RolloverMpc(veh, tune) if controller else None
-    mpc_fail = _core.RolloverMpc(veh, tune.replace(max_iter=1)) if controller and any(
+    # a solver that fails: the interior points with one iteration (the active set's hot start
+    # may finish without a step), clarabel as their fallback capped alike
+    mpc_fail = _core.RolloverMpc(veh, tune.replace(max_iter=1, solver="dense")) if controller and any(
         f.kind == "qp_failure" for f in faults) else None
     fault_memory: dict = {}
     limits_now = None

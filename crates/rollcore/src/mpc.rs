@@ -142,8 +142,7 @@ impl RolloverMpc {
         let solver = ClarabelQp::new(&tune, &qp)?;
         let dense = DenseQp::new(&qp, tune.max_iter);
         let n = qp.n_vars();
-        // working-set changes: each constraint in and out a few times at most
-        let active = ActiveSetQp::new(&qp, (4 * (qp.n_soft() + 2 * n)) as u32);
+        let active = ActiveSetQp::new(&qp, tune.max_iter);
         let n_soft = qp.n_soft();
         Ok(Self {
             veh,
@@ -687,7 +686,7 @@ mod fallback_tests {
     #[test]
     fn a_dense_solver_that_runs_out_of_iterations_hands_the_step_to_clarabel() {
         let veh = VehicleParams::paper_equinox();
-        let tune = MpcTuning::paper_simulation();
+        let tune = MpcTuning { solver: SolverKind::Dense, ..MpcTuning::paper_simulation() };
         let inp = MpcInput {
             u: 22.0,
             v: -0.3,
@@ -709,6 +708,41 @@ mod fallback_tests {
         for w in 0..4 {
             assert!((out.torque[w] - want.torque[w]).abs() < 0.5);
         }
+    }
+
+    #[test]
+    fn the_active_set_falls_back_to_the_dense_solver_then_clarabel() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning { solver: SolverKind::ActiveSet, ..MpcTuning::paper_simulation() };
+        let inp = MpcInput {
+            u: 22.0,
+            v: -0.3,
+            yaw_rate: 0.45,
+            roll: 0.12,
+            roll_rate: 0.0,
+            steer: 0.12,
+            driver_torque: [0.0; 4],
+            brake_torque: [0.0; 4],
+            lateral_accel: None,
+        };
+        let mut reference = RolloverMpc::new(veh, tune).unwrap();
+        let want = reference.step(&inp).unwrap().clone();
+        assert_eq!(want.status, MpcStatus::Solved);
+        assert_eq!(reference.fallback_count(), 0);
+        // an active set that may take one step only: the dense solver takes over
+        let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+        mpc.active = ActiveSetQp::new(&mpc.qp, 1);
+        let out = mpc.step(&inp).unwrap().clone();
+        assert_eq!(out.status, MpcStatus::Solved);
+        assert_eq!(mpc.fallback_count(), 1);
+        for w in 0..4 {
+            assert!((out.torque[w] - want.torque[w]).abs() < 0.5);
+        }
+        // and with the dense solver crippled too, clarabel
+        mpc.dense = DenseQp::new(&mpc.qp, 2);
+        let out = mpc.step(&inp).unwrap();
+        assert_eq!(out.status.as_str(), "solved_by_clarabel");
+        assert_eq!(mpc.fallback_count(), 2);
     }
 }
 

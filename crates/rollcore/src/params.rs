@@ -304,7 +304,8 @@ pub struct MpcTuning {
     pub min_speed: f64,
     /// Finite upper bound on the slack (docs/theory.md §5: keep every bound finite) [-].
     pub slack_max: f64,
-    /// Iteration cap of the QP solver.
+    /// Iteration cap of the QP solver (the interior points' iterations, the active set's dual
+    /// steps after its hot start).
     pub max_iter: u32,
     /// Optional clamp of the model's initial slip angles to ±friction_limit·F_z,axle/C_α, the end
     /// of the linear tyre range [-]; 0 turns it off (the default). It was the earlier answer to
@@ -343,7 +344,8 @@ pub struct MpcTuning {
     pub roll_coupling: bool,
     /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
     pub ri_constraint: RiConstraint,
-    /// QP solver: "dense" (default; clarabel re-solves a step it does not finish) or "clarabel".
+    /// QP solver: "active_set" (default; the dense interior point, then clarabel, re-solve a step
+    /// it does not finish), "dense" (clarabel re-solves a step it does not finish) or "clarabel".
     pub solver: SolverKind,
 }
 
@@ -365,7 +367,8 @@ impl MpcTuning {
             // Not in the paper: |RI| cannot physically exceed about 1, and states far outside
             // normal driving (|RI| ≤ 3 in the tests) still need a feasible slack.
             slack_max: 100.0,
-            // Not in the paper: interior point converges in 8–20 iterations on this problem.
+            // Not in the paper: the interior points converge in 6–12 iterations on this problem,
+            // the active set in 0–25 dual steps after its hot start (docs/performance.md).
             max_iter: 50,
             // Not in the paper: no clamp; the brush tyre saturates by itself.
             friction_limit: 0.0,
@@ -394,7 +397,10 @@ impl MpcTuning {
             // The paper's (off): the coupling helps the validation matrix but costs the ISO lane
             // change (docs/theory.md §11 "Lateral–roll coupling").
             roll_coupling: false,
-            solver: SolverKind::Dense,
+            // Not in the paper: the dual active set, hot-started (docs/performance.md: 4–5 times
+            // fewer instructions per step than the dense interior point, and exact on its
+            // working set); the interior points remain its fallbacks.
+            solver: SolverKind::ActiveSet,
         }
     }
 

@@ -56,7 +56,7 @@ impl AnyF64 for Rng {
 fn mpc_step_never_panics() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0xD1B54A32D192ED03);
-    for solver in [SolverKind::Dense, SolverKind::Clarabel] {
+    for solver in [SolverKind::ActiveSet, SolverKind::Dense, SolverKind::Clarabel] {
         let tune = MpcTuning { solver, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
         let mut applied = 0u32;

@@ -639,6 +639,45 @@ impl PyRolloverMpc {
     }
 }
 
+/// Re-solves the QP an MPC built with one of the solvers, timed in Rust (benches/compare.py).
+#[pyclass(module = "rollmpc._core", name = "QpRunner")]
+struct PyQpRunner {
+    inner: rollcore::qp::QpRunner,
+    n_p: usize,
+    n_c: usize,
+}
+
+#[pymethods]
+impl PyQpRunner {
+    #[new]
+    fn new(tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let t = tuning_from(tuning)?;
+        Ok(Self { inner: rollcore::qp::QpRunner::new(&t).py()?, n_p: t.n_p, n_c: t.n_c })
+    }
+
+    /// Solves `mpc`'s last QP with `solver` ("active_set", "dense", "clarabel"): (status, iterations,
+    /// seconds, z). The active set is hot from this runner's previous call.
+    fn solve<'py>(&mut self, py: Python<'py>, mpc: PyRef<'_, PyRolloverMpc>, solver: &str) -> PyResult<(&'static str, u32, f64, Vec1<'py>)> {
+        let kind = SolverKind::parse(solver).ok_or_else(|| ParameterError::new_err(format!("invalid parameter solver = {solver:?}: must be \"active_set\", \"dense\" or \"clarabel\"")))?;
+        let t = mpc.inner.tuning();
+        if (t.n_p, t.n_c) != (self.n_p, self.n_c) {
+            return Err(ParameterError::new_err("mpc: its tuning's n_p, n_c differ from this runner's"));
+        }
+        let (st, it, dt, x) = self.inner.solve(mpc.inner.qp(), kind);
+        let name = match st {
+            rollcore::qp::QpStatus::Solved => "solved",
+            rollcore::qp::QpStatus::AlmostSolved => "almost_solved",
+            rollcore::qp::QpStatus::Failed(f) => rollcore::qp::clarabel::status_name(f),
+        };
+        Ok((name, it, dt, vec1(py, x)))
+    }
+
+    /// The active set's next solve starts cold.
+    fn forget(&mut self) {
+        self.inner.forget();
+    }
+}
+
 /// Roll-angle estimator of paper §2 (docs/theory.md §3). Call `update` at the IMU rate.
 #[pyclass(module = "rollmpc._core", name = "RollEstimator")]
 struct PyRollEstimator {
@@ -776,6 +815,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMpcOutput>()?;
     m.add_class::<PyRolloverMpc>()?;
     m.add_class::<PyRollEstimator>()?;
+    m.add_class::<PyQpRunner>()?;
     m.add_function(wrap_pyfunction!(estimator_tuning_preset, m)?)?;
     m.add_function(wrap_pyfunction!(validate_estimator_tuning, m)?)?;
     m.add_function(wrap_pyfunction!(estimator_transition, m)?)?;

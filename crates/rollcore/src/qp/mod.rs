@@ -61,3 +61,43 @@ pub trait QpSolver {
     /// Its multipliers, SI: soft rows, upper bounds, lower bounds.
     fn duals(&self) -> &[f64];
 }
+
+/// One solver of each kind for re-solving a QP the MPC built, timed: for comparisons of the
+/// solvers on the same problems (benches/compare.py through the bindings). The active set keeps
+/// its working set from call to call (hot), as in the MPC.
+pub struct QpRunner {
+    active: active_set::ActiveSetQp,
+    dense: dense::DenseQp,
+    clarabel: clarabel::ClarabelQp,
+}
+
+impl QpRunner {
+    pub fn new(tune: &crate::params::MpcTuning) -> crate::error::Result<Self> {
+        let qp = CondensedQp::new(tune);
+        Ok(Self {
+            active: active_set::ActiveSetQp::new(&qp, tune.max_iter),
+            dense: dense::DenseQp::new(&qp, tune.max_iter),
+            clarabel: clarabel::ClarabelQp::new(tune, &qp)?,
+        })
+    }
+
+    /// Solves `qp` (which must come from an MPC of the same tuning) with `kind`: (status,
+    /// iterations, wall time [s], SI solution).
+    pub fn solve(&mut self, qp: &CondensedQp, kind: crate::params::SolverKind) -> (QpStatus, u32, f64, &[f64]) {
+        use crate::params::SolverKind;
+        let solver: &mut dyn QpSolver = match kind {
+            SolverKind::ActiveSet => &mut self.active,
+            SolverKind::Dense => &mut self.dense,
+            SolverKind::Clarabel => &mut self.clarabel,
+        };
+        let t0 = std::time::Instant::now();
+        let (st, it) = solver.solve_qp(qp);
+        let dt = t0.elapsed().as_secs_f64();
+        (st, it, dt, solver.x())
+    }
+
+    /// The active set's next solve starts cold.
+    pub fn forget(&mut self) {
+        self.active.forget();
+    }
+}
