@@ -180,7 +180,7 @@ def solver_table() -> str:
     for trace in ("fishhook_50mph", "dlc_55kmh"):
         veh, tune, pts = load(trace)
         mpc = rollmpc.RolloverMpc(veh, tune)
-        hot, cold = rollmpc._core.QpRunner(tune), rollmpc._core.QpRunner(tune)
+        hot, cold = rollmpc._core.QpRunner(veh, tune), rollmpc._core.QpRunner(veh, tune)
         model = None
         n_points += len(pts)
         for pt in pts:

@@ -1,14 +1,27 @@
-"""Wall time of rollmpc.RolloverMpc.step called from Python in a hot loop over the recorded
-operating points (issue 7 target: p50 ≤ 40 µs). Run: python benches/python_step.py"""
+"""Wall time of rollmpc.RolloverMpc.step called from Python (docs/performance.md).
+
+1. Hot loop over the recorded operating points (issue 7 target: p50 ≤ 40 µs), per solver.
+2. Between our plant's steps (issue 17 target: p50 ≤ 15 µs): the closed-loop 50 mph fishhook
+   and the ISO lane change through ``simulate``, which times each ``step`` call with
+   ``time.perf_counter`` between the plant's Python steps (``RunResult.mpc_step_s``): the
+   caches and branch predictors hold the plant's work, as on a car between tasks.
+
+Run: python benches/python_step.py
+"""
 import time
 
 import numpy as np
 
 import rollmpc
 from compare import load
+from rollmpc.experiments import double_lane_change
+from rollmpc.maneuvers import MPH, Fishhook
+
+SOLVERS = ("active_set", "dense", "clarabel")
 
 if __name__ == "__main__":
-    for solver in ("dense", "clarabel"):
+    print("hot loop over the recorded points (5 passes):")
+    for solver in SOLVERS:
         walls, rust = [], []
         for trace in ("fishhook_50mph", "dlc_55kmh"):
             veh, tune, pts = load(trace)
@@ -22,5 +35,13 @@ if __name__ == "__main__":
                     walls.append(time.perf_counter() - t0)
                     rust.append(out.solve_time_s)
         w, r = np.array(walls) * 1e6, np.array(rust) * 1e6
-        print(f"solver={solver:8s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us; "
+        print(f"  solver={solver:10s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us; "
               f"Rust time p50 {np.median(r):6.1f} us; overhead p50 {np.median(w - r):4.1f} us (n={len(w)})")
+    print("between our plant's steps (closed loop, simulate):")
+    for solver in SOLVERS[:2]:
+        tune = rollmpc.MpcTuning.paper_simulation().replace(solver=solver)
+        runs = [rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=s) for s in range(3)]
+        runs.append(double_lane_change(mpc_tuning=rollmpc.MpcTuning.paper_double_lane_change().replace(solver=solver)))
+        w = np.concatenate([r.mpc_step_s for r in runs]) * 1e6
+        print(f"  solver={solver:10s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us, "
+              f"max {np.max(w):6.1f} us (n={len(w)}: 3 fishhooks at 50 mph, one ISO lane change)")

@@ -198,18 +198,32 @@ def test_fmi_errors_not_crashes(fmu_path):
     md = read_model_description(str(fmu_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipdir = extract(str(fmu_path))
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+    from fmpy import calloc, free
+    messages = []
+
+    def log(env, instance, status, category, message):
+        messages.append((status, message.decode()))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="rollmpc", instanceName="e")
-    fmu.instantiate()
-    # out-of-range parameter: fmi2Error at initialisation, the field named
+    fmu.instantiate(callbacks=callbacks)
+    # out-of-range parameter: fmi2Error at initialisation, the field named in the log
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.setReal([vr["vehicle.h_cg"]], [-0.2])
     with pytest.raises(FMICallException):
         fmu.exitInitializationMode()
+    assert any(st == 3 and "vehicle.h_cg = -0.2" in m for st, m in messages), messages
     fmu.reset()
     # a call in the wrong state: fmi2Error
     with pytest.raises(FMICallException):
         fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    assert "fmi2DoStep" in messages[-1][1]
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()

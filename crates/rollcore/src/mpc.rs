@@ -134,11 +134,7 @@ impl RolloverMpc {
     pub fn new(veh: VehicleParams, tune: MpcTuning) -> Result<Self> {
         veh.validate()?;
         tune.validate()?;
-        let mut qp = CondensedQp::new(&tune);
-        // Any valid operating point fixes the pattern; values are replaced every step.
-        let model = continuous_model(&veh, 20.0, 0.0, 0.0, 0.0)?.discretise(tune.ts)?;
-        let x0 = initial_state(&veh, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        qp.update(&veh, &tune, &model, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+        let qp = pattern_qp(&veh, &tune)?;
         let solver = ClarabelQp::new(&tune, &qp)?;
         let dense = DenseQp::new(&qp, tune.max_iter);
         let n = qp.n_vars();
@@ -410,6 +406,16 @@ impl RolloverMpc {
         out.solve_time_s = t0.elapsed().as_secs_f64();
         Ok(&self.out)
     }
+}
+
+/// A condensed QP at a valid operating point: it fixes clarabel's sparsity pattern (the values
+/// are replaced every step).
+pub fn pattern_qp(veh: &VehicleParams, tune: &MpcTuning) -> Result<CondensedQp> {
+    let mut qp = CondensedQp::new(tune);
+    let model = continuous_model(veh, 20.0, 0.0, 0.0, 0.0)?.discretise(tune.ts)?;
+    let x0 = initial_state(veh, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    qp.update(veh, tune, &model, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+    Ok(qp)
 }
 
 /// The model state x₀ of a step: the measured operating point, the slip angles clamped only when

@@ -650,9 +650,10 @@ struct PyQpRunner {
 #[pymethods]
 impl PyQpRunner {
     #[new]
-    fn new(tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
+    fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let v = vehicle_from(vehicle)?;
         let t = tuning_from(tuning)?;
-        Ok(Self { inner: rollcore::qp::QpRunner::new(&t).py()?, n_p: t.n_p, n_c: t.n_c })
+        Ok(Self { inner: rollcore::qp::QpRunner::new(&v, &t).py()?, n_p: t.n_p, n_c: t.n_c })
     }
 
     /// Solves `mpc`'s last QP with `solver` ("active_set", "dense", "clarabel"): (status, iterations,

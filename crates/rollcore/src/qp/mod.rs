@@ -72,8 +72,8 @@ pub struct QpRunner {
 }
 
 impl QpRunner {
-    pub fn new(tune: &crate::params::MpcTuning) -> crate::error::Result<Self> {
-        let qp = CondensedQp::new(tune);
+    pub fn new(veh: &crate::params::VehicleParams, tune: &crate::params::MpcTuning) -> crate::error::Result<Self> {
+        let qp = crate::mpc::pattern_qp(veh, tune)?;
         Ok(Self {
             active: active_set::ActiveSetQp::new(&qp, tune.max_iter),
             dense: dense::DenseQp::new(&qp, tune.max_iter),
