@@ -20,7 +20,7 @@
 //! longitudinal load transfer), and χ_a·m·g·|y| ≤ RI_max·F_a divided by χ_a·m·g gives
 //! B = RI_max·L_other/(L·χ_a), s = ±RI_max·h/(L·R_e·χ_a·m·g) (+ front, − rear).
 
-use nalgebra::{DMatrix, DVector, RowVector6, Vector6};
+use nalgebra::{DMatrix, DVector, Vector6};
 
 use crate::model::{DiscreteModel, NU};
 use crate::params::{Actuators, MpcTuning, RiConstraint, VehicleParams, G};
@@ -183,14 +183,25 @@ impl CondensedQp {
 
         // Prediction (C.9–C.12): y_{k+1} = C A^{k+1} x₀ + Σ_{j≤k} C A^{k−j} B u_j.
         // The affine tyre offsets add Σ_{j≤k} C·A^j·e_d + y₀ (zero with the linear tyre).
-        let mut ca: RowVector6<f64> = model.c;
+        // Row vector times the column-major matrices by hand: 13 × 4 small products a step,
+        // each a handful of multiply-adds that nalgebra's generic product wraps in far more code.
+        let (ma, mb, me, xs) = (model.a.as_slice(), model.b.as_slice(), model.e.as_slice(), x0.as_slice());
+        let dot6 = |row: &[f64; 6], col: &[f64]| row.iter().zip(col).map(|(r, c)| r * c).sum::<f64>();
+        let mut ca: [f64; 6] = [model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5]];
         let mut offset = model.y0;
         for k in 0..n_p {
-            let h = ca * model.b;
-            self.markov[k] = [h[0], h[1], h[2], h[3]];
-            offset += (ca * model.e)[0];
-            ca *= model.a;
-            self.y_free[k] = (ca * x0)[0] + offset;
+            let mut h = [0.0; 4];
+            for (w, hw) in h.iter_mut().enumerate() {
+                *hw = dot6(&ca, &mb[6 * w..6 * w + 6]);
+            }
+            self.markov[k] = h;
+            offset += dot6(&ca, &me[..6]);
+            let mut next = [0.0; 6];
+            for (j, nj) in next.iter_mut().enumerate() {
+                *nj = dot6(&ca, &ma[6 * j..6 * j + 6]);
+            }
+            ca = next;
+            self.y_free[k] = dot6(&ca, xs) + offset;
         }
         self.phi.fill(0.0);
         for k in 0..n_p {
@@ -213,19 +224,23 @@ impl CondensedQp {
         }
 
         // ±y_k + s·ΣT_k − ε_k ≤ B (C.13–C.15; the module's head for s and B).
-        self.a.fill(0.0);
         let bounds = Self::pair_bounds(veh, tune);
         let np2 = self.n_pairs;
+        // ±Φ rows, column by column (both matrices are column-major)
+        let rows = 2 * np2;
+        for (acol, phicol) in self.a.as_mut_slice().chunks_exact_mut(rows).zip(self.phi.as_slice().chunks_exact(n_p)) {
+            let (plus, minus) = acol.split_at_mut(np2);
+            for p in 0..np2 {
+                let f = phicol[p % n_p];
+                plus[p] = f;
+                minus[p] = -f;
+            }
+        }
         for p in 0..np2 {
             let k = self.pair_step(p);
             let (s, bound) = bounds[p / n_p];
             self.pair_s[p] = s;
             let blk = NU * block_of(k, n_c);
-            for j in 0..self.n_vars() {
-                let f = self.phi[(k, j)];
-                self.a[(p, j)] = f;
-                self.a[(np2 + p, j)] = -f;
-            }
             for w in 0..4 {
                 self.a[(p, blk + w)] += s;
                 self.a[(np2 + p, blk + w)] += s;

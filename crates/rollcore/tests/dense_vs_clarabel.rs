@@ -36,7 +36,9 @@ fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], pre
     let mut cl = ClarabelQp::new(tune, &qp).unwrap();
     let mut de = DenseQp::new(&qp, 100);
     let ci = cl.solve(&qp);
-    assert_eq!(ci.status, clarabel::solver::SolverStatus::Solved);
+    // the reference may stop at its reduced accuracy on a rare random state (seen on one):
+    // its answer is still within the tolerances below
+    assert!(matches!(ci.status, clarabel::solver::SolverStatus::Solved | clarabel::solver::SolverStatus::AlmostSolved), "clarabel: {:?}", ci.status);
     let (ds, _) = de.solve(&qp);
     assert_eq!(ds, DenseStatus::Solved, "dense failed at {st:?}");
     let (oc, od) = (qp.objective(&cl.x), qp.objective(&de.x));

@@ -498,7 +498,9 @@ mod tests {
         let text = resource_text(&Params::default(), "{g}");
         let bad = text.replace("vehicle.m = 2270.0", "vehicle.m = heavy");
         assert!(parse_resource(&bad).unwrap_err().contains("vehicle.m"));
-        let bad = text.replace("mpc.solver = dense", "mpc.solver = simplex");
+        let solver_line = format!("mpc.solver = {}", Params::default().mpc.solver.as_str());
+        assert!(text.contains(&solver_line));
+        let bad = text.replace(&solver_line, "mpc.solver = simplex");
         let e = parse_resource(&bad).unwrap_err();
         assert!(e.contains("mpc.solver") && e.contains("clarabel"), "{e}");
         let short: String = text.lines().filter(|l| !l.starts_with("vehicle.m =")).map(|l| format!("{l}\n")).collect();

@@ -10,8 +10,19 @@ use rollcore::{MpcInput, MpcTuning, RolloverMpc, VehicleParams};
 fn run_example() -> HashMap<String, String> {
     let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let root = crate_dir.join("../..");
-    // target/<profile>/deps/c_example-… → target/<profile>, where librollmpc.so is
-    let lib_dir = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().to_path_buf();
+    // `cargo test` builds this crate as an rlib only: build the C library itself, in a target
+    // directory of its own (the test's is in use)
+    let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("c-lib");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let built = Command::new(cargo)
+        .current_dir(&root)
+        .args(["build", "--locked", "-p", "rollmpc-ffi", "--lib", "--target-dir"])
+        .arg(&target)
+        .env_remove("CARGO_TARGET_DIR")
+        .status()
+        .expect("cargo runs");
+    assert!(built.success(), "building librollmpc failed");
+    let lib_dir = target.join("debug");
     assert!(lib_dir.join("librollmpc.so").exists(), "no librollmpc.so in {}", lib_dir.display());
     let exe = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("rollmpc_c_example");
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());

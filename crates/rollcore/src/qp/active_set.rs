@@ -469,12 +469,14 @@ impl ActiveSetQp {
             self.lo[k] = qp.lb[k] / d;
             self.hi[k] = qp.ub[k] / d;
         }
-        for i in 0..ms {
-            for k in 0..n {
-                self.a[i * n + k] = qp.a[(i, k)] * self.d[k];
+        // qp.a is column-major; the slack pass wants rows
+        for (k, col) in qp.a.as_slice().chunks_exact(ms.max(1)).enumerate().take(n) {
+            let d = self.d[k];
+            for (i, a) in col.iter().enumerate() {
+                self.a[i * n + k] = a * d;
             }
-            self.b[i] = qp.b[i];
         }
+        self.b.copy_from_slice(qp.b.as_slice());
         if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
         }
