@@ -689,11 +689,9 @@ mod tests {
 mod fallback_tests {
     use super::*;
 
-    #[test]
-    fn a_dense_solver_that_runs_out_of_iterations_hands_the_step_to_clarabel() {
-        let veh = VehicleParams::paper_equinox();
-        let tune = MpcTuning { solver: SolverKind::Dense, ..MpcTuning::paper_simulation() };
-        let inp = MpcInput {
+    /// A hard left turn beyond RI_max: constraints bind, the solvers have work to do.
+    fn hard_turn() -> MpcInput {
+        MpcInput {
             u: 22.0,
             v: -0.3,
             yaw_rate: 0.45,
@@ -703,7 +701,14 @@ mod fallback_tests {
             driver_torque: [0.0; 4],
             brake_torque: [0.0; 4],
             lateral_accel: None,
-        };
+        }
+    }
+
+    #[test]
+    fn a_dense_solver_that_runs_out_of_iterations_hands_the_step_to_clarabel() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning { solver: SolverKind::Dense, ..MpcTuning::paper_simulation() };
+        let inp = hard_turn();
         let mut reference = RolloverMpc::new(veh, tune).unwrap();
         let want = reference.step(&inp).unwrap().clone();
         assert_eq!(want.status, MpcStatus::Solved);
@@ -720,17 +725,7 @@ mod fallback_tests {
     fn the_active_set_falls_back_to_the_dense_solver_then_clarabel() {
         let veh = VehicleParams::paper_equinox();
         let tune = MpcTuning { solver: SolverKind::ActiveSet, ..MpcTuning::paper_simulation() };
-        let inp = MpcInput {
-            u: 22.0,
-            v: -0.3,
-            yaw_rate: 0.45,
-            roll: 0.12,
-            roll_rate: 0.0,
-            steer: 0.12,
-            driver_torque: [0.0; 4],
-            brake_torque: [0.0; 4],
-            lateral_accel: None,
-        };
+        let inp = hard_turn();
         let mut reference = RolloverMpc::new(veh, tune).unwrap();
         let want = reference.step(&inp).unwrap().clone();
         assert_eq!(want.status, MpcStatus::Solved);
