@@ -86,3 +86,29 @@ def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
     assert np.all(r.brake <= 0.0) and np.min(r.brake) < -200.0          # the brakes did the work
     front_adj = r.torque_cmd[:, :2] - r.driver_torque[:, :2]
     assert np.all(front_adj <= 1e-6)                                     # never more than the driver's torque
+
+
+class _Coast:
+    """50 ms of straight coasting: enough to build the loop and take a few steps."""
+    speed, duration, name = 20.0, 0.05, "coast"
+
+    def inputs(self, t, dt, truth):
+        return 0.0, 0.0
+
+
+def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path):
+    import subprocess
+    import sys
+    no_motors = rollmpc.PlantParams.paper_equinox().replace(t_min=0.0, t_max=0.0)
+    with pytest.raises(ValueError, match=r"in_wheel_awd_brakes.*equinox.*t_min = t_max = 0"):
+        rollmpc.simulate(_Coast(), no_motors)
+    # the same car with the layout it has: runs
+    run = rollmpc.simulate(_Coast(), no_motors, mpc_tuning=rollmpc.MpcTuning.paper_simulation().replace(actuators="brakes"))
+    assert len(run.t) > 10
+    # and from a vehicle file through the CLI: one line, exit 2
+    f = tmp_path / "conventional.toml"
+    rollmpc.files.write(f, plant=no_motors)
+    r = subprocess.run([sys.executable, "-m", "rollmpc", "fishhook", "--vehicle", str(f), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2, r.stderr[-500:]
+    assert "in_wheel_awd_brakes" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -37,6 +37,19 @@ def has_motor(layout: str, wheel: int) -> bool:
     return layout in ("in_wheel_awd", "in_wheel_awd_brakes") or (layout == "rear_tv" and wheel >= 2)
 
 
+def check_realisable(layout: str, plant) -> None:
+    """ValueError naming the layout and the plant when the plant cannot carry out the layout: a
+    layout with controllable motors (all but ``"brakes"``) on a plant without motors (its
+    ``t_min`` = ``t_max`` = 0: a conventional car; give it ``"brakes"``). Called when the loop is
+    built (:func:`rollmpc.simulate`), so a vehicle file whose ``[mpc] actuators`` its ``[plant]``
+    cannot realise fails before the first step, not in the middle of a run."""
+    motors = [w for w in range(4) if has_motor(layout, w)]
+    if motors and plant.t_min == 0.0 and plant.t_max == 0.0:
+        names = ", ".join(("fl", "fr", "rl", "rr")[w] for w in motors)
+        raise ValueError(f"actuators = {layout!r} commands motors at {names}, but the plant {plant.name!r} has none "
+                         f"(t_min = t_max = 0): use actuators = 'brakes', or give the plant its motors' limits")
+
+
 def split(layout: str, driver, torque, motor_min, brake_max: float = float("inf")) -> tuple[np.ndarray, np.ndarray]:
     """(motor command, brake command in [−brake_max, 0]) per wheel for the controller's total
     wheel torques ``torque`` [N·m] and the driver's ``driver``: a wheel without a controllable

@@ -175,6 +175,14 @@ def _params(args) -> dict:
         raise UserError(f"--vehicle {args.vehicle}: {e}") from None
     if getattr(args, "h_cg", None) is not None and "plant" in tables:
         raise UserError(f"--h-cg and the [plant] table of --vehicle {args.vehicle} both set the C.G.: give one")
+    if "plant" in tables:
+        from .actuators import check_realisable
+        from .params import MpcTuning
+        layout = (tables.get("mpc") or MpcTuning.paper_simulation()).actuators
+        try:
+            check_realisable(layout, tables["plant"])
+        except ValueError as e:
+            raise UserError(f"--vehicle {args.vehicle}: {e}") from None
     if args.sensors is not None:
         tables.pop("sensors", None)
     return tables

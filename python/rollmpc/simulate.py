@@ -15,7 +15,7 @@ from .params import EstimatorTuning, MpcTuning
 from .plants import PlantSpec
 from .plant_params import PlantParams
 from .report import RunResult
-from .actuators import BrakeActuator, BrakeDynamics, split
+from .actuators import BrakeActuator, BrakeDynamics, check_realisable, split
 from .sensors import SensorParams, Sensors
 
 G = 9.81
@@ -74,6 +74,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         "yaw_rate_meas", "roll_rate_meas")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake")}
     layout = tune.actuators if controller else "in_wheel_awd"
+    if controller:
+        check_realisable(layout, pp)
     brakes = BrakeActuator(brake_dynamics or BrakeDynamics(), dt)
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
