@@ -97,8 +97,7 @@ class _Coast:
 
 
 def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path):
-    import subprocess
-    import sys
+    from cli_helpers import run_cli
     no_motors = rollmpc.PlantParams.paper_equinox().replace(t_min=0.0, t_max=0.0)
     with pytest.raises(ValueError, match=r"in_wheel_awd_brakes.*equinox.*t_min = t_max = 0"):
         rollmpc.simulate(_Coast(), no_motors)
@@ -108,7 +107,6 @@ def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path
     # and from a vehicle file through the CLI: one line, exit 2
     f = tmp_path / "conventional.toml"
     rollmpc.files.write(f, plant=no_motors)
-    r = subprocess.run([sys.executable, "-m", "rollmpc", "fishhook", "--vehicle", str(f), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, timeout=300)
+    r = run_cli("fishhook", "--vehicle", f, "--out", tmp_path / "o", timeout=300)
     assert r.returncode == 2, r.stderr[-500:]
     assert "in_wheel_awd_brakes" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -7,14 +7,13 @@ import sys
 import time
 
 import pytest
+from cli_helpers import run_cli  # noqa: E402
 
 KEYS = ("peak_abs_ri_true peak_abs_ri_predicted peak_abs_roll_deg two_inch_lift rolled_over roll_est_rms_deg "
         "roll_est_max_err_deg peak_abs_sideslip_deg exit_speed_mph mpc_step_us_median mpc_step_us_max").split()
 
 
-def run(*args, timeout=600, cwd=None):
-    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+run = run_cli
 
 
 def last_json(r):

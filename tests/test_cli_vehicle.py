@@ -1,18 +1,15 @@
 """``--vehicle FILE.toml`` on the command line: the file's tables replace the defaults."""
 import json
-import subprocess
-import sys
 
 import pytest
 
 from rollmpc import MpcTuning, PlantParams, VehicleParams, files
+from cli_helpers import run_cli  # noqa: E402
 
 TIMING = ("mpc_step_us_median", "mpc_step_us_max")
 
 
-def run(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)
+run = run_cli
 
 
 def figures(r):

@@ -5,8 +5,6 @@ instances in one process, and the FMI error semantics (docs/integration.md)."""
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
@@ -18,6 +16,7 @@ from rollmpc.fmu import build_fmu, model_files
 from rollmpc.maneuvers import Fishhook
 from rollmpc.plant_params import PlantParams
 from rollmpc.sensors import SensorParams, Sensors
+from cli_helpers import run_cli
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
@@ -261,15 +260,13 @@ def test_cli_fmu_writes_the_vehicle_files_values(tmp_path):
     f = tmp_path / "car.toml"
     rollmpc.files.write(f, vehicle=veh, mpc=MpcTuning.paper_simulation().replace(actuators="brakes"))
     out = tmp_path / "car.fmu"
-    r = subprocess.run([sys.executable, "-m", "rollmpc", "fmu", "--out", str(out), "--vehicle", str(f), "--json"],
-                       capture_output=True, text=True, timeout=120)
+    r = run_cli("fmu", "--out", out, "--vehicle", f, "--json", timeout=120)
     assert r.returncode == 0, r.stderr
     md = read_model_description(str(out))
     starts = {v.name: v.start for v in md.modelVariables}
     assert float(starts["vehicle.h_cg"]) == 0.7
     assert starts["mpc.actuators"] == "brakes"
-    bad = subprocess.run([sys.executable, "-m", "rollmpc", "fmu", "--out", str(tmp_path / "nowhere" / "x.fmu")],
-                         capture_output=True, text=True, timeout=120)
+    bad = run_cli("fmu", "--out", tmp_path / "nowhere" / "x.fmu", timeout=120)
     assert bad.returncode == 2 and "does not exist" in bad.stderr
 
 

@@ -2,15 +2,14 @@
 identify): recovery on our plant with realistic sensors, held parameters, the fitted file in the
 loop, bad logs."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from rollmpc import PlantParams, SensorParams, VehicleParams, files, simulate
+from rollmpc import PlantParams, SensorParams, VehicleParams, simulate
 from rollmpc import identify as idf
 from rollmpc.maneuvers import SineSweep, Sism
+from cli_helpers import run_cli  # noqa: E402
 
 PLANTS = {
     "equinox": PlantParams.paper_equinox(),
@@ -85,9 +84,7 @@ def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):
     assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.80, kf
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
-                          timeout=600)
+run = run_cli
 
 
 def test_testlog_and_identify_on_the_command_line(tmp_path):

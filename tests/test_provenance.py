@@ -2,21 +2,18 @@
 columns carry their units; fishhook, dlc and flick write their key figures as JSON."""
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 
 from rollmpc import EstimatorTuning, MpcTuning, PlantParams, SensorParams, VehicleParams, files, simulate
-from rollmpc.maneuvers import DoubleLaneChange, Fishhook
+from rollmpc.maneuvers import Fishhook
 from rollmpc.report import UNITS, RunResult
+from cli_helpers import run_cli  # noqa: E402
 
 TIMING = {"mpc_step_us_median", "mpc_step_us_max"}
 
 
-def run(*args):
-    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
-                          timeout=600)
+run = run_cli
 
 
 def _rebuild(setup: dict, maneuver_cls):
