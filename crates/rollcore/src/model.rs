@@ -178,6 +178,14 @@ impl ContinuousModel {
         if self.solve_e(ac.as_mut_slice()) && self.solve_e(bc.as_mut_slice()) {
             return Ok((ac, bc));
         }
+        self.explicit_lu()
+    }
+
+    /// The general path of `explicit`, out of line: the step's path does not carry the LU's
+    /// code (docs/performance.md, code on the step's path).
+    #[cold]
+    #[inline(never)]
+    fn explicit_lu(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>)> {
         let lu = self.e.lu();
         let ac = lu
             .solve(&self.a)
@@ -194,6 +202,12 @@ impl ContinuousModel {
         if self.solve_e(dc.as_mut_slice()) {
             return Ok(dc);
         }
+        self.explicit_offset_lu()
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn explicit_offset_lu(&self) -> Result<Vector6<f64>> {
         self.e.lu().solve(&self.d).ok_or_else(|| RollError::SolverSetup("E is singular".into()))
     }
 
