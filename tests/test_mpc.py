@@ -227,3 +227,22 @@ def test_dense_matches_clarabel_on_random_states(veh, u, v, r, roll, rr, steer, 
     assert np.max(np.abs(a.torque - b.torque)) <= 0.5
     viol = max(np.max(A @ za - bb), np.max(lb - za), np.max(za - ub))
     assert viol < 1e-7
+
+
+def test_qp_runner_resolves_the_mpcs_qp_with_every_solver(veh, tune):
+    """QpRunner (benches/compare.py's door to the Rust solvers) solves exactly the QP the MPC
+    built: every solver's first move within 0.5 N·m of the MPC's, the active set's hot solve as
+    exact as its cold one, a timing that is a time."""
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    runner = rollmpc._core.QpRunner(veh, tune)
+    out = mpc.step(22.0, -0.3, 0.45, 0.12, 0.0, 0.12, np.zeros(4))
+    assert out.status == "solved" and np.max(np.abs(out.torque_adjustment)) > 100.0
+    for solver in ("active_set", "dense", "clarabel", "active_set"):
+        status, iters, seconds, z = runner.solve(mpc, solver)
+        assert status == "solved" and iters >= 0 and 0.0 < seconds < 1.0
+        assert np.max(np.abs(z[:4] - out.torque)) < 0.5, solver
+    with pytest.raises(ValueError, match="solver"):
+        runner.solve(mpc, "simplex")
+    other = rollmpc.RolloverMpc(veh, tune.replace(n_p=20))
+    with pytest.raises(ValueError, match="n_p"):
+        runner.solve(other, "dense")
