@@ -503,10 +503,10 @@ def cmd_fmu(args) -> int:
         tables["vehicle"] = tables["plant"].prediction_params()
     out = Path(args.out)
     try:
-        fmu.build_fmu(out, tables.get("vehicle"), tables.get("mpc"), tables.get("estimator"))
+        guid, description, resource = fmu.model_files(tables.get("vehicle"), tables.get("mpc"), tables.get("estimator"))
+        fmu.write_fmu(out, description, resource)
     except (ValueError, RuntimeError) as e:
         raise UserError(str(e)) from None
-    guid, _, _ = fmu.model_files(tables.get("vehicle"), tables.get("mpc"), tables.get("estimator"))
     if args.json:
         print(json.dumps({"fmu": str(out), "guid": guid, "fmi_version": "2.0", "platform": fmu.PLATFORM,
                           "bytes": out.stat().st_size}))

@@ -40,11 +40,16 @@ def model_files(vehicle: VehicleParams | None = None, mpc: MpcTuning | None = No
 def build_fmu(path, vehicle: VehicleParams | None = None, mpc: MpcTuning | None = None,
               estimator: EstimatorTuning | None = None) -> Path:
     """Writes the FMU to ``path`` (the folder must exist) and returns the path."""
+    _, description, resource = model_files(vehicle, mpc, estimator)
+    return write_fmu(path, description, resource)
+
+
+def write_fmu(path, description: str, resource: str) -> Path:
+    """Writes the FMU of :func:`model_files`'s model description and start values to ``path``."""
     _check_platform()
     path = Path(path)
     if not path.parent.is_dir():
         raise ValueError(f"out: folder {str(path.parent)!r} does not exist")
-    _, description, resource = model_files(vehicle, mpc, estimator)
     members = [
         ("modelDescription.xml", description.encode(), 0o644),
         (f"binaries/{PLATFORM}/rollmpc.so", _core.fmu_binary(), 0o755),

@@ -11,10 +11,8 @@ use crate::model::{continuous_model, continuous_model_with, initial_state, slip_
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
-use crate::qp::active_set::ActiveSetQp;
-use crate::qp::clarabel::{status_name, ClarabelQp};
-use crate::qp::dense::DenseQp;
-use crate::qp::{QpSolver, QpStatus};
+use crate::qp::clarabel::status_name;
+use crate::qp::{QpStatus, Solvers};
 
 /// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
 /// angle; torques per wheel fl, fr, rl, rr).
@@ -96,9 +94,7 @@ pub struct RolloverMpc {
     veh: VehicleParams,
     tune: MpcTuning,
     qp: CondensedQp,
-    solver: ClarabelQp,
-    dense: DenseQp,
-    active: ActiveSetQp,
+    solvers: Solvers,
     /// Steps the first-choice solver did not finish (a fallback solved them or none did).
     fallbacks: u64,
     /// The applied solution and its multipliers (SI), from whichever solver produced it.
@@ -135,18 +131,14 @@ impl RolloverMpc {
         veh.validate()?;
         tune.validate()?;
         let qp = pattern_qp(&veh, &tune)?;
-        let solver = ClarabelQp::new(&tune, &qp)?;
-        let dense = DenseQp::new(&qp, tune.max_iter);
+        let solvers = Solvers::new(&tune, &qp)?;
         let n = qp.n_vars();
-        let active = ActiveSetQp::new(&qp, tune.max_iter);
         let n_soft = qp.n_soft();
         Ok(Self {
             veh,
             tune,
             qp,
-            solver,
-            dense,
-            active,
+            solvers,
             fallbacks: 0,
             sol_x: vec![0.0; n],
             sol_duals: vec![0.0; n_soft + 2 * n],
@@ -185,7 +177,7 @@ impl RolloverMpc {
     }
 
     /// Decision vector z (SI, clipped to the box) and multipliers of the last solve, see
-    /// [`ClarabelQp::duals`]. Meaningful when the last status was solved or almost_solved.
+    /// `qp::clarabel::ClarabelQp::duals`. Meaningful when the last status was solved or almost_solved.
     pub fn solution(&self) -> (&[f64], &[f64]) {
         (&self.sol_x, &self.sol_duals)
     }
@@ -216,7 +208,7 @@ impl RolloverMpc {
     /// Forgets the previous move u_p, any held adjustment, the friction estimate and the active
     /// set's working set.
     pub fn reset(&mut self) {
-        self.active.forget();
+        self.solvers.active.forget();
         self.friction.reset();
         self.prev_steer = None;
         self.prev = None;
@@ -331,9 +323,9 @@ impl RolloverMpc {
             None => 0.0,
         };
         let model = step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate)?;
-        let applied: f64 = self.prev.unwrap_or(drv_move)[..4].iter().sum();
-        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0, applied);
         let prev = self.prev.unwrap_or(drv_move);
+        let applied: f64 = prev[..4].iter().sum();
+        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0, applied);
         self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
         // the first choice, then the dense interior point, then clarabel
         let chain: &[SolverKind] = match self.tune.solver {
@@ -344,11 +336,7 @@ impl RolloverMpc {
         let mut status = SolverStatus::Unsolved;
         let mut by_clarabel = false;
         for (rank, kind) in chain.iter().enumerate() {
-            let solver: &mut dyn QpSolver = match kind {
-                SolverKind::ActiveSet => &mut self.active,
-                SolverKind::Dense => &mut self.dense,
-                SolverKind::Clarabel => &mut self.solver,
-            };
+            let solver = self.solvers.get(*kind);
             let (st, it) = solver.solve_qp(&self.qp);
             out.iterations += it;
             let last = rank + 1 == chain.len();
@@ -713,7 +701,7 @@ mod fallback_tests {
         let want = reference.step(&inp).unwrap().clone();
         assert_eq!(want.status, MpcStatus::Solved);
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
-        mpc.dense = DenseQp::new(&mpc.qp, 2);
+        mpc.solvers.dense = crate::qp::dense::DenseQp::new(&mpc.qp, 2);
         let out = mpc.step(&inp).unwrap();
         assert_eq!(out.status.as_str(), "solved_by_clarabel");
         for w in 0..4 {
@@ -732,7 +720,7 @@ mod fallback_tests {
         assert_eq!(reference.fallback_count(), 0);
         // an active set that may take one step only: the dense solver takes over
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
-        mpc.active = ActiveSetQp::new(&mpc.qp, 1);
+        mpc.solvers.active = crate::qp::active_set::ActiveSetQp::new(&mpc.qp, 1);
         let out = mpc.step(&inp).unwrap().clone();
         assert_eq!(out.status, MpcStatus::Solved);
         assert_eq!(mpc.fallback_count(), 1);
@@ -740,7 +728,7 @@ mod fallback_tests {
             assert!((out.torque[w] - want.torque[w]).abs() < 0.5);
         }
         // and with the dense solver crippled too, clarabel
-        mpc.dense = DenseQp::new(&mpc.qp, 2);
+        mpc.solvers.dense = crate::qp::dense::DenseQp::new(&mpc.qp, 2);
         let out = mpc.step(&inp).unwrap();
         assert_eq!(out.status.as_str(), "solved_by_clarabel");
         assert_eq!(mpc.fallback_count(), 2);

@@ -11,7 +11,7 @@ use rollcore::{
     RolloverMpc, SolverKind, TyreModel, VehicleParams,
 };
 
-use crate::instance::status_code;
+use rollcore::{MpcOutput, MpcStatus};
 
 /// Success.
 pub const ROLLMPC_OK: i32 = 0;
@@ -41,6 +41,24 @@ pub const ROLLMPC_STATUS_INACTIVE: i32 = 3;
 pub const ROLLMPC_STATUS_DEGRADED: i32 = 4;
 /// The solver failed: the driver's torque is applied.
 pub const ROLLMPC_STATUS_FAILED: i32 = 5;
+
+/// The `ROLLMPC_STATUS_*` code of a step's status (the FMU's `status` output too).
+pub fn status_code(s: &MpcStatus) -> i32 {
+    match s {
+        MpcStatus::Solved => ROLLMPC_STATUS_SOLVED,
+        MpcStatus::AlmostSolved => ROLLMPC_STATUS_ALMOST_SOLVED,
+        MpcStatus::SolvedByClarabel => ROLLMPC_STATUS_SOLVED_BY_CLARABEL,
+        MpcStatus::Inactive => ROLLMPC_STATUS_INACTIVE,
+        MpcStatus::Degraded => ROLLMPC_STATUS_DEGRADED,
+        MpcStatus::Failed(_) => ROLLMPC_STATUS_FAILED,
+    }
+}
+
+/// (y₁, largest |y_k|) of a step's predicted RI, as the C API and the FMU report it.
+pub fn ri_summary(out: &MpcOutput) -> (f64, f64) {
+    let first = out.ri_predicted.first().copied().unwrap_or(0.0);
+    (first, out.ri_predicted.iter().fold(0.0f64, |a, x| a.max(x.abs())))
+}
 
 pub const ROLLMPC_SOLVER_DENSE: i32 = 0;
 pub const ROLLMPC_SOLVER_CLARABEL: i32 = 1;
@@ -538,12 +556,13 @@ pub unsafe extern "C" fn rollmpc_mpc_step(mpc: *mut RollmpcMpc, input: *const Ro
             lateral_accel: if flag("has_lateral_accel", i.has_lateral_accel)? { Some(i.lateral_accel) } else { None },
         };
         let res = if strict != 0 { m.inner.step(&inp)? } else { m.inner.step_tolerant(&inp) };
+        let (ri_predicted_first, ri_predicted_peak) = ri_summary(res);
         *o = RollmpcMpcOutput {
             torque_adjustment: res.torque_adjustment,
             torque: res.torque,
             slack: res.slack,
-            ri_predicted_first: res.ri_predicted.first().copied().unwrap_or(0.0),
-            ri_predicted_peak: res.ri_predicted.iter().fold(0.0f64, |a, x| a.max(x.abs())),
+            ri_predicted_first,
+            ri_predicted_peak,
             status: status_code(&res.status),
             iterations: res.iterations,
             solve_time_s: res.solve_time_s,

@@ -7,8 +7,9 @@
 //! path (`update_tolerant`, `step_tolerant`) and the `status` output says `degraded`.
 
 use rollcore::estimator::DEGRADED_LOW_SPEED;
-use rollcore::{EstimatorInput, MpcInput, MpcStatus, RollEstimator, RolloverMpc};
+use rollcore::{EstimatorInput, MpcInput, RollEstimator, RolloverMpc};
 
+use crate::capi::{ri_summary, status_code, ROLLMPC_STATUS_DEGRADED, ROLLMPC_STATUS_INACTIVE};
 use crate::table::*;
 
 /// FMI 2.0's states for co-simulation (spec. 4.2.4), those this FMU distinguishes.
@@ -19,20 +20,6 @@ pub enum State {
     StepComplete,
     Terminated,
 }
-
-/// The status output's codes (also the C API's `ROLLMPC_STATUS_*`).
-pub fn status_code(s: &MpcStatus) -> i32 {
-    match s {
-        MpcStatus::Solved => 0,
-        MpcStatus::AlmostSolved => 1,
-        MpcStatus::SolvedByClarabel => 2,
-        MpcStatus::Inactive => 3,
-        MpcStatus::Degraded => 4,
-        MpcStatus::Failed(_) => 5,
-    }
-}
-
-pub const STATUS_DEGRADED: i32 = 4;
 
 pub struct Instance {
     pub state: State,
@@ -58,11 +45,11 @@ impl Instance {
             params: start,
             inputs: [0.0; 12],
             real_out: [0.0; 13],
-            int_out: [3, 0, 0],
+            int_out: [ROLLMPC_STATUS_INACTIVE, 0, 0],
             est: None,
             mpc: None,
             next_sample: 0,
-            mpc_status: 3,
+            mpc_status: ROLLMPC_STATUS_INACTIVE,
         }
     }
 
@@ -279,8 +266,7 @@ impl Instance {
                 self.real_out[OUT_TORQUE + w] = out.torque[w];
                 self.real_out[OUT_ADJUSTMENT + w] = out.torque_adjustment[w];
             }
-            self.real_out[OUT_RI] = out.ri_predicted.first().copied().unwrap_or(0.0);
-            self.real_out[OUT_RI_PEAK] = out.ri_predicted.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+            (self.real_out[OUT_RI], self.real_out[OUT_RI_PEAK]) = ri_summary(out);
             self.real_out[OUT_SLACK] = out.slack;
             self.real_out[OUT_SOLVE_TIME] = out.solve_time_s;
             self.int_out[OUT_ITERATIONS] = out.iterations as i32;
@@ -289,7 +275,7 @@ impl Instance {
         let flags = est.degraded;
         self.int_out[OUT_EST_DEGRADED] = flags as i32;
         // low speed is a regime, not a broken signal: the MPC's own status ("inactive") says it
-        self.int_out[OUT_STATUS] = if flags & !DEGRADED_LOW_SPEED != 0 { STATUS_DEGRADED } else { self.mpc_status };
+        self.int_out[OUT_STATUS] = if flags & !DEGRADED_LOW_SPEED != 0 { ROLLMPC_STATUS_DEGRADED } else { self.mpc_status };
         Ok(())
     }
 }
@@ -355,7 +341,7 @@ mod tests {
         assert_eq!(f.get_integer(VR_INT_OUTPUT).unwrap(), 0, "solved at t = 0");
         f.set_real(vr_in("a_y"), f64::NAN).unwrap();
         f.do_step(0.01, 0.01).unwrap();
-        assert_eq!(f.get_integer(VR_INT_OUTPUT).unwrap(), STATUS_DEGRADED);
+        assert_eq!(f.get_integer(VR_INT_OUTPUT).unwrap(), ROLLMPC_STATUS_DEGRADED);
         assert_eq!(f.get_integer(VR_INT_OUTPUT + 1).unwrap() & 8, 8, "a_y flagged");
         for i in 0..REAL_OUTPUTS.len() {
             assert!(f.get_real(VR_REAL_OUTPUT + i as u32).unwrap().is_finite());

@@ -434,7 +434,7 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
         outputs.push(k);
     }
     for (i, (name, desc)) in INT_OUTPUTS.iter().enumerate() {
-        let start = if i == OUT_STATUS { 3 } else { 0 };
+        let start = if i == OUT_STATUS { crate::capi::ROLLMPC_STATUS_INACTIVE } else { 0 };
         let k = var(&mut x, name, VR_INT_OUTPUT + i as u32, " causality=\"output\" variability=\"discrete\" initial=\"exact\"", desc, &format!("<Integer start=\"{start}\"/>"));
         outputs.push(k);
     }

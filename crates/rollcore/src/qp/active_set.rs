@@ -38,6 +38,14 @@ const FEAS_TOL: f64 = 1e-10;
 /// Below this ‖d₂‖² a constraint's normal lies in the span of the working set's.
 const DEP_TOL: f64 = 1e-12;
 
+/// The rotation (c, s) taking (a, b) to (h, 0), h = √(a² + b²) > 0. No hypot: these are O(1)
+/// numbers, far from overflow, and hypot is slow.
+#[inline]
+fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    let h = (a * a + b * b).sqrt();
+    (h, a / h, b / h)
+}
+
 pub struct ActiveSetQp {
     n: usize,
     /// Soft rows (2·n_pairs).
@@ -234,6 +242,30 @@ impl ActiveSetQp {
         ns
     }
 
+    /// Rotates J's columns k and k+1 by (c, s): the same rotation as the one applied to dv or R.
+    fn rotate_j(&mut self, k: usize, c: f64, s: f64) {
+        let n = self.n;
+        let (left, right) = self.j.split_at_mut((k + 1) * n);
+        for (x, y) in left[k * n..].iter_mut().zip(&mut right[..n]) {
+            let (xv, yv) = (*x, *y);
+            *x = c * xv + s * yv;
+            *y = -s * xv + c * yv;
+        }
+    }
+
+    /// Moves the iterate by step t along the directions of the last `directions` call: the
+    /// primal z by t·zs (when `primal`), the working set's multipliers by −t·rv.
+    fn take_step(&mut self, t: f64, primal: bool) {
+        if primal {
+            for (z, s) in self.z.iter_mut().zip(&self.zs) {
+                *z += t * s;
+            }
+        }
+        for p in 0..self.q {
+            self.u[p] -= t * self.rv[p];
+        }
+    }
+
     /// Appends constraint i (dv = Jᵀnᵢ, directions done) with multiplier u to the working set.
     fn add(&mut self, i: usize, u: f64) {
         let (n, q) = (self.n, self.q);
@@ -243,18 +275,10 @@ impl ActiveSetQp {
             if b == 0.0 {
                 continue;
             }
-            // no hypot: these are O(1) numbers, far from overflow, and hypot is slow
-            let h = (a * a + b * b).sqrt();
-            let (c, s) = (a / h, b / h);
+            let (h, c, s) = givens(a, b);
             self.dv[k - 1] = h;
             self.dv[k] = 0.0;
-            let (left, right) = self.j.split_at_mut(k * n);
-            let cx = &mut left[(k - 1) * n..];
-            for (x, y) in cx.iter_mut().zip(&mut right[..n]) {
-                let (xv, yv) = (*x, *y);
-                *x = c * xv + s * yv;
-                *y = -s * xv + c * yv;
-            }
+            self.rotate_j(k - 1, c, s);
         }
         self.r[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
         self.act[q] = i;
@@ -277,22 +301,16 @@ impl ActiveSetQp {
         // R is now upper Hessenberg from column k: rotate rows (p, p+1) back to a triangle
         for p in k..q - 1 {
             let (a, b) = (self.r[p * n + p], self.r[p * n + p + 1]);
-            let h = (a * a + b * b).sqrt();
-            if h == 0.0 {
+            if a == 0.0 && b == 0.0 {
                 continue;
             }
-            let (c, s) = (a / h, b / h);
+            let (_, c, s) = givens(a, b);
             for col in p..q - 1 {
                 let (x, y) = (self.r[col * n + p], self.r[col * n + p + 1]);
                 self.r[col * n + p] = c * x + s * y;
                 self.r[col * n + p + 1] = -s * x + c * y;
             }
-            let (left, right) = self.j.split_at_mut((p + 1) * n);
-            for (x, y) in left[p * n..].iter_mut().zip(&mut right[..n]) {
-                let (xv, yv) = (*x, *y);
-                *x = c * xv + s * yv;
-                *y = -s * xv + c * yv;
-            }
+            self.rotate_j(p, c, s);
         }
         for p in 0..q - 1 {
             self.r[p * n + q - 1] = 0.0;
@@ -312,12 +330,7 @@ impl ActiveSetQp {
             return;
         }
         let t = -self.slack(i) / ns;
-        for (z, s) in self.z.iter_mut().zip(&self.zs) {
-            *z += t * s;
-        }
-        for p in 0..self.q {
-            self.u[p] -= t * self.rv[p];
-        }
+        self.take_step(t, true);
         self.add(i, t);
     }
 
@@ -437,14 +450,7 @@ impl ActiveSetQp {
                     // no primal step and no multiplier to drop: the constraints contradict
                     return Step::Fail(SolverStatus::PrimalInfeasible);
                 }
-                if t2.is_finite() {
-                    for (z, s) in self.z.iter_mut().zip(&self.zs) {
-                        *z += t * s;
-                    }
-                }
-                for k in 0..self.q {
-                    self.u[k] -= t * self.rv[k];
-                }
+                self.take_step(t, t2.is_finite());
                 u_plus += t;
                 if t2 <= t1 {
                     self.add(p, u_plus);

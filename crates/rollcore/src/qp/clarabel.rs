@@ -13,7 +13,7 @@ use crate::condense::{block_of, CondensedQp};
 use crate::error::{Result, RollError};
 use crate::model::NU;
 use crate::params::MpcTuning;
-use super::{to_si, QpSolver, QpStatus, TORQUE_SCALE};
+use super::{scales_with, to_si, QpSolver, QpStatus, TORQUE_SCALE};
 
 /// The clarabel settings that matter here; `Default` is what the MPC uses. The timing study of
 /// `cargo bench` varies them one at a time (docs/performance.md).
@@ -78,9 +78,7 @@ impl ClarabelQp {
         let n = qp.n_vars();
         let (n_pairs, n_c) = (qp.n_pairs, qp.n_c);
         let n_ineq = qp.n_soft();
-        let scale: Vec<f64> = (0..n)
-            .map(|j| if j % NU < 4 { cfg.torque_scale } else { 1.0 }) // `scales` at the default
-            .collect();
+        let scale = scales_with(n, cfg.torque_scale);
 
         // Column-major pattern: RI rows the variable can touch, then its two box rows.
         let mut colptr = Vec::with_capacity(n + 1);

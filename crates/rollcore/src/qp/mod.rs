@@ -26,7 +26,12 @@ pub const TORQUE_SCALE: f64 = 1000.0;
 
 /// Unit of each decision variable in the solvers: kN·m for torques, 1 for the slack.
 pub fn scales(n: usize) -> Vec<f64> {
-    (0..n).map(|j| if j % NU < 4 { TORQUE_SCALE } else { 1.0 }).collect()
+    scales_with(n, TORQUE_SCALE)
+}
+
+/// As `scales` with another torque unit [N·m] (clarabel's settings study: 1, unscaled).
+pub fn scales_with(n: usize, torque_unit: f64) -> Vec<f64> {
+    (0..n).map(|j| if j % NU < 4 { torque_unit } else { 1.0 }).collect()
 }
 
 /// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower) in SI.
@@ -62,34 +67,51 @@ pub trait QpSolver {
     fn duals(&self) -> &[f64];
 }
 
-/// One solver of each kind for re-solving a QP the MPC built, timed: for comparisons of the
-/// solvers on the same problems (benches/compare.py through the bindings). The active set keeps
-/// its working set from call to call (hot), as in the MPC.
+/// One solver of each kind, allocated once for a tuning: the MPC's first choice and fallbacks
+/// (`RolloverMpc`), and the timed re-solves of `QpRunner`.
+pub struct Solvers {
+    pub active: active_set::ActiveSetQp,
+    pub dense: dense::DenseQp,
+    pub clarabel: clarabel::ClarabelQp,
+}
+
+impl Solvers {
+    /// `qp` fixes the shapes (and clarabel's sparsity pattern: see `mpc::pattern_qp`).
+    pub fn new(tune: &crate::params::MpcTuning, qp: &CondensedQp) -> crate::error::Result<Self> {
+        Ok(Self {
+            active: active_set::ActiveSetQp::new(qp, tune.max_iter),
+            dense: dense::DenseQp::new(qp, tune.max_iter),
+            clarabel: clarabel::ClarabelQp::new(tune, qp)?,
+        })
+    }
+
+    pub fn get(&mut self, kind: crate::params::SolverKind) -> &mut dyn QpSolver {
+        use crate::params::SolverKind;
+        match kind {
+            SolverKind::ActiveSet => &mut self.active,
+            SolverKind::Dense => &mut self.dense,
+            SolverKind::Clarabel => &mut self.clarabel,
+        }
+    }
+}
+
+/// Re-solves a QP the MPC built with any solver, timed: for comparisons of the solvers on the
+/// same problems (benches/compare.py through the bindings). The active set keeps its working
+/// set from call to call (hot), as in the MPC.
 pub struct QpRunner {
-    active: active_set::ActiveSetQp,
-    dense: dense::DenseQp,
-    clarabel: clarabel::ClarabelQp,
+    solvers: Solvers,
 }
 
 impl QpRunner {
     pub fn new(veh: &crate::params::VehicleParams, tune: &crate::params::MpcTuning) -> crate::error::Result<Self> {
         let qp = crate::mpc::pattern_qp(veh, tune)?;
-        Ok(Self {
-            active: active_set::ActiveSetQp::new(&qp, tune.max_iter),
-            dense: dense::DenseQp::new(&qp, tune.max_iter),
-            clarabel: clarabel::ClarabelQp::new(tune, &qp)?,
-        })
+        Ok(Self { solvers: Solvers::new(tune, &qp)? })
     }
 
     /// Solves `qp` (which must come from an MPC of the same tuning) with `kind`: (status,
     /// iterations, wall time [s], SI solution).
     pub fn solve(&mut self, qp: &CondensedQp, kind: crate::params::SolverKind) -> (QpStatus, u32, f64, &[f64]) {
-        use crate::params::SolverKind;
-        let solver: &mut dyn QpSolver = match kind {
-            SolverKind::ActiveSet => &mut self.active,
-            SolverKind::Dense => &mut self.dense,
-            SolverKind::Clarabel => &mut self.clarabel,
-        };
+        let solver = self.solvers.get(kind);
         let t0 = std::time::Instant::now();
         let (st, it) = solver.solve_qp(qp);
         let dt = t0.elapsed().as_secs_f64();
@@ -98,6 +120,6 @@ impl QpRunner {
 
     /// The active set's next solve starts cold.
     pub fn forget(&mut self) {
-        self.active.forget();
+        self.solvers.active.forget();
     }
 }
