@@ -65,9 +65,15 @@ fn str_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
 
 /// A str field naming one of a few choices, parsed by `parse`; `allowed` lists them for the error.
 fn choice_field<T>(obj: &Bound<'_, PyAny>, name: &'static str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
-    let value = str_field(obj, name)?;
-    parse(&value).ok_or_else(|| ParameterError::new_err(format!("invalid parameter {name} = {value:?}: must be {allowed}")))
+    choice(name, &str_field(obj, name)?, parse, allowed)
 }
+
+/// `value` as one of a few choices, or the ParameterError naming the field and the choices.
+fn choice<T>(name: &str, value: &str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
+    parse(value).ok_or_else(|| ParameterError::new_err(format!("invalid parameter {name} = {value:?}: must be {allowed}")))
+}
+
+const SOLVERS: &str = "\"active_set\", \"dense\" or \"clarabel\"";
 
 fn int_field<T: TryFrom<i64>>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<T> {
     let v = field(obj, name)?;
@@ -126,7 +132,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         slack_max: f64_field(obj, "slack_max")?,
         max_iter: int_field(obj, "max_iter")?,
         friction_limit: f64_field(obj, "friction_limit")?,
-        solver: choice_field(obj, "solver", SolverKind::parse, "\"active_set\", \"dense\" or \"clarabel\"")?,
+        solver: choice_field(obj, "solver", SolverKind::parse, SOLVERS)?,
         tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
         ri_constraint: choice_field(obj, "ri_constraint", RiConstraint::parse, "\"car\" or \"axle\"")?,
         ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\" or \"suspension\"")?,
@@ -659,7 +665,7 @@ impl PyQpRunner {
     /// Solves `mpc`'s last QP with `solver` ("active_set", "dense", "clarabel"): (status, iterations,
     /// seconds, z). The active set is hot from this runner's previous call.
     fn solve<'py>(&mut self, py: Python<'py>, mpc: PyRef<'_, PyRolloverMpc>, solver: &str) -> PyResult<(&'static str, u32, f64, Vec1<'py>)> {
-        let kind = SolverKind::parse(solver).ok_or_else(|| ParameterError::new_err(format!("invalid parameter solver = {solver:?}: must be \"active_set\", \"dense\" or \"clarabel\"")))?;
+        let kind = choice("solver", solver, SolverKind::parse, SOLVERS)?;
         let t = mpc.inner.tuning();
         if (t.n_p, t.n_c) != (self.n_p, self.n_c) {
             return Err(ParameterError::new_err("mpc: its tuning's n_p, n_c differ from this runner's"));
