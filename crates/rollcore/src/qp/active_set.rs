@@ -9,8 +9,10 @@
 //! **Hot start.** The previous step's working set W is added first, each constraint with the
 //! full step that makes it an equality (the equality-constrained minimiser over W, with its
 //! multipliers). If a multiplier is negative the set is not dual feasible: the method starts
-//! cold instead and, among the violated constraints, takes the old set's first. From there
-//! the dual method goes on as from a cold start. The working set is kept by constraint
+//! cold instead, and the dual method goes on as from any cold start. (Taking the old set's
+//! violated constraints first after a failed hot start was tried: it took more factor updates
+//! on the random states of `cargo bench --bench mpc_step` — 21.7 against 19.0 a solve — and
+//! no fewer on the recorded traces; a cold start takes 10.0 there.) The working set is kept by constraint
 //! identity (the soft row of prediction step k, the bound of variable j), not shifted: with
 //! N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
 //! operating point moves little between steps, so the same constraints stay active.
@@ -55,8 +57,21 @@ pub struct ActiveSetQp {
     // scaled problem
     h: Vec<f64>,
     g: Vec<f64>,
-    a: Vec<f64>, // m_soft × n, row-major
+    /// The soft rows by their structure (`CondensedQp`): row i of pair p = i mod n_pairs at
+    /// prediction step k is ±Φ_k·x + s_p·ΣT_{block(k)} − ε_{block(k)} ≤ b_i in SI x = D·z, so
+    /// the solver keeps Φ (N_p × n, column-major, unscaled) and evaluates every pair's Φ_k·x
+    /// once for both of its rows instead of keeping the 2·n_pairs × n matrix A.
+    phi: Vec<f64>,
+    n_p: usize,
+    n_c: usize,
+    pair_s: Vec<f64>,
     b: Vec<f64>,
+    /// Φ·x at the current z (N_p), and the block sums ΣT_b of x (N_c).
+    phix: Vec<f64>,
+    tsum: Vec<f64>,
+    /// x = D·z, and a soft row's scaled normal.
+    xs: Vec<f64>,
+    row: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
     // state
@@ -115,8 +130,15 @@ impl ActiveSetQp {
             d: scales(n),
             h: v(n),
             g: v(n),
-            a: v(m_soft * n),
+            phi: v(qp.n_p * n),
+            n_p: qp.n_p,
+            n_c: qp.n_c,
+            pair_s: v(m_soft / 2),
             b: v(m_soft),
+            phix: v(qp.n_p),
+            tsum: v(qp.n_c),
+            xs: v(n),
+            row: v(n),
             lo: v(n),
             hi: v(n),
             z: v(n),
@@ -160,8 +182,16 @@ impl ActiveSetQp {
     fn slack(&self, i: usize) -> f64 {
         let n = self.n;
         if i < self.m_soft {
-            let row = &self.a[i * n..(i + 1) * n];
-            self.b[i] - row.iter().zip(&self.z).map(|(a, z)| a * z).sum::<f64>()
+            let (np2, n_p) = (self.m_soft / 2, self.n_p);
+            let (p, sign) = if i < np2 { (i, 1.0) } else { (i - np2, -1.0) };
+            let k = p % n_p;
+            let blk = crate::model::NU * crate::condense::block_of(k, self.n_c);
+            let mut y = 0.0;
+            for j in 0..n {
+                y += self.phi[j * n_p + k] * self.d[j] * self.z[j];
+            }
+            let t: f64 = (0..4).map(|w| self.d[blk + w] * self.z[blk + w]).sum();
+            self.b[i] - (sign * y + self.pair_s[p] * t - self.d[blk + 4] * self.z[blk + 4])
         } else if i < self.m_soft + n {
             let k = i - self.m_soft;
             self.hi[k] - self.z[k]
@@ -171,12 +201,34 @@ impl ActiveSetQp {
         }
     }
 
-    /// All slacks at z into `sv`: the soft rows in one pass over the contiguous rows of A.
+    /// All slacks at z into `sv`: Φ·x in one pass over Φ's contiguous columns, then both rows
+    /// of every pair from it.
     fn slacks(&mut self) {
-        let (n, ms) = (self.n, self.m_soft);
+        let (n, ms, n_p) = (self.n, self.m_soft, self.n_p);
         let z = &self.z;
-        for ((sv, row), b) in self.sv[..ms].iter_mut().zip(self.a.chunks_exact(n)).zip(&self.b) {
-            *sv = b - row.iter().zip(z).map(|(a, z)| a * z).sum::<f64>();
+        for ((x, d), z) in self.xs.iter_mut().zip(&self.d).zip(z) {
+            *x = d * z;
+        }
+        self.phix.fill(0.0);
+        for (col, x) in self.phi.chunks_exact(n_p).zip(&self.xs) {
+            if *x != 0.0 {
+                for (y, f) in self.phix.iter_mut().zip(col) {
+                    *y += f * x;
+                }
+            }
+        }
+        for (b, t) in self.tsum.iter_mut().enumerate() {
+            let u = &self.xs[crate::model::NU * b..crate::model::NU * b + 4];
+            *t = u[0] + u[1] + u[2] + u[3];
+        }
+        let np2 = ms / 2;
+        for p in 0..np2 {
+            let k = p % n_p;
+            let blk = crate::condense::block_of(k, self.n_c);
+            let common = self.pair_s[p] * self.tsum[blk] - self.xs[crate::model::NU * blk + 4];
+            let y = self.phix[k];
+            self.sv[p] = self.b[p] - (y + common);
+            self.sv[np2 + p] = self.b[np2 + p] - (common - y);
         }
         let (up, lo) = self.sv[ms..].split_at_mut(n);
         for k in 0..n {
@@ -189,7 +241,8 @@ impl ActiveSetQp {
     fn jt_normal(&mut self, i: usize) {
         let n = self.n;
         if i < self.m_soft {
-            let row = &self.a[i * n..(i + 1) * n];
+            self.soft_row(i);
+            let row = &self.row;
             for (k, dk) in self.dv.iter_mut().enumerate() {
                 let col = &self.j[k * n..(k + 1) * n];
                 *dk = -col.iter().zip(row).map(|(c, a)| c * a).sum::<f64>();
@@ -200,6 +253,21 @@ impl ActiveSetQp {
                 *dk = sign * self.j[k * n + row];
             }
         }
+    }
+
+    /// Soft row i's normal in the scaled variables into `row`: (±Φ_k + s_p·1_T − e_ε)·D.
+    fn soft_row(&mut self, i: usize) {
+        let (np2, n_p) = (self.m_soft / 2, self.n_p);
+        let (p, sign) = if i < np2 { (i, 1.0) } else { (i - np2, -1.0) };
+        let k = p % n_p;
+        let blk = crate::model::NU * crate::condense::block_of(k, self.n_c);
+        for (j, r) in self.row.iter_mut().enumerate() {
+            *r = sign * self.phi[j * n_p + k] * self.d[j];
+        }
+        for w in 0..4 {
+            self.row[blk + w] += self.pair_s[p] * self.d[blk + w];
+        }
+        self.row[blk + 4] -= self.d[blk + 4];
     }
 
     fn cold_start(&mut self) {
@@ -391,31 +459,18 @@ impl ActiveSetQp {
         ok
     }
 
-    /// The dual method from the current state; counts its steps in `iters`. While one of
-    /// `keep[..prefer]` (the previous working set, after a failed hot start) is violated, the
-    /// most violated of those is added first: the method stays the dual method, and it usually
-    /// rebuilds the old working set in as many steps as it has constraints.
-    fn run(&mut self, iters: &mut u32, prefer: usize) -> Step {
+    /// The dual method from the current state; counts its steps in `iters`.
+    fn run(&mut self, iters: &mut u32) -> Step {
         let m = self.m();
         loop {
             self.slacks();
+            // the most violated constraint outside the working set
             let mut p = usize::MAX;
             let mut worst = -FEAS_TOL;
-            for idx in 0..prefer {
-                let i = self.keep[idx];
-                let s = self.sv[i];
-                if !self.is_active[i] && s < worst {
+            for (i, (&s, &on)) in self.sv[..m].iter().zip(&self.is_active).enumerate() {
+                if !on && s < worst {
                     worst = s;
                     p = i;
-                }
-            }
-            // else the most violated constraint outside the working set
-            if p == usize::MAX {
-                for (i, (&s, &on)) in self.sv[..m].iter().zip(&self.is_active).enumerate() {
-                    if !on && s < worst {
-                        worst = s;
-                        p = i;
-                    }
                 }
             }
             if p == usize::MAX {
@@ -475,13 +530,8 @@ impl ActiveSetQp {
             self.lo[k] = qp.lb[k] / d;
             self.hi[k] = qp.ub[k] / d;
         }
-        // qp.a is column-major; the slack pass wants rows
-        for (k, col) in qp.a.as_slice().chunks_exact(ms.max(1)).enumerate().take(n) {
-            let d = self.d[k];
-            for (i, a) in col.iter().enumerate() {
-                self.a[i * n + k] = a * d;
-            }
-        }
+        self.phi.copy_from_slice(qp.phi.as_slice());
+        self.pair_s.copy_from_slice(&qp.pair_s);
         self.b.copy_from_slice(qp.b.as_slice());
         if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
@@ -492,17 +542,15 @@ impl ActiveSetQp {
         self.cold_start();
         let len = self.prev_len;
         self.keep[..len].copy_from_slice(&self.prev[..len]);
-        let mut prefer = 0;
         if len > 0 {
             if self.hot_start(len) {
                 self.hot = true;
             } else {
-                // not dual feasible: from the cold start, the old set's constraints first
+                // not dual feasible: start cold
                 self.cold_start();
-                prefer = len;
             }
         }
-        let status = match self.run(&mut iters, prefer) {
+        let status = match self.run(&mut iters) {
             Step::Done => QpStatus::Solved,
             Step::Fail(s) => QpStatus::Failed(s),
         };
