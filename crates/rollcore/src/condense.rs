@@ -230,10 +230,12 @@ impl CondensedQp {
         let rows = 2 * np2;
         for (acol, phicol) in self.a.as_mut_slice().chunks_exact_mut(rows).zip(self.phi.as_slice().chunks_exact(n_p)) {
             let (plus, minus) = acol.split_at_mut(np2);
-            for p in 0..np2 {
-                let f = phicol[p % n_p];
-                plus[p] = f;
-                minus[p] = -f;
+            // pair p is at step p mod N_p: Φ's column once per pair kind (no division)
+            for (pl, mi) in plus.chunks_exact_mut(n_p).zip(minus.chunks_exact_mut(n_p)) {
+                for ((a, b), f) in pl.iter_mut().zip(mi.iter_mut()).zip(phicol) {
+                    *a = *f;
+                    *b = -f;
+                }
             }
         }
         for p in 0..np2 {
@@ -255,11 +257,13 @@ impl CondensedQp {
     /// Predicted RI over the horizon for the decision vector z, written into `out` (N_p).
     pub fn predict_into(&self, z: &[f64], out: &mut [f64]) {
         for (k, o) in out.iter_mut().enumerate().take(self.n_p) {
-            let mut y = self.y_free[k];
-            for (j, zj) in z.iter().enumerate() {
-                y += self.phi[(k, j)] * zj;
+            *o = self.y_free[k];
+        }
+        // Φ is column-major: one pass down each column
+        for (col, zj) in self.phi.as_slice().chunks_exact(self.n_p).zip(z) {
+            for (o, f) in out.iter_mut().zip(col) {
+                *o += f * zj;
             }
-            *o = y;
         }
     }
 

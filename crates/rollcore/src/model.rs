@@ -316,12 +316,19 @@ pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f
     }
     let scale = 0.5f64.powi(squarings);
     let (ah, bh, dh) = (a * scale, b * scale, d * scale);
-    // Ψ by Horner: 1/1! + A(1/2! + A(1/3! + … + A/q!))
+    // Ψ = Σ_{k=0}^{q−1} c_k·Aᵏ, c_k = 1/(k+1)!, by Paterson–Stockmeyer in A³: with the blocks
+    // P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A², Ψ = P₀ + A³(P₁ + A³(P₂ + A³·P₃)) — five 6×6
+    // products (A², A³ and three in the nest) instead of Horner's eleven.
+    const _: () = assert!(ZOH_DEGREE == 12);
     let eye = Matrix6::<f64>::identity();
-    let mut psi = eye * INV_FACT[ZOH_DEGREE];
-    for k in (1..ZOH_DEGREE).rev() {
-        psi = eye * INV_FACT[k] + ah * psi;
-    }
+    let c = |k: usize| INV_FACT[k + 1];
+    let a2 = ah * ah;
+    let a3 = a2 * ah;
+    let block = |i: usize| eye * c(3 * i) + ah * c(3 * i + 1) + a2 * c(3 * i + 2);
+    let mut psi = block(3) * a3;
+    psi = block(2) + psi;
+    psi = block(1) + a3 * psi;
+    psi = block(0) + a3 * psi;
     let mut phi = eye + ah * psi;
     let mut gam = psi * bh;
     let mut off = psi * dh;

@@ -37,6 +37,16 @@ use crate::condense::CondensedQp;
 /// A constraint is violated when its slack is below −FEAS_TOL (scaled units: RI for the soft
 /// rows, kN·m and the slack's own unit for the bounds).
 const FEAS_TOL: f64 = 1e-10;
+/// The hot start is tried when no soft row's bound b moved by more than this since the last
+/// solve [RI]. Only the speed depends on it (both starts end at the one minimiser): on the
+/// recorded traces at T_s = 20 ms the largest move of b in a step is 0.02 at the median and
+/// 0.17 at p99 (the hot start succeeds on nearly every step there), on independent random
+/// states 2.5 at the median and 0.7 at p5 (the old working set fails 85 % of the time, and a
+/// failed hot start costs about as many factor updates as the cold start it then takes).
+/// callgrind on `cargo bench --bench mpc_step -- --replay active_set [--random]`: 0.3, 0.5
+/// and 1.0 are within 0.5 % of each other on both; without the gate the random states take
+/// 21 % more instructions.
+const HOT_START_JUMP: f64 = 1.0;
 /// Below this ‖d₂‖² a constraint's normal lies in the span of the working set's.
 const DEP_TOL: f64 = 1e-12;
 
@@ -532,6 +542,7 @@ impl ActiveSetQp {
         }
         self.phi.copy_from_slice(qp.phi.as_slice());
         self.pair_s.copy_from_slice(&qp.pair_s);
+        let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
         if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
@@ -540,7 +551,8 @@ impl ActiveSetQp {
         self.updates = 0;
         self.hot = false;
         self.cold_start();
-        let len = self.prev_len;
+        // a problem far from the last one: its working set would only cost a failed hot start
+        let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
         self.keep[..len].copy_from_slice(&self.prev[..len]);
         if len > 0 {
             if self.hot_start(len) {
