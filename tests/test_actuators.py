@@ -54,6 +54,69 @@ def test_the_split_sends_each_torque_where_it_can_go():
     assert (m[0], b[0]) == (-900.0, -3000.0)
 
 
+def test_the_open_differential_gives_both_wheels_one_motor_torque():
+    """front_motor / rear_motor: the axle's two motor torques are one (the larger wheel's), the
+    brakes make the difference, the wheel totals are the controller's; the other axle as brakes."""
+    drv = np.array([100.0, 100.0, 100.0, 100.0])
+    cmd = np.array([-900.0, 600.0, -2500.0, 80.0])
+    m, b = split("front_motor", drv, cmd, [-1800] * 4, brake_max=3000.0)
+    np.testing.assert_array_equal(m, [600.0, 600.0, 100.0, 100.0])
+    np.testing.assert_array_equal(b, [-1500.0, 0.0, -2600.0, -20.0])
+    np.testing.assert_allclose(m + b, cmd)
+    m, b = split("rear_motor", drv, cmd, [-1800] * 4, brake_max=3000.0)
+    np.testing.assert_array_equal(m[2:], [80.0, 80.0])
+    np.testing.assert_allclose(m + b, [-900.0, 100.0, -2500.0, 80.0])   # the front: brakes only
+    # both wheels below the motor's least torque: the motor at its least, the brakes the rest
+    m, b = split("front_motor", drv, [-2500.0, -2000.0, 100.0, 100.0], [-1800] * 4, brake_max=3000.0)
+    np.testing.assert_array_equal(m[:2], [-1800.0, -1800.0])
+    np.testing.assert_array_equal(b[:2], [-700.0, -200.0])
+
+
+def test_the_qp_holds_the_differential_rows():
+    """The box of a motor wheel is [t_min − brake_max, t_max]; its pair differs by at most brake_max
+    (the QP's differential rows: the Rust tests check all three solvers against each other on them)."""
+    lb, ub = bounds("front_motor", [300.0] * 4)
+    np.testing.assert_allclose(ub, [1800, 1800, 300, 300])
+    np.testing.assert_allclose(lb, [-1800 - VEH.brake_max] * 2 + [300 - VEH.brake_max] * 2)
+
+
+@pytest.mark.parametrize("layout", ["front_motor", "rear_motor"])
+def test_the_axle_motors_hold_the_50_mph_fishhook(layout):
+    """One motor per axle through an open differential, with the brakes' dynamics, on our plant:
+    no two-inch lift, true RI ≤ 0.85, no spin; the axle's two motor torques are one at every step and the wheel
+    torques differ by no more than brake_max."""
+    from rollmpc import experiments as ex
+    from rollmpc.maneuvers import DEG
+    from rollmpc.actuators import DIFFERENTIAL
+    tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
+    r = ex.fishhook(50.0, 6.5 * 26.42 * DEG, 1, True, mpc_tuning=tune)
+    kf = r.key_figures()
+    assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.85 and kf["peak_abs_sideslip_deg"] <= 10.0, kf
+    l, rr = DIFFERENTIAL[layout]
+    assert np.max(np.abs(r.torque_cmd[:, l] - r.torque_cmd[:, rr])) <= VEH.brake_max + 1e-6
+    assert np.min(r.brake[:, [l, rr]]) < -200.0                          # the brakes made the difference
+    other = [w for w in range(4) if w not in (l, rr)]
+    assert np.all(r.torque_cmd[:, other] - r.driver_torque[:, other] <= 1e-6)
+
+
+def test_the_motor_rate_limit_binds():
+    """PlantParams.motor_rate: a motor stepped from 0 to 1800 N·m ramps at the limit (5 kN·m/s:
+    0.1 s gives 500 N·m) where the default (never binding) follows the 10 ms lag."""
+    out = {}
+    for rate in (5000.0, None):
+        pp = rollmpc.PlantParams.paper_equinox()
+        pp = pp.replace(motor_rate=rate) if rate else pp
+        plant = rollmpc.Plant(pp, 20.0, dt=0.001)
+        plant.set_inputs(0.0, (1800.0, 0.0, 0.0, 0.0))
+        for _ in range(100):
+            plant.step()
+        out[rate] = plant.s[rollmpc.plant.ITM]
+    assert abs(out[5000.0] - 500.0) <= 5.0, out
+    assert out[None] >= 1790.0, out
+    with pytest.raises(ValueError, match="motor_rate"):
+        rollmpc.PlantParams.paper_equinox().replace(motor_rate=0.0)
+
+
 def test_the_brakes_lag_as_specified():
     """Dead time, then a first-order lag limited in rate: nothing for 10 ms, 95 % by 100 ms for a
     small step (lag-bound), a large step rate-limited at 20 kN·m/s."""

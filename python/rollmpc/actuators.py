@@ -11,7 +11,14 @@ each wheel's torque to its motor and its brake:
   driver's torque, the controller's (negative) adjustment goes to the brakes;
 - ``"rear_tv"``: a torque-vectoring rear axle (a motor per rear wheel) and brakes — the rear
   wheels as in-wheel motors (what is beyond the motors' braking goes to the brakes), the front
-  wheels as ``"brakes"``.
+  wheels as ``"brakes"``;
+- ``"front_motor"`` / ``"rear_motor"``: one motor on that axle through an open differential, and
+  brakes. The differential gives both wheels the motor's torque alike (an axle motor of twice an
+  in-wheel motor's range, ``t_min``..``t_max`` per wheel); only the brakes make them differ, so
+  the controller's pair (T_l, T_r) is held to |T_l − T_r| ≤ ``brake_max`` as well as the box
+  [t_min − brake_max, t_max] (the QP's differential rows). :func:`split` gives the motor the
+  larger of the two torques (or its least, ``motor_min``, when both are below it) and brakes each
+  wheel down from there; the other axle as ``"brakes"``.
 
 Hydraulic brakes do not act at once: :class:`BrakeDynamics` is a dead time, a first-order lag and
 a rate limit per wheel, with the figures of a production ESC hydraulic unit. Source: an ESC unit
@@ -27,14 +34,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LAYOUTS = ("in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv")
+LAYOUTS = ("in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor")
+#: the wheels an open differential couples, per axle-motor layout
+DIFFERENTIAL = {"front_motor": (0, 1), "rear_motor": (2, 3)}
 
 
 def has_motor(layout: str, wheel: int) -> bool:
     """Whether ``wheel`` (0..3: fl, fr, rl, rr) has a motor the controller commands."""
     if layout not in LAYOUTS:
         raise ValueError(f"actuators must be one of {', '.join(LAYOUTS)}, got {layout!r}")
-    return layout in ("in_wheel_awd", "in_wheel_awd_brakes") or (layout == "rear_tv" and wheel >= 2)
+    if layout in ("in_wheel_awd", "in_wheel_awd_brakes"):
+        return True
+    if layout in ("rear_tv", "rear_motor"):
+        return wheel >= 2
+    return layout == "front_motor" and wheel < 2
 
 
 def check_realisable(layout: str, plant) -> None:
@@ -59,6 +72,17 @@ def split(layout: str, driver, torque, motor_min, brake_max: float = float("inf"
     driver, torque, motor_min = (np.asarray(x, dtype=float) for x in (driver, torque, motor_min))
     motor = np.empty(4)
     brake = np.zeros(4)
+    if layout in DIFFERENTIAL:
+        # the open differential: one motor torque for both wheels, the larger wheel's
+        l, r = DIFFERENTIAL[layout]
+        shared = max(torque[l], torque[r], min(motor_min[l], motor_min[r]))
+        for w in (l, r):
+            motor[w] = shared
+            brake[w] = min(max(torque[w] - shared, -brake_max), 0.0)
+        for w in (w for w in range(4) if w not in (l, r)):
+            motor[w] = driver[w]
+            brake[w] = min(max(torque[w] - driver[w], -brake_max), 0.0)
+        return motor, brake
     for w in range(4):
         if layout == "in_wheel_awd":
             motor[w] = torque[w]

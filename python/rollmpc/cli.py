@@ -611,7 +611,8 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--maneuvers", default=None, help="comma-separated: fishhook, j_turn, sine_with_dwell (default: all)")
     va.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
     va.add_argument("--layouts", default=None, help="comma-separated actuator layouts for the default controller: "
-                                                     "in_wheel_awd, in_wheel_awd_brakes (the default controller's own), brakes, rear_tv")
+                                                     "in_wheel_awd, in_wheel_awd_brakes (the default controller's own), brakes, rear_tv, "
+                                                     "front_motor, rear_motor")
     va.set_defaults(func=cmd_validate)
     tl = sub.add_parser("testlog", help="record an identification test (sism, sweep, step) on the plant with "
                                         "realistic sensors, controller off, as a CSV log")

@@ -97,7 +97,8 @@ class MpcTuning(TomlMixin):
     lift per axle" says why it is not the default); ri_output: "eq16" (default) or "suspension";
     actuators: the layout the torques act through, "in_wheel_awd_brakes" (default: the paper's four
     motors and the car's hydraulic brakes), "in_wheel_awd" (the motors only, the paper's), "brakes" (four hydraulic brakes: the driver's torque stays, the controller only takes
-    torque off) or "rear_tv" (a torque-vectoring rear axle and brakes); see
+    torque off), "rear_tv" (a torque-vectoring rear axle and brakes), "front_motor" or
+    "rear_motor" (one motor on that axle through an open differential, and brakes); see
     :mod:`rollmpc.actuators`; roll_coupling: the lateral and roll equations coupled as in a car
     (an option; False, the default, is the paper's App. B as printed).
     """

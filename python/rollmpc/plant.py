@@ -230,7 +230,7 @@ class Plant:
             t_roll = p.rolling_resistance * fz[i] * p.r_e * fade
             ds[IW + i] = (s[ITM + i] + self.brake[i] * fade - t_roll - p.r_e * fx_s[i]) / p.wheel_inertia
             tc = min(max(self.cmd[i], self.motor_min[i]), self.motor_max[i])
-            ds[ITM + i] = (tc - s[ITM + i]) / p.motor_tau
+            ds[ITM + i] = min(max((tc - s[ITM + i]) / p.motor_tau, -p.motor_rate), p.motor_rate)
         if full:
             return ds, rp, fz, a_x, targets
         return ds

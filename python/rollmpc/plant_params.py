@@ -48,6 +48,12 @@ class PlantParams(TomlMixin):
     steering_ratio: float = 16.5  # handwheel / road wheel [-], docs/theory.md §2: 14–20; puts SWA_0.3g at 26.6°
     wheel_inertia: float = 1.8   # spin inertia per wheel incl. in-wheel motor rotor [kg·m²]
     motor_tau: float = 0.010     # motor torque lag [s] ("short": electric motors respond in ms)
+    motor_rate: float = 1.0e6    # motor torque rate limit per wheel [N·m/s]. The default never
+    #                              binds (the 10 ms lag's fastest rate, a full ±1800 N·m swing,
+    #                              is 3.6e5): the paper's in-wheel motors. An axle e-machine whose
+    #                              driveline is protected against shunt and backlash ramps far
+    #                              slower — set it (e.g. 2e4: 1800 N·m in 90 ms) to see what that
+    #                              costs the controller; a choice, not a sourced figure.
     relax_y: float = 0.40        # lateral relaxation length [m]: ≈ C_α/c_y of a car tyre
     relax_x: float = 0.15        # longitudinal relaxation length [m]
     rolling_resistance: float = 0.012  # f_r [-], radial tyre on asphalt
@@ -72,7 +78,7 @@ class PlantParams(TomlMixin):
             if isinstance(v, float) and not math.isfinite(v):
                 raise ValueError(f"PlantParams.{f.name} must be finite, got {v!r}")
         positive = ("m", "m_s", "i_z", "k_phi", "l_f", "l_r", "w_f", "w_r", "h_cg", "r_e", "i_xx",
-                    "steering_ratio", "wheel_inertia", "motor_tau", "relax_y", "relax_x",
+                    "steering_ratio", "wheel_inertia", "motor_tau", "motor_rate", "relax_y", "relax_x",
                     "lambda_ky_front", "lambda_ky_rear", "rollover_limit_deg")
         for name in positive:
             v = getattr(self, name)

@@ -14,6 +14,10 @@
 //! ±y_k + s·ΣT_k − ε_k ≤ B        (ΣT_k: the four torques of move block(k))
 //! ```
 //!
+//! With an axle motor behind an open differential (`Actuators::FrontMotor`, `RearMotor`) each
+//! move block adds the pair ±(T_l − T_r) ≤ brake_max on that axle's wheels (the differential
+//! rows, `diff`): the two wheels get the motor's torque alike and differ only by their brakes.
+//!
 //! With `RiConstraint::Car` one pair per step, s = 0, B = RI_max (the paper's eq. 20). With
 //! `RiConstraint::Axle` two pairs per step, one per axle: axle a carries the share χ_a of the
 //! lateral load transfer y·m·g and the load F_a = m·g·L_other/L ∓ h·ΣT/(L·R_e) (the torques'
@@ -57,6 +61,12 @@ pub struct CondensedQp {
     /// Per-wheel motor limits (min, max) [N·m] replacing the vehicle's t_min/t_max, e.g. a dead
     /// motor (0, 0). None: the vehicle's limits on every wheel.
     pub motor_limits: Option<([f64; 4], [f64; 4])>,
+    /// Differential rows: variable pairs (l, r), one per move block, with |z_l − z_r| ≤
+    /// `diff_bound` [N·m]; empty unless the layout has an open differential. The solvers order
+    /// their rows soft (2·n_pairs), upper bounds (n), lower bounds (n), then z_l − z_r ≤ B for
+    /// every pair and z_r − z_l ≤ B for every pair.
+    pub diff: Vec<[usize; 2]>,
+    pub diff_bound: f64,
     /// Per-wheel torque the tyres can carry on top of a lateral force [N·m] (see
     /// `MpcTuning::friction_share_front`): each wheel's torque stays within
     /// [min(T_drv, −cap), max(T_drv, cap)] as well as the motor limits. None: motor limits only.
@@ -85,6 +95,11 @@ impl CondensedQp {
             y_free: DVector::zeros(n_p),
             phi: DMatrix::zeros(n_p, n),
             markov: vec![[0.0; 4]; n_p],
+            diff: match tuning.actuators.differential() {
+                Some([l, r]) => (0..n_c).map(|i| [NU * i + l, NU * i + r]).collect(),
+                None => Vec::new(),
+            },
+            diff_bound: 0.0,
             motor_limits: None,
             friction_caps: None,
         }
@@ -103,6 +118,16 @@ impl CondensedQp {
     /// Number of soft rows, 2·n_pairs.
     pub fn n_soft(&self) -> usize {
         2 * self.n_pairs
+    }
+
+    /// Number of differential pairs (rows: twice that).
+    pub fn n_diff(&self) -> usize {
+        self.diff.len()
+    }
+
+    /// Every inequality row: soft, box (2·n), differential (2·n_diff).
+    pub fn n_rows(&self) -> usize {
+        self.n_soft() + 2 * self.n_vars() + 2 * self.n_diff()
     }
 
     /// (s, B) of each pair kind: the car's RI, or the front's and the rear's axle RI.
@@ -160,6 +185,7 @@ impl CondensedQp {
                 t_lo[w] -= veh.brake_max;
             }
         }
+        self.diff_bound = veh.brake_max;
         if let Some(cap) = self.friction_caps {
             for w in 0..4 {
                 let lo = t_lo[w].max(driver[w].min(-cap[w]));

@@ -133,7 +133,7 @@ impl RolloverMpc {
         let qp = pattern_qp(&veh, &tune)?;
         let solvers = Solvers::new(&tune, &qp)?;
         let n = qp.n_vars();
-        let n_soft = qp.n_soft();
+        let n_rows = qp.n_rows();
         Ok(Self {
             veh,
             tune,
@@ -141,7 +141,7 @@ impl RolloverMpc {
             solvers,
             fallbacks: 0,
             sol_x: vec![0.0; n],
-            sol_duals: vec![0.0; n_soft + 2 * n],
+            sol_duals: vec![0.0; n_rows],
             prev: None,
             z_drv: vec![0.0; n],
             alpha_lim: slip_limits(&veh, tune.friction_limit),

@@ -219,6 +219,15 @@ pub enum Actuators {
     /// The paper's four in-wheel motors and the car's hydraulic brakes: each wheel from
     /// t_min − brake_max to t_max.
     InWheelAwdBrakes,
+    /// One motor on the front axle through an open differential, and brakes: the motor gives
+    /// both front wheels the same torque, in [t_min, t_max] each (an axle motor of twice the
+    /// in-wheel motor's range), and each wheel's brake takes up to brake_max off its own wheel.
+    /// The front wheels' torques (T_l, T_r) that this reaches are exactly the box
+    /// [t_min − brake_max, t_max]² cut by |T_l − T_r| ≤ brake_max (the QP's differential
+    /// rows); the rear wheels as in `Brakes`.
+    FrontMotor,
+    /// As `FrontMotor` with the motor on the rear axle.
+    RearMotor,
 }
 
 impl Actuators {
@@ -228,6 +237,8 @@ impl Actuators {
             Actuators::Brakes => "brakes",
             Actuators::RearTv => "rear_tv",
             Actuators::InWheelAwdBrakes => "in_wheel_awd_brakes",
+            Actuators::FrontMotor => "front_motor",
+            Actuators::RearMotor => "rear_motor",
         }
     }
 
@@ -237,6 +248,8 @@ impl Actuators {
             "brakes" => Some(Actuators::Brakes),
             "rear_tv" => Some(Actuators::RearTv),
             "in_wheel_awd_brakes" => Some(Actuators::InWheelAwdBrakes),
+            "front_motor" => Some(Actuators::FrontMotor),
+            "rear_motor" => Some(Actuators::RearMotor),
             _ => None,
         }
     }
@@ -246,7 +259,18 @@ impl Actuators {
         match self {
             Actuators::InWheelAwd | Actuators::InWheelAwdBrakes => true,
             Actuators::Brakes => false,
-            Actuators::RearTv => w >= 2,
+            Actuators::RearTv | Actuators::RearMotor => w >= 2,
+            Actuators::FrontMotor => w < 2,
+        }
+    }
+
+    /// The wheels (left, right) an open differential couples: their torques differ by at most
+    /// brake_max (the differential rows of `CondensedQp`).
+    pub fn differential(&self) -> Option<[usize; 2]> {
+        match self {
+            Actuators::FrontMotor => Some([0, 1]),
+            Actuators::RearMotor => Some([2, 3]),
+            _ => None,
         }
     }
 }

@@ -9,7 +9,7 @@ use rollcore::qp::clarabel::ClarabelQp;
 use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::dense::{DenseQp, DenseStatus};
 use rollcore::qp::QpStatus;
-use rollcore::{continuous_model, CondensedQp, MpcTuning, RiConstraint, VehicleParams};
+use rollcore::{continuous_model, Actuators, CondensedQp, MpcTuning, RiConstraint, VehicleParams};
 
 mod common;
 use common::Rng;
@@ -22,6 +22,9 @@ fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
     }
     for j in 0..z.len() {
         v = v.max(qp.lb[j] - z[j]).max(z[j] - qp.ub[j]);
+    }
+    for &[a, b] in &qp.diff {
+        v = v.max((z[a] - z[b]).abs() - qp.diff_bound);
     }
     v
 }
@@ -116,6 +119,39 @@ fn axle_rows_match_clarabel() {
         }
     }
     assert!(active > 100, "only {active} cases had an active RI constraint");
+}
+
+/// One motor per axle through an open differential: the rows |T_l − T_r| ≤ brake_max of every
+/// move block beside the box. All three solvers agree with each other and with clarabel, no
+/// solution breaks the rows (`violation` includes them), and on enough states a row binds — the
+/// yaw moment a roll intervention wants is often more than one brake's worth of difference.
+#[test]
+fn axle_motor_layouts_match_clarabel() {
+    let veh = VehicleParams::paper_equinox();
+    let mut rng = Rng(0x5851F42D4C957F2D);
+    for actuators in [Actuators::FrontMotor, Actuators::RearMotor] {
+        let tune = MpcTuning { actuators, ..MpcTuning::paper_simulation() };
+        let (mut binding, mut active) = (0, 0);
+        for _ in 0..400 {
+            let (st, drv) = random_state(&mut rng);
+            let [u, v, r, roll, rr, d] = st;
+            if check(&veh, &tune, st, drv, [0.0; 5], [0.0; 4]) {
+                active += 1;
+            }
+            // the rows bind at clarabel's solution of the same QP
+            let m = continuous_model(&veh, u, v, r, d).unwrap().discretise(tune.ts).unwrap();
+            let mut qp = CondensedQp::new(&tune);
+            qp.update(&veh, &tune, &m, &initial_state(&veh, u, v, r, roll, rr, d), &drv, &[0.0; 5], &[0.0; 4]);
+            assert_eq!(qp.n_diff(), tune.n_c);
+            let mut cl = ClarabelQp::new(&tune, &qp).unwrap();
+            cl.solve(&qp);
+            if qp.diff.iter().any(|&[a, b]| (cl.x[a] - cl.x[b]).abs() > qp.diff_bound - 1.0) {
+                binding += 1;
+            }
+        }
+        assert!(active > 150, "{actuators:?}: only {active} cases had an active RI constraint");
+        assert!(binding > 20, "{actuators:?}: a differential row bound on only {binding} states");
+    }
 }
 
 /// Long horizons: beyond its budget of stored outer products the solver forms H + GᵀWG row by

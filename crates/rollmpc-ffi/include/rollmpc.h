@@ -74,6 +74,10 @@
 
 #define ROLLMPC_ACTUATORS_REAR_TV 3
 
+#define ROLLMPC_ACTUATORS_FRONT_MOTOR 4
+
+#define ROLLMPC_ACTUATORS_REAR_MOTOR 5
+
 // The roll-angle estimator (opaque).
 typedef struct RollmpcEstimator RollmpcEstimator;
 

@@ -73,6 +73,8 @@ pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD: i32 = 0;
 pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD_BRAKES: i32 = 1;
 pub const ROLLMPC_ACTUATORS_BRAKES: i32 = 2;
 pub const ROLLMPC_ACTUATORS_REAR_TV: i32 = 3;
+pub const ROLLMPC_ACTUATORS_FRONT_MOTOR: i32 = 4;
+pub const ROLLMPC_ACTUATORS_REAR_MOTOR: i32 = 5;
 
 /// Vehicle parameters of the prediction model, SI (docs/theory.md §2, §10); fields as
 /// `rollmpc.VehicleParams`.
@@ -343,7 +345,14 @@ const SOLVERS: [SolverKind; 3] = [SolverKind::Dense, SolverKind::Clarabel, Solve
 const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
 const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
 const RI_OUTPUTS: [RiOutput; 2] = [RiOutput::Eq16, RiOutput::Suspension];
-const ACTUATORS: [Actuators; 4] = [Actuators::InWheelAwd, Actuators::InWheelAwdBrakes, Actuators::Brakes, Actuators::RearTv];
+const ACTUATORS: [Actuators; 6] = [
+    Actuators::InWheelAwd,
+    Actuators::InWheelAwdBrakes,
+    Actuators::Brakes,
+    Actuators::RearTv,
+    Actuators::FrontMotor,
+    Actuators::RearMotor,
+];
 
 fn code_in<T: PartialEq>(table: &[T], v: &T) -> i32 {
     table.iter().position(|x| x == v).map(|i| i as i32).unwrap_or(-1)

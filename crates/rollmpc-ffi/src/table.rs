@@ -171,7 +171,7 @@ pub static STR_PARAMS: &[StrParam] = &[
     choice!(mpc.tyre_model, TyreModel, ["linear", "brush"], "lateral tyre of the prediction model"),
     choice!(mpc.ri_constraint, RiConstraint, ["car", "axle"], "what eq. 20 bounds"),
     choice!(mpc.ri_output, RiOutput, ["eq16", "suspension"], "the model's RI output"),
-    choice!(mpc.actuators, Actuators, ["in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv"], "actuator layout"),
+    choice!(mpc.actuators, Actuators, ["in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor"], "actuator layout"),
 ];
 
 /// Real inputs, value references 0..12 in this order.

@@ -136,7 +136,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
         ri_constraint: choice_field(obj, "ri_constraint", RiConstraint::parse, "\"car\" or \"axle\"")?,
         ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\" or \"suspension\"")?,
-        actuators: choice_field(obj, "actuators", Actuators::parse, "\"in_wheel_awd\", \"in_wheel_awd_brakes\", \"brakes\" or \"rear_tv\"")?,
+        actuators: choice_field(obj, "actuators", Actuators::parse, "\"in_wheel_awd\", \"in_wheel_awd_brakes\", \"brakes\", \"rear_tv\", \"front_motor\" or \"rear_motor\"")?,
         mu: f64_field(obj, "mu")?,
         steer_preview: f64_field(obj, "steer_preview")?,
         friction_share_front: f64_field(obj, "friction_share_front")?,

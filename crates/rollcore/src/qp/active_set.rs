@@ -25,7 +25,8 @@
 //! step z = J₂·d₂ run along contiguous columns).
 //!
 //! Constraints are taken as nᵢᵀz ≥ bᵢ: the soft rows aᵢᵀz ≤ bᵢ as −aᵢᵀz ≥ −bᵢ, the bounds as
-//! −z_j ≥ −ub_j and z_j ≥ lb_j. Variables are scaled as by every solver here (`super::scales`).
+//! −z_j ≥ −ub_j and z_j ≥ lb_j, an open differential's rows ±(z_a − z_b) ≤ B as ∓(z_a − z_b) ≥ −B
+//! (indexed after the bounds, added like soft rows in a hot start). Variables are scaled as by every solver here (`super::scales`).
 //! Every buffer is allocated at construction; a solve allocates nothing and, for the same inputs
 //! and the same previous working set, takes the same steps.
 
@@ -76,6 +77,9 @@ pub struct ActiveSetQp {
     n_c: usize,
     pair_s: Vec<f64>,
     b: Vec<f64>,
+    /// Differential rows (`CondensedQp::diff`) and their bound (scaled).
+    diff: Vec<[usize; 2]>,
+    diff_bound: f64,
     /// Φ·x at the current z (N_p), and the block sums ΣT_b of x (N_c).
     phix: Vec<f64>,
     tsum: Vec<f64>,
@@ -131,7 +135,7 @@ impl ActiveSetQp {
     pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
         let n = qp.n_vars();
         let m_soft = qp.n_soft();
-        let m = m_soft + 2 * n;
+        let m = qp.n_rows();
         let v = |len| vec![0.0; len];
         Self {
             n,
@@ -144,6 +148,8 @@ impl ActiveSetQp {
             n_p: qp.n_p,
             n_c: qp.n_c,
             pair_s: v(m_soft / 2),
+            diff: qp.diff.clone(),
+            diff_bound: 0.0,
             b: v(m_soft),
             phix: v(qp.n_p),
             tsum: v(qp.n_c),
@@ -184,7 +190,24 @@ impl ActiveSetQp {
     }
 
     fn m(&self) -> usize {
-        self.m_soft + 2 * self.n
+        self.m_soft + 2 * self.n + 2 * self.diff.len()
+    }
+
+    /// Whether constraint i is a bound of one variable.
+    #[inline]
+    fn is_bound(&self, i: usize) -> bool {
+        i >= self.m_soft && i < self.m_soft + 2 * self.n
+    }
+
+    /// Differential row i (≥ m_soft + 2n) as (pair, sign): sign·(z_a − z_b) ≤ B.
+    #[inline]
+    fn diff_row(&self, i: usize) -> (usize, f64) {
+        let (q, nd) = (i - self.m_soft - 2 * self.n, self.diff.len());
+        if q < nd {
+            (q, 1.0)
+        } else {
+            (q - nd, -1.0)
+        }
     }
 
     /// Slack nᵢᵀz − bᵢ of constraint i at z (≥ 0: satisfied).
@@ -205,9 +228,13 @@ impl ActiveSetQp {
         } else if i < self.m_soft + n {
             let k = i - self.m_soft;
             self.hi[k] - self.z[k]
-        } else {
+        } else if i < self.m_soft + 2 * n {
             let k = i - self.m_soft - n;
             self.z[k] - self.lo[k]
+        } else {
+            let (q, sign) = self.diff_row(i);
+            let [a, b] = self.diff[q];
+            self.diff_bound - sign * (self.z[a] - self.z[b])
         }
     }
 
@@ -240,10 +267,17 @@ impl ActiveSetQp {
             self.sv[p] = self.b[p] - (y + common);
             self.sv[np2 + p] = self.b[np2 + p] - (common - y);
         }
-        let (up, lo) = self.sv[ms..].split_at_mut(n);
+        let (up, rest) = self.sv[ms..].split_at_mut(n);
+        let (lo, dr) = rest.split_at_mut(n);
         for k in 0..n {
             up[k] = self.hi[k] - z[k];
             lo[k] = z[k] - self.lo[k];
+        }
+        let nd = self.diff.len();
+        for (q, &[a, b]) in self.diff.iter().enumerate() {
+            let t = z[a] - z[b];
+            dr[q] = self.diff_bound - t;
+            dr[nd + q] = self.diff_bound + t;
         }
     }
 
@@ -257,10 +291,17 @@ impl ActiveSetQp {
                 let col = &self.j[k * n..(k + 1) * n];
                 *dk = -col.iter().zip(row).map(|(c, a)| c * a).sum::<f64>();
             }
-        } else {
+        } else if i < self.m_soft + 2 * n {
             let (row, sign) = if i < self.m_soft + n { (i - self.m_soft, -1.0) } else { (i - self.m_soft - n, 1.0) };
             for (k, dk) in self.dv.iter_mut().enumerate() {
                 *dk = sign * self.j[k * n + row];
+            }
+        } else {
+            // normal −sign·(e_a − e_b)
+            let (q, sign) = self.diff_row(i);
+            let [a, b] = self.diff[q];
+            for (k, dk) in self.dv.iter_mut().enumerate() {
+                *dk = -sign * (self.j[k * n + a] - self.j[k * n + b]);
             }
         }
     }
@@ -421,7 +462,7 @@ impl ActiveSetQp {
         let mut nb = 0;
         for idx in 0..len {
             let i = self.keep[idx];
-            if i >= ms {
+            if self.is_bound(i) {
                 self.keep.copy_within(nb..idx, nb + 1);
                 self.keep[nb] = i;
                 nb += 1;
@@ -542,6 +583,8 @@ impl ActiveSetQp {
         }
         self.phi.copy_from_slice(qp.phi.as_slice());
         self.pair_s.copy_from_slice(&qp.pair_s);
+        // differential rows act on torques: in the torques' unit
+        self.diff_bound = qp.diff_bound / self.d[0];
         let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
         if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {

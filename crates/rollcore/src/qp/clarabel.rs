@@ -105,9 +105,20 @@ impl ClarabelQp {
             src.push(Src::Box(1.0));
             rowval.push(n_ineq + n + j);
             src.push(Src::Box(-1.0));
+            // differential rows: +1 on the pair's first variable in z_a − z_b ≤ B, −1 in its mirror
+            let nd = qp.n_diff();
+            for (q, &[a, b]) in qp.diff.iter().enumerate() {
+                if j == a || j == b {
+                    let sign = if j == a { 1.0 } else { -1.0 };
+                    rowval.push(n_ineq + 2 * n + q);
+                    src.push(Src::Box(sign));
+                    rowval.push(n_ineq + 2 * n + nd + q);
+                    src.push(Src::Box(-sign));
+                }
+            }
             colptr.push(rowval.len());
         }
-        let m = n_ineq + 2 * n;
+        let m = qp.n_rows();
         let mut this_nz = vec![0.0; src.len()];
         fill_nz(&src, &scale, qp, &mut this_nz);
         let a = CscMatrix::new(m, n, colptr, rowval, this_nz.clone());
@@ -146,7 +157,7 @@ impl ClarabelQp {
             q,
             b,
             x: vec![0.0; n],
-            duals: vec![0.0; n_ineq + 2 * n],
+            duals: vec![0.0; m],
         })
     }
 
@@ -193,6 +204,8 @@ fn fill_qb(n: usize, n_ineq: usize, scale: &[f64], qp: &CondensedQp, q: &mut [f6
         b[n_ineq + n + j] = -qp.lb[j] / scale[j];
     }
     b[..n_ineq].copy_from_slice(qp.b.as_slice());
+    // the differential rows act on torques (scale[0] is a torque's unit)
+    b[n_ineq + 2 * n..].fill(qp.diff_bound / scale[0]);
 }
 
 impl QpSolver for ClarabelQp {

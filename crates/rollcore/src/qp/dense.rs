@@ -35,6 +35,9 @@ pub struct DenseQp {
     /// Soft-row pairs (`CondensedQp::n_pairs`) and their torque coefficient s (scaled).
     n_pairs: usize,
     pair_s: Vec<f64>,
+    /// Differential rows (`CondensedQp::diff`): variable pairs and the bound (scaled).
+    diff: Vec<[usize; 2]>,
+    diff_bound: f64,
     /// Σ over the pairs of a step of (w₊ + w₋): the weight of that step's φφᵀ.
     step_w: Vec<f64>,
     max_iter: u32,
@@ -80,7 +83,7 @@ impl DenseQp {
     pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
         let n = qp.n_vars();
         let n_p = qp.n_p;
-        let m = qp.n_soft() + 2 * n;
+        let m = qp.n_rows();
         let tri = n * (n + 1) / 2;
         let v = |len| vec![0.0; len];
         Self {
@@ -89,6 +92,8 @@ impl DenseQp {
             n_c: qp.n_c,
             n_pairs: qp.n_pairs,
             pair_s: v(qp.n_pairs),
+            diff: qp.diff.clone(),
+            diff_bound: 0.0,
             step_w: v(n_p),
             max_iter,
             tol: 1e-9,
@@ -123,7 +128,7 @@ impl DenseQp {
     }
 
     fn m(&self) -> usize {
-        2 * self.n_pairs + 2 * self.n
+        2 * self.n_pairs + 2 * self.n + 2 * self.diff.len()
     }
 
     /// Prediction step of soft-row pair p.
@@ -153,7 +158,7 @@ impl DenseQp {
         t - v[e]
     }
 
-    /// G·v for G = [Φ + Ĉ; −Φ + Ĉ; I; −I] (scaled).
+    /// G·v for G = [Φ + Ĉ; −Φ + Ĉ; I; −I; D; −D] (scaled; D the differential rows).
     fn g_mul(&self, v: &[f64], out: &mut [f64]) {
         let (n, npr) = (self.n, self.n_pairs);
         for p in 0..npr {
@@ -165,19 +170,32 @@ impl DenseQp {
             out[p] = f + c;
             out[npr + p] = -f + c;
         }
-        let (up, lo) = out[2 * npr..].split_at_mut(n);
+        let (up, rest) = out[2 * npr..].split_at_mut(n);
+        let (lo, dr) = rest.split_at_mut(n);
         for ((u, l), x) in up.iter_mut().zip(lo).zip(&v[..n]) {
             *u = *x;
             *l = -x;
+        }
+        let nd = self.diff.len();
+        for (q, &[a, b]) in self.diff.iter().enumerate() {
+            dr[q] = v[a] - v[b];
+            dr[nd + q] = v[b] - v[a];
         }
     }
 
     /// out = Gᵀ·y.
     fn gt_mul(&self, y: &[f64], out: &mut [f64]) {
         let (n, npr) = (self.n, self.n_pairs);
-        let (up, lo) = y[2 * npr..].split_at(n);
+        let (up, rest) = y[2 * npr..].split_at(n);
+        let (lo, dr) = rest.split_at(n);
         for (o, (u, l)) in out[..n].iter_mut().zip(up.iter().zip(lo)) {
             *o = u - l;
+        }
+        let nd = self.diff.len();
+        for (q, &[a, b]) in self.diff.iter().enumerate() {
+            let dy = dr[q] - dr[nd + q];
+            out[a] += dy;
+            out[b] -= dy;
         }
         for p in 0..npr {
             let k = self.step_of(p);
@@ -270,6 +288,15 @@ impl DenseQp {
                     self.k[oe + t] -= sum * s;
                 }
             }
+        }
+        // differential rows: (w₊ + w₋)·(e_a − e_b)(e_a − e_b)ᵀ
+        let (b0, nd) = (2 * npr + 2 * n, self.diff.len());
+        for (q, &[a, b]) in self.diff.iter().enumerate() {
+            let wsum = self.w[b0 + q] + self.w[b0 + nd + q];
+            let (hi, lo) = if a > b { (a, b) } else { (b, a) };
+            self.k[a * (a + 1) / 2 + a] += wsum;
+            self.k[b * (b + 1) / 2 + b] += wsum;
+            self.k[hi * (hi + 1) / 2 + lo] -= wsum;
         }
         // Cholesky, row by row: L[i][j] = (K[i][j] − L[i][..j]·L[j][..j]) / L[j][j]
         for i in 0..n {
@@ -381,6 +408,10 @@ impl DenseQp {
             self.hv[2 * npr + j] = self.hi[j];
             self.hv[2 * npr + n + j] = -self.lo[j];
         }
+        // differential rows act on torques: in the torques' unit
+        self.diff_bound = qp.diff_bound / self.d[0];
+        let nd = self.diff.len();
+        self.hv[2 * npr + 2 * n..2 * npr + 2 * n + 2 * nd].fill(self.diff_bound);
         if !self.outer.is_empty() {
             for k in 0..np {
                 let len = self.row_len(k);

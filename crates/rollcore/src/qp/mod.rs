@@ -1,10 +1,12 @@
 //! The condensed QP's solvers behind one interface (docs/theory.md §5):
 //!
 //!   min ½ zᵀHz + gᵀz   s.t.   A z ≤ b (the soft RI rows),   lb ≤ z ≤ ub,   H diagonal,
+//!   and, with an open differential, |z_l − z_r| ≤ B per move block (`CondensedQp::diff`),
 //!
 //! as `CondensedQp` holds it in SI units. Each solver works on the same scaled problem (torques
 //! in kN·m, `scales`) and reports its solution and multipliers in SI through `to_si`, the
-//! multipliers in one order: soft rows, then the n upper bounds, then the n lower bounds.
+//! multipliers in one order: soft rows, then the n upper bounds, then the n lower bounds, then
+//! the differential rows (z_l − z_r ≤ B for every pair, then z_r − z_l ≤ B).
 //!
 //! - `active_set`: a dual active-set method (Goldfarb–Idnani), hot-started from the previous
 //!   step's working set: the default's first choice.
@@ -34,8 +36,9 @@ pub fn scales_with(n: usize, torque_unit: f64) -> Vec<f64> {
     (0..n).map(|j| if j % NU < 4 { torque_unit } else { 1.0 }).collect()
 }
 
-/// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower) in SI.
-/// The box rows are in solver units, so their multipliers scale by 1/d.
+/// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower, then the
+/// differential rows, all of `duals`' length) in SI. The box and differential rows are in
+/// solver units (torques), so their multipliers scale by 1/d.
 pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f64], duals: &mut [f64]) {
     let n = d.len();
     for j in 0..n {
@@ -44,6 +47,10 @@ pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f
         duals[n_soft + n + j] = lam[n_soft + n + j] / d[j];
     }
     duals[..n_soft].copy_from_slice(&lam[..n_soft]);
+    // differential rows act on torques only (d[0] is a torque's unit)
+    for (du, l) in duals[n_soft + 2 * n..].iter_mut().zip(&lam[n_soft + 2 * n..]) {
+        *du = l / d[0];
+    }
 }
 
 /// How a solve ended.
