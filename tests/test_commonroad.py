@@ -62,6 +62,19 @@ def test_uncontrolled_fishhook_lifts_two_inches_and_ends_the_run(van):
     assert np.all(r.fz >= 0.0)
 
 
+def test_a_wheel_at_zero_speed_ends_the_run_as_non_finite(van):
+    """The published model divides by each wheel centre's longitudinal speed, which it sets to zero
+    where the centre moves backwards: a car yawing fast at low speed (a spin, seen in a validation
+    run) ends the run with the verdict "non_finite" instead of raising ZeroDivisionError out of the
+    simulation."""
+    pl = van.build(20.0, 0.001)
+    pl.s[3] = 1.0            # longitudinal speed [m/s]
+    pl.s[5] = -5.0           # yaw rate [rad/s]: the front-left wheel centre moves backwards
+    pl.step()
+    assert pl.finished == "non_finite"
+    assert math.isnan(pl.truth()["ri"])
+
+
 def test_bad_parameters_are_named():
     with pytest.raises(ValueError, match="vehicle"):
         CommonRoadVehicle(7)

@@ -195,6 +195,11 @@ class CommonRoadPlant:
         try:
             steer_rate = (self.delta_cmd - s[2]) / STEER_TAU
             f = np.array(self._mb.vehicle_dynamics_mb(s.tolist(), [steer_rate, 0.0], p), dtype=float)
+        except ZeroDivisionError:
+            # the published model divides by each wheel centre's longitudinal speed: a car that
+            # spun round to a wheel at exactly zero has left it (the state becomes non-finite and
+            # the run ends with that verdict)
+            f = np.full(len(s), np.nan)
         finally:
             tm.formula_lateral, tm.formula_longitudinal, tm.formula_lateral_comb = saved
         # take the pull of the ground on a lifted wheel back out (heave and roll of each axle)
