@@ -453,13 +453,18 @@ fn main() {
     let traces = [load("fishhook_50mph", "fishhook_50mph.csv"), load("dlc_55kmh", "dlc_55kmh.csv")];
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--replay") {
-        // --replay [active_set|dense|clarabel] [--random]
+        // --replay [active_set|dense|clarabel] [--random] [--actuators LAYOUT]
         let solver = args.get(i + 1).and_then(|s| SolverKind::parse(s)).unwrap_or(SolverKind::ActiveSet);
-        if args.iter().any(|a| a == "--random") {
-            replay(&[random_trace()], solver);
-        } else {
-            replay(&traces, solver);
+        let layout = args.iter().position(|a| a == "--actuators").and_then(|j| args.get(j + 1)).map(|s| {
+            rollcore::Actuators::parse(s).unwrap_or_else(|| panic!("--actuators: unknown layout {s:?}"))
+        });
+        let mut set: Vec<Trace> = if args.iter().any(|a| a == "--random") { vec![random_trace()] } else { traces.into() };
+        if let Some(actuators) = layout {
+            for tr in &mut set {
+                tr.tune = MpcTuning { actuators, ..tr.tune };
+            }
         }
+        replay(&set, solver);
         return;
     }
     headline(&traces, &random_trace());

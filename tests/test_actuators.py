@@ -173,3 +173,23 @@ def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path
     r = run_cli("fishhook", "--vehicle", f, "--out", tmp_path / "o", timeout=300)
     assert r.returncode == 2, r.stderr[-500:]
     assert "in_wheel_awd_brakes" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("layout", ["in_wheel_awd_brakes", "front_motor"])
+def test_a_rate_limited_motor_does_not_change_the_answer(layout):
+    """Why the prediction leaves the motors' rate limit out: on our plant's 50 mph fishhook a motor
+    ramping at 5 kN·m/s (1800 N·m in 0.36 s, slower than any traction motor) moves the peak true RI
+    by less than 0.03 and still holds it without a lift (measured: 0.016 and 0.006)."""
+    from rollmpc.maneuvers import DEG, MPH, Fishhook
+    from rollmpc import validation as V
+    tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
+    peak = {}
+    for rate in (1.0e6, 5.0e3):
+        pp = rollmpc.PlantParams.paper_equinox(0.747).replace(motor_rate=rate)
+        model = pp.prediction_params()
+        r = rollmpc.simulate(Fishhook(amplitude=6.5 * 26.42 * DEG, speed=50 * MPH, direction=1), plant=pp,
+                             mpc_tuning=tune, controller_model=model,
+                             **V.sensing(V.SENSORS, rollmpc.EstimatorTuning.paper_simulation(), model))
+        assert not r.two_inch_lift
+        peak[rate] = float(np.nanmax(np.abs(r.ri_true)))
+    assert abs(peak[5.0e3] - peak[1.0e6]) < 0.03 and peak[5.0e3] <= 0.85, peak
