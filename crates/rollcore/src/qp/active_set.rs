@@ -363,9 +363,14 @@ impl ActiveSetQp {
 
     /// Rotates J's columns k and k+1 by (c, s): the same rotation as the one applied to dv or R.
     fn rotate_j(&mut self, k: usize, c: f64, s: f64) {
+        self.rotate_j_pair(k, k + 1, c, s);
+    }
+
+    /// Rotates J's columns p < k by (c, s).
+    fn rotate_j_pair(&mut self, p: usize, k: usize, c: f64, s: f64) {
         let n = self.n;
-        let (left, right) = self.j.split_at_mut((k + 1) * n);
-        for (x, y) in left[k * n..].iter_mut().zip(&mut right[..n]) {
+        let (left, right) = self.j.split_at_mut(k * n);
+        for (x, y) in left[p * n..(p + 1) * n].iter_mut().zip(&mut right[..n]) {
             let (xv, yv) = (*x, *y);
             *x = c * xv + s * yv;
             *y = -s * xv + c * yv;
@@ -388,16 +393,19 @@ impl ActiveSetQp {
     /// Appends constraint i (dv = Jᵀnᵢ, directions done) with multiplier u to the working set.
     fn add(&mut self, i: usize, u: f64) {
         let (n, q) = (self.n, self.q);
-        // rotate dv[q..] onto dv[q], J's trailing columns alike
-        for k in (q + 1..n).rev() {
-            let (a, b) = (self.dv[k - 1], self.dv[k]);
+        // rotate each non-zero of dv[q+1..] straight onto dv[q], J's columns (q, k) alike: one
+        // rotation per non-zero (the columns past q need only stay an orthonormal basis, in any
+        // order), where a sweep of neighbours fills in every entry between — a bound's dv on a
+        // J still near L⁻ᵀ has one non-zero, far down
+        for k in q + 1..n {
+            let b = self.dv[k];
             if b == 0.0 {
                 continue;
             }
-            let (h, c, s) = givens(a, b);
-            self.dv[k - 1] = h;
+            let (h, c, s) = givens(self.dv[q], b);
+            self.dv[q] = h;
             self.dv[k] = 0.0;
-            self.rotate_j(k - 1, c, s);
+            self.rotate_j_pair(q, k, c, s);
         }
         self.r[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
         self.act[q] = i;
