@@ -4,36 +4,46 @@
 //! violated constraint, step in the primal and dual until it is satisfied, dropping a constraint
 //! whose multiplier would turn negative. Every iterate is the minimiser over its working set, so
 //! the objective rises monotonically and the method ends after finitely many steps; it needs no
-//! feasible start, which is what makes a hot start simple:
+//! feasible start, which is what makes a hot start simple.
 //!
-//! **Hot start.** The previous step's working set W is added first, each constraint with the
-//! full step that makes it an equality (the equality-constrained minimiser over W, with its
-//! multipliers). If a multiplier is negative the set is not dual feasible: the method starts
-//! cold instead, and the dual method goes on as from any cold start. (Taking the old set's
-//! violated constraints first after a failed hot start was tried: it took more factor updates
-//! on the random states of `cargo bench --bench mpc_step` — 21.7 against 19.0 a solve — and
-//! no fewer on the recorded traces; a cold start takes 10.0 there.) The working set is kept by constraint
-//! identity (the soft row of prediction step k, the bound of variable j), not shifted: with
-//! N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
+//! **Representation: range space, bounds eliminated.** H is diagonal and most of a working set
+//! W is bounds, each of which only fixes one variable. So W is kept as the fixed variables B (at
+//! the bound each holds, σ = +1 lower, −1 upper) and the general rows S (soft and differential
+//! rows), and the one matrix factored is M = N_S,Fᵀ·H_F⁻¹·N_S,F of S over the free variables F
+//! (|S| × |S|, Cholesky, refactored from scratch when W changes: a few dozen flops at the usual
+//! |S| ≤ 5). The minimiser over W and its multipliers:
+//!
+//! ```text
+//! z_B = the bounds,   M·u_S = b_S − N_S,Bᵀ·z_B + N_S,Fᵀ·H_F⁻¹·g_F,   z_F = H_F⁻¹·(N_S,F·u_S − g_F),
+//! u_j = σ_j·(h_j·z_j + g_j − Σ_{i∈S} u_i·n_ij)   for a fixed j,
+//! ```
+//!
+//! and the dual method's step for an added constraint p with normal n_p: r_S = M⁻¹·N_S,Fᵀ·H_F⁻¹·n_p,F;
+//! z moves along zs_F = H_F⁻¹·(n_p,F − N_S,F·r_S), zs_B = 0; the fixed variables' multipliers along
+//! r_j = σ_j·(n_pj − Σ_i r_i·n_ij). (The first version kept the null-space factors J = L⁻ᵀQ and R of
+//! the whole working set and rotated them on every change: 8 % more instructions on the recorded
+//! traces and the random states, docs/performance.md.)
+//!
+//! **Hot start.** The previous step's working set is taken as equalities in one solve of the
+//! system above. If a multiplier is negative (or the set is dependent now) the method starts cold
+//! instead, and the dual method goes on as from any cold start. The working set is kept by
+//! constraint identity (the soft row of prediction step k, the bound of variable j), not shifted:
+//! with N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
 //! operating point moves little between steps, so the same constraints stay active.
-//!
-//! **Representation.** With H = L·Lᵀ (L diagonal here: H is) and N the normals of the working
-//! set, J = L⁻ᵀ·Q and R come from the QR factors of L⁻¹·N: Jᵀ·N = [R; 0]. Adding a constraint
-//! appends a column to R after Givens rotations of J's trailing columns; dropping one removes a
-//! column of R and restores its triangle by Givens rotations of rows, applied to J's columns too.
-//! Nothing is refactored from scratch inside a solve. J is column-major (the rotations and the
-//! step z = J₂·d₂ run along contiguous columns).
 //!
 //! Constraints are taken as nᵢᵀz ≥ bᵢ: the soft rows aᵢᵀz ≤ bᵢ as −aᵢᵀz ≥ −bᵢ, the bounds as
 //! −z_j ≥ −ub_j and z_j ≥ lb_j, an open differential's rows ±(z_a − z_b) ≤ B as ∓(z_a − z_b) ≥ −B
-//! (indexed after the bounds, added like soft rows in a hot start). Variables are scaled as by every solver here (`super::scales`).
-//! Every buffer is allocated at construction; a solve allocates nothing and, for the same inputs
-//! and the same previous working set, takes the same steps.
+//! (indexed after the bounds). The soft rows are read from their structure (`CondensedQp`): row i
+//! of pair p at prediction step k is ±Φ_k·x + s_p·ΣT_{block(k)} − ε_{block(k)} ≤ b_i in SI x = D·z,
+//! so Φ·x is evaluated once per pair for both of its rows. Variables are scaled as by every solver
+//! here (`super::scales`). Every buffer is allocated at construction; a solve allocates nothing
+//! and, for the same inputs and the same previous working set, takes the same steps.
 
 use ::clarabel::solver::SolverStatus;
 
 use super::{scales, to_si, QpSolver, QpStatus};
 use crate::condense::CondensedQp;
+use crate::model::NU;
 
 /// A constraint is violated when its slack is below −FEAS_TOL (scaled units: RI for the soft
 /// rows, kN·m and the slack's own unit for the bounds).
@@ -42,86 +52,65 @@ const FEAS_TOL: f64 = 1e-10;
 /// solve [RI]. Only the speed depends on it (both starts end at the one minimiser): on the
 /// recorded traces at T_s = 20 ms the largest move of b in a step is 0.02 at the median and
 /// 0.17 at p99 (the hot start succeeds on nearly every step there), on independent random
-/// states 2.5 at the median and 0.7 at p5 (the old working set fails 85 % of the time, and a
-/// failed hot start costs about as many factor updates as the cold start it then takes).
-/// callgrind on `cargo bench --bench mpc_step -- --replay active_set [--random]`: 0.3, 0.5
-/// and 1.0 are within 0.5 % of each other on both; without the gate the random states take
-/// 21 % more instructions.
+/// states 2.5 at the median and 0.7 at p5 (the old working set fails 85 % of the time there).
+/// callgrind on `cargo bench --bench mpc_step -- --replay active_set [--random]` with the first
+/// version: 0.3, 0.5 and 1.0 within 0.5 % of each other on both; without the gate the random
+/// states took 21 % more instructions.
 const HOT_START_JUMP: f64 = 1.0;
-/// Below this ‖d₂‖² a constraint's normal lies in the span of the working set's.
+/// Below this zsᵀ·n_p a constraint's normal lies in the span of the working set's.
 const DEP_TOL: f64 = 1e-12;
-
-/// The rotation (c, s) taking (a, b) to (h, 0), h = √(a² + b²) > 0. No hypot: these are O(1)
-/// numbers, far from overflow, and hypot is slow.
-#[inline]
-fn givens(a: f64, b: f64) -> (f64, f64, f64) {
-    let h = (a * a + b * b).sqrt();
-    (h, a / h, b / h)
-}
+/// Below this a pivot of M's Cholesky factor is taken as zero (M singular: W dependent).
+const PIVOT_TOL: f64 = 1e-14;
 
 pub struct ActiveSetQp {
     n: usize,
-    /// Soft rows (2·n_pairs).
     m_soft: usize,
     max_iter: u32,
     d: Vec<f64>,
-    // scaled problem
     h: Vec<f64>,
     g: Vec<f64>,
-    /// The soft rows by their structure (`CondensedQp`): row i of pair p = i mod n_pairs at
-    /// prediction step k is ±Φ_k·x + s_p·ΣT_{block(k)} − ε_{block(k)} ≤ b_i in SI x = D·z, so
-    /// the solver keeps Φ (N_p × n, column-major, unscaled) and evaluates every pair's Φ_k·x
-    /// once for both of its rows instead of keeping the 2·n_pairs × n matrix A.
+    lo: Vec<f64>,
+    hi: Vec<f64>,
     phi: Vec<f64>,
     n_p: usize,
     n_c: usize,
     pair_s: Vec<f64>,
     b: Vec<f64>,
-    /// Differential rows (`CondensedQp::diff`) and their bound (scaled).
     diff: Vec<[usize; 2]>,
     diff_bound: f64,
-    /// Φ·x at the current z (N_p), and the block sums ΣT_b of x (N_c).
-    phix: Vec<f64>,
-    tsum: Vec<f64>,
-    /// x = D·z, and a soft row's scaled normal.
-    xs: Vec<f64>,
-    row: Vec<f64>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
     // state
     z: Vec<f64>,
-    j: Vec<f64>, // n × n, column-major
-    r: Vec<f64>, // n × n, column-major, upper triangle used
-    act: Vec<usize>,
+    /// Per variable: 0 free, +1 fixed at its lower bound, −1 at its upper bound.
+    fixed: Vec<i8>,
+    /// Multiplier of each fixed variable's bound.
+    ub: Vec<f64>,
+    /// General rows of W: ids, normals (row-major, n each), multipliers.
+    s_ids: Vec<usize>,
+    s_rows: Vec<f64>,
+    s_b: Vec<f64>,
     u: Vec<f64>,
     q: usize,
     is_active: Vec<bool>,
-    /// Working set of the last solve, for the next one's hot start.
+    /// M and its Cholesky factor (lower, row-major, cap × cap).
+    mm: Vec<f64>,
+    ll: Vec<f64>,
     prev: Vec<usize>,
     prev_len: usize,
-    /// J and R after the bounds of a hot start alone, with the bounds and the H they belong to:
-    /// they depend on nothing else (H is fixed by the tuning), so the next step with the same
-    /// active bounds copies them instead of rotating them in again.
-    cache_ids: Vec<usize>,
-    cache_len: usize,
-    cache_h: Vec<f64>,
-    cache_j: Vec<f64>,
-    cache_r: Vec<f64>,
     // work
-    /// Slacks of every constraint at z, refreshed once per step of the dual method.
     sv: Vec<f64>,
-    dv: Vec<f64>,
+    phix: Vec<f64>,
+    tsum: Vec<f64>,
+    xs: Vec<f64>,
+    np: Vec<f64>,
+    w: Vec<f64>,
+    v: Vec<f64>,
+    rs: Vec<f64>,
     zs: Vec<f64>,
-    rv: Vec<f64>,
-    keep: Vec<usize>,
+    rb: Vec<f64>,
     lam: Vec<f64>,
-    /// Solution in SI units after a solve.
     pub x: Vec<f64>,
-    /// Multipliers in SI units: soft rows, upper bounds, lower bounds.
     pub duals: Vec<f64>,
-    /// Whether the last solve started from the previous working set.
     pub hot: bool,
-    /// Factor updates (constraints rotated in or out) of the last solve.
     updates: u32,
 }
 
@@ -131,7 +120,6 @@ enum Step {
 }
 
 impl ActiveSetQp {
-    /// `max_iter` caps the dual method's steps in one solve (after the hot start).
     pub fn new(qp: &CondensedQp, max_iter: u32) -> Self {
         let n = qp.n_vars();
         let m_soft = qp.n_soft();
@@ -144,38 +132,38 @@ impl ActiveSetQp {
             d: scales(n),
             h: v(n),
             g: v(n),
+            lo: v(n),
+            hi: v(n),
             phi: v(qp.n_p * n),
             n_p: qp.n_p,
             n_c: qp.n_c,
             pair_s: v(m_soft / 2),
+            b: v(m_soft),
             diff: qp.diff.clone(),
             diff_bound: 0.0,
-            b: v(m_soft),
-            phix: v(qp.n_p),
-            tsum: v(qp.n_c),
-            xs: v(n),
-            row: v(n),
-            lo: v(n),
-            hi: v(n),
             z: v(n),
-            j: v(n * n),
-            r: v(n * n),
-            act: vec![0; n],
+            fixed: vec![0; n],
+            ub: v(n),
+            s_ids: vec![0; n],
+            s_rows: v(n * n),
+            s_b: v(n),
             u: v(n),
             q: 0,
             is_active: vec![false; m],
+            mm: v(n * n),
+            ll: v(n * n),
             prev: vec![0; n],
             prev_len: 0,
-            cache_ids: vec![0; n],
-            cache_len: usize::MAX,
-            cache_h: v(n),
-            cache_j: v(n * n),
-            cache_r: v(n * n),
             sv: v(m),
-            dv: v(n),
+            phix: v(qp.n_p),
+            tsum: v(qp.n_c),
+            xs: v(n),
+            np: v(n),
+            w: v(n),
+            v: v(n),
+            rs: v(n),
             zs: v(n),
-            rv: v(n),
-            keep: vec![0; n],
+            rb: v(n),
             lam: v(m),
             x: v(n),
             duals: v(m),
@@ -184,7 +172,6 @@ impl ActiveSetQp {
         }
     }
 
-    /// Forgets the working set: the next solve starts cold (a new run).
     pub fn forget(&mut self) {
         self.prev_len = 0;
     }
@@ -193,53 +180,50 @@ impl ActiveSetQp {
         self.m_soft + 2 * self.n + 2 * self.diff.len()
     }
 
-    /// Whether constraint i is a bound of one variable.
+    /// Bound constraint i as (variable, σ): σ = −1 upper, +1 lower.
     #[inline]
-    fn is_bound(&self, i: usize) -> bool {
-        i >= self.m_soft && i < self.m_soft + 2 * self.n
-    }
-
-    /// Differential row i (≥ m_soft + 2n) as (pair, sign): sign·(z_a − z_b) ≤ B.
-    #[inline]
-    fn diff_row(&self, i: usize) -> (usize, f64) {
-        let (q, nd) = (i - self.m_soft - 2 * self.n, self.diff.len());
-        if q < nd {
-            (q, 1.0)
+    fn as_bound(&self, i: usize) -> Option<(usize, i8)> {
+        let (ms, n) = (self.m_soft, self.n);
+        if i >= ms && i < ms + n {
+            Some((i - ms, -1))
+        } else if i >= ms + n && i < ms + 2 * n {
+            Some((i - ms - n, 1))
         } else {
-            (q - nd, -1.0)
+            None
         }
     }
 
-    /// Slack nᵢᵀz − bᵢ of constraint i at z (≥ 0: satisfied).
-    #[inline]
-    fn slack(&self, i: usize) -> f64 {
-        let n = self.n;
-        if i < self.m_soft {
-            let (np2, n_p) = (self.m_soft / 2, self.n_p);
+    /// Normal (≥ form, scaled) and right-hand side of general constraint i into `np`.
+    fn general_normal(&mut self, i: usize) -> f64 {
+        let (n, ms) = (self.n, self.m_soft);
+        self.np[..n].fill(0.0);
+        if i < ms {
+            let (np2, n_p) = (ms / 2, self.n_p);
             let (p, sign) = if i < np2 { (i, 1.0) } else { (i - np2, -1.0) };
             let k = p % n_p;
-            let blk = crate::model::NU * crate::condense::block_of(k, self.n_c);
-            let mut y = 0.0;
+            let blk = NU * crate::condense::block_of(k, self.n_c);
+            // −(±Φ_k + s_p·1_T − e_ε)·D
             for j in 0..n {
-                y += self.phi[j * n_p + k] * self.d[j] * self.z[j];
+                self.np[j] = -sign * self.phi[j * n_p + k] * self.d[j];
             }
-            let t: f64 = (0..4).map(|w| self.d[blk + w] * self.z[blk + w]).sum();
-            self.b[i] - (sign * y + self.pair_s[p] * t - self.d[blk + 4] * self.z[blk + 4])
-        } else if i < self.m_soft + n {
-            let k = i - self.m_soft;
-            self.hi[k] - self.z[k]
-        } else if i < self.m_soft + 2 * n {
-            let k = i - self.m_soft - n;
-            self.z[k] - self.lo[k]
+            for w in 0..4 {
+                self.np[blk + w] -= self.pair_s[p] * self.d[blk + w];
+            }
+            self.np[blk + 4] += self.d[blk + 4];
+            -self.b[i]
         } else {
-            let (q, sign) = self.diff_row(i);
+            let q = i - ms - 2 * n;
+            let nd = self.diff.len();
+            let (q, sign) = if q < nd { (q, 1.0) } else { (q - nd, -1.0) };
             let [a, b] = self.diff[q];
-            self.diff_bound - sign * (self.z[a] - self.z[b])
+            self.np[a] = -sign;
+            self.np[b] = sign;
+            -self.diff_bound
         }
     }
 
-    /// All slacks at z into `sv`: Φ·x in one pass over Φ's contiguous columns, then both rows
-    /// of every pair from it.
+    /// All slacks at z into `sv`: Φ·x in one pass over Φ's columns, then
+    /// both rows of every pair from it, the bounds, the differential rows.
     fn slacks(&mut self) {
         let (n, ms, n_p) = (self.n, self.m_soft, self.n_p);
         let z = &self.z;
@@ -255,14 +239,15 @@ impl ActiveSetQp {
             }
         }
         for (b, t) in self.tsum.iter_mut().enumerate() {
-            let u = &self.xs[crate::model::NU * b..crate::model::NU * b + 4];
+            let u = &self.xs[NU * b..NU * b + 4];
             *t = u[0] + u[1] + u[2] + u[3];
         }
         let np2 = ms / 2;
         for p in 0..np2 {
-            let k = p % n_p;
-            let blk = crate::condense::block_of(k, self.n_c);
-            let common = self.pair_s[p] * self.tsum[blk] - self.xs[crate::model::NU * blk + 4];
+            // pair p is at step p mod N_p (np2 is N_p or 2·N_p)
+            let k = if p < n_p { p } else { p - n_p };
+            let blk = k.min(self.n_c - 1);
+            let common = self.pair_s[p] * self.tsum[blk] - self.xs[NU * blk + 4];
             let y = self.phix[k];
             self.sv[p] = self.b[p] - (y + common);
             self.sv[np2 + p] = self.b[np2 + p] - (common - y);
@@ -281,232 +266,218 @@ impl ActiveSetQp {
         }
     }
 
-    /// dv = Jᵀ·nᵢ.
-    fn jt_normal(&mut self, i: usize) {
-        let n = self.n;
-        if i < self.m_soft {
-            self.soft_row(i);
-            let row = &self.row;
-            for (k, dk) in self.dv.iter_mut().enumerate() {
-                let col = &self.j[k * n..(k + 1) * n];
-                *dk = -col.iter().zip(row).map(|(c, a)| c * a).sum::<f64>();
-            }
-        } else if i < self.m_soft + 2 * n {
-            let (row, sign) = if i < self.m_soft + n { (i - self.m_soft, -1.0) } else { (i - self.m_soft - n, 1.0) };
-            for (k, dk) in self.dv.iter_mut().enumerate() {
-                *dk = sign * self.j[k * n + row];
-            }
-        } else {
-            // normal −sign·(e_a − e_b)
-            let (q, sign) = self.diff_row(i);
-            let [a, b] = self.diff[q];
-            for (k, dk) in self.dv.iter_mut().enumerate() {
-                *dk = -sign * (self.j[k * n + a] - self.j[k * n + b]);
-            }
-        }
-    }
-
-    /// Soft row i's normal in the scaled variables into `row`: (±Φ_k + s_p·1_T − e_ε)·D.
-    fn soft_row(&mut self, i: usize) {
-        let (np2, n_p) = (self.m_soft / 2, self.n_p);
-        let (p, sign) = if i < np2 { (i, 1.0) } else { (i - np2, -1.0) };
-        let k = p % n_p;
-        let blk = crate::model::NU * crate::condense::block_of(k, self.n_c);
-        for (j, r) in self.row.iter_mut().enumerate() {
-            *r = sign * self.phi[j * n_p + k] * self.d[j];
-        }
-        for w in 0..4 {
-            self.row[blk + w] += self.pair_s[p] * self.d[blk + w];
-        }
-        self.row[blk + 4] -= self.d[blk + 4];
-    }
-
-    fn cold_start(&mut self) {
-        let n = self.n;
-        self.j.fill(0.0);
-        self.r.fill(0.0);
-        for k in 0..n {
-            self.j[k * n + k] = 1.0 / self.h[k].sqrt();
-            self.z[k] = -self.g[k] / self.h[k];
-        }
-        for &i in &self.act[..self.q] {
-            self.is_active[i] = false;
-        }
-        self.q = 0;
-    }
-
-    /// The step for constraint i from dv = Jᵀnᵢ: zs = J₂·d₂ (primal), rv = R⁻¹·d₁ (dual);
-    /// returns ‖d₂‖² = zsᵀnᵢ.
-    fn directions(&mut self) -> f64 {
+    /// M over the free variables and its Cholesky factor; false if M is singular.
+    fn factor(&mut self) -> bool {
         let (n, q) = (self.n, self.q);
-        self.zs.fill(0.0);
-        let mut ns = 0.0;
-        for k in q..n {
-            let dk = self.dv[k];
-            ns += dk * dk;
-            if dk != 0.0 {
-                let col = &self.j[k * n..(k + 1) * n];
-                for (z, c) in self.zs.iter_mut().zip(col) {
-                    *z += dk * c;
+        for i in 0..q {
+            for k in 0..=i {
+                let (ri, rk) = (&self.s_rows[i * n..(i + 1) * n], &self.s_rows[k * n..(k + 1) * n]);
+                let mut s = 0.0;
+                for j in 0..n {
+                    if self.fixed[j] == 0 {
+                        s += ri[j] * rk[j] / self.h[j];
+                    }
+                }
+                self.mm[i * n + k] = s;
+            }
+        }
+        for i in 0..q {
+            for k in 0..=i {
+                let mut s = self.mm[i * n + k];
+                for t in 0..k {
+                    s -= self.ll[i * n + t] * self.ll[k * n + t];
+                }
+                if i == k {
+                    if !(s > PIVOT_TOL) {
+                        return false;
+                    }
+                    self.ll[i * n + i] = s.sqrt();
+                } else {
+                    self.ll[i * n + k] = s / self.ll[k * n + k];
                 }
             }
         }
-        for i in (0..q).rev() {
-            let mut s = self.dv[i];
-            for k in i + 1..q {
-                s -= self.r[k * n + i] * self.rv[k];
+        true
+    }
+
+    /// x = M⁻¹·x in place (x: q long) with the factor.
+    fn chol_solve(&self, x: &mut [f64]) {
+        let (n, q) = (self.n, self.q);
+        for i in 0..q {
+            let mut s = x[i];
+            for t in 0..i {
+                s -= self.ll[i * n + t] * x[t];
             }
-            self.rv[i] = s / self.r[i * n + i];
+            x[i] = s / self.ll[i * n + i];
+        }
+        for i in (0..q).rev() {
+            let mut s = x[i];
+            for t in i + 1..q {
+                s -= self.ll[t * n + i] * x[t];
+            }
+            x[i] = s / self.ll[i * n + i];
+        }
+    }
+
+    /// The minimiser over W with its multipliers, from scratch (the factor done).
+    fn eq_solve(&mut self) {
+        let (n, q) = (self.n, self.q);
+        for j in 0..n {
+            match self.fixed[j] {
+                1 => self.z[j] = self.lo[j],
+                -1 => self.z[j] = self.hi[j],
+                _ => {}
+            }
+        }
+        let mut rhs = std::mem::take(&mut self.v);
+        for i in 0..q {
+            let row = &self.s_rows[i * n..(i + 1) * n];
+            let mut s = self.s_b[i];
+            for j in 0..n {
+                s += if self.fixed[j] == 0 { row[j] * self.g[j] / self.h[j] } else { -row[j] * self.z[j] };
+            }
+            rhs[i] = s;
+        }
+        self.chol_solve(&mut rhs[..q]);
+        self.u[..q].copy_from_slice(&rhs[..q]);
+        self.v = rhs;
+        for j in 0..n {
+            let nu: f64 = (0..q).map(|i| self.u[i] * self.s_rows[i * n + j]).sum();
+            if self.fixed[j] == 0 {
+                self.z[j] = (nu - self.g[j]) / self.h[j];
+            } else {
+                self.ub[j] = f64::from(self.fixed[j]) * (self.h[j] * self.z[j] + self.g[j] - nu);
+            }
+        }
+    }
+
+    /// The step for constraint p (normal in `np`): zs, r_S (`rs`), r_B (`rb`); returns zsᵀ·n_p.
+    fn direction(&mut self) -> f64 {
+        let (n, q) = (self.n, self.q);
+        for j in 0..n {
+            self.w[j] = if self.fixed[j] == 0 { self.np[j] / self.h[j] } else { 0.0 };
+        }
+        for i in 0..q {
+            let row = &self.s_rows[i * n..(i + 1) * n];
+            self.rs[i] = row.iter().zip(&self.w).map(|(a, b)| a * b).sum();
+        }
+        let mut rs = std::mem::take(&mut self.rs);
+        self.chol_solve(&mut rs[..q]);
+        self.rs = rs;
+        let mut ns = 0.0;
+        for j in 0..n {
+            let nr: f64 = (0..q).map(|i| self.rs[i] * self.s_rows[i * n + j]).sum();
+            if self.fixed[j] == 0 {
+                self.zs[j] = self.w[j] - nr / self.h[j];
+                ns += self.zs[j] * self.np[j];
+            } else {
+                self.zs[j] = 0.0;
+                self.rb[j] = f64::from(self.fixed[j]) * (self.np[j] - nr);
+            }
         }
         ns
     }
 
-    /// Rotates J's columns k and k+1 by (c, s): the same rotation as the one applied to dv or R.
-    fn rotate_j(&mut self, k: usize, c: f64, s: f64) {
-        self.rotate_j_pair(k, k + 1, c, s);
+    /// Normal of constraint i (any kind) into `np`; returns its right-hand side.
+    fn normal(&mut self, i: usize) -> f64 {
+        if let Some((j, sg)) = self.as_bound(i) {
+            self.np.fill(0.0);
+            self.np[j] = f64::from(sg);
+            if sg > 0 {
+                self.lo[j]
+            } else {
+                -self.hi[j]
+            }
+        } else {
+            self.general_normal(i)
+        }
     }
 
-    /// Rotates J's columns p < k by (c, s).
-    fn rotate_j_pair(&mut self, p: usize, k: usize, c: f64, s: f64) {
+    fn add(&mut self, i: usize, u: f64, rhs: f64) -> bool {
         let n = self.n;
-        let (left, right) = self.j.split_at_mut(k * n);
-        for (x, y) in left[p * n..(p + 1) * n].iter_mut().zip(&mut right[..n]) {
-            let (xv, yv) = (*x, *y);
-            *x = c * xv + s * yv;
-            *y = -s * xv + c * yv;
-        }
-    }
-
-    /// Moves the iterate by step t along the directions of the last `directions` call: the
-    /// primal z by t·zs (when `primal`), the working set's multipliers by −t·rv.
-    fn take_step(&mut self, t: f64, primal: bool) {
-        if primal {
-            for (z, s) in self.z.iter_mut().zip(&self.zs) {
-                *z += t * s;
+        if let Some((j, sg)) = self.as_bound(i) {
+            self.fixed[j] = sg;
+            self.ub[j] = u;
+        } else {
+            let q = self.q;
+            if q >= n {
+                // more general rows than variables: dependent (numerically missed by DEP_TOL)
+                return false;
             }
+            self.s_rows[q * n..(q + 1) * n].copy_from_slice(&self.np);
+            self.s_ids[q] = i;
+            self.s_b[q] = rhs;
+            self.u[q] = u;
+            self.q = q + 1;
         }
-        for p in 0..self.q {
-            self.u[p] -= t * self.rv[p];
-        }
-    }
-
-    /// Appends constraint i (dv = Jᵀnᵢ, directions done) with multiplier u to the working set.
-    fn add(&mut self, i: usize, u: f64) {
-        let (n, q) = (self.n, self.q);
-        // rotate each non-zero of dv[q+1..] straight onto dv[q], J's columns (q, k) alike: one
-        // rotation per non-zero (the columns past q need only stay an orthonormal basis, in any
-        // order), where a sweep of neighbours fills in every entry between — a bound's dv on a
-        // J still near L⁻ᵀ has one non-zero, far down
-        for k in q + 1..n {
-            let b = self.dv[k];
-            if b == 0.0 {
-                continue;
-            }
-            let (h, c, s) = givens(self.dv[q], b);
-            self.dv[q] = h;
-            self.dv[k] = 0.0;
-            self.rotate_j_pair(q, k, c, s);
-        }
-        self.r[q * n..q * n + q + 1].copy_from_slice(&self.dv[..q + 1]);
-        self.act[q] = i;
-        self.u[q] = u;
         self.is_active[i] = true;
-        self.q = q + 1;
         self.updates += 1;
+        self.factor()
     }
 
-    /// Removes the working set's constraint at position k.
-    fn drop_at(&mut self, k: usize) {
+    fn drop_general(&mut self, k: usize) -> bool {
         let (n, q) = (self.n, self.q);
-        self.is_active[self.act[k]] = false;
+        self.is_active[self.s_ids[k]] = false;
         for p in k..q - 1 {
-            self.act[p] = self.act[p + 1];
+            self.s_ids[p] = self.s_ids[p + 1];
+            self.s_b[p] = self.s_b[p + 1];
             self.u[p] = self.u[p + 1];
-            self.r.copy_within((p + 1) * n..(p + 1) * n + p + 2, p * n);
-        }
-        self.r[(q - 1) * n..q * n].fill(0.0);
-        // R is now upper Hessenberg from column k: rotate rows (p, p+1) back to a triangle
-        for p in k..q - 1 {
-            let (a, b) = (self.r[p * n + p], self.r[p * n + p + 1]);
-            if a == 0.0 && b == 0.0 {
-                continue;
-            }
-            let (_, c, s) = givens(a, b);
-            for col in p..q - 1 {
-                let (x, y) = (self.r[col * n + p], self.r[col * n + p + 1]);
-                self.r[col * n + p] = c * x + s * y;
-                self.r[col * n + p + 1] = -s * x + c * y;
-            }
-            self.rotate_j(p, c, s);
-        }
-        for p in 0..q - 1 {
-            self.r[p * n + q - 1] = 0.0;
+            self.s_rows.copy_within((p + 1) * n..(p + 2) * n, p * n);
         }
         self.q = q - 1;
         self.updates += 1;
+        self.factor()
     }
 
-    /// Adds constraint i with the full step that makes it an equality (any sign of step).
-    fn add_as_equality(&mut self, i: usize) {
-        if self.is_active[i] {
-            return;
-        }
-        self.jt_normal(i);
-        let ns = self.directions();
-        if ns <= DEP_TOL {
-            return;
-        }
-        let t = -self.slack(i) / ns;
-        self.take_step(t, true);
-        self.add(i, t);
+    fn drop_bound(&mut self, j: usize) -> bool {
+        let (ms, n) = (self.m_soft, self.n);
+        let i = if self.fixed[j] > 0 { ms + n + j } else { ms + j };
+        self.is_active[i] = false;
+        self.fixed[j] = 0;
+        self.ub[j] = 0.0;
+        self.updates += 1;
+        self.factor()
     }
 
-    /// Adds the constraints `keep[..len]` as equalities, the bounds first (from the cache when
-    /// the same bounds were active last time), then the soft rows; false if a multiplier came
-    /// out negative (the set is not dual feasible). Starts from `cold_start`'s state.
+    fn cold_start(&mut self) {
+        let n = self.n;
+        for j in 0..n {
+            self.z[j] = -self.g[j] / self.h[j];
+            self.fixed[j] = 0;
+            self.ub[j] = 0.0;
+        }
+        self.is_active.fill(false);
+        self.q = 0;
+    }
+
+    /// The previous working set as equalities in one solve; false if it is dependent now or
+    /// not dual feasible.
     fn hot_start(&mut self, len: usize) -> bool {
-        let (n, ms) = (self.n, self.m_soft);
-        // the bounds of the set, in their order, to the front of keep
-        let mut nb = 0;
+        let n = self.n;
         for idx in 0..len {
-            let i = self.keep[idx];
-            if self.is_bound(i) {
-                self.keep.copy_within(nb..idx, nb + 1);
-                self.keep[nb] = i;
-                nb += 1;
+            let i = self.prev[idx];
+            if let Some((j, sg)) = self.as_bound(i) {
+                if self.fixed[j] != 0 {
+                    return false;
+                }
+                self.fixed[j] = sg;
+            } else {
+                let q = self.q;
+                if q >= n {
+                    return false;
+                }
+                let rhs = self.general_normal(i);
+                self.s_rows[q * n..(q + 1) * n].copy_from_slice(&self.np);
+                self.s_ids[q] = i;
+                self.s_b[q] = rhs;
+                self.q = q + 1;
             }
+            self.is_active[i] = true;
         }
-        let cached = self.cache_len == nb && self.cache_ids[..nb] == self.keep[..nb] && self.cache_h == self.h;
-        if cached {
-            self.j.copy_from_slice(&self.cache_j);
-            self.r.copy_from_slice(&self.cache_r);
-            // the minimiser with these bounds as equalities: the bounded variables at their
-            // bounds, the others at −g/h (H is diagonal); multipliers from H z + g = N u
-            for p in 0..nb {
-                let i = self.keep[p];
-                let (k, upper) = if i < ms + n { (i - ms, true) } else { (i - ms - n, false) };
-                self.z[k] = if upper { self.hi[k] } else { self.lo[k] };
-                let grad = self.h[k] * self.z[k] + self.g[k];
-                self.u[p] = if upper { -grad } else { grad };
-                self.act[p] = i;
-                self.is_active[i] = true;
-            }
-            self.q = nb;
-        } else {
-            for idx in 0..nb {
-                self.add_as_equality(self.keep[idx]);
-            }
-            if self.q == nb {
-                self.cache_ids[..nb].copy_from_slice(&self.keep[..nb]);
-                self.cache_len = nb;
-                self.cache_h.copy_from_slice(&self.h);
-                self.cache_j.copy_from_slice(&self.j);
-                self.cache_r.copy_from_slice(&self.r);
-            }
+        if !self.factor() {
+            return false;
         }
-        for idx in nb..len {
-            self.add_as_equality(self.keep[idx]);
-        }
+        self.eq_solve();
         let mut ok = true;
         for p in 0..self.q {
             if self.u[p] < -FEAS_TOL {
@@ -515,10 +486,18 @@ impl ActiveSetQp {
                 self.u[p] = 0.0;
             }
         }
+        for j in 0..n {
+            if self.fixed[j] != 0 {
+                if self.ub[j] < -FEAS_TOL {
+                    ok = false;
+                } else if self.ub[j] < 0.0 {
+                    self.ub[j] = 0.0;
+                }
+            }
+        }
         ok
     }
 
-    /// The dual method from the current state; counts its steps in `iters`.
     fn run(&mut self, iters: &mut u32) -> Step {
         let m = self.m();
         loop {
@@ -538,60 +517,86 @@ impl ActiveSetQp {
             if !worst.is_finite() {
                 return Step::Fail(SolverStatus::NumericalError);
             }
+            let rhs = self.normal(p);
             let mut u_plus = 0.0;
             loop {
                 *iters += 1;
                 if *iters > self.max_iter {
                     return Step::Fail(SolverStatus::MaxIterations);
                 }
-                self.jt_normal(p);
-                let ns = self.directions();
-                // the largest dual step keeping every multiplier ≥ 0
+                let ns = self.direction();
+                // the largest dual step keeping every multiplier ≥ 0: general rows, then bounds
                 let mut t1 = f64::INFINITY;
-                let mut k_drop = usize::MAX;
+                let mut drop = usize::MAX;
                 for k in 0..self.q {
-                    if self.rv[k] > 0.0 {
-                        let t = self.u[k] / self.rv[k];
+                    if self.rs[k] > 0.0 {
+                        let t = self.u[k] / self.rs[k];
                         if t < t1 {
                             t1 = t;
-                            k_drop = k;
+                            drop = k;
                         }
                     }
                 }
-                let t2 = if ns > DEP_TOL { -self.slack(p) / ns } else { f64::INFINITY };
+                for j in 0..self.n {
+                    if self.fixed[j] != 0 && self.rb[j] > 0.0 {
+                        let t = self.ub[j] / self.rb[j];
+                        if t < t1 {
+                            t1 = t;
+                            drop = self.n + j;
+                        }
+                    }
+                }
+                let slack_p = self.np.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>() - rhs;
+                let t2 = if ns > DEP_TOL { -slack_p / ns } else { f64::INFINITY };
                 let t = t1.min(t2);
                 if !t.is_finite() {
-                    // no primal step and no multiplier to drop: the constraints contradict
                     return Step::Fail(SolverStatus::PrimalInfeasible);
                 }
-                self.take_step(t, t2.is_finite());
+                if t2.is_finite() {
+                    for (z, s) in self.z.iter_mut().zip(&self.zs) {
+                        *z += t * s;
+                    }
+                }
+                for k in 0..self.q {
+                    self.u[k] -= t * self.rs[k];
+                }
+                for j in 0..self.n {
+                    if self.fixed[j] != 0 {
+                        self.ub[j] -= t * self.rb[j];
+                    }
+                }
                 u_plus += t;
                 if t2 <= t1 {
-                    self.add(p, u_plus);
+                    if !self.add(p, u_plus, rhs) {
+                        return Step::Fail(SolverStatus::NumericalError);
+                    }
                     break;
                 }
-                self.u[k_drop] = 0.0;
-                self.drop_at(k_drop);
+                let ok = if drop < self.n {
+                    self.u[drop] = 0.0;
+                    self.drop_general(drop)
+                } else {
+                    self.drop_bound(drop - self.n)
+                };
+                if !ok {
+                    return Step::Fail(SolverStatus::NumericalError);
+                }
             }
         }
     }
 
-    /// Loads `qp` (SI), solves, and leaves the SI solution in `x`. Returns the status and the
-    /// factor updates taken (constraints rotated in or out, the hot start's included; bounds
-    /// restored from the cache are not updates). The cap `max_iter` counts the dual method's
-    /// steps after the hot start.
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let (n, ms) = (self.n, self.m_soft);
+        let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
         for k in 0..n {
             let d = self.d[k];
-            self.h[k] = qp.h_diag[k] * d * d;
-            self.g[k] = qp.g[k] * d;
-            self.lo[k] = qp.lb[k] / d;
-            self.hi[k] = qp.ub[k] / d;
+            self.h[k] = hd[k] * d * d;
+            self.g[k] = g[k] * d;
+            self.lo[k] = lb[k] / d;
+            self.hi[k] = ub[k] / d;
         }
         self.phi.copy_from_slice(qp.phi.as_slice());
         self.pair_s.copy_from_slice(&qp.pair_s);
-        // differential rows act on torques: in the torques' unit
         self.diff_bound = qp.diff_bound / self.d[0];
         let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
@@ -601,17 +606,12 @@ impl ActiveSetQp {
         let mut iters = 0u32;
         self.updates = 0;
         self.hot = false;
-        self.cold_start();
-        // a problem far from the last one: its working set would only cost a failed hot start
         let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
-        self.keep[..len].copy_from_slice(&self.prev[..len]);
-        if len > 0 {
-            if self.hot_start(len) {
-                self.hot = true;
-            } else {
-                // not dual feasible: start cold
-                self.cold_start();
-            }
+        self.cold_start();
+        if len > 0 && self.hot_start(len) {
+            self.hot = true;
+        } else {
+            self.cold_start();
         }
         let status = match self.run(&mut iters) {
             Step::Done => QpStatus::Solved,
@@ -621,13 +621,27 @@ impl ActiveSetQp {
         let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
         self.lam.fill(0.0);
         for p in 0..self.q {
-            self.lam[self.act[p]] = self.u[p];
+            self.lam[self.s_ids[p]] = self.u[p];
         }
+        for j in 0..n {
+            if self.fixed[j] != 0 {
+                let i = if self.fixed[j] > 0 { ms + n + j } else { ms + j };
+                self.lam[i] = self.ub[j];
+            }
+        }
+        // the working set for the next hot start (a solved one has at most n constraints)
+        self.prev_len = 0;
         if status == QpStatus::Solved {
-            self.prev[..self.q].copy_from_slice(&self.act[..self.q]);
-            self.prev_len = self.q;
-        } else {
-            self.prev_len = 0;
+            let mut len = 0;
+            for i in self.s_ids[..self.q].iter().copied().chain((0..n).filter(|&j| self.fixed[j] != 0).map(|j| if self.fixed[j] > 0 { ms + n + j } else { ms + j })) {
+                if len == n {
+                    len = 0;
+                    break;
+                }
+                self.prev[len] = i;
+                len += 1;
+            }
+            self.prev_len = len;
         }
         to_si(&self.d, ms, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, self.updates)
