@@ -175,10 +175,25 @@ impl ContinuousModel {
     /// (E⁻¹A, E⁻¹B). E is invertible for validated parameters (I_z > 0, I_xx + m_s·h_R² > 0).
     pub fn explicit(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>)> {
         let (mut ac, mut bc) = (self.a, self.b);
-        if self.solve_e(ac.as_mut_slice()) && self.solve_e(bc.as_mut_slice()) {
+        if self.e_substitutes() {
+            self.substitute_e(ac.as_mut_slice());
+            self.substitute_e(bc.as_mut_slice());
             return Ok((ac, bc));
         }
         self.explicit_lu()
+    }
+
+    /// (E⁻¹A, E⁻¹B, E⁻¹d) with E's pattern checked once (the discretisation's path).
+    pub fn explicit_all(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>)> {
+        let (mut ac, mut bc, mut dc) = (self.a, self.b, self.d);
+        if self.e_substitutes() {
+            self.substitute_e(ac.as_mut_slice());
+            self.substitute_e(bc.as_mut_slice());
+            self.substitute_e(dc.as_mut_slice());
+            return Ok((ac, bc, dc));
+        }
+        let (ac, bc) = self.explicit_lu()?;
+        Ok((ac, bc, self.explicit_offset_lu()?))
     }
 
     /// The general path of `explicit`, out of line: the step's path does not carry the LU's
@@ -199,7 +214,8 @@ impl ContinuousModel {
     /// E⁻¹d, the constant part of ẋ.
     pub fn explicit_offset(&self) -> Result<Vector6<f64>> {
         let mut dc = self.d;
-        if self.solve_e(dc.as_mut_slice()) {
+        if self.e_substitutes() {
+            self.substitute_e(dc.as_mut_slice());
             return Ok(dc);
         }
         self.explicit_offset_lu()
@@ -211,12 +227,9 @@ impl ContinuousModel {
         self.e.lu().solve(&self.d).ok_or_else(|| RollError::SolverSetup("E is singular".into()))
     }
 
-    /// E·x = r for each 6-long column of `cols`, in place, by substitution: E is the identity but
-    /// for I_z (0,0), the slip-angle rows' (2|3, 0|1), the roll row's (4,4), (4,5) and, with the
-    /// lateral–roll coupling, (1,4); so x₅, x₄, x₀, x₁, then x₂, x₃ follow one from the other.
-    /// False (nothing changed) for any other pattern or a zero pivot: then the LU decides.
-    /// Cheaper than the generic LU, and 12 KB less code on the MPC step's path.
-    fn solve_e(&self, cols: &mut [f64]) -> bool {
+    /// Whether E has the pattern `substitute_e` solves through, with non-zero finite pivots;
+    /// any other pattern goes to the LU. Checked once per model (`explicit_all`).
+    fn e_substitutes(&self) -> bool {
         let e = &self.e;
         let structural = |i: usize, j: usize| matches!((i, j), (0, 0) | (2, 0) | (2, 1) | (3, 0) | (3, 1) | (4, 4) | (4, 5) | (1, 4));
         for j in 0..6 {
@@ -228,9 +241,17 @@ impl ContinuousModel {
             }
         }
         let (e00, e44) = (e[(0, 0)], e[(4, 4)]);
-        if !(e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()) {
-            return false;
-        }
+        e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()
+    }
+
+    /// E·x = r for each 6-long column of `cols`, in place, by substitution: E is the identity but
+    /// for I_z (0,0), the slip-angle rows' (2|3, 0|1), the roll row's (4,4), (4,5) and, with the
+    /// lateral–roll coupling, (1,4); so x₅, x₄, x₀, x₁, then x₂, x₃ follow one from the other.
+    /// Cheaper than the generic LU, and 12 KB less code on the MPC step's path. The caller has
+    /// checked the pattern (`e_substitutes`).
+    fn substitute_e(&self, cols: &mut [f64]) {
+        let e = &self.e;
+        let (e00, e44) = (e[(0, 0)], e[(4, 4)]);
         for x in cols.chunks_exact_mut(6) {
             x[4] = (x[4] - e[(4, 5)] * x[5]) / e44;
             x[0] /= e00;
@@ -238,7 +259,6 @@ impl ContinuousModel {
             x[2] -= e[(2, 0)] * x[0] + e[(2, 1)] * x[1];
             x[3] -= e[(3, 0)] * x[0] + e[(3, 1)] * x[1];
         }
-        true
     }
 
     /// Step-invariant (zero-order hold) discretisation, eq. B.6: the top blocks of
@@ -251,8 +271,7 @@ impl ContinuousModel {
                 reason: "must be finite and > 0",
             });
         }
-        let (ac, bc) = self.explicit()?;
-        let dc = self.explicit_offset()?;
+        let (ac, bc, dc) = self.explicit_all()?;
         // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
         // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
         // validity anyway.
@@ -477,11 +496,17 @@ mod tests {
             assert!((ac - al).abs().max() <= 1e-12 * al.abs().max(), "A, coupled = {coupled}");
             assert!((bc - bl).abs().max() <= 1e-12 * bl.abs().max(), "B, coupled = {coupled}");
             assert!((cm.explicit_offset().unwrap() - lu.solve(&cm.d).unwrap()).abs().max() <= 1e-12 * (1.0 + cm.d.abs().max()));
-            // another pattern takes the LU
+            // explicit_all is the three at once
+            let (a3, b3, d3) = cm.explicit_all().unwrap();
+            assert!(a3 == ac && b3 == bc && d3 == cm.explicit_offset().unwrap());
+            // another pattern takes the LU, and gives its answer
             let mut other = cm.clone();
             other.e[(5, 0)] = 0.5;
-            let mut col = [1.0; 6];
-            assert!(!other.solve_e(&mut col) && col == [1.0; 6]);
+            assert!(!other.e_substitutes());
+            let lo = other.e.lu();
+            let (a4, _, d4) = other.explicit_all().unwrap();
+            assert!((a4 - lo.solve(&other.a).unwrap()).abs().max() <= 1e-12 * (1.0 + other.a.abs().max()));
+            assert!((d4 - lo.solve(&other.d).unwrap()).abs().max() <= 1e-12 * (1.0 + other.d.abs().max()));
         }
     }
 
