@@ -68,6 +68,8 @@ pub struct ActiveSetQp {
     max_iter: u32,
     d: Vec<f64>,
     h: Vec<f64>,
+    /// 1/h: the loops multiply (a division costs a dozen cycles, which instruction counts hide).
+    hinv: Vec<f64>,
     g: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
@@ -84,6 +86,13 @@ pub struct ActiveSetQp {
     fixed: Vec<i8>,
     /// Multiplier of each fixed variable's bound.
     ub: Vec<f64>,
+    /// 1/h_j for a free variable, 0 for a fixed one, and σ_j (0 for a free one): the loops over
+    /// the variables multiply by these instead of branching on `fixed` (a data-dependent branch
+    /// per element mispredicts, which instruction counts hide).
+    hf: Vec<f64>,
+    sgn: Vec<f64>,
+    /// Σ_i r_i·n_i over the general rows (n).
+    nrv: Vec<f64>,
     /// General rows of W: ids, normals (row-major, n each), multipliers.
     s_ids: Vec<usize>,
     s_rows: Vec<f64>,
@@ -94,6 +103,8 @@ pub struct ActiveSetQp {
     /// M and its Cholesky factor (lower, row-major, cap × cap).
     mm: Vec<f64>,
     ll: Vec<f64>,
+    /// 1 / the factor's diagonal.
+    linv: Vec<f64>,
     prev: Vec<usize>,
     prev_len: usize,
     // work
@@ -131,6 +142,7 @@ impl ActiveSetQp {
             max_iter,
             d: scales(n),
             h: v(n),
+            hinv: v(n),
             g: v(n),
             lo: v(n),
             hi: v(n),
@@ -144,6 +156,9 @@ impl ActiveSetQp {
             z: v(n),
             fixed: vec![0; n],
             ub: v(n),
+            hf: v(n),
+            sgn: v(n),
+            nrv: v(n),
             s_ids: vec![0; n],
             s_rows: v(n * n),
             s_b: v(n),
@@ -152,6 +167,7 @@ impl ActiveSetQp {
             is_active: vec![false; m],
             mm: v(n * n),
             ll: v(n * n),
+            linv: v(n),
             prev: vec![0; n],
             prev_len: 0,
             sv: v(m),
@@ -272,12 +288,7 @@ impl ActiveSetQp {
         for i in 0..q {
             for k in 0..=i {
                 let (ri, rk) = (&self.s_rows[i * n..(i + 1) * n], &self.s_rows[k * n..(k + 1) * n]);
-                let mut s = 0.0;
-                for j in 0..n {
-                    if self.fixed[j] == 0 {
-                        s += ri[j] * rk[j] / self.h[j];
-                    }
-                }
+                let s: f64 = ri.iter().zip(rk).zip(&self.hf).map(|((a, b), h)| a * b * h).sum();
                 self.mm[i * n + k] = s;
             }
         }
@@ -292,8 +303,9 @@ impl ActiveSetQp {
                         return false;
                     }
                     self.ll[i * n + i] = s.sqrt();
+                    self.linv[i] = 1.0 / self.ll[i * n + i];
                 } else {
-                    self.ll[i * n + k] = s / self.ll[k * n + k];
+                    self.ll[i * n + k] = s * self.linv[k];
                 }
             }
         }
@@ -308,14 +320,14 @@ impl ActiveSetQp {
             for t in 0..i {
                 s -= self.ll[i * n + t] * x[t];
             }
-            x[i] = s / self.ll[i * n + i];
+            x[i] = s * self.linv[i];
         }
         for i in (0..q).rev() {
             let mut s = x[i];
             for t in i + 1..q {
                 s -= self.ll[t * n + i] * x[t];
             }
-            x[i] = s / self.ll[i * n + i];
+            x[i] = s * self.linv[i];
         }
     }
 
@@ -334,7 +346,7 @@ impl ActiveSetQp {
             let row = &self.s_rows[i * n..(i + 1) * n];
             let mut s = self.s_b[i];
             for j in 0..n {
-                s += if self.fixed[j] == 0 { row[j] * self.g[j] / self.h[j] } else { -row[j] * self.z[j] };
+                s += if self.fixed[j] == 0 { row[j] * self.g[j] * self.hinv[j] } else { -row[j] * self.z[j] };
             }
             rhs[i] = s;
         }
@@ -344,7 +356,7 @@ impl ActiveSetQp {
         for j in 0..n {
             let nu: f64 = (0..q).map(|i| self.u[i] * self.s_rows[i * n + j]).sum();
             if self.fixed[j] == 0 {
-                self.z[j] = (nu - self.g[j]) / self.h[j];
+                self.z[j] = (nu - self.g[j]) * self.hinv[j];
             } else {
                 self.ub[j] = f64::from(self.fixed[j]) * (self.h[j] * self.z[j] + self.g[j] - nu);
             }
@@ -354,8 +366,8 @@ impl ActiveSetQp {
     /// The step for constraint p (normal in `np`): zs, r_S (`rs`), r_B (`rb`); returns zsᵀ·n_p.
     fn direction(&mut self) -> f64 {
         let (n, q) = (self.n, self.q);
-        for j in 0..n {
-            self.w[j] = if self.fixed[j] == 0 { self.np[j] / self.h[j] } else { 0.0 };
+        for ((w, a), h) in self.w.iter_mut().zip(&self.np).zip(&self.hf) {
+            *w = a * h;
         }
         for i in 0..q {
             let row = &self.s_rows[i * n..(i + 1) * n];
@@ -364,16 +376,20 @@ impl ActiveSetQp {
         let mut rs = std::mem::take(&mut self.rs);
         self.chol_solve(&mut rs[..q]);
         self.rs = rs;
+        self.nrv.fill(0.0);
+        for (i, row) in self.s_rows[..q * n].chunks_exact(n).enumerate() {
+            let r = self.rs[i];
+            for (x, a) in self.nrv.iter_mut().zip(row) {
+                *x += r * a;
+            }
+        }
         let mut ns = 0.0;
         for j in 0..n {
-            let nr: f64 = (0..q).map(|i| self.rs[i] * self.s_rows[i * n + j]).sum();
-            if self.fixed[j] == 0 {
-                self.zs[j] = self.w[j] - nr / self.h[j];
-                ns += self.zs[j] * self.np[j];
-            } else {
-                self.zs[j] = 0.0;
-                self.rb[j] = f64::from(self.fixed[j]) * (self.np[j] - nr);
-            }
+            let nr = self.nrv[j];
+            // free: zs = (n_p − N r)/h, rb = 0; fixed: zs = 0, rb = σ·(n_p − N r)
+            self.zs[j] = self.w[j] - nr * self.hf[j];
+            ns += self.zs[j] * self.np[j];
+            self.rb[j] = self.sgn[j] * (self.np[j] - nr);
         }
         ns
     }
@@ -396,7 +412,7 @@ impl ActiveSetQp {
     fn add(&mut self, i: usize, u: f64, rhs: f64) -> bool {
         let n = self.n;
         if let Some((j, sg)) = self.as_bound(i) {
-            self.fixed[j] = sg;
+            self.fix(j, sg);
             self.ub[j] = u;
         } else {
             let q = self.q;
@@ -413,6 +429,13 @@ impl ActiveSetQp {
         self.is_active[i] = true;
         self.updates += 1;
         self.factor()
+    }
+
+    /// Fixes variable j at its bound σ (+1 lower, −1 upper).
+    fn fix(&mut self, j: usize, sg: i8) {
+        self.fixed[j] = sg;
+        self.hf[j] = 0.0;
+        self.sgn[j] = f64::from(sg);
     }
 
     fn drop_general(&mut self, k: usize) -> bool {
@@ -434,6 +457,8 @@ impl ActiveSetQp {
         let i = if self.fixed[j] > 0 { ms + n + j } else { ms + j };
         self.is_active[i] = false;
         self.fixed[j] = 0;
+        self.hf[j] = self.hinv[j];
+        self.sgn[j] = 0.0;
         self.ub[j] = 0.0;
         self.updates += 1;
         self.factor()
@@ -442,8 +467,10 @@ impl ActiveSetQp {
     fn cold_start(&mut self) {
         let n = self.n;
         for j in 0..n {
-            self.z[j] = -self.g[j] / self.h[j];
+            self.z[j] = -self.g[j] * self.hinv[j];
             self.fixed[j] = 0;
+            self.hf[j] = self.hinv[j];
+            self.sgn[j] = 0.0;
             self.ub[j] = 0.0;
         }
         self.is_active.fill(false);
@@ -460,7 +487,7 @@ impl ActiveSetQp {
                 if self.fixed[j] != 0 {
                     return false;
                 }
-                self.fixed[j] = sg;
+                self.fix(j, sg);
             } else {
                 let q = self.q;
                 if q >= n {
@@ -538,7 +565,8 @@ impl ActiveSetQp {
                     }
                 }
                 for j in 0..self.n {
-                    if self.fixed[j] != 0 && self.rb[j] > 0.0 {
+                    // rb is 0 for a free variable
+                    if self.rb[j] > 0.0 {
                         let t = self.ub[j] / self.rb[j];
                         if t < t1 {
                             t1 = t;
@@ -560,10 +588,8 @@ impl ActiveSetQp {
                 for k in 0..self.q {
                     self.u[k] -= t * self.rs[k];
                 }
-                for j in 0..self.n {
-                    if self.fixed[j] != 0 {
-                        self.ub[j] -= t * self.rb[j];
-                    }
+                for (u, r) in self.ub.iter_mut().zip(&self.rb) {
+                    *u -= t * r;
                 }
                 u_plus += t;
                 if t2 <= t1 {
@@ -591,6 +617,7 @@ impl ActiveSetQp {
         for k in 0..n {
             let d = self.d[k];
             self.h[k] = hd[k] * d * d;
+            self.hinv[k] = 1.0 / self.h[k];
             self.g[k] = g[k] * d;
             self.lo[k] = lb[k] / d;
             self.hi[k] = ub[k] / d;
