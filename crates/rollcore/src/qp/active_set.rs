@@ -20,9 +20,10 @@
 //!
 //! and the dual method's step for an added constraint p with normal n_p: r_S = M⁻¹·N_S,Fᵀ·H_F⁻¹·n_p,F;
 //! z moves along zs_F = H_F⁻¹·(n_p,F − N_S,F·r_S), zs_B = 0; the fixed variables' multipliers along
-//! r_j = σ_j·(n_pj − Σ_i r_i·n_ij). (The first version kept the null-space factors J = L⁻ᵀQ and R of
-//! the whole working set and rotated them on every change: 8 % more instructions on the recorded
-//! traces and the random states, docs/performance.md.)
+//! r_j = σ_j·(n_pj − Σ_i r_i·n_ij). The loops over the variables multiply by 1/h_j (0 when fixed)
+//! and σ_j (0 when free) rather than test the fixed flag per element. (The first version kept the
+//! null-space factors J = L⁻ᵀQ and R of the whole working set and rotated them on every change:
+//! slower in wall time, docs/performance.md.)
 //!
 //! **Hot start.** The previous step's working set is taken as equalities in one solve of the
 //! system above. If a multiplier is negative (or the set is dependent now) the method starts cold
