@@ -101,8 +101,7 @@ pub struct ActiveSetQp {
     u: Vec<f64>,
     q: usize,
     is_active: Vec<bool>,
-    /// M and its Cholesky factor (lower, row-major, cap × cap).
-    mm: Vec<f64>,
+    /// The Cholesky factor of M (lower, row-major, n × n capacity).
     ll: Vec<f64>,
     /// 1 / the factor's diagonal.
     linv: Vec<f64>,
@@ -166,7 +165,6 @@ impl ActiveSetQp {
             u: v(n),
             q: 0,
             is_active: vec![false; m],
-            mm: v(n * n),
             ll: v(n * n),
             linv: v(n),
             prev: vec![0; n],
@@ -283,19 +281,14 @@ impl ActiveSetQp {
         }
     }
 
-    /// M over the free variables and its Cholesky factor; false if M is singular.
+    /// The Cholesky factor of M over the free variables, each entry of M formed where the
+    /// factorisation needs it; false if M is singular.
     fn factor(&mut self) -> bool {
         let (n, q) = (self.n, self.q);
         for i in 0..q {
             for k in 0..=i {
                 let (ri, rk) = (&self.s_rows[i * n..(i + 1) * n], &self.s_rows[k * n..(k + 1) * n]);
-                let s: f64 = ri.iter().zip(rk).zip(&self.hf).map(|((a, b), h)| a * b * h).sum();
-                self.mm[i * n + k] = s;
-            }
-        }
-        for i in 0..q {
-            for k in 0..=i {
-                let mut s = self.mm[i * n + k];
+                let mut s: f64 = ri.iter().zip(rk).zip(&self.hf).map(|((a, b), h)| a * b * h).sum();
                 for t in 0..k {
                     s -= self.ll[i * n + t] * self.ll[k * n + t];
                 }
@@ -411,25 +404,31 @@ impl ActiveSetQp {
     }
 
     fn add(&mut self, i: usize, u: f64, rhs: f64) -> bool {
-        let n = self.n;
         if let Some((j, sg)) = self.as_bound(i) {
             self.fix(j, sg);
             self.ub[j] = u;
-        } else {
-            let q = self.q;
-            if q >= n {
-                // more general rows than variables: dependent (numerically missed by DEP_TOL)
-                return false;
-            }
-            self.s_rows[q * n..(q + 1) * n].copy_from_slice(&self.np);
-            self.s_ids[q] = i;
-            self.s_b[q] = rhs;
-            self.u[q] = u;
-            self.q = q + 1;
+        } else if !self.push_general(i, rhs, u) {
+            return false;
         }
         self.is_active[i] = true;
         self.updates += 1;
         self.factor()
+    }
+
+    /// Appends general constraint i (its normal in `np`, right-hand side `rhs`) to S with
+    /// multiplier u; false if S is full (more general rows than variables: dependent, which
+    /// DEP_TOL missed numerically).
+    fn push_general(&mut self, i: usize, rhs: f64, u: f64) -> bool {
+        let (n, q) = (self.n, self.q);
+        if q >= n {
+            return false;
+        }
+        self.s_rows[q * n..(q + 1) * n].copy_from_slice(&self.np);
+        self.s_ids[q] = i;
+        self.s_b[q] = rhs;
+        self.u[q] = u;
+        self.q = q + 1;
+        true
     }
 
     /// Fixes variable j at its bound σ (+1 lower, −1 upper).
@@ -437,6 +436,24 @@ impl ActiveSetQp {
         self.fixed[j] = sg;
         self.hf[j] = 0.0;
         self.sgn[j] = f64::from(sg);
+    }
+
+    /// Frees variable j (its bound out of the working set, the multiplier zero).
+    fn free(&mut self, j: usize) {
+        self.fixed[j] = 0;
+        self.hf[j] = self.hinv[j];
+        self.sgn[j] = 0.0;
+        self.ub[j] = 0.0;
+    }
+
+    /// The constraint index of the bound that fixes variable j (`as_bound`'s inverse).
+    fn bound_id(&self, j: usize) -> usize {
+        let (ms, n) = (self.m_soft, self.n);
+        if self.fixed[j] > 0 {
+            ms + n + j
+        } else {
+            ms + j
+        }
     }
 
     fn drop_general(&mut self, k: usize) -> bool {
@@ -454,13 +471,9 @@ impl ActiveSetQp {
     }
 
     fn drop_bound(&mut self, j: usize) -> bool {
-        let (ms, n) = (self.m_soft, self.n);
-        let i = if self.fixed[j] > 0 { ms + n + j } else { ms + j };
+        let i = self.bound_id(j);
         self.is_active[i] = false;
-        self.fixed[j] = 0;
-        self.hf[j] = self.hinv[j];
-        self.sgn[j] = 0.0;
-        self.ub[j] = 0.0;
+        self.free(j);
         self.updates += 1;
         self.factor()
     }
@@ -469,10 +482,7 @@ impl ActiveSetQp {
         let n = self.n;
         for j in 0..n {
             self.z[j] = -self.g[j] * self.hinv[j];
-            self.fixed[j] = 0;
-            self.hf[j] = self.hinv[j];
-            self.sgn[j] = 0.0;
-            self.ub[j] = 0.0;
+            self.free(j);
         }
         self.is_active.fill(false);
         self.q = 0;
@@ -490,15 +500,10 @@ impl ActiveSetQp {
                 }
                 self.fix(j, sg);
             } else {
-                let q = self.q;
-                if q >= n {
+                let rhs = self.general_normal(i);
+                if !self.push_general(i, rhs, 0.0) {
                     return false;
                 }
-                let rhs = self.general_normal(i);
-                self.s_rows[q * n..(q + 1) * n].copy_from_slice(&self.np);
-                self.s_ids[q] = i;
-                self.s_b[q] = rhs;
-                self.q = q + 1;
             }
             self.is_active[i] = true;
         }
@@ -647,30 +652,26 @@ impl ActiveSetQp {
         };
         let finite = self.z.iter().all(|v| v.is_finite());
         let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
+        // the multipliers, and the working set for the next hot start (q ≤ n by push_general;
+        // a solved set has at most n constraints in all, a failed one is not kept)
         self.lam.fill(0.0);
+        let mut len = 0;
         for p in 0..self.q {
             self.lam[self.s_ids[p]] = self.u[p];
+            self.prev[len] = self.s_ids[p];
+            len += 1;
         }
         for j in 0..n {
             if self.fixed[j] != 0 {
-                let i = if self.fixed[j] > 0 { ms + n + j } else { ms + j };
+                let i = self.bound_id(j);
                 self.lam[i] = self.ub[j];
-            }
-        }
-        // the working set for the next hot start (a solved one has at most n constraints)
-        self.prev_len = 0;
-        if status == QpStatus::Solved {
-            let mut len = 0;
-            for i in self.s_ids[..self.q].iter().copied().chain((0..n).filter(|&j| self.fixed[j] != 0).map(|j| if self.fixed[j] > 0 { ms + n + j } else { ms + j })) {
-                if len == n {
-                    len = 0;
-                    break;
+                if len < n {
+                    self.prev[len] = i;
                 }
-                self.prev[len] = i;
                 len += 1;
             }
-            self.prev_len = len;
         }
+        self.prev_len = if status == QpStatus::Solved && len <= n { len } else { 0 };
         to_si(&self.d, ms, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, self.updates)
     }
