@@ -174,13 +174,12 @@ pub fn continuous_model_with(
 impl ContinuousModel {
     /// (E⁻¹A, E⁻¹B). E is invertible for validated parameters (I_z > 0, I_xx + m_s·h_R² > 0).
     pub fn explicit(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>)> {
-        let (mut ac, mut bc) = (self.a, self.b);
-        if self.e_substitutes() {
-            self.substitute_e(ac.as_mut_slice());
-            self.substitute_e(bc.as_mut_slice());
-            return Ok((ac, bc));
-        }
-        self.explicit_lu()
+        self.explicit_all().map(|(ac, bc, _)| (ac, bc))
+    }
+
+    /// E⁻¹d, the constant part of ẋ.
+    pub fn explicit_offset(&self) -> Result<Vector6<f64>> {
+        self.explicit_all().map(|(_, _, dc)| dc)
     }
 
     /// (E⁻¹A, E⁻¹B, E⁻¹d) with E's pattern checked once (the discretisation's path).
@@ -192,39 +191,20 @@ impl ContinuousModel {
             self.substitute_e(dc.as_mut_slice());
             return Ok((ac, bc, dc));
         }
-        let (ac, bc) = self.explicit_lu()?;
-        Ok((ac, bc, self.explicit_offset_lu()?))
+        self.explicit_lu()
     }
 
-    /// The general path of `explicit`, out of line: the step's path does not carry the LU's
-    /// code (docs/performance.md, code on the step's path).
+    /// The general path of `explicit_all` (one LU of E for all three), out of line: the step's
+    /// path does not carry the LU's code (docs/performance.md, code on the step's path).
     #[cold]
     #[inline(never)]
-    fn explicit_lu(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>)> {
+    fn explicit_lu(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>)> {
         let lu = self.e.lu();
-        let ac = lu
-            .solve(&self.a)
-            .ok_or_else(|| RollError::SolverSetup("E is singular".into()))?;
-        let bc = lu
-            .solve(&self.b)
-            .ok_or_else(|| RollError::SolverSetup("E is singular".into()))?;
-        Ok((ac, bc))
-    }
-
-    /// E⁻¹d, the constant part of ẋ.
-    pub fn explicit_offset(&self) -> Result<Vector6<f64>> {
-        let mut dc = self.d;
-        if self.e_substitutes() {
-            self.substitute_e(dc.as_mut_slice());
-            return Ok(dc);
-        }
-        self.explicit_offset_lu()
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn explicit_offset_lu(&self) -> Result<Vector6<f64>> {
-        self.e.lu().solve(&self.d).ok_or_else(|| RollError::SolverSetup("E is singular".into()))
+        let singular = || RollError::SolverSetup("E is singular".into());
+        let ac = lu.solve(&self.a).ok_or_else(singular)?;
+        let bc = lu.solve(&self.b).ok_or_else(singular)?;
+        let dc = lu.solve(&self.d).ok_or_else(singular)?;
+        Ok((ac, bc, dc))
     }
 
     /// Whether E has the pattern `substitute_e` solves through, with non-zero finite pivots;
