@@ -70,28 +70,22 @@ def split(layout: str, driver, torque, motor_min, brake_max: float = float("inf"
     motor can (down to ``motor_min``, which a fault may have narrowed) and brakes the rest, as far
     as the brake reaches."""
     driver, torque, motor_min = (np.asarray(x, dtype=float) for x in (driver, torque, motor_min))
-    motor = np.empty(4)
-    brake = np.zeros(4)
-    if layout in DIFFERENTIAL:
+    if layout == "in_wheel_awd":
+        return torque.copy(), np.zeros(4)
+    axle = DIFFERENTIAL.get(layout, ())
+    if axle:
         # the open differential: one motor torque for both wheels, the larger wheel's
-        l, r = DIFFERENTIAL[layout]
-        shared = max(torque[l], torque[r], min(motor_min[l], motor_min[r]))
-        for w in (l, r):
-            motor[w] = shared
-            brake[w] = min(max(torque[w] - shared, -brake_max), 0.0)
-        for w in (w for w in range(4) if w not in (l, r)):
-            motor[w] = driver[w]
-            brake[w] = min(max(torque[w] - driver[w], -brake_max), 0.0)
-        return motor, brake
+        shared = max(torque[axle[0]], torque[axle[1]], min(motor_min[axle[0]], motor_min[axle[1]]))
+    motor = np.empty(4)
     for w in range(4):
-        if layout == "in_wheel_awd":
-            motor[w] = torque[w]
+        if w in axle:
+            motor[w] = shared
         elif has_motor(layout, w):
             motor[w] = max(torque[w], motor_min[w])
-            brake[w] = min(max(torque[w] - motor[w], -brake_max), 0.0)
         else:
             motor[w] = driver[w]
-            brake[w] = min(max(torque[w] - driver[w], -brake_max), 0.0)
+    # each brake takes what its motor does not, as far as it reaches
+    brake = np.clip(torque - motor, -brake_max, 0.0)
     return motor, brake
 
 
