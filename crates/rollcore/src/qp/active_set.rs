@@ -208,6 +208,14 @@ impl ActiveSetQp {
         }
     }
 
+    /// Prediction step k of soft-row pair p and its move block (pair p is at step p mod N_p;
+    /// there are N_p or 2·N_p pairs, so no division is needed).
+    #[inline]
+    fn pair_at(&self, p: usize) -> (usize, usize) {
+        let k = if p < self.n_p { p } else { p - self.n_p };
+        (k, crate::condense::block_of(k, self.n_c))
+    }
+
     /// Normal (≥ form, scaled) and right-hand side of general constraint i into `np`.
     fn general_normal(&mut self, i: usize) -> f64 {
         let (n, ms) = (self.n, self.m_soft);
@@ -215,8 +223,8 @@ impl ActiveSetQp {
         if i < ms {
             let (np2, n_p) = (ms / 2, self.n_p);
             let (p, sign) = if i < np2 { (i, 1.0) } else { (i - np2, -1.0) };
-            let k = p % n_p;
-            let blk = NU * crate::condense::block_of(k, self.n_c);
+            let (k, blk) = self.pair_at(p);
+            let blk = NU * blk;
             // −(±Φ_k + s_p·1_T − e_ε)·D
             for j in 0..n {
                 self.np[j] = -sign * self.phi[j * n_p + k] * self.d[j];
@@ -259,9 +267,7 @@ impl ActiveSetQp {
         }
         let np2 = ms / 2;
         for p in 0..np2 {
-            // pair p is at step p mod N_p (np2 is N_p or 2·N_p)
-            let k = if p < n_p { p } else { p - n_p };
-            let blk = k.min(self.n_c - 1);
+            let (k, blk) = self.pair_at(p);
             let common = self.pair_s[p] * self.tsum[blk] - self.xs[NU * blk + 4];
             let y = self.phix[k];
             self.sv[p] = self.b[p] - (y + common);
