@@ -402,12 +402,14 @@ fn headline(traces: &[Trace], random: &Trace) {
     for kind in [SolverKind::ActiveSet, SolverKind::Dense] {
         for between in [false, true] {
             let (mut all, mut worst, mut n_pts, mut fallbacks) = (Vec::new(), 0.0f64, 0usize, 0u64);
+            let mut worst_at = String::new();
             let mut per_trace = Vec::new();
             for tr in traces.iter().chain(std::iter::once(random)) {
                 let mut mine = Vec::with_capacity(5 * tr.points.len());
                 let mut iters = std::collections::BTreeMap::<u32, usize>::new();
                 let passes = 5;
                 let mut per_point = vec![Vec::with_capacity(passes); tr.points.len()];
+                let mut point_iters = vec![0u32; tr.points.len()];
                 for _ in 0..passes {
                     let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: kind, ..tr.tune }).unwrap();
                     for (k, p) in tr.points.iter().enumerate() {
@@ -421,12 +423,16 @@ fn headline(traces: &[Trace], random: &Trace) {
                         all.push(dt);
                         mine.push(dt);
                         *iters.entry(it).or_default() += 1;
+                        point_iters[k] = it;
                     }
                     fallbacks += mpc.fallback_count();
                 }
-                for t in per_point.iter_mut() {
+                for (k, t) in per_point.iter_mut().enumerate() {
                     t.sort_by(f64::total_cmp);
-                    worst = worst.max(t[t.len() / 2]);
+                    if t[t.len() / 2] > worst {
+                        worst = t[t.len() / 2];
+                        worst_at = format!("{} point {k}, {} iterations", tr.name, point_iters[k]);
+                    }
                 }
                 n_pts += tr.points.len();
                 mine.sort_by(f64::total_cmp);
@@ -444,7 +450,7 @@ fn headline(traces: &[Trace], random: &Trace) {
                 n_pts,
                 fallbacks
             );
-            println!("      {}", per_trace.join("; "));
+            println!("      {}; slowest: {worst_at}", per_trace.join("; "));
         }
     }
 }
@@ -467,7 +473,43 @@ fn main() {
         replay(&set, solver);
         return;
     }
+    if args.iter().any(|a| a == "--replay-between") {
+        // every step after OtherWork, for a cache simulation of the calls a car sees:
+        // valgrind --tool=callgrind --cache-sim=yes --toggle-collect='*RolloverMpc::step*'
+        let mut other = OtherWork::new();
+        let set: Vec<Trace> = if args.iter().any(|a| a == "--random") { vec![random_trace()] } else { traces.into() };
+        for tr in &set {
+            let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+            for (k, p) in tr.points.iter().enumerate().take(2000) {
+                other.run(k);
+                black_box(mpc.step(p).unwrap().iterations);
+            }
+        }
+        return;
+    }
+    if args.iter().any(|a| a == "--by-iter") {
+        let tr = random_trace();
+        let mut other = OtherWork::new();
+        for between in [false, true] {
+            let mut by: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
+            for _ in 0..3 {
+                let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: SolverKind::ActiveSet, ..tr.tune }).unwrap();
+                for (k, p) in tr.points.iter().enumerate() {
+                    if between { other.run(k); }
+                    let t0 = Instant::now();
+                    let it = black_box(mpc.step(p).unwrap().iterations);
+                    by.entry(it).or_default().push(t0.elapsed().as_secs_f64());
+                }
+            }
+            println!("between {between}");
+            for (it, mut v) in by { v.sort_by(f64::total_cmp); println!("  it {it:2} n {:5} p50 {:6.2} p90 {:6.2}", v.len(), pct(&v, 0.5)*1e6, pct(&v, 0.9)*1e6); }
+        }
+        return;
+    }
     headline(&traces, &random_trace());
+    if args.iter().any(|a| a == "--headline-only") {
+        return;
+    }
     for tr in &traces {
         stage_stats(tr, 5);
         cold_stats(tr);

@@ -47,8 +47,10 @@ pub struct CondensedQp {
     pub n_pairs: usize,
     /// Coefficient s of each pair on the torques of its move block (0 for the car's RI).
     pub pair_s: Vec<f64>,
-    /// Inequality rows (2·n_pairs × 5·N_c): first the + rows of every pair, then the − rows.
-    pub a: DMatrix<f64>,
+    /// Right-hand sides of the inequality rows (2·n_pairs): first the + rows of every pair, then
+    /// the − rows. The rows themselves are not stored: `soft_row` forms an entry from Φ and the
+    /// pairs (the active set and the dense interior point read that structure; storing the
+    /// dense rows cost 49 cache lines written per step for the one solver that reads entries).
     pub b: DVector<f64>,
     pub lb: DVector<f64>,
     pub ub: DVector<f64>,
@@ -88,7 +90,6 @@ impl CondensedQp {
             g: DVector::zeros(n),
             n_pairs,
             pair_s: vec![0.0; n_pairs],
-            a: DMatrix::zeros(2 * n_pairs, n),
             b: DVector::zeros(2 * n_pairs),
             lb: DVector::zeros(n),
             ub: DVector::zeros(n),
@@ -252,32 +253,35 @@ impl CondensedQp {
         // ±y_k + s·ΣT_k − ε_k ≤ B (C.13–C.15; the module's head for s and B).
         let bounds = Self::pair_bounds(veh, tune);
         let np2 = self.n_pairs;
-        // ±Φ rows, column by column (both matrices are column-major)
-        let rows = 2 * np2;
-        for (acol, phicol) in self.a.as_mut_slice().chunks_exact_mut(rows).zip(self.phi.as_slice().chunks_exact(n_p)) {
-            let (plus, minus) = acol.split_at_mut(np2);
-            // pair p is at step p mod N_p: Φ's column once per pair kind (no division)
-            for (pl, mi) in plus.chunks_exact_mut(n_p).zip(minus.chunks_exact_mut(n_p)) {
-                for ((a, b), f) in pl.iter_mut().zip(mi.iter_mut()).zip(phicol) {
-                    *a = *f;
-                    *b = -f;
-                }
-            }
-        }
         for p in 0..np2 {
             let k = self.pair_step(p);
             let (s, bound) = bounds[p / n_p];
             self.pair_s[p] = s;
-            let blk = NU * block_of(k, n_c);
-            for w in 0..4 {
-                self.a[(p, blk + w)] += s;
-                self.a[(np2 + p, blk + w)] += s;
-            }
-            self.a[(p, blk + 4)] = -1.0;
-            self.a[(np2 + p, blk + 4)] = -1.0;
             self.b[p] = bound - self.y_free[k];
             self.b[np2 + p] = bound + self.y_free[k];
         }
+    }
+
+    /// Entry (r, c) of the inequality rows: row p (+) and n_pairs + p (−) of pair p at step k
+    /// are ±Φ_k + s_p·1 on the torques of k's move block − 1 on its slack.
+    pub fn soft_row(&self, r: usize, c: usize) -> f64 {
+        let (p, sign) = if r < self.n_pairs { (r, 1.0) } else { (r - self.n_pairs, -1.0) };
+        let k = self.pair_step(p);
+        let blk = NU * block_of(k, self.n_c);
+        let structure = if c < blk || c >= blk + NU {
+            0.0
+        } else if c == blk + 4 {
+            -1.0
+        } else {
+            self.pair_s[p]
+        };
+        sign * self.phi[(k, c)] + structure
+    }
+
+    /// The inequality rows as a dense matrix (2·n_pairs × 5·N_c; allocates: for checks and
+    /// the bindings, not the step).
+    pub fn soft_rows(&self) -> DMatrix<f64> {
+        DMatrix::from_fn(self.n_soft(), self.n_vars(), |r, c| self.soft_row(r, c))
     }
 
     /// Predicted RI over the horizon for the decision vector z, written into `out` (N_p).
@@ -338,7 +342,7 @@ mod tests {
                 (1.0 - veh.chi_front, mg * veh.l_f / l + veh.h_cg * sum_t / (l * veh.r_e))
             };
             for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
-                let az: f64 = (0..z.len()).map(|j| qp.a[(row, j)] * z[j]).sum();
+                let az: f64 = (0..z.len()).map(|j| qp.soft_row(row, j) * z[j]).sum();
                 let lhs = (az - qp.b[row]) * chi * mg;
                 let direct = chi * mg * sign * y[k] - tune.ri_max * load;
                 assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "pair {p}: {lhs} vs {direct}");

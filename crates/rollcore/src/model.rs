@@ -184,14 +184,22 @@ impl ContinuousModel {
 
     /// (E⁻¹A, E⁻¹B, E⁻¹d) with E's pattern checked once (the discretisation's path).
     pub fn explicit_all(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>)> {
-        let (mut ac, mut bc, mut dc) = (self.a, self.b, self.d);
+        let (mut ac, mut bc, mut dc) = (Matrix6::zeros(), Matrix6x5::zeros(), Vector6::zeros());
+        self.explicit_into(&mut ac, &mut bc, &mut dc)?;
+        Ok((ac, bc, dc))
+    }
+
+    /// `explicit_all` written into the caller's matrices.
+    pub fn explicit_into(&self, ac: &mut Matrix6<f64>, bc: &mut Matrix6x5<f64>, dc: &mut Vector6<f64>) -> Result<()> {
+        (*ac, *bc, *dc) = (self.a, self.b, self.d);
         if self.e_substitutes() {
             self.substitute_e(ac.as_mut_slice());
             self.substitute_e(bc.as_mut_slice());
             self.substitute_e(dc.as_mut_slice());
-            return Ok((ac, bc, dc));
+            return Ok(());
         }
-        self.explicit_lu()
+        (*ac, *bc, *dc) = self.explicit_lu()?;
+        Ok(())
     }
 
     /// The general path of `explicit_all` (one LU of E for all three), out of line: the step's
@@ -244,6 +252,13 @@ impl ContinuousModel {
     /// Step-invariant (zero-order hold) discretisation, eq. B.6: the top blocks of
     /// exp([[A_c, B_c], [0, 0]]·T_s).
     pub fn discretise(&self, ts: f64) -> Result<DiscreteModel> {
+        let mut out = DiscreteModel::zeros();
+        self.discretise_into(ts, &mut out)?;
+        Ok(out)
+    }
+
+    /// `discretise` written into `out` (the step's path: no model is copied on the way).
+    pub fn discretise_into(&self, ts: f64, out: &mut DiscreteModel) -> Result<()> {
         if !(ts.is_finite() && ts > 0.0) {
             return Err(RollError::InvalidInput {
                 field: "ts",
@@ -251,12 +266,12 @@ impl ContinuousModel {
                 reason: "must be finite and > 0",
             });
         }
-        let (ac, bc, dc) = self.explicit_all()?;
+        // E⁻¹A, E⁻¹B, E⁻¹d straight into the output's blocks; zoh maps them in place
+        self.explicit_into(&mut out.a, &mut out.b, &mut out.e)?;
         // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
         // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
         // validity anyway.
-        let (a_ts, b_ts) = (ac * ts, bc * ts);
-        let norm = a_ts.abs().max().max(b_ts.abs().max());
+        let norm = ts * out.a.abs().max().max(out.b.abs().max());
         if !(norm.is_finite() && norm < 100.0) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
@@ -264,15 +279,23 @@ impl ContinuousModel {
                 reason: "the model's matrices are not finite or beyond the discretisation's range",
             });
         }
-        let (a, b, e) = zoh(&a_ts, &b_ts, &(dc * ts));
-        if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite()) && e.iter().all(|v| v.is_finite())) {
+        zoh_in_place(ts, &mut out.a, &mut out.b, &mut out.e);
+        if !(out.a.iter().all(|v| v.is_finite()) && out.b.iter().all(|v| v.is_finite()) && out.e.iter().all(|v| v.is_finite())) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
                 value: norm,
                 reason: "the discretised model is not finite",
             });
         }
-        Ok(DiscreteModel { a, b, c: self.c, e, y0: self.y0 })
+        (out.c, out.y0) = (self.c, self.y0);
+        Ok(())
+    }
+}
+
+impl DiscreteModel {
+    /// All zero (a buffer for `ContinuousModel::discretise_into`).
+    pub fn zeros() -> Self {
+        Self { a: Matrix6::zeros(), b: Matrix6x5::zeros(), c: RowVector6::zeros(), e: Vector6::zeros(), y0: 0.0 }
     }
 }
 
@@ -301,43 +324,100 @@ const INV_FACT: [f64; ZOH_DEGREE + 1] = {
 /// 11×11 matrix to 1e-13.
 /// The constant input d = d_c·T_s is one more column of B: its block e comes out the same way.
 pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
-    // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]
+    let (mut phi, mut gam, mut off) = (*a, *b, *d);
+    zoh_in_place(1.0, &mut phi, &mut gam, &mut off);
+    (phi, gam, off)
+}
+
+/// A 6×6 matrix, column-major: A, and [B | d] (five input columns and the offset).
+type M6 = [f64; 36];
+
+/// out = x·y for column-major 6×6 matrices: one small loop every product of `zoh` shares
+/// (nalgebra's operators gave each product its own copy of the code and its own temporary).
+#[inline(never)]
+fn mul6(x: &M6, y: &M6, out: &mut M6) {
+    for j in 0..6 {
+        let mut col = [0.0; 6];
+        for k in 0..6 {
+            let ykj = y[6 * j + k];
+            let xk = &x[6 * k..6 * k + 6];
+            for i in 0..6 {
+                col[i] += xk[i] * ykj;
+            }
+        }
+        out[6 * j..6 * j + 6].copy_from_slice(&col);
+    }
+}
+
+/// `zoh` of (A·t, B·t, d·t) in place: A becomes Φ, B Γ and d the offset's block. The
+/// constant input d is one more column of B, so [B | d] is 6×6 and every product one `mul6`.
+pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) {
+    // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]·t
     let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
-    let norm = a
-        .column_iter()
-        .map(|c| col_sum(c.as_slice()))
-        .chain(b.column_iter().map(|c| col_sum(c.as_slice())))
-        .chain(std::iter::once(col_sum(d.as_slice())));
-    let norm = norm.fold(0.0f64, f64::max);
+    let norm = a.as_slice().chunks_exact(6).chain(b.as_slice().chunks_exact(6)).chain(std::iter::once(d.as_slice()))
+        .map(col_sum)
+        .fold(0.0f64, f64::max)
+        * t;
     let mut squarings = 0i32;
     while norm * 0.5f64.powi(squarings) > ZOH_THETA && squarings < 64 {
         squarings += 1;
     }
-    let scale = 0.5f64.powi(squarings);
-    let (ah, bh, dh) = (a * scale, b * scale, d * scale);
+    let scale = t * 0.5f64.powi(squarings);
+    let mut ah: M6 = [0.0; 36];
+    let mut bd: M6 = [0.0; 36];
+    for (x, y) in ah.iter_mut().zip(a.as_slice()) {
+        *x = y * scale;
+    }
+    for (x, y) in bd.iter_mut().zip(b.as_slice().iter().chain(d.as_slice())) {
+        *x = y * scale;
+    }
     // Ψ = Σ_{k=0}^{q−1} c_k·Aᵏ, c_k = 1/(k+1)!, by Paterson–Stockmeyer in A³: with the blocks
     // P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A², Ψ = P₀ + A³(P₁ + A³(P₂ + A³·P₃)) — five 6×6
     // products (A², A³ and three in the nest) instead of Horner's eleven.
     const _: () = assert!(ZOH_DEGREE == 12);
-    let eye = Matrix6::<f64>::identity();
     let c = |k: usize| INV_FACT[k + 1];
-    let a2 = ah * ah;
-    let a3 = a2 * ah;
-    let block = |i: usize| eye * c(3 * i) + ah * c(3 * i + 1) + a2 * c(3 * i + 2);
-    let mut psi = block(3) * a3;
-    psi = block(2) + psi;
-    psi = block(1) + a3 * psi;
-    psi = block(0) + a3 * psi;
-    let mut phi = eye + ah * psi;
-    let mut gam = psi * bh;
-    let mut off = psi * dh;
-    for _ in 0..squarings {
-        let pe = phi + eye;
-        gam = pe * gam;
-        off = pe * off;
-        phi *= phi;
+    let (mut a2, mut a3, mut psi, mut tmp): (M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
+    mul6(&ah, &ah, &mut a2);
+    mul6(&a2, &ah, &mut a3);
+    // out (+)= P_i
+    let block = |i: usize, out: &mut M6, add: bool| {
+        let (c0, c1, c2) = (c(3 * i), c(3 * i + 1), c(3 * i + 2));
+        for ((o, x), x2) in out.iter_mut().zip(&ah).zip(&a2) {
+            *o = if add { *o } else { 0.0 } + c1 * x + c2 * x2;
+        }
+        for k in 0..6 {
+            out[7 * k] += c0;
+        }
+    };
+    block(3, &mut tmp, false);
+    mul6(&tmp, &a3, &mut psi);
+    block(2, &mut psi, true);
+    for i in [1, 0] {
+        mul6(&a3, &psi, &mut tmp);
+        block(i, &mut tmp, true);
+        psi = tmp;
     }
-    (phi, gam, off)
+    // Φ = I + A·Ψ, [Γ | e] = Ψ·[B | d]; then Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A², A³
+    // are done with: Φ lives in a2, [Γ | e] in a3, Φ + I in ah (six buffers touched in all)
+    let (phi, gd, pe) = (&mut a2, &mut a3, &mut ah);
+    mul6(pe, &psi, phi);
+    for k in 0..6 {
+        phi[7 * k] += 1.0;
+    }
+    mul6(&psi, &bd, gd);
+    for _ in 0..squarings {
+        *pe = *phi;
+        for k in 0..6 {
+            pe[7 * k] += 1.0;
+        }
+        mul6(pe, gd, &mut tmp);
+        *gd = tmp;
+        mul6(phi, phi, &mut tmp);
+        *phi = tmp;
+    }
+    a.as_mut_slice().copy_from_slice(&phi[..]);
+    b.as_mut_slice().copy_from_slice(&gd[..30]);
+    d.as_mut_slice().copy_from_slice(&gd[30..]);
 }
 
 /// The discrete prediction model at an operating point (docs/theory.md §10 `prediction_model`).

@@ -104,6 +104,8 @@ pub struct RolloverMpc {
     z_drv: Vec<f64>,
     alpha_lim: (f64, f64),
     x0: nalgebra::Vector6<f64>,
+    /// The step's discrete model, rebuilt in place every step.
+    model: crate::model::DiscreteModel,
     limits: ([f64; 4], [f64; 4]),
     held: [f64; 4],
     held_steps: u32,
@@ -146,6 +148,7 @@ impl RolloverMpc {
             z_drv: vec![0.0; n],
             alpha_lim: slip_limits(&veh, tune.friction_limit),
             x0: nalgebra::Vector6::zeros(),
+            model: crate::model::DiscreteModel::zeros(),
             limits: ([veh.t_min; 4], [veh.t_max; 4]),
             held: [0.0; 4],
             held_steps: 0,
@@ -322,11 +325,12 @@ impl RolloverMpc {
             Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
-        let model = step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate)?;
+        step_model_into(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
+        let model = &self.model;
         let prev = self.prev.unwrap_or(drv_move);
         let applied: f64 = prev[..4].iter().sum();
-        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, &model, &x0, applied);
-        self.qp.update(&self.veh, &self.tune, &model, &x0, &drv, &prev, &inp.brake_torque);
+        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
+        self.qp.update(&self.veh, &self.tune, model, &x0, &drv, &prev, &inp.brake_torque);
         // the first choice, then the dense interior point, then clarabel
         let chain: &[SolverKind] = match self.tune.solver {
             SolverKind::ActiveSet => &[SolverKind::ActiveSet, SolverKind::Dense, SolverKind::Clarabel],
@@ -429,18 +433,35 @@ pub fn step_model(
     x0: &nalgebra::Vector6<f64>,
     steer_rate: f64,
 ) -> Result<crate::model::DiscreteModel> {
+    let mut model = crate::model::DiscreteModel::zeros();
+    step_model_into(veh, tune, mu, u, steer, x0, steer_rate, &mut model)?;
+    Ok(model)
+}
+
+/// `step_model` written into `model` (the step's path: the model is built where it stays).
+#[allow(clippy::too_many_arguments)]
+pub fn step_model_into(
+    veh: &VehicleParams,
+    tune: &MpcTuning,
+    mu: (f64, f64),
+    u: f64,
+    steer: f64,
+    x0: &nalgebra::Vector6<f64>,
+    steer_rate: f64,
+    model: &mut crate::model::DiscreteModel,
+) -> Result<()> {
     let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
     let mut cm = continuous_model_with(veh, u, x0[1], x0[0], steer, &tyres, steer_rate)?;
     if tune.roll_coupling {
         couple_lateral_roll(veh, &mut cm);
     }
-    let mut model = cm.discretise(tune.ts)?;
+    cm.discretise_into(tune.ts, model)?;
     if tune.ri_output == RiOutput::Suspension {
         let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
         model.c = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
         model.y0 = 0.0;
     }
-    Ok(model)
+    Ok(())
 }
 
 /// The sprung mass's roll moves the C.G. sideways: m·(v̇ + u·r) = ΣF_y + m_s·h_R·φ̈ (row v of E

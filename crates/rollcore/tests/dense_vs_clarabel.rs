@@ -17,7 +17,7 @@ use common::Rng;
 fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
     let mut v: f64 = 0.0;
     for r in 0..qp.b.len() {
-        let az: f64 = (0..z.len()).map(|j| qp.a[(r, j)] * z[j]).sum();
+        let az: f64 = (0..z.len()).map(|j| qp.soft_row(r, j) * z[j]).sum();
         v = v.max(az - qp.b[r]);
     }
     for j in 0..z.len() {
@@ -72,7 +72,7 @@ fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], pre
     check_as(&mut asq, &qp, "hot");
     // did a soft row bind?
     (0..qp.b.len()).any(|i| {
-        let az: f64 = (0..de.x.len()).map(|j| qp.a[(i, j)] * de.x[j]).sum();
+        let az: f64 = (0..de.x.len()).map(|j| qp.soft_row(i, j) * de.x[j]).sum();
         qp.b[i] - az < 1e-6
     })
 }

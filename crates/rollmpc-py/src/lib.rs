@@ -345,7 +345,7 @@ fn qp_tuple<'py>(py: Python<'py>, qp: &rollcore::CondensedQp) -> QpTuple<'py> {
     (
         h.into_pyarray(py),
         vec1(py, qp.g.as_slice()),
-        dmat(py, &qp.a),
+        dmat(py, &qp.soft_rows()),
         vec1(py, qp.b.as_slice()),
         vec1(py, qp.lb.as_slice()),
         vec1(py, qp.ub.as_slice()),

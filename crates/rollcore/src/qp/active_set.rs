@@ -74,7 +74,6 @@ pub struct ActiveSetQp {
     g: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    phi: Vec<f64>,
     n_p: usize,
     n_c: usize,
     pair_s: Vec<f64>,
@@ -146,7 +145,6 @@ impl ActiveSetQp {
             g: v(n),
             lo: v(n),
             hi: v(n),
-            phi: v(qp.n_p * n),
             n_p: qp.n_p,
             n_c: qp.n_c,
             pair_s: v(m_soft / 2),
@@ -217,7 +215,7 @@ impl ActiveSetQp {
     }
 
     /// Normal (≥ form, scaled) and right-hand side of general constraint i into `np`.
-    fn general_normal(&mut self, i: usize) -> f64 {
+    fn general_normal(&mut self, phi: &[f64], i: usize) -> f64 {
         let (n, ms) = (self.n, self.m_soft);
         self.np[..n].fill(0.0);
         if i < ms {
@@ -227,7 +225,7 @@ impl ActiveSetQp {
             let blk = NU * blk;
             // −(±Φ_k + s_p·1_T − e_ε)·D
             for j in 0..n {
-                self.np[j] = -sign * self.phi[j * n_p + k] * self.d[j];
+                self.np[j] = -sign * phi[j * n_p + k] * self.d[j];
             }
             for w in 0..4 {
                 self.np[blk + w] -= self.pair_s[p] * self.d[blk + w];
@@ -247,14 +245,14 @@ impl ActiveSetQp {
 
     /// All slacks at z into `sv`: Φ·x in one pass over Φ's columns, then
     /// both rows of every pair from it, the bounds, the differential rows.
-    fn slacks(&mut self) {
+    fn slacks(&mut self, phi: &[f64]) {
         let (n, ms, n_p) = (self.n, self.m_soft, self.n_p);
         let z = &self.z;
         for ((x, d), z) in self.xs.iter_mut().zip(&self.d).zip(z) {
             *x = d * z;
         }
         self.phix.fill(0.0);
-        for (col, x) in self.phi.chunks_exact(n_p).zip(&self.xs) {
+        for (col, x) in phi.chunks_exact(n_p).zip(&self.xs) {
             if *x != 0.0 {
                 for (y, f) in self.phix.iter_mut().zip(col) {
                     *y += f * x;
@@ -395,7 +393,7 @@ impl ActiveSetQp {
     }
 
     /// Normal of constraint i (any kind) into `np`; returns its right-hand side.
-    fn normal(&mut self, i: usize) -> f64 {
+    fn normal(&mut self, phi: &[f64], i: usize) -> f64 {
         if let Some((j, sg)) = self.as_bound(i) {
             self.np.fill(0.0);
             self.np[j] = f64::from(sg);
@@ -405,7 +403,7 @@ impl ActiveSetQp {
                 -self.hi[j]
             }
         } else {
-            self.general_normal(i)
+            self.general_normal(phi, i)
         }
     }
 
@@ -496,7 +494,7 @@ impl ActiveSetQp {
 
     /// The previous working set as equalities in one solve; false if it is dependent now or
     /// not dual feasible.
-    fn hot_start(&mut self, len: usize) -> bool {
+    fn hot_start(&mut self, phi: &[f64], len: usize) -> bool {
         let n = self.n;
         for idx in 0..len {
             let i = self.prev[idx];
@@ -506,7 +504,7 @@ impl ActiveSetQp {
                 }
                 self.fix(j, sg);
             } else {
-                let rhs = self.general_normal(i);
+                let rhs = self.general_normal(phi, i);
                 if !self.push_general(i, rhs, 0.0) {
                     return false;
                 }
@@ -537,10 +535,10 @@ impl ActiveSetQp {
         ok
     }
 
-    fn run(&mut self, iters: &mut u32) -> Step {
+    fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
         let m = self.m();
         loop {
-            self.slacks();
+            self.slacks(phi);
             // the most violated constraint outside the working set
             let mut p = usize::MAX;
             let mut worst = -FEAS_TOL;
@@ -556,7 +554,7 @@ impl ActiveSetQp {
             if !worst.is_finite() {
                 return Step::Fail(SolverStatus::NumericalError);
             }
-            let rhs = self.normal(p);
+            let rhs = self.normal(phi, p);
             let mut u_plus = 0.0;
             loop {
                 *iters += 1;
@@ -634,7 +632,8 @@ impl ActiveSetQp {
             self.lo[k] = lb[k] / d;
             self.hi[k] = ub[k] / d;
         }
-        self.phi.copy_from_slice(qp.phi.as_slice());
+        // Φ read where it is (no copy: 24 cache lines fewer written per step)
+        let phi = qp.phi.as_slice();
         self.pair_s.copy_from_slice(&qp.pair_s);
         self.diff_bound = qp.diff_bound / self.d[0];
         let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -647,12 +646,12 @@ impl ActiveSetQp {
         self.hot = false;
         let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
         self.cold_start();
-        if len > 0 && self.hot_start(len) {
+        if len > 0 && self.hot_start(phi, len) {
             self.hot = true;
         } else {
             self.cold_start();
         }
-        let status = match self.run(&mut iters) {
+        let status = match self.run(phi, &mut iters) {
             Step::Done => QpStatus::Solved,
             Step::Fail(s) => QpStatus::Failed(s),
         };

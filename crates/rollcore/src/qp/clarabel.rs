@@ -191,7 +191,7 @@ impl ClarabelQp {
 fn fill_nz(src: &[Src], scale: &[f64], qp: &CondensedQp, nz: &mut [f64]) {
     for (v, s) in nz.iter_mut().zip(src.iter()) {
         *v = match *s {
-            Src::Ineq(r, c) => qp.a[(r, c)] * scale[c],
+            Src::Ineq(r, c) => qp.soft_row(r, c) * scale[c],
             Src::Box(sign) => sign,
         };
     }
