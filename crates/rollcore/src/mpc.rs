@@ -99,7 +99,8 @@ pub struct RolloverMpc {
     fallbacks: u64,
     /// The applied solution and its multipliers (SI), from whichever solver produced it.
     sol_x: Vec<f64>,
-    sol_duals: Vec<f64>,
+    /// The solver whose multipliers go with `sol_x` (read from it, not copied every step).
+    sol_kind: SolverKind,
     prev: Option<[f64; NU]>,
     z_drv: Vec<f64>,
     alpha_lim: (f64, f64),
@@ -135,7 +136,6 @@ impl RolloverMpc {
         let qp = pattern_qp(&veh, &tune)?;
         let solvers = Solvers::new(&tune, &qp)?;
         let n = qp.n_vars();
-        let n_rows = qp.n_rows();
         Ok(Self {
             veh,
             tune,
@@ -143,7 +143,7 @@ impl RolloverMpc {
             solvers,
             fallbacks: 0,
             sol_x: vec![0.0; n],
-            sol_duals: vec![0.0; n_rows],
+            sol_kind: tune.solver,
             prev: None,
             z_drv: vec![0.0; n],
             alpha_lim: slip_limits(&veh, tune.friction_limit),
@@ -182,7 +182,7 @@ impl RolloverMpc {
     /// Decision vector z (SI, clipped to the box) and multipliers of the last solve, see
     /// `qp::clarabel::ClarabelQp::duals`. Meaningful when the last status was solved or almost_solved.
     pub fn solution(&self) -> (&[f64], &[f64]) {
-        (&self.sol_x, &self.sol_duals)
+        (&self.sol_x, self.solvers.duals_of(self.sol_kind))
     }
 
     /// The model state x₀ = [r, v, α_f, α_r, φ̇, φ] of the last step, slip angles limited.
@@ -352,7 +352,7 @@ impl RolloverMpc {
                     QpStatus::Failed(f) => f,
                 };
                 self.sol_x.copy_from_slice(solver.x());
-                self.sol_duals.copy_from_slice(solver.duals());
+                self.sol_kind = *kind;
                 by_clarabel = rank > 0 && *kind == SolverKind::Clarabel;
                 if rank > 0 {
                     self.fallbacks += 1;

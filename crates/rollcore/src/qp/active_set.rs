@@ -42,7 +42,7 @@
 
 use ::clarabel::solver::SolverStatus;
 
-use super::{scales, to_si, QpSolver, QpStatus};
+use super::{scales, QpSolver, QpStatus};
 use crate::condense::CondensedQp;
 use crate::model::NU;
 
@@ -117,7 +117,6 @@ pub struct ActiveSetQp {
     rs: Vec<f64>,
     zs: Vec<f64>,
     rb: Vec<f64>,
-    lam: Vec<f64>,
     pub x: Vec<f64>,
     pub duals: Vec<f64>,
     pub hot: bool,
@@ -177,7 +176,6 @@ impl ActiveSetQp {
             rs: v(n),
             zs: v(n),
             rb: v(n),
-            lam: v(m),
             x: v(n),
             duals: v(m),
             hot: false,
@@ -657,27 +655,29 @@ impl ActiveSetQp {
         };
         let finite = self.z.iter().all(|v| v.is_finite());
         let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
-        // the multipliers, and the working set for the next hot start (q ≤ n by push_general;
-        // a solved set has at most n constraints in all, a failed one is not kept)
-        self.lam.fill(0.0);
+        // the multipliers (SI, written once: a bound's ×1/d_j, a differential row's ×1/d_0), and
+        // the working set for the next hot start (q ≤ n by push_general; a solved set has at
+        // most n constraints in all, a failed one is not kept)
+        self.duals.fill(0.0);
         let mut len = 0;
         for p in 0..self.q {
-            self.lam[self.s_ids[p]] = self.u[p];
-            self.prev[len] = self.s_ids[p];
+            let i = self.s_ids[p];
+            self.duals[i] = if i < ms { self.u[p] } else { self.u[p] / self.d[0] };
+            self.prev[len] = i;
             len += 1;
         }
         for j in 0..n {
             if self.fixed[j] != 0 {
                 let i = self.bound_id(j);
-                self.lam[i] = self.ub[j];
+                self.duals[i] = self.ub[j] / self.d[j];
                 if len < n {
                     self.prev[len] = i;
                 }
                 len += 1;
             }
+            self.x[j] = self.z[j] * self.d[j];
         }
         self.prev_len = if status == QpStatus::Solved && len <= n { len } else { 0 };
-        to_si(&self.d, ms, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, self.updates)
     }
 }

@@ -92,6 +92,16 @@ impl Solvers {
         })
     }
 
+    /// The multipliers of `kind`'s last solve (SI).
+    pub fn duals_of(&self, kind: crate::params::SolverKind) -> &[f64] {
+        use crate::params::SolverKind;
+        match kind {
+            SolverKind::ActiveSet => self.active.duals(),
+            SolverKind::Dense => self.dense.duals(),
+            SolverKind::Clarabel => self.clarabel.duals(),
+        }
+    }
+
     pub fn get(&mut self, kind: crate::params::SolverKind) -> &mut dyn QpSolver {
         use crate::params::SolverKind;
         match kind {
