@@ -49,6 +49,10 @@ pub struct fmi2CallbackFunctions {
 /// refused instead of being used.
 const MAGIC: u64 = 0x726f_6c6c_6d70_6332; // "rollmpc2"
 
+/// `repr(C)` with the mark first: `component` reads the first 8 bytes behind a foreign pointer
+/// and nothing more (Rust's own layout may put `magic` anywhere, e.g. past the end of a small
+/// foreign buffer: the FMI test's 128-byte one segfaulted when `Instance` grew).
+#[repr(C)]
 struct Component {
     magic: u64,
     name: CString,
@@ -84,8 +88,11 @@ unsafe fn component<'a>(c: fmi2Component) -> Option<&'a mut Component> {
     if p.is_null() || (p as usize) % std::mem::align_of::<Component>() != 0 {
         return None;
     }
-    let comp = &mut *p;
-    (comp.magic == MAGIC).then_some(comp)
+    // the mark alone first: no reference to a Component is formed over memory that is not one
+    if std::ptr::read(p.cast::<u64>()) != MAGIC {
+        return None;
+    }
+    Some(&mut *p)
 }
 
 /// Runs `f` on the component: Err(msg) → fmi2Error, logged with the function's name; a panic
