@@ -4,6 +4,12 @@
 //!
 //! First a per-call pass prints median, p99 and max per stage (and the slowest point's median
 //! over the passes) and the solvers' iteration histograms; then criterion measures the same stages.
+//!
+//! Modes (`cargo bench --bench mpc_step -- MODE`): `--headline-only` (the issue-17 figures: the
+//! whole step hot and between other work), `--replay SOLVER [--random] [--actuators LAYOUT]`
+//! (each point once, for callgrind), `--replay-between [--random]` (each point once after
+//! `OtherWork`, for callgrind's cache simulation), `--by-iter` (the random states' step time by
+//! iteration count).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -455,6 +461,31 @@ fn headline(traces: &[Trace], random: &Trace) {
     }
 }
 
+/// The random states' whole step by the solver's iteration count, hot and between other work
+/// (3 passes): whether a call after other work pays per iteration or once.
+fn by_iterations(tr: &Trace) {
+    let mut other = OtherWork::new();
+    for between in [false, true] {
+        let mut by: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
+        for _ in 0..3 {
+            let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: SolverKind::ActiveSet, ..tr.tune }).unwrap();
+            for (k, p) in tr.points.iter().enumerate() {
+                if between {
+                    other.run(k);
+                }
+                let t0 = Instant::now();
+                let it = black_box(mpc.step(p).unwrap().iterations);
+                by.entry(it).or_default().push(t0.elapsed().as_secs_f64());
+            }
+        }
+        println!("{}", if between { "between other work" } else { "hot" });
+        for (it, mut v) in by {
+            v.sort_by(f64::total_cmp);
+            println!("  {it:2} iterations: n {:5}  p50 {:6.2} us  p90 {:6.2} us", v.len(), pct(&v, 0.5) * 1e6, pct(&v, 0.9) * 1e6);
+        }
+    }
+}
+
 fn main() {
     let traces = [load("fishhook_50mph", "fishhook_50mph.csv"), load("dlc_55kmh", "dlc_55kmh.csv")];
     let args: Vec<String> = std::env::args().collect();
@@ -488,22 +519,7 @@ fn main() {
         return;
     }
     if args.iter().any(|a| a == "--by-iter") {
-        let tr = random_trace();
-        let mut other = OtherWork::new();
-        for between in [false, true] {
-            let mut by: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
-            for _ in 0..3 {
-                let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: SolverKind::ActiveSet, ..tr.tune }).unwrap();
-                for (k, p) in tr.points.iter().enumerate() {
-                    if between { other.run(k); }
-                    let t0 = Instant::now();
-                    let it = black_box(mpc.step(p).unwrap().iterations);
-                    by.entry(it).or_default().push(t0.elapsed().as_secs_f64());
-                }
-            }
-            println!("between {between}");
-            for (it, mut v) in by { v.sort_by(f64::total_cmp); println!("  it {it:2} n {:5} p50 {:6.2} p90 {:6.2}", v.len(), pct(&v, 0.5)*1e6, pct(&v, 0.9)*1e6); }
-        }
+        by_iterations(&random_trace());
         return;
     }
     headline(&traces, &random_trace());
