@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use criterion::Criterion;
 
-use rollcore::model::slip_limits;
+use rollcore::model::{slip_limits, DiscreteModel};
 use rollcore::mpc::{friction_caps, model_state, step_model};
 use rollcore::qp::clarabel::{ClarabelConfig, ClarabelQp};
 use rollcore::qp::active_set::ActiveSetQp;
@@ -134,7 +134,8 @@ fn stage_stats(tr: &Trace, passes: usize) {
         for p in &tr.points {
             let t0 = Instant::now();
             let x0 = model_state(veh, tune, lim, p);
-            let m = step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0).unwrap();
+            let mut m = DiscreteModel::zeros();
+            step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
             let t1 = Instant::now();
             qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
             qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
@@ -232,7 +233,8 @@ fn clarabel_settings_study(traces: &[Trace]) {
             let mut solver = ClarabelQp::with_config(tune, &qp, *cfg).unwrap();
             for p in &tr.points {
                 let x0 = model_state(veh, tune, lim, p);
-                let m = step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0).unwrap();
+                let mut m = DiscreteModel::zeros();
+            step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
                 qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
                 qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
                 let t0 = Instant::now();

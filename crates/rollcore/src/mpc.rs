@@ -325,7 +325,7 @@ impl RolloverMpc {
             Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
-        step_model_into(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
+        step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
         let model = &self.model;
         let prev = self.prev.unwrap_or(drv_move);
         let applied: f64 = prev[..4].iter().sum();
@@ -423,24 +423,10 @@ pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: 
 
 /// The discrete model of a step at forward speed `u` and steer `steer`, with v, r and the
 /// slip angles from x₀: the tuning's tyre at x₀'s slip angles with friction `mu`, the steer
-/// moving at `steer_rate` [rad/s] over the horizon.
-pub fn step_model(
-    veh: &VehicleParams,
-    tune: &MpcTuning,
-    mu: (f64, f64),
-    u: f64,
-    steer: f64,
-    x0: &nalgebra::Vector6<f64>,
-    steer_rate: f64,
-) -> Result<crate::model::DiscreteModel> {
-    let mut model = crate::model::DiscreteModel::zeros();
-    step_model_into(veh, tune, mu, u, steer, x0, steer_rate, &mut model)?;
-    Ok(model)
-}
-
-/// `step_model` written into `model` (the step's path: the model is built where it stays).
+/// moving at `steer_rate` [rad/s] over the horizon. Written into `model` (on the step's path
+/// the model is built where it stays: no copy of it on the way).
 #[allow(clippy::too_many_arguments)]
-pub fn step_model_into(
+pub fn step_model(
     veh: &VehicleParams,
     tune: &MpcTuning,
     mu: (f64, f64),
@@ -560,7 +546,8 @@ pub fn condensed_qp(
         finite_input("previous_move", x)?;
     }
     let x = nalgebra::Vector6::from_column_slice(x0);
-    let model = step_model(veh, tune, (tune.mu, tune.mu), u, steer, &x, 0.0)?;
+    let mut model = crate::model::DiscreteModel::zeros();
+    step_model(veh, tune, (tune.mu, tune.mu), u, steer, &x, 0.0, &mut model)?;
     let mut qp = CondensedQp::new(tune);
     let applied: f64 = prev[..4].iter().sum();
     qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &model, &x, applied);
@@ -599,7 +586,8 @@ mod tests {
         let veh = VehicleParams::paper_equinox();
         let tune = MpcTuning::paper_simulation();
         let x0 = initial_state(&veh, 22.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let model = step_model(&veh, &tune, (1.0, 1.0), 22.0, 0.0, &x0, 0.0).unwrap();
+        let mut model = crate::model::DiscreteModel::zeros();
+        step_model(&veh, &tune, (1.0, 1.0), 22.0, 0.0, &x0, 0.0, &mut model).unwrap();
         let still = friction_caps(&veh, &tune, (1.0, 1.0), &model, &x0, 0.0).unwrap();
         let braking = friction_caps(&veh, &tune, (1.0, 1.0), &model, &x0, -6000.0).unwrap();
         let (fzf, fzr) = crate::tyre::static_axle_loads(&veh);
