@@ -495,7 +495,10 @@ fn main() {
         // --replay [active_set|dense|clarabel] [--random] [--actuators LAYOUT]
         let solver = args.get(i + 1).and_then(|s| SolverKind::parse(s)).unwrap_or(SolverKind::ActiveSet);
         let layout = args.iter().position(|a| a == "--actuators").and_then(|j| args.get(j + 1)).map(|s| {
-            rollcore::Actuators::parse(s).unwrap_or_else(|| panic!("--actuators: unknown layout {s:?}"))
+            rollcore::Actuators::parse(s).unwrap_or_else(|| {
+                eprintln!("--actuators: unknown layout {s:?}");
+                std::process::exit(2)
+            })
         });
         let mut set: Vec<Trace> = if args.iter().any(|a| a == "--random") { vec![random_trace()] } else { traces.into() };
         if let Some(actuators) = layout {

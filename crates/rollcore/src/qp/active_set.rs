@@ -66,6 +66,8 @@ const PIVOT_TOL: f64 = 1e-14;
 pub struct ActiveSetQp {
     n: usize,
     m_soft: usize,
+    /// Every row: soft, bounds, differential (`CondensedQp::n_rows`).
+    m: usize,
     max_iter: u32,
     d: Vec<f64>,
     h: Vec<f64>,
@@ -137,6 +139,7 @@ impl ActiveSetQp {
         Self {
             n,
             m_soft,
+            m,
             max_iter,
             d: scales(n),
             h: v(n),
@@ -185,10 +188,6 @@ impl ActiveSetQp {
 
     pub fn forget(&mut self) {
         self.prev_len = 0;
-    }
-
-    fn m(&self) -> usize {
-        self.m_soft + 2 * self.n + 2 * self.diff.len()
     }
 
     /// Bound constraint i as (variable, σ): σ = −1 upper, +1 lower.
@@ -534,7 +533,7 @@ impl ActiveSetQp {
     }
 
     fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
-        let m = self.m();
+        let m = self.m;
         loop {
             self.slacks(phi);
             // the most violated constraint outside the working set

@@ -30,6 +30,8 @@ pub enum DenseStatus {
 
 pub struct DenseQp {
     n: usize,
+    /// Every row: soft, bounds, differential (`CondensedQp::n_rows`).
+    m: usize,
     n_p: usize,
     n_c: usize,
     /// Soft-row pairs (`CondensedQp::n_pairs`) and their torque coefficient s (scaled).
@@ -88,6 +90,7 @@ impl DenseQp {
         let v = |len| vec![0.0; len];
         Self {
             n,
+            m,
             n_p,
             n_c: qp.n_c,
             n_pairs: qp.n_pairs,
@@ -125,10 +128,6 @@ impl DenseQp {
             x: v(n),
             duals: v(m),
         }
-    }
-
-    fn m(&self) -> usize {
-        2 * self.n_pairs + 2 * self.n + 2 * self.diff.len()
     }
 
     /// Prediction step of soft-row pair p.
@@ -386,7 +385,7 @@ impl DenseQp {
     /// number of iterations.
     pub fn solve(&mut self, qp: &CondensedQp) -> (DenseStatus, u32) {
         let (n, np) = (self.n, self.n_p);
-        let m = self.m();
+        let m = self.m;
         for j in 0..n {
             let d = self.d[j];
             self.h[j] = qp.h_diag[j] * d * d;
