@@ -364,42 +364,7 @@ fn random_trace() -> Trace {
     Trace { name: "random_10000", veh: VehicleParams::paper_equinox(), tune: MpcTuning::paper_simulation(), points }
 }
 
-/// Work a controller's core does between two calls on an ECU: a pass over 8 MiB (evicts the
-/// data caches, L2 and most of L3), and unrelated code — a sort, a hash map, formatting — that
-/// takes over the instruction cache and the branch predictors.
-struct OtherWork {
-    memory: Vec<u8>,
-    keys: Vec<u32>,
-    map: std::collections::HashMap<u32, u64>,
-    text: String,
-}
-
-impl OtherWork {
-    fn new() -> Self {
-        Self { memory: vec![0u8; 8 << 20], keys: (0..4096u32).map(|k| k.wrapping_mul(2_654_435_761)).collect(), map: Default::default(), text: String::new() }
-    }
-
-    fn run(&mut self, k: usize) {
-        for line in self.memory.chunks_mut(64) {
-            line[0] = line[0].wrapping_add(k as u8);
-        }
-        self.keys.rotate_left(k % 97 + 1);
-        let mut sorted = self.keys.clone();
-        sorted.sort_unstable();
-        for &key in sorted.iter().step_by(16) {
-            *self.map.entry(key ^ k as u32).or_default() += 1;
-        }
-        self.text.clear();
-        for key in sorted.iter().take(64) {
-            use std::fmt::Write;
-            let _ = write!(self.text, "{key:08x},");
-        }
-        black_box((&self.memory, &self.map, &self.text));
-        if self.map.len() > 100_000 {
-            self.map.clear();
-        }
-    }
-}
+include!("other_work.rs");
 
 /// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
 /// (back to back) and between other work, for the active-set and the dense solvers; each point

@@ -1,0 +1,114 @@
+//! Interleaved A/B (`benches/ab/run.sh [REV]`): the rollcore of REV (built as `rollcore_old`) and the
+//! working tree's, stepped alternately on the same random states, each call after the same other
+//! work: the VM's load drifts, but both see it.
+use std::hint::black_box;
+use std::time::Instant;
+
+include!("other_work.rs");
+
+fn pct(v: &mut Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize] * 1e6
+}
+
+fn main() {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut range = |lo: f64, hi: f64| lo + (hi - lo) * next();
+    let pts: Vec<[f64; 10]> = (0..10_000)
+        .map(|_| {
+            [
+                range(4.0, 40.0),
+                range(-2.0, 2.0),
+                range(-0.8, 0.8),
+                range(-0.15, 0.15),
+                range(-0.8, 0.8),
+                range(-0.15, 0.15),
+                range(-900.0, 900.0),
+                range(-900.0, 900.0),
+                range(-900.0, 900.0),
+                range(-900.0, 900.0),
+            ]
+        })
+        .collect();
+    let mut other = OtherWork::new();
+    for between in [false, true] {
+        let passes = 5;
+        let (mut to, mut tn) = (vec![vec![]; pts.len()], vec![vec![]; pts.len()]);
+        for pass in 0..passes {
+            let mut a = rollcore_old::RolloverMpc::new(
+                rollcore_old::VehicleParams::paper_equinox(),
+                rollcore_old::MpcTuning::paper_simulation(),
+            )
+            .unwrap();
+            let mut b = rollcore::RolloverMpc::new(
+                rollcore::VehicleParams::paper_equinox(),
+                rollcore::MpcTuning::paper_simulation(),
+            )
+            .unwrap();
+            for (k, p) in pts.iter().enumerate() {
+                let ia = rollcore_old::MpcInput {
+                    u: p[0],
+                    v: p[1],
+                    yaw_rate: p[2],
+                    roll: p[3],
+                    roll_rate: p[4],
+                    steer: p[5],
+                    driver_torque: [p[6], p[7], p[8], p[9]],
+                    brake_torque: [0.0; 4],
+                    lateral_accel: None,
+                };
+                let ib = rollcore::MpcInput {
+                    u: p[0],
+                    v: p[1],
+                    yaw_rate: p[2],
+                    roll: p[3],
+                    roll_rate: p[4],
+                    steer: p[5],
+                    driver_torque: [p[6], p[7], p[8], p[9]],
+                    brake_torque: [0.0; 4],
+                    lateral_accel: None,
+                };
+                // alternate which goes first, so neither always follows the other's warm-up
+                for first_old in [pass % 2 == 0, pass % 2 != 0] {
+                    if between {
+                        other.run(k);
+                    }
+                    let t0 = Instant::now();
+                    if first_old {
+                        black_box(a.step(&ia).unwrap().iterations);
+                    } else {
+                        black_box(b.step(&ib).unwrap().iterations);
+                    }
+                    let dt = t0.elapsed().as_secs_f64();
+                    if first_old {
+                        to[k].push(dt)
+                    } else {
+                        tn[k].push(dt)
+                    }
+                }
+            }
+        }
+        let summary = |t: &Vec<Vec<f64>>| {
+            let mut all: Vec<f64> = t.iter().flatten().cloned().collect();
+            let mut med: Vec<f64> = t
+                .iter()
+                .map(|v| {
+                    let mut v = v.clone();
+                    v.sort_by(f64::total_cmp);
+                    v[v.len() / 2]
+                })
+                .collect();
+            let worst = med.iter().cloned().fold(0.0, f64::max) * 1e6;
+            (pct(&mut all, 0.5), pct(&mut all, 0.99), worst, pct(&mut med, 0.999))
+        };
+        let (o, n) = (summary(&to), summary(&tn));
+        println!("{}: old p50 {:.2} p99 {:.2} slowest median {:.2} (99.9% of medians {:.2}) | new p50 {:.2} p99 {:.2} slowest median {:.2} (99.9% {:.2}) us",
+                 if between { "between other work" } else { "hot" }, o.0, o.1, o.2, o.3, n.0, n.1, n.2, n.3);
+    }
+}
