@@ -28,6 +28,8 @@ use rollcore::{
     RolloverMpc, VehicleParams,
 };
 
+include!("common.rs");
+
 struct Trace {
     name: &'static str,
     veh: VehicleParams,
@@ -57,18 +59,9 @@ fn load(name: &'static str, file: &str) -> Trace {
     lines.next(); // column names
     let points = lines
         .map(|l| {
+            // the recorded columns are the random states' layout: u, v, r, φ, φ̇, δ, T_drv
             let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            MpcInput {
-                u: v[0],
-                v: v[1],
-                yaw_rate: v[2],
-                roll: v[3],
-                roll_rate: v[4],
-                steer: v[5],
-                driver_torque: [v[6], v[7], v[8], v[9]],
-                brake_torque: [0.0; 4],
-                lateral_accel: None,
-            }
+            mpc_input!(rollcore, v)
         })
         .collect();
     Trace { name, veh, tune, points }
@@ -346,25 +339,9 @@ fn replay(traces: &[Trace], solver: SolverKind) {
 
 /// 10 000 random operating points (the ranges of the solver tests), paper simulation tuning.
 fn random_trace() -> Trace {
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut range = |lo: f64, hi: f64| lo + (hi - lo) * next();
-    let points = (0..10_000)
-        .map(|_| {
-            let (u, v, r, roll, rr, d) = (range(4.0, 40.0), range(-2.0, 2.0), range(-0.8, 0.8), range(-0.15, 0.15), range(-0.8, 0.8), range(-0.15, 0.15));
-            let drv = [range(-900.0, 900.0), range(-900.0, 900.0), range(-900.0, 900.0), range(-900.0, 900.0)];
-            MpcInput { u, v, yaw_rate: r, roll, roll_rate: rr, steer: d, driver_torque: drv, brake_torque: [0.0; 4], lateral_accel: None }
-        })
-        .collect();
+    let points = random_states().iter().map(|p| mpc_input!(rollcore, p)).collect();
     Trace { name: "random_10000", veh: VehicleParams::paper_equinox(), tune: MpcTuning::paper_simulation(), points }
 }
-
-include!("other_work.rs");
 
 /// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
 /// (back to back) and between other work, for the active-set and the dense solvers; each point

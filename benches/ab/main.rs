@@ -4,7 +4,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-include!("other_work.rs");
+include!("common.rs");
 
 fn pct(v: &mut Vec<f64>, q: f64) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -12,30 +12,7 @@ fn pct(v: &mut Vec<f64>, q: f64) -> f64 {
 }
 
 fn main() {
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut range = |lo: f64, hi: f64| lo + (hi - lo) * next();
-    let pts: Vec<[f64; 10]> = (0..10_000)
-        .map(|_| {
-            [
-                range(4.0, 40.0),
-                range(-2.0, 2.0),
-                range(-0.8, 0.8),
-                range(-0.15, 0.15),
-                range(-0.8, 0.8),
-                range(-0.15, 0.15),
-                range(-900.0, 900.0),
-                range(-900.0, 900.0),
-                range(-900.0, 900.0),
-                range(-900.0, 900.0),
-            ]
-        })
-        .collect();
+    let pts = random_states();
     let mut other = OtherWork::new();
     for between in [false, true] {
         let passes = 5;
@@ -52,28 +29,7 @@ fn main() {
             )
             .unwrap();
             for (k, p) in pts.iter().enumerate() {
-                let ia = rollcore_old::MpcInput {
-                    u: p[0],
-                    v: p[1],
-                    yaw_rate: p[2],
-                    roll: p[3],
-                    roll_rate: p[4],
-                    steer: p[5],
-                    driver_torque: [p[6], p[7], p[8], p[9]],
-                    brake_torque: [0.0; 4],
-                    lateral_accel: None,
-                };
-                let ib = rollcore::MpcInput {
-                    u: p[0],
-                    v: p[1],
-                    yaw_rate: p[2],
-                    roll: p[3],
-                    roll_rate: p[4],
-                    steer: p[5],
-                    driver_torque: [p[6], p[7], p[8], p[9]],
-                    brake_torque: [0.0; 4],
-                    lateral_accel: None,
-                };
+                let (ia, ib) = (mpc_input!(rollcore_old, p), mpc_input!(rollcore, p));
                 // alternate which goes first, so neither always follows the other's warm-up
                 for first_old in [pass % 2 == 0, pass % 2 != 0] {
                     if between {

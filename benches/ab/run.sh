@@ -34,7 +34,7 @@ opt-level = 3
 lto = "thin"
 codegen-units = 1
 TOML
-cp "$root/benches/ab/main.rs" "$root/benches/other_work.rs" "$work/ab/src/"
+cp "$root/benches/ab/main.rs" "$root/benches/common.rs" "$work/ab/src/"
 cp "$root/Cargo.lock" "$work/ab/Cargo.lock"
 echo "old: $(git -C "$root" rev-parse --short "$rev"), new: the working tree"
 cargo run --quiet --release --manifest-path "$work/ab/Cargo.toml"
