@@ -84,12 +84,11 @@ pub struct ActiveSetQp {
     diff_bound: f64,
     // state
     z: Vec<f64>,
-    /// Per variable: 0 free, +1 fixed at its lower bound, −1 at its upper bound.
-    fixed: Vec<i8>,
     /// Multiplier of each fixed variable's bound.
     ub: Vec<f64>,
-    /// 1/h_j for a free variable, 0 for a fixed one, and σ_j (0 for a free one): the loops over
-    /// the variables multiply by these instead of branching on `fixed` (a data-dependent branch
+    /// 1/h_j for a free variable, 0 for a fixed one, and σ_j: 0 free, +1 fixed at its lower
+    /// bound, −1 at its upper bound (the one record of which variables are fixed). The loops over
+    /// the variables multiply by these instead of branching on σ (a data-dependent branch
     /// per element mispredicts, which instruction counts hide).
     hf: Vec<f64>,
     sgn: Vec<f64>,
@@ -154,7 +153,6 @@ impl ActiveSetQp {
             diff: qp.diff.clone(),
             diff_bound: 0.0,
             z: v(n),
-            fixed: vec![0; n],
             ub: v(n),
             hf: v(n),
             sgn: v(n),
@@ -330,10 +328,10 @@ impl ActiveSetQp {
     fn eq_solve(&mut self) {
         let (n, q) = (self.n, self.q);
         for j in 0..n {
-            match self.fixed[j] {
-                1 => self.z[j] = self.lo[j],
-                -1 => self.z[j] = self.hi[j],
-                _ => {}
+            if self.sgn[j] > 0.0 {
+                self.z[j] = self.lo[j];
+            } else if self.sgn[j] < 0.0 {
+                self.z[j] = self.hi[j];
             }
         }
         let mut rhs = std::mem::take(&mut self.v);
@@ -341,7 +339,7 @@ impl ActiveSetQp {
             let row = &self.s_rows[i * n..(i + 1) * n];
             let mut s = self.s_b[i];
             for j in 0..n {
-                s += if self.fixed[j] == 0 { row[j] * self.g[j] * self.hinv[j] } else { -row[j] * self.z[j] };
+                s += if self.sgn[j] == 0.0 { row[j] * self.g[j] * self.hinv[j] } else { -row[j] * self.z[j] };
             }
             rhs[i] = s;
         }
@@ -350,10 +348,10 @@ impl ActiveSetQp {
         self.v = rhs;
         for j in 0..n {
             let nu: f64 = (0..q).map(|i| self.u[i] * self.s_rows[i * n + j]).sum();
-            if self.fixed[j] == 0 {
+            if self.sgn[j] == 0.0 {
                 self.z[j] = (nu - self.g[j]) * self.hinv[j];
             } else {
-                self.ub[j] = f64::from(self.fixed[j]) * (self.h[j] * self.z[j] + self.g[j] - nu);
+                self.ub[j] = self.sgn[j] * (self.h[j] * self.z[j] + self.g[j] - nu);
             }
         }
     }
@@ -434,14 +432,12 @@ impl ActiveSetQp {
 
     /// Fixes variable j at its bound σ (+1 lower, −1 upper).
     fn fix(&mut self, j: usize, sg: i8) {
-        self.fixed[j] = sg;
         self.hf[j] = 0.0;
         self.sgn[j] = f64::from(sg);
     }
 
     /// Frees variable j (its bound out of the working set, the multiplier zero).
     fn free(&mut self, j: usize) {
-        self.fixed[j] = 0;
         self.hf[j] = self.hinv[j];
         self.sgn[j] = 0.0;
         self.ub[j] = 0.0;
@@ -450,7 +446,7 @@ impl ActiveSetQp {
     /// The constraint index of the bound that fixes variable j (`as_bound`'s inverse).
     fn bound_id(&self, j: usize) -> usize {
         let (ms, n) = (self.m_soft, self.n);
-        if self.fixed[j] > 0 {
+        if self.sgn[j] > 0.0 {
             ms + n + j
         } else {
             ms + j
@@ -496,7 +492,7 @@ impl ActiveSetQp {
         for idx in 0..len {
             let i = self.prev[idx];
             if let Some((j, sg)) = self.as_bound(i) {
-                if self.fixed[j] != 0 {
+                if self.sgn[j] != 0.0 {
                     return false;
                 }
                 self.fix(j, sg);
@@ -521,7 +517,7 @@ impl ActiveSetQp {
             }
         }
         for j in 0..n {
-            if self.fixed[j] != 0 {
+            if self.sgn[j] != 0.0 {
                 if self.ub[j] < -FEAS_TOL {
                     ok = false;
                 } else if self.ub[j] < 0.0 {
@@ -666,7 +662,7 @@ impl ActiveSetQp {
             len += 1;
         }
         for j in 0..n {
-            if self.fixed[j] != 0 {
+            if self.sgn[j] != 0.0 {
                 let i = self.bound_id(j);
                 self.duals[i] = self.ub[j] / self.d[j];
                 if len < n {
