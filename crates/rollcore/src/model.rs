@@ -121,6 +121,25 @@ pub fn continuous_model_with(
     tyres: &AxleTyres,
     steer_rate: f64,
 ) -> Result<ContinuousModel> {
+    let mut cm = ContinuousModel::zeros();
+    continuous_model_into(p, u0, v0, r0, steer, tyres, steer_rate, &mut cm)?;
+    Ok(cm)
+}
+
+/// `continuous_model_with` written into `out` (every field): the MPC step builds its model where
+/// it is read, not in a value returned and copied (lines written after other work cost a fetch
+/// each, docs/performance.md).
+#[allow(clippy::too_many_arguments)]
+pub fn continuous_model_into(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    steer: f64,
+    tyres: &AxleTyres,
+    steer_rate: f64,
+    out: &mut ContinuousModel,
+) -> Result<()> {
     check_operating_point(u0, v0, r0, steer)?;
     finite_input("steer_rate", steer_rate)?;
     let (cf, cr) = (tyres.c_f, tyres.c_r);
@@ -131,7 +150,8 @@ pub fn continuous_model_with(
     let (k_fv, k_fr) = (-1.0 / d_f, -p.l_f / d_f);
     let (k_rv, k_rr) = (-1.0 / d_r, p.l_r / d_r);
 
-    let mut e = Matrix6::<f64>::identity();
+    let e = &mut out.e;
+    e.fill_with_identity();
     e[(0, 0)] = p.i_z;
     e[(2, 0)] = -k_fr;
     e[(2, 1)] = -k_fv;
@@ -140,7 +160,8 @@ pub fn continuous_model_with(
     e[(4, 4)] = p.i_xx + p.m_s * h_r * h_r;
     e[(4, 5)] = p.b_phi;
 
-    let mut a = Matrix6::<f64>::zeros();
+    let a = &mut out.a;
+    a.fill(0.0);
     a[(0, 2)] = cf * p.l_f * c;
     a[(0, 3)] = -cr * p.l_r;
     a[(1, 0)] = -u0;
@@ -151,16 +172,17 @@ pub fn continuous_model_with(
     a[(4, 5)] = p.m_s * G * h_r - p.k_phi;
     a[(5, 4)] = 1.0;
 
-    let mut b = Matrix6x5::<f64>::zeros();
+    let b = &mut out.b;
+    b.fill(0.0);
     for (w, k) in torque_yaw_arms(p, steer).into_iter().enumerate() {
         b[(0, w)] = k;
     }
 
     let k = 2.0 * h_r / (p.m * p.l_s * G);
-    let cm = RowVector6::new(0.0, 0.0, k * cf * c, k * cr, 0.0, 2.0 * h_r / p.l_s);
+    out.c = RowVector6::new(0.0, 0.0, k * cf * c, k * cr, 0.0, 2.0 * h_r / p.l_s);
     // The lateral force the offsets add: its yaw moment, its lateral and roll excitation.
     let fy = tyres.d_f * c + tyres.d_r;
-    let d = Vector6::new(
+    out.d = Vector6::new(
         tyres.d_f * p.l_f * c - tyres.d_r * p.l_r,
         fy / p.m,
         steer_rate,
@@ -168,10 +190,23 @@ pub fn continuous_model_with(
         fy * p.m_s * h_r / p.m,
         0.0,
     );
-    Ok(ContinuousModel { e, a, b, c: cm, d, y0: k * fy })
+    out.y0 = k * fy;
+    Ok(())
 }
 
 impl ContinuousModel {
+    /// All zero (a buffer for `continuous_model_into`).
+    pub fn zeros() -> Self {
+        Self {
+            e: Matrix6::zeros(),
+            a: Matrix6::zeros(),
+            b: Matrix6x5::zeros(),
+            c: RowVector6::zeros(),
+            d: Vector6::zeros(),
+            y0: 0.0,
+        }
+    }
+
     /// (E⁻¹A, E⁻¹B). E is invertible for validated parameters (I_z > 0, I_xx + m_s·h_R² > 0).
     pub fn explicit(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>)> {
         self.explicit_all().map(|(ac, bc, _)| (ac, bc))
@@ -190,7 +225,12 @@ impl ContinuousModel {
     }
 
     /// `explicit_all` written into the caller's matrices.
-    pub fn explicit_into(&self, ac: &mut Matrix6<f64>, bc: &mut Matrix6x5<f64>, dc: &mut Vector6<f64>) -> Result<()> {
+    pub fn explicit_into(
+        &self,
+        ac: &mut Matrix6<f64>,
+        bc: &mut Matrix6x5<f64>,
+        dc: &mut Vector6<f64>,
+    ) -> Result<()> {
         (*ac, *bc, *dc) = (self.a, self.b, self.d);
         if self.e_substitutes() {
             self.substitute_e(ac.as_mut_slice());
@@ -219,7 +259,12 @@ impl ContinuousModel {
     /// any other pattern goes to the LU. Checked once per model (`explicit_all`).
     fn e_substitutes(&self) -> bool {
         let e = &self.e;
-        let structural = |i: usize, j: usize| matches!((i, j), (0, 0) | (2, 0) | (2, 1) | (3, 0) | (3, 1) | (4, 4) | (4, 5) | (1, 4));
+        let structural = |i: usize, j: usize| {
+            matches!(
+                (i, j),
+                (0, 0) | (2, 0) | (2, 1) | (3, 0) | (3, 1) | (4, 4) | (4, 5) | (1, 4)
+            )
+        };
         for j in 0..6 {
             for i in 0..6 {
                 let want_identity = !structural(i, j);
@@ -271,7 +316,12 @@ impl ContinuousModel {
         // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
         // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
         // validity anyway.
-        let norm = ts * out.a.abs().max().max(out.b.abs().max());
+        let norm = ts
+            * out
+                .a
+                .iter()
+                .chain(out.b.iter())
+                .fold(0.0f64, |m, v| m.max(v.abs()));
         if !(norm.is_finite() && norm < 100.0) {
             return Err(RollError::InvalidInput {
                 field: "operating point",
@@ -280,7 +330,10 @@ impl ContinuousModel {
             });
         }
         zoh_in_place(ts, &mut out.a, &mut out.b, &mut out.e);
-        if !(out.a.iter().all(|v| v.is_finite()) && out.b.iter().all(|v| v.is_finite()) && out.e.iter().all(|v| v.is_finite())) {
+        if !(out.a.iter().all(|v| v.is_finite())
+            && out.b.iter().all(|v| v.is_finite())
+            && out.e.iter().all(|v| v.is_finite()))
+        {
             return Err(RollError::InvalidInput {
                 field: "operating point",
                 value: norm,
@@ -295,7 +348,13 @@ impl ContinuousModel {
 impl DiscreteModel {
     /// All zero (a buffer for `ContinuousModel::discretise_into`).
     pub fn zeros() -> Self {
-        Self { a: Matrix6::zeros(), b: Matrix6x5::zeros(), c: RowVector6::zeros(), e: Vector6::zeros(), y0: 0.0 }
+        Self {
+            a: Matrix6::zeros(),
+            b: Matrix6x5::zeros(),
+            c: RowVector6::zeros(),
+            e: Vector6::zeros(),
+            y0: 0.0,
+        }
     }
 }
 
@@ -323,7 +382,11 @@ const INV_FACT: [f64; ZOH_DEGREE + 1] = {
 /// Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A test keeps it equal to nalgebra's Padé `exp` of the
 /// 11×11 matrix to 1e-13.
 /// The constant input d = d_c·T_s is one more column of B: its block e comes out the same way.
-pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
+pub fn zoh(
+    a: &Matrix6<f64>,
+    b: &Matrix6x5<f64>,
+    d: &Vector6<f64>,
+) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
     let (mut phi, mut gam, mut off) = (*a, *b, *d);
     zoh_in_place(1.0, &mut phi, &mut gam, &mut off);
     (phi, gam, off)
@@ -354,7 +417,11 @@ fn mul6(x: &M6, y: &M6, out: &mut M6) {
 pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) {
     // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]·t
     let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
-    let norm = a.as_slice().chunks_exact(6).chain(b.as_slice().chunks_exact(6)).chain(std::iter::once(d.as_slice()))
+    let norm = a
+        .as_slice()
+        .chunks_exact(6)
+        .chain(b.as_slice().chunks_exact(6))
+        .chain(std::iter::once(d.as_slice()))
         .map(col_sum)
         .fold(0.0f64, f64::max)
         * t;
@@ -363,11 +430,15 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
         squarings += 1;
     }
     let scale = t * 0.5f64.powi(squarings);
-    let mut ah: M6 = [0.0; 36];
-    let mut bd: M6 = [0.0; 36];
-    for (x, y) in ah.iter_mut().zip(a.as_slice()) {
-        *x = y * scale;
+    // A·t/2ˢ where A was (its lines are the output's: no seventh buffer)
+    let ah: &mut M6 = a
+        .as_mut_slice()
+        .try_into()
+        .expect("a 6×6 matrix has 36 entries");
+    for x in ah.iter_mut() {
+        *x *= scale;
     }
+    let mut bd: M6 = [0.0; 36];
     for (x, y) in bd.iter_mut().zip(b.as_slice().iter().chain(d.as_slice())) {
         *x = y * scale;
     }
@@ -376,13 +447,14 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
     // products (A², A³ and three in the nest) instead of Horner's eleven.
     const _: () = assert!(ZOH_DEGREE == 12);
     let c = |k: usize| INV_FACT[k + 1];
-    let (mut a2, mut a3, mut psi, mut tmp): (M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
-    mul6(&ah, &ah, &mut a2);
-    mul6(&a2, &ah, &mut a3);
+    let (mut a2, mut a3, mut psi, mut tmp): (M6, M6, M6, M6) =
+        ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
+    mul6(ah, ah, &mut a2);
+    mul6(&a2, ah, &mut a3);
     // out (+)= P_i
     let block = |i: usize, out: &mut M6, add: bool| {
         let (c0, c1, c2) = (c(3 * i), c(3 * i + 1), c(3 * i + 2));
-        for ((o, x), x2) in out.iter_mut().zip(&ah).zip(&a2) {
+        for ((o, x), x2) in out.iter_mut().zip(ah.iter()).zip(&a2) {
             *o = if add { *o } else { 0.0 } + c1 * x + c2 * x2;
         }
         for k in 0..6 {
@@ -398,8 +470,8 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
         psi = tmp;
     }
     // Φ = I + A·Ψ, [Γ | e] = Ψ·[B | d]; then Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A², A³
-    // are done with: Φ lives in a2, [Γ | e] in a3, Φ + I in ah (six buffers touched in all)
-    let (phi, gd, pe) = (&mut a2, &mut a3, &mut ah);
+    // are done with: Φ lives in a2, [Γ | e] in a3, Φ + I in ah
+    let (phi, gd, pe) = (&mut a2, &mut a3, ah);
     mul6(pe, &psi, phi);
     for k in 0..6 {
         phi[7 * k] += 1.0;
@@ -415,7 +487,7 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
         mul6(phi, phi, &mut tmp);
         *phi = tmp;
     }
-    a.as_mut_slice().copy_from_slice(&phi[..]);
+    pe.copy_from_slice(&phi[..]);
     b.as_mut_slice().copy_from_slice(&gd[..30]);
     d.as_mut_slice().copy_from_slice(&gd[30..]);
 }
@@ -438,7 +510,10 @@ mod tests {
 
     /// Slip angles as the nonlinear functions of (v, r) they are (eq. 13, u ≫ w·r/2).
     fn slip(p: &VehicleParams, u0: f64, steer: f64, v: f64, r: f64) -> (f64, f64) {
-        (steer - ((v + p.l_f * r) / u0).atan(), -((v - p.l_r * r) / u0).atan())
+        (
+            steer - ((v + p.l_f * r) / u0).atan(),
+            -((v - p.l_r * r) / u0).atan(),
+        )
     }
 
     /// Nonlinear yaw/lateral/roll equations (eq. 2, 8–12) in the independent states
@@ -465,23 +540,46 @@ mod tests {
         // Model state index of each independent state r, v, φ̇, φ.
         let idx = [0usize, 1, 4, 5];
         let h = 1e-6;
-        for &(u0, v0, r0, steer) in &[(20.0, 0.3, 0.2, 0.05), (30.0, -0.8, -0.4, -0.08), (12.0, 0.0, 0.0, 0.0), (8.0, 1.5, 0.6, 0.2)] {
+        for &(u0, v0, r0, steer) in &[
+            (20.0, 0.3, 0.2, 0.05),
+            (30.0, -0.8, -0.4, -0.08),
+            (12.0, 0.0, 0.0, 0.0),
+            (8.0, 1.5, 0.6, 0.2),
+        ] {
             let cm = continuous_model(&p, u0, v0, r0, steer).unwrap();
             let (ac, bc) = cm.explicit().unwrap();
             // ∂α/∂v and ∂α/∂r by central differences: these carry the sign of k_iv.
             let dv = |i: usize| {
-                let (a, b) = (slip(&p, u0, steer, v0 + h, r0), slip(&p, u0, steer, v0 - h, r0));
-                if i == 0 { (a.0 - b.0) / (2.0 * h) } else { (a.1 - b.1) / (2.0 * h) }
+                let (a, b) = (
+                    slip(&p, u0, steer, v0 + h, r0),
+                    slip(&p, u0, steer, v0 - h, r0),
+                );
+                if i == 0 {
+                    (a.0 - b.0) / (2.0 * h)
+                } else {
+                    (a.1 - b.1) / (2.0 * h)
+                }
             };
             let dr = |i: usize| {
-                let (a, b) = (slip(&p, u0, steer, v0, r0 + h), slip(&p, u0, steer, v0, r0 - h));
-                if i == 0 { (a.0 - b.0) / (2.0 * h) } else { (a.1 - b.1) / (2.0 * h) }
+                let (a, b) = (
+                    slip(&p, u0, steer, v0, r0 + h),
+                    slip(&p, u0, steer, v0, r0 - h),
+                );
+                if i == 0 {
+                    (a.0 - b.0) / (2.0 * h)
+                } else {
+                    (a.1 - b.1) / (2.0 * h)
+                }
             };
             // α̇_i = ∂α_i/∂r·ṙ + ∂α_i/∂v·v̇: rows 2, 3 of E⁻¹A are these combinations of rows 0, 1.
             for (row, i) in [(2usize, 0usize), (3, 1)] {
                 for j in 0..NX {
                     let want = dr(i) * ac[(0, j)] + dv(i) * ac[(1, j)];
-                    assert!((ac[(row, j)] - want).abs() <= 1e-6 * want.abs().max(1e-3), "row {row} col {j}: {} vs {want}", ac[(row, j)]);
+                    assert!(
+                        (ac[(row, j)] - want).abs() <= 1e-6 * want.abs().max(1e-3),
+                        "row {row} col {j}: {} vs {want}",
+                        ac[(row, j)]
+                    );
                 }
             }
             // On the manifold α = α(v, r), the model's Jacobian in s must equal the nonlinear one.
@@ -490,7 +588,10 @@ mod tests {
                 let (mut sp, mut sm) = (s0, s0);
                 sp[jj] += h;
                 sm[jj] -= h;
-                let (fp, fm) = (rhs4(&p, u0, steer, &sp, &[0.0; 4]), rhs4(&p, u0, steer, &sm, &[0.0; 4]));
+                let (fp, fm) = (
+                    rhs4(&p, u0, steer, &sp, &[0.0; 4]),
+                    rhs4(&p, u0, steer, &sm, &[0.0; 4]),
+                );
                 for (ii, &i) in idx.iter().enumerate() {
                     let fd = (fp[ii] - fm[ii]) / (2.0 * h);
                     let mut model = ac[(i, j)];
@@ -499,7 +600,10 @@ mod tests {
                     } else if j == 1 {
                         model += ac[(i, 2)] * dv(0) + ac[(i, 3)] * dv(1);
                     }
-                    assert!((fd - model).abs() <= 1e-5 * model.abs().max(1.0), "J[{i},{j}] model {model} vs fd {fd} at u0={u0}");
+                    assert!(
+                        (fd - model).abs() <= 1e-5 * model.abs().max(1.0),
+                        "J[{i},{j}] model {model} vs fd {fd} at u0={u0}"
+                    );
                 }
             }
             // Torque columns: the equations are linear in T.
@@ -510,7 +614,10 @@ mod tests {
                 let f1 = rhs4(&p, u0, steer, &s0, &t);
                 for (ii, &i) in idx.iter().enumerate() {
                     let fd = f1[ii] - f0[ii];
-                    assert!((fd - bc[(i, w)]).abs() <= 1e-9 * bc[(i, w)].abs().max(1e-6), "B[{i},{w}]");
+                    assert!(
+                        (fd - bc[(i, w)]).abs() <= 1e-9 * bc[(i, w)].abs().max(1e-6),
+                        "B[{i},{w}]"
+                    );
                 }
             }
         }
@@ -553,9 +660,20 @@ mod tests {
             let (ac, bc) = cm.explicit().unwrap();
             let lu = cm.e.lu();
             let (al, bl) = (lu.solve(&cm.a).unwrap(), lu.solve(&cm.b).unwrap());
-            assert!((ac - al).abs().max() <= 1e-12 * al.abs().max(), "A, coupled = {coupled}");
-            assert!((bc - bl).abs().max() <= 1e-12 * bl.abs().max(), "B, coupled = {coupled}");
-            assert!((cm.explicit_offset().unwrap() - lu.solve(&cm.d).unwrap()).abs().max() <= 1e-12 * (1.0 + cm.d.abs().max()));
+            assert!(
+                (ac - al).abs().max() <= 1e-12 * al.abs().max(),
+                "A, coupled = {coupled}"
+            );
+            assert!(
+                (bc - bl).abs().max() <= 1e-12 * bl.abs().max(),
+                "B, coupled = {coupled}"
+            );
+            assert!(
+                (cm.explicit_offset().unwrap() - lu.solve(&cm.d).unwrap())
+                    .abs()
+                    .max()
+                    <= 1e-12 * (1.0 + cm.d.abs().max())
+            );
             // explicit_all is the three at once
             let (a3, b3, d3) = cm.explicit_all().unwrap();
             assert!(a3 == ac && b3 == bc && d3 == cm.explicit_offset().unwrap());
@@ -565,8 +683,14 @@ mod tests {
             assert!(!other.e_substitutes());
             let lo = other.e.lu();
             let (a4, _, d4) = other.explicit_all().unwrap();
-            assert!((a4 - lo.solve(&other.a).unwrap()).abs().max() <= 1e-12 * (1.0 + other.a.abs().max()));
-            assert!((d4 - lo.solve(&other.d).unwrap()).abs().max() <= 1e-12 * (1.0 + other.d.abs().max()));
+            assert!(
+                (a4 - lo.solve(&other.a).unwrap()).abs().max()
+                    <= 1e-12 * (1.0 + other.a.abs().max())
+            );
+            assert!(
+                (d4 - lo.solve(&other.d).unwrap()).abs().max()
+                    <= 1e-12 * (1.0 + other.d.abs().max())
+            );
         }
     }
 
@@ -577,14 +701,19 @@ mod tests {
         for &u0 in &[0.3, 1.0, 2.0, 5.0, 12.0, 22.0, 35.0, 60.0] {
             for &(v0, r0, steer) in &[(0.0, 0.0, 0.0), (0.4, 0.3, 0.05), (-1.5, -0.6, -0.2)] {
                 for &ts in &[0.001, 0.02, 0.05] {
-                    let (ac, bc) = continuous_model(&p, u0, v0, r0, steer).unwrap().explicit().unwrap();
+                    let (ac, bc) = continuous_model(&p, u0, v0, r0, steer)
+                        .unwrap()
+                        .explicit()
+                        .unwrap();
                     let mut m = nalgebra::SMatrix::<f64, 11, 11>::zeros();
                     m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
                     m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
                     let em = m.exp();
                     let (phi, gam, _) = zoh(&(ac * ts), &(bc * ts), &Vector6::zeros());
-                    let ea = (phi - em.fixed_view::<6, 6>(0, 0)).abs().max() / em.fixed_view::<6, 6>(0, 0).abs().max();
-                    let eb = (gam - em.fixed_view::<6, 5>(0, 6)).abs().max() / em.fixed_view::<6, 5>(0, 6).abs().max();
+                    let ea = (phi - em.fixed_view::<6, 6>(0, 0)).abs().max()
+                        / em.fixed_view::<6, 6>(0, 0).abs().max();
+                    let eb = (gam - em.fixed_view::<6, 5>(0, 6)).abs().max()
+                        / em.fixed_view::<6, 5>(0, 6).abs().max();
                     worst = worst.max(ea).max(eb);
                 }
             }
@@ -595,8 +724,17 @@ mod tests {
     #[test]
     fn rejects_bad_operating_points() {
         let p = VehicleParams::paper_equinox();
-        assert!(matches!(continuous_model(&p, 0.0, 0.0, 0.0, 0.0), Err(RollError::InvalidInput { field: "u", .. })));
-        assert!(matches!(continuous_model(&p, 10.0, f64::NAN, 0.0, 0.0), Err(RollError::InvalidInput { field: "v", .. })));
-        assert!(matches!(prediction_model(&p, 10.0, 0.0, 0.0, 0.0, -1.0), Err(RollError::InvalidInput { field: "ts", .. })));
+        assert!(matches!(
+            continuous_model(&p, 0.0, 0.0, 0.0, 0.0),
+            Err(RollError::InvalidInput { field: "u", .. })
+        ));
+        assert!(matches!(
+            continuous_model(&p, 10.0, f64::NAN, 0.0, 0.0),
+            Err(RollError::InvalidInput { field: "v", .. })
+        ));
+        assert!(matches!(
+            prediction_model(&p, 10.0, 0.0, 0.0, 0.0, -1.0),
+            Err(RollError::InvalidInput { field: "ts", .. })
+        ));
     }
 }

@@ -286,8 +286,16 @@ impl ActiveSetQp {
         let (n, q) = (self.n, self.q);
         for i in 0..q {
             for k in 0..=i {
-                let (ri, rk) = (&self.s_rows[i * n..(i + 1) * n], &self.s_rows[k * n..(k + 1) * n]);
-                let mut s: f64 = ri.iter().zip(rk).zip(&self.hf).map(|((a, b), h)| a * b * h).sum();
+                let (ri, rk) = (
+                    &self.s_rows[i * n..(i + 1) * n],
+                    &self.s_rows[k * n..(k + 1) * n],
+                );
+                let mut s: f64 = ri
+                    .iter()
+                    .zip(rk)
+                    .zip(&self.hf)
+                    .map(|((a, b), h)| a * b * h)
+                    .sum();
                 for t in 0..k {
                     s -= self.ll[i * n + t] * self.ll[k * n + t];
                 }
@@ -339,7 +347,11 @@ impl ActiveSetQp {
             let row = &self.s_rows[i * n..(i + 1) * n];
             let mut s = self.s_b[i];
             for j in 0..n {
-                s += if self.sgn[j] == 0.0 { row[j] * self.g[j] * self.hinv[j] } else { -row[j] * self.z[j] };
+                s += if self.sgn[j] == 0.0 {
+                    row[j] * self.g[j] * self.hinv[j]
+                } else {
+                    -row[j] * self.z[j]
+                };
             }
             rhs[i] = s;
         }
@@ -578,7 +590,11 @@ impl ActiveSetQp {
                     }
                 }
                 let slack_p = self.np.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>() - rhs;
-                let t2 = if ns > DEP_TOL { -slack_p / ns } else { f64::INFINITY };
+                let t2 = if ns > DEP_TOL {
+                    -slack_p / ns
+                } else {
+                    f64::INFINITY
+                };
                 let t = t1.min(t2);
                 if !t.is_finite() {
                     return Step::Fail(SolverStatus::PrimalInfeasible);
@@ -616,7 +632,12 @@ impl ActiveSetQp {
 
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let (n, ms) = (self.n, self.m_soft);
-        let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
+        let (hd, g, lb, ub) = (
+            qp.h_diag.as_slice(),
+            qp.g.as_slice(),
+            qp.lb.as_slice(),
+            qp.ub.as_slice(),
+        );
         for k in 0..n {
             let d = self.d[k];
             self.h[k] = hd[k] * d * d;
@@ -629,7 +650,12 @@ impl ActiveSetQp {
         let phi = qp.phi.as_slice();
         self.pair_s.copy_from_slice(&qp.pair_s);
         self.diff_bound = qp.diff_bound / self.d[0];
-        let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let jump = self
+            .b
+            .iter()
+            .zip(qp.b.as_slice())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
         if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
@@ -637,7 +663,11 @@ impl ActiveSetQp {
         let mut iters = 0u32;
         self.updates = 0;
         self.hot = false;
-        let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
+        let len = if jump <= HOT_START_JUMP {
+            self.prev_len
+        } else {
+            0
+        };
         self.cold_start();
         if len > 0 && self.hot_start(phi, len) {
             self.hot = true;
@@ -649,7 +679,11 @@ impl ActiveSetQp {
             Step::Fail(s) => QpStatus::Failed(s),
         };
         let finite = self.z.iter().all(|v| v.is_finite());
-        let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
+        let status = if status == QpStatus::Solved && !finite {
+            QpStatus::Failed(SolverStatus::NumericalError)
+        } else {
+            status
+        };
         // the multipliers (SI, written once: a bound's ×1/d_j, a differential row's ×1/d_0), and
         // the working set for the next hot start (q ≤ n by push_general; a solved set has at
         // most n constraints in all, a failed one is not kept)
@@ -657,7 +691,11 @@ impl ActiveSetQp {
         let mut len = 0;
         for p in 0..self.q {
             let i = self.s_ids[p];
-            self.duals[i] = if i < ms { self.u[p] } else { self.u[p] / self.d[0] };
+            self.duals[i] = if i < ms {
+                self.u[p]
+            } else {
+                self.u[p] / self.d[0]
+            };
             self.prev[len] = i;
             len += 1;
         }
@@ -672,7 +710,11 @@ impl ActiveSetQp {
             }
             self.x[j] = self.z[j] * self.d[j];
         }
-        self.prev_len = if status == QpStatus::Solved && len <= n { len } else { 0 };
+        self.prev_len = if status == QpStatus::Solved && len <= n {
+            len
+        } else {
+            0
+        };
         (status, self.updates)
     }
 }
