@@ -126,9 +126,7 @@ pub fn continuous_model_with(
     Ok(cm)
 }
 
-/// `continuous_model_with` written into `out` (every field): the MPC step builds its model where
-/// it is read, not in a value returned and copied (lines written after other work cost a fetch
-/// each, docs/performance.md).
+/// `continuous_model_with` written into `out` (every field).
 #[allow(clippy::too_many_arguments)]
 pub fn continuous_model_into(
     p: &VehicleParams,
@@ -140,6 +138,79 @@ pub fn continuous_model_into(
     steer_rate: f64,
     out: &mut ContinuousModel,
 ) -> Result<()> {
+    let parts = (&mut out.a, &mut out.b, &mut out.c, &mut out.d, &mut out.y0);
+    let es = continuous_parts(p, u0, v0, r0, steer, tyres, steer_rate, parts)?;
+    es.write(&mut out.e);
+    Ok(())
+}
+
+/// E's entries off the identity (eq. B.1): the yaw inertia, the slip-angle rows' coupling to
+/// (r, v), the roll inertia and damping, and the lateral–roll coupling e14 (0 unless
+/// `mpc::couple_lateral_roll`). Every other entry is the identity's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SparseE {
+    pub e00: f64,
+    pub e14: f64,
+    pub e20: f64,
+    pub e21: f64,
+    pub e30: f64,
+    pub e31: f64,
+    pub e44: f64,
+    pub e45: f64,
+}
+
+impl SparseE {
+    fn write(&self, e: &mut Matrix6<f64>) {
+        e.fill_with_identity();
+        e[(0, 0)] = self.e00;
+        e[(1, 4)] = self.e14;
+        e[(2, 0)] = self.e20;
+        e[(2, 1)] = self.e21;
+        e[(3, 0)] = self.e30;
+        e[(3, 1)] = self.e31;
+        e[(4, 4)] = self.e44;
+        e[(4, 5)] = self.e45;
+    }
+
+    /// E⁻¹ applied in place to each 6-column of `cols` (forward substitution in E's order:
+    /// φ̇ needs φ, r is alone, v needs φ̇, the slip angles need r and v); false when e00 or
+    /// e44 is zero or not finite (E singular or broken).
+    fn solve_in_place(&self, cols: &mut [f64]) -> bool {
+        let (e00, e44) = (self.e00, self.e44);
+        if !(e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()) {
+            return false;
+        }
+        for x in cols.chunks_exact_mut(6) {
+            x[4] = (x[4] - self.e45 * x[5]) / e44;
+            x[0] /= e00;
+            x[1] -= self.e14 * x[4];
+            x[2] -= self.e20 * x[0] + self.e21 * x[1];
+            x[3] -= self.e30 * x[0] + self.e31 * x[1];
+        }
+        true
+    }
+}
+
+/// The model's parts at an operating point: A, B, C, the offsets d and y₀ written into the
+/// given storage, E returned by its structural entries (the MPC step writes A, B, d where the
+/// discrete model keeps Φ, Γ, e and maps them in place: `discrete_model_into`).
+#[allow(clippy::too_many_arguments)]
+fn continuous_parts(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    steer: f64,
+    tyres: &AxleTyres,
+    steer_rate: f64,
+    (a, b, c_out, d_out, y0): (
+        &mut Matrix6<f64>,
+        &mut Matrix6x5<f64>,
+        &mut RowVector6<f64>,
+        &mut Vector6<f64>,
+        &mut f64,
+    ),
+) -> Result<SparseE> {
     check_operating_point(u0, v0, r0, steer)?;
     finite_input("steer_rate", steer_rate)?;
     let (cf, cr) = (tyres.c_f, tyres.c_r);
@@ -150,17 +221,17 @@ pub fn continuous_model_into(
     let (k_fv, k_fr) = (-1.0 / d_f, -p.l_f / d_f);
     let (k_rv, k_rr) = (-1.0 / d_r, p.l_r / d_r);
 
-    let e = &mut out.e;
-    e.fill_with_identity();
-    e[(0, 0)] = p.i_z;
-    e[(2, 0)] = -k_fr;
-    e[(2, 1)] = -k_fv;
-    e[(3, 0)] = -k_rr;
-    e[(3, 1)] = -k_rv;
-    e[(4, 4)] = p.i_xx + p.m_s * h_r * h_r;
-    e[(4, 5)] = p.b_phi;
+    let e = SparseE {
+        e00: p.i_z,
+        e14: 0.0,
+        e20: -k_fr,
+        e21: -k_fv,
+        e30: -k_rr,
+        e31: -k_rv,
+        e44: p.i_xx + p.m_s * h_r * h_r,
+        e45: p.b_phi,
+    };
 
-    let a = &mut out.a;
     a.fill(0.0);
     a[(0, 2)] = cf * p.l_f * c;
     a[(0, 3)] = -cr * p.l_r;
@@ -172,17 +243,16 @@ pub fn continuous_model_into(
     a[(4, 5)] = p.m_s * G * h_r - p.k_phi;
     a[(5, 4)] = 1.0;
 
-    let b = &mut out.b;
     b.fill(0.0);
     for (w, k) in torque_yaw_arms(p, steer).into_iter().enumerate() {
         b[(0, w)] = k;
     }
 
     let k = 2.0 * h_r / (p.m * p.l_s * G);
-    out.c = RowVector6::new(0.0, 0.0, k * cf * c, k * cr, 0.0, 2.0 * h_r / p.l_s);
+    *c_out = RowVector6::new(0.0, 0.0, k * cf * c, k * cr, 0.0, 2.0 * h_r / p.l_s);
     // The lateral force the offsets add: its yaw moment, its lateral and roll excitation.
     let fy = tyres.d_f * c + tyres.d_r;
-    out.d = Vector6::new(
+    *d_out = Vector6::new(
         tyres.d_f * p.l_f * c - tyres.d_r * p.l_r,
         fy / p.m,
         steer_rate,
@@ -190,7 +260,83 @@ pub fn continuous_model_into(
         fy * p.m_s * h_r / p.m,
         0.0,
     );
-    out.y0 = k * fy;
+    *y0 = k * fy;
+    Ok(e)
+}
+
+/// The discrete model at an operating point written into `out` with no continuous model on the
+/// way (the MPC step's path: A, B, d are built in Φ's, Γ's and e's storage, E⁻¹ and the ZOH
+/// applied there). `couple` adjusts E as `mpc::couple_lateral_roll` does. The same numbers as
+/// `continuous_model_with(…)` → `discretise_into`, bit for bit (tested).
+#[allow(clippy::too_many_arguments)]
+pub fn discrete_model_into(
+    p: &VehicleParams,
+    u0: f64,
+    v0: f64,
+    r0: f64,
+    steer: f64,
+    tyres: &AxleTyres,
+    steer_rate: f64,
+    couple: Option<(f64, f64)>,
+    ts: f64,
+    out: &mut DiscreteModel,
+) -> Result<()> {
+    check_ts(ts)?;
+    let parts = (&mut out.a, &mut out.b, &mut out.c, &mut out.e, &mut out.y0);
+    let mut es = continuous_parts(p, u0, v0, r0, steer, tyres, steer_rate, parts)?;
+    if let Some((e14, e44)) = couple {
+        (es.e14, es.e44) = (e14, e44);
+    }
+    if !(es.solve_in_place(out.a.as_mut_slice())
+        && es.solve_in_place(out.b.as_mut_slice())
+        && es.solve_in_place(out.e.as_mut_slice()))
+    {
+        return Err(RollError::SolverSetup("E is singular".into()));
+    }
+    zoh_checked(ts, out)
+}
+
+fn check_ts(ts: f64) -> Result<()> {
+    if !(ts.is_finite() && ts > 0.0) {
+        return Err(RollError::InvalidInput {
+            field: "ts",
+            value: ts,
+            reason: "must be finite and > 0",
+        });
+    }
+    Ok(())
+}
+
+/// The ZOH of `out`'s continuous (E⁻¹A, E⁻¹B, E⁻¹d) over `ts`, in place, with the range and
+/// finiteness checks.
+fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
+    // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
+    // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
+    // validity anyway.
+    let norm = ts
+        * out
+            .a
+            .iter()
+            .chain(out.b.iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+    if !(norm.is_finite() && norm < 100.0) {
+        return Err(RollError::InvalidInput {
+            field: "operating point",
+            value: norm,
+            reason: "the model's matrices are not finite or beyond the discretisation's range",
+        });
+    }
+    zoh_in_place(ts, &mut out.a, &mut out.b, &mut out.e);
+    if !(out.a.iter().all(|v| v.is_finite())
+        && out.b.iter().all(|v| v.is_finite())
+        && out.e.iter().all(|v| v.is_finite()))
+    {
+        return Err(RollError::InvalidInput {
+            field: "operating point",
+            value: norm,
+            reason: "the discretised model is not finite",
+        });
+    }
     Ok(())
 }
 
@@ -232,11 +378,13 @@ impl ContinuousModel {
         dc: &mut Vector6<f64>,
     ) -> Result<()> {
         (*ac, *bc, *dc) = (self.a, self.b, self.d);
-        if self.e_substitutes() {
-            self.substitute_e(ac.as_mut_slice());
-            self.substitute_e(bc.as_mut_slice());
-            self.substitute_e(dc.as_mut_slice());
-            return Ok(());
+        if let Some(es) = self.sparse_e() {
+            if es.solve_in_place(ac.as_mut_slice())
+                && es.solve_in_place(bc.as_mut_slice())
+                && es.solve_in_place(dc.as_mut_slice())
+            {
+                return Ok(());
+            }
         }
         (*ac, *bc, *dc) = self.explicit_lu()?;
         Ok(())
@@ -255,9 +403,11 @@ impl ContinuousModel {
         Ok((ac, bc, dc))
     }
 
-    /// Whether E has the pattern `substitute_e` solves through, with non-zero finite pivots;
-    /// any other pattern goes to the LU. Checked once per model (`explicit_all`).
-    fn e_substitutes(&self) -> bool {
+    /// E's structural entries when E has the pattern `SparseE` solves through (E is the
+    /// identity but for I_z (0,0), the slip-angle rows' (2|3, 0|1), the roll row's (4,4), (4,5)
+    /// and, with the lateral–roll coupling, (1,4)); None for any other pattern, which goes to
+    /// the LU. Substitution is cheaper than the generic LU and 12 KB less code on the step's path.
+    fn sparse_e(&self) -> Option<SparseE> {
         let e = &self.e;
         let structural = |i: usize, j: usize| {
             matches!(
@@ -267,31 +417,21 @@ impl ContinuousModel {
         };
         for j in 0..6 {
             for i in 0..6 {
-                let want_identity = !structural(i, j);
-                if want_identity && e[(i, j)] != if i == j { 1.0 } else { 0.0 } {
-                    return false;
+                if !structural(i, j) && e[(i, j)] != if i == j { 1.0 } else { 0.0 } {
+                    return None;
                 }
             }
         }
-        let (e00, e44) = (e[(0, 0)], e[(4, 4)]);
-        e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()
-    }
-
-    /// E·x = r for each 6-long column of `cols`, in place, by substitution: E is the identity but
-    /// for I_z (0,0), the slip-angle rows' (2|3, 0|1), the roll row's (4,4), (4,5) and, with the
-    /// lateral–roll coupling, (1,4); so x₅, x₄, x₀, x₁, then x₂, x₃ follow one from the other.
-    /// Cheaper than the generic LU, and 12 KB less code on the MPC step's path. The caller has
-    /// checked the pattern (`e_substitutes`).
-    fn substitute_e(&self, cols: &mut [f64]) {
-        let e = &self.e;
-        let (e00, e44) = (e[(0, 0)], e[(4, 4)]);
-        for x in cols.chunks_exact_mut(6) {
-            x[4] = (x[4] - e[(4, 5)] * x[5]) / e44;
-            x[0] /= e00;
-            x[1] -= e[(1, 4)] * x[4];
-            x[2] -= e[(2, 0)] * x[0] + e[(2, 1)] * x[1];
-            x[3] -= e[(3, 0)] * x[0] + e[(3, 1)] * x[1];
-        }
+        Some(SparseE {
+            e00: e[(0, 0)],
+            e14: e[(1, 4)],
+            e20: e[(2, 0)],
+            e21: e[(2, 1)],
+            e30: e[(3, 0)],
+            e31: e[(3, 1)],
+            e44: e[(4, 4)],
+            e45: e[(4, 5)],
+        })
     }
 
     /// Step-invariant (zero-order hold) discretisation, eq. B.6: the top blocks of
@@ -304,42 +444,10 @@ impl ContinuousModel {
 
     /// `discretise` written into `out` (the step's path: no model is copied on the way).
     pub fn discretise_into(&self, ts: f64, out: &mut DiscreteModel) -> Result<()> {
-        if !(ts.is_finite() && ts > 0.0) {
-            return Err(RollError::InvalidInput {
-                field: "ts",
-                value: ts,
-                reason: "must be finite and > 0",
-            });
-        }
-        // E⁻¹A, E⁻¹B, E⁻¹d straight into the output's blocks; zoh maps them in place
+        check_ts(ts)?;
+        // E⁻¹A, E⁻¹B, E⁻¹d straight into the output's blocks; the ZOH maps them in place
         self.explicit_into(&mut out.a, &mut out.b, &mut out.e)?;
-        // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
-        // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
-        // validity anyway.
-        let norm = ts
-            * out
-                .a
-                .iter()
-                .chain(out.b.iter())
-                .fold(0.0f64, |m, v| m.max(v.abs()));
-        if !(norm.is_finite() && norm < 100.0) {
-            return Err(RollError::InvalidInput {
-                field: "operating point",
-                value: norm,
-                reason: "the model's matrices are not finite or beyond the discretisation's range",
-            });
-        }
-        zoh_in_place(ts, &mut out.a, &mut out.b, &mut out.e);
-        if !(out.a.iter().all(|v| v.is_finite())
-            && out.b.iter().all(|v| v.is_finite())
-            && out.e.iter().all(|v| v.is_finite()))
-        {
-            return Err(RollError::InvalidInput {
-                field: "operating point",
-                value: norm,
-                reason: "the discretised model is not finite",
-            });
-        }
+        zoh_checked(ts, out)?;
         (out.c, out.y0) = (self.c, self.y0);
         Ok(())
     }
@@ -680,7 +788,7 @@ mod tests {
             // another pattern takes the LU, and gives its answer
             let mut other = cm.clone();
             other.e[(5, 0)] = 0.5;
-            assert!(!other.e_substitutes());
+            assert!(other.sparse_e().is_none());
             let lo = other.e.lu();
             let (a4, _, d4) = other.explicit_all().unwrap();
             assert!(
@@ -692,6 +800,48 @@ mod tests {
                     <= 1e-12 * (1.0 + other.d.abs().max())
             );
         }
+    }
+
+    /// The step's path (`discrete_model_into`: no continuous model, E⁻¹ and the ZOH in place)
+    /// gives the same numbers as the continuous model discretised, bit for bit, with and
+    /// without the lateral–roll coupling and with the affine offsets.
+    #[test]
+    fn step_path_equals_the_continuous_model_discretised() {
+        let p = VehicleParams::paper_equinox();
+        let tyres = AxleTyres {
+            c_f: 0.8 * p.c_alpha_f,
+            c_r: 1.1 * p.c_alpha_r,
+            d_f: 1200.0,
+            d_r: -300.0,
+        };
+        for &(u0, v0, r0, steer, rate) in &[
+            (22.0, -0.4, 0.45, 0.1, 0.3),
+            (3.0, 0.2, -0.6, -0.2, -1.0),
+            (35.0, 1.5, 0.1, 0.02, 0.0),
+        ] {
+            for coupled in [false, true] {
+                let mut cm = continuous_model_with(&p, u0, v0, r0, steer, &tyres, rate).unwrap();
+                if coupled {
+                    crate::mpc::couple_lateral_roll(&p, &mut cm);
+                }
+                let want = cm.discretise(0.02).unwrap();
+                let couple = coupled.then(|| (cm.e[(1, 4)], cm.e[(4, 4)]));
+                let mut got = DiscreteModel::zeros();
+                discrete_model_into(&p, u0, v0, r0, steer, &tyres, rate, couple, 0.02, &mut got)
+                    .unwrap();
+                assert_eq!(got, want, "u {u0}, coupled {coupled}");
+            }
+        }
+        // and its errors are the same
+        let mut got = DiscreteModel::zeros();
+        assert!(
+            discrete_model_into(&p, 0.001, 0.0, 0.0, 0.0, &tyres, 0.0, None, 0.02, &mut got)
+                .is_err()
+        );
+        assert!(
+            discrete_model_into(&p, 20.0, 0.0, 0.0, 0.0, &tyres, 0.0, None, -1.0, &mut got)
+                .is_err()
+        );
     }
 
     #[test]

@@ -8,10 +8,7 @@ use clarabel::solver::SolverStatus;
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, input_in, Result, RollError};
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
-use crate::model::{
-    continuous_model, continuous_model_into, initial_state, slip_limits, torque_yaw_arms,
-    ContinuousModel, NU,
-};
+use crate::model::{continuous_model, initial_state, slip_limits, torque_yaw_arms, NU};
 use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
 use crate::qp::clarabel::status_name;
 use crate::qp::{QpStatus, Solvers};
@@ -519,12 +516,10 @@ pub fn step_model(
     model: &mut crate::model::DiscreteModel,
 ) -> Result<()> {
     let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
-    let mut cm = ContinuousModel::zeros();
-    continuous_model_into(veh, u, x0[1], x0[0], steer, &tyres, steer_rate, &mut cm)?;
-    if tune.roll_coupling {
-        couple_lateral_roll(veh, &mut cm);
-    }
-    cm.discretise_into(tune.ts, model)?;
+    let couple = tune.roll_coupling.then(|| lateral_roll_coupling(veh));
+    crate::model::discrete_model_into(
+        veh, u, x0[1], x0[0], steer, &tyres, steer_rate, couple, tune.ts, model,
+    )?;
     if tune.ri_output == RiOutput::Suspension {
         let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
         model.c = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
@@ -538,9 +533,16 @@ pub fn step_model(
 /// roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m). The paper's App. B leaves the coupling out;
 /// identification from logs (docs/theory.md §11) and the validation matrix need it.
 pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut crate::model::ContinuousModel) {
+    (cm.e[(1, 4)], cm.e[(4, 4)]) = lateral_roll_coupling(p);
+}
+
+/// E's entries (1, 4) and (4, 4) with the coupling of `couple_lateral_roll`.
+pub fn lateral_roll_coupling(p: &VehicleParams) -> (f64, f64) {
     let h_r = p.h_r();
-    cm.e[(1, 4)] = -p.m_s * h_r / p.m;
-    cm.e[(4, 4)] = p.i_xx + p.m_s * h_r * h_r * (1.0 - p.m_s / p.m);
+    (
+        -p.m_s * h_r / p.m,
+        p.i_xx + p.m_s * h_r * h_r * (1.0 - p.m_s / p.m),
+    )
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero
