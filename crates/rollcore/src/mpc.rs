@@ -184,7 +184,7 @@ impl RolloverMpc {
 
     /// Decision vector z (SI, clipped to the box) and multipliers of the last solve, see
     /// `qp::clarabel::ClarabelQp::duals`. Meaningful when the last status was solved or almost_solved.
-    pub fn solution(&self) -> (&[f64], &[f64]) {
+    pub fn solution(&self) -> (&[f64], Vec<f64>) {
         (&self.sol_x, self.solvers.duals_of(self.sol_kind))
     }
 

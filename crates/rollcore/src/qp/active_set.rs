@@ -119,7 +119,6 @@ pub struct ActiveSetQp {
     zs: Vec<f64>,
     rb: Vec<f64>,
     pub x: Vec<f64>,
-    pub duals: Vec<f64>,
     pub hot: bool,
     updates: u32,
 }
@@ -178,7 +177,6 @@ impl ActiveSetQp {
             zs: v(n),
             rb: v(n),
             x: v(n),
-            duals: v(m),
             hot: false,
             updates: 0,
         }
@@ -631,7 +629,7 @@ impl ActiveSetQp {
     }
 
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
-        let (n, ms) = (self.n, self.m_soft);
+        let n = self.n;
         let (hd, g, lb, ub) = (
             qp.h_diag.as_slice(),
             qp.g.as_slice(),
@@ -687,24 +685,15 @@ impl ActiveSetQp {
         // the multipliers (SI, written once: a bound's ×1/d_j, a differential row's ×1/d_0), and
         // the working set for the next hot start (q ≤ n by push_general; a solved set has at
         // most n constraints in all, a failed one is not kept)
-        self.duals.fill(0.0);
         let mut len = 0;
         for p in 0..self.q {
-            let i = self.s_ids[p];
-            self.duals[i] = if i < ms {
-                self.u[p]
-            } else {
-                self.u[p] / self.d[0]
-            };
-            self.prev[len] = i;
+            self.prev[len] = self.s_ids[p];
             len += 1;
         }
         for j in 0..n {
             if self.sgn[j] != 0.0 {
-                let i = self.bound_id(j);
-                self.duals[i] = self.ub[j] / self.d[j];
                 if len < n {
-                    self.prev[len] = i;
+                    self.prev[len] = self.bound_id(j);
                 }
                 len += 1;
             }
@@ -726,7 +715,25 @@ impl QpSolver for ActiveSetQp {
     fn x(&self) -> &[f64] {
         &self.x
     }
-    fn duals(&self) -> &[f64] {
-        &self.duals
+    /// Formed from the working set the last solve ended with (not written by every solve: the
+    /// step's path never reads them): a general row's multiplier, ×1/d₀ for a differential
+    /// row, a bound's ×1/d_j.
+    fn duals(&self) -> Vec<f64> {
+        let ms = self.m_soft;
+        let mut duals = vec![0.0; self.m];
+        for p in 0..self.q {
+            let i = self.s_ids[p];
+            duals[i] = if i < ms {
+                self.u[p]
+            } else {
+                self.u[p] / self.d[0]
+            };
+        }
+        for j in 0..self.n {
+            if self.sgn[j] != 0.0 {
+                duals[self.bound_id(j)] = self.ub[j] / self.d[j];
+            }
+        }
+        duals
     }
 }

@@ -240,8 +240,8 @@ impl QpSolver for ClarabelQp {
     fn x(&self) -> &[f64] {
         &self.x
     }
-    fn duals(&self) -> &[f64] {
-        &self.duals
+    fn duals(&self) -> Vec<f64> {
+        self.duals.clone()
     }
 }
 

@@ -592,7 +592,7 @@ impl QpSolver for DenseQp {
     fn x(&self) -> &[f64] {
         &self.x
     }
-    fn duals(&self) -> &[f64] {
-        &self.duals
+    fn duals(&self) -> Vec<f64> {
+        self.duals.clone()
     }
 }

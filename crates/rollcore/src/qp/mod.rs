@@ -82,8 +82,9 @@ pub trait QpSolver {
     fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32);
     /// The solution of the last solve, SI.
     fn x(&self) -> &[f64];
-    /// Its multipliers, SI: soft rows, upper bounds, lower bounds.
-    fn duals(&self) -> &[f64];
+    /// Its multipliers, SI: soft rows, upper bounds, lower bounds (a new vector: for checks
+    /// and the bindings, not the step's path).
+    fn duals(&self) -> Vec<f64>;
 }
 
 /// One solver of each kind, allocated once for a tuning: the MPC's first choice and fallbacks
@@ -105,7 +106,7 @@ impl Solvers {
     }
 
     /// The multipliers of `kind`'s last solve (SI).
-    pub fn duals_of(&self, kind: crate::params::SolverKind) -> &[f64] {
+    pub fn duals_of(&self, kind: crate::params::SolverKind) -> Vec<f64> {
         use crate::params::SolverKind;
         match kind {
             SolverKind::ActiveSet => self.active.duals(),
