@@ -8,7 +8,8 @@
 //! Modes (`cargo bench --bench mpc_step -- MODE`): `--headline-only` (the issue-17 figures: the
 //! whole step hot and between other work), `--replay SOLVER [--random] [--actuators LAYOUT]`
 //! (each point once, for callgrind), `--replay-between [--random]` (each point once after
-//! `OtherWork`, for callgrind's cache simulation), `--by-iter` (the random states' step time by
+//! `OtherWork`, for callgrind's cache simulation), `--worst` (the slowest points between other work beside their hot
+//! medians), `--by-iter` (the random states' step time by
 //! iteration count).
 
 use std::hint::black_box;
@@ -581,6 +582,53 @@ fn by_iterations(tr: &Trace) {
     }
 }
 
+/// `--worst`: the active set's slowest points between other work, each beside its own hot
+/// median and its iterations (5 passes of each, alternating): whether the tail is the step's
+/// (many iterations, slow hot too) or the other work's.
+fn worst_points(traces: &[Trace], random: &Trace) {
+    let mut other = OtherWork::new();
+    let mut rows = Vec::new();
+    for tr in traces.iter().chain(std::iter::once(random)) {
+        let mut t = vec![[Vec::new(), Vec::new()]; tr.points.len()];
+        let mut its = vec![0u32; tr.points.len()];
+        for pass in 0..10 {
+            let between = pass % 2 == 1;
+            let mut mpc = RolloverMpc::new(
+                tr.veh,
+                MpcTuning {
+                    solver: SolverKind::ActiveSet,
+                    ..tr.tune
+                },
+            )
+            .unwrap();
+            for (k, p) in tr.points.iter().enumerate() {
+                if between {
+                    other.run(k);
+                }
+                let t0 = Instant::now();
+                its[k] = black_box(mpc.step(p).unwrap().iterations);
+                t[k][usize::from(between)].push(t0.elapsed().as_secs_f64());
+            }
+        }
+        for (k, [hot, btw]) in t.iter_mut().enumerate() {
+            hot.sort_by(f64::total_cmp);
+            btw.sort_by(f64::total_cmp);
+            rows.push((
+                btw[btw.len() / 2] * 1e6,
+                hot[hot.len() / 2] * 1e6,
+                tr.name,
+                k,
+                its[k],
+            ));
+        }
+    }
+    rows.sort_by(|a, b| b.0.total_cmp(&a.0));
+    println!("slowest points' medians between other work (active set), with their hot medians:");
+    for (b, h, name, k, it) in rows.iter().take(12) {
+        println!("  {name} point {k:5}: between {b:6.2} us, hot {h:6.2} us, {it:2} iterations");
+    }
+}
+
 fn main() {
     let traces = [
         load("fishhook_50mph", "fishhook_50mph.csv"),
@@ -635,6 +683,10 @@ fn main() {
                 black_box(mpc.step(p).unwrap().iterations);
             }
         }
+        return;
+    }
+    if args.iter().any(|a| a == "--worst") {
+        worst_points(&traces, &random_trace());
         return;
     }
     if args.iter().any(|a| a == "--by-iter") {

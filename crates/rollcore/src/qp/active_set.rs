@@ -517,25 +517,44 @@ impl ActiveSetQp {
         if !self.factor() {
             return false;
         }
-        self.eq_solve();
-        let mut ok = true;
-        for p in 0..self.q {
-            if self.u[p] < -FEAS_TOL {
-                ok = false;
-            } else if self.u[p] < 0.0 {
-                self.u[p] = 0.0;
-            }
-        }
-        for j in 0..n {
-            if self.sgn[j] != 0.0 {
-                if self.ub[j] < -FEAS_TOL {
-                    ok = false;
-                } else if self.ub[j] < 0.0 {
-                    self.ub[j] = 0.0;
+        // A constraint of the old set whose multiplier is negative now is let go and the rest
+        // solved again, until every multiplier is ≥ 0: the minimiser over what is left is a
+        // dual-feasible start like any other (Goldfarb–Idnani need no more), and keeps the part
+        // of the old set that still holds instead of starting cold.
+        for _ in 0..=len {
+            self.eq_solve();
+            let (mut most, mut at) = (-FEAS_TOL, usize::MAX);
+            for p in 0..self.q {
+                if self.u[p] < most {
+                    (most, at) = (self.u[p], p);
                 }
             }
+            for j in 0..n {
+                if self.sgn[j] != 0.0 && self.ub[j] < most {
+                    (most, at) = (self.ub[j], self.q + j);
+                }
+            }
+            if at == usize::MAX {
+                for u in self.u[..self.q].iter_mut() {
+                    *u = u.max(0.0);
+                }
+                for j in 0..n {
+                    if self.sgn[j] != 0.0 {
+                        self.ub[j] = self.ub[j].max(0.0);
+                    }
+                }
+                return true;
+            }
+            let ok = if at < self.q {
+                self.drop_general(at)
+            } else {
+                self.drop_bound(at - self.q)
+            };
+            if !ok {
+                return false;
+            }
         }
-        ok
+        false
     }
 
     fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
