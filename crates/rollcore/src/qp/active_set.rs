@@ -26,8 +26,11 @@
 //! slower in wall time, docs/performance.md.)
 //!
 //! **Hot start.** The previous step's working set is taken as equalities in one solve of the
-//! system above. If a multiplier is negative (or the set is dependent now) the method starts cold
-//! instead, and the dual method goes on as from any cold start. The working set is kept by
+//! system above. A constraint whose multiplier is negative now is let go, the most negative
+//! first, and the rest solved again until every multiplier is ≥ 0 — the minimiser over what is
+//! left is dual feasible, all the dual method needs (traces: 474 → 222 updates against starting
+//! cold, docs/performance.md); if the set is dependent now the method starts cold. From either
+//! start the dual method goes on alike. The working set is kept by
 //! constraint identity (the soft row of prediction step k, the bound of variable j), not shifted:
 //! with N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
 //! operating point moves little between steps, so the same constraints stay active.
