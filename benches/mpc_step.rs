@@ -20,13 +20,13 @@ use criterion::Criterion;
 
 use rollcore::model::{slip_limits, DiscreteModel};
 use rollcore::mpc::{friction_caps, model_state, step_model};
-use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::clarabel::{ClarabelConfig, ClarabelQp};
+use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::dense::DenseQp;
 use rollcore::SolverKind;
 use rollcore::{
-    continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning,
-    RollEstimator, RolloverMpc, VehicleParams,
+    continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
+    RolloverMpc, VehicleParams,
 };
 
 include!("common.rs");
@@ -39,9 +39,7 @@ struct Trace {
 }
 
 fn load(name: &'static str, file: &str) -> Trace {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../benches/data")
-        .join(file);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../benches/data").join(file);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
     let header = lines.next().expect("header");
@@ -58,11 +56,7 @@ fn load(name: &'static str, file: &str) -> Trace {
         "paper_double_lane_change" => MpcTuning::paper_double_lane_change(),
         other => panic!("unknown tuning {other}"),
     };
-    let veh = VehicleParams {
-        h_cg,
-        l_s,
-        ..VehicleParams::paper_equinox()
-    };
+    let veh = VehicleParams { h_cg, l_s, ..VehicleParams::paper_equinox() };
     lines.next(); // column names
     let points = lines
         .map(|l| {
@@ -71,12 +65,7 @@ fn load(name: &'static str, file: &str) -> Trace {
             mpc_input!(rollcore, v)
         })
         .collect();
-    Trace {
-        name,
-        veh,
-        tune,
-        points,
-    }
+    Trace { name, veh, tune, points }
 }
 
 fn pct(sorted: &[f64], q: f64) -> f64 {
@@ -122,30 +111,9 @@ fn stage_stats(tr: &Trace, passes: usize) {
     let mut solver = ClarabelQp::new(tune, &qp).unwrap();
     let mut dense = DenseQp::new(&qp, tune.max_iter);
     let mut active = ActiveSetQp::new(&qp, 500);
-    let mut mpc = RolloverMpc::new(
-        *veh,
-        MpcTuning {
-            solver: SolverKind::Dense,
-            ..*tune
-        },
-    )
-    .unwrap();
-    let mut mpc_as = RolloverMpc::new(
-        *veh,
-        MpcTuning {
-            solver: SolverKind::ActiveSet,
-            ..*tune
-        },
-    )
-    .unwrap();
-    let mut mpc_cl = RolloverMpc::new(
-        *veh,
-        MpcTuning {
-            solver: SolverKind::Clarabel,
-            ..*tune
-        },
-    )
-    .unwrap();
+    let mut mpc = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::Dense, ..*tune }).unwrap();
+    let mut mpc_as = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::ActiveSet, ..*tune }).unwrap();
+    let mut mpc_cl = RolloverMpc::new(*veh, MpcTuning { solver: SolverKind::Clarabel, ..*tune }).unwrap();
     let (mut t_model, mut t_cond, mut t_solve, mut t_step) = (vec![], vec![], vec![], vec![]);
     let (mut t_dense, mut t_step_cl) = (vec![], vec![]);
     let (mut t_active, mut t_step_as) = (vec![], vec![]);
@@ -161,28 +129,10 @@ fn stage_stats(tr: &Trace, passes: usize) {
             let t0 = Instant::now();
             let x0 = model_state(veh, tune, lim, p);
             let mut m = DiscreteModel::zeros();
-            step_model(
-                veh,
-                tune,
-                (tune.mu, tune.mu),
-                p.u,
-                p.steer,
-                &x0,
-                0.0,
-                &mut m,
-            )
-            .unwrap();
+            step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
             let t1 = Instant::now();
             qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
-            qp.update(
-                veh,
-                tune,
-                &m,
-                &x0,
-                &p.driver_torque,
-                &[0.0; 5],
-                &p.brake_torque,
-            );
+            qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
             let t2 = Instant::now();
             let info = black_box(solver.solve(&qp));
             let t3 = Instant::now();
@@ -215,11 +165,7 @@ fn stage_stats(tr: &Trace, passes: usize) {
             t_step.push((t4 - t3b).as_secs_f64());
         }
     }
-    println!(
-        "{} ({} points x {passes} passes):",
-        tr.name,
-        tr.points.len()
-    );
+    println!("{} ({} points x {passes} passes):", tr.name, tr.points.len());
     report_points("model + discretisation", t_model, tr.points.len());
     report_points("condensing", t_cond, tr.points.len());
     report_points("QP solve (clarabel)", t_solve, tr.points.len());
@@ -229,10 +175,7 @@ fn stage_stats(tr: &Trace, passes: usize) {
     report_points("QP solve (active set)", t_active, tr.points.len());
     report_points("whole MPC step (active set)", t_step_as, tr.points.len());
     let h: Vec<String> = hist_as.iter().map(|(k, v)| format!("{k}:{v}")).collect();
-    println!(
-        "  active-set working-set changes (count of steps): {}",
-        h.join(" ")
-    );
+    println!("  active-set working-set changes (count of steps): {}", h.join(" "));
     println!("  active-set MPC fallbacks: {}", mpc_as.fallback_count());
     let h: Vec<String> = hist.iter().map(|(k, v)| format!("{k}:{v}")).collect();
     println!("  clarabel iterations (count of steps): {}", h.join(" "));
@@ -264,33 +207,12 @@ fn cold_stats(tr: &Trace) {
 fn clarabel_settings_study(traces: &[Trace]) {
     let d = ClarabelConfig::default();
     let variants = [
-        (
-            "default (tol 1e-8, equilibration, no iter. refinement, kN·m)",
-            d,
-        ),
+        ("default (tol 1e-8, equilibration, no iter. refinement, kN·m)", d),
         ("tolerances 1e-6", ClarabelConfig { tol: 1e-6, ..d }),
         ("tolerances 1e-10", ClarabelConfig { tol: 1e-10, ..d }),
-        (
-            "equilibration off",
-            ClarabelConfig {
-                equilibrate: false,
-                ..d
-            },
-        ),
-        (
-            "iterative refinement on",
-            ClarabelConfig {
-                iterative_refinement: true,
-                ..d
-            },
-        ),
-        (
-            "unscaled (torques in N·m)",
-            ClarabelConfig {
-                torque_scale: 1.0,
-                ..d
-            },
-        ),
+        ("equilibration off", ClarabelConfig { equilibrate: false, ..d }),
+        ("iterative refinement on", ClarabelConfig { iterative_refinement: true, ..d }),
+        ("unscaled (torques in N·m)", ClarabelConfig { torque_scale: 1.0, ..d }),
     ];
     println!("clarabel settings (both traces, QP solve only):");
     // reference first moves with the default settings
@@ -306,27 +228,9 @@ fn clarabel_settings_study(traces: &[Trace]) {
             for p in &tr.points {
                 let x0 = model_state(veh, tune, lim, p);
                 let mut m = DiscreteModel::zeros();
-                step_model(
-                    veh,
-                    tune,
-                    (tune.mu, tune.mu),
-                    p.u,
-                    p.steer,
-                    &x0,
-                    0.0,
-                    &mut m,
-                )
-                .unwrap();
+                step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
                 qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
-                qp.update(
-                    veh,
-                    tune,
-                    &m,
-                    &x0,
-                    &p.driver_torque,
-                    &[0.0; 5],
-                    &p.brake_torque,
-                );
+                qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
                 let t0 = Instant::now();
                 let info = solver.solve(&qp);
                 times.push(t0.elapsed().as_secs_f64());
@@ -394,23 +298,11 @@ fn criterion_benches(c: &mut Criterion, tr: &Trace) {
         b.iter(|| {
             let p = &pts[i % pts.len()];
             i += 1;
-            black_box(
-                continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer)
-                    .unwrap()
-                    .discretise(tune.ts)
-                    .unwrap(),
-            )
+            black_box(continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap())
         })
     });
     g.bench_function("mpc_step_clarabel", |b| {
-        let mut mpc = RolloverMpc::new(
-            veh,
-            MpcTuning {
-                solver: SolverKind::Clarabel,
-                ..tune
-            },
-        )
-        .unwrap();
+        let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: SolverKind::Clarabel, ..tune }).unwrap();
         let mut i = 0;
         b.iter(|| {
             let p = &pts[i % pts.len()];
@@ -442,28 +334,14 @@ fn replay(traces: &[Trace], solver: SolverKind) {
             iters += u64::from(out.iterations);
             solved += usize::from(out.status == rollcore::MpcStatus::Solved);
         }
-        println!(
-            "{}: {} steps, {solved} solved by {}, {iters} iterations, {} fallbacks",
-            tr.name,
-            tr.points.len(),
-            solver.as_str(),
-            mpc.fallback_count()
-        );
+        println!("{}: {} steps, {solved} solved by {}, {iters} iterations, {} fallbacks", tr.name, tr.points.len(), solver.as_str(), mpc.fallback_count());
     }
 }
 
 /// 10 000 random operating points (the ranges of the solver tests), paper simulation tuning.
 fn random_trace() -> Trace {
-    let points = random_states()
-        .iter()
-        .map(|p| mpc_input!(rollcore, p))
-        .collect();
-    Trace {
-        name: "random_10000",
-        veh: VehicleParams::paper_equinox(),
-        tune: MpcTuning::paper_simulation(),
-        points,
-    }
+    let points = random_states().iter().map(|p| mpc_input!(rollcore, p)).collect();
+    Trace { name: "random_10000", veh: VehicleParams::paper_equinox(), tune: MpcTuning::paper_simulation(), points }
 }
 
 /// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
@@ -484,14 +362,7 @@ fn headline(traces: &[Trace], random: &Trace) {
                 let mut per_point = vec![Vec::with_capacity(passes); tr.points.len()];
                 let mut point_iters = vec![0u32; tr.points.len()];
                 for _ in 0..passes {
-                    let mut mpc = RolloverMpc::new(
-                        tr.veh,
-                        MpcTuning {
-                            solver: kind,
-                            ..tr.tune
-                        },
-                    )
-                    .unwrap();
+                    let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: kind, ..tr.tune }).unwrap();
                     for (k, p) in tr.points.iter().enumerate() {
                         if between {
                             other.run(k);
@@ -516,18 +387,8 @@ fn headline(traces: &[Trace], random: &Trace) {
                 }
                 n_pts += tr.points.len();
                 mine.sort_by(f64::total_cmp);
-                let mean_it = iters
-                    .iter()
-                    .map(|(k, v)| *k as f64 * *v as f64)
-                    .sum::<f64>()
-                    / mine.len() as f64;
-                per_trace.push(format!(
-                    "{} p50 {:.2}, p99 {:.2} us, {:.1} iterations on average",
-                    tr.name,
-                    pct(&mine, 0.5) * 1e6,
-                    pct(&mine, 0.99) * 1e6,
-                    mean_it
-                ));
+                let mean_it = iters.iter().map(|(k, v)| *k as f64 * *v as f64).sum::<f64>() / mine.len() as f64;
+                per_trace.push(format!("{} p50 {:.2}, p99 {:.2} us, {:.1} iterations on average", tr.name, pct(&mine, 0.5) * 1e6, pct(&mine, 0.99) * 1e6, mean_it));
             }
             all.sort_by(f64::total_cmp);
             println!(
@@ -552,14 +413,7 @@ fn by_iterations(tr: &Trace) {
     for between in [false, true] {
         let mut by: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
         for _ in 0..3 {
-            let mut mpc = RolloverMpc::new(
-                tr.veh,
-                MpcTuning {
-                    solver: SolverKind::ActiveSet,
-                    ..tr.tune
-                },
-            )
-            .unwrap();
+            let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: SolverKind::ActiveSet, ..tr.tune }).unwrap();
             for (k, p) in tr.points.iter().enumerate() {
                 if between {
                     other.run(k);
@@ -572,12 +426,7 @@ fn by_iterations(tr: &Trace) {
         println!("{}", if between { "between other work" } else { "hot" });
         for (it, mut v) in by {
             v.sort_by(f64::total_cmp);
-            println!(
-                "  {it:2} iterations: n {:5}  p50 {:6.2} us  p90 {:6.2} us",
-                v.len(),
-                pct(&v, 0.5) * 1e6,
-                pct(&v, 0.9) * 1e6
-            );
+            println!("  {it:2} iterations: n {:5}  p50 {:6.2} us  p90 {:6.2} us", v.len(), pct(&v, 0.5) * 1e6, pct(&v, 0.9) * 1e6);
         }
     }
 }
@@ -630,38 +479,21 @@ fn worst_points(traces: &[Trace], random: &Trace) {
 }
 
 fn main() {
-    let traces = [
-        load("fishhook_50mph", "fishhook_50mph.csv"),
-        load("dlc_55kmh", "dlc_55kmh.csv"),
-    ];
+    let traces = [load("fishhook_50mph", "fishhook_50mph.csv"), load("dlc_55kmh", "dlc_55kmh.csv")];
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--replay") {
         // --replay [active_set|dense|clarabel] [--random] [--actuators LAYOUT]
-        let solver = args
-            .get(i + 1)
-            .and_then(|s| SolverKind::parse(s))
-            .unwrap_or(SolverKind::ActiveSet);
-        let layout = args
-            .iter()
-            .position(|a| a == "--actuators")
-            .and_then(|j| args.get(j + 1))
-            .map(|s| {
-                rollcore::Actuators::parse(s).unwrap_or_else(|| {
-                    eprintln!("--actuators: unknown layout {s:?}");
-                    std::process::exit(2)
-                })
-            });
-        let mut set: Vec<Trace> = if args.iter().any(|a| a == "--random") {
-            vec![random_trace()]
-        } else {
-            traces.into()
-        };
+        let solver = args.get(i + 1).and_then(|s| SolverKind::parse(s)).unwrap_or(SolverKind::ActiveSet);
+        let layout = args.iter().position(|a| a == "--actuators").and_then(|j| args.get(j + 1)).map(|s| {
+            rollcore::Actuators::parse(s).unwrap_or_else(|| {
+                eprintln!("--actuators: unknown layout {s:?}");
+                std::process::exit(2)
+            })
+        });
+        let mut set: Vec<Trace> = if args.iter().any(|a| a == "--random") { vec![random_trace()] } else { traces.into() };
         if let Some(actuators) = layout {
             for tr in &mut set {
-                tr.tune = MpcTuning {
-                    actuators,
-                    ..tr.tune
-                };
+                tr.tune = MpcTuning { actuators, ..tr.tune };
             }
         }
         replay(&set, solver);
@@ -671,11 +503,7 @@ fn main() {
         // every step after OtherWork, for a cache simulation of the calls a car sees:
         // valgrind --tool=callgrind --cache-sim=yes --toggle-collect='*RolloverMpc::step*'
         let mut other = OtherWork::new();
-        let set: Vec<Trace> = if args.iter().any(|a| a == "--random") {
-            vec![random_trace()]
-        } else {
-            traces.into()
-        };
+        let set: Vec<Trace> = if args.iter().any(|a| a == "--random") { vec![random_trace()] } else { traces.into() };
         for tr in &set {
             let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
             for (k, p) in tr.points.iter().enumerate().take(2000) {

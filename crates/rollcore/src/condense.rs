@@ -138,10 +138,7 @@ impl CondensedQp {
                 let l = veh.wheelbase();
                 let (xf, xr) = (veh.chi_front, 1.0 - veh.chi_front);
                 let shift = tune.ri_max * veh.h_cg / (l * veh.r_e * veh.m * G);
-                [
-                    (shift / xf, tune.ri_max * veh.l_r / (l * xf)),
-                    (-shift / xr, tune.ri_max * veh.l_f / (l * xr)),
-                ]
+                [(shift / xf, tune.ri_max * veh.l_r / (l * xf)), (-shift / xr, tune.ri_max * veh.l_f / (l * xr))]
             }
         }
     }
@@ -178,9 +175,7 @@ impl CondensedQp {
         let tw = [tune.t_t, tune.t_t, tune.t_t, tune.t_t, tune.t_eps];
         let v = [driver[0], driver[1], driver[2], driver[3], 0.0];
         let w = [0.0, 0.0, 0.0, 0.0, tune.r1_eps];
-        let (mut t_lo, mut t_hi) = self
-            .motor_limits
-            .unwrap_or(([veh.t_min; 4], [veh.t_max; 4]));
+        let (mut t_lo, mut t_hi) = self.motor_limits.unwrap_or(([veh.t_min; 4], [veh.t_max; 4]));
         // the layout: a wheel without a controllable motor keeps the driver's torque and can
         // only be braked, down to brake_max below it; a motor wheel with brakes reaches further
         for w in 0..4 {
@@ -208,11 +203,7 @@ impl CondensedQp {
                 self.h_diag[j] = mult * (rw[c] + tw[c]);
                 self.g[j] = mult * (w[c] - rw[c] * v[c] - tw[c] * prev[c]);
                 self.lb[j] = if c < 4 { t_lo[c] + brake[c] } else { 0.0 };
-                self.ub[j] = if c < 4 {
-                    t_hi[c] + brake[c]
-                } else {
-                    tune.slack_max
-                };
+                self.ub[j] = if c < 4 { t_hi[c] + brake[c] } else { tune.slack_max };
             }
         }
 
@@ -220,17 +211,9 @@ impl CondensedQp {
         // The affine tyre offsets add Σ_{j≤k} C·A^j·e_d + y₀ (zero with the linear tyre).
         // Row vector times the column-major matrices by hand: 13 × 4 small products a step,
         // each a handful of multiply-adds that nalgebra's generic product wraps in far more code.
-        let (ma, mb, me, xs) = (
-            model.a.as_slice(),
-            model.b.as_slice(),
-            model.e.as_slice(),
-            x0.as_slice(),
-        );
-        let dot6 =
-            |row: &[f64; 6], col: &[f64]| row.iter().zip(col).map(|(r, c)| r * c).sum::<f64>();
-        let mut ca: [f64; 6] = [
-            model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5],
-        ];
+        let (ma, mb, me, xs) = (model.a.as_slice(), model.b.as_slice(), model.e.as_slice(), x0.as_slice());
+        let dot6 = |row: &[f64; 6], col: &[f64]| row.iter().zip(col).map(|(r, c)| r * c).sum::<f64>();
+        let mut ca: [f64; 6] = [model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5]];
         let mut offset = model.y0;
         // Φ is written where it is not structurally zero (the zeros, the slack columns and the
         // steps before a move, stay from `new`): the Markov parameters C·A^k·B are move 0's
@@ -275,11 +258,7 @@ impl CondensedQp {
     /// Entry (r, c) of the inequality rows: row p (+) and n_pairs + p (−) of pair p at step k
     /// are ±Φ_k + s_p·1 on the torques of k's move block − 1 on its slack.
     pub fn soft_row(&self, r: usize, c: usize) -> f64 {
-        let (p, sign) = if r < self.n_pairs {
-            (r, 1.0)
-        } else {
-            (r - self.n_pairs, -1.0)
-        };
+        let (p, sign) = if r < self.n_pairs { (r, 1.0) } else { (r - self.n_pairs, -1.0) };
         let k = self.pair_step(p);
         let blk = NU * block_of(k, self.n_c);
         let structure = if c < blk || c >= blk + NU {
@@ -329,18 +308,9 @@ mod tests {
     /// load, the load computed here directly from the static split and the torques' transfer.
     #[test]
     fn axle_rows_are_load_transfer_against_axle_load() {
-        let veh = VehicleParams {
-            chi_front: 0.62,
-            ..VehicleParams::paper_equinox()
-        };
-        let tune = MpcTuning {
-            ri_constraint: RiConstraint::Axle,
-            ..MpcTuning::paper_simulation()
-        };
-        let m = continuous_model(&veh, 22.0, -0.4, 0.45, 0.1)
-            .unwrap()
-            .discretise(tune.ts)
-            .unwrap();
+        let veh = VehicleParams { chi_front: 0.62, ..VehicleParams::paper_equinox() };
+        let tune = MpcTuning { ri_constraint: RiConstraint::Axle, ..MpcTuning::paper_simulation() };
+        let m = continuous_model(&veh, 22.0, -0.4, 0.45, 0.1).unwrap().discretise(tune.ts).unwrap();
         let x0 = initial_state(&veh, 22.0, -0.4, 0.45, 0.05, 0.2, 0.1);
         let mut qp = CondensedQp::new(&tune);
         qp.update(&veh, &tune, &m, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
@@ -349,11 +319,7 @@ mod tests {
         let mut z = vec![0.0; qp.n_vars()];
         for i in 0..tune.n_c {
             for w in 0..4 {
-                z[NU * i + w] = if i == 0 {
-                    -900.0 + 100.0 * w as f64
-                } else {
-                    700.0 - 50.0 * w as f64
-                };
+                z[NU * i + w] = if i == 0 { -900.0 + 100.0 * w as f64 } else { 700.0 - 50.0 * w as f64 };
             }
         }
         let mut y = vec![0.0; tune.n_p];
@@ -364,24 +330,15 @@ mod tests {
             let blk = NU * block_of(k, tune.n_c);
             let sum_t: f64 = z[blk..blk + 4].iter().sum();
             let (chi, load) = if p < tune.n_p {
-                (
-                    veh.chi_front,
-                    mg * veh.l_r / l - veh.h_cg * sum_t / (l * veh.r_e),
-                )
+                (veh.chi_front, mg * veh.l_r / l - veh.h_cg * sum_t / (l * veh.r_e))
             } else {
-                (
-                    1.0 - veh.chi_front,
-                    mg * veh.l_f / l + veh.h_cg * sum_t / (l * veh.r_e),
-                )
+                (1.0 - veh.chi_front, mg * veh.l_f / l + veh.h_cg * sum_t / (l * veh.r_e))
             };
             for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
                 let az: f64 = (0..z.len()).map(|j| qp.soft_row(row, j) * z[j]).sum();
                 let lhs = (az - qp.b[row]) * chi * mg;
                 let direct = chi * mg * sign * y[k] - tune.ri_max * load;
-                assert!(
-                    (lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0),
-                    "pair {p}: {lhs} vs {direct}"
-                );
+                assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "pair {p}: {lhs} vs {direct}");
             }
         }
     }

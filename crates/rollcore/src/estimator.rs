@@ -72,48 +72,19 @@ impl EstimatorTuning {
         let (gamma_u, gamma_l) = (0.9, 0.05);
         let tau = 1.0 / ((2.0 * std::f64::consts::PI).sqrt() * (gamma_u - gamma_l));
         let sigma_mid = 0.1;
-        (
-            gamma_u,
-            gamma_l,
-            2.0 * tau * tau * std::f64::consts::LN_2 / sigma_mid,
-            50,
-        )
+        (gamma_u, gamma_l, 2.0 * tau * tau * std::f64::consts::LN_2 / sigma_mid, 50)
     }
 
     /// Table 2, simulation: f₁ 183, f₂ 152, η₁ 9.4, η₂ 38.5.
     pub fn paper_simulation() -> Self {
         let (gamma_u, gamma_l, xi, n_a) = Self::blend();
-        Self {
-            f1: 183.0,
-            f2: 152.0,
-            eta1: 9.4,
-            eta2: 38.5,
-            gamma_u,
-            gamma_l,
-            xi,
-            n_a,
-            imu_height: 0.0,
-            imu_x: 0.0,
-            min_speed: MIN_SPEED,
-        }
+        Self { f1: 183.0, f2: 152.0, eta1: 9.4, eta2: 38.5, gamma_u, gamma_l, xi, n_a, imu_height: 0.0, imu_x: 0.0, min_speed: MIN_SPEED }
     }
 
     /// Table 2, experiment: f₁ 218, f₂ 165, η₁ 10.6, η₂ 52.
     pub fn paper_experiment() -> Self {
         let (gamma_u, gamma_l, xi, n_a) = Self::blend();
-        Self {
-            f1: 218.0,
-            f2: 165.0,
-            eta1: 10.6,
-            eta2: 52.0,
-            gamma_u,
-            gamma_l,
-            xi,
-            n_a,
-            imu_height: 0.0,
-            imu_x: 0.0,
-            min_speed: MIN_SPEED,
-        }
+        Self { f1: 218.0, f2: 165.0, eta1: 10.6, eta2: 52.0, gamma_u, gamma_l, xi, n_a, imu_height: 0.0, imu_x: 0.0, min_speed: MIN_SPEED }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -124,12 +95,7 @@ impl EstimatorTuning {
         check_param("f2", t.f2, gain(t.f2), "must be in (0, 1e5] 1/s")?;
         check_param("eta1", t.eta1, gain(t.eta1), "must be in (0, 1e5] 1/s")?;
         check_param("eta2", t.eta2, gain(t.eta2), "must be in (0, 1e5] 1/s")?;
-        check_param(
-            "gamma_l",
-            t.gamma_l,
-            (0.0..1.0).contains(&t.gamma_l),
-            "must be in [0, 1)",
-        )?;
+        check_param("gamma_l", t.gamma_l, (0.0..1.0).contains(&t.gamma_l), "must be in [0, 1)")?;
         check_param(
             "gamma_u",
             t.gamma_u,
@@ -137,30 +103,10 @@ impl EstimatorTuning {
             "must be in (gamma_l, 1]",
         )?;
         check_param("xi", t.xi, t.xi >= 0.0, "must be >= 0")?;
-        check_param(
-            "n_a",
-            t.n_a as f64,
-            (2..=100_000).contains(&t.n_a),
-            "must be in 2..=100000",
-        )?;
-        check_param(
-            "imu_height",
-            t.imu_height,
-            (-3.0..=3.0).contains(&t.imu_height),
-            "must be in [-3, 3] m",
-        )?;
-        check_param(
-            "imu_x",
-            t.imu_x,
-            (-5.0..=5.0).contains(&t.imu_x),
-            "must be in [-5, 5] m",
-        )?;
-        check_param(
-            "min_speed",
-            t.min_speed,
-            (0.0..=30.0).contains(&t.min_speed),
-            "must be in [0, 30] m/s",
-        )?;
+        check_param("n_a", t.n_a as f64, (2..=100_000).contains(&t.n_a), "must be in 2..=100000")?;
+        check_param("imu_height", t.imu_height, (-3.0..=3.0).contains(&t.imu_height), "must be in [-3, 3] m")?;
+        check_param("imu_x", t.imu_x, (-5.0..=5.0).contains(&t.imu_x), "must be in [-5, 5] m")?;
+        check_param("min_speed", t.min_speed, (0.0..=30.0).contains(&t.min_speed), "must be in [0, 30] m/s")?;
         Ok(())
     }
 }
@@ -199,15 +145,9 @@ pub struct EstimatorTransition {
 /// Continuous matrices F, G of the linear part (see the module doc).
 pub fn estimator_matrices(t: &EstimatorTuning) -> (Matrix3<f64>, Matrix3x2<f64>) {
     let f = Matrix3::new(
-        -t.f1,
-        0.0,
-        0.0, //
-        t.eta2,
-        0.0,
-        -t.eta2, //
-        t.eta1,
-        t.f2,
-        -(t.f1 + t.eta1),
+        -t.f1, 0.0, 0.0, //
+        t.eta2, 0.0, -t.eta2, //
+        t.eta1, t.f2, -(t.f1 + t.eta1),
     );
     let g = Matrix3x2::new(t.f2, 0.0, 0.0, 1.0, 0.0, 0.0);
     (f, g)
@@ -288,9 +228,9 @@ pub fn degraded_names(flags: u8) -> impl Iterator<Item = &'static str> {
         (DEGRADED_ROLL_RATE, "roll_rate"),
         (DEGRADED_LOW_SPEED, "low_speed"),
     ]
-    .into_iter()
-    .filter(move |(b, _)| flags & b != 0)
-    .map(|(_, n)| n)
+        .into_iter()
+        .filter(move |(b, _)| flags & b != 0)
+        .map(|(_, n)| n)
 }
 
 impl RollEstimator {
@@ -420,19 +360,11 @@ impl RollEstimator {
         if flags & DEGRADED_GPS == 0 && x.u < self.tune.min_speed {
             flags |= DEGRADED_LOW_SPEED;
         }
-        let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE | DEGRADED_LOW_SPEED) != 0 {
-            Some(1.0)
-        } else {
-            None
-        };
+        let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE | DEGRADED_LOW_SPEED) != 0 { Some(1.0) } else { None };
         let hold = flags & DEGRADED_A_Y != 0;
         let phi = self.advance(&x, gamma, hold);
         self.degraded = flags;
-        self.degraded_time = if flags != 0 {
-            self.degraded_time + x.dt
-        } else {
-            0.0
-        };
+        self.degraded_time = if flags != 0 { self.degraded_time + x.dt } else { 0.0 };
         phi
     }
 
@@ -441,11 +373,7 @@ impl RollEstimator {
     pub fn update(&mut self, inp: &EstimatorInput) -> Result<f64> {
         let dt = finite_input("dt", inp.dt)?;
         if dt <= 0.0 || dt > 1.0 {
-            return Err(RollError::InvalidInput {
-                field: "dt",
-                value: dt,
-                reason: "must be in (0, 1] s",
-            });
+            return Err(RollError::InvalidInput { field: "dt", value: dt, reason: "must be in (0, 1] s" });
         }
         // admissible ranges, far beyond any vehicle: a value past them is a broken signal
         input_in("roll_rate", inp.roll_rate, -20.0, 20.0)?;
@@ -471,19 +399,11 @@ impl RollEstimator {
             // x' = x + dt/(τ + dt)·(Δ/dt − x), written without dividing by dt (any dt > 0)
             let den = LEVER_ARM_TAU + dt;
             let (pd, rd) = self.rate_derivatives;
-            let next = (
-                pd + (inp.roll_rate - p0 - pd * dt) / den,
-                rd + (inp.yaw_rate - r0 - rd * dt) / den,
-            );
-            self.rate_derivatives = if next.0.is_finite() && next.1.is_finite() {
-                next
-            } else {
-                (0.0, 0.0)
-            };
+            let next = (pd + (inp.roll_rate - p0 - pd * dt) / den, rd + (inp.yaw_rate - r0 - rd * dt) / den);
+            self.rate_derivatives = if next.0.is_finite() && next.1.is_finite() { next } else { (0.0, 0.0) };
         }
         self.prev_rates = Some((inp.roll_rate, inp.yaw_rate));
-        let a_y = inp.a_y + self.tune.imu_height * self.rate_derivatives.0
-            - self.tune.imu_x * self.rate_derivatives.1;
+        let a_y = inp.a_y + self.tune.imu_height * self.rate_derivatives.0 - self.tune.imu_x * self.rate_derivatives.1;
         self.a_y_compensated = a_y;
         if hold_phi_s && self.x.is_some() {
             return self.filter(dt, self.phi_s, inp.roll_rate);
@@ -546,17 +466,7 @@ mod tests {
     use super::*;
 
     fn input(dt: f64, a_y: f64) -> EstimatorInput {
-        EstimatorInput {
-            dt,
-            roll_rate: 0.0,
-            a_y,
-            yaw_rate: 0.0,
-            u: 20.0,
-            v: 0.0,
-            u_dot: 0.0,
-            v_dot: 0.0,
-            road_bank: 0.0,
-        }
+        EstimatorInput { dt, roll_rate: 0.0, a_y, yaw_rate: 0.0, u: 20.0, v: 0.0, u_dot: 0.0, v_dot: 0.0, road_bank: 0.0 }
     }
 
     #[test]
@@ -579,26 +489,15 @@ mod tests {
         let before = (est.states(), est.n_updates, est.window.clone(), est.head);
         assert!(est.update(&input(0.0, 2.0)).is_err());
         assert!(est.update(&input(0.01, f64::NAN)).is_err());
-        assert_eq!(
-            before,
-            (est.states(), est.n_updates, est.window.clone(), est.head)
-        );
+        assert_eq!(before, (est.states(), est.n_updates, est.window.clone(), est.head));
     }
 
     #[test]
     fn transition_is_stable_for_all_rates() {
-        for t in [
-            EstimatorTuning::paper_simulation(),
-            EstimatorTuning::paper_experiment(),
-        ] {
+        for t in [EstimatorTuning::paper_simulation(), EstimatorTuning::paper_experiment()] {
             for dt in [5e-4, 1e-3, 5e-3, 0.02, 0.05] {
                 let tr = estimator_transition(&t, dt);
-                let rho = tr
-                    .phi
-                    .complex_eigenvalues()
-                    .iter()
-                    .map(|l| l.norm())
-                    .fold(0.0, f64::max);
+                let rho = tr.phi.complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max);
                 assert!(rho < 1.0, "spectral radius {rho} at dt {dt}");
             }
         }

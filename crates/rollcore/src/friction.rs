@@ -67,12 +67,7 @@ pub fn mu_from_force(c: f64, fz: f64, alpha: f64, f: f64) -> Option<f64> {
 
 impl FrictionEstimator {
     pub fn new(prior: f64) -> Self {
-        Self {
-            prior,
-            mu: (prior, prior),
-            prev_yaw_rate: None,
-            prev_slip: (0.0, 0.0),
-        }
+        Self { prior, mu: (prior, prior), prev_yaw_rate: None, prev_slip: (0.0, 0.0) }
     }
 
     /// Back to the prior (a new run, another road).
@@ -85,17 +80,7 @@ impl FrictionEstimator {
     /// vehicle (without gravity) [m/s²], steer [rad], the motors' yaw moment [N·m] and the axles'
     /// kinematic slip angles [rad].
     #[allow(clippy::too_many_arguments)]
-    pub fn update(
-        &mut self,
-        p: &VehicleParams,
-        dt: f64,
-        yaw_rate: f64,
-        a_y: f64,
-        steer: f64,
-        m_z: f64,
-        af: f64,
-        ar: f64,
-    ) {
+    pub fn update(&mut self, p: &VehicleParams, dt: f64, yaw_rate: f64, a_y: f64, steer: f64, m_z: f64, af: f64, ar: f64) {
         let prev = self.prev_yaw_rate.replace(yaw_rate);
         let (af_prev, ar_prev) = std::mem::replace(&mut self.prev_slip, (af, ar));
         let Some(r_prev) = prev else { return };
@@ -144,10 +129,7 @@ mod tests {
                 assert!((got - mu).abs() < 1e-9);
             }
             // the linear range and a force against the slip say nothing
-            assert_eq!(
-                mu_from_force(c, fz, 0.1 * a_sl, brush(c, mu * fz, 0.1 * a_sl).0),
-                None
-            );
+            assert_eq!(mu_from_force(c, fz, 0.1 * a_sl, brush(c, mu * fz, 0.1 * a_sl).0), None);
             assert_eq!(mu_from_force(c, fz, 0.05, -100.0), None);
         }
     }

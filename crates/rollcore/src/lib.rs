@@ -5,22 +5,20 @@
 //! Conventions (docs/theory.md §1): ISO 8855 axes, SI units, wheel order fl, fr, rl, rr.
 
 pub mod error;
-pub mod friction;
 pub mod model;
 pub mod params;
 pub mod tyre;
+pub mod friction;
 
 pub use error::{Result, RollError};
-pub use model::{
-    continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel,
-};
-pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
+pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel};
 pub use tyre::{AxleTyres, TyreModel};
+pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
 pub mod condense;
 pub mod estimator;
 pub mod mpc;
 pub mod qp;
 
 pub use condense::CondensedQp;
-pub use estimator::{EstimatorInput, EstimatorTuning, RollEstimator};
 pub use mpc::{condensed_qp, MpcInput, MpcOutput, MpcStatus, RolloverMpc};
+pub use estimator::{EstimatorInput, EstimatorTuning, RollEstimator};

@@ -343,14 +343,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 impl ContinuousModel {
     /// All zero (a buffer for `continuous_model_into`).
     pub fn zeros() -> Self {
-        Self {
-            e: Matrix6::zeros(),
-            a: Matrix6::zeros(),
-            b: Matrix6x5::zeros(),
-            c: RowVector6::zeros(),
-            d: Vector6::zeros(),
-            y0: 0.0,
-        }
+        Self { e: Matrix6::zeros(), a: Matrix6::zeros(), b: Matrix6x5::zeros(), c: RowVector6::zeros(), d: Vector6::zeros(), y0: 0.0 }
     }
 
     /// (E⁻¹A, E⁻¹B). E is invertible for validated parameters (I_z > 0, I_xx + m_s·h_R² > 0).
@@ -371,12 +364,7 @@ impl ContinuousModel {
     }
 
     /// `explicit_all` written into the caller's matrices.
-    pub fn explicit_into(
-        &self,
-        ac: &mut Matrix6<f64>,
-        bc: &mut Matrix6x5<f64>,
-        dc: &mut Vector6<f64>,
-    ) -> Result<()> {
+    pub fn explicit_into(&self, ac: &mut Matrix6<f64>, bc: &mut Matrix6x5<f64>, dc: &mut Vector6<f64>) -> Result<()> {
         (*ac, *bc, *dc) = (self.a, self.b, self.d);
         if let Some(es) = self.sparse_e() {
             if es.solve_in_place(ac.as_mut_slice())
@@ -409,12 +397,7 @@ impl ContinuousModel {
     /// the LU. Substitution is cheaper than the generic LU and 12 KB less code on the step's path.
     fn sparse_e(&self) -> Option<SparseE> {
         let e = &self.e;
-        let structural = |i: usize, j: usize| {
-            matches!(
-                (i, j),
-                (0, 0) | (2, 0) | (2, 1) | (3, 0) | (3, 1) | (4, 4) | (4, 5) | (1, 4)
-            )
-        };
+        let structural = |i: usize, j: usize| matches!((i, j), (0, 0) | (2, 0) | (2, 1) | (3, 0) | (3, 1) | (4, 4) | (4, 5) | (1, 4));
         for j in 0..6 {
             for i in 0..6 {
                 if !structural(i, j) && e[(i, j)] != if i == j { 1.0 } else { 0.0 } {
@@ -456,13 +439,7 @@ impl ContinuousModel {
 impl DiscreteModel {
     /// All zero (a buffer for `ContinuousModel::discretise_into`).
     pub fn zeros() -> Self {
-        Self {
-            a: Matrix6::zeros(),
-            b: Matrix6x5::zeros(),
-            c: RowVector6::zeros(),
-            e: Vector6::zeros(),
-            y0: 0.0,
-        }
+        Self { a: Matrix6::zeros(), b: Matrix6x5::zeros(), c: RowVector6::zeros(), e: Vector6::zeros(), y0: 0.0 }
     }
 }
 
@@ -490,11 +467,7 @@ const INV_FACT: [f64; ZOH_DEGREE + 1] = {
 /// Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A test keeps it equal to nalgebra's Padé `exp` of the
 /// 11×11 matrix to 1e-13.
 /// The constant input d = d_c·T_s is one more column of B: its block e comes out the same way.
-pub fn zoh(
-    a: &Matrix6<f64>,
-    b: &Matrix6x5<f64>,
-    d: &Vector6<f64>,
-) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
+pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
     let (mut phi, mut gam, mut off) = (*a, *b, *d);
     zoh_in_place(1.0, &mut phi, &mut gam, &mut off);
     (phi, gam, off)
@@ -525,11 +498,7 @@ fn mul6(x: &M6, y: &M6, out: &mut M6) {
 pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) {
     // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]·t
     let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
-    let norm = a
-        .as_slice()
-        .chunks_exact(6)
-        .chain(b.as_slice().chunks_exact(6))
-        .chain(std::iter::once(d.as_slice()))
+    let norm = a.as_slice().chunks_exact(6).chain(b.as_slice().chunks_exact(6)).chain(std::iter::once(d.as_slice()))
         .map(col_sum)
         .fold(0.0f64, f64::max)
         * t;
@@ -555,8 +524,7 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
     // products (A², A³ and three in the nest) instead of Horner's eleven.
     const _: () = assert!(ZOH_DEGREE == 12);
     let c = |k: usize| INV_FACT[k + 1];
-    let (mut a2, mut a3, mut psi, mut tmp): (M6, M6, M6, M6) =
-        ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
+    let (mut a2, mut a3, mut psi, mut tmp): (M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
     mul6(ah, ah, &mut a2);
     mul6(&a2, ah, &mut a3);
     // out (+)= P_i
@@ -618,10 +586,7 @@ mod tests {
 
     /// Slip angles as the nonlinear functions of (v, r) they are (eq. 13, u ≫ w·r/2).
     fn slip(p: &VehicleParams, u0: f64, steer: f64, v: f64, r: f64) -> (f64, f64) {
-        (
-            steer - ((v + p.l_f * r) / u0).atan(),
-            -((v - p.l_r * r) / u0).atan(),
-        )
+        (steer - ((v + p.l_f * r) / u0).atan(), -((v - p.l_r * r) / u0).atan())
     }
 
     /// Nonlinear yaw/lateral/roll equations (eq. 2, 8–12) in the independent states
@@ -648,46 +613,23 @@ mod tests {
         // Model state index of each independent state r, v, φ̇, φ.
         let idx = [0usize, 1, 4, 5];
         let h = 1e-6;
-        for &(u0, v0, r0, steer) in &[
-            (20.0, 0.3, 0.2, 0.05),
-            (30.0, -0.8, -0.4, -0.08),
-            (12.0, 0.0, 0.0, 0.0),
-            (8.0, 1.5, 0.6, 0.2),
-        ] {
+        for &(u0, v0, r0, steer) in &[(20.0, 0.3, 0.2, 0.05), (30.0, -0.8, -0.4, -0.08), (12.0, 0.0, 0.0, 0.0), (8.0, 1.5, 0.6, 0.2)] {
             let cm = continuous_model(&p, u0, v0, r0, steer).unwrap();
             let (ac, bc) = cm.explicit().unwrap();
             // ∂α/∂v and ∂α/∂r by central differences: these carry the sign of k_iv.
             let dv = |i: usize| {
-                let (a, b) = (
-                    slip(&p, u0, steer, v0 + h, r0),
-                    slip(&p, u0, steer, v0 - h, r0),
-                );
-                if i == 0 {
-                    (a.0 - b.0) / (2.0 * h)
-                } else {
-                    (a.1 - b.1) / (2.0 * h)
-                }
+                let (a, b) = (slip(&p, u0, steer, v0 + h, r0), slip(&p, u0, steer, v0 - h, r0));
+                if i == 0 { (a.0 - b.0) / (2.0 * h) } else { (a.1 - b.1) / (2.0 * h) }
             };
             let dr = |i: usize| {
-                let (a, b) = (
-                    slip(&p, u0, steer, v0, r0 + h),
-                    slip(&p, u0, steer, v0, r0 - h),
-                );
-                if i == 0 {
-                    (a.0 - b.0) / (2.0 * h)
-                } else {
-                    (a.1 - b.1) / (2.0 * h)
-                }
+                let (a, b) = (slip(&p, u0, steer, v0, r0 + h), slip(&p, u0, steer, v0, r0 - h));
+                if i == 0 { (a.0 - b.0) / (2.0 * h) } else { (a.1 - b.1) / (2.0 * h) }
             };
             // α̇_i = ∂α_i/∂r·ṙ + ∂α_i/∂v·v̇: rows 2, 3 of E⁻¹A are these combinations of rows 0, 1.
             for (row, i) in [(2usize, 0usize), (3, 1)] {
                 for j in 0..NX {
                     let want = dr(i) * ac[(0, j)] + dv(i) * ac[(1, j)];
-                    assert!(
-                        (ac[(row, j)] - want).abs() <= 1e-6 * want.abs().max(1e-3),
-                        "row {row} col {j}: {} vs {want}",
-                        ac[(row, j)]
-                    );
+                    assert!((ac[(row, j)] - want).abs() <= 1e-6 * want.abs().max(1e-3), "row {row} col {j}: {} vs {want}", ac[(row, j)]);
                 }
             }
             // On the manifold α = α(v, r), the model's Jacobian in s must equal the nonlinear one.
@@ -696,10 +638,7 @@ mod tests {
                 let (mut sp, mut sm) = (s0, s0);
                 sp[jj] += h;
                 sm[jj] -= h;
-                let (fp, fm) = (
-                    rhs4(&p, u0, steer, &sp, &[0.0; 4]),
-                    rhs4(&p, u0, steer, &sm, &[0.0; 4]),
-                );
+                let (fp, fm) = (rhs4(&p, u0, steer, &sp, &[0.0; 4]), rhs4(&p, u0, steer, &sm, &[0.0; 4]));
                 for (ii, &i) in idx.iter().enumerate() {
                     let fd = (fp[ii] - fm[ii]) / (2.0 * h);
                     let mut model = ac[(i, j)];
@@ -708,10 +647,7 @@ mod tests {
                     } else if j == 1 {
                         model += ac[(i, 2)] * dv(0) + ac[(i, 3)] * dv(1);
                     }
-                    assert!(
-                        (fd - model).abs() <= 1e-5 * model.abs().max(1.0),
-                        "J[{i},{j}] model {model} vs fd {fd} at u0={u0}"
-                    );
+                    assert!((fd - model).abs() <= 1e-5 * model.abs().max(1.0), "J[{i},{j}] model {model} vs fd {fd} at u0={u0}");
                 }
             }
             // Torque columns: the equations are linear in T.
@@ -722,10 +658,7 @@ mod tests {
                 let f1 = rhs4(&p, u0, steer, &s0, &t);
                 for (ii, &i) in idx.iter().enumerate() {
                     let fd = f1[ii] - f0[ii];
-                    assert!(
-                        (fd - bc[(i, w)]).abs() <= 1e-9 * bc[(i, w)].abs().max(1e-6),
-                        "B[{i},{w}]"
-                    );
+                    assert!((fd - bc[(i, w)]).abs() <= 1e-9 * bc[(i, w)].abs().max(1e-6), "B[{i},{w}]");
                 }
             }
         }
@@ -768,20 +701,9 @@ mod tests {
             let (ac, bc) = cm.explicit().unwrap();
             let lu = cm.e.lu();
             let (al, bl) = (lu.solve(&cm.a).unwrap(), lu.solve(&cm.b).unwrap());
-            assert!(
-                (ac - al).abs().max() <= 1e-12 * al.abs().max(),
-                "A, coupled = {coupled}"
-            );
-            assert!(
-                (bc - bl).abs().max() <= 1e-12 * bl.abs().max(),
-                "B, coupled = {coupled}"
-            );
-            assert!(
-                (cm.explicit_offset().unwrap() - lu.solve(&cm.d).unwrap())
-                    .abs()
-                    .max()
-                    <= 1e-12 * (1.0 + cm.d.abs().max())
-            );
+            assert!((ac - al).abs().max() <= 1e-12 * al.abs().max(), "A, coupled = {coupled}");
+            assert!((bc - bl).abs().max() <= 1e-12 * bl.abs().max(), "B, coupled = {coupled}");
+            assert!((cm.explicit_offset().unwrap() - lu.solve(&cm.d).unwrap()).abs().max() <= 1e-12 * (1.0 + cm.d.abs().max()));
             // explicit_all is the three at once
             let (a3, b3, d3) = cm.explicit_all().unwrap();
             assert!(a3 == ac && b3 == bc && d3 == cm.explicit_offset().unwrap());
@@ -791,14 +713,8 @@ mod tests {
             assert!(other.sparse_e().is_none());
             let lo = other.e.lu();
             let (a4, _, d4) = other.explicit_all().unwrap();
-            assert!(
-                (a4 - lo.solve(&other.a).unwrap()).abs().max()
-                    <= 1e-12 * (1.0 + other.a.abs().max())
-            );
-            assert!(
-                (d4 - lo.solve(&other.d).unwrap()).abs().max()
-                    <= 1e-12 * (1.0 + other.d.abs().max())
-            );
+            assert!((a4 - lo.solve(&other.a).unwrap()).abs().max() <= 1e-12 * (1.0 + other.a.abs().max()));
+            assert!((d4 - lo.solve(&other.d).unwrap()).abs().max() <= 1e-12 * (1.0 + other.d.abs().max()));
         }
     }
 
@@ -851,19 +767,14 @@ mod tests {
         for &u0 in &[0.3, 1.0, 2.0, 5.0, 12.0, 22.0, 35.0, 60.0] {
             for &(v0, r0, steer) in &[(0.0, 0.0, 0.0), (0.4, 0.3, 0.05), (-1.5, -0.6, -0.2)] {
                 for &ts in &[0.001, 0.02, 0.05] {
-                    let (ac, bc) = continuous_model(&p, u0, v0, r0, steer)
-                        .unwrap()
-                        .explicit()
-                        .unwrap();
+                    let (ac, bc) = continuous_model(&p, u0, v0, r0, steer).unwrap().explicit().unwrap();
                     let mut m = nalgebra::SMatrix::<f64, 11, 11>::zeros();
                     m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(ac * ts));
                     m.fixed_view_mut::<6, 5>(0, 6).copy_from(&(bc * ts));
                     let em = m.exp();
                     let (phi, gam, _) = zoh(&(ac * ts), &(bc * ts), &Vector6::zeros());
-                    let ea = (phi - em.fixed_view::<6, 6>(0, 0)).abs().max()
-                        / em.fixed_view::<6, 6>(0, 0).abs().max();
-                    let eb = (gam - em.fixed_view::<6, 5>(0, 6)).abs().max()
-                        / em.fixed_view::<6, 5>(0, 6).abs().max();
+                    let ea = (phi - em.fixed_view::<6, 6>(0, 0)).abs().max() / em.fixed_view::<6, 6>(0, 0).abs().max();
+                    let eb = (gam - em.fixed_view::<6, 5>(0, 6)).abs().max() / em.fixed_view::<6, 5>(0, 6).abs().max();
                     worst = worst.max(ea).max(eb);
                 }
             }
@@ -874,17 +785,8 @@ mod tests {
     #[test]
     fn rejects_bad_operating_points() {
         let p = VehicleParams::paper_equinox();
-        assert!(matches!(
-            continuous_model(&p, 0.0, 0.0, 0.0, 0.0),
-            Err(RollError::InvalidInput { field: "u", .. })
-        ));
-        assert!(matches!(
-            continuous_model(&p, 10.0, f64::NAN, 0.0, 0.0),
-            Err(RollError::InvalidInput { field: "v", .. })
-        ));
-        assert!(matches!(
-            prediction_model(&p, 10.0, 0.0, 0.0, 0.0, -1.0),
-            Err(RollError::InvalidInput { field: "ts", .. })
-        ));
+        assert!(matches!(continuous_model(&p, 0.0, 0.0, 0.0, 0.0), Err(RollError::InvalidInput { field: "u", .. })));
+        assert!(matches!(continuous_model(&p, 10.0, f64::NAN, 0.0, 0.0), Err(RollError::InvalidInput { field: "v", .. })));
+        assert!(matches!(prediction_model(&p, 10.0, 0.0, 0.0, 0.0, -1.0), Err(RollError::InvalidInput { field: "ts", .. })));
     }
 }

@@ -7,12 +7,12 @@ use clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, input_in, Result, RollError};
-use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::model::{continuous_model, initial_state, slip_limits, torque_yaw_arms, NU};
+use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
+use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
 use crate::qp::clarabel::status_name;
 use crate::qp::{QpStatus, Solvers};
-use crate::tyre::{AxleTyres, TyreModel};
 
 /// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
 /// angle; torques per wheel fl, fr, rl, rr).
@@ -58,10 +58,7 @@ pub const HOLD_STEPS: u32 = 5;
 impl MpcStatus {
     /// A solution was applied.
     pub fn is_applied(&self) -> bool {
-        matches!(
-            self,
-            MpcStatus::Solved | MpcStatus::AlmostSolved | MpcStatus::SolvedByClarabel
-        )
+        matches!(self, MpcStatus::Solved | MpcStatus::AlmostSolved | MpcStatus::SolvedByClarabel)
     }
 
     pub fn as_str(&self) -> &'static str {
@@ -228,11 +225,7 @@ impl RolloverMpc {
             input_in("t_min", t_min[w], -MAX_TORQUE, MAX_TORQUE)?;
             input_in("t_max", t_max[w], -MAX_TORQUE, MAX_TORQUE)?;
             if t_min[w] > t_max[w] {
-                return Err(RollError::InvalidInput {
-                    field: "t_min",
-                    value: t_min[w],
-                    reason: "must be <= t_max",
-                });
+                return Err(RollError::InvalidInput { field: "t_min", value: t_min[w], reason: "must be <= t_max" });
             }
         }
         self.qp.motor_limits = Some((t_min, t_max));
@@ -256,26 +249,14 @@ impl RolloverMpc {
                 let t0 = Instant::now();
                 let out = &mut self.out;
                 self.held_steps = self.held_steps.saturating_add(1);
-                let adj = if self.held_steps <= HOLD_STEPS {
-                    self.held
-                } else {
-                    [0.0; 4]
-                };
+                let adj = if self.held_steps <= HOLD_STEPS { self.held } else { [0.0; 4] };
                 for w in 0..4 {
-                    let brk = if inp.brake_torque[w].is_finite() {
-                        inp.brake_torque[w].min(0.0)
-                    } else {
-                        0.0
-                    };
+                    let brk = if inp.brake_torque[w].is_finite() { inp.brake_torque[w].min(0.0) } else { 0.0 };
                     let lo = self.limits.0[w] + brk;
                     let hi = self.limits.1[w] + brk;
                     // the driver's request as the motors can deliver it: an absurd request (1e9 N·m)
                     // must not turn into an absurd adjustment
-                    let drv = if inp.driver_torque[w].is_finite() {
-                        inp.driver_torque[w]
-                    } else {
-                        0.0
-                    };
+                    let drv = if inp.driver_torque[w].is_finite() { inp.driver_torque[w] } else { 0.0 };
                     let drv = drv.clamp(lo.min(hi), hi.max(lo));
                     let cmd = (drv + adj[w]).clamp(lo.min(hi), hi.max(lo));
                     out.torque[w] = cmd;
@@ -299,19 +280,9 @@ impl RolloverMpc {
         input_in("u", inp.u, -MAX_SPEED, MAX_SPEED)?;
         input_in("v", inp.v, -MAX_SPEED, MAX_SPEED)?;
         input_in("yaw_rate", inp.yaw_rate, -MAX_YAW_RATE, MAX_YAW_RATE)?;
-        input_in(
-            "roll",
-            inp.roll,
-            -std::f64::consts::PI,
-            std::f64::consts::PI,
-        )?;
+        input_in("roll", inp.roll, -std::f64::consts::PI, std::f64::consts::PI)?;
         input_in("roll_rate", inp.roll_rate, -MAX_ROLL_RATE, MAX_ROLL_RATE)?;
-        input_in(
-            "steer",
-            inp.steer,
-            -std::f64::consts::FRAC_PI_2,
-            std::f64::consts::FRAC_PI_2,
-        )?;
+        input_in("steer", inp.steer, -std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)?;
         check_torques("driver_torque", &inp.driver_torque)?;
         check_torques("brake_torque", &inp.brake_torque)?;
         if let Some(&bad) = inp.brake_torque.iter().find(|&&x| x > 0.0) {
@@ -341,65 +312,28 @@ impl RolloverMpc {
         self.x0 = x0;
         // an optional input for the friction estimate only: a broken sample is skipped, it never
         // fails the step
-        let a_ok = inp
-            .lateral_accel
-            .filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL);
+        let a_ok = inp.lateral_accel.filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL);
         if let (Some(a_sensor), true) = (a_ok, self.tune.estimate_friction) {
             // the torques that acted since the last sample: the last applied move
             let t = self.prev.unwrap_or(drv_move);
             let v = &self.veh;
-            let m_z: f64 = torque_yaw_arms(v, inp.steer)
-                .iter()
-                .zip(&t)
-                .map(|(k, t)| k * t)
-                .sum();
+            let m_z: f64 = torque_yaw_arms(v, inp.steer).iter().zip(&t).map(|(k, t)| k * t).sum();
             let a_y = lateral_accel_from_sensor(a_sensor, inp.roll);
-            self.friction.update(
-                v,
-                self.tune.ts,
-                inp.yaw_rate,
-                a_y,
-                inp.steer,
-                m_z,
-                x0[2],
-                x0[3],
-            );
+            self.friction.update(v, self.tune.ts, inp.yaw_rate, a_y, inp.steer, m_z, x0[2], x0[3]);
         }
         let steer_rate = match self.prev_steer.replace(inp.steer) {
             Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
-        step_model(
-            &self.veh,
-            &self.tune,
-            self.friction.mu,
-            inp.u,
-            inp.steer,
-            &x0,
-            steer_rate,
-            &mut self.model,
-        )?;
+        step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
         let model = &self.model;
         let prev = self.prev.unwrap_or(drv_move);
         let applied: f64 = prev[..4].iter().sum();
-        self.qp.friction_caps =
-            friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
-        self.qp.update(
-            &self.veh,
-            &self.tune,
-            model,
-            &x0,
-            &drv,
-            &prev,
-            &inp.brake_torque,
-        );
+        self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
+        self.qp.update(&self.veh, &self.tune, model, &x0, &drv, &prev, &inp.brake_torque);
         // the first choice, then the dense interior point, then clarabel
         let chain: &[SolverKind] = match self.tune.solver {
-            SolverKind::ActiveSet => &[
-                SolverKind::ActiveSet,
-                SolverKind::Dense,
-                SolverKind::Clarabel,
-            ],
+            SolverKind::ActiveSet => &[SolverKind::ActiveSet, SolverKind::Dense, SolverKind::Clarabel],
             SolverKind::Dense => &[SolverKind::Dense, SolverKind::Clarabel],
             SolverKind::Clarabel => &[SolverKind::Clarabel],
         };
@@ -478,21 +412,8 @@ pub fn pattern_qp(veh: &VehicleParams, tune: &MpcTuning) -> Result<CondensedQp> 
 
 /// The model state x₀ of a step: the measured operating point, the slip angles clamped only when
 /// `friction_limit` > 0 (`lim` = `slip_limits(veh, friction_limit)`).
-pub fn model_state(
-    veh: &VehicleParams,
-    tune: &MpcTuning,
-    lim: (f64, f64),
-    inp: &MpcInput,
-) -> nalgebra::Vector6<f64> {
-    let mut x0 = initial_state(
-        veh,
-        inp.u,
-        inp.v,
-        inp.yaw_rate,
-        inp.roll,
-        inp.roll_rate,
-        inp.steer,
-    );
+pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: &MpcInput) -> nalgebra::Vector6<f64> {
+    let mut x0 = initial_state(veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
     if tune.friction_limit > 0.0 {
         x0[2] = x0[2].clamp(-lim.0, lim.0);
         x0[3] = x0[3].clamp(-lim.1, lim.1);
@@ -570,15 +491,8 @@ pub fn friction_caps(
     }
     let ri = ((model.c * x0)[0] + model.y0).clamp(-1.0, 1.0);
     let (fzf0, fzr0) = crate::tyre::static_axle_loads(veh);
-    let shift = if applied_torque.is_finite() {
-        veh.h_cg * applied_torque / (veh.wheelbase() * veh.r_e)
-    } else {
-        0.0
-    };
-    let (fzf, fzr) = (
-        (fzf0 - shift).clamp(0.0, fzf0 + fzr0),
-        (fzr0 + shift).clamp(0.0, fzf0 + fzr0),
-    );
+    let shift = if applied_torque.is_finite() { veh.h_cg * applied_torque / (veh.wheelbase() * veh.r_e) } else { 0.0 };
+    let (fzf, fzr) = ((fzf0 - shift).clamp(0.0, fzf0 + fzr0), (fzr0 + shift).clamp(0.0, fzf0 + fzr0));
     let (left, right) = (1.0 - ri, 1.0 + ri);
     let cap = |k: f64, fz_axle: f64, mu: f64, share: f64| {
         if k > 0.0 {
@@ -587,12 +501,7 @@ pub fn friction_caps(
             MAX_TORQUE
         }
     };
-    Some([
-        cap(kf, fzf, mu.0, left),
-        cap(kf, fzf, mu.0, right),
-        cap(kr, fzr, mu.1, left),
-        cap(kr, fzr, mu.1, right),
-    ])
+    Some([cap(kf, fzf, mu.0, left), cap(kf, fzf, mu.0, right), cap(kr, fzr, mu.1, left), cap(kr, fzr, mu.1, right)])
 }
 
 /// Largest steer rate the preview continues [rad/s]: 1000°/s at the handwheel with a 14:1 ratio.
@@ -612,13 +521,7 @@ pub fn preview_rate(tune: &MpcTuning, rate: f64) -> f64 {
 
 /// The axle tyre lines of the tuning's tyre model at the model's initial slip angles, with
 /// the axles' peak friction `mu` (front, rear).
-pub fn model_tyres(
-    veh: &VehicleParams,
-    tune: &MpcTuning,
-    mu: (f64, f64),
-    af0: f64,
-    ar0: f64,
-) -> AxleTyres {
+pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f64, ar0: f64) -> AxleTyres {
     match tune.tyre_model {
         TyreModel::Linear => AxleTyres::linear(veh),
         TyreModel::Brush => AxleTyres::brush(veh, mu, af0, ar0),
@@ -676,17 +579,10 @@ mod tests {
         let h = veh.h_r();
         let fy = veh.c_alpha_f * d.cos() * x[2] + veh.c_alpha_r * x[3];
         let lat = veh.m * (xd[1] + u * x[0]) - fy - veh.m_s * h * xd[4];
-        assert!(
-            lat.abs() < 1e-9 * fy.abs().max(1.0),
-            "lateral residual {lat}"
-        );
+        assert!(lat.abs() < 1e-9 * fy.abs().max(1.0), "lateral residual {lat}");
         let roll = (veh.i_xx + veh.m_s * h * h) * xd[4] + veh.b_phi * x[4]
-            - veh.m_s * h * (xd[1] + u * x[0])
-            - (veh.m_s * crate::params::G * h - veh.k_phi) * x[5];
-        assert!(
-            roll.abs() < 1e-9 * (veh.k_phi * x[5]).abs().max(1.0),
-            "roll residual {roll}"
-        );
+            - veh.m_s * h * (xd[1] + u * x[0]) - (veh.m_s * crate::params::G * h - veh.k_phi) * x[5];
+        assert!(roll.abs() < 1e-9 * (veh.k_phi * x[5]).abs().max(1.0), "roll residual {roll}");
     }
 
     /// Braking moves load from the rear axle to the front: the rear caps shrink and the front
@@ -704,14 +600,8 @@ mod tests {
         let shift = veh.h_cg * 6000.0 / (veh.wheelbase() * veh.r_e);
         let want_front = tune.friction_share_front * 0.5 * (fzf + shift) * veh.r_e;
         let want_rear = tune.friction_share_rear * 0.5 * (fzr - shift) * veh.r_e;
-        assert!(
-            (braking[0] - want_front).abs() < 1e-9 * want_front,
-            "{braking:?}"
-        );
-        assert!(
-            (braking[2] - want_rear).abs() < 1e-9 * want_rear,
-            "{braking:?}"
-        );
+        assert!((braking[0] - want_front).abs() < 1e-9 * want_front, "{braking:?}");
+        assert!((braking[2] - want_rear).abs() < 1e-9 * want_rear, "{braking:?}");
         assert!(braking[2] < still[2] && braking[0] > still[0]);
     }
 
@@ -733,10 +623,7 @@ mod tests {
     fn hard_left_turn_is_opposed_and_prediction_is_a_rollout() {
         let veh = VehicleParams::paper_equinox();
         // the brush tyre: the affine case of the rollout (the linear one has no offsets)
-        let tune = MpcTuning {
-            tyre_model: TyreModel::Brush,
-            ..MpcTuning::paper_simulation()
-        };
+        let tune = MpcTuning { tyre_model: TyreModel::Brush, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
         let inp = input(22.0, 0.45, 0.12, 0.12);
         let out = mpc.step(&inp).unwrap().clone();
@@ -751,40 +638,14 @@ mod tests {
             veh.w_r / (2.0 * veh.r_e),
         ];
         let mz: f64 = (0..4).map(|w| b[w] * out.torque_adjustment[w]).sum();
-        assert!(
-            mz < -100.0,
-            "yaw moment {mz} N·m should oppose the left turn"
-        );
+        assert!(mz < -100.0, "yaw moment {mz} N·m should oppose the left turn");
         // Explicit rollout of the affine model (A_d, B_d, e_d, C, y₀) at the brush tyres' operating
         // point with the held moves reproduces the prediction; no clamp by default.
-        let raw = initial_state(
-            &veh,
-            inp.u,
-            inp.v,
-            inp.yaw_rate,
-            inp.roll,
-            inp.roll_rate,
-            inp.steer,
-        );
-        assert_eq!(
-            mpc.last_state(),
-            [raw[0], raw[1], raw[2], raw[3], raw[4], raw[5]]
-        );
+        let raw = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
+        assert_eq!(mpc.last_state(), [raw[0], raw[1], raw[2], raw[3], raw[4], raw[5]]);
         let tyres = model_tyres(&veh, &tune, (tune.mu, tune.mu), raw[2], raw[3]);
-        assert!(
-            tyres.d_f.abs() > 1.0,
-            "the brush tyre is affine at this slip: {tyres:?}"
-        );
-        let mut cm = crate::model::continuous_model_with(
-            &veh,
-            inp.u,
-            inp.v,
-            inp.yaw_rate,
-            inp.steer,
-            &tyres,
-            0.0,
-        )
-        .unwrap();
+        assert!(tyres.d_f.abs() > 1.0, "the brush tyre is affine at this slip: {tyres:?}");
+        let mut cm = crate::model::continuous_model_with(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, 0.0).unwrap();
         if tune.roll_coupling {
             couple_lateral_roll(&veh, &mut cm);
         }
@@ -796,48 +657,27 @@ mod tests {
             let u = nalgebra::Vector5::from_column_slice(&z[NU * blk..NU * blk + NU]);
             x = model.a * x + model.b * u + model.e;
             let y = (model.c * x)[0] + model.y0;
-            assert!(
-                (y - out.ri_predicted[k]).abs() < 1e-12,
-                "k={k}: {y} vs {}",
-                out.ri_predicted[k]
-            );
+            assert!((y - out.ri_predicted[k]).abs() < 1e-12, "k={k}: {y} vs {}", out.ri_predicted[k]);
         }
     }
 
     #[test]
     fn slow_is_inactive_and_bad_input_is_an_error() {
-        let mut mpc = RolloverMpc::new(
-            VehicleParams::paper_equinox(),
-            MpcTuning::paper_simulation(),
-        )
-        .unwrap();
+        let mut mpc = RolloverMpc::new(VehicleParams::paper_equinox(), MpcTuning::paper_simulation()).unwrap();
         let out = mpc.step(&input(1.0, 0.4, 0.05, 0.1)).unwrap();
         assert_eq!(out.status.as_str(), "inactive");
         assert_eq!(out.torque_adjustment, [0.0; 4]);
         let mut bad = input(20.0, 0.1, 0.0, 0.0);
         bad.roll = f64::NAN;
-        assert!(matches!(
-            mpc.step(&bad),
-            Err(RollError::InvalidInput { field: "roll", .. })
-        ));
+        assert!(matches!(mpc.step(&bad), Err(RollError::InvalidInput { field: "roll", .. })));
         let mut bad = input(20.0, 0.1, 0.0, 0.0);
         bad.brake_torque[2] = 10.0;
-        assert!(matches!(
-            mpc.step(&bad),
-            Err(RollError::InvalidInput {
-                field: "brake_torque",
-                ..
-            })
-        ));
+        assert!(matches!(mpc.step(&bad), Err(RollError::InvalidInput { field: "brake_torque", .. })));
     }
 
     #[test]
     fn quiet_driving_leaves_the_driver_alone() {
-        let mut mpc = RolloverMpc::new(
-            VehicleParams::paper_equinox(),
-            MpcTuning::paper_simulation(),
-        )
-        .unwrap();
+        let mut mpc = RolloverMpc::new(VehicleParams::paper_equinox(), MpcTuning::paper_simulation()).unwrap();
         let mut inp = input(20.0, 0.05, 0.005, 0.01);
         inp.driver_torque = [0.0; 4];
         let out = mpc.step(&inp).unwrap();
@@ -870,10 +710,7 @@ mod fallback_tests {
     #[test]
     fn a_dense_solver_that_runs_out_of_iterations_hands_the_step_to_clarabel() {
         let veh = VehicleParams::paper_equinox();
-        let tune = MpcTuning {
-            solver: SolverKind::Dense,
-            ..MpcTuning::paper_simulation()
-        };
+        let tune = MpcTuning { solver: SolverKind::Dense, ..MpcTuning::paper_simulation() };
         let inp = hard_turn();
         let mut reference = RolloverMpc::new(veh, tune).unwrap();
         let want = reference.step(&inp).unwrap().clone();
@@ -890,10 +727,7 @@ mod fallback_tests {
     #[test]
     fn the_active_set_falls_back_to_the_dense_solver_then_clarabel() {
         let veh = VehicleParams::paper_equinox();
-        let tune = MpcTuning {
-            solver: SolverKind::ActiveSet,
-            ..MpcTuning::paper_simulation()
-        };
+        let tune = MpcTuning { solver: SolverKind::ActiveSet, ..MpcTuning::paper_simulation() };
         let inp = hard_turn();
         let mut reference = RolloverMpc::new(veh, tune).unwrap();
         let want = reference.step(&inp).unwrap().clone();
@@ -923,23 +757,9 @@ mod tolerant_tests {
     #[test]
     fn a_broken_lateral_accel_is_skipped_not_an_error() {
         let veh = VehicleParams::paper_equinox();
-        let tune = MpcTuning {
-            estimate_friction: true,
-            tyre_model: TyreModel::Brush,
-            ..MpcTuning::paper_simulation()
-        };
+        let tune = MpcTuning { estimate_friction: true, tyre_model: TyreModel::Brush, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
-        let mut inp = MpcInput {
-            u: 22.0,
-            v: -0.3,
-            yaw_rate: 0.45,
-            roll: 0.12,
-            roll_rate: 0.0,
-            steer: 0.12,
-            driver_torque: [0.0; 4],
-            brake_torque: [0.0; 4],
-            lateral_accel: Some(f64::NAN),
-        };
+        let mut inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: Some(f64::NAN) };
         assert_eq!(mpc.step(&inp).unwrap().status, MpcStatus::Solved);
         inp.lateral_accel = Some(1e9);
         assert_eq!(mpc.step(&inp).unwrap().status, MpcStatus::Solved);
@@ -949,43 +769,18 @@ mod tolerant_tests {
     #[test]
     fn motor_limits_bound_the_solution() {
         let veh = VehicleParams::paper_equinox();
-        let motors_only = MpcTuning {
-            actuators: crate::params::Actuators::InWheelAwd,
-            ..MpcTuning::paper_simulation()
-        };
+        let motors_only = MpcTuning { actuators: crate::params::Actuators::InWheelAwd, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, motors_only).unwrap();
-        mpc.set_motor_limits(
-            [0.0, -1800.0, -1800.0, -1800.0],
-            [0.0, 1800.0, 1800.0, 1800.0],
-        )
-        .unwrap();
-        let inp = MpcInput {
-            u: 22.0,
-            v: -0.3,
-            yaw_rate: 0.45,
-            roll: 0.12,
-            roll_rate: 0.0,
-            steer: 0.12,
-            driver_torque: [0.0; 4],
-            brake_torque: [0.0; 4],
-            lateral_accel: None,
-        };
+        mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
+        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None };
         let out = mpc.step(&inp).unwrap();
         assert_eq!(out.status, MpcStatus::Solved);
         assert_eq!(out.torque[0], 0.0);
         assert!(mpc.set_motor_limits([1.0; 4], [0.0; 4]).is_err());
         // with the brakes (the default) a dead motor's wheel can still be braked, never driven
         let mut mpc = RolloverMpc::new(veh, MpcTuning::paper_simulation()).unwrap();
-        mpc.set_motor_limits(
-            [0.0, -1800.0, -1800.0, -1800.0],
-            [0.0, 1800.0, 1800.0, 1800.0],
-        )
-        .unwrap();
+        mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
         let out = mpc.step(&inp).unwrap();
-        assert!(
-            out.torque[0] <= 1e-6 && out.torque[0] >= -veh.brake_max - 1e-6,
-            "{:?}",
-            out.torque
-        );
+        assert!(out.torque[0] <= 1e-6 && out.torque[0] >= -veh.brake_max - 1e-6, "{:?}", out.torque);
     }
 }

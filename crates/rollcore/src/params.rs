@@ -112,12 +112,7 @@ impl VehicleParams {
     pub fn validate(&self) -> Result<()> {
         let p = self;
         check_param("m", p.m, p.m > 0.0, "must be > 0")?;
-        check_param(
-            "m_s",
-            p.m_s,
-            p.m_s > 0.0 && p.m_s <= p.m,
-            "must be > 0 and <= m",
-        )?;
+        check_param("m_s", p.m_s, p.m_s > 0.0 && p.m_s <= p.m, "must be > 0 and <= m")?;
         check_param("i_z", p.i_z, p.i_z > 0.0, "must be > 0")?;
         check_param("i_xx", p.i_xx, p.i_xx > 0.0, "must be > 0")?;
         check_param("b_phi", p.b_phi, p.b_phi >= 0.0, "must be >= 0")?;
@@ -145,18 +140,8 @@ impl VehicleParams {
         check_param("c_alpha_r", p.c_alpha_r, p.c_alpha_r > 0.0, "must be > 0")?;
         check_param("t_max", p.t_max, true, "")?;
         check_param("t_min", p.t_min, p.t_min <= p.t_max, "must be <= t_max")?;
-        check_param(
-            "chi_front",
-            p.chi_front,
-            p.chi_front > 0.0 && p.chi_front < 1.0,
-            "must be in (0, 1)",
-        )?;
-        check_param(
-            "brake_max",
-            p.brake_max,
-            p.brake_max > 0.0 && p.brake_max <= 1e5,
-            "must be in (0, 1e5] N·m",
-        )?;
+        check_param("chi_front", p.chi_front, p.chi_front > 0.0 && p.chi_front < 1.0, "must be in (0, 1)")?;
+        check_param("brake_max", p.brake_max, p.brake_max > 0.0 && p.brake_max <= 1e5, "must be in (0, 1e5] N·m")?;
         Ok(())
     }
 }
@@ -489,12 +474,7 @@ impl MpcTuning {
             "must be >= 1 and <= n_p",
         )?;
         // |RI| cannot exceed 1 (eq. 15): a bound above it would never act
-        check_param(
-            "ri_max",
-            t.ri_max,
-            t.ri_max > 0.0 && t.ri_max <= 1.0,
-            "must be in (0, 1]",
-        )?;
+        check_param("ri_max", t.ri_max, t.ri_max > 0.0 && t.ri_max <= 1.0, "must be in (0, 1]")?;
         check_param("r_t", t.r_t, t.r_t > 0.0, "must be > 0")?;
         check_param("r1_eps", t.r1_eps, t.r1_eps >= 0.0, "must be >= 0")?;
         check_param("r2_eps", t.r2_eps, t.r2_eps > 0.0, "must be > 0")?;
@@ -502,35 +482,12 @@ impl MpcTuning {
         check_param("t_eps", t.t_eps, t.t_eps >= 0.0, "must be >= 0")?;
         check_param("min_speed", t.min_speed, t.min_speed > 0.0, "must be > 0")?;
         check_param("slack_max", t.slack_max, t.slack_max > 0.0, "must be > 0")?;
-        check_param(
-            "friction_limit",
-            t.friction_limit,
-            t.friction_limit >= 0.0,
-            "must be >= 0 (0: no clamp)",
-        )?;
-        check_param(
-            "mu",
-            t.mu,
-            t.mu >= 0.1 && t.mu <= 2.0,
-            "must be in [0.1, 2.0]",
-        )?;
-        for (name, v) in [
-            ("friction_share_front", t.friction_share_front),
-            ("friction_share_rear", t.friction_share_rear),
-        ] {
-            check_param(
-                name,
-                v,
-                (0.0..=1.0).contains(&v),
-                "must be in [0, 1] (0: no cap)",
-            )?;
+        check_param("friction_limit", t.friction_limit, t.friction_limit >= 0.0, "must be >= 0 (0: no clamp)")?;
+        check_param("mu", t.mu, t.mu >= 0.1 && t.mu <= 2.0, "must be in [0.1, 2.0]")?;
+        for (name, v) in [("friction_share_front", t.friction_share_front), ("friction_share_rear", t.friction_share_rear)] {
+            check_param(name, v, (0.0..=1.0).contains(&v), "must be in [0, 1] (0: no cap)")?;
         }
-        check_param(
-            "steer_preview",
-            t.steer_preview,
-            (0.0..=10.0).contains(&t.steer_preview),
-            "must be in [0, 10] s (0: off)",
-        )?;
+        check_param("steer_preview", t.steer_preview, (0.0..=10.0).contains(&t.steer_preview), "must be in [0, 10] s (0: off)")?;
         check_param(
             "max_iter",
             t.max_iter as f64,

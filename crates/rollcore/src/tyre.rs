@@ -57,12 +57,7 @@ pub struct AxleTyres {
 impl AxleTyres {
     /// The paper's linear tyres: slopes C_αf, C_αr, no offset.
     pub fn linear(p: &VehicleParams) -> Self {
-        Self {
-            c_f: p.c_alpha_f,
-            c_r: p.c_alpha_r,
-            d_f: 0.0,
-            d_r: 0.0,
-        }
+        Self { c_f: p.c_alpha_f, c_r: p.c_alpha_r, d_f: 0.0, d_r: 0.0 }
     }
 
     /// The brush tyres linearised at the axle slip angles (af0, ar0) [rad] for the axles' peak
@@ -71,12 +66,7 @@ impl AxleTyres {
         let (fzf, fzr) = static_axle_loads(p);
         let (ff, sf) = brush(p.c_alpha_f, mu.0 * fzf, af0);
         let (fr, sr) = brush(p.c_alpha_r, mu.1 * fzr, ar0);
-        Self {
-            c_f: sf,
-            c_r: sr,
-            d_f: ff - sf * af0,
-            d_r: fr - sr * ar0,
-        }
+        Self { c_f: sf, c_r: sr, d_f: ff - sf * af0, d_r: fr - sr * ar0 }
     }
 }
 
@@ -135,9 +125,6 @@ mod tests {
             assert!((t.c_f * af + t.d_f - brush(p.c_alpha_f, fzf, af).0).abs() < 1e-9);
             assert!((t.c_r * ar + t.d_r - brush(p.c_alpha_r, fzr, ar).0).abs() < 1e-9);
         }
-        assert_eq!(
-            AxleTyres::brush(&p, (1.0, 1.0), 0.0, 0.0),
-            AxleTyres::linear(&p)
-        );
+        assert_eq!(AxleTyres::brush(&p, (1.0, 1.0), 0.0, 0.0), AxleTyres::linear(&p));
     }
 }

@@ -5,8 +5,8 @@
 //! constraints).
 
 use rollcore::model::initial_state;
-use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::clarabel::ClarabelQp;
+use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::dense::{DenseQp, DenseStatus};
 use rollcore::qp::QpStatus;
 use rollcore::{continuous_model, Actuators, CondensedQp, MpcTuning, RiConstraint, VehicleParams};
@@ -30,19 +30,9 @@ fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn check(
-    veh: &VehicleParams,
-    tune: &MpcTuning,
-    st: [f64; 6],
-    drv: [f64; 4],
-    prev: [f64; 5],
-    brake: [f64; 4],
-) -> bool {
+fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], prev: [f64; 5], brake: [f64; 4]) -> bool {
     let [u, v, r, roll, rr, d] = st;
-    let m = continuous_model(veh, u, v, r, d)
-        .unwrap()
-        .discretise(tune.ts)
-        .unwrap();
+    let m = continuous_model(veh, u, v, r, d).unwrap().discretise(tune.ts).unwrap();
     let x0 = initial_state(veh, u, v, r, roll, rr, d);
     let mut qp = CondensedQp::new(tune);
     qp.update(veh, tune, &m, &x0, &drv, &prev, &brake);
@@ -51,86 +41,32 @@ fn check(
     let ci = cl.solve(&qp);
     // the reference may stop at its reduced accuracy on a rare random state (seen on one):
     // its answer is still within the tolerances below
-    assert!(
-        matches!(
-            ci.status,
-            clarabel::solver::SolverStatus::Solved | clarabel::solver::SolverStatus::AlmostSolved
-        ),
-        "clarabel: {:?}",
-        ci.status
-    );
+    assert!(matches!(ci.status, clarabel::solver::SolverStatus::Solved | clarabel::solver::SolverStatus::AlmostSolved), "clarabel: {:?}", ci.status);
     let (ds, _) = de.solve(&qp);
     assert_eq!(ds, DenseStatus::Solved, "dense failed at {st:?}");
     let (oc, od) = (qp.objective(&cl.x), qp.objective(&de.x));
     // absolute part: r_T·(0.7 N·m)² ≈ 1e-8, the objective of a torque within the first-move tolerance
-    assert!(
-        (oc - od).abs() <= 1e-6 * oc.abs() + 1e-8,
-        "objective {od} vs clarabel {oc} at {st:?}"
-    );
+    assert!((oc - od).abs() <= 1e-6 * oc.abs() + 1e-8, "objective {od} vs clarabel {oc} at {st:?}");
     for w in 0..4 {
-        assert!(
-            (cl.x[w] - de.x[w]).abs() <= 0.5,
-            "first move {:?} vs {:?}",
-            &de.x[..4],
-            &cl.x[..4]
-        );
+        assert!((cl.x[w] - de.x[w]).abs() <= 0.5, "first move {:?} vs {:?}", &de.x[..4], &cl.x[..4]);
     }
-    assert!(
-        violation(&qp, &de.x) < 1e-7,
-        "violation {}",
-        violation(&qp, &de.x)
-    );
+    assert!(violation(&qp, &de.x) < 1e-7, "violation {}", violation(&qp, &de.x));
     // the active set, cold, then hot from the working set of a neighbouring state (20 ms on)
     let mut asq = ActiveSetQp::new(&qp, 500);
     let check_as = |asq: &mut ActiveSetQp, qp: &CondensedQp, what: &str| {
         let (st_as, _) = asq.solve(qp);
-        assert_eq!(
-            st_as,
-            QpStatus::Solved,
-            "active set ({what}) failed at {st:?}"
-        );
+        assert_eq!(st_as, QpStatus::Solved, "active set ({what}) failed at {st:?}");
         let oa = qp.objective(&asq.x);
-        assert!(
-            (oc - oa).abs() <= 1e-6 * oc.abs() + 1e-8,
-            "active set ({what}) objective {oa} vs clarabel {oc} at {st:?}"
-        );
+        assert!((oc - oa).abs() <= 1e-6 * oc.abs() + 1e-8, "active set ({what}) objective {oa} vs clarabel {oc} at {st:?}");
         for w in 0..4 {
-            assert!(
-                (cl.x[w] - asq.x[w]).abs() <= 0.5,
-                "active set ({what}) first move {:?} vs {:?}",
-                &asq.x[..4],
-                &cl.x[..4]
-            );
+            assert!((cl.x[w] - asq.x[w]).abs() <= 0.5, "active set ({what}) first move {:?} vs {:?}", &asq.x[..4], &cl.x[..4]);
         }
-        assert!(
-            violation(qp, &asq.x) < 1e-9,
-            "active set ({what}) violation {}",
-            violation(qp, &asq.x)
-        );
+        assert!(violation(qp, &asq.x) < 1e-9, "active set ({what}) violation {}", violation(qp, &asq.x));
     };
     check_as(&mut asq, &qp, "cold");
     let mut near = CondensedQp::new(tune);
-    let mn = continuous_model(veh, u + 0.2, v * 0.9, r * 0.95, d * 0.9)
-        .unwrap()
-        .discretise(tune.ts)
-        .unwrap();
-    near.update(
-        veh,
-        tune,
-        &mn,
-        &initial_state(
-            veh,
-            u + 0.2,
-            v * 0.9,
-            r * 0.95,
-            roll * 0.97,
-            rr * 0.9,
-            d * 0.9,
-        ),
-        &drv,
-        &prev,
-        &brake,
-    );
+    let mn = continuous_model(veh, u + 0.2, v * 0.9, r * 0.95, d * 0.9).unwrap().discretise(tune.ts).unwrap();
+    near.update(veh, tune, &mn, &initial_state(veh, u + 0.2, v * 0.9, r * 0.95, roll * 0.97, rr * 0.9, d * 0.9), &drv, &prev, &brake);
     asq.forget();
     let _ = asq.solve(&near);
     check_as(&mut asq, &qp, "hot");
@@ -143,20 +79,8 @@ fn check(
 
 /// A random operating point [u, v, r, φ, φ̇, δ] and driver torques, the same ranges for every test.
 fn random_state(rng: &mut Rng) -> ([f64; 6], [f64; 4]) {
-    let st = [
-        rng.range(4.0, 40.0),
-        rng.range(-2.0, 2.0),
-        rng.range(-0.8, 0.8),
-        rng.range(-0.15, 0.15),
-        rng.range(-0.8, 0.8),
-        rng.range(-0.15, 0.15),
-    ];
-    let drv = [
-        rng.range(-900.0, 900.0),
-        rng.range(-900.0, 900.0),
-        rng.range(-900.0, 900.0),
-        rng.range(-900.0, 900.0),
-    ];
+    let st = [rng.range(4.0, 40.0), rng.range(-2.0, 2.0), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15), rng.range(-0.8, 0.8), rng.range(-0.15, 0.15)];
+    let drv = [rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0), rng.range(-900.0, 900.0)];
     (st, drv)
 }
 
@@ -165,57 +89,26 @@ fn random_states_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0x9E3779B97F4A7C15);
     let mut active = 0;
-    let axle = MpcTuning {
-        ri_constraint: RiConstraint::Axle,
-        ..MpcTuning::paper_simulation()
-    };
-    for tune in [
-        MpcTuning::paper_simulation(),
-        MpcTuning::paper_double_lane_change(),
-        MpcTuning {
-            n_p: 20,
-            n_c: 5,
-            ..MpcTuning::paper_simulation()
-        },
-        axle,
-    ] {
+    let axle = MpcTuning { ri_constraint: RiConstraint::Axle, ..MpcTuning::paper_simulation() };
+    for tune in [MpcTuning::paper_simulation(), MpcTuning::paper_double_lane_change(), MpcTuning { n_p: 20, n_c: 5, ..MpcTuning::paper_simulation() }, axle] {
         for _ in 0..700 {
             let (st, drv) = random_state(&mut rng);
-            let prev = [
-                rng.range(-1800.0, 1800.0),
-                rng.range(-1800.0, 1800.0),
-                rng.range(-1800.0, 1800.0),
-                rng.range(-1800.0, 1800.0),
-                rng.range(0.0, 0.5),
-            ];
-            let brake = if rng.next() < 0.3 {
-                [-rng.range(0.0, 1500.0), 0.0, -rng.range(0.0, 1500.0), 0.0]
-            } else {
-                [0.0; 4]
-            };
+            let prev = [rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(-1800.0, 1800.0), rng.range(0.0, 0.5)];
+            let brake = if rng.next() < 0.3 { [-rng.range(0.0, 1500.0), 0.0, -rng.range(0.0, 1500.0), 0.0] } else { [0.0; 4] };
             if check(&veh, &tune, st, drv, prev, brake) {
                 active += 1;
             }
         }
     }
-    assert!(
-        active > 400,
-        "only {active} cases had an active RI constraint"
-    );
+    assert!(active > 400, "only {active} cases had an active RI constraint");
 }
 
 /// The axle-wise rows (two ± pairs per step with a torque term) on states where the torques'
 /// longitudinal load transfer decides which axle binds: hard braking and hard drive.
 #[test]
 fn axle_rows_match_clarabel() {
-    let veh = VehicleParams {
-        chi_front: 0.6,
-        ..VehicleParams::paper_equinox()
-    };
-    let tune = MpcTuning {
-        ri_constraint: RiConstraint::Axle,
-        ..MpcTuning::paper_simulation()
-    };
+    let veh = VehicleParams { chi_front: 0.6, ..VehicleParams::paper_equinox() };
+    let tune = MpcTuning { ri_constraint: RiConstraint::Axle, ..MpcTuning::paper_simulation() };
     let mut rng = Rng(0x2545F4914F6CDD1D);
     let mut active = 0;
     for _ in 0..300 {
@@ -225,10 +118,7 @@ fn axle_rows_match_clarabel() {
             active += 1;
         }
     }
-    assert!(
-        active > 100,
-        "only {active} cases had an active RI constraint"
-    );
+    assert!(active > 100, "only {active} cases had an active RI constraint");
 }
 
 /// One motor per axle through an open differential: the rows |T_l − T_r| ≤ brake_max of every
@@ -240,10 +130,7 @@ fn axle_motor_layouts_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0x5851F42D4C957F2D);
     for actuators in [Actuators::FrontMotor, Actuators::RearMotor] {
-        let tune = MpcTuning {
-            actuators,
-            ..MpcTuning::paper_simulation()
-        };
+        let tune = MpcTuning { actuators, ..MpcTuning::paper_simulation() };
         let (mut binding, mut active) = (0, 0);
         for _ in 0..400 {
             let (st, drv) = random_state(&mut rng);
@@ -252,39 +139,18 @@ fn axle_motor_layouts_match_clarabel() {
                 active += 1;
             }
             // the rows bind at clarabel's solution of the same QP
-            let m = continuous_model(&veh, u, v, r, d)
-                .unwrap()
-                .discretise(tune.ts)
-                .unwrap();
+            let m = continuous_model(&veh, u, v, r, d).unwrap().discretise(tune.ts).unwrap();
             let mut qp = CondensedQp::new(&tune);
-            qp.update(
-                &veh,
-                &tune,
-                &m,
-                &initial_state(&veh, u, v, r, roll, rr, d),
-                &drv,
-                &[0.0; 5],
-                &[0.0; 4],
-            );
+            qp.update(&veh, &tune, &m, &initial_state(&veh, u, v, r, roll, rr, d), &drv, &[0.0; 5], &[0.0; 4]);
             assert_eq!(qp.n_diff(), tune.n_c);
             let mut cl = ClarabelQp::new(&tune, &qp).unwrap();
             cl.solve(&qp);
-            if qp
-                .diff
-                .iter()
-                .any(|&[a, b]| (cl.x[a] - cl.x[b]).abs() > qp.diff_bound - 1.0)
-            {
+            if qp.diff.iter().any(|&[a, b]| (cl.x[a] - cl.x[b]).abs() > qp.diff_bound - 1.0) {
                 binding += 1;
             }
         }
-        assert!(
-            active > 150,
-            "{actuators:?}: only {active} cases had an active RI constraint"
-        );
-        assert!(
-            binding > 20,
-            "{actuators:?}: a differential row bound on only {binding} states"
-        );
+        assert!(active > 150, "{actuators:?}: only {active} cases had an active RI constraint");
+        assert!(binding > 20, "{actuators:?}: a differential row bound on only {binding} states");
     }
 }
 
@@ -294,18 +160,7 @@ fn axle_motor_layouts_match_clarabel() {
 fn long_horizons_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0xD1B54A32D192ED03);
-    for tune in [
-        MpcTuning {
-            n_p: 60,
-            n_c: 10,
-            ..MpcTuning::paper_simulation()
-        },
-        MpcTuning {
-            n_p: 40,
-            n_c: 1,
-            ..MpcTuning::paper_simulation()
-        },
-    ] {
+    for tune in [MpcTuning { n_p: 60, n_c: 10, ..MpcTuning::paper_simulation() }, MpcTuning { n_p: 40, n_c: 1, ..MpcTuning::paper_simulation() }] {
         for _ in 0..60 {
             let (st, drv) = random_state(&mut rng);
             check(&veh, &tune, st, drv, [0.0; 5], [0.0; 4]);
@@ -318,40 +173,12 @@ fn edge_cases_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
     let tune = MpcTuning::paper_simulation();
     // all constraints inactive: straight, slow
-    assert!(!check(
-        &veh,
-        &tune,
-        [15.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [0.0; 4],
-        [0.0; 5],
-        [0.0; 4]
-    ));
+    assert!(!check(&veh, &tune, [15.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0; 4], [0.0; 5], [0.0; 4]));
     // slack active: far beyond what torque can fix
-    assert!(check(
-        &veh,
-        &tune,
-        [25.0, -1.0, 0.9, 0.3, 0.5, 0.3],
-        [0.0; 4],
-        [0.0; 5],
-        [0.0; 4]
-    ));
+    assert!(check(&veh, &tune, [25.0, -1.0, 0.9, 0.3, 0.5, 0.3], [0.0; 4], [0.0; 5], [0.0; 4]));
     // torque bounds active on every wheel: driver asks beyond the motors, hard turn (an RI row
     // binds too: the turn is beyond RI_max)
-    assert!(check(
-        &veh,
-        &tune,
-        [22.0, -0.3, 0.5, 0.12, 0.0, 0.12],
-        [2500.0, -2500.0, 2500.0, -2500.0],
-        [0.0; 5],
-        [0.0; 4]
-    ));
+    assert!(check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [2500.0, -2500.0, 2500.0, -2500.0], [0.0; 5], [0.0; 4]));
     // brake torque shifting the bounds
-    assert!(check(
-        &veh,
-        &tune,
-        [22.0, -0.3, 0.5, 0.12, 0.0, 0.12],
-        [0.0; 4],
-        [0.0; 5],
-        [-1200.0, -300.0, -1200.0, -300.0]
-    ));
+    assert!(check(&veh, &tune, [22.0, -0.3, 0.5, 0.12, 0.0, 0.12], [0.0; 4], [0.0; 5], [-1200.0, -300.0, -1200.0, -300.0]));
 }

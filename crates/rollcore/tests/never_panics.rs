@@ -5,10 +5,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use rollcore::{
-    EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator, RolloverMpc, SolverKind,
-    VehicleParams,
-};
+use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator, RolloverMpc, SolverKind, VehicleParams};
 
 mod common;
 use common::Rng;
@@ -41,11 +38,7 @@ impl AnyF64 for Rng {
             1 => f64::from_bits(self.u64()),
             _ => {
                 let mag = 10f64.powf((self.u64() % 2000) as f64 / 100.0 - 10.0);
-                if self.u64() % 2 == 0 {
-                    mag
-                } else {
-                    -mag
-                }
+                if self.u64() % 2 == 0 { mag } else { -mag }
             }
         }
     }
@@ -63,15 +56,8 @@ impl AnyF64 for Rng {
 fn mpc_step_never_panics() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0xD1B54A32D192ED03);
-    for solver in [
-        SolverKind::ActiveSet,
-        SolverKind::Dense,
-        SolverKind::Clarabel,
-    ] {
-        let tune = MpcTuning {
-            solver,
-            ..MpcTuning::paper_simulation()
-        };
+    for solver in [SolverKind::ActiveSet, SolverKind::Dense, SolverKind::Clarabel] {
+        let tune = MpcTuning { solver, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
         let mut applied = 0u32;
         for case in 0..4000 {
@@ -84,52 +70,26 @@ fn mpc_step_never_panics() {
                 roll: f(-1.5, 1.5),
                 roll_rate: f(-5.0, 5.0),
                 steer: f(-0.8, 0.8),
-                driver_torque: [
-                    f(-5000.0, 5000.0),
-                    f(-5000.0, 5000.0),
-                    f(-5000.0, 5000.0),
-                    f(-5000.0, 5000.0),
-                ],
-                brake_torque: [
-                    f(-5000.0, 0.0),
-                    f(-5000.0, 0.0),
-                    f(-5000.0, 0.0),
-                    f(-5000.0, 0.0),
-                ],
+                driver_torque: [f(-5000.0, 5000.0), f(-5000.0, 5000.0), f(-5000.0, 5000.0), f(-5000.0, 5000.0)],
+                brake_torque: [f(-5000.0, 0.0), f(-5000.0, 0.0), f(-5000.0, 0.0), f(-5000.0, 0.0)],
                 lateral_accel: None,
             };
             let r = catch_unwind(AssertUnwindSafe(|| mpc.step(&inp).map(|o| o.clone())));
             let out = r.unwrap_or_else(|_| panic!("MPC step panicked on {inp:?}"));
             if let Ok(o) = out {
                 for w in 0..4 {
-                    assert!(
-                        o.torque[w].is_finite(),
-                        "non-finite torque for {inp:?}: {o:?}"
-                    );
+                    assert!(o.torque[w].is_finite(), "non-finite torque for {inp:?}: {o:?}");
                     assert!(o.torque_adjustment[w].is_finite());
                     if o.status.is_applied() {
                         // the box of eq. 21: the motors' range (and the hydraulic brakes' below it,
                         // in the default layout) shifted by the driver's brake torque
-                        let (lo, hi) = (
-                            veh.t_min - veh.brake_max + inp.brake_torque[w],
-                            veh.t_max + inp.brake_torque[w],
-                        );
-                        assert!(
-                            o.torque[w] >= lo - 1e-6 && o.torque[w] <= hi + 1e-6,
-                            "torque outside [{lo}, {hi}] for {inp:?}: {o:?}"
-                        );
+                        let (lo, hi) = (veh.t_min - veh.brake_max + inp.brake_torque[w], veh.t_max + inp.brake_torque[w]);
+                        assert!(o.torque[w] >= lo - 1e-6 && o.torque[w] <= hi + 1e-6, "torque outside [{lo}, {hi}] for {inp:?}: {o:?}");
                     } else {
                         // no solution applied: the driver's torque, unchanged
-                        assert_eq!(
-                            (o.torque[w], o.torque_adjustment[w]),
-                            (inp.driver_torque[w], 0.0),
-                            "{o:?}"
-                        );
+                        assert_eq!((o.torque[w], o.torque_adjustment[w]), (inp.driver_torque[w], 0.0), "{o:?}");
                     }
-                    assert!(
-                        (o.torque[w] - inp.driver_torque[w] - o.torque_adjustment[w]).abs()
-                            <= 1e-9 * o.torque[w].abs().max(1.0)
-                    );
+                    assert!((o.torque[w] - inp.driver_torque[w] - o.torque_adjustment[w]).abs() <= 1e-9 * o.torque[w].abs().max(1.0));
                 }
                 applied += o.status.is_applied() as u32;
             }

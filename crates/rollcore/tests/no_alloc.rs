@@ -57,12 +57,7 @@ fn estimator_update_allocates_nothing() {
     }
     let after = allocs();
     assert!(acc.is_finite());
-    assert_eq!(
-        after - before,
-        0,
-        "estimator allocated {} times in 2000 updates",
-        after - before
-    );
+    assert_eq!(after - before, 0, "estimator allocated {} times in 2000 updates", after - before);
 }
 
 /// With the active-set and the dense solvers the whole MPC step allocates nothing after construction.
@@ -73,8 +68,8 @@ fn estimator_update_allocates_nothing() {
 fn mpc_step_allocations() {
     use rollcore::model::initial_state;
     use rollcore::qp::clarabel::ClarabelQp;
-    use rollcore::SolverKind;
     use rollcore::{continuous_model, CondensedQp, MpcInput, MpcTuning, RolloverMpc};
+    use rollcore::SolverKind;
     let veh = VehicleParams::paper_equinox();
     let tune = MpcTuning::paper_simulation();
     let inp = |k: usize| MpcInput {
@@ -89,36 +84,17 @@ fn mpc_step_allocations() {
         lateral_accel: None,
     };
     for kind in [SolverKind::Dense, SolverKind::ActiveSet] {
-        let mut mpc = RolloverMpc::new(
-            veh,
-            MpcTuning {
-                solver: kind,
-                ..tune
-            },
-        )
-        .unwrap();
+        let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: kind, ..tune }).unwrap();
         mpc.step(&inp(0)).unwrap();
         let before = allocs();
         for k in 1..50 {
             assert_eq!(mpc.step(&inp(k)).unwrap().status.as_str(), "solved");
         }
-        assert_eq!(
-            allocs() - before,
-            0,
-            "the {} MPC step allocated",
-            kind.as_str()
-        );
+        assert_eq!(allocs() - before, 0, "the {} MPC step allocated", kind.as_str());
         assert_eq!(mpc.fallback_count(), 0);
     }
 
-    let mut mpc = RolloverMpc::new(
-        veh,
-        MpcTuning {
-            solver: SolverKind::Clarabel,
-            ..tune
-        },
-    )
-    .unwrap();
+    let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: SolverKind::Clarabel, ..tune }).unwrap();
     mpc.step(&inp(0)).unwrap();
     let before = allocs();
     for k in 1..50 {
@@ -135,36 +111,16 @@ fn mpc_step_allocations() {
     for k in 1..50 {
         let p = inp(k);
         let b0 = allocs();
-        let m = continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer)
-            .unwrap()
-            .discretise(tune.ts)
-            .unwrap();
+        let m = continuous_model(&veh, p.u, p.v, p.yaw_rate, p.steer).unwrap().discretise(tune.ts).unwrap();
         let x0 = initial_state(&veh, p.u, p.v, p.yaw_rate, p.roll, p.roll_rate, p.steer);
-        qp.update(
-            &veh,
-            &tune,
-            &m,
-            &x0,
-            &p.driver_torque,
-            &[0.0; 5],
-            &p.brake_torque,
-        );
+        qp.update(&veh, &tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
         ours += allocs() - b0;
         let s = solver.get_or_insert_with(|| ClarabelQp::new(&tune, &qp).unwrap());
         let b1 = allocs();
         s.solve(&qp);
         solve_allocs += allocs() - b1;
     }
-    assert_eq!(
-        ours, 0,
-        "model, discretisation and condensing allocated {ours} times"
-    );
-    assert!(
-        solve_allocs <= 49,
-        "clarabel allocated {solve_allocs} times in 49 solves"
-    );
-    assert_eq!(
-        step_allocs, solve_allocs,
-        "the MPC step allocates beyond clarabel's own"
-    );
+    assert_eq!(ours, 0, "model, discretisation and condensing allocated {ours} times");
+    assert!(solve_allocs <= 49, "clarabel allocated {solve_allocs} times in 49 solves");
+    assert_eq!(step_allocs, solve_allocs, "the MPC step allocates beyond clarabel's own");
 }

@@ -7,8 +7,8 @@ use std::ffi::{c_char, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use rollcore::{
-    Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput,
-    RollError, RollEstimator, RolloverMpc, SolverKind, TyreModel, VehicleParams,
+    Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, RollEstimator,
+    RolloverMpc, SolverKind, TyreModel, VehicleParams,
 };
 
 use rollcore::{MpcOutput, MpcStatus};
@@ -57,10 +57,7 @@ pub fn status_code(s: &MpcStatus) -> i32 {
 /// (y₁, largest |y_k|) of a step's predicted RI, as the C API and the FMU report it.
 pub fn ri_summary(out: &MpcOutput) -> (f64, f64) {
     let first = out.ri_predicted.first().copied().unwrap_or(0.0);
-    (
-        first,
-        out.ri_predicted.iter().fold(0.0f64, |a, x| a.max(x.abs())),
-    )
+    (first, out.ri_predicted.iter().fold(0.0f64, |a, x| a.max(x.abs())))
 }
 
 pub const ROLLMPC_SOLVER_DENSE: i32 = 0;
@@ -257,11 +254,7 @@ fn guard(f: impl FnOnce() -> Result<(), Fail>) -> i32 {
             code
         }
         Err(p) => {
-            let what = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
+            let what = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_default();
             set_error(&format!("internal error (please report): {what}"));
             ROLLMPC_ERR_PANIC
         }
@@ -283,25 +276,14 @@ where
     usize::try_from(code)
         .ok()
         .and_then(|i| table.get(i).copied())
-        .ok_or_else(|| {
-            Fail(
-                ROLLMPC_ERR_INVALID_PARAMETER,
-                format!(
-                    "invalid parameter {field} = {code}: must be 0..={}",
-                    table.len() - 1
-                ),
-            )
-        })
+        .ok_or_else(|| Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter {field} = {code}: must be 0..={}", table.len() - 1)))
 }
 
 fn flag(field: &'static str, v: i32) -> Result<bool, Fail> {
     match v {
         0 => Ok(false),
         1 => Ok(true),
-        _ => Err(Fail(
-            ROLLMPC_ERR_INVALID_PARAMETER,
-            format!("invalid parameter {field} = {v}: must be 0 or 1"),
-        )),
+        _ => Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter {field} = {v}: must be 0 or 1"))),
     }
 }
 
@@ -359,11 +341,7 @@ impl From<&VehicleParams> for RollmpcVehicleParams {
     }
 }
 
-const SOLVERS: [SolverKind; 3] = [
-    SolverKind::Dense,
-    SolverKind::Clarabel,
-    SolverKind::ActiveSet,
-];
+const SOLVERS: [SolverKind; 3] = [SolverKind::Dense, SolverKind::Clarabel, SolverKind::ActiveSet];
 const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
 const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
 const RI_OUTPUTS: [RiOutput; 2] = [RiOutput::Eq16, RiOutput::Suspension];
@@ -377,11 +355,7 @@ const ACTUATORS: [Actuators; 6] = [
 ];
 
 fn code_in<T: PartialEq>(table: &[T], v: &T) -> i32 {
-    table
-        .iter()
-        .position(|x| x == v)
-        .map(|i| i as i32)
-        .unwrap_or(-1)
+    table.iter().position(|x| x == v).map(|i| i as i32).unwrap_or(-1)
 }
 
 fn mpc_tuning(c: &RollmpcMpcTuning) -> Result<MpcTuning, Fail> {
@@ -507,9 +481,7 @@ pub extern "C" fn rollmpc_status_name(status: i32) -> *const c_char {
 /// # Safety
 /// `out` must be NULL or point to writable memory for one struct.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_vehicle_params_paper_equinox(
-    out: *mut RollmpcVehicleParams,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_vehicle_params_paper_equinox(out: *mut RollmpcVehicleParams) -> i32 {
     guard(|| {
         *w(out, "out")? = (&VehicleParams::paper_equinox()).into();
         Ok(())
@@ -527,12 +499,7 @@ pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut RollmpcM
             0 => MpcTuning::paper_simulation(),
             1 => MpcTuning::paper_double_lane_change(),
             2 => MpcTuning::paper_flick(),
-            _ => {
-                return Err(Fail(
-                    ROLLMPC_ERR_INVALID_PARAMETER,
-                    format!("invalid parameter which = {which}: must be 0, 1 or 2"),
-                ))
-            }
+            _ => return Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter which = {which}: must be 0, 1 or 2"))),
         };
         *w(out, "out")? = c_mpc_tuning(&t);
         Ok(())
@@ -544,20 +511,12 @@ pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut RollmpcM
 /// # Safety
 /// `out` must be NULL or point to writable memory for one struct.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(
-    which: i32,
-    out: *mut RollmpcEstimatorTuning,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(which: i32, out: *mut RollmpcEstimatorTuning) -> i32 {
     guard(|| {
         let t = match which {
             0 => EstimatorTuning::paper_simulation(),
             1 => EstimatorTuning::paper_experiment(),
-            _ => {
-                return Err(Fail(
-                    ROLLMPC_ERR_INVALID_PARAMETER,
-                    format!("invalid parameter which = {which}: must be 0 or 1"),
-                ))
-            }
+            _ => return Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter which = {which}: must be 0 or 1"))),
         };
         *w(out, "out")? = c_estimator_tuning(&t);
         Ok(())
@@ -570,11 +529,7 @@ pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(
 /// # Safety
 /// Pointers must be NULL or valid for the struct they name.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_new(
-    vehicle: *const RollmpcVehicleParams,
-    tuning: *const RollmpcMpcTuning,
-    out: *mut *mut RollmpcMpc,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_new(vehicle: *const RollmpcVehicleParams, tuning: *const RollmpcMpcTuning, out: *mut *mut RollmpcMpc) -> i32 {
     guard(|| {
         let out = w(out, "out")?;
         *out = std::ptr::null_mut();
@@ -593,12 +548,7 @@ pub unsafe extern "C" fn rollmpc_mpc_new(
 /// # Safety
 /// `mpc` must come from `rollmpc_mpc_new` and not be freed; the others NULL or valid.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_step(
-    mpc: *mut RollmpcMpc,
-    input: *const RollmpcMpcInput,
-    strict: i32,
-    out: *mut RollmpcMpcOutput,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_step(mpc: *mut RollmpcMpc, input: *const RollmpcMpcInput, strict: i32, out: *mut RollmpcMpcOutput) -> i32 {
     guard(|| {
         let m = w(mpc, "mpc")?;
         let i = r(input, "input")?;
@@ -612,17 +562,9 @@ pub unsafe extern "C" fn rollmpc_mpc_step(
             steer: i.steer,
             driver_torque: i.driver_torque,
             brake_torque: i.brake_torque,
-            lateral_accel: if flag("has_lateral_accel", i.has_lateral_accel)? {
-                Some(i.lateral_accel)
-            } else {
-                None
-            },
+            lateral_accel: if flag("has_lateral_accel", i.has_lateral_accel)? { Some(i.lateral_accel) } else { None },
         };
-        let res = if strict != 0 {
-            m.inner.step(&inp)?
-        } else {
-            m.inner.step_tolerant(&inp)
-        };
+        let res = if strict != 0 { m.inner.step(&inp)? } else { m.inner.step_tolerant(&inp) };
         let (ri_predicted_first, ri_predicted_peak) = ri_summary(res);
         *o = RollmpcMpcOutput {
             torque_adjustment: res.torque_adjustment,
@@ -643,12 +585,7 @@ pub unsafe extern "C" fn rollmpc_mpc_step(
 /// # Safety
 /// `mpc` from `rollmpc_mpc_new`; `buf` valid for `len` doubles; `n` NULL or valid.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_ri_predicted(
-    mpc: *const RollmpcMpc,
-    buf: *mut f64,
-    len: usize,
-    n: *mut usize,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_ri_predicted(mpc: *const RollmpcMpc, buf: *mut f64, len: usize, n: *mut usize) -> i32 {
     guard(|| {
         let m = r(mpc, "mpc")?;
         let ri = m.inner.last_output().ri_predicted.as_slice();
@@ -659,10 +596,7 @@ pub unsafe extern "C" fn rollmpc_mpc_ri_predicted(
             return Err(null("buf"));
         }
         if len < ri.len() {
-            return Err(Fail(
-                ROLLMPC_ERR_BUFFER_TOO_SMALL,
-                format!("buf holds {len} values, the horizon has {}", ri.len()),
-            ));
+            return Err(Fail(ROLLMPC_ERR_BUFFER_TOO_SMALL, format!("buf holds {len} values, the horizon has {}", ri.len())));
         }
         std::slice::from_raw_parts_mut(buf, ri.len()).copy_from_slice(ri);
         Ok(())
@@ -674,11 +608,7 @@ pub unsafe extern "C" fn rollmpc_mpc_ri_predicted(
 /// # Safety
 /// `mpc` from `rollmpc_mpc_new`; `t_min`, `t_max` NULL or valid for 4 doubles.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_set_motor_limits(
-    mpc: *mut RollmpcMpc,
-    t_min: *const f64,
-    t_max: *const f64,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_set_motor_limits(mpc: *mut RollmpcMpc, t_min: *const f64, t_max: *const f64) -> i32 {
     guard(|| {
         let m = w(mpc, "mpc")?;
         let lo = *r(t_min.cast::<[f64; 4]>(), "t_min")?;
@@ -716,11 +646,7 @@ pub unsafe extern "C" fn rollmpc_mpc_free(mpc: *mut RollmpcMpc) {
 /// # Safety
 /// Pointers must be NULL or valid for the struct they name.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_new(
-    vehicle: *const RollmpcVehicleParams,
-    tuning: *const RollmpcEstimatorTuning,
-    out: *mut *mut RollmpcEstimator,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const RollmpcVehicleParams, tuning: *const RollmpcEstimatorTuning, out: *mut *mut RollmpcEstimator) -> i32 {
     guard(|| {
         let out = w(out, "out")?;
         *out = std::ptr::null_mut();
@@ -739,12 +665,7 @@ pub unsafe extern "C" fn rollmpc_estimator_new(
 /// # Safety
 /// `est` from `rollmpc_estimator_new`; the others NULL or valid.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_update(
-    est: *mut RollmpcEstimator,
-    input: *const RollmpcEstimatorInput,
-    strict: i32,
-    roll: *mut f64,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_update(est: *mut RollmpcEstimator, input: *const RollmpcEstimatorInput, strict: i32, roll: *mut f64) -> i32 {
     guard(|| {
         let e = w(est, "est")?;
         let i = r(input, "input")?;
@@ -760,11 +681,7 @@ pub unsafe extern "C" fn rollmpc_estimator_update(
             v_dot: i.v_dot,
             road_bank: i.road_bank,
         };
-        *roll = if strict != 0 {
-            e.inner.update(&inp)?
-        } else {
-            e.inner.update_tolerant(&inp)
-        };
+        *roll = if strict != 0 { e.inner.update(&inp)? } else { e.inner.update_tolerant(&inp) };
         Ok(())
     })
 }
@@ -775,10 +692,7 @@ pub unsafe extern "C" fn rollmpc_estimator_update(
 /// # Safety
 /// `est` from `rollmpc_estimator_new`; `flags` NULL or valid.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_degraded(
-    est: *const RollmpcEstimator,
-    flags: *mut u32,
-) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_degraded(est: *const RollmpcEstimator, flags: *mut u32) -> i32 {
     guard(|| {
         *w(flags, "flags")? = r(est, "est")?.inner.degraded as u32;
         Ok(())
@@ -810,33 +724,21 @@ pub unsafe extern "C" fn rollmpc_estimator_free(est: *mut RollmpcEstimator) {
 
 /// For tests of the boundary: the message as Rust sees it.
 pub fn last_error() -> String {
-    unsafe { CStr::from_ptr(rollmpc_last_error()) }
-        .to_string_lossy()
-        .into_owned()
+    unsafe { CStr::from_ptr(rollmpc_last_error()) }.to_string_lossy().into_owned()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn defaults() -> (
-        RollmpcVehicleParams,
-        RollmpcMpcTuning,
-        RollmpcEstimatorTuning,
-    ) {
+    fn defaults() -> (RollmpcVehicleParams, RollmpcMpcTuning, RollmpcEstimatorTuning) {
         let mut v = std::mem::MaybeUninit::uninit();
         let mut t = std::mem::MaybeUninit::uninit();
         let mut e = std::mem::MaybeUninit::uninit();
         unsafe {
-            assert_eq!(
-                rollmpc_vehicle_params_paper_equinox(v.as_mut_ptr()),
-                ROLLMPC_OK
-            );
+            assert_eq!(rollmpc_vehicle_params_paper_equinox(v.as_mut_ptr()), ROLLMPC_OK);
             assert_eq!(rollmpc_mpc_tuning_paper(0, t.as_mut_ptr()), ROLLMPC_OK);
-            assert_eq!(
-                rollmpc_estimator_tuning_paper(0, e.as_mut_ptr()),
-                ROLLMPC_OK
-            );
+            assert_eq!(rollmpc_estimator_tuning_paper(0, e.as_mut_ptr()), ROLLMPC_OK);
             (v.assume_init(), t.assume_init(), e.assume_init())
         }
     }
@@ -854,67 +756,35 @@ mod tests {
         let (mut v, mut t, _) = defaults();
         let mut h: *mut RollmpcMpc = std::ptr::null_mut();
         unsafe {
-            assert_eq!(
-                rollmpc_mpc_new(std::ptr::null(), &t, &mut h),
-                ROLLMPC_ERR_NULL_POINTER
-            );
+            assert_eq!(rollmpc_mpc_new(std::ptr::null(), &t, &mut h), ROLLMPC_ERR_NULL_POINTER);
             assert!(last_error().contains("vehicle"));
             v.h_cg = f64::NAN;
-            assert_eq!(
-                rollmpc_mpc_new(&v, &t, &mut h),
-                ROLLMPC_ERR_INVALID_PARAMETER
-            );
+            assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
             assert!(last_error().contains("h_cg"), "{}", last_error());
             assert!(h.is_null());
             v.h_cg = 0.747;
             t.actuators = 9;
-            assert_eq!(
-                rollmpc_mpc_new(&v, &t, &mut h),
-                ROLLMPC_ERR_INVALID_PARAMETER
-            );
+            assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
             assert!(last_error().contains("actuators = 9"), "{}", last_error());
             t.actuators = ROLLMPC_ACTUATORS_BRAKES;
             assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_OK);
             assert_eq!(last_error(), "");
-            let mut inp = RollmpcMpcInput {
-                u: 20.0,
-                v: 0.0,
-                yaw_rate: 0.3,
-                roll: 0.05,
-                roll_rate: 0.1,
-                steer: 0.05,
-                driver_torque: [0.0; 4],
-                brake_torque: [0.0; 4],
-                lateral_accel: 0.0,
-                has_lateral_accel: 0,
-            };
+            let mut inp = RollmpcMpcInput { u: 20.0, v: 0.0, yaw_rate: 0.3, roll: 0.05, roll_rate: 0.1, steer: 0.05, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: 0.0, has_lateral_accel: 0 };
             let mut out = std::mem::zeroed::<RollmpcMpcOutput>();
             assert_eq!(rollmpc_mpc_step(h, &inp, 1, &mut out), ROLLMPC_OK);
             assert_eq!(out.status, ROLLMPC_STATUS_SOLVED);
             inp.u = f64::NAN;
-            assert_eq!(
-                rollmpc_mpc_step(h, &inp, 1, &mut out),
-                ROLLMPC_ERR_INVALID_INPUT
-            );
+            assert_eq!(rollmpc_mpc_step(h, &inp, 1, &mut out), ROLLMPC_ERR_INVALID_INPUT);
             assert!(last_error().contains("u = NaN"), "{}", last_error());
             assert_eq!(rollmpc_mpc_step(h, &inp, 0, &mut out), ROLLMPC_OK);
             assert_eq!(out.status, ROLLMPC_STATUS_DEGRADED);
             assert!(out.torque.iter().all(|x| x.is_finite()));
             let mut buf = [0.0; 4];
             let mut n = 0usize;
-            assert_eq!(
-                rollmpc_mpc_ri_predicted(h, buf.as_mut_ptr(), buf.len(), &mut n),
-                ROLLMPC_ERR_BUFFER_TOO_SMALL
-            );
+            assert_eq!(rollmpc_mpc_ri_predicted(h, buf.as_mut_ptr(), buf.len(), &mut n), ROLLMPC_ERR_BUFFER_TOO_SMALL);
             assert_eq!(n, 13);
-            assert_eq!(
-                rollmpc_mpc_step(std::ptr::null_mut(), &inp, 0, &mut out),
-                ROLLMPC_ERR_NULL_POINTER
-            );
-            assert_eq!(
-                rollmpc_mpc_set_motor_limits(h, [1.0; 4].as_ptr(), [0.0; 4].as_ptr()),
-                ROLLMPC_ERR_INVALID_INPUT
-            );
+            assert_eq!(rollmpc_mpc_step(std::ptr::null_mut(), &inp, 0, &mut out), ROLLMPC_ERR_NULL_POINTER);
+            assert_eq!(rollmpc_mpc_set_motor_limits(h, [1.0; 4].as_ptr(), [0.0; 4].as_ptr()), ROLLMPC_ERR_INVALID_INPUT);
             rollmpc_mpc_free(h);
             rollmpc_mpc_free(std::ptr::null_mut());
         }

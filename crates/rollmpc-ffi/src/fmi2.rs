@@ -33,14 +33,8 @@ pub const fmi2Fatal: fmi2Status = 4;
 
 const FMI2_CO_SIMULATION: c_int = 1;
 
-pub type fmi2CallbackLogger = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    ...
-);
+pub type fmi2CallbackLogger =
+    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
 
 #[repr(C)]
 pub struct fmi2CallbackFunctions {
@@ -83,15 +77,7 @@ impl Component {
         if let Some(logger) = self.logger {
             // the message is a printf format for the importer: a '%' must be doubled
             let text = CString::new(msg.replace('%', "%%").replace('\0', " ")).unwrap_or_default();
-            unsafe {
-                logger(
-                    self.env,
-                    self.name.as_ptr(),
-                    status,
-                    category.as_ptr().cast(),
-                    text.as_ptr(),
-                )
-            };
+            unsafe { logger(self.env, self.name.as_ptr(), status, category.as_ptr().cast(), text.as_ptr()) };
         }
     }
 }
@@ -111,14 +97,8 @@ unsafe fn component<'a>(c: fmi2Component) -> Option<&'a mut Component> {
 
 /// Runs `f` on the component: Err(msg) → fmi2Error, logged with the function's name; a panic
 /// → fmi2Fatal, logged.
-unsafe fn with(
-    c: fmi2Component,
-    func: &str,
-    f: impl FnOnce(&mut Component) -> Result<(), String>,
-) -> fmi2Status {
-    let Some(comp) = component(c) else {
-        return fmi2Error;
-    };
+unsafe fn with(c: fmi2Component, func: &str, f: impl FnOnce(&mut Component) -> Result<(), String>) -> fmi2Status {
+    let Some(comp) = component(c) else { return fmi2Error };
     let comp_ptr: *mut Component = comp;
     match catch_unwind(AssertUnwindSafe(|| f(&mut *comp_ptr))) {
         Ok(Ok(())) => fmi2OK,
@@ -127,10 +107,7 @@ unsafe fn with(
             fmi2Error
         }
         Err(_) => {
-            (*comp_ptr).log(
-                fmi2Fatal,
-                &format!("{func}: internal error (please report)"),
-            );
+            (*comp_ptr).log(fmi2Fatal, &format!("{func}: internal error (please report)"));
             fmi2Fatal
         }
     }
@@ -163,10 +140,7 @@ unsafe fn string(s: fmi2String) -> Option<String> {
 /// A file: URI (file:///a/b, file:/a/b, file://localhost/a/b) as a path, %XX decoded.
 pub fn uri_to_path(uri: &str) -> Option<std::path::PathBuf> {
     let rest = uri.strip_prefix("file:")?;
-    let rest = rest
-        .strip_prefix("//localhost")
-        .or_else(|| rest.strip_prefix("//"))
-        .unwrap_or(rest);
+    let rest = rest.strip_prefix("//localhost").or_else(|| rest.strip_prefix("//")).unwrap_or(rest);
     let bytes = rest.as_bytes();
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
@@ -186,14 +160,10 @@ pub fn uri_to_path(uri: &str) -> Option<std::path::PathBuf> {
 /// Start values from resources/rollmpc_parameters.txt, checked against the GUID; without a
 /// resource location, the paper's presets.
 fn start_values(guid: Option<&str>, resources: Option<&str>) -> Result<Params, String> {
-    let Some(uri) = resources.filter(|s| !s.is_empty()) else {
-        return Ok(Params::default());
-    };
-    let dir = uri_to_path(uri)
-        .ok_or_else(|| format!("fmuResourceLocation {uri:?} is not a file: URI"))?;
+    let Some(uri) = resources.filter(|s| !s.is_empty()) else { return Ok(Params::default()) };
+    let dir = uri_to_path(uri).ok_or_else(|| format!("fmuResourceLocation {uri:?} is not a file: URI"))?;
     let file = dir.join(RESOURCE_FILE);
-    let text = std::fs::read_to_string(&file)
-        .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
     let (file_guid, p) = parse_resource(&text).map_err(|e| format!("{}: {e}", file.display()))?;
     if let Some(g) = guid {
         if g != file_guid {
@@ -229,27 +199,18 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let cb = functions.as_ref();
         let mut comp = Box::new(Component {
             magic: MAGIC,
-            name: CString::new(string(instanceName).unwrap_or_default().replace('\0', " "))
-                .unwrap_or_default(),
+            name: CString::new(string(instanceName).unwrap_or_default().replace('\0', " ")).unwrap_or_default(),
             logger: cb.and_then(|f| f.logger),
-            env: cb
-                .map(|f| f.componentEnvironment)
-                .unwrap_or(std::ptr::null_mut()),
+            env: cb.map(|f| f.componentEnvironment).unwrap_or(std::ptr::null_mut()),
             logging_on: loggingOn != 0,
             inst: Instance::new(Params::default()),
             strings: Vec::new(),
         });
         if fmuType != FMI2_CO_SIMULATION {
-            comp.log(
-                fmi2Error,
-                "fmi2Instantiate: this FMU supports co-simulation only",
-            );
+            comp.log(fmi2Error, "fmi2Instantiate: this FMU supports co-simulation only");
             return std::ptr::null_mut();
         }
-        match start_values(
-            string(fmuGUID).as_deref(),
-            string(fmuResourceLocation).as_deref(),
-        ) {
+        match start_values(string(fmuGUID).as_deref(), string(fmuResourceLocation).as_deref()) {
             Ok(p) => comp.inst = Instance::new(p),
             Err(msg) => {
                 comp.log(fmi2Error, &format!("fmi2Instantiate: {msg}"));
@@ -267,21 +228,14 @@ pub unsafe extern "C" fn fmi2Instantiate(
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     if let Some(comp) = component(c) {
         comp.magic = 0;
-        let _ = catch_unwind(AssertUnwindSafe(|| {
-            drop(Box::from_raw(c as *mut Component))
-        }));
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(c as *mut Component))));
     }
 }
 
 /// # Safety
 /// Arguments as FMI 2.0 defines them.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetDebugLogging(
-    c: fmi2Component,
-    loggingOn: fmi2Boolean,
-    _n: usize,
-    _categories: *const fmi2String,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, loggingOn: fmi2Boolean, _n: usize, _categories: *const fmi2String) -> fmi2Status {
     with(c, "fmi2SetDebugLogging", |comp| {
         comp.logging_on = loggingOn != 0;
         Ok(())
@@ -309,18 +263,14 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 /// `c` from fmi2Instantiate.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2EnterInitializationMode", |comp| {
-        comp.inst.enter_initialization()
-    })
+    with(c, "fmi2EnterInitializationMode", |comp| comp.inst.enter_initialization())
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    with(c, "fmi2ExitInitializationMode", |comp| {
-        comp.inst.exit_initialization()
-    })
+    with(c, "fmi2ExitInitializationMode", |comp| comp.inst.exit_initialization())
 }
 
 /// # Safety
@@ -345,12 +295,7 @@ macro_rules! getter {
         /// # Safety
         /// Arrays valid for `nvr` elements.
         #[no_mangle]
-        pub unsafe extern "C" fn $fname(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *mut $t,
-        ) -> fmi2Status {
+        pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut $t) -> fmi2Status {
             with(c, stringify!($fname), |comp| {
                 let vr = slice(vr, nvr, "vr")?;
                 let value = slice_mut(value, nvr, "value")?;
@@ -368,12 +313,7 @@ macro_rules! setter {
         /// # Safety
         /// Arrays valid for `nvr` elements.
         #[no_mangle]
-        pub unsafe extern "C" fn $fname(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *const $t,
-        ) -> fmi2Status {
+        pub unsafe extern "C" fn $fname(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const $t) -> fmi2Status {
             with(c, stringify!($fname), |comp| {
                 let vr = slice(vr, nvr, "vr")?;
                 let value = slice(value, nvr, "value")?;
@@ -388,8 +328,7 @@ macro_rules! setter {
 
 getter!(fmi2GetReal, fmi2Real, get_real, |x: f64| x);
 getter!(fmi2GetInteger, fmi2Integer, get_integer, |x: i32| x);
-getter!(fmi2GetBoolean, fmi2Boolean, get_boolean, |x: bool| x
-    as fmi2Boolean);
+getter!(fmi2GetBoolean, fmi2Boolean, get_boolean, |x: bool| x as fmi2Boolean);
 setter!(fmi2SetReal, fmi2Real, set_real, |x: f64| x);
 setter!(fmi2SetInteger, fmi2Integer, set_integer, |x: i32| x);
 setter!(fmi2SetBoolean, fmi2Boolean, set_boolean, |x: c_int| x != 0);
@@ -397,19 +336,13 @@ setter!(fmi2SetBoolean, fmi2Boolean, set_boolean, |x: c_int| x != 0);
 /// # Safety
 /// Arrays valid for `nvr` elements; the strings stay valid until the next call on `c`.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2String,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2String) -> fmi2Status {
     with(c, "fmi2GetString", |comp| {
         let vr = slice(vr, nvr, "vr")?;
         let value = slice_mut(value, nvr, "value")?;
         comp.strings.clear();
         for v in vr {
-            comp.strings
-                .push(CString::new(comp.inst.get_string(*v)?).unwrap_or_default());
+            comp.strings.push(CString::new(comp.inst.get_string(*v)?).unwrap_or_default());
         }
         for (out, s) in value.iter_mut().zip(&comp.strings) {
             *out = s.as_ptr();
@@ -421,12 +354,7 @@ pub unsafe extern "C" fn fmi2GetString(
 /// # Safety
 /// Arrays valid for `nvr` elements, each string NUL-terminated.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *const fmi2String) -> fmi2Status {
     with(c, "fmi2SetString", |comp| {
         let vr = slice(vr, nvr, "vr")?;
         let value = slice(value, nvr, "value")?;
@@ -441,22 +369,12 @@ pub unsafe extern "C" fn fmi2SetString(
 /// # Safety
 /// Arguments as FMI 2.0 defines them.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2DoStep(
-    c: fmi2Component,
-    currentCommunicationPoint: fmi2Real,
-    communicationStepSize: fmi2Real,
-    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
-) -> fmi2Status {
-    with(c, "fmi2DoStep", |comp| {
-        comp.inst
-            .do_step(currentCommunicationPoint, communicationStepSize)
-    })
+pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, currentCommunicationPoint: fmi2Real, communicationStepSize: fmi2Real, _noSetFMUStatePriorToCurrentPoint: fmi2Boolean) -> fmi2Status {
+    with(c, "fmi2DoStep", |comp| comp.inst.do_step(currentCommunicationPoint, communicationStepSize))
 }
 
 unsafe fn unsupported(c: fmi2Component, func: &str) -> fmi2Status {
-    with(c, func, |_| {
-        Err("not supported by this FMU (see modelDescription.xml capability flags)".into())
-    })
+    with(c, func, |_| Err("not supported by this FMU (see modelDescription.xml capability flags)".into()))
 }
 
 /// # Safety
@@ -491,35 +409,21 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _s: *mut fmi2FMUstat
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-    c: fmi2Component,
-    _s: fmi2FMUstate,
-    _size: *mut usize,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, _s: fmi2FMUstate, _size: *mut usize) -> fmi2Status {
     unsupported(c, "fmi2SerializedFMUstateSize")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
-    c: fmi2Component,
-    _s: fmi2FMUstate,
-    _b: *mut fmi2Byte,
-    _size: usize,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, _s: fmi2FMUstate, _b: *mut fmi2Byte, _size: usize) -> fmi2Status {
     unsupported(c, "fmi2SerializeFMUstate")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-    c: fmi2Component,
-    _b: *const fmi2Byte,
-    _size: usize,
-    _s: *mut fmi2FMUstate,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, _b: *const fmi2Byte, _size: usize, _s: *mut fmi2FMUstate) -> fmi2Status {
     unsupported(c, "fmi2DeSerializeFMUstate")
 }
 
@@ -541,81 +445,49 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _n: usize,
-    _o: *const fmi2Integer,
-    _v: *const fmi2Real,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _o: *const fmi2Integer, _v: *const fmi2Real) -> fmi2Status {
     unsupported(c, "fmi2SetRealInputDerivatives")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _n: usize,
-    _o: *const fmi2Integer,
-    _v: *mut fmi2Real,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _o: *const fmi2Integer, _v: *mut fmi2Real) -> fmi2Status {
     unsupported(c, "fmi2GetRealOutputDerivatives")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(
-    c: fmi2Component,
-    _kind: c_int,
-    _value: *mut fmi2Status,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, _kind: c_int, _value: *mut fmi2Status) -> fmi2Status {
     unsupported(c, "fmi2GetStatus")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(
-    c: fmi2Component,
-    _kind: c_int,
-    _value: *mut fmi2Real,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, _kind: c_int, _value: *mut fmi2Real) -> fmi2Status {
     unsupported(c, "fmi2GetRealStatus")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
-    c: fmi2Component,
-    _kind: c_int,
-    _value: *mut fmi2Integer,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _kind: c_int, _value: *mut fmi2Integer) -> fmi2Status {
     unsupported(c, "fmi2GetIntegerStatus")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
-    c: fmi2Component,
-    _kind: c_int,
-    _value: *mut fmi2Boolean,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, _kind: c_int, _value: *mut fmi2Boolean) -> fmi2Status {
     unsupported(c, "fmi2GetBooleanStatus")
 }
 
 /// # Safety
 /// `c` from fmi2Instantiate.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetStringStatus(
-    c: fmi2Component,
-    _kind: c_int,
-    _value: *mut fmi2String,
-) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, _kind: c_int, _value: *mut fmi2String) -> fmi2Status {
     unsupported(c, "fmi2GetStringStatus")
 }
 
@@ -625,18 +497,9 @@ mod tests {
 
     #[test]
     fn uris() {
-        assert_eq!(
-            uri_to_path("file:///tmp/a%20b/resources").unwrap(),
-            std::path::PathBuf::from("/tmp/a b/resources")
-        );
-        assert_eq!(
-            uri_to_path("file:/tmp/x").unwrap(),
-            std::path::PathBuf::from("/tmp/x")
-        );
-        assert_eq!(
-            uri_to_path("file://localhost/tmp/x").unwrap(),
-            std::path::PathBuf::from("/tmp/x")
-        );
+        assert_eq!(uri_to_path("file:///tmp/a%20b/resources").unwrap(), std::path::PathBuf::from("/tmp/a b/resources"));
+        assert_eq!(uri_to_path("file:/tmp/x").unwrap(), std::path::PathBuf::from("/tmp/x"));
+        assert_eq!(uri_to_path("file://localhost/tmp/x").unwrap(), std::path::PathBuf::from("/tmp/x"));
         assert!(uri_to_path("http://x").is_none());
     }
 
@@ -645,44 +508,18 @@ mod tests {
         unsafe {
             assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 0.01, 1), fmi2Error);
             let mut junk = [0u64; 16];
-            assert_eq!(
-                fmi2EnterInitializationMode(junk.as_mut_ptr().cast()),
-                fmi2Error
-            );
-            let c = fmi2Instantiate(
-                b"a\0".as_ptr().cast(),
-                1,
-                std::ptr::null(),
-                std::ptr::null(),
-                std::ptr::null(),
-                0,
-                0,
-            );
+            assert_eq!(fmi2EnterInitializationMode(junk.as_mut_ptr().cast()), fmi2Error);
+            let c = fmi2Instantiate(b"a\0".as_ptr().cast(), 1, std::ptr::null(), std::ptr::null(), std::ptr::null(), 0, 0);
             assert!(!c.is_null());
-            assert_eq!(
-                fmi2DoStep(c, 0.0, 0.01, 1),
-                fmi2Error,
-                "before initialisation"
-            );
+            assert_eq!(fmi2DoStep(c, 0.0, 0.01, 1), fmi2Error, "before initialisation");
             assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
             assert_eq!(fmi2ExitInitializationMode(c), fmi2OK);
             assert_eq!(fmi2DoStep(c, 0.0, 0.01, 1), fmi2OK);
             let vr = [0u32, 100];
-            assert_eq!(
-                fmi2GetReal(c, vr.as_ptr(), 2, std::ptr::null_mut()),
-                fmi2Error
-            );
+            assert_eq!(fmi2GetReal(c, vr.as_ptr(), 2, std::ptr::null_mut()), fmi2Error);
             assert_eq!(fmi2GetFMUstate(c, std::ptr::null_mut()), fmi2Error);
             fmi2FreeInstance(c);
-            let me = fmi2Instantiate(
-                b"a\0".as_ptr().cast(),
-                0,
-                std::ptr::null(),
-                std::ptr::null(),
-                std::ptr::null(),
-                0,
-                0,
-            );
+            let me = fmi2Instantiate(b"a\0".as_ptr().cast(), 0, std::ptr::null(), std::ptr::null(), std::ptr::null(), 0, 0);
             assert!(me.is_null(), "model exchange refused");
         }
     }

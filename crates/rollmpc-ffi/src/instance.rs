@@ -89,10 +89,7 @@ impl Instance {
     }
 
     fn wrong_type(var: Var, ty: &str) -> String {
-        format!(
-            "value reference of {} is not a {ty} variable",
-            Self::name(var)
-        )
+        format!("value reference of {} is not a {ty} variable", Self::name(var))
     }
 
     pub fn get_real(&self, vr: u32) -> Result<f64, String> {
@@ -114,10 +111,7 @@ impl Instance {
             Var::Input(i) => self.inputs[i] = x,
             Var::RealParam(i) => {
                 if !x.is_finite() {
-                    return Err(format!(
-                        "parameter {} = {x}: must be finite",
-                        REAL_PARAMS[i].name
-                    ));
+                    return Err(format!("parameter {} = {x}: must be finite", REAL_PARAMS[i].name));
                 }
                 (REAL_PARAMS[i].set)(&mut self.params, x)
             }
@@ -139,8 +133,7 @@ impl Instance {
         self.settable(var)?;
         match var {
             Var::IntParam(i) => {
-                let n = u32::try_from(x)
-                    .map_err(|_| format!("parameter {} = {x}: must be >= 0", INT_PARAMS[i].name))?;
+                let n = u32::try_from(x).map_err(|_| format!("parameter {} = {x}: must be >= 0", INT_PARAMS[i].name))?;
                 (INT_PARAMS[i].set)(&mut self.params, n);
                 Ok(())
             }
@@ -180,13 +173,7 @@ impl Instance {
         match var {
             Var::StrParam(i) => {
                 let r = &STR_PARAMS[i];
-                (r.set)(&mut self.params, s).ok_or_else(|| {
-                    format!(
-                        "parameter {} = {s:?}: must be one of {}",
-                        r.name,
-                        r.choices.join(", ")
-                    )
-                })
+                (r.set)(&mut self.params, s).ok_or_else(|| format!("parameter {} = {s:?}: must be one of {}", r.name, r.choices.join(", ")))
             }
             v => Err(Self::wrong_type(v, "String")),
         }
@@ -194,10 +181,7 @@ impl Instance {
 
     pub fn enter_initialization(&mut self) -> Result<(), String> {
         if self.state != State::Instantiated {
-            return Err(format!(
-                "fmi2EnterInitializationMode in state {:?}",
-                self.state
-            ));
+            return Err(format!("fmi2EnterInitializationMode in state {:?}", self.state));
         }
         self.state = State::Initialization;
         Ok(())
@@ -207,18 +191,11 @@ impl Instance {
     /// `vehicle.`/`mpc.`/`estimator.` prefix tells which struct).
     pub fn exit_initialization(&mut self) -> Result<(), String> {
         if self.state != State::Initialization {
-            return Err(format!(
-                "fmi2ExitInitializationMode in state {:?}",
-                self.state
-            ));
+            return Err(format!("fmi2ExitInitializationMode in state {:?}", self.state));
         }
         let p = &self.params;
         let named = |group: &str, e: rollcore::RollError| match e {
-            rollcore::RollError::InvalidParameter {
-                field,
-                value,
-                reason,
-            } => format!("invalid parameter {group}.{field} = {value:?}: {reason}"),
+            rollcore::RollError::InvalidParameter { field, value, reason } => format!("invalid parameter {group}.{field} = {value:?}: {reason}"),
             other => other.to_string(),
         };
         p.vehicle.validate().map_err(|e| named("vehicle", e))?;
@@ -245,10 +222,7 @@ impl Instance {
     /// state is an error; unusable signals are not (see the module doc).
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         if self.state != State::StepComplete {
-            return Err(format!(
-                "fmi2DoStep in state {:?} (call fmi2ExitInitializationMode first)",
-                self.state
-            ));
+            return Err(format!("fmi2DoStep in state {:?} (call fmi2ExitInitializationMode first)", self.state));
         }
         if !(h.is_finite() && h > 0.0 && h <= 1.0) {
             return Err(format!("communication step size {h}: must be in (0, 1] s"));
@@ -284,18 +258,9 @@ impl Instance {
                 roll,
                 roll_rate: x[IN_ROLL_RATE],
                 steer: x[IN_STEER],
-                driver_torque: [
-                    x[IN_DRIVER_TORQUE],
-                    x[IN_DRIVER_TORQUE + 1],
-                    x[IN_DRIVER_TORQUE + 2],
-                    x[IN_DRIVER_TORQUE + 3],
-                ],
+                driver_torque: [x[IN_DRIVER_TORQUE], x[IN_DRIVER_TORQUE + 1], x[IN_DRIVER_TORQUE + 2], x[IN_DRIVER_TORQUE + 3]],
                 brake_torque: [0.0; 4],
-                lateral_accel: if self.params.mpc.estimate_friction {
-                    Some(x[IN_A_Y])
-                } else {
-                    None
-                },
+                lateral_accel: if self.params.mpc.estimate_friction { Some(x[IN_A_Y]) } else { None },
             });
             for w in 0..4 {
                 self.real_out[OUT_TORQUE + w] = out.torque[w];
@@ -310,11 +275,7 @@ impl Instance {
         let flags = est.degraded;
         self.int_out[OUT_EST_DEGRADED] = flags as i32;
         // low speed is a regime, not a broken signal: the MPC's own status ("inactive") says it
-        self.int_out[OUT_STATUS] = if flags & !DEGRADED_LOW_SPEED != 0 {
-            ROLLMPC_STATUS_DEGRADED
-        } else {
-            self.mpc_status
-        };
+        self.int_out[OUT_STATUS] = if flags & !DEGRADED_LOW_SPEED != 0 { ROLLMPC_STATUS_DEGRADED } else { self.mpc_status };
         Ok(())
     }
 }
@@ -345,10 +306,7 @@ mod tests {
         f.enter_initialization().unwrap();
         assert!(f.enter_initialization().is_err());
         f.exit_initialization().unwrap();
-        assert!(f
-            .set_real(vr_param("vehicle.m"), 2000.0)
-            .unwrap_err()
-            .contains("fixed"));
+        assert!(f.set_real(vr_param("vehicle.m"), 2000.0).unwrap_err().contains("fixed"));
         assert!(f.do_step(0.0, 0.0).unwrap_err().contains("step size"));
         assert!(f.do_step(0.0, f64::NAN).is_err());
         f.terminate().unwrap();
@@ -364,35 +322,15 @@ mod tests {
         f.enter_initialization().unwrap();
         let e = f.exit_initialization().unwrap_err();
         assert!(e.contains("vehicle.h_cg") && e.contains("-1"), "{e}");
-        assert!(f
-            .set_real(vr_param("vehicle.m"), f64::INFINITY)
-            .unwrap_err()
-            .contains("vehicle.m"));
+        assert!(f.set_real(vr_param("vehicle.m"), f64::INFINITY).unwrap_err().contains("vehicle.m"));
         let mut g = Instance::new(Params::default());
         g.set_real(vr_param("estimator.min_speed"), -3.0).unwrap();
         g.enter_initialization().unwrap();
-        assert!(g
-            .exit_initialization()
-            .unwrap_err()
-            .contains("estimator.min_speed"));
-        assert!(g
-            .set_string(VR_STR_PARAM, "simplex")
-            .unwrap_err()
-            .contains("mpc.solver"));
-        assert!(g
-            .set_integer(VR_INT_PARAM, -1)
-            .unwrap_err()
-            .contains("mpc.n_p"));
-        assert!(g
-            .set_real(VR_REAL_OUTPUT, 1.0)
-            .unwrap_err()
-            .contains("output"));
-        assert!(
-            g.get_integer(VR_INPUT)
-                .unwrap_err()
-                .contains("not a Integer")
-                || g.get_integer(VR_INPUT).is_err()
-        );
+        assert!(g.exit_initialization().unwrap_err().contains("estimator.min_speed"));
+        assert!(g.set_string(VR_STR_PARAM, "simplex").unwrap_err().contains("mpc.solver"));
+        assert!(g.set_integer(VR_INT_PARAM, -1).unwrap_err().contains("mpc.n_p"));
+        assert!(g.set_real(VR_REAL_OUTPUT, 1.0).unwrap_err().contains("output"));
+        assert!(g.get_integer(VR_INPUT).unwrap_err().contains("not a Integer") || g.get_integer(VR_INPUT).is_err());
     }
 
     #[test]
@@ -403,15 +341,8 @@ mod tests {
         assert_eq!(f.get_integer(VR_INT_OUTPUT).unwrap(), 0, "solved at t = 0");
         f.set_real(vr_in("a_y"), f64::NAN).unwrap();
         f.do_step(0.01, 0.01).unwrap();
-        assert_eq!(
-            f.get_integer(VR_INT_OUTPUT).unwrap(),
-            ROLLMPC_STATUS_DEGRADED
-        );
-        assert_eq!(
-            f.get_integer(VR_INT_OUTPUT + 1).unwrap() & 8,
-            8,
-            "a_y flagged"
-        );
+        assert_eq!(f.get_integer(VR_INT_OUTPUT).unwrap(), ROLLMPC_STATUS_DEGRADED);
+        assert_eq!(f.get_integer(VR_INT_OUTPUT + 1).unwrap() & 8, 8, "a_y flagged");
         for i in 0..REAL_OUTPUTS.len() {
             assert!(f.get_real(VR_REAL_OUTPUT + i as u32).unwrap().is_finite());
         }

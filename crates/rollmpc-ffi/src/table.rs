@@ -6,10 +6,7 @@
 //! start values from `resources/rollmpc_parameters.txt`; `modelDescription.xml` and that file are
 //! both written from this table (`model_description`, `resource_text`), so they cannot disagree.
 
-use rollcore::{
-    Actuators, EstimatorTuning, MpcTuning, RiConstraint, RiOutput, SolverKind, TyreModel,
-    VehicleParams,
-};
+use rollcore::{Actuators, EstimatorTuning, MpcTuning, RiConstraint, RiOutput, SolverKind, TyreModel, VehicleParams};
 
 /// Everything an FMU instance is parameterised by.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,11 +111,7 @@ pub static REAL_PARAMS: &[RealParam] = &[
     real!(vehicle.m, "kg", "total mass"),
     real!(vehicle.m_s, "kg", "sprung mass"),
     real!(vehicle.i_z, "kg.m2", "yaw moment of inertia"),
-    real!(
-        vehicle.i_xx,
-        "kg.m2",
-        "sprung-mass roll inertia about its C.G."
-    ),
+    real!(vehicle.i_xx, "kg.m2", "sprung-mass roll inertia about its C.G."),
     real!(vehicle.k_phi, "N.m/rad", "roll stiffness"),
     real!(vehicle.b_phi, "N.m.s/rad", "roll damping"),
     real!(vehicle.l_f, "m", "C.G. to front axle"),
@@ -127,26 +120,14 @@ pub static REAL_PARAMS: &[RealParam] = &[
     real!(vehicle.w_r, "m", "rear track"),
     real!(vehicle.h_cg, "m", "C.G. height above ground"),
     real!(vehicle.h_roll_axis, "m", "roll-axis height below the C.G."),
-    real!(
-        vehicle.l_s,
-        "m",
-        "spring spacing of the RI approximation (eq. 16)"
-    ),
+    real!(vehicle.l_s, "m", "spring spacing of the RI approximation (eq. 16)"),
     real!(vehicle.r_e, "m", "effective wheel radius"),
     real!(vehicle.c_alpha_f, "N/rad", "front axle cornering stiffness"),
     real!(vehicle.c_alpha_r, "N/rad", "rear axle cornering stiffness"),
     real!(vehicle.t_max, "N.m", "largest motor torque per wheel"),
     real!(vehicle.t_min, "N.m", "most negative motor torque per wheel"),
-    real!(
-        vehicle.chi_front,
-        "",
-        "front axle's share of the lateral load transfer"
-    ),
-    real!(
-        vehicle.brake_max,
-        "N.m",
-        "largest hydraulic brake torque per wheel"
-    ),
+    real!(vehicle.chi_front, "", "front axle's share of the lateral load transfer"),
+    real!(vehicle.brake_max, "N.m", "largest hydraulic brake torque per wheel"),
     real!(mpc.ts, "s", "controller sample time T_s"),
     real!(mpc.ri_max, "", "soft bound on |RI| (eq. 20)"),
     real!(mpc.r_t, "", "weight on (T - T_drv)^2 [1/(N.m)^2]"),
@@ -154,124 +135,43 @@ pub static REAL_PARAMS: &[RealParam] = &[
     real!(mpc.r2_eps, "", "quadratic slack weight"),
     real!(mpc.t_t, "", "weight on (T - T_prev)^2 [1/(N.m)^2]"),
     real!(mpc.t_eps, "", "weight on (eps - eps_prev)^2"),
-    real!(
-        mpc.min_speed,
-        "m/s",
-        "below this speed the controller is inactive"
-    ),
+    real!(mpc.min_speed, "m/s", "below this speed the controller is inactive"),
     real!(mpc.slack_max, "", "upper bound on the slack"),
     real!(mpc.friction_limit, "", "optional slip-angle clamp (0: off)"),
     real!(mpc.mu, "", "road peak friction of the brush tyre model"),
-    real!(
-        mpc.steer_preview,
-        "s",
-        "fading time of the driver's steer preview (0: off)"
-    ),
-    real!(
-        mpc.friction_share_front,
-        "",
-        "share of a front wheel's friction the torques may use"
-    ),
-    real!(
-        mpc.friction_share_rear,
-        "",
-        "share of a rear wheel's friction the torques may use"
-    ),
+    real!(mpc.steer_preview, "s", "fading time of the driver's steer preview (0: off)"),
+    real!(mpc.friction_share_front, "", "share of a front wheel's friction the torques may use"),
+    real!(mpc.friction_share_rear, "", "share of a rear wheel's friction the torques may use"),
     real!(estimator.f1, "1/s", "filter coefficient f1"),
     real!(estimator.f2, "1/s", "filter coefficient f2"),
     real!(estimator.eta1, "1/s", "observer gain eta1"),
     real!(estimator.eta2, "1/s", "observer gain eta2"),
-    real!(
-        estimator.gamma_u,
-        "",
-        "upper bound of the roll-dynamics weight"
-    ),
-    real!(
-        estimator.gamma_l,
-        "",
-        "lower bound of the roll-dynamics weight"
-    ),
-    real!(
-        estimator.xi,
-        "",
-        "transition rate of the weight with the variance of |a_y| [s4/m2]"
-    ),
-    real!(
-        estimator.imu_height,
-        "m",
-        "accelerometer height above the roll axis"
-    ),
-    real!(
-        estimator.imu_x,
-        "m",
-        "accelerometer distance ahead of the C.G."
-    ),
-    real!(
-        estimator.min_speed,
-        "m/s",
-        "below this speed the estimator uses eq. 3 alone"
-    ),
+    real!(estimator.gamma_u, "", "upper bound of the roll-dynamics weight"),
+    real!(estimator.gamma_l, "", "lower bound of the roll-dynamics weight"),
+    real!(estimator.xi, "", "transition rate of the weight with the variance of |a_y| [s4/m2]"),
+    real!(estimator.imu_height, "m", "accelerometer height above the roll axis"),
+    real!(estimator.imu_x, "m", "accelerometer distance ahead of the C.G."),
+    real!(estimator.min_speed, "m/s", "below this speed the estimator uses eq. 3 alone"),
 ];
 
 pub static INT_PARAMS: &[IntParam] = &[
     int!(mpc.n_p, "prediction horizon [steps]"),
     int!(mpc.n_c, "control window [steps]"),
     int!(mpc.max_iter, "iteration cap of the QP solver"),
-    int!(
-        estimator.n_a,
-        "window of the moving variance of |a_y| [samples]"
-    ),
+    int!(estimator.n_a, "window of the moving variance of |a_y| [samples]"),
 ];
 
 pub static BOOL_PARAMS: &[BoolParam] = &[
-    boolean!(
-        mpc.estimate_friction,
-        "estimate the peak friction online from a_y"
-    ),
-    boolean!(
-        mpc.roll_coupling,
-        "couple the lateral and roll equations in the model"
-    ),
+    boolean!(mpc.estimate_friction, "estimate the peak friction online from a_y"),
+    boolean!(mpc.roll_coupling, "couple the lateral and roll equations in the model"),
 ];
 
 pub static STR_PARAMS: &[StrParam] = &[
-    choice!(
-        mpc.solver,
-        SolverKind,
-        ["dense", "clarabel", "active_set"],
-        "QP solver"
-    ),
-    choice!(
-        mpc.tyre_model,
-        TyreModel,
-        ["linear", "brush"],
-        "lateral tyre of the prediction model"
-    ),
-    choice!(
-        mpc.ri_constraint,
-        RiConstraint,
-        ["car", "axle"],
-        "what eq. 20 bounds"
-    ),
-    choice!(
-        mpc.ri_output,
-        RiOutput,
-        ["eq16", "suspension"],
-        "the model's RI output"
-    ),
-    choice!(
-        mpc.actuators,
-        Actuators,
-        [
-            "in_wheel_awd",
-            "in_wheel_awd_brakes",
-            "brakes",
-            "rear_tv",
-            "front_motor",
-            "rear_motor"
-        ],
-        "actuator layout"
-    ),
+    choice!(mpc.solver, SolverKind, ["dense", "clarabel", "active_set"], "QP solver"),
+    choice!(mpc.tyre_model, TyreModel, ["linear", "brush"], "lateral tyre of the prediction model"),
+    choice!(mpc.ri_constraint, RiConstraint, ["car", "axle"], "what eq. 20 bounds"),
+    choice!(mpc.ri_output, RiOutput, ["eq16", "suspension"], "the model's RI output"),
+    choice!(mpc.actuators, Actuators, ["in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor"], "actuator layout"),
 ];
 
 /// Real inputs, value references 0..12 in this order.
@@ -280,34 +180,14 @@ pub static INPUTS: &[(&str, &str, &str)] = &[
     ("v", "m/s", "lateral speed"),
     ("yaw_rate", "rad/s", "measured yaw rate"),
     ("roll_rate", "rad/s", "measured roll rate"),
-    (
-        "a_y",
-        "m/s2",
-        "measured lateral acceleration (accelerometer, with g.sin(roll))",
-    ),
+    ("a_y", "m/s2", "measured lateral acceleration (accelerometer, with g.sin(roll))"),
     ("u_dot", "m/s2", "longitudinal acceleration du/dt"),
     ("v_dot", "m/s2", "lateral acceleration dv/dt"),
     ("steer", "rad", "front road-wheel steer angle"),
-    (
-        "driver_torque_fl",
-        "N.m",
-        "driver's wheel torque, front left",
-    ),
-    (
-        "driver_torque_fr",
-        "N.m",
-        "driver's wheel torque, front right",
-    ),
-    (
-        "driver_torque_rl",
-        "N.m",
-        "driver's wheel torque, rear left",
-    ),
-    (
-        "driver_torque_rr",
-        "N.m",
-        "driver's wheel torque, rear right",
-    ),
+    ("driver_torque_fl", "N.m", "driver's wheel torque, front left"),
+    ("driver_torque_fr", "N.m", "driver's wheel torque, front right"),
+    ("driver_torque_rl", "N.m", "driver's wheel torque, rear left"),
+    ("driver_torque_rr", "N.m", "driver's wheel torque, rear right"),
 ];
 pub const IN_U: usize = 0;
 pub const IN_V: usize = 1;
@@ -322,74 +202,19 @@ pub const IN_DRIVER_TORQUE: usize = 8;
 /// Real outputs, value references 100..113 in this order; `variability` "continuous" for the
 /// estimate (it changes every step), "discrete" for what changes at MPC samples.
 pub static REAL_OUTPUTS: &[(&str, &str, &str, &str)] = &[
-    (
-        "torque_fl",
-        "N.m",
-        "discrete",
-        "wheel torque to apply, front left",
-    ),
-    (
-        "torque_fr",
-        "N.m",
-        "discrete",
-        "wheel torque to apply, front right",
-    ),
-    (
-        "torque_rl",
-        "N.m",
-        "discrete",
-        "wheel torque to apply, rear left",
-    ),
-    (
-        "torque_rr",
-        "N.m",
-        "discrete",
-        "wheel torque to apply, rear right",
-    ),
-    (
-        "torque_adjustment_fl",
-        "N.m",
-        "discrete",
-        "torque minus driver torque (eq. 24), front left",
-    ),
-    (
-        "torque_adjustment_fr",
-        "N.m",
-        "discrete",
-        "torque minus driver torque (eq. 24), front right",
-    ),
-    (
-        "torque_adjustment_rl",
-        "N.m",
-        "discrete",
-        "torque minus driver torque (eq. 24), rear left",
-    ),
-    (
-        "torque_adjustment_rr",
-        "N.m",
-        "discrete",
-        "torque minus driver torque (eq. 24), rear right",
-    ),
+    ("torque_fl", "N.m", "discrete", "wheel torque to apply, front left"),
+    ("torque_fr", "N.m", "discrete", "wheel torque to apply, front right"),
+    ("torque_rl", "N.m", "discrete", "wheel torque to apply, rear left"),
+    ("torque_rr", "N.m", "discrete", "wheel torque to apply, rear right"),
+    ("torque_adjustment_fl", "N.m", "discrete", "torque minus driver torque (eq. 24), front left"),
+    ("torque_adjustment_fr", "N.m", "discrete", "torque minus driver torque (eq. 24), front right"),
+    ("torque_adjustment_rl", "N.m", "discrete", "torque minus driver torque (eq. 24), rear left"),
+    ("torque_adjustment_rr", "N.m", "discrete", "torque minus driver torque (eq. 24), rear right"),
     ("roll_estimate", "rad", "continuous", "roll-angle estimate"),
-    (
-        "ri_predicted",
-        "",
-        "discrete",
-        "RI predicted one sample ahead (y_1)",
-    ),
-    (
-        "ri_predicted_peak",
-        "",
-        "discrete",
-        "largest |RI| predicted over the horizon",
-    ),
+    ("ri_predicted", "", "discrete", "RI predicted one sample ahead (y_1)"),
+    ("ri_predicted_peak", "", "discrete", "largest |RI| predicted over the horizon"),
     ("slack", "", "discrete", "slack of the RI bound, first move"),
-    (
-        "solve_time_s",
-        "s",
-        "discrete",
-        "wall time of the last MPC step",
-    ),
+    ("solve_time_s", "s", "discrete", "wall time of the last MPC step"),
 ];
 pub const OUT_TORQUE: usize = 0;
 pub const OUT_ADJUSTMENT: usize = 4;
@@ -431,9 +256,7 @@ pub enum Var {
 
 impl Var {
     pub fn from_vr(vr: u32) -> Option<Var> {
-        let within = |base: u32, n: usize| {
-            (vr >= base && ((vr - base) as usize) < n).then(|| (vr - base) as usize)
-        };
+        let within = |base: u32, n: usize| (vr >= base && ((vr - base) as usize) < n).then(|| (vr - base) as usize);
         within(VR_INPUT, INPUTS.len())
             .map(Var::Input)
             .or_else(|| within(VR_REAL_OUTPUT, REAL_OUTPUTS.len()).map(Var::RealOutput))
@@ -512,17 +335,11 @@ pub fn parse_resource(text: &str) -> Result<(String, Params), String> {
             continue;
         }
         if let Some(r) = REAL_PARAMS.iter().find(|r| r.name == k) {
-            (r.set)(
-                &mut p,
-                v.parse::<f64>().map_err(|_| bad("not a real number"))?,
-            );
+            (r.set)(&mut p, v.parse::<f64>().map_err(|_| bad("not a real number"))?);
         } else if let Some(r) = INT_PARAMS.iter().find(|r| r.name == k) {
             (r.set)(&mut p, v.parse::<u32>().map_err(|_| bad("not a count"))?);
         } else if let Some(r) = BOOL_PARAMS.iter().find(|r| r.name == k) {
-            (r.set)(
-                &mut p,
-                v.parse::<bool>().map_err(|_| bad("not true or false"))?,
-            );
+            (r.set)(&mut p, v.parse::<bool>().map_err(|_| bad("not true or false"))?);
         } else if let Some(r) = STR_PARAMS.iter().find(|r| r.name == k) {
             (r.set)(&mut p, v).ok_or_else(|| bad(&format!("must be one of {:?}", r.choices)))?;
         } else {
@@ -543,8 +360,7 @@ pub fn parse_resource(text: &str) -> Result<(String, Params), String> {
 /// FMU, byte for byte.
 pub fn guid_of(text: &str) -> String {
     let fnv = |seed: u64| {
-        text.bytes()
-            .fold(seed, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+        text.bytes().fold(seed, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
     };
     let (a, b) = (fnv(0xcbf29ce484222325), fnv(0x84222325cbf29ce4));
     format!(
@@ -558,10 +374,7 @@ pub fn guid_of(text: &str) -> String {
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// modelDescription.xml for these start values.
@@ -588,25 +401,13 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
                 attrs += &format!(" {k}=\"{v}\"");
             }
         }
-        x += &format!(
-            "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>\n",
-            xml_escape(name)
-        );
+        x += &format!("    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>\n", xml_escape(name));
     }
     x += "  </UnitDefinitions>\n";
     x += "  <LogCategories>\n    <Category name=\"logStatusError\"/>\n    <Category name=\"logStatusWarning\"/>\n    <Category name=\"logAll\"/>\n  </LogCategories>\n";
-    x += &format!(
-        "  <DefaultExperiment startTime=\"0\" stopTime=\"10\" stepSize=\"{}\"/>\n",
-        real_text(0.01)
-    );
+    x += &format!("  <DefaultExperiment startTime=\"0\" stopTime=\"10\" stepSize=\"{}\"/>\n", real_text(0.01));
     x += "  <ModelVariables>\n";
-    let unit = |u: &str| {
-        if u.is_empty() {
-            String::new()
-        } else {
-            format!(" unit=\"{}\"", xml_escape(u))
-        }
-    };
+    let unit = |u: &str| if u.is_empty() { String::new() } else { format!(" unit=\"{}\"", xml_escape(u)) };
     let mut index = 0usize;
     let mut outputs = Vec::new();
     let mut var = |x: &mut String, name: &str, vr: u32, attrs: &str, desc: &str, body: &str| {
@@ -619,14 +420,7 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
         index
     };
     for (i, (name, u, desc)) in INPUTS.iter().enumerate() {
-        var(
-            &mut x,
-            name,
-            VR_INPUT + i as u32,
-            " causality=\"input\" variability=\"continuous\"",
-            desc,
-            &format!("<Real{} start=\"0.0\"/>", unit(u)),
-        );
+        var(&mut x, name, VR_INPUT + i as u32, " causality=\"input\" variability=\"continuous\"", desc, &format!("<Real{} start=\"0.0\"/>", unit(u)));
     }
     for (i, (name, u, variability, desc)) in REAL_OUTPUTS.iter().enumerate() {
         let k = var(
@@ -640,66 +434,23 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
         outputs.push(k);
     }
     for (i, (name, desc)) in INT_OUTPUTS.iter().enumerate() {
-        let start = if i == OUT_STATUS {
-            crate::capi::ROLLMPC_STATUS_INACTIVE
-        } else {
-            0
-        };
-        let k = var(
-            &mut x,
-            name,
-            VR_INT_OUTPUT + i as u32,
-            " causality=\"output\" variability=\"discrete\" initial=\"exact\"",
-            desc,
-            &format!("<Integer start=\"{start}\"/>"),
-        );
+        let start = if i == OUT_STATUS { crate::capi::ROLLMPC_STATUS_INACTIVE } else { 0 };
+        let k = var(&mut x, name, VR_INT_OUTPUT + i as u32, " causality=\"output\" variability=\"discrete\" initial=\"exact\"", desc, &format!("<Integer start=\"{start}\"/>"));
         outputs.push(k);
     }
     let par = " causality=\"parameter\" variability=\"fixed\" initial=\"exact\"";
     for (i, r) in REAL_PARAMS.iter().enumerate() {
-        var(
-            &mut x,
-            r.name,
-            VR_REAL_PARAM + i as u32,
-            par,
-            r.description,
-            &format!(
-                "<Real{} start=\"{}\"/>",
-                unit(r.unit),
-                real_text((r.get)(p))
-            ),
-        );
+        var(&mut x, r.name, VR_REAL_PARAM + i as u32, par, r.description, &format!("<Real{} start=\"{}\"/>", unit(r.unit), real_text((r.get)(p))));
     }
     for (i, r) in INT_PARAMS.iter().enumerate() {
-        var(
-            &mut x,
-            r.name,
-            VR_INT_PARAM + i as u32,
-            par,
-            r.description,
-            &format!("<Integer start=\"{}\"/>", (r.get)(p)),
-        );
+        var(&mut x, r.name, VR_INT_PARAM + i as u32, par, r.description, &format!("<Integer start=\"{}\"/>", (r.get)(p)));
     }
     for (i, r) in BOOL_PARAMS.iter().enumerate() {
-        var(
-            &mut x,
-            r.name,
-            VR_BOOL_PARAM + i as u32,
-            par,
-            r.description,
-            &format!("<Boolean start=\"{}\"/>", (r.get)(p)),
-        );
+        var(&mut x, r.name, VR_BOOL_PARAM + i as u32, par, r.description, &format!("<Boolean start=\"{}\"/>", (r.get)(p)));
     }
     for (i, r) in STR_PARAMS.iter().enumerate() {
         let desc = format!("{} (one of: {})", r.description, r.choices.join(", "));
-        var(
-            &mut x,
-            r.name,
-            VR_STR_PARAM + i as u32,
-            par,
-            &desc,
-            &format!("<String start=\"{}\"/>", (r.get)(p)),
-        );
+        var(&mut x, r.name, VR_STR_PARAM + i as u32, par, &desc, &format!("<String start=\"{}\"/>", (r.get)(p)));
     }
     x += "  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n";
     for k in outputs {
@@ -717,76 +468,12 @@ mod tests {
     fn every_field_has_one_parameter() {
         // the struct literals below fail to compile when a field is added: then add it here and
         // to the table
-        let VehicleParams {
-            m: _,
-            m_s: _,
-            i_z: _,
-            i_xx: _,
-            k_phi: _,
-            b_phi: _,
-            l_f: _,
-            l_r: _,
-            w_f: _,
-            w_r: _,
-            h_cg: _,
-            h_roll_axis: _,
-            l_s: _,
-            r_e: _,
-            c_alpha_f: _,
-            c_alpha_r: _,
-            t_max: _,
-            t_min: _,
-            brake_max: _,
-            chi_front: _,
-        } = VehicleParams::paper_equinox();
-        let MpcTuning {
-            ts: _,
-            n_p: _,
-            n_c: _,
-            ri_max: _,
-            r_t: _,
-            r1_eps: _,
-            r2_eps: _,
-            t_t: _,
-            t_eps: _,
-            min_speed: _,
-            slack_max: _,
-            max_iter: _,
-            friction_limit: _,
-            tyre_model: _,
-            mu: _,
-            steer_preview: _,
-            estimate_friction: _,
-            friction_share_front: _,
-            friction_share_rear: _,
-            ri_output: _,
-            actuators: _,
-            roll_coupling: _,
-            ri_constraint: _,
-            solver: _,
-        } = MpcTuning::paper_simulation();
-        let EstimatorTuning {
-            f1: _,
-            f2: _,
-            eta1: _,
-            eta2: _,
-            gamma_u: _,
-            gamma_l: _,
-            xi: _,
-            n_a: _,
-            imu_height: _,
-            imu_x: _,
-            min_speed: _,
-        } = EstimatorTuning::paper_simulation();
+        let VehicleParams { m: _, m_s: _, i_z: _, i_xx: _, k_phi: _, b_phi: _, l_f: _, l_r: _, w_f: _, w_r: _, h_cg: _, h_roll_axis: _, l_s: _, r_e: _, c_alpha_f: _, c_alpha_r: _, t_max: _, t_min: _, brake_max: _, chi_front: _ } = VehicleParams::paper_equinox();
+        let MpcTuning { ts: _, n_p: _, n_c: _, ri_max: _, r_t: _, r1_eps: _, r2_eps: _, t_t: _, t_eps: _, min_speed: _, slack_max: _, max_iter: _, friction_limit: _, tyre_model: _, mu: _, steer_preview: _, estimate_friction: _, friction_share_front: _, friction_share_rear: _, ri_output: _, actuators: _, roll_coupling: _, ri_constraint: _, solver: _ } = MpcTuning::paper_simulation();
+        let EstimatorTuning { f1: _, f2: _, eta1: _, eta2: _, gamma_u: _, gamma_l: _, xi: _, n_a: _, imu_height: _, imu_x: _, min_speed: _ } = EstimatorTuning::paper_simulation();
         let n = REAL_PARAMS.len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
         assert_eq!(n, 20 + 24 + 11);
-        let mut names: Vec<&str> = REAL_PARAMS
-            .iter()
-            .map(|r| r.name)
-            .chain(INT_PARAMS.iter().map(|r| r.name))
-            .chain(BOOL_PARAMS.iter().map(|r| r.name))
-            .chain(STR_PARAMS.iter().map(|r| r.name))
-            .collect();
+        let mut names: Vec<&str> = REAL_PARAMS.iter().map(|r| r.name).chain(INT_PARAMS.iter().map(|r| r.name)).chain(BOOL_PARAMS.iter().map(|r| r.name)).chain(STR_PARAMS.iter().map(|r| r.name)).collect();
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
@@ -803,10 +490,7 @@ mod tests {
         let (guid, q) = parse_resource(&text).unwrap();
         assert_eq!(guid, "{g}");
         assert_eq!(p, q);
-        assert_ne!(
-            guid_of(&text),
-            guid_of(&resource_text(&Params::default(), "{g}"))
-        );
+        assert_ne!(guid_of(&text), guid_of(&resource_text(&Params::default(), "{g}")));
     }
 
     #[test]
@@ -819,26 +503,14 @@ mod tests {
         let bad = text.replace(&solver_line, "mpc.solver = simplex");
         let e = parse_resource(&bad).unwrap_err();
         assert!(e.contains("mpc.solver") && e.contains("clarabel"), "{e}");
-        let short: String = text
-            .lines()
-            .filter(|l| !l.starts_with("vehicle.m ="))
-            .map(|l| format!("{l}\n"))
-            .collect();
+        let short: String = text.lines().filter(|l| !l.starts_with("vehicle.m =")).map(|l| format!("{l}\n")).collect();
         assert!(parse_resource(&short).unwrap_err().contains("of 55"));
     }
 
     #[test]
     fn value_references_are_unique_and_resolve() {
         let mut all = Vec::new();
-        for (base, n) in [
-            (VR_INPUT, INPUTS.len()),
-            (VR_REAL_OUTPUT, REAL_OUTPUTS.len()),
-            (VR_INT_OUTPUT, INT_OUTPUTS.len()),
-            (VR_REAL_PARAM, REAL_PARAMS.len()),
-            (VR_INT_PARAM, INT_PARAMS.len()),
-            (VR_BOOL_PARAM, BOOL_PARAMS.len()),
-            (VR_STR_PARAM, STR_PARAMS.len()),
-        ] {
+        for (base, n) in [(VR_INPUT, INPUTS.len()), (VR_REAL_OUTPUT, REAL_OUTPUTS.len()), (VR_INT_OUTPUT, INT_OUTPUTS.len()), (VR_REAL_PARAM, REAL_PARAMS.len()), (VR_INT_PARAM, INT_PARAMS.len()), (VR_BOOL_PARAM, BOOL_PARAMS.len()), (VR_STR_PARAM, STR_PARAMS.len())] {
             for i in 0..n {
                 all.push(base + i as u32);
                 assert!(Var::from_vr(base + i as u32).is_some());

@@ -24,17 +24,8 @@ fn header_is_current() {
         kept == made,
         "include/rollmpc.h is not current: run ROLLMPC_BLESS=1 cargo test -p rollmpc-ffi --test header"
     );
-    for name in [
-        "rollmpc_mpc_new",
-        "rollmpc_mpc_step",
-        "rollmpc_estimator_update",
-        "rollmpc_last_error",
-        "RollmpcMpcTuning",
-    ] {
+    for name in ["rollmpc_mpc_new", "rollmpc_mpc_step", "rollmpc_estimator_update", "rollmpc_last_error", "RollmpcMpcTuning"] {
         assert!(made.contains(name), "{name} missing from the header");
     }
-    assert!(
-        !made.contains("fmi2DoStep"),
-        "the FMI functions belong to fmi2Functions.h, not this header"
-    );
+    assert!(!made.contains("fmi2DoStep"), "the FMI functions belong to fmi2Functions.h, not this header");
 }

@@ -8,29 +8,11 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rollcore::{
-    Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput,
-    RollError, SolverKind, TyreModel, VehicleParams,
-};
+use rollcore::{Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, SolverKind, TyreModel, VehicleParams};
 
-create_exception!(
-    _core,
-    ParameterError,
-    PyValueError,
-    "A vehicle or tuning parameter is out of range."
-);
-create_exception!(
-    _core,
-    InputError,
-    PyValueError,
-    "A run-time input (state, torque, time step) is not usable."
-);
-create_exception!(
-    _core,
-    SolverSetupError,
-    PyRuntimeError,
-    "The QP solver could not be built."
-);
+create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
+create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
+create_exception!(_core, SolverSetupError, PyRuntimeError, "The QP solver could not be built.");
 
 /// Carrier of the core's error across the boundary (orphan rule: neither type is ours).
 struct CoreError(RollError);
@@ -40,9 +22,7 @@ impl From<CoreError> for PyErr {
         let msg = e.0.to_string();
         match e.0 {
             RollError::InvalidParameter { .. } => ParameterError::new_err(msg),
-            RollError::InvalidInput { .. } | RollError::WrongLength { .. } => {
-                InputError::new_err(msg)
-            }
+            RollError::InvalidInput { .. } | RollError::WrongLength { .. } => InputError::new_err(msg),
             RollError::SolverSetup(_) => SolverSetupError::new_err(msg),
         }
     }
@@ -62,10 +42,7 @@ fn field<'py>(obj: &Bound<'py, PyAny>, name: &'static str) -> PyResult<Bound<'py
     obj.getattr(name).map_err(|_| {
         PyTypeError::new_err(format!(
             "expected a parameter object with field '{name}', got {}",
-            obj.get_type()
-                .name()
-                .map(|n| n.to_string())
-                .unwrap_or_default()
+            obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()
         ))
     })
 }
@@ -74,17 +51,10 @@ fn f64_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<f64> {
     let v = field(obj, name)?;
     // True/False would pass as 1.0/0.0 and give a confusing error on another field, or none
     if v.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(PyTypeError::new_err(format!(
-            "field {name} must be a real number, got {}",
-            repr(&v)
-        )));
+        return Err(PyTypeError::new_err(format!("field {name} must be a real number, got {}", repr(&v))));
     }
-    v.extract::<f64>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "field {name} must be a real number, got {}",
-            repr(&v)
-        ))
-    })
+    v.extract::<f64>()
+        .map_err(|_| PyTypeError::new_err(format!("field {name} must be a real number, got {}", repr(&v))))
 }
 
 fn str_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
@@ -94,22 +64,13 @@ fn str_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
 }
 
 /// A str field naming one of a few choices, parsed by `parse`; `allowed` lists them for the error.
-fn choice_field<T>(
-    obj: &Bound<'_, PyAny>,
-    name: &'static str,
-    parse: fn(&str) -> Option<T>,
-    allowed: &str,
-) -> PyResult<T> {
+fn choice_field<T>(obj: &Bound<'_, PyAny>, name: &'static str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
     choice(name, &str_field(obj, name)?, parse, allowed)
 }
 
 /// `value` as one of a few choices, or the ParameterError naming the field and the choices.
 fn choice<T>(name: &str, value: &str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
-    parse(value).ok_or_else(|| {
-        ParameterError::new_err(format!(
-            "invalid parameter {name} = {value:?}: must be {allowed}"
-        ))
-    })
+    parse(value).ok_or_else(|| ParameterError::new_err(format!("invalid parameter {name} = {value:?}: must be {allowed}")))
 }
 
 const SOLVERS: &str = "\"active_set\", \"dense\" or \"clarabel\"";
@@ -117,23 +78,16 @@ const SOLVERS: &str = "\"active_set\", \"dense\" or \"clarabel\"";
 fn int_field<T: TryFrom<i64>>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<T> {
     let v = field(obj, name)?;
     if v.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(PyTypeError::new_err(format!(
-            "field {name} must be an integer, got {}",
-            repr(&v)
-        )));
+        return Err(PyTypeError::new_err(format!("field {name} must be an integer, got {}", repr(&v))));
     }
-    let i = v.extract::<i64>().map_err(|_| {
-        PyTypeError::new_err(format!("field {name} must be an integer, got {}", repr(&v)))
-    })?;
-    T::try_from(i).map_err(|_| {
-        ParameterError::new_err(format!("invalid parameter {name} = {i}: out of range"))
-    })
+    let i = v
+        .extract::<i64>()
+        .map_err(|_| PyTypeError::new_err(format!("field {name} must be an integer, got {}", repr(&v))))?;
+    T::try_from(i).map_err(|_| ParameterError::new_err(format!("invalid parameter {name} = {i}: out of range")))
 }
 
 fn repr(v: &Bound<'_, PyAny>) -> String {
-    v.repr()
-        .map(|r| r.to_string())
-        .unwrap_or_else(|_| "?".into())
+    v.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into())
 }
 
 fn vehicle_from(obj: &Bound<'_, PyAny>) -> PyResult<VehicleParams> {
@@ -222,16 +176,11 @@ fn estimator_tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<EstimatorTuning> {
 
 fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<[f64; N]> {
     if obj.is_instance_of::<pyo3::types::PyString>() {
-        return Err(PyTypeError::new_err(format!(
-            "{name} must be a sequence of {N} numbers, got a str"
-        )));
+        return Err(PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got a str")));
     }
-    let v: Vec<f64> = obj.extract().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "{name} must be a sequence of {N} numbers, got {}",
-            repr(obj)
-        ))
-    })?;
+    let v: Vec<f64> = obj
+        .extract()
+        .map_err(|_| PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got {}", repr(obj))))?;
     v.as_slice().try_into().map_err(|_| {
         CoreError(RollError::WrongLength {
             field: name,
@@ -309,9 +258,7 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
 fn vehicle_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
     match name {
         "paper_equinox" => vehicle_dict(py, &VehicleParams::paper_equinox()),
-        _ => Err(PyValueError::new_err(format!(
-            "unknown vehicle preset {name:?}"
-        ))),
+        _ => Err(PyValueError::new_err(format!("unknown vehicle preset {name:?}"))),
     }
 }
 
@@ -322,11 +269,7 @@ fn mpc_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, Py
         "paper_simulation" => MpcTuning::paper_simulation(),
         "paper_double_lane_change" => MpcTuning::paper_double_lane_change(),
         "paper_flick" => MpcTuning::paper_flick(),
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "unknown MPC tuning preset {name:?}"
-            )))
-        }
+        _ => return Err(PyValueError::new_err(format!("unknown MPC tuning preset {name:?}"))),
     };
     tuning_dict(py, &t)
 }
@@ -337,25 +280,10 @@ fn estimator_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'
     let t = match name {
         "paper_simulation" => EstimatorTuning::paper_simulation(),
         "paper_experiment" => EstimatorTuning::paper_experiment(),
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "unknown estimator tuning preset {name:?}"
-            )))
-        }
+        _ => return Err(PyValueError::new_err(format!("unknown estimator tuning preset {name:?}"))),
     };
     let d = PyDict::new(py);
-    for (k, v) in [
-        ("f1", t.f1),
-        ("f2", t.f2),
-        ("eta1", t.eta1),
-        ("eta2", t.eta2),
-        ("gamma_u", t.gamma_u),
-        ("gamma_l", t.gamma_l),
-        ("xi", t.xi),
-        ("imu_height", t.imu_height),
-        ("imu_x", t.imu_x),
-        ("min_speed", t.min_speed),
-    ] {
+    for (k, v) in [("f1", t.f1), ("f2", t.f2), ("eta1", t.eta1), ("eta2", t.eta2), ("gamma_u", t.gamma_u), ("gamma_l", t.gamma_l), ("xi", t.xi), ("imu_height", t.imu_height), ("imu_x", t.imu_x), ("min_speed", t.min_speed)] {
         d.set_item(k, v)?;
     }
     d.set_item("n_a", t.n_a)?;
@@ -370,19 +298,10 @@ fn validate_estimator_tuning(tuning: &Bound<'_, PyAny>) -> PyResult<()> {
 /// Discrete linear part of the estimator for one dt, (Phi, Gamma0, Gamma1):
 /// x⁺ = Phi·x + Gamma0·w_prev + Gamma1·(w_now − w_prev), x = [φ̄_s, φ̂, φ̄̂], w = [φ_s, φ̇_m].
 #[pyfunction]
-fn estimator_transition<'py>(
-    py: Python<'py>,
-    tuning: &Bound<'py, PyAny>,
-    dt: f64,
-) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
+fn estimator_transition<'py>(py: Python<'py>, tuning: &Bound<'py, PyAny>, dt: f64) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
     let t = estimator_tuning_from(tuning)?;
     if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
-        return Err(CoreError(RollError::InvalidInput {
-            field: "dt",
-            value: dt,
-            reason: "must be in (0, 1] s",
-        })
-        .into());
+        return Err(CoreError(RollError::InvalidInput { field: "dt", value: dt, reason: "must be in (0, 1] s" }).into());
     }
     let tr = rollcore::estimator::estimator_transition(&t, dt);
     Ok((mat(py, &tr.phi), mat(py, &tr.gamma0), mat(py, &tr.gamma1)))
@@ -419,14 +338,7 @@ fn vec1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 
 type Arr2<'py> = Bound<'py, PyArray2<f64>>;
 type Vec1<'py> = Bound<'py, PyArray1<f64>>;
-type QpTuple<'py> = (
-    Arr2<'py>,
-    Vec1<'py>,
-    Arr2<'py>,
-    Vec1<'py>,
-    Vec1<'py>,
-    Vec1<'py>,
-);
+type QpTuple<'py> = (Arr2<'py>, Vec1<'py>, Arr2<'py>, Vec1<'py>, Vec1<'py>, Vec1<'py>);
 
 fn qp_tuple<'py>(py: Python<'py>, qp: &rollcore::CondensedQp) -> QpTuple<'py> {
     let h = Array2::from_diag(&Array1::from_iter(qp.h_diag.iter().copied()));
@@ -453,12 +365,7 @@ fn continuous_model<'py>(
 ) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Arr2<'py>)> {
     let p = vehicle_from(vehicle)?;
     let cm = rollcore::continuous_model(&p, u, v, yaw_rate, steer).py()?;
-    Ok((
-        mat(py, &cm.e),
-        mat(py, &cm.a),
-        mat(py, &cm.b),
-        mat(py, &cm.c),
-    ))
+    Ok((mat(py, &cm.e), mat(py, &cm.a), mat(py, &cm.b), mat(py, &cm.c)))
 }
 
 /// The model the MPC step uses (docs/theory.md): the tuning's tyre model linearised at the slip
@@ -487,13 +394,7 @@ fn affine_prediction_model<'py>(
     let dm = rollcore::continuous_model_with(&p, u, v, yaw_rate, steer, &tyres, steer_rate)
         .and_then(|m| m.discretise(t.ts))
         .py()?;
-    Ok((
-        mat(py, &dm.a),
-        mat(py, &dm.b),
-        mat(py, &dm.c),
-        vec1(py, dm.e.as_slice()),
-        dm.y0,
-    ))
+    Ok((mat(py, &dm.a), mat(py, &dm.b), mat(py, &dm.c), vec1(py, dm.e.as_slice()), dm.y0))
 }
 
 /// Discrete prediction model (eq. 17, B.6) at (u, v, yaw_rate, steer) for sample time ts.
@@ -698,11 +599,7 @@ impl PyRolloverMpc {
     }
 
     /// Tells the controller the motor limits per wheel [N·m], e.g. a dead motor: 0 and 0.
-    fn set_motor_limits(
-        &mut self,
-        t_min: &Bound<'_, PyAny>,
-        t_max: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
+    fn set_motor_limits(&mut self, t_min: &Bound<'_, PyAny>, t_max: &Bound<'_, PyAny>) -> PyResult<()> {
         let lo: [f64; 4] = vector(t_min, "t_min")?;
         let hi: [f64; 4] = vector(t_max, "t_max")?;
         self.inner.set_motor_limits(lo, hi).py()
@@ -718,12 +615,7 @@ impl PyRolloverMpc {
     fn last_solution<'py>(&self, py: Python<'py>) -> (Vec1<'py>, Vec1<'py>, Vec1<'py>, Vec1<'py>) {
         let (z, d) = self.inner.solution();
         let (n, ni) = (z.len(), d.len() - 2 * z.len());
-        (
-            vec1(py, z),
-            vec1(py, &d[..ni]),
-            vec1(py, &d[ni + n..]),
-            vec1(py, &d[ni..ni + n]),
-        )
+        (vec1(py, z), vec1(py, &d[..ni]), vec1(py, &d[ni + n..]), vec1(py, &d[ni..ni + n]))
     }
 
     /// Model state x₀ = [r, v, α_f, α_r, φ̇, φ] the last step used (slip angles limited to the
@@ -749,10 +641,7 @@ impl PyRolloverMpc {
 
     fn __repr__(&self) -> String {
         let t = self.inner.tuning();
-        format!(
-            "RolloverMpc(ts={}, n_p={}, n_c={}, ri_max={})",
-            t.ts, t.n_p, t.n_c, t.ri_max
-        )
+        format!("RolloverMpc(ts={}, n_p={}, n_c={}, ri_max={})", t.ts, t.n_p, t.n_c, t.ri_max)
     }
 }
 
@@ -770,27 +659,16 @@ impl PyQpRunner {
     fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
         let v = vehicle_from(vehicle)?;
         let t = tuning_from(tuning)?;
-        Ok(Self {
-            inner: rollcore::qp::QpRunner::new(&v, &t).py()?,
-            n_p: t.n_p,
-            n_c: t.n_c,
-        })
+        Ok(Self { inner: rollcore::qp::QpRunner::new(&v, &t).py()?, n_p: t.n_p, n_c: t.n_c })
     }
 
     /// Solves `mpc`'s last QP with `solver` ("active_set", "dense", "clarabel"): (status, iterations,
     /// seconds, z). The active set is hot from this runner's previous call.
-    fn solve<'py>(
-        &mut self,
-        py: Python<'py>,
-        mpc: PyRef<'_, PyRolloverMpc>,
-        solver: &str,
-    ) -> PyResult<(&'static str, u32, f64, Vec1<'py>)> {
+    fn solve<'py>(&mut self, py: Python<'py>, mpc: PyRef<'_, PyRolloverMpc>, solver: &str) -> PyResult<(&'static str, u32, f64, Vec1<'py>)> {
         let kind = choice("solver", solver, SolverKind::parse, SOLVERS)?;
         let t = mpc.inner.tuning();
         if (t.n_p, t.n_c) != (self.n_p, self.n_c) {
-            return Err(ParameterError::new_err(
-                "mpc: its tuning's n_p, n_c differ from this runner's",
-            ));
+            return Err(ParameterError::new_err("mpc: its tuning's n_p, n_c differ from this runner's"));
         }
         let (st, it, dt, x) = self.inner.solve(mpc.inner.qp(), kind);
         let name = match st {
@@ -819,9 +697,7 @@ impl PyRollEstimator {
     fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
         let p = vehicle_from(vehicle)?;
         let t = estimator_tuning_from(tuning)?;
-        Ok(Self {
-            inner: rollcore::RollEstimator::new(&p, t).py()?,
-        })
+        Ok(Self { inner: rollcore::RollEstimator::new(&p, t).py()? })
     }
 
     /// One sample; returns the roll estimate φ̂ [rad]. dt [s] since the previous sample,
@@ -832,30 +708,8 @@ impl PyRollEstimator {
     /// `degraded` (see rollcore's `update_tolerant`).
     #[pyo3(signature = (dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank=0.0, strict=true))]
     #[allow(clippy::too_many_arguments)]
-    fn update(
-        &mut self,
-        dt: f64,
-        roll_rate: f64,
-        a_y: f64,
-        yaw_rate: f64,
-        u: f64,
-        v: f64,
-        u_dot: f64,
-        v_dot: f64,
-        road_bank: f64,
-        strict: bool,
-    ) -> PyResult<f64> {
-        let inp = EstimatorInput {
-            dt,
-            roll_rate,
-            a_y,
-            yaw_rate,
-            u,
-            v,
-            u_dot,
-            v_dot,
-            road_bank,
-        };
+    fn update(&mut self, dt: f64, roll_rate: f64, a_y: f64, yaw_rate: f64, u: f64, v: f64, u_dot: f64, v_dot: f64, road_bank: f64, strict: bool) -> PyResult<f64> {
+        let inp = EstimatorInput { dt, roll_rate, a_y, yaw_rate, u, v, u_dot, v_dot, road_bank };
         if strict {
             self.inner.update(&inp).py()
         } else {
@@ -942,23 +796,11 @@ fn fmu_binary(py: Python<'_>) -> Bound<'_, pyo3::types::PyBytes> {
 /// (guid, modelDescription.xml, resources/rollmpc_parameters.txt) of an FMU with these start
 /// values; the parameters are validated first (ValueError naming the field).
 #[pyfunction]
-fn fmu_files(
-    vehicle: &Bound<'_, PyAny>,
-    tuning: &Bound<'_, PyAny>,
-    estimator: &Bound<'_, PyAny>,
-) -> PyResult<(String, String, String)> {
-    let p = rollmpc::Params {
-        vehicle: vehicle_from(vehicle)?,
-        mpc: tuning_from(tuning)?,
-        estimator: estimator_tuning_from(estimator)?,
-    };
+fn fmu_files(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>, estimator: &Bound<'_, PyAny>) -> PyResult<(String, String, String)> {
+    let p = rollmpc::Params { vehicle: vehicle_from(vehicle)?, mpc: tuning_from(tuning)?, estimator: estimator_tuning_from(estimator)? };
     let guid = rollmpc::guid_of(&rollmpc::resource_text(&p, ""));
     let text = rollmpc::resource_text(&p, &guid);
-    Ok((
-        guid.clone(),
-        rollmpc::model_description(&p, &guid, env!("CARGO_PKG_VERSION")),
-        text,
-    ))
+    Ok((guid.clone(), rollmpc::model_description(&p, &guid, env!("CARGO_PKG_VERSION")), text))
 }
 
 #[pymodule]

@@ -287,16 +287,8 @@ impl ActiveSetQp {
         let (n, q) = (self.n, self.q);
         for i in 0..q {
             for k in 0..=i {
-                let (ri, rk) = (
-                    &self.s_rows[i * n..(i + 1) * n],
-                    &self.s_rows[k * n..(k + 1) * n],
-                );
-                let mut s: f64 = ri
-                    .iter()
-                    .zip(rk)
-                    .zip(&self.hf)
-                    .map(|((a, b), h)| a * b * h)
-                    .sum();
+                let (ri, rk) = (&self.s_rows[i * n..(i + 1) * n], &self.s_rows[k * n..(k + 1) * n]);
+                let mut s: f64 = ri.iter().zip(rk).zip(&self.hf).map(|((a, b), h)| a * b * h).sum();
                 for t in 0..k {
                     s -= self.ll[i * n + t] * self.ll[k * n + t];
                 }
@@ -348,11 +340,7 @@ impl ActiveSetQp {
             let row = &self.s_rows[i * n..(i + 1) * n];
             let mut s = self.s_b[i];
             for j in 0..n {
-                s += if self.sgn[j] == 0.0 {
-                    row[j] * self.g[j] * self.hinv[j]
-                } else {
-                    -row[j] * self.z[j]
-                };
+                s += if self.sgn[j] == 0.0 { row[j] * self.g[j] * self.hinv[j] } else { -row[j] * self.z[j] };
             }
             rhs[i] = s;
         }
@@ -610,11 +598,7 @@ impl ActiveSetQp {
                     }
                 }
                 let slack_p = self.np.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>() - rhs;
-                let t2 = if ns > DEP_TOL {
-                    -slack_p / ns
-                } else {
-                    f64::INFINITY
-                };
+                let t2 = if ns > DEP_TOL { -slack_p / ns } else { f64::INFINITY };
                 let t = t1.min(t2);
                 if !t.is_finite() {
                     return Step::Fail(SolverStatus::PrimalInfeasible);
@@ -652,12 +636,7 @@ impl ActiveSetQp {
 
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let n = self.n;
-        let (hd, g, lb, ub) = (
-            qp.h_diag.as_slice(),
-            qp.g.as_slice(),
-            qp.lb.as_slice(),
-            qp.ub.as_slice(),
-        );
+        let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
         for k in 0..n {
             let d = self.d[k];
             self.h[k] = hd[k] * d * d;
@@ -670,12 +649,7 @@ impl ActiveSetQp {
         let phi = qp.phi.as_slice();
         self.pair_s.copy_from_slice(&qp.pair_s);
         self.diff_bound = qp.diff_bound / self.d[0];
-        let jump = self
-            .b
-            .iter()
-            .zip(qp.b.as_slice())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
         if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
@@ -683,11 +657,7 @@ impl ActiveSetQp {
         let mut iters = 0u32;
         self.updates = 0;
         self.hot = false;
-        let len = if jump <= HOT_START_JUMP {
-            self.prev_len
-        } else {
-            0
-        };
+        let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
         self.cold_start();
         if len > 0 && self.hot_start(phi, len) {
             self.hot = true;
@@ -699,14 +669,10 @@ impl ActiveSetQp {
             Step::Fail(s) => QpStatus::Failed(s),
         };
         let finite = self.z.iter().all(|v| v.is_finite());
-        let status = if status == QpStatus::Solved && !finite {
-            QpStatus::Failed(SolverStatus::NumericalError)
-        } else {
-            status
-        };
-        // the multipliers (SI, written once: a bound's ×1/d_j, a differential row's ×1/d_0), and
-        // the working set for the next hot start (q ≤ n by push_general; a solved set has at
-        // most n constraints in all, a failed one is not kept)
+        let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
+        // the solution in SI, and the working set for the next hot start (q ≤ n by
+        // push_general; a solved set has at most n constraints in all, a failed one is not
+        // kept); the multipliers are formed only when asked (`duals`)
         let mut len = 0;
         for p in 0..self.q {
             self.prev[len] = self.s_ids[p];
@@ -721,11 +687,7 @@ impl ActiveSetQp {
             }
             self.x[j] = self.z[j] * self.d[j];
         }
-        self.prev_len = if status == QpStatus::Solved && len <= n {
-            len
-        } else {
-            0
-        };
+        self.prev_len = if status == QpStatus::Solved && len <= n { len } else { 0 };
         (status, self.updates)
     }
 }

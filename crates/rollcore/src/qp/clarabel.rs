@@ -9,11 +9,11 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::{scales_with, to_si, QpSolver, QpStatus, TORQUE_SCALE};
 use crate::condense::{block_of, CondensedQp};
 use crate::error::{Result, RollError};
 use crate::model::NU;
 use crate::params::MpcTuning;
+use super::{scales_with, to_si, QpSolver, QpStatus, TORQUE_SCALE};
 
 /// The clarabel settings that matter here; `Default` is what the MPC uses. The timing study of
 /// `cargo bench` varies them one at a time (docs/performance.md).
@@ -32,12 +32,7 @@ impl Default for ClarabelConfig {
     /// at most 0.002 N·m over the recorded fishhook and lane change and costs 35 % of the solve
     /// time (docs/performance.md).
     fn default() -> Self {
-        Self {
-            tol: 1e-8,
-            equilibrate: true,
-            iterative_refinement: false,
-            torque_scale: TORQUE_SCALE,
-        }
+        Self { tol: 1e-8, equilibrate: true, iterative_refinement: false, torque_scale: TORQUE_SCALE }
     }
 }
 
@@ -170,14 +165,7 @@ impl ClarabelQp {
     /// (whatever the status; callers decide whether to use it).
     pub fn solve(&mut self, qp: &CondensedQp) -> SolveInfo {
         fill_nz(&self.src, &self.scale, qp, &mut self.a_nz);
-        fill_qb(
-            self.n,
-            self.n_ineq,
-            &self.scale,
-            qp,
-            &mut self.q,
-            &mut self.b,
-        );
+        fill_qb(self.n, self.n_ineq, &self.scale, qp, &mut self.q, &mut self.b);
         let updated = self
             .solver
             .update_A(&self.a_nz)
@@ -192,14 +180,7 @@ impl ClarabelQp {
         }
         self.solver.solve();
         let sol = &self.solver.solution;
-        to_si(
-            &self.scale,
-            self.n_ineq,
-            &sol.x,
-            &sol.z,
-            &mut self.x,
-            &mut self.duals,
-        );
+        to_si(&self.scale, self.n_ineq, &sol.x, &sol.z, &mut self.x, &mut self.duals);
         SolveInfo {
             status: sol.status,
             iterations: sol.iterations,

@@ -9,9 +9,9 @@
 //! a solve allocates nothing and takes a deterministic number of iterations for the same input.
 //! Variables are scaled like the clarabel path (torques in kN·m).
 
-use super::{scales, to_si, QpSolver, QpStatus};
 use crate::condense::{block_of, CondensedQp};
 use crate::model::NU;
+use super::{scales, to_si, QpSolver, QpStatus};
 
 const START_SLACK: f64 = 0.1;
 const START_MU: f64 = 0.1;
@@ -115,11 +115,7 @@ impl DenseQp {
             rc: v(m),
             w: v(m),
             k: v(tri),
-            outer: if n_p * tri <= OUTER_BUDGET {
-                v(n_p * tri)
-            } else {
-                Vec::new()
-            },
+            outer: if n_p * tri <= OUTER_BUDGET { v(n_p * tri) } else { Vec::new() },
             rhs: v(n),
             dz: v(n),
             ds: v(m),
@@ -157,11 +153,7 @@ impl DenseQp {
     fn c_dot(&self, p: usize, v: &[f64]) -> f64 {
         let e = self.eps_col(self.step_of(p));
         let s = self.pair_s[p];
-        let t = if s != 0.0 {
-            s * v[e - 4..e].iter().sum::<f64>()
-        } else {
-            0.0
-        };
+        let t = if s != 0.0 { s * v[e - 4..e].iter().sum::<f64>() } else { 0.0 };
         t - v[e]
     }
 
@@ -332,11 +324,7 @@ impl DenseQp {
         let n = self.n;
         for i in 0..n {
             let oi = i * (i + 1) / 2;
-            let dot: f64 = self.k[oi..oi + i]
-                .iter()
-                .zip(&self.rhs[..i])
-                .map(|(a, b)| a * b)
-                .sum();
+            let dot: f64 = self.k[oi..oi + i].iter().zip(&self.rhs[..i]).map(|(a, b)| a * b).sum();
             self.rhs[i] = (self.rhs[i] - dot) * self.inv_diag[i];
         }
         // Lᵀx = y by columns of Lᵀ, i.e. the contiguous rows of L
@@ -353,11 +341,7 @@ impl DenseQp {
     /// Newton direction for the current r_d, r_p and r_c (factor already done).
     fn direction(&mut self) {
         // rhs = −r_d − Gᵀ(W r_p − S⁻¹ r_c)
-        let terms = self
-            .w
-            .iter()
-            .zip(&self.rp)
-            .zip(self.rc.iter().zip(&self.inv_s));
+        let terms = self.w.iter().zip(&self.rp).zip(self.rc.iter().zip(&self.inv_s));
         for (gz, ((w, rp), (rc, inv))) in self.gz.iter_mut().zip(terms) {
             *gz = w * rp - rc * inv;
         }
@@ -371,12 +355,12 @@ impl DenseQp {
         self.dz.copy_from_slice(&self.rhs);
         let mut gdz = std::mem::take(&mut self.gz);
         self.g_mul(&self.dz, &mut gdz);
-        for ((ds, dl), ((rp, g), ((rc, l), inv))) in self.ds.iter_mut().zip(&mut self.dl).zip(
-            self.rp
-                .iter()
-                .zip(&gdz)
-                .zip(self.rc.iter().zip(&self.lam).zip(&self.inv_s)),
-        ) {
+        for ((ds, dl), ((rp, g), ((rc, l), inv))) in self
+            .ds
+            .iter_mut()
+            .zip(&mut self.dl)
+            .zip(self.rp.iter().zip(&gdz).zip(self.rc.iter().zip(&self.lam).zip(&self.inv_s)))
+        {
             *ds = -rp - g;
             *dl = -(rc + l * *ds) * inv;
         }
@@ -498,19 +482,14 @@ impl DenseQp {
             }
             // Near the end the normal equations lose digits (W spans ~16 decades): an iterate
             // that is already accurate to 1e-6/1e-7/1e-9 is accepted rather than lost.
-            let acceptable =
-                rd_max <= 1e3 * self.tol * gnorm && rp_max <= 1e2 * self.tol && mu <= self.tol;
+            let acceptable = rd_max <= 1e3 * self.tol * gnorm && rp_max <= 1e2 * self.tol && mu <= self.tol;
             let weights = self.inv_s.iter_mut().zip(&mut self.w);
             for ((inv, w), (s, l)) in weights.zip(self.s.iter().zip(&self.lam)) {
                 *inv = 1.0 / s;
                 *w = l * *inv;
             }
             if !self.factor() {
-                status = if acceptable {
-                    DenseStatus::Solved
-                } else {
-                    DenseStatus::NumericalError
-                };
+                status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
                 break;
             }
             // predictor
@@ -520,12 +499,7 @@ impl DenseQp {
             self.direction();
             let a_aff = self.max_step(&self.ds, &self.dl);
             let mut mu_aff = 0.0;
-            for ((s, l), (ds, dl)) in self
-                .s
-                .iter()
-                .zip(&self.lam)
-                .zip(self.ds.iter().zip(&self.dl))
-            {
+            for ((s, l), (ds, dl)) in self.s.iter().zip(&self.lam).zip(self.ds.iter().zip(&self.dl)) {
                 mu_aff += (s + a_aff * ds) * (l + a_aff * dl);
             }
             mu_aff /= m as f64;
@@ -542,35 +516,19 @@ impl DenseQp {
             self.direction();
             let a = (0.99 * self.max_step(&self.ds, &self.dl)).min(1.0);
             if a < 1e-10 {
-                status = if acceptable {
-                    DenseStatus::Solved
-                } else {
-                    DenseStatus::NumericalError
-                };
+                status = if acceptable { DenseStatus::Solved } else { DenseStatus::NumericalError };
                 break;
             }
             for (z, dz) in self.z.iter_mut().zip(&self.dz) {
                 *z += a * dz;
             }
-            for ((s, l), (ds, dl)) in self
-                .s
-                .iter_mut()
-                .zip(&mut self.lam)
-                .zip(self.ds.iter().zip(&self.dl))
-            {
+            for ((s, l), (ds, dl)) in self.s.iter_mut().zip(&mut self.lam).zip(self.ds.iter().zip(&self.dl)) {
                 *s += a * ds;
                 *l += a * dl;
             }
             iters = it + 1;
         }
-        to_si(
-            &self.d,
-            2 * npr,
-            &self.z,
-            &self.lam,
-            &mut self.x,
-            &mut self.duals,
-        );
+        to_si(&self.d, 2 * npr, &self.z, &self.lam, &mut self.x, &mut self.duals);
         (status, iters)
     }
 }
@@ -580,12 +538,8 @@ impl QpSolver for DenseQp {
         let (st, it) = self.solve(qp);
         let st = match st {
             DenseStatus::Solved => QpStatus::Solved,
-            DenseStatus::MaxIterations => {
-                QpStatus::Failed(::clarabel::solver::SolverStatus::MaxIterations)
-            }
-            DenseStatus::NumericalError => {
-                QpStatus::Failed(::clarabel::solver::SolverStatus::NumericalError)
-            }
+            DenseStatus::MaxIterations => QpStatus::Failed(::clarabel::solver::SolverStatus::MaxIterations),
+            DenseStatus::NumericalError => QpStatus::Failed(::clarabel::solver::SolverStatus::NumericalError),
         };
         (st, it)
     }

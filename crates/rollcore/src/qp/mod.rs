@@ -33,22 +33,13 @@ pub fn scales(n: usize) -> Vec<f64> {
 
 /// As `scales` with another torque unit [N·m] (clarabel's settings study: 1, unscaled).
 pub fn scales_with(n: usize, torque_unit: f64) -> Vec<f64> {
-    (0..n)
-        .map(|j| if j % NU < 4 { torque_unit } else { 1.0 })
-        .collect()
+    (0..n).map(|j| if j % NU < 4 { torque_unit } else { 1.0 }).collect()
 }
 
 /// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower, then the
 /// differential rows, all of `duals`' length) in SI. The box and differential rows are in
 /// solver units (torques), so their multipliers scale by 1/d.
-pub(crate) fn to_si(
-    d: &[f64],
-    n_soft: usize,
-    z: &[f64],
-    lam: &[f64],
-    x: &mut [f64],
-    duals: &mut [f64],
-) {
+pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f64], duals: &mut [f64]) {
     let n = d.len();
     for j in 0..n {
         x[j] = z[j] * d[j];
@@ -57,10 +48,7 @@ pub(crate) fn to_si(
     }
     duals[..n_soft].copy_from_slice(&lam[..n_soft]);
     // differential rows act on torques only (d[0] is a torque's unit)
-    for (du, l) in duals[n_soft + 2 * n..]
-        .iter_mut()
-        .zip(&lam[n_soft + 2 * n..])
-    {
+    for (du, l) in duals[n_soft + 2 * n..].iter_mut().zip(&lam[n_soft + 2 * n..]) {
         *du = l / d[0];
     }
 }
@@ -133,23 +121,14 @@ pub struct QpRunner {
 }
 
 impl QpRunner {
-    pub fn new(
-        veh: &crate::params::VehicleParams,
-        tune: &crate::params::MpcTuning,
-    ) -> crate::error::Result<Self> {
+    pub fn new(veh: &crate::params::VehicleParams, tune: &crate::params::MpcTuning) -> crate::error::Result<Self> {
         let qp = crate::mpc::pattern_qp(veh, tune)?;
-        Ok(Self {
-            solvers: Solvers::new(tune, &qp)?,
-        })
+        Ok(Self { solvers: Solvers::new(tune, &qp)? })
     }
 
     /// Solves `qp` (which must come from an MPC of the same tuning) with `kind`: (status,
     /// iterations, wall time [s], SI solution).
-    pub fn solve(
-        &mut self,
-        qp: &CondensedQp,
-        kind: crate::params::SolverKind,
-    ) -> (QpStatus, u32, f64, &[f64]) {
+    pub fn solve(&mut self, qp: &CondensedQp, kind: crate::params::SolverKind) -> (QpStatus, u32, f64, &[f64]) {
         let solver = self.solvers.get(kind);
         let t0 = std::time::Instant::now();
         let (st, it) = solver.solve_qp(qp);
