@@ -179,8 +179,9 @@ impl RolloverMpc {
         &self.qp
     }
 
-    /// Decision vector z (SI, clipped to the box) and multipliers of the last solve, see
-    /// `qp::clarabel::ClarabelQp::duals`. Meaningful when the last status was solved or almost_solved.
+    /// Decision vector z (SI, clipped to the box) and multipliers of the last solve (formed on
+    /// this call: a new vector; the order of `qp::QpSolver::duals`). Meaningful when the last
+    /// status was solved or almost_solved.
     pub fn solution(&self) -> (&[f64], Vec<f64>) {
         (&self.sol_x, self.solvers.duals_of(self.sol_kind))
     }
