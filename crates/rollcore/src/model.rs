@@ -122,26 +122,9 @@ pub fn continuous_model_with(
     steer_rate: f64,
 ) -> Result<ContinuousModel> {
     let mut cm = ContinuousModel::zeros();
-    continuous_model_into(p, u0, v0, r0, steer, tyres, steer_rate, &mut cm)?;
+    let parts = (&mut cm.a, &mut cm.b, &mut cm.c, &mut cm.d, &mut cm.y0);
+    continuous_parts(p, u0, v0, r0, steer, tyres, steer_rate, parts)?.write(&mut cm.e);
     Ok(cm)
-}
-
-/// `continuous_model_with` written into `out` (every field).
-#[allow(clippy::too_many_arguments)]
-pub fn continuous_model_into(
-    p: &VehicleParams,
-    u0: f64,
-    v0: f64,
-    r0: f64,
-    steer: f64,
-    tyres: &AxleTyres,
-    steer_rate: f64,
-    out: &mut ContinuousModel,
-) -> Result<()> {
-    let parts = (&mut out.a, &mut out.b, &mut out.c, &mut out.d, &mut out.y0);
-    let es = continuous_parts(p, u0, v0, r0, steer, tyres, steer_rate, parts)?;
-    es.write(&mut out.e);
-    Ok(())
 }
 
 /// E's entries off the identity (eq. B.1): the yaw inertia, the slip-angle rows' coupling to
@@ -341,7 +324,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 }
 
 impl ContinuousModel {
-    /// All zero (a buffer for `continuous_model_into`).
+    /// All zero.
     pub fn zeros() -> Self {
         Self { e: Matrix6::zeros(), a: Matrix6::zeros(), b: Matrix6x5::zeros(), c: RowVector6::zeros(), d: Vector6::zeros(), y0: 0.0 }
     }
