@@ -126,6 +126,14 @@ pub struct ActiveSetQp {
     updates: u32,
 }
 
+/// Prediction step k of soft-row pair p and its move block (pair p is at step p mod N_p; there
+/// are N_p or 2·N_p pairs, so no division is needed).
+#[inline]
+fn pair_at(p: usize, n_p: usize, n_c: usize) -> (usize, usize) {
+    let k = if p < n_p { p } else { p - n_p };
+    (k, crate::condense::block_of(k, n_c))
+}
+
 enum Step {
     Done,
     Fail(SolverStatus),
@@ -202,12 +210,9 @@ impl ActiveSetQp {
         }
     }
 
-    /// Prediction step k of soft-row pair p and its move block (pair p is at step p mod N_p;
-    /// there are N_p or 2·N_p pairs, so no division is needed).
     #[inline]
     fn pair_at(&self, p: usize) -> (usize, usize) {
-        let k = if p < self.n_p { p } else { p - self.n_p };
-        (k, crate::condense::block_of(k, self.n_c))
+        pair_at(p, self.n_p, self.n_c)
     }
 
     /// Normal (≥ form, scaled) and right-hand side of general constraint i into `np`.
@@ -260,18 +265,20 @@ impl ActiveSetQp {
             *t = u[0] + u[1] + u[2] + u[3];
         }
         let np2 = ms / 2;
-        for p in 0..np2 {
-            let (k, blk) = self.pair_at(p);
+        let (sv_plus, sv_minus) = self.sv[..ms].split_at_mut(np2);
+        let (b_plus, b_minus) = self.b[..ms].split_at(np2);
+        for (p, ((sp, sm), (bp, bm))) in sv_plus.iter_mut().zip(sv_minus).zip(b_plus.iter().zip(b_minus)).enumerate() {
+            let (k, blk) = pair_at(p, n_p, self.n_c);
             let common = self.pair_s[p] * self.tsum[blk] - self.xs[NU * blk + 4];
             let y = self.phix[k];
-            self.sv[p] = self.b[p] - (y + common);
-            self.sv[np2 + p] = self.b[np2 + p] - (common - y);
+            *sp = bp - (y + common);
+            *sm = bm - (common - y);
         }
         let (up, rest) = self.sv[ms..].split_at_mut(n);
         let (lo, dr) = rest.split_at_mut(n);
-        for k in 0..n {
-            up[k] = self.hi[k] - z[k];
-            lo[k] = z[k] - self.lo[k];
+        for (((up, lo), z), (hi, lb)) in up.iter_mut().zip(lo.iter_mut()).zip(z).zip(self.hi.iter().zip(&self.lo)) {
+            *up = hi - z;
+            *lo = z - lb;
         }
         let nd = self.diff.len();
         for (q, &[a, b]) in self.diff.iter().enumerate() {
@@ -378,12 +385,15 @@ impl ActiveSetQp {
             }
         }
         let mut ns = 0.0;
+        // every slice cut to n first, so the loop indexes without bounds checks
+        let (zs, rb) = (&mut self.zs[..n], &mut self.rb[..n]);
+        let (nrv, w, hf, np, sgn) = (&self.nrv[..n], &self.w[..n], &self.hf[..n], &self.np[..n], &self.sgn[..n]);
         for j in 0..n {
-            let nr = self.nrv[j];
+            let nr = nrv[j];
             // free: zs = (n_p − N r)/h, rb = 0; fixed: zs = 0, rb = σ·(n_p − N r)
-            self.zs[j] = self.w[j] - nr * self.hf[j];
-            ns += self.zs[j] * self.np[j];
-            self.rb[j] = self.sgn[j] * (self.np[j] - nr);
+            zs[j] = w[j] - nr * hf[j];
+            ns += zs[j] * np[j];
+            rb[j] = sgn[j] * (np[j] - nr);
         }
         ns
     }
@@ -587,10 +597,10 @@ impl ActiveSetQp {
                         }
                     }
                 }
-                for j in 0..self.n {
+                for (j, (&r, &u)) in self.rb.iter().zip(&self.ub).enumerate() {
                     // rb is 0 for a free variable
-                    if self.rb[j] > 0.0 {
-                        let t = self.ub[j] / self.rb[j];
+                    if r > 0.0 {
+                        let t = u / r;
                         if t < t1 {
                             t1 = t;
                             drop = self.n + j;
