@@ -193,3 +193,69 @@ def test_a_rate_limited_motor_does_not_change_the_answer(layout):
         assert not r.two_inch_lift
         peak[rate] = float(np.nanmax(np.abs(r.ri_true)))
     assert abs(peak[5.0e3] - peak[1.0e6]) < 0.03 and peak[5.0e3] <= 0.85, peak
+
+
+# --- wheel-slip control (rollmpc.actuators.SlipControl) -------------------------------------
+
+from rollmpc.actuators import SlipControl, SlipModulator  # noqa: E402
+
+
+@pytest.mark.parametrize("field,value", [("kappa_max", 0.0), ("release_s", -0.01), ("reapply_s", float("nan")),
+                                         ("kappa_max", True)])
+def test_slip_control_rejects_bad_settings_by_name(field, value):
+    with pytest.raises(ValueError, match=f"SlipControl.{field}"):
+        SlipControl(**{field: value})
+
+
+def test_the_modulator_releases_past_the_slip_threshold_and_reapplies():
+    """A braked wheel past −κ_max loses its brake within release_s and gets it back within
+    reapply_s once the slip is back; a driven wheel past +κ_max likewise its motor torque; a
+    torque the slip does not oppose (braking a wheel that spins forward) is left alone."""
+    sc, dt = SlipControl(kappa_max=0.1, release_s=0.02, reapply_s=0.1), 0.001
+    mod = SlipModulator(sc, dt)
+    motor, brake = np.array([0.0, 500.0, 0.0, 200.0]), np.array([-1500.0, 0.0, -800.0, 0.0])
+    kappa = [-0.3, 0.3, 0.3, 0.05]
+    for _ in range(20):
+        m, b = mod.step(kappa, motor, brake)
+    assert b[0] == pytest.approx(0.0, abs=1e-9) and m[1] == pytest.approx(0.0, abs=1e-9)
+    assert b[2] == -800.0 and m[3] == 200.0          # slip not against the torque: untouched
+    for k in range(100):
+        m, b = mod.step([0.0] * 4, motor, brake)
+        if k == 49:
+            assert -1500.0 < b[0] < 0.0               # halfway back
+    assert b[0] == pytest.approx(-1500.0) and m[1] == pytest.approx(500.0)
+
+
+@pytest.mark.parametrize("plant_kind", ["ours", "commonroad"])
+def test_slip_control_keeps_a_hard_braked_wheel_from_locking(plant_kind):
+    """Straight-line braking at 25 m/s with 2.5 kN·m on every wheel: without slip control the
+    wheels lock (κ → −1); through the modulator the slip stays near κ_max (cycling; measured
+    −0.13 on both plants against −1.0) and the car decelerates at least as hard as on locked
+    wheels (the tyre's peak is above its sliding friction). Both plants report the slip in
+    ``truth()['kappa']``."""
+    if plant_kind == "ours":
+        spec = rollmpc.PlantParams.paper_equinox()
+    else:
+        pytest.importorskip("vehiclemodels")
+        from rollmpc.plants.commonroad import CommonRoadVehicle
+        spec = CommonRoadVehicle(3)  # the VW Vanagon
+    dt, sc = 0.001, SlipControl()
+    res = {}
+    for on in (False, True):
+        plant, mod = spec.build(25.0, dt), SlipModulator(sc, dt)
+        worst, truth = 0.0, plant.truth()
+        for k in range(1500):
+            motor, brake = np.zeros(4), np.full(4, -2500.0)
+            if on:
+                motor, brake = mod.step(truth["kappa"], motor, brake)
+            plant.set_inputs(0.0, motor, brake)
+            plant.step()
+            truth = plant.truth()
+            if k > 300:
+                worst = min(worst, min(truth["kappa"]))
+        res[on] = (worst, truth["u"])
+    assert res[False][0] < -0.9, res                  # locked without
+    assert res[True][0] > -0.35, res                  # held near the threshold with
+    assert res[True][1] < 25.0 - 0.4 * 9.81 * 1.5, res  # and still braking at more than 0.4 g
+    # near the peak of the tyre's curve it stops at least as well as on locked, sliding wheels
+    assert res[True][1] <= res[False][1] + 0.1, res

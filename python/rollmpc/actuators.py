@@ -26,6 +26,15 @@ with an active booster "obtains an active brake pressure within 0.1 seconds" (Vo
 description, active servo unit, 2002–2009): here 10 ms dead time (valve switching and the
 pump's start) and a 30 ms lag, which reach 95 % in 100 ms, and a rate of at most 20 kN·m/s per
 wheel (full front brake torque of 2 kN·m in 0.1 s).
+
+Wheel-slip control (:class:`SlipControl`, an option of :func:`rollmpc.simulate`, off by
+default): the ABS of the hydraulic unit and the traction control of a motor's inverter, which
+every car with brake-based ESC has and neither plant models. A wheel whose longitudinal slip
+κ = (ω·R_e − v_x)/|v_x| passes ``kappa_max`` in the direction of its torque has that torque
+released (to zero within ``release_s``) and reapplied (within ``reapply_s``) once the slip is
+back — the pressure cycling of an ABS, here on the plant's true slip one plant step late (a
+production unit estimates it from the wheel-speed sensors). docs/theory.md §11 ("Still open")
+gives what it changes in the validation matrix.
 """
 from __future__ import annotations
 
@@ -130,3 +139,48 @@ class BrakeActuator:
         lim = d.rate * self.dt
         self.torque = np.minimum(self.torque + np.clip(step, -lim, lim), 0.0)
         return self.torque.copy()
+
+
+@dataclass(frozen=True)
+class SlipControl:
+    """Wheel-slip control in the actuator path (the module's docstring): slip threshold
+    ``kappa_max`` [-], release and reapply times ``release_s``, ``reapply_s`` [s]."""
+
+    kappa_max: float = 0.12
+    release_s: float = 0.02
+    reapply_s: float = 0.10
+
+    def __post_init__(self):
+        for name in ("kappa_max", "release_s", "reapply_s"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < float("inf")):
+                raise ValueError(f"SlipControl.{name} must be a finite number > 0, got {v!r}")
+
+
+class SlipModulator:
+    """The four wheels' torque factors of :class:`SlipControl`, stepped at the plant's dt."""
+
+    def __init__(self, sc: SlipControl, dt: float):
+        self.sc, self.dt = sc, dt
+        self.factor = np.ones(4)
+
+    def step(self, kappa, motor, brake) -> tuple[np.ndarray, np.ndarray]:
+        """(motor, brake) per wheel with each wheel's torque scaled by its factor: a braked
+        wheel's brake (and a negative motor torque), a driven wheel's motor torque; ``kappa``
+        the wheels' slip now."""
+        sc = self.sc
+        motor, brake = np.array(motor, dtype=float), np.array(brake, dtype=float)
+        for w in range(4):
+            total, k = motor[w] + brake[w], float(kappa[w])
+            over = (total < 0.0 and k < -sc.kappa_max) or (total > 0.0 and k > sc.kappa_max)
+            if over:
+                self.factor[w] = max(self.factor[w] - self.dt / sc.release_s, 0.0)
+            else:
+                self.factor[w] = min(self.factor[w] + self.dt / sc.reapply_s, 1.0)
+            if total < 0.0:
+                brake[w] *= self.factor[w]
+                if motor[w] < 0.0:
+                    motor[w] *= self.factor[w]
+            elif motor[w] > 0.0:
+                motor[w] *= self.factor[w]
+        return motor, brake

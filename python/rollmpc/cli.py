@@ -395,8 +395,10 @@ def cmd_validate(args) -> int:
     n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.controllers(layouts))
     bar = _progress("validate", n, False)
     try:
+        from .actuators import SlipControl
         res = va.run(plants, mans, speeds, workers=args.workers,
-                     progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts)
+                     progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts,
+                     slip_control=SlipControl() if args.slip_control else None)
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -409,7 +411,8 @@ def cmd_validate(args) -> int:
     command = ("rollmpc validate" + (" --quick" if args.quick else "") + (f" --vehicle {args.vehicle}" if params else "")
                + (f" --plants {args.plants}" if args.plants and not params else "")
                + (f" --maneuvers {args.maneuvers}" if args.maneuvers else "")
-               + (f" --layouts {args.layouts}" if args.layouts else ""))
+               + (f" --layouts {args.layouts}" if args.layouts else "")
+               + (" --slip-control" if args.slip_control else ""))
     (out / "validation.md").write_text(va.markdown(res, command))
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
@@ -613,6 +616,9 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--layouts", default=None, help="comma-separated actuator layouts for the default controller: "
                                                      "in_wheel_awd, in_wheel_awd_brakes (the default controller's own), brakes, rear_tv, "
                                                      "front_motor, rear_motor")
+    va.add_argument("--slip-control", action="store_true",
+                    help="every cell with wheel-slip control (ABS / traction control) in the actuator path "
+                         "(rollmpc.actuators.SlipControl; default: none, as the plants are)")
     va.set_defaults(func=cmd_validate)
     tl = sub.add_parser("testlog", help="record an identification test (sism, sweep, step) on the plant with "
                                         "realistic sensors, controller off, as a CSV log")

@@ -15,7 +15,7 @@ from .params import EstimatorTuning, MpcTuning
 from .plants import PlantSpec
 from .plant_params import PlantParams
 from .report import RunResult
-from .actuators import BrakeActuator, BrakeDynamics, check_realisable, split
+from .actuators import BrakeActuator, BrakeDynamics, SlipControl, SlipModulator, check_realisable, split
 from .sensors import SensorParams, Sensors
 
 G = 9.81
@@ -32,7 +32,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
              mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
              sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
              use_estimate: bool = True, progress=None, controller_model=None, faults=(), plant=None,
-             brake_dynamics: BrakeDynamics | None = None) -> RunResult:
+             brake_dynamics: BrakeDynamics | None = None, slip_control: SlipControl | None = None) -> RunResult:
     """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
 
     The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
@@ -44,7 +44,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     :class:`PlantParams` or the CommonRoad adapter's ``CommonRoadVehicle``; it replaces
     ``plant_params``. The controller's torques reach the plant through its actuator layout
     (``mpc_tuning.actuators``, :mod:`rollmpc.actuators`): motors through the plant's motor lag,
-    brakes through ``brake_dynamics`` (default: a production ESC hydraulic unit).
+    brakes through ``brake_dynamics`` (default: a production ESC hydraulic unit), and with
+    ``slip_control`` (a :class:`rollmpc.actuators.SlipControl`; default None: none) each wheel's
+    torque through an ABS / traction-control modulator on its slip.
     """
     if plant is not None and plant_params is not None:
         raise ValueError("give plant or plant_params, not both")
@@ -77,6 +79,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     if controller:
         check_realisable(layout, pp)
     brakes = BrakeActuator(brake_dynamics or BrakeDynamics(), dt)
+    if slip_control is not None and not isinstance(slip_control, SlipControl):
+        raise TypeError(f"slip_control must be a SlipControl or None, got {type(slip_control).__name__}")
+    slip = SlipModulator(slip_control, dt) if slip_control is not None else None
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
     truth = plant.truth()
     meas = sensors.imu(truth)
@@ -135,6 +140,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         motor_min = limits_now[0][0] if limits_now is not None else [pp.t_min] * 4
         motor_cmd, brake_cmd = split(layout, drv, cmd, motor_min, veh.brake_max)
         brake_now = brakes.step(brake_cmd)
+        if slip is not None:
+            motor_cmd, brake_now = slip.step(truth["kappa"], motor_cmd, brake_now)
         plant.set_inputs(hw, motor_cmd, brake_now)
         # record the state the inputs act on
         ch["t"][k], ch["handwheel"][k], ch["delta"][k] = t, hw, hw / pp.steering_ratio

@@ -140,6 +140,8 @@ class Cell:
     # controller's model travel with the cell to the worker
     spec: object = None
     model: object = None
+    # the actuator path's wheel-slip control (rollmpc.actuators.SlipControl), None: none
+    slip_control: object = None
 
 
 def run_cell(cell: Cell) -> dict:
@@ -149,7 +151,7 @@ def run_cell(cell: Cell) -> dict:
     try:
         r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
                      controller=tune is not None, mpc_tuning=tune, controller_model=model,
-                     **sensing(SENSORS, EstimatorTuning.paper_simulation(), model))
+                     slip_control=cell.slip_control, **sensing(SENSORS, EstimatorTuning.paper_simulation(), model))
     except (ValueError, FloatingPointError, OverflowError) as e:
         return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph,
                 "controller": cell.controller, "swa_rad": cell.swa_rad, "error": str(e), "ended": "error"}
@@ -175,9 +177,9 @@ def controllers(layouts=()) -> tuple:
 
 
 def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None,
-          layouts=()) -> list[Cell]:
+          layouts=(), slip_control=None) -> list[Cell]:
     custom = custom or {}
-    return [Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)))
+    return [Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)), slip_control)
             for p in plants for m in maneuvers for s in speeds[p] for c in controllers(layouts)]
 
 
@@ -205,12 +207,13 @@ def verdicts(rows: list[dict]) -> list[dict]:
 
 
 def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None,
-        layouts=()) -> dict:
+        layouts=(), slip_control=None) -> dict:
     """The matrix: SWA per plant, then every cell (on the local pool when workers > 1).
-    ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams)."""
+    ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams);
+    ``slip_control``: every cell's actuator path with this wheel-slip control (None: none)."""
     custom = custom or {}
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
-    todo = cells(plants, maneuvers, speeds, swa, custom, layouts)
+    todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control)
     rows = pool_map(run_cell, todo, workers, progress)
     rows = verdicts(rows)
     graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]

@@ -266,13 +266,13 @@ class CommonRoadPlant:
         return np.maximum(-fz, 0.0) / self.p.K_zt
 
     def truth(self) -> dict:
-        s = self.s
+        s, p = self.s, self.p
         if not np.all(np.isfinite(s)):
             nan = float("nan")
             return dict(t=self.t, x=nan, y=nan, psi=nan, u=nan, v=nan, yaw_rate=nan, phi=nan, theta=0.0, roll=nan,
                         roll_rate=nan, a_x=nan, a_y=nan, v_dot=nan, u_dot=nan, roll_accel=nan, yaw_accel=nan,
                         fz=(nan,) * 4, ri=nan,
-                        lift=(nan,) * 4, sideslip=nan, delta=nan, handwheel=self.handwheel)
+                        lift=(nan,) * 4, sideslip=nan, delta=nan, handwheel=self.handwheel, kappa=(0.0,) * 4)
         f, fz = self._derivative(s)
         fz = fz[OURS_TO_MODEL]
         load = np.maximum(fz, 0.0)
@@ -280,6 +280,12 @@ class CommonRoadPlant:
         # all four wheels unloaded (airborne): ±1 toward the body's roll, not eq. 15's 0/0
         ri = (load[1] + load[3] - load[0] - load[2]) / total if total > 0 else math.copysign(1.0, -s[6])
         u, v, r = s[3], s[10], s[5]
+        # each wheel's longitudinal slip (ω·R_w − v_x)/|v_x|, v_x its centre's speed along it, in
+        # our wheel order (fl, fr, rl, rr; left at +y): what an ESC's slip control acts on
+        (cd, sd), omega = (math.cos(s[2]), math.sin(s[2])), s[23:27][OURS_TO_MODEL]
+        vx = ((u - r * p.T_f / 2) * cd + (v + p.a * r) * sd, (u + r * p.T_f / 2) * cd + (v + p.a * r) * sd,
+              u - r * p.T_r / 2, u + r * p.T_r / 2)
+        kappa = tuple(float((w * p.R_w - x) / max(abs(x), 1.0)) for w, x in zip(omega, vx))
         return dict(
             t=self.t, x=s[0], y=s[1], psi=s[4], u=u, v=v, yaw_rate=r,
             # the body's roll over the ground: the sprung mass's (the model's x7, mirrored)
@@ -288,5 +294,5 @@ class CommonRoadPlant:
             roll_accel=-f[7], yaw_accel=f[5],
             fz=tuple(load), ri=float(ri), lift=tuple(self._lift(fz)),
             sideslip=math.atan2(v, max(abs(u), 0.5)), delta=s[2], handwheel=self.handwheel,
-            side=0, rolled_over=False,
+            side=0, rolled_over=False, kappa=kappa,
         )
