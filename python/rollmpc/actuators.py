@@ -98,6 +98,16 @@ def split(layout: str, driver, torque, motor_min, brake_max: float = float("inf"
     return motor, brake
 
 
+def _check_fields(obj, nonnegative=(), positive=()) -> None:
+    """ValueError naming ``obj``'s class, the field and its value unless each field is a finite
+    number, ≥ 0 (``nonnegative``) or > 0 (``positive``)."""
+    for names, ok, rule in ((nonnegative, lambda v: v >= 0.0, ">= 0"), (positive, lambda v: v > 0.0, "> 0")):
+        for name in names:
+            v = getattr(obj, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (ok(v) and v < float("inf")):
+                raise ValueError(f"{type(obj).__name__}.{name} must be a finite number {rule}, got {v!r}")
+
+
 @dataclass(frozen=True)
 class BrakeDynamics:
     """A hydraulic brake per wheel: dead time [s], first-order lag time constant [s] and rate
@@ -108,12 +118,7 @@ class BrakeDynamics:
     rate: float = 2.0e4
 
     def __post_init__(self):
-        for name, lo in (("dead_time", 0.0), ("tau", 0.0), ("rate", 0.0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v >= lo and v < float("inf")):
-                raise ValueError(f"BrakeDynamics.{name} must be a finite number >= {lo}, got {v!r}")
-        if self.rate == 0:
-            raise ValueError("BrakeDynamics.rate must be > 0 N·m/s")
+        _check_fields(self, nonnegative=("dead_time", "tau"), positive=("rate",))
 
     @classmethod
     def instant(cls) -> "BrakeDynamics":
@@ -151,10 +156,7 @@ class SlipControl:
     reapply_s: float = 0.10
 
     def __post_init__(self):
-        for name in ("kappa_max", "release_s", "reapply_s"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v < float("inf")):
-                raise ValueError(f"SlipControl.{name} must be a finite number > 0, got {v!r}")
+        _check_fields(self, positive=("kappa_max", "release_s", "reapply_s"))
 
 
 class SlipModulator:
