@@ -155,15 +155,16 @@ impl SparseE {
         e[(4, 5)] = self.e45;
     }
 
-    /// E⁻¹ applied in place to each 6-column of `cols` (forward substitution in E's order:
-    /// φ̇ needs φ, r is alone, v needs φ̇, the slip angles need r and v); false when e00 or
-    /// e44 is zero or not finite (E singular or broken).
-    fn solve_in_place(&self, cols: &mut [f64]) -> bool {
+    /// E⁻¹ applied in place to A, B and d (forward substitution in E's order: φ̇ needs φ, r is
+    /// alone, v needs φ̇, the slip angles need r and v); false, with nothing changed, when e00
+    /// or e44 is zero or not finite (E singular or broken).
+    fn solve_in_place(&self, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) -> bool {
         let (e00, e44) = (self.e00, self.e44);
         if !(e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()) {
             return false;
         }
-        for x in cols.chunks_exact_mut(6) {
+        let cols = a.as_mut_slice().chunks_exact_mut(6).chain(b.as_mut_slice().chunks_exact_mut(6)).chain(d.as_mut_slice().chunks_exact_mut(6));
+        for x in cols {
             x[4] = (x[4] - self.e45 * x[5]) / e44;
             x[0] /= e00;
             x[1] -= self.e14 * x[4];
@@ -270,10 +271,7 @@ pub fn discrete_model_into(
     if let Some((e14, e44)) = couple {
         (es.e14, es.e44) = (e14, e44);
     }
-    if !(es.solve_in_place(out.a.as_mut_slice())
-        && es.solve_in_place(out.b.as_mut_slice())
-        && es.solve_in_place(out.e.as_mut_slice()))
-    {
+    if !es.solve_in_place(&mut out.a, &mut out.b, &mut out.e) {
         return Err(RollError::SolverSetup("E is singular".into()));
     }
     zoh_checked(ts, out)
@@ -350,10 +348,7 @@ impl ContinuousModel {
     pub fn explicit_into(&self, ac: &mut Matrix6<f64>, bc: &mut Matrix6x5<f64>, dc: &mut Vector6<f64>) -> Result<()> {
         (*ac, *bc, *dc) = (self.a, self.b, self.d);
         if let Some(es) = self.sparse_e() {
-            if es.solve_in_place(ac.as_mut_slice())
-                && es.solve_in_place(bc.as_mut_slice())
-                && es.solve_in_place(dc.as_mut_slice())
-            {
+            if es.solve_in_place(ac, bc, dc) {
                 return Ok(());
             }
         }
