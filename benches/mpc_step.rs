@@ -8,9 +8,11 @@
 //! Modes (`cargo bench --bench mpc_step -- MODE`): `--headline-only` (the issue-17 figures: the
 //! whole step hot and between other work), `--replay SOLVER [--random] [--actuators LAYOUT]`
 //! (each point once, for callgrind), `--replay-between [--random]` (each point once after
-//! `OtherWork`, for callgrind's cache simulation), `--worst` (the slowest points between other work beside their hot
-//! medians), `--by-iter` (the random states' step time by
-//! iteration count).
+//! `OtherWork`, for callgrind's cache simulation), `--worst` (the slowest points between other
+//! work beside their hot medians), `--by-iter` (the random states' step time by iteration
+//! count), `--core-loss` (what a call after other work pays, and the VM's part in it),
+//! `--one K [--random]` (point K alone, for counting the code lines one step runs), `--agree`
+//! (every point's QP by the active set against clarabel; exit status 1 if one disagrees).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -66,6 +68,18 @@ fn load(name: &'static str, file: &str) -> Trace {
         })
         .collect();
     Trace { name, veh, tune, points }
+}
+
+/// A call's other work that took this much longer than the pass's median lost the core to
+/// the VM's host on the way (a VM exit: the host's timer, another guest): the call after it
+/// is then as slow as after 100 µs asleep (`--core-loss`, docs/performance.md). On this VM
+/// that follows 13–20 % of the calls, in a 4 ms rhythm.
+const VM_EXIT_S: f64 = 5e-6;
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
 }
 
 fn pct(sorted: &[f64], q: f64) -> f64 {
@@ -329,12 +343,17 @@ fn replay(traces: &[Trace], solver: SolverKind) {
     for tr in traces {
         let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver, ..tr.tune }).unwrap();
         let (mut iters, mut solved) = (0u64, 0usize);
+        // a hash of every output's bits: a change that should not move the answers keeps it
+        let mut bits = 0xcbf2_9ce4_8422_2325u64;
         for p in &tr.points {
             let out = mpc.step(p).unwrap();
             iters += u64::from(out.iterations);
             solved += usize::from(out.status == rollcore::MpcStatus::Solved);
+            for v in out.torque_adjustment.iter().chain(&[out.slack]).chain(&out.ri_predicted) {
+                bits = (bits ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+            }
         }
-        println!("{}: {} steps, {solved} solved by {}, {iters} iterations, {} fallbacks", tr.name, tr.points.len(), solver.as_str(), mpc.fallback_count());
+        println!("{}: {} steps, {solved} solved by {}, {iters} iterations, {} fallbacks, outputs' bits {bits:016x}", tr.name, tr.points.len(), solver.as_str(), mpc.fallback_count());
     }
 }
 
@@ -353,6 +372,10 @@ fn headline(traces: &[Trace], random: &Trace) {
     for kind in [SolverKind::ActiveSet, SolverKind::Dense] {
         for between in [false, true] {
             let (mut all, mut worst, mut n_pts, mut fallbacks) = (Vec::new(), 0.0f64, 0usize, 0u64);
+            // the calls whose other work kept the core (took at most VM_EXIT_S over the pass's
+            // median). Not a slowest point's median over them: with 3 or 4 calls left of 5 a
+            // point's median is more exposed to an interrupt inside the call, not less
+            let mut quiet_all = Vec::new();
             let mut worst_at = String::new();
             let mut per_trace = Vec::new();
             for tr in traces.iter().chain(std::iter::once(random)) {
@@ -361,11 +384,14 @@ fn headline(traces: &[Trace], random: &Trace) {
                 let passes = 5;
                 let mut per_point = vec![Vec::with_capacity(passes); tr.points.len()];
                 let mut point_iters = vec![0u32; tr.points.len()];
+                let mut work = vec![0.0; tr.points.len()];
                 for _ in 0..passes {
                     let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: kind, ..tr.tune }).unwrap();
                     for (k, p) in tr.points.iter().enumerate() {
                         if between {
+                            let t_o = Instant::now();
                             other.run(k);
+                            work[k] = t_o.elapsed().as_secs_f64();
                         }
                         let t0 = Instant::now();
                         let it = black_box(mpc.step(p).unwrap().iterations);
@@ -377,7 +403,16 @@ fn headline(traces: &[Trace], random: &Trace) {
                         point_iters[k] = it;
                     }
                     fallbacks += mpc.fallback_count();
+                    if between {
+                        let typical = median(&work);
+                        for (k, w) in work.iter().enumerate() {
+                            if *w <= typical + VM_EXIT_S {
+                                quiet_all.push(*per_point[k].last().unwrap());
+                            }
+                        }
+                    }
                 }
+
                 for (k, t) in per_point.iter_mut().enumerate() {
                     t.sort_by(f64::total_cmp);
                     if t[t.len() / 2] > worst {
@@ -402,6 +437,15 @@ fn headline(traces: &[Trace], random: &Trace) {
                 fallbacks
             );
             println!("      {}; slowest: {worst_at}", per_trace.join("; "));
+            if between {
+                quiet_all.sort_by(f64::total_cmp);
+                println!(
+                    "      after other work that kept the core ({:.1} % of the calls; the others followed a VM exit): p50 {:.2} us, p99 {:.2} us",
+                    100.0 * quiet_all.len() as f64 / all.len() as f64,
+                    pct(&quiet_all, 0.5) * 1e6,
+                    pct(&quiet_all, 0.99) * 1e6
+                );
+            }
         }
     }
 }
@@ -428,6 +472,146 @@ fn by_iterations(tr: &Trace) {
             v.sort_by(f64::total_cmp);
             println!("  {it:2} iterations: n {:5}  p50 {:6.2} us  p90 {:6.2} us", v.len(), pct(&v, 0.5) * 1e6, pct(&v, 0.9) * 1e6);
         }
+    }
+}
+
+/// `--agree`: every point's QP (built as in the per-stage pass) solved by the active set,
+/// hot-started along the trace as in the controller, and by clarabel at tight tolerances: the largest difference
+/// of the first move [N·m] and of the objective (relative), and the solves that failed.
+fn agree(traces: &[Trace], random: &Trace) {
+    let mut bad = 0usize;
+    for tr in traces.iter().chain(std::iter::once(random)) {
+        let (veh, tune) = (&tr.veh, &tr.tune);
+        let lim = slip_limits(veh, tune.friction_limit);
+        let mut qp = CondensedQp::new(tune);
+        let mut active = ActiveSetQp::new(&qp, tune.max_iter);
+        let (mut d_move, mut d_obj, mut failed, mut cl_failed) = (0.0f64, 0.0f64, 0usize, 0usize);
+        let mut worst = 0;
+        for (k, p) in tr.points.iter().enumerate() {
+            let x0 = model_state(veh, tune, lim, p);
+            let mut m = DiscreteModel::zeros();
+            step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
+            qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
+            qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+            // clarabel set up on this QP (as the tests do: its pattern is the QP's own), at
+            // tolerances tighter than the MPC's 1e-8 with iterative refinement: at its default a
+            // torque's cost r_T·T² is below clarabel's gap tolerance within about 0.7 N·m
+            let tight = ClarabelConfig { tol: 1e-12, iterative_refinement: true, ..ClarabelConfig::default() };
+            let mut cl = ClarabelQp::with_config(tune, &qp, tight).unwrap();
+            let info = cl.solve(&qp);
+            let (status, _) = active.solve(&qp);
+            if status != rollcore::qp::QpStatus::Solved {
+                failed += 1;
+                continue;
+            }
+            if !matches!(info.status, clarabel::solver::SolverStatus::Solved | clarabel::solver::SolverStatus::AlmostSolved) {
+                cl_failed += 1;
+                continue;
+            }
+            // the tests' measure: relative, with 1e-8 absolute (r_T·(0.7 N·m)², the cost of a
+            // torque within the first-move tolerance) for objectives near zero
+            let (oc, oa) = (qp.objective(&cl.x), qp.objective(&active.x));
+            d_obj = d_obj.max((oc - oa).abs() / (oc.abs() + 1e-2));
+            for w in 0..4 {
+                if (cl.x[w] - active.x[w]).abs() > d_move {
+                    d_move = (cl.x[w] - active.x[w]).abs();
+                    worst = k;
+                }
+            }
+        }
+        bad += failed + usize::from(d_move > 0.5);
+        println!(
+            "{}: {} QPs, active set failed {failed}, clarabel not solved {cl_failed}; largest |Δ first move| {d_move:.2e} N·m (point {worst}), largest Δ objective {d_obj:.2e} (relative, + 1e-8 absolute)",
+            tr.name,
+            tr.points.len()
+        );
+    }
+    if bad > 0 {
+        std::process::exit(1);
+    }
+}
+
+#[inline(never)]
+fn one_step(mpc: &mut RolloverMpc, p: &MpcInput) -> u32 {
+    black_box(mpc.step(p).unwrap().iterations)
+}
+
+/// `--core-loss`: what makes a call after other work slow, on the random states (3 passes of
+/// each condition): the step after `OtherWork` alone, split by whether the other work took
+/// longer than usual (the VM left the core during it); after other work and 100 µs asleep
+/// (the core given up on purpose); asleep, then the binary's code read as data (its lines
+/// back in the caches, the branch predictors still cold); asleep, then one step of a second
+/// controller on another state (the code and the predictors warm, this controller's data
+/// cold).
+fn core_loss(tr: &Trace) {
+    let text: Vec<(usize, usize)> = std::fs::read_to_string("/proc/self/maps")
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| l.split_whitespace().nth(1) == Some("r-xp") && l.contains("mpc_step"))
+        .filter_map(|l| {
+            let (a, b) = l.split_whitespace().next()?.split_once('-')?;
+            Some((usize::from_str_radix(a, 16).ok()?, usize::from_str_radix(b, 16).ok()?))
+        })
+        .collect();
+    let read_code = || {
+        let mut acc = 0u8;
+        for &(a, b) in &text {
+            for p in (a..b).step_by(64) {
+                // SAFETY: every address read lies in a mapped r-xp segment of this binary
+                acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
+            }
+        }
+        black_box(acc);
+    };
+    let nap = || std::thread::sleep(std::time::Duration::from_micros(100));
+    let mut other = OtherWork::new();
+    let mut warm = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+    println!("random states, whole step (active set), 3 passes per condition:");
+    for cond in ["after other work", "asleep 100 us after it", "asleep, then the code read as data", "asleep, then another controller's step"] {
+        let (mut quiet, mut exited) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+            let mut work = Vec::with_capacity(tr.points.len());
+            let mut step = Vec::with_capacity(tr.points.len());
+            for (k, p) in tr.points.iter().enumerate() {
+                let t_o = Instant::now();
+                other.run(k);
+                work.push(t_o.elapsed().as_secs_f64());
+                match cond {
+                    "asleep 100 us after it" => nap(),
+                    "asleep, then the code read as data" => {
+                        nap();
+                        read_code();
+                    }
+                    "asleep, then another controller's step" => {
+                        nap();
+                        black_box(warm.step(&tr.points[(k + 1) % tr.points.len()]).unwrap());
+                    }
+                    _ => {}
+                }
+                let t0 = Instant::now();
+                black_box(mpc.step(p).unwrap().iterations);
+                step.push(t0.elapsed().as_secs_f64());
+            }
+            let typical = median(&work);
+            for (w, s) in work.iter().zip(step) {
+                if *w > typical + VM_EXIT_S { exited.push(s) } else { quiet.push(s) }
+            }
+        }
+        let n = (quiet.len() + exited.len()) as f64;
+        let mut all = [quiet.as_slice(), exited.as_slice()].concat();
+        for v in [&mut quiet, &mut exited, &mut all] {
+            v.sort_by(f64::total_cmp);
+        }
+        let p50 = |v: &[f64]| if v.is_empty() { f64::NAN } else { pct(v, 0.5) * 1e6 };
+        println!(
+            "  {cond:40} p50 {:6.2} us; other work as usual ({:4.1} % of calls) p50 {:6.2} us, longer by > 5 us ({:4.1} %) p50 {:6.2} us",
+            p50(&all),
+            100.0 * quiet.len() as f64 / n,
+            p50(&quiet),
+            100.0 * exited.len() as f64 / n,
+            p50(&exited)
+        );
     }
 }
 
@@ -515,6 +699,28 @@ fn main() {
     }
     if args.iter().any(|a| a == "--worst") {
         worst_points(&traces, &random_trace());
+        return;
+    }
+    if let Some(i) = args.iter().position(|a| a == "--one") {
+        // --one K [--random]: points 0..K, then point K alone inside `one_step`, for
+        // valgrind --tool=callgrind --dump-instr=yes --toggle-collect='*one_step*' (the code
+        // lines and pages one step runs, docs/performance.md)
+        let k: usize = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(0);
+        let tr = if args.iter().any(|a| a == "--random") { random_trace() } else { traces.into_iter().next().unwrap() };
+        let k = k.min(tr.points.len() - 1);
+        let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
+        for p in &tr.points[..k] {
+            black_box(mpc.step(p).unwrap());
+        }
+        println!("{} point {k}: {} iterations", tr.name, one_step(&mut mpc, &tr.points[k]));
+        return;
+    }
+    if args.iter().any(|a| a == "--agree") {
+        agree(&traces, &random_trace());
+        return;
+    }
+    if args.iter().any(|a| a == "--core-loss") {
+        core_loss(&random_trace());
         return;
     }
     if args.iter().any(|a| a == "--by-iter") {

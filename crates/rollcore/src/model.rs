@@ -480,11 +480,14 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
         .map(col_sum)
         .fold(0.0f64, f64::max)
         * t;
-    let mut squarings = 0i32;
-    while norm * 0.5f64.powi(squarings) > ZOH_THETA && squarings < 64 {
+    // h = 2⁻ˢ by halving (exact; `powi` was a call into compiler-rt, one more code page on the
+    // step's path)
+    let (mut squarings, mut h) = (0u32, 1.0f64);
+    while norm * h > ZOH_THETA && squarings < 64 {
         squarings += 1;
+        h *= 0.5;
     }
-    let scale = t * 0.5f64.powi(squarings);
+    let scale = t * h;
     // A·t/2ˢ where A was (its lines are the output's: no seventh buffer)
     let ah: &mut M6 = a
         .as_mut_slice()
@@ -499,51 +502,59 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
     }
     // Ψ = Σ_{k=0}^{q−1} c_k·Aᵏ, c_k = 1/(k+1)!, by Paterson–Stockmeyer in A³: with the blocks
     // P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A², Ψ = P₀ + A³(P₁ + A³(P₂ + A³·P₃)) — five 6×6
-    // products (A², A³ and three in the nest) instead of Horner's eleven.
+    // products (A², A³ and three in the nest) instead of Horner's eleven. The buffers change
+    // roles by swapping references, not by copying (each copy was a call of memcpy).
     const _: () = assert!(ZOH_DEGREE == 12);
-    let c = |k: usize| INV_FACT[k + 1];
-    let (mut a2, mut a3, mut psi, mut tmp): (M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
+    let (mut a2, mut a3, mut b1, mut b2): (M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
     mul6(ah, ah, &mut a2);
     mul6(&a2, ah, &mut a3);
-    // out (+)= P_i
-    let block = |i: usize, out: &mut M6, add: bool| {
-        let (c0, c1, c2) = (c(3 * i), c(3 * i + 1), c(3 * i + 2));
-        for ((o, x), x2) in out.iter_mut().zip(ah.iter()).zip(&a2) {
-            *o = if add { *o } else { 0.0 } + c1 * x + c2 * x2;
-        }
-        for k in 0..6 {
-            out[7 * k] += c0;
-        }
-    };
-    block(3, &mut tmp, false);
-    mul6(&tmp, &a3, &mut psi);
-    block(2, &mut psi, true);
+    let (mut psi, mut tmp) = (&mut b1, &mut b2);
+    // tmp is zero: P₃ itself
+    ps_block(3, ah, &a2, tmp);
+    mul6(tmp, &a3, psi);
+    ps_block(2, ah, &a2, psi);
     for i in [1, 0] {
-        mul6(&a3, &psi, &mut tmp);
-        block(i, &mut tmp, true);
-        psi = tmp;
+        mul6(&a3, psi, tmp);
+        ps_block(i, ah, &a2, tmp);
+        std::mem::swap(&mut psi, &mut tmp);
     }
     // Φ = I + A·Ψ, [Γ | e] = Ψ·[B | d]; then Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A², A³
-    // are done with: Φ lives in a2, [Γ | e] in a3, Φ + I in ah
-    let (phi, gd, pe) = (&mut a2, &mut a3, ah);
-    mul6(pe, &psi, phi);
+    // are done with: Φ starts in a2, [Γ | e] in a3, Φ + I in ah
+    let (mut phi, mut gd, pe, mut spare) = (&mut a2, &mut a3, ah, tmp);
+    mul6(pe, psi, phi);
     for k in 0..6 {
         phi[7 * k] += 1.0;
     }
-    mul6(&psi, &bd, gd);
+    mul6(psi, &bd, gd);
     for _ in 0..squarings {
-        *pe = *phi;
+        for (p, f) in pe.iter_mut().zip(phi.iter()) {
+            *p = *f;
+        }
         for k in 0..6 {
             pe[7 * k] += 1.0;
         }
-        mul6(pe, gd, &mut tmp);
-        *gd = tmp;
-        mul6(phi, phi, &mut tmp);
-        *phi = tmp;
+        mul6(pe, gd, spare);
+        std::mem::swap(&mut gd, &mut spare);
+        mul6(phi, phi, spare);
+        std::mem::swap(&mut phi, &mut spare);
     }
     pe.copy_from_slice(&phi[..]);
     b.as_mut_slice().copy_from_slice(&gd[..30]);
     d.as_mut_slice().copy_from_slice(&gd[30..]);
+}
+
+/// out += P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A² (c_k = 1/(k+1)!), the blocks of `zoh`'s
+/// Paterson–Stockmeyer nest: one copy of the loop for its four uses.
+#[inline(never)]
+fn ps_block(i: usize, a: &M6, a2: &M6, out: &mut M6) {
+    let c = |k: usize| INV_FACT[k + 1];
+    let (c0, c1, c2) = (c(3 * i), c(3 * i + 1), c(3 * i + 2));
+    for ((o, x), x2) in out.iter_mut().zip(a.iter()).zip(a2) {
+        *o = *o + c1 * x + c2 * x2;
+    }
+    for k in 0..6 {
+        out[7 * k] += c0;
+    }
 }
 
 /// The discrete prediction model at an operating point (docs/theory.md §10 `prediction_model`).

@@ -14,6 +14,13 @@ use rollcore::{continuous_model, Actuators, CondensedQp, MpcTuning, RiConstraint
 mod common;
 use common::Rng;
 
+use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
+
+/// The active set's bound-fixing shortcut over the checks so far: solves where it was kept,
+/// solves where it was refused (W would have had to give way).
+static BULK_KEPT: AtomicU32 = AtomicU32::new(0);
+static BULK_REFUSED: AtomicU32 = AtomicU32::new(0);
+
 fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
     let mut v: f64 = 0.0;
     for r in 0..qp.b.len() {
@@ -62,6 +69,8 @@ fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], pre
             assert!((cl.x[w] - asq.x[w]).abs() <= 0.5, "active set ({what}) first move {:?} vs {:?}", &asq.x[..4], &cl.x[..4]);
         }
         assert!(violation(qp, &asq.x) < 1e-9, "active set ({what}) violation {}", violation(qp, &asq.x));
+        BULK_KEPT.fetch_add(u32::from(asq.bulk_kept > 0), Relaxed);
+        BULK_REFUSED.fetch_add(u32::from(asq.bulk_refused > 0), Relaxed);
     };
     check_as(&mut asq, &qp, "cold");
     let mut near = CondensedQp::new(tune);
@@ -101,6 +110,10 @@ fn random_states_match_clarabel() {
         }
     }
     assert!(active > 400, "only {active} cases had an active RI constraint");
+    // both outcomes of the shortcut were among the solves checked (other tests add to the
+    // counts, never take away)
+    let (kept, refused) = (BULK_KEPT.load(Relaxed), BULK_REFUSED.load(Relaxed));
+    assert!(kept > 100 && refused > 0, "bound fixing kept in {kept} solves, refused in {refused}");
 }
 
 /// The axle-wise rows (two ± pairs per step with a torque term) on states where the torques'

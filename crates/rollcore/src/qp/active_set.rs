@@ -31,11 +31,15 @@
 //! slower in wall time, docs/performance.md.)
 //!
 //! **Hot start.** The previous step's working set is taken as equalities in one solve of the
-//! system above. A constraint whose multiplier is negative now is let go, the most negative
-//! first, and the rest solved again until every multiplier is ≥ 0 — the minimiser over what is
-//! left is dual feasible, all the dual method needs (traces: 474 → 222 updates against starting
-//! cold, docs/performance.md); if the set is dependent now the method starts cold. From either
-//! start the dual method goes on alike. The working set is kept by
+//! system above. The constraints whose multipliers are negative now are let go and the rest
+//! solved again until every multiplier is ≥ 0 — the minimiser over what is left is dual
+//! feasible, all the dual method needs (traces: 474 → 222 updates against starting cold,
+//! docs/performance.md); if the set is dependent now the method starts cold, from the
+//! unconstrained minimiser clipped to the box (the clipped bounds fixed). From either start the
+//! dual method goes on alike, with one shortcut: when two or more bounds are violated at once
+//! (a soft row just joined and pushed the torques past their limits together) they are fixed
+//! in one solve and kept if the multipliers allow (`fix_violated_bounds`, which keeps the
+//! objective's strict rise that makes the method end). The working set is kept by
 //! constraint identity (the soft row of prediction step k, the bound of variable j), not shifted:
 //! with N_c = 3 move blocks the blocks are not a time shift of each other, and at T_s = 20 ms the
 //! operating point moves little between steps, so the same constraints stay active.
@@ -126,8 +130,16 @@ pub struct ActiveSetQp {
     rs: Vec<f64>,
     zs: Vec<f64>,
     rb: Vec<f64>,
+    /// `fix_violated_bounds`: the variables it fixed, and z, u, ub before it (to restore).
+    bulk: Vec<usize>,
+    z_save: Vec<f64>,
+    u_save: Vec<f64>,
+    ub_save: Vec<f64>,
     pub x: Vec<f64>,
     pub hot: bool,
+    /// The last solve's `fix_violated_bounds`: attempts kept and refused (for the tests).
+    pub bulk_kept: u32,
+    pub bulk_refused: u32,
     updates: u32,
 }
 
@@ -142,6 +154,15 @@ fn pair_at(p: usize, n_p: usize, n_c: usize) -> (usize, usize) {
 enum Step {
     Done,
     Fail(SolverStatus),
+}
+
+/// The outcome of `fix_violated_bounds`.
+enum Bulk {
+    Kept,
+    /// W as it was: take the dual step instead.
+    Refused,
+    /// W could not be factored again (M singular numerically).
+    Failed,
 }
 
 impl ActiveSetQp {
@@ -192,8 +213,14 @@ impl ActiveSetQp {
             rs: v(n),
             zs: v(n),
             rb: v(n),
+            bulk: vec![0; n],
+            z_save: v(n),
+            u_save: v(n),
+            ub_save: v(n),
             x: v(n),
             hot: false,
+            bulk_kept: 0,
+            bulk_refused: 0,
             updates: 0,
         }
     }
@@ -548,14 +575,128 @@ impl ActiveSetQp {
         self.update_for_variable(j, false)
     }
 
-    fn cold_start(&mut self) {
-        let n = self.n;
-        for j in 0..n {
+    /// The empty working set at the unconstrained minimiser.
+    fn reset(&mut self) {
+        for j in 0..self.n {
             self.z[j] = -self.g[j] * self.hinv[j];
             self.free(j);
         }
         self.is_active.fill(false);
         self.q = 0;
+    }
+
+    /// The unconstrained minimiser clipped to the box, every clipped variable fixed at its bound.
+    /// H is diagonal, so with no general row in W this is the minimiser over those bounds, each
+    /// multiplier σ_j·(h_j·z_j + g_j) > 0: a dual-feasible start that saves the dual method one
+    /// step per bound (7 % fewer instructions on the random states, docs/performance.md).
+    fn cold_start(&mut self) {
+        self.reset();
+        for j in 0..self.n {
+            let (z, lo, hi) = (self.z[j], self.lo[j], self.hi[j]);
+            let (sg, at) = if z < lo {
+                (1, lo)
+            } else if z > hi {
+                (-1, hi)
+            } else {
+                continue;
+            };
+            self.fix(j, sg);
+            self.z[j] = at;
+            self.ub[j] = f64::from(sg) * (self.h[j] * at + self.g[j]);
+            let i = self.bound_id(j);
+            self.is_active[i] = true;
+        }
+    }
+
+    /// Every bound the point violates fixed at once and one solve, instead of a dual step each
+    /// (after a soft row joins, its direction pushes most torques past their limits together:
+    /// the random states' longest solves were runs of such steps, docs/performance.md). A
+    /// fixed bound whose multiplier comes out negative is let go again, the most negative
+    /// first. Kept only if every multiplier of W itself stays ≥ 0: then the point is the
+    /// minimiser over W ∪ V with all multipliers ≥ 0 — dual feasible, as the method needs —
+    /// and its objective is above the current one (the current point is the unique minimiser
+    /// over W and violates every bound of V), so the objective still rises strictly from one
+    /// working set to the next and the method still ends. Otherwise W, z and the multipliers
+    /// are restored and the caller takes its dual step.
+    fn fix_violated_bounds(&mut self) -> Bulk {
+        let (n, q) = (self.n, self.q);
+        self.z_save.copy_from_slice(&self.z);
+        self.u_save[..q].copy_from_slice(&self.u[..q]);
+        self.ub_save.copy_from_slice(&self.ub);
+        let (mut nv, mut factored) = (0, true);
+        for j in 0..n {
+            if self.sgn[j] != 0.0 {
+                continue;
+            }
+            let sg = if self.z[j] - self.lo[j] < -FEAS_TOL {
+                1
+            } else if self.hi[j] - self.z[j] < -FEAS_TOL {
+                -1
+            } else {
+                continue;
+            };
+            self.fix(j, sg);
+            let i = self.bound_id(j);
+            self.is_active[i] = true;
+            self.bulk[nv] = j;
+            nv += 1;
+            factored = factored && self.update_for_variable(j, true);
+        }
+        while factored && nv > 0 {
+            self.eq_solve();
+            // the most negative multiplier: of W's general rows, W's bounds, or V's bounds
+            let (mut most, mut at, mut in_v) = (-FEAS_TOL, usize::MAX, false);
+            for p in 0..self.q {
+                if self.u[p] < most {
+                    (most, at) = (self.u[p], p);
+                }
+            }
+            for j in 0..n {
+                if self.sgn[j] != 0.0 && self.ub[j] < most {
+                    (most, at) = (self.ub[j], j);
+                    in_v = self.bulk[..nv].contains(&j);
+                }
+            }
+            if at == usize::MAX {
+                // as after the hot start: the multipliers within the tolerance below 0 are 0
+                for u in self.u[..self.q].iter_mut() {
+                    *u = u.max(0.0);
+                }
+                for (u, s) in self.ub.iter_mut().zip(&self.sgn) {
+                    if *s != 0.0 {
+                        *u = u.max(0.0);
+                    }
+                }
+                self.updates += nv as u32;
+                return Bulk::Kept;
+            }
+            if !in_v {
+                break;
+            }
+            let k = self.bulk[..nv].iter().position(|&j| j == at).unwrap_or(0);
+            self.bulk.copy_within(k + 1..nv, k);
+            nv -= 1;
+            let i = self.bound_id(at);
+            self.is_active[i] = false;
+            self.free(at);
+            factored = self.update_for_variable(at, false);
+        }
+        // restore W (a fresh factor of it) and its point
+        for t in 0..nv {
+            let j = self.bulk[t];
+            let i = self.bound_id(j);
+            self.is_active[i] = false;
+            self.free(j);
+        }
+        let refactored = if nv > 0 || !factored { self.factor() } else { true };
+        self.z.copy_from_slice(&self.z_save);
+        self.u[..q].copy_from_slice(&self.u_save[..q]);
+        self.ub.copy_from_slice(&self.ub_save);
+        if refactored {
+            Bulk::Refused
+        } else {
+            Bulk::Failed
+        }
     }
 
     /// The previous working set as equalities in one solve; false if it is dependent now or
@@ -580,25 +721,19 @@ impl ActiveSetQp {
         if !self.factor() {
             return false;
         }
-        // A constraint of the old set whose multiplier is negative now is let go and the rest
-        // solved again, until every multiplier is ≥ 0: the minimiser over what is left is a
-        // dual-feasible start like any other (Goldfarb–Idnani need no more), and keeps the part
-        // of the old set that still holds instead of starting cold.
+        // The constraints of the old set whose multipliers are negative now are let go and the
+        // rest solved again, until every multiplier is ≥ 0: the minimiser over what is left is
+        // a dual-feasible start like any other (Goldfarb–Idnani need no more), and keeps the
+        // part of the old set that still holds instead of starting cold. All negative ones go
+        // in one round, not the most negative alone: one solve per round instead of one per
+        // constraint (the hot starts on the random states let go of up to 5 in a row).
         for _ in 0..=len {
             self.eq_solve();
-            let (mut most, mut at) = (-FEAS_TOL, usize::MAX);
-            for p in 0..self.q {
-                if self.u[p] < most {
-                    (most, at) = (self.u[p], p);
-                }
-            }
-            for j in 0..n {
-                if self.sgn[j] != 0.0 && self.ub[j] < most {
-                    (most, at) = (self.ub[j], self.q + j);
-                }
-            }
-            if at == usize::MAX {
-                for u in self.u[..self.q].iter_mut() {
+            let q = self.q;
+            let negative = |u: &f64| *u < -FEAS_TOL;
+            let fixed_negative = (0..n).any(|j| self.sgn[j] != 0.0 && negative(&self.ub[j]));
+            if !fixed_negative && !self.u[..q].iter().any(negative) {
+                for u in self.u[..q].iter_mut() {
                     *u = u.max(0.0);
                 }
                 for j in 0..n {
@@ -608,22 +743,46 @@ impl ActiveSetQp {
                 }
                 return true;
             }
-            let ok = if at < self.q {
-                self.drop_general(at)
-            } else {
-                self.drop_bound(at - self.q)
-            };
-            if !ok {
-                return false;
+            // bounds first, then the general rows from the last, so that the indices hold
+            for j in 0..n {
+                if self.sgn[j] != 0.0 && negative(&self.ub[j]) && !self.drop_bound(j) {
+                    return false;
+                }
+            }
+            for p in (0..q).rev() {
+                if negative(&self.u[p]) && !self.drop_general(p) {
+                    return false;
+                }
             }
         }
         false
     }
 
     fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
-        let m = self.m;
+        let (m, ms, n) = (self.m, self.m_soft, self.n);
+        // once W itself would have to give way, the bounds go one at a time for the rest of the
+        // solve (a refused attempt costs a solve and a refactorisation; retried after every
+        // step they made the random states' slowest solves, docs/performance.md)
+        let mut try_bulk = true;
         loop {
             self.slacks(phi);
+            if try_bulk {
+                let bounds = self.sv[ms..ms + 2 * n].iter().zip(&self.is_active[ms..ms + 2 * n]);
+                if bounds.filter(|(s, on)| !**on && **s < -FEAS_TOL).count() >= 2 {
+                    *iters += 1;
+                    match self.fix_violated_bounds() {
+                        Bulk::Kept => {
+                            self.bulk_kept += 1;
+                            continue;
+                        }
+                        Bulk::Refused => {
+                            self.bulk_refused += 1;
+                            try_bulk = false;
+                        }
+                        Bulk::Failed => return Step::Fail(SolverStatus::NumericalError),
+                    }
+                }
+            }
             // the most violated constraint outside the working set
             let mut p = usize::MAX;
             let mut worst = -FEAS_TOL;
@@ -728,9 +887,10 @@ impl ActiveSetQp {
         }
         let mut iters = 0u32;
         self.updates = 0;
+        (self.bulk_kept, self.bulk_refused) = (0, 0);
         self.hot = false;
         let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
-        self.cold_start();
+        self.reset();
         if len > 0 && self.hot_start(phi, len) {
             self.hot = true;
         } else {
