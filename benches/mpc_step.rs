@@ -21,13 +21,13 @@ use std::time::Instant;
 use criterion::Criterion;
 
 use rollcore::model::{slip_limits, DiscreteModel};
-use rollcore::mpc::{friction_caps, model_state, step_model};
+use rollcore::mpc::{friction_caps, model_state, pattern_qp, step_model};
 use rollcore::qp::clarabel::{ClarabelConfig, ClarabelQp};
 use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::dense::DenseQp;
 use rollcore::SolverKind;
 use rollcore::{
-    continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
+    continuous_model, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
     RolloverMpc, VehicleParams,
 };
 
@@ -121,7 +121,9 @@ fn report_points(stage: &str, mut t: Vec<f64>, points: usize) {
 fn stage_stats(tr: &Trace, passes: usize) {
     let (veh, tune) = (&tr.veh, &tr.tune);
     let lim = slip_limits(veh, tune.friction_limit);
-    let mut qp = CondensedQp::new(tune);
+    // clarabel's P is set when it is built (the QP's H, constant for a tuning): from a QP at a
+    // valid point, as the controller does, not from an empty one (H = 0 made it an LP)
+    let mut qp = pattern_qp(veh, tune).unwrap();
     let mut solver = ClarabelQp::new(tune, &qp).unwrap();
     let mut dense = DenseQp::new(&qp, tune.max_iter);
     let mut active = ActiveSetQp::new(&qp, 500);
@@ -237,7 +239,7 @@ fn clarabel_settings_study(traces: &[Trace]) {
         for tr in traces {
             let (veh, tune) = (&tr.veh, &tr.tune);
             let lim = slip_limits(veh, tune.friction_limit);
-            let mut qp = CondensedQp::new(tune);
+            let mut qp = pattern_qp(veh, tune).unwrap();
             let mut solver = ClarabelQp::with_config(tune, &qp, *cfg).unwrap();
             for p in &tr.points {
                 let x0 = model_state(veh, tune, lim, p);
@@ -483,8 +485,12 @@ fn agree(traces: &[Trace], random: &Trace) {
     for tr in traces.iter().chain(std::iter::once(random)) {
         let (veh, tune) = (&tr.veh, &tr.tune);
         let lim = slip_limits(veh, tune.friction_limit);
-        let mut qp = CondensedQp::new(tune);
+        let mut qp = pattern_qp(veh, tune).unwrap();
         let mut active = ActiveSetQp::new(&qp, tune.max_iter);
+        // tolerances tighter than the MPC's 1e-8, with iterative refinement: at the default a
+        // torque's cost r_T·T² is below clarabel's gap tolerance within about 0.7 N·m
+        let tight = ClarabelConfig { tol: 1e-12, iterative_refinement: true, ..ClarabelConfig::default() };
+        let mut cl = ClarabelQp::with_config(tune, &qp, tight).unwrap();
         let (mut d_move, mut d_obj, mut failed, mut cl_failed) = (0.0f64, 0.0f64, 0usize, 0usize);
         let mut worst = 0;
         for (k, p) in tr.points.iter().enumerate() {
@@ -493,11 +499,6 @@ fn agree(traces: &[Trace], random: &Trace) {
             step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
             qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
             qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
-            // clarabel set up on this QP (as the tests do: its pattern is the QP's own), at
-            // tolerances tighter than the MPC's 1e-8 with iterative refinement: at its default a
-            // torque's cost r_T·T² is below clarabel's gap tolerance within about 0.7 N·m
-            let tight = ClarabelConfig { tol: 1e-12, iterative_refinement: true, ..ClarabelConfig::default() };
-            let mut cl = ClarabelQp::with_config(tune, &qp, tight).unwrap();
             let info = cl.solve(&qp);
             let (status, _) = active.solve(&qp);
             if status != rollcore::qp::QpStatus::Solved {
@@ -539,8 +540,9 @@ fn one_step(mpc: &mut RolloverMpc, p: &MpcInput) -> u32 {
 /// `--core-loss`: what makes a call after other work slow, on the random states (3 passes of
 /// each condition): the step after `OtherWork` alone, split by whether the other work took
 /// longer than usual (the VM left the core during it); after other work and 100 µs asleep
-/// (the core given up on purpose); asleep, then the binary's code read as data (its lines
-/// back in the caches, the branch predictors still cold); asleep, then one step of a second
+/// (the core given up on purpose); asleep, then one byte of each page of the binary's code
+/// read (the page-table entries back); asleep, then all of the code read as data (its lines
+/// back in the caches too, the branch predictors still cold); asleep, then one step of a second
 /// controller on another state (the code and the predictors warm, this controller's data
 /// cold).
 fn core_loss(tr: &Trace) {
@@ -563,11 +565,29 @@ fn core_loss(tr: &Trace) {
         }
         black_box(acc);
     };
+    // one byte of every 4 KiB page of the code: its page-table entries back, its lines not
+    let touch_pages = || {
+        let mut acc = 0u8;
+        for &(a, b) in &text {
+            for p in (a..b).step_by(4096) {
+                // SAFETY: as in read_code
+                acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
+            }
+        }
+        black_box(acc);
+    };
     let nap = || std::thread::sleep(std::time::Duration::from_micros(100));
     let mut other = OtherWork::new();
     let mut warm = RolloverMpc::new(tr.veh, tr.tune).unwrap();
     println!("random states, whole step (active set), 3 passes per condition:");
-    for cond in ["after other work", "asleep 100 us after it", "asleep, then the code read as data", "asleep, then another controller's step"] {
+    let conds = [
+        "after other work",
+        "asleep 100 us after it",
+        "asleep, then a byte of each code page read",
+        "asleep, then the code read as data",
+        "asleep, then another controller's step",
+    ];
+    for cond in conds {
         let (mut quiet, mut exited) = (Vec::new(), Vec::new());
         for _ in 0..3 {
             let mut mpc = RolloverMpc::new(tr.veh, tr.tune).unwrap();
@@ -579,6 +599,10 @@ fn core_loss(tr: &Trace) {
                 work.push(t_o.elapsed().as_secs_f64());
                 match cond {
                     "asleep 100 us after it" => nap(),
+                    "asleep, then a byte of each code page read" => {
+                        nap();
+                        touch_pages();
+                    }
                     "asleep, then the code read as data" => {
                         nap();
                         read_code();
@@ -605,7 +629,7 @@ fn core_loss(tr: &Trace) {
         }
         let p50 = |v: &[f64]| if v.is_empty() { f64::NAN } else { pct(v, 0.5) * 1e6 };
         println!(
-            "  {cond:40} p50 {:6.2} us; other work as usual ({:4.1} % of calls) p50 {:6.2} us, longer by > 5 us ({:4.1} %) p50 {:6.2} us",
+            "  {cond:44} p50 {:6.2} us; other work as usual ({:4.1} % of calls) p50 {:6.2} us, longer by > 5 us ({:4.1} %) p50 {:6.2} us",
             p50(&all),
             100.0 * quiet.len() as f64 / n,
             p50(&quiet),
