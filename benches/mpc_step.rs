@@ -72,8 +72,8 @@ fn load(name: &'static str, file: &str) -> Trace {
 
 /// A call's other work that took this much longer than the pass's median lost the core to
 /// the VM's host on the way (a VM exit: the host's timer, another guest): the call after it
-/// is then as slow as after 100 µs asleep (`--core-loss`, docs/performance.md). On this VM
-/// that follows 13–20 % of the calls, in a 4 ms rhythm.
+/// is then nearly as slow as after 100 µs asleep, the first call after the core moved
+/// (`--core-loss`, docs/performance.md). On this VM 17–38 % of the calls, in a 4 ms rhythm.
 const VM_EXIT_S: f64 = 5e-6;
 
 fn median(v: &[f64]) -> f64 {
@@ -414,7 +414,6 @@ fn headline(traces: &[Trace], random: &Trace) {
                         }
                     }
                 }
-
                 for (k, t) in per_point.iter_mut().enumerate() {
                     t.sort_by(f64::total_cmp);
                     if t[t.len() / 2] > worst {
@@ -555,22 +554,13 @@ fn core_loss(tr: &Trace) {
             Some((usize::from_str_radix(a, 16).ok()?, usize::from_str_radix(b, 16).ok()?))
         })
         .collect();
-    let read_code = || {
+    // one byte every `stride` bytes of the code: 64, every line (its lines back in the caches);
+    // 4096, every page (its page-table entries back, its lines not)
+    let read_code = |stride: usize| {
         let mut acc = 0u8;
         for &(a, b) in &text {
-            for p in (a..b).step_by(64) {
+            for p in (a..b).step_by(stride) {
                 // SAFETY: every address read lies in a mapped r-xp segment of this binary
-                acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
-            }
-        }
-        black_box(acc);
-    };
-    // one byte of every 4 KiB page of the code: its page-table entries back, its lines not
-    let touch_pages = || {
-        let mut acc = 0u8;
-        for &(a, b) in &text {
-            for p in (a..b).step_by(4096) {
-                // SAFETY: as in read_code
                 acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
             }
         }
@@ -601,11 +591,11 @@ fn core_loss(tr: &Trace) {
                     "asleep 100 us after it" => nap(),
                     "asleep, then a byte of each code page read" => {
                         nap();
-                        touch_pages();
+                        read_code(4096);
                     }
                     "asleep, then the code read as data" => {
                         nap();
-                        read_code();
+                        read_code(64);
                     }
                     "asleep, then another controller's step" => {
                         nap();
