@@ -79,7 +79,7 @@ const VM_EXIT_S: f64 = 5e-6;
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
-    s[s.len() / 2]
+    pct(&s, 0.5)
 }
 
 fn pct(sorted: &[f64], q: f64) -> f64 {

@@ -163,6 +163,8 @@ enum Bulk {
     Refused,
     /// W could not be factored again (M singular numerically).
     Failed,
+    /// Fewer than two bounds violated: not tried.
+    Fewer,
 }
 
 impl ActiveSetQp {
@@ -567,10 +569,16 @@ impl ActiveSetQp {
         self.rank_one(k, false) || self.factor()
     }
 
-    fn drop_bound(&mut self, j: usize) -> bool {
+    /// Variable j's bound out of W (`free`, and its constraint no longer active); the factor
+    /// left to the caller.
+    fn release(&mut self, j: usize) {
         let i = self.bound_id(j);
         self.is_active[i] = false;
         self.free(j);
+    }
+
+    fn drop_bound(&mut self, j: usize) -> bool {
+        self.release(j);
         self.updates += 1;
         self.update_for_variable(j, false)
     }
@@ -617,29 +625,34 @@ impl ActiveSetQp {
     /// and its objective is above the current one (the current point is the unique minimiser
     /// over W and violates every bound of V), so the objective still rises strictly from one
     /// working set to the next and the method still ends. Otherwise W, z and the multipliers
-    /// are restored and the caller takes its dual step.
+    /// are restored and the caller takes its dual step. Not tried with fewer than two bounds
+    /// violated (one is the dual step's own case).
     fn fix_violated_bounds(&mut self) -> Bulk {
         let (n, q) = (self.n, self.q);
+        // V: the bounds violated, read from the slacks (`slacks`: hi − z, then z − lo); a
+        // fixed variable violates neither
+        let ms = self.m_soft;
+        let (up, lo) = self.sv[ms..ms + 2 * n].split_at(n);
+        if up.iter().chain(lo).filter(|s| **s < -FEAS_TOL).count() < 2 {
+            return Bulk::Fewer;
+        }
+        let side = |s: &Self, j: usize| if s.sv[ms + n + j] < -FEAS_TOL { 1 } else { -1 };
+        let mut nv = 0;
+        for j in 0..n {
+            if self.sv[ms + j] < -FEAS_TOL || self.sv[ms + n + j] < -FEAS_TOL {
+                self.bulk[nv] = j;
+                nv += 1;
+            }
+        }
         self.z_save.copy_from_slice(&self.z);
         self.u_save[..q].copy_from_slice(&self.u[..q]);
         self.ub_save.copy_from_slice(&self.ub);
-        let (mut nv, mut factored) = (0, true);
-        for j in 0..n {
-            if self.sgn[j] != 0.0 {
-                continue;
-            }
-            let sg = if self.z[j] - self.lo[j] < -FEAS_TOL {
-                1
-            } else if self.hi[j] - self.z[j] < -FEAS_TOL {
-                -1
-            } else {
-                continue;
-            };
-            self.fix(j, sg);
+        let mut factored = true;
+        for t in 0..nv {
+            let j = self.bulk[t];
+            self.fix(j, side(self, j));
             let i = self.bound_id(j);
             self.is_active[i] = true;
-            self.bulk[nv] = j;
-            nv += 1;
             factored = factored && self.update_for_variable(j, true);
         }
         while factored && nv > 0 {
@@ -676,17 +689,12 @@ impl ActiveSetQp {
             let k = self.bulk[..nv].iter().position(|&j| j == at).unwrap_or(0);
             self.bulk.copy_within(k + 1..nv, k);
             nv -= 1;
-            let i = self.bound_id(at);
-            self.is_active[i] = false;
-            self.free(at);
+            self.release(at);
             factored = self.update_for_variable(at, false);
         }
         // restore W (a fresh factor of it) and its point
         for t in 0..nv {
-            let j = self.bulk[t];
-            let i = self.bound_id(j);
-            self.is_active[i] = false;
-            self.free(j);
+            self.release(self.bulk[t]);
         }
         let refactored = if nv > 0 || !factored { self.factor() } else { true };
         self.z.copy_from_slice(&self.z_save);
@@ -759,7 +767,7 @@ impl ActiveSetQp {
     }
 
     fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
-        let (m, ms, n) = (self.m, self.m_soft, self.n);
+        let m = self.m;
         // once W itself would have to give way, the bounds go one at a time for the rest of the
         // solve (a refused attempt costs a solve and a refactorisation; retried after every
         // step they made the random states' slowest solves, docs/performance.md)
@@ -767,20 +775,19 @@ impl ActiveSetQp {
         loop {
             self.slacks(phi);
             if try_bulk {
-                let bounds = self.sv[ms..ms + 2 * n].iter().zip(&self.is_active[ms..ms + 2 * n]);
-                if bounds.filter(|(s, on)| !**on && **s < -FEAS_TOL).count() >= 2 {
-                    *iters += 1;
-                    match self.fix_violated_bounds() {
-                        Bulk::Kept => {
-                            self.bulk_kept += 1;
-                            continue;
-                        }
-                        Bulk::Refused => {
-                            self.bulk_refused += 1;
-                            try_bulk = false;
-                        }
-                        Bulk::Failed => return Step::Fail(SolverStatus::NumericalError),
+                match self.fix_violated_bounds() {
+                    Bulk::Kept => {
+                        *iters += 1;
+                        self.bulk_kept += 1;
+                        continue;
                     }
+                    Bulk::Refused => {
+                        *iters += 1;
+                        self.bulk_refused += 1;
+                        try_bulk = false;
+                    }
+                    Bulk::Failed => return Step::Fail(SolverStatus::NumericalError),
+                    Bulk::Fewer => {}
                 }
             }
             // the most violated constraint outside the working set
