@@ -50,10 +50,14 @@ def sensing(sensors, estimator: EstimatorTuning, vehicle=None) -> dict:
     return {"sensor_params": sp, "estimator_tuning": estimator.for_sensors(vehicle or VehicleParams.paper_equinox(), sp)}
 
 
-def _files(params: dict | None, plant, mpc: MpcTuning, est: EstimatorTuning, sensors):
+def _files(params: dict | None, plant, mpc: MpcTuning, est: EstimatorTuning, sensors, sim: dict):
     """The plant and simulate()'s keywords with a parameter file's tables (:mod:`rollmpc.files`,
     ``files.load_all``) in place of the experiment's defaults: [plant] the simulated car, [vehicle]
-    the controller's model (default: derived from the plant), [mpc], [estimator], [sensors]."""
+    the controller's model (default: derived from the plant), [mpc], [estimator], [sensors]; the
+    caller's further simulate() keywords ``sim`` on top (a ``sensor_params`` among them, given the
+    simulate() way, is the installation too: it takes the place of ``sensors``)."""
+    sim = dict(sim)
+    sensors = sim.pop("sensor_params", sensors)
     params = params or {}
     unknown = set(params) - {"vehicle", "mpc", "estimator", "plant", "sensors"}
     if unknown:
@@ -64,7 +68,9 @@ def _files(params: dict | None, plant, mpc: MpcTuning, est: EstimatorTuning, sen
     # the paper's experiments have always been run
     car = model or (plant.prediction_params() if "plant" in params else None)
     kw = sensing(params.get("sensors") or sensors, params.get("estimator") or est, car)
-    return plant, dict(controller_model=model, mpc_tuning=params.get("mpc") or mpc, **kw)
+    kw = dict(controller_model=model, mpc_tuning=params.get("mpc") or mpc, **kw)
+    kw.update(sim)
+    return plant, kw
 
 
 def sism(h_cg: float = SIM_HCG, seed: int = 0, params: dict | None = None) -> SismResult:
@@ -85,10 +91,8 @@ def fishhook(speed_mph: float, amplitude: float, direction: int = 1, controller:
     (``files.load_all``: [plant], [vehicle], [mpc], [estimator], [sensors]) in place of these
     defaults; further keywords (faults, sensor_params, controller_model) go to :func:`simulate`."""
     _check_speed("speed_mph", speed_mph, 124.0, "mph")
-    # a SensorParams given the simulate() way is the installation too
     pp, kw = _files(params, plant or PlantParams.paper_equinox(h_cg), MpcTuning.paper_simulation(),
-                    EstimatorTuning.paper_simulation(), sim.pop("sensor_params", sensors))
-    kw.update(sim)
+                    EstimatorTuning.paper_simulation(), sensors, sim)
     return simulate(Fishhook(amplitude=amplitude, speed=speed_mph * MPH, direction=direction),
                     pp, controller=controller, seed=seed, use_estimate=use_estimate, **kw)
 
@@ -99,10 +103,8 @@ def double_lane_change(speed_kmh: float = 55.0, controller: bool = True, h_cg: f
     and the cones it hit (``run.cone_hits``, ``run.cone_crossings``). ``params`` as in
     :func:`fishhook`; further keywords go to :func:`simulate`."""
     _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
-    # a SensorParams given the simulate() way is the installation too
     pp, kw = _files(params, PlantParams.paper_equinox(h_cg), MpcTuning.paper_double_lane_change(),
-                    EstimatorTuning.paper_experiment(), sim.pop("sensor_params", sensors))
-    kw.update(sim)
+                    EstimatorTuning.paper_experiment(), sensors, sim)
     m = DoubleLaneChange(speed=speed_kmh * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
     r = simulate(m, pp, controller=controller, seed=seed, **kw)
     r.course = m
@@ -116,6 +118,5 @@ def flick(speed_kmh: float = 45.0, controller: bool = True, h_cg: float = EXP_HC
     further keywords go to :func:`simulate`."""
     _check_speed("speed_kmh", speed_kmh, 200.0, "km/h")
     pp, kw = _files(params, PlantParams.paper_equinox(h_cg), MpcTuning.paper_flick(),
-                    EstimatorTuning.paper_experiment(), sim.pop("sensor_params", sensors))
-    kw.update(sim)
+                    EstimatorTuning.paper_experiment(), sensors, sim)
     return simulate(Flick(speed=speed_kmh * KMH), pp, controller=controller, seed=seed, **kw)
