@@ -176,7 +176,7 @@ def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path
 
 
 @pytest.mark.parametrize("layout", ["in_wheel_awd_brakes", "front_motor"])
-def test_a_rate_limited_motor_does_not_change_the_answer(layout):
+def test_a_rate_limited_motor_still_holds_ri_max(layout):
     """Why the prediction leaves the motors' rate limit out: on our plant's 50 mph fishhook a motor
     ramping at 5 kN·m/s (1800 N·m in 0.36 s, slower than any traction motor) raises the peak true
     RI (measured 0.611 → 0.719 with the default layout; front_motor 0.697 → 0.694) but the MPC
