@@ -27,7 +27,7 @@ use rollcore::qp::active_set::ActiveSetQp;
 use rollcore::qp::dense::DenseQp;
 use rollcore::SolverKind;
 use rollcore::{
-    continuous_model, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
+    continuous_model, CondensedQp, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollEstimator,
     RolloverMpc, VehicleParams,
 };
 
@@ -115,6 +115,16 @@ fn report_points(stage: &str, mut t: Vec<f64>, points: usize) {
         t[t.len() - 1] * 1e6,
         t.len()
     );
+}
+
+/// The condensed QP of point `p` as the controller builds it (no previous move), into `qp`; the
+/// per-stage pass does the same steps with a timer between them.
+fn point_qp(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), p: &MpcInput, qp: &mut CondensedQp) {
+    let x0 = model_state(veh, tune, lim, p);
+    let mut m = DiscreteModel::zeros();
+    step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
+    qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
+    qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
 }
 
 /// Per-call timing of every stage over `passes` passes through a trace.
@@ -242,11 +252,7 @@ fn clarabel_settings_study(traces: &[Trace]) {
             let mut qp = pattern_qp(veh, tune).unwrap();
             let mut solver = ClarabelQp::with_config(tune, &qp, *cfg).unwrap();
             for p in &tr.points {
-                let x0 = model_state(veh, tune, lim, p);
-                let mut m = DiscreteModel::zeros();
-                step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
-                qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
-                qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+                point_qp(veh, tune, lim, p, &mut qp);
                 let t0 = Instant::now();
                 let info = solver.solve(&qp);
                 times.push(t0.elapsed().as_secs_f64());
@@ -493,11 +499,7 @@ fn agree(traces: &[Trace], random: &Trace) {
         let (mut d_move, mut d_obj, mut failed, mut cl_failed) = (0.0f64, 0.0f64, 0usize, 0usize);
         let mut worst = 0;
         for (k, p) in tr.points.iter().enumerate() {
-            let x0 = model_state(veh, tune, lim, p);
-            let mut m = DiscreteModel::zeros();
-            step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
-            qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
-            qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+            point_qp(veh, tune, lim, p, &mut qp);
             let info = cl.solve(&qp);
             let (status, _) = active.solve(&qp);
             if status != rollcore::qp::QpStatus::Solved {
