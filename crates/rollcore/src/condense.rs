@@ -31,6 +31,7 @@ use crate::params::{Actuators, MpcTuning, RiConstraint, VehicleParams, G};
 
 /// Which condensed move a prediction step k (0-based, y_{k+1}) uses.
 #[inline]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn block_of(k: usize, n_c: usize) -> usize {
     k.min(n_c - 1)
 }
@@ -111,6 +112,7 @@ impl CondensedQp {
 
     /// Prediction step (0-based, y_{k+1}) of soft-row pair p.
     #[inline]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn pair_step(&self, p: usize) -> usize {
         p % self.n_p
     }
@@ -157,6 +159,7 @@ impl CondensedQp {
     /// `driver` is v (eq. 18b), `prev` the previous first move u_p, `brake` the hydraulic brake
     /// torque per wheel (≤ 0) that shifts the torque bounds (eq. 21).
     #[allow(clippy::too_many_arguments)]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn update(
         &mut self,
         veh: &VehicleParams,
@@ -278,6 +281,7 @@ impl CondensedQp {
     }
 
     /// Predicted RI over the horizon for the decision vector z, written into `out` (N_p).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn predict_into(&self, z: &[f64], out: &mut [f64]) {
         for (k, o) in out.iter_mut().enumerate().take(self.n_p) {
             *o = self.y_free[k];

@@ -52,6 +52,7 @@ fn check_operating_point(u0: f64, v0: f64, r0: f64, steer: f64) -> Result<()> {
 
 /// Slip angles of the model's initial state (docs/theory.md §4): α_f0 = δ − atan((v₀ + L_f·r₀)/u₀),
 /// α_r0 = −atan((v₀ − L_r·r₀)/u₀).
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn initial_slip_angles(p: &VehicleParams, u0: f64, v0: f64, r0: f64, steer: f64) -> (f64, f64) {
     let af = steer - ((v0 + p.l_f * r0) / u0).atan();
     let ar = -((v0 - p.l_r * r0) / u0).atan();
@@ -74,6 +75,7 @@ pub fn initial_state(
 
 /// Slip-angle limits ±μ·F_z,axle/C_α of the axles at static load [rad]: the end of the linear
 /// tyre range for friction coefficient `mu`.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
     let l = p.wheelbase();
     let fzf = p.m * G * p.l_r / l;
@@ -83,6 +85,7 @@ pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
 
 /// Yaw moment per unit wheel torque [N·m per N·m], fl, fr, rl, rr: the longitudinal tyre forces
 /// F_x = T/R_e at their wheels (eq. 10), the fronts turned by the steer δ. Row 1 of B.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn torque_yaw_arms(p: &VehicleParams, steer: f64) -> [f64; 4] {
     let (s, c) = steer.sin_cos();
     [
@@ -112,6 +115,7 @@ pub fn continuous_model(
 /// (eq. 9–12): the slopes replace C_αf, C_αr in A and C, the offsets enter d and y₀; and with
 /// the driver's steer moving at `steer_rate` [rad/s] over the horizon instead of held (it adds
 /// directly to α̇_f, since α_f = δ − atan((v + L_f·r)/u)).
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn continuous_model_with(
     p: &VehicleParams,
     u0: f64,
@@ -143,6 +147,7 @@ pub struct SparseE {
 }
 
 impl SparseE {
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn write(&self, e: &mut Matrix6<f64>) {
         e.fill_with_identity();
         e[(0, 0)] = self.e00;
@@ -158,6 +163,7 @@ impl SparseE {
     /// E⁻¹ applied in place to A, B and d (forward substitution in E's order: φ̇ needs φ, r is
     /// alone, v needs φ̇, the slip angles need r and v); false, with nothing changed, when e00
     /// or e44 is zero or not finite (E singular or broken).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn solve_in_place(&self, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) -> bool {
         let (e00, e44) = (self.e00, self.e44);
         if !(e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()) {
@@ -179,6 +185,7 @@ impl SparseE {
 /// given storage, E returned by its structural entries (the MPC step writes A, B, d where the
 /// discrete model keeps Φ, Γ, e and maps them in place: `discrete_model_into`).
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn continuous_parts(
     p: &VehicleParams,
     u0: f64,
@@ -253,6 +260,7 @@ fn continuous_parts(
 /// applied there). `couple` adjusts E as `mpc::couple_lateral_roll` does. The same numbers as
 /// `continuous_model_with(…)` → `discretise_into`, bit for bit (tested).
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn discrete_model_into(
     p: &VehicleParams,
     u0: f64,
@@ -277,6 +285,7 @@ pub fn discrete_model_into(
     zoh_checked(ts, out)
 }
 
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn check_ts(ts: f64) -> Result<()> {
     if !(ts.is_finite() && ts > 0.0) {
         return Err(RollError::InvalidInput {
@@ -290,6 +299,7 @@ fn check_ts(ts: f64) -> Result<()> {
 
 /// The ZOH of `out`'s continuous (E⁻¹A, E⁻¹B, E⁻¹d) over `ts`, in place, with the range and
 /// finiteness checks.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
     // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
     // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
@@ -457,6 +467,7 @@ type M6 = [f64; 36];
 /// out = x·y for column-major 6×6 matrices: one small loop every product of `zoh` shares
 /// (nalgebra's operators gave each product its own copy of the code and its own temporary).
 #[inline(never)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn mul6(x: &M6, y: &M6, out: &mut M6) {
     for j in 0..6 {
         let mut col = [0.0; 6];
@@ -473,6 +484,7 @@ fn mul6(x: &M6, y: &M6, out: &mut M6) {
 
 /// `zoh` of (A·t, B·t, d·t) in place: A becomes Φ, B Γ and d the offset's block. The
 /// constant input d is one more column of B, so [B | d] is 6×6 and every product one `mul6`.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) {
     // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]·t
     let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
@@ -546,6 +558,7 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
 /// out += P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A² (c_k = 1/(k+1)!), the blocks of `zoh`'s
 /// Paterson–Stockmeyer nest: one copy of the loop for its four uses.
 #[inline(never)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn ps_block(i: usize, a: &M6, a2: &M6, out: &mut M6) {
     let c = |k: usize| INV_FACT[k + 1];
     let (c0, c1, c2) = (c(3 * i), c(3 * i + 1), c(3 * i + 2));

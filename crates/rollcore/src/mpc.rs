@@ -112,6 +112,8 @@ pub struct RolloverMpc {
     held_steps: u32,
     friction: FrictionEstimator,
     prev_steer: Option<f64>,
+    /// `preview_decay` of the tuning.
+    preview_decay: f64,
     out: MpcOutput,
 }
 
@@ -122,6 +124,7 @@ pub const MAX_ROLL_RATE: f64 = 20.0; // rad/s
 pub const MAX_TORQUE: f64 = 1e5; // N·m
 pub const MAX_ACCEL: f64 = 100.0; // m/s²
 
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn check_torques(field: &'static str, t: &[f64; 4]) -> Result<()> {
     for &x in t {
         input_in(field, x, -MAX_TORQUE, MAX_TORQUE)?;
@@ -154,6 +157,7 @@ impl RolloverMpc {
             held_steps: 0,
             friction: FrictionEstimator::new(tune.mu),
             prev_steer: None,
+            preview_decay: preview_decay(&tune),
             out: MpcOutput {
                 torque_adjustment: [0.0; 4],
                 torque: [0.0; 4],
@@ -238,6 +242,7 @@ impl RolloverMpc {
     /// or outside the admissible ranges) give status `Degraded`: the last valid adjustment is held
     /// for at most `HOLD_STEPS` samples, then the adjustment is zero; a non-finite driver torque
     /// is replaced by zero. The applied torque is always finite and within the motor limits.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn step_tolerant(&mut self, inp: &MpcInput) -> &MpcOutput {
         match self.step(inp) {
             Ok(_) => {
@@ -276,6 +281,7 @@ impl RolloverMpc {
 
     /// One controller sample. Errors only for non-finite inputs or a positive brake torque;
     /// every solver outcome is a status, with the driver's torque when nothing is applied.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn step(&mut self, inp: &MpcInput) -> Result<&MpcOutput> {
         let t0 = Instant::now();
         input_in("u", inp.u, -MAX_SPEED, MAX_SPEED)?;
@@ -323,7 +329,7 @@ impl RolloverMpc {
             self.friction.update(v, self.tune.ts, inp.yaw_rate, a_y, inp.steer, m_z, x0[2], x0[3]);
         }
         let steer_rate = match self.prev_steer.replace(inp.steer) {
-            Some(s0) => preview_rate(&self.tune, (inp.steer - s0) / self.tune.ts),
+            Some(s0) => preview_rate_with(&self.tune, self.preview_decay, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
         step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
@@ -365,9 +371,11 @@ impl RolloverMpc {
         let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
             && x.iter().all(|v| v.is_finite());
         if usable {
-            // Interior-point iterates sit a hair inside or outside the box: clip to it.
+            // Interior-point iterates sit a hair inside or outside the box: clip to it (x is
+            // finite here, so max/min is clamp, without clamp's out-of-line call and its panic
+            // on a box with lb > ub)
             for (j, xj) in x.iter_mut().enumerate() {
-                *xj = xj.clamp(self.qp.lb[j], self.qp.ub[j]);
+                *xj = xj.max(self.qp.lb[j]).min(self.qp.ub[j]);
             }
             out.status = if status == SolverStatus::Solved && by_clarabel {
                 MpcStatus::SolvedByClarabel
@@ -413,6 +421,7 @@ pub fn pattern_qp(veh: &VehicleParams, tune: &MpcTuning) -> Result<CondensedQp> 
 
 /// The model state x₀ of a step: the measured operating point, the slip angles clamped only when
 /// `friction_limit` > 0 (`lim` = `slip_limits(veh, friction_limit)`).
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: &MpcInput) -> nalgebra::Vector6<f64> {
     let mut x0 = initial_state(veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
     if tune.friction_limit > 0.0 {
@@ -427,6 +436,7 @@ pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: 
 /// moving at `steer_rate` [rad/s] over the horizon. Written into `model` (on the step's path
 /// the model is built where it stays: no copy of it on the way).
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn step_model(
     veh: &VehicleParams,
     tune: &MpcTuning,
@@ -454,11 +464,13 @@ pub fn step_model(
 /// gains −m_s·h_R/m in the φ̈ column), and with (v̇ + u·r) eliminated from the roll equation the
 /// roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m). The paper's App. B leaves the coupling out;
 /// identification from logs (docs/theory.md §11) and the validation matrix need it.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut crate::model::ContinuousModel) {
     (cm.e[(1, 4)], cm.e[(4, 4)]) = lateral_roll_coupling(p);
 }
 
 /// E's entries (1, 4) and (4, 4) with the coupling of `couple_lateral_roll`.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn lateral_roll_coupling(p: &VehicleParams) -> (f64, f64) {
     let h_r = p.h_r();
     (
@@ -478,6 +490,7 @@ pub const MIN_FRICTION_CAP: f64 = 10.0;
 /// hard braking unloads the rear, whose cap must shrink with it): the axle loads so shifted,
 /// the left side unloaded by RI, the right loaded; an axle with share 0 is capped by the
 /// motors only.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn friction_caps(
     veh: &VehicleParams,
     tune: &MpcTuning,
@@ -511,17 +524,30 @@ pub const MAX_STEER_RATE: f64 = 1.25;
 /// The constant steer rate over the horizon [rad/s] that gives the same steer at its end as
 /// `rate` fading with the time constant τ = `steer_preview`: rate·τ·(1 − e^(−T/τ))/T.
 pub fn preview_rate(tune: &MpcTuning, rate: f64) -> f64 {
+    preview_rate_with(tune, preview_decay(tune), rate)
+}
+
+/// 1 − e^(−N_p·T_s/τ) of `preview_rate`, a constant of the tuning (kept by the controller, so
+/// the step calls no `exp`: one code page fewer on its path, docs/performance.md).
+pub fn preview_decay(tune: &MpcTuning) -> f64 {
+    1.0 - (-(tune.n_p as f64 * tune.ts) / tune.steer_preview).exp()
+}
+
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn preview_rate_with(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
     let tau = tune.steer_preview;
     if !(tau > 0.0) || !rate.is_finite() {
         return 0.0;
     }
-    let rate = rate.clamp(-MAX_STEER_RATE, MAX_STEER_RATE);
+    // finite here, so max/min give clamp's result without its out-of-line call
+    let rate = rate.max(-MAX_STEER_RATE).min(MAX_STEER_RATE);
     let horizon = tune.n_p as f64 * tune.ts;
-    rate * tau * (1.0 - (-horizon / tau).exp()) / horizon
+    rate * tau * decay / horizon
 }
 
 /// The axle tyre lines of the tuning's tyre model at the model's initial slip angles, with
 /// the axles' peak friction `mu` (front, rear).
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f64, ar0: f64) -> AxleTyres {
     match tune.tyre_model {
         TyreModel::Linear => AxleTyres::linear(veh),

@@ -146,6 +146,7 @@ pub struct ActiveSetQp {
 /// Prediction step k of soft-row pair p and its move block (pair p is at step p mod N_p; there
 /// are N_p or 2·N_p pairs, so no division is needed).
 #[inline]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn pair_at(p: usize, n_p: usize, n_c: usize) -> (usize, usize) {
     let k = if p < n_p { p } else { p - n_p };
     (k, crate::condense::block_of(k, n_c))
@@ -233,6 +234,7 @@ impl ActiveSetQp {
 
     /// Bound constraint i as (variable, σ): σ = −1 upper, +1 lower.
     #[inline]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn as_bound(&self, i: usize) -> Option<(usize, i8)> {
         let (ms, n) = (self.m_soft, self.n);
         if i >= ms && i < ms + n {
@@ -245,11 +247,13 @@ impl ActiveSetQp {
     }
 
     #[inline]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn pair_at(&self, p: usize) -> (usize, usize) {
         pair_at(p, self.n_p, self.n_c)
     }
 
     /// Normal (≥ form, scaled) and right-hand side of general constraint i into `np`.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn general_normal(&mut self, phi: &[f64], i: usize) -> f64 {
         let (n, ms) = (self.n, self.m_soft);
         self.np[..n].fill(0.0);
@@ -280,6 +284,7 @@ impl ActiveSetQp {
 
     /// All slacks at z into `sv`: Φ·x in one pass over Φ's columns, then
     /// both rows of every pair from it, the bounds, the differential rows.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn slacks(&mut self, phi: &[f64]) {
         let (n, ms, n_p) = (self.n, self.m_soft, self.n_p);
         let z = &self.z;
@@ -324,12 +329,14 @@ impl ActiveSetQp {
 
     /// The Cholesky factor of M over the free variables, each entry of M formed where the
     /// factorisation needs it; false if M is singular.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn factor(&mut self) -> bool {
         self.factor_from(0)
     }
 
     /// Rows `from..q` of the factor, the rows above kept (after an append, the last row only:
     /// the same operations as a full factorisation, so the same bits).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn factor_from(&mut self, from: usize) -> bool {
         let (n, q) = (self.n, self.q);
         for i in from..q {
@@ -354,6 +361,7 @@ impl ActiveSetQp {
     }
 
     /// x = M⁻¹·x in place (x: q long) with the factor.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn chol_solve(&self, x: &mut [f64]) {
         let (n, q) = (self.n, self.q);
         for i in 0..q {
@@ -375,6 +383,7 @@ impl ActiveSetQp {
     /// The factor of M ± c·cᵀ from the factor of M, in O(q²) (the rotations of the textbook
     /// rank-one update), with c in `w` (overwritten), acting on rows and columns `k0..q` (c is
     /// zero above k0). False if a downdate's pivot falls below PIVOT_TOL: the caller refactors.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn rank_one(&mut self, k0: usize, downdate: bool) -> bool {
         let (n, q) = (self.n, self.q);
         let sign = if downdate { -1.0 } else { 1.0 };
@@ -404,6 +413,7 @@ impl ActiveSetQp {
 
     /// The factor after variable j's term h_j⁻¹·c·cᵀ (c_i = S_ij) left M (j fixed, `downdate`) or
     /// joined it (j freed); refactors where the downdate cannot.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn update_for_variable(&mut self, j: usize, downdate: bool) -> bool {
         let (n, q) = (self.n, self.q);
         let sq = self.hinv[j].sqrt();
@@ -414,6 +424,7 @@ impl ActiveSetQp {
     }
 
     /// The minimiser over W with its multipliers, from scratch (the factor done).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn eq_solve(&mut self) {
         let (n, q) = (self.n, self.q);
         for j in 0..n {
@@ -446,6 +457,7 @@ impl ActiveSetQp {
     }
 
     /// The step for constraint p (normal in `np`): zs, r_S (`rs`), r_B (`rb`); returns zsᵀ·n_p.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn direction(&mut self) -> f64 {
         let (n, q) = (self.n, self.q);
         for ((w, a), h) in self.w.iter_mut().zip(&self.np).zip(&self.hf) {
@@ -480,6 +492,7 @@ impl ActiveSetQp {
     }
 
     /// Normal of constraint i (any kind) into `np`; returns its right-hand side.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn normal(&mut self, phi: &[f64], i: usize) -> f64 {
         if let Some((j, sg)) = self.as_bound(i) {
             self.np.fill(0.0);
@@ -494,6 +507,7 @@ impl ActiveSetQp {
         }
     }
 
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn add(&mut self, i: usize, u: f64, rhs: f64) -> bool {
         let factored = if let Some((j, sg)) = self.as_bound(i) {
             self.fix(j, sg);
@@ -512,6 +526,7 @@ impl ActiveSetQp {
     /// Appends general constraint i (its normal in `np`, right-hand side `rhs`) to S with
     /// multiplier u; false if S is full (more general rows than variables: dependent, which
     /// DEP_TOL missed numerically).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn push_general(&mut self, i: usize, rhs: f64, u: f64) -> bool {
         let (n, q) = (self.n, self.q);
         if q >= n {
@@ -526,12 +541,14 @@ impl ActiveSetQp {
     }
 
     /// Fixes variable j at its bound σ (+1 lower, −1 upper).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn fix(&mut self, j: usize, sg: i8) {
         self.hf[j] = 0.0;
         self.sgn[j] = f64::from(sg);
     }
 
     /// Frees variable j (its bound out of the working set, the multiplier zero).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn free(&mut self, j: usize) {
         self.hf[j] = self.hinv[j];
         self.sgn[j] = 0.0;
@@ -539,6 +556,7 @@ impl ActiveSetQp {
     }
 
     /// The constraint index of the bound that fixes variable j (`as_bound`'s inverse).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn bound_id(&self, j: usize) -> usize {
         let (ms, n) = (self.m_soft, self.n);
         if self.sgn[j] > 0.0 {
@@ -550,6 +568,7 @@ impl ActiveSetQp {
 
     /// Row k out of S. The factor's rows below k move up by one without their column k, which
     /// the trailing block then takes back as a rank-one update (that column as c).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn drop_general(&mut self, k: usize) -> bool {
         let (n, q) = (self.n, self.q);
         self.is_active[self.s_ids[k]] = false;
@@ -571,12 +590,14 @@ impl ActiveSetQp {
 
     /// Variable j's bound out of W (`free`, and its constraint no longer active); the factor
     /// left to the caller.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn release(&mut self, j: usize) {
         let i = self.bound_id(j);
         self.is_active[i] = false;
         self.free(j);
     }
 
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn drop_bound(&mut self, j: usize) -> bool {
         self.release(j);
         self.updates += 1;
@@ -584,6 +605,7 @@ impl ActiveSetQp {
     }
 
     /// The empty working set at the unconstrained minimiser.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn reset(&mut self) {
         for j in 0..self.n {
             self.z[j] = -self.g[j] * self.hinv[j];
@@ -597,6 +619,7 @@ impl ActiveSetQp {
     /// H is diagonal, so with no general row in W this is the minimiser over those bounds, each
     /// multiplier σ_j·(h_j·z_j + g_j) > 0: a dual-feasible start that saves the dual method one
     /// step per bound (7 % fewer instructions on the random states, docs/performance.md).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn cold_start(&mut self) {
         self.reset();
         for j in 0..self.n {
@@ -627,6 +650,7 @@ impl ActiveSetQp {
     /// working set to the next and the method still ends. Otherwise W, z and the multipliers
     /// are restored and the caller takes its dual step. Not tried with fewer than two bounds
     /// violated (one is the dual step's own case).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn fix_violated_bounds(&mut self) -> Bulk {
         let (n, q) = (self.n, self.q);
         // V: the bounds violated, read from the slacks (`slacks`: hi − z, then z − lo); a
@@ -709,6 +733,7 @@ impl ActiveSetQp {
 
     /// The previous working set as equalities in one solve; false if it is dependent now or
     /// not dual feasible.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn hot_start(&mut self, phi: &[f64], len: usize) -> bool {
         let n = self.n;
         for idx in 0..len {
@@ -766,6 +791,7 @@ impl ActiveSetQp {
         false
     }
 
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
         let m = self.m;
         // once W itself would have to give way, the bounds go one at a time for the rest of the
@@ -872,6 +898,7 @@ impl ActiveSetQp {
         }
     }
 
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let n = self.n;
         let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
@@ -932,9 +959,11 @@ impl ActiveSetQp {
 }
 
 impl QpSolver for ActiveSetQp {
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         self.solve(qp)
     }
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn x(&self) -> &[f64] {
         &self.x
     }
