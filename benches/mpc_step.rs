@@ -568,6 +568,20 @@ fn core_loss(tr: &Trace) {
         }
         black_box(acc);
     };
+    // the step's own code: on Linux its functions sit together in `.text.rollcore_step` (13
+    // pages around `RolloverMpc::step`, docs/performance.md); ±32 KiB of it covers them
+    let step_at = RolloverMpc::step as for<'a> fn(&'a mut RolloverMpc, &MpcInput) -> rollcore::Result<&'a rollcore::MpcOutput> as usize;
+    let own = [((step_at & !4095) - 32768, (step_at & !4095) + 32768)];
+    let read_own = |stride: usize| {
+        let mut acc = 0u8;
+        for &(a, b) in own.iter().filter(|(a, b)| text.iter().any(|t| t.0 <= *a && *b <= t.1)) {
+            for p in (a..b).step_by(stride) {
+                // SAFETY: the range lies inside a mapped r-xp segment of this binary (checked)
+                acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
+            }
+        }
+        black_box(acc);
+    };
     let nap = || std::thread::sleep(std::time::Duration::from_micros(100));
     let mut other = OtherWork::new();
     let mut warm = RolloverMpc::new(tr.veh, tr.tune).unwrap();
@@ -577,6 +591,8 @@ fn core_loss(tr: &Trace) {
         "asleep 100 us after it",
         "asleep, then a byte of each code page read",
         "asleep, then the code read as data",
+        "asleep, then a byte of each of the step's pages",
+        "asleep, then the step's code read as data",
         "asleep, then another controller's step",
     ];
     for cond in conds {
@@ -598,6 +614,14 @@ fn core_loss(tr: &Trace) {
                     "asleep, then the code read as data" => {
                         nap();
                         read_code(64);
+                    }
+                    "asleep, then a byte of each of the step's pages" => {
+                        nap();
+                        read_own(4096);
+                    }
+                    "asleep, then the step's code read as data" => {
+                        nap();
+                        read_own(64);
                     }
                     "asleep, then another controller's step" => {
                         nap();
@@ -729,6 +753,31 @@ fn main() {
             black_box(mpc.step(p).unwrap());
         }
         println!("{} point {k}: {} iterations", tr.name, one_step(&mut mpc, &tr.points[k]));
+        return;
+    }
+    if let Some(i) = args.iter().position(|a| a == "--split") {
+        let tr = random_trace();
+        let (veh, tune) = (&tr.veh, &tr.tune);
+        let lim = slip_limits(veh, tune.friction_limit);
+        let mut qp = pattern_qp(veh, tune).unwrap();
+        let mut active = ActiveSetQp::new(&qp, 500);
+        for k in args[i + 1..].iter().filter_map(|s| s.parse::<usize>().ok()) {
+            let p = &tr.points[k];
+            let (mut tq, mut ts) = (Vec::new(), Vec::new());
+            let mut it = 0;
+            for _ in 0..2000 {
+                let t0 = Instant::now();
+                point_qp(veh, tune, lim, p, &mut qp);
+                let t1 = Instant::now();
+                active.forget();
+                it = black_box(active.solve(&qp)).1;
+                ts.push(t1.elapsed().as_secs_f64());
+                tq.push((t1 - t0).as_secs_f64());
+            }
+            tq.sort_by(f64::total_cmp);
+            ts.sort_by(f64::total_cmp);
+            println!("point {k}: build {:.2} us, solve {:.2} us ({it} updates)", pct(&tq, 0.5) * 1e6, pct(&ts, 0.5) * 1e6);
+        }
         return;
     }
     if args.iter().any(|a| a == "--agree") {

@@ -130,6 +130,9 @@ pub struct ActiveSetQp {
     rs: Vec<f64>,
     zs: Vec<f64>,
     rb: Vec<f64>,
+    /// `eq_solve`'s factors of the right-hand side's terms.
+    eq_a: Vec<f64>,
+    eq_b: Vec<f64>,
     /// `fix_violated_bounds`: the variables it fixed, and z, u, ub before it (to restore).
     bulk: Vec<usize>,
     z_save: Vec<f64>,
@@ -216,6 +219,8 @@ impl ActiveSetQp {
             rs: v(n),
             zs: v(n),
             rb: v(n),
+            eq_a: v(n),
+            eq_b: v(n),
             bulk: vec![0; n],
             z_save: v(n),
             u_save: v(n),
@@ -291,12 +296,12 @@ impl ActiveSetQp {
         for ((x, d), z) in self.xs.iter_mut().zip(&self.d).zip(z) {
             *x = d * z;
         }
+        // every column, also where x is 0: adding ±0 leaves the sums' bits as they were, and a
+        // test per column was a branch the predictor missed on every change of W
         self.phix.fill(0.0);
         for (col, x) in phi.chunks_exact(n_p).zip(&self.xs) {
-            if *x != 0.0 {
-                for (y, f) in self.phix.iter_mut().zip(col) {
-                    *y += f * x;
-                }
+            for (y, f) in self.phix.iter_mut().zip(col) {
+                *y += f * x;
             }
         }
         for (b, t) in self.tsum.iter_mut().enumerate() {
@@ -426,20 +431,24 @@ impl ActiveSetQp {
     /// The minimiser over W with its multipliers, from scratch (the factor done).
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn eq_solve(&mut self) {
+        // selects, not branches, on whether a variable is fixed (the pattern changes with W):
+        // the right-hand side's term row_j·a_j·b_j is (row_j·g_j)·h_j⁻¹ for a free variable and
+        // (row_j·(−z_j))·1 for a fixed one, the same operations as before, so the same bits
         let (n, q) = (self.n, self.q);
+        let (a, b) = (&mut self.eq_a[..n], &mut self.eq_b[..n]);
         for j in 0..n {
-            if self.sgn[j] > 0.0 {
-                self.z[j] = self.lo[j];
-            } else if self.sgn[j] < 0.0 {
-                self.z[j] = self.hi[j];
-            }
+            let (sg, free) = (self.sgn[j], self.sgn[j] == 0.0);
+            let zj = if sg > 0.0 { self.lo[j] } else if sg < 0.0 { self.hi[j] } else { self.z[j] };
+            self.z[j] = zj;
+            a[j] = if free { self.g[j] } else { -zj };
+            b[j] = if free { self.hinv[j] } else { 1.0 };
         }
         let mut rhs = std::mem::take(&mut self.v);
         for i in 0..q {
             let row = &self.s_rows[i * n..(i + 1) * n];
             let mut s = self.s_b[i];
-            for j in 0..n {
-                s += if self.sgn[j] == 0.0 { row[j] * self.g[j] * self.hinv[j] } else { -row[j] * self.z[j] };
+            for ((r, a), b) in row.iter().zip(&*a).zip(&*b) {
+                s += r * a * b;
             }
             rhs[i] = s;
         }
@@ -448,11 +457,11 @@ impl ActiveSetQp {
         self.v = rhs;
         for j in 0..n {
             let nu: f64 = (0..q).map(|i| self.u[i] * self.s_rows[i * n + j]).sum();
-            if self.sgn[j] == 0.0 {
-                self.z[j] = (nu - self.g[j]) * self.hinv[j];
-            } else {
-                self.ub[j] = self.sgn[j] * (self.h[j] * self.z[j] + self.g[j] - nu);
-            }
+            let (sg, zj) = (self.sgn[j], self.z[j]);
+            let free = sg == 0.0;
+            let (z_free, u_fixed) = ((nu - self.g[j]) * self.hinv[j], sg * (self.h[j] * zj + self.g[j] - nu));
+            self.z[j] = if free { z_free } else { zj };
+            self.ub[j] = if free { self.ub[j] } else { u_fixed };
         }
     }
 
@@ -622,20 +631,21 @@ impl ActiveSetQp {
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn cold_start(&mut self) {
         self.reset();
-        for j in 0..self.n {
+        // every variable written through selects (`fix` and `bound_id` as values): which are
+        // clipped differs from state to state, and a branch on it was missed as often as not
+        let (n, ms) = (self.n, self.m_soft);
+        for j in 0..n {
             let (z, lo, hi) = (self.z[j], self.lo[j], self.hi[j]);
-            let (sg, at) = if z < lo {
-                (1, lo)
-            } else if z > hi {
-                (-1, hi)
-            } else {
-                continue;
-            };
-            self.fix(j, sg);
+            let (below, above) = (z < lo, z > hi);
+            let sg = if below { 1.0 } else if above { -1.0 } else { 0.0 };
+            let at = if below { lo } else if above { hi } else { z };
+            let fixed = below || above;
             self.z[j] = at;
-            self.ub[j] = f64::from(sg) * (self.h[j] * at + self.g[j]);
-            let i = self.bound_id(j);
-            self.is_active[i] = true;
+            self.sgn[j] = sg;
+            self.hf[j] = if fixed { 0.0 } else { self.hinv[j] };
+            self.ub[j] = if fixed { sg * (self.h[j] * at + self.g[j]) } else { 0.0 };
+            self.is_active[ms + j] = above;
+            self.is_active[ms + n + j] = below;
         }
     }
 
@@ -842,23 +852,22 @@ impl ActiveSetQp {
                 // the largest dual step keeping every multiplier ≥ 0: general rows, then bounds
                 let mut t1 = f64::INFINITY;
                 let mut drop = usize::MAX;
+                // the ratio of every candidate formed, ∞ where it cannot block (a select, not a
+                // branch: which multipliers fall changes with every step)
                 for k in 0..self.q {
-                    if self.rs[k] > 0.0 {
-                        let t = self.u[k] / self.rs[k];
-                        if t < t1 {
-                            t1 = t;
-                            drop = k;
-                        }
+                    let (u, r) = (self.u[k], self.rs[k]);
+                    let t = if r > 0.0 { u / r } else { f64::INFINITY };
+                    if t < t1 {
+                        t1 = t;
+                        drop = k;
                     }
                 }
                 for (j, (&r, &u)) in self.rb.iter().zip(&self.ub).enumerate() {
                     // rb is 0 for a free variable
-                    if r > 0.0 {
-                        let t = u / r;
-                        if t < t1 {
-                            t1 = t;
-                            drop = self.n + j;
-                        }
+                    let t = if r > 0.0 { u / r } else { f64::INFINITY };
+                    if t < t1 {
+                        t1 = t;
+                        drop = self.n + j;
                     }
                 }
                 let slack_p = self.np.iter().zip(&self.z).map(|(a, b)| a * b).sum::<f64>() - rhs;
@@ -945,12 +954,10 @@ impl ActiveSetQp {
             len += 1;
         }
         for j in 0..n {
-            if self.sgn[j] != 0.0 {
-                if len < n {
-                    self.prev[len] = self.bound_id(j);
-                }
-                len += 1;
-            }
+            // written at len whether fixed or not (a free variable's entry is overwritten by the
+            // next fixed one or lies past the length kept): no branch on the pattern of W
+            self.prev[len.min(n - 1)] = self.bound_id(j);
+            len += usize::from(self.sgn[j] != 0.0);
             self.x[j] = self.z[j] * self.d[j];
         }
         self.prev_len = if status == QpStatus::Solved && len <= n { len } else { 0 };
