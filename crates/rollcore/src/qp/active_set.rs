@@ -155,6 +155,13 @@ fn pair_at(p: usize, n_p: usize, n_c: usize) -> (usize, usize) {
     (k, crate::condense::block_of(k, n_c))
 }
 
+/// `if c { a } else { b }` without a branch (a conditional move): where W's pattern decides, a
+/// branch is missed about as often as taken, and LLVM turns a plain `if` on f64 into one.
+#[inline(always)]
+fn pick(c: bool, a: f64, b: f64) -> f64 {
+    std::hint::select_unpredictable(c, a, b)
+}
+
 enum Step {
     Done,
     Fail(SolverStatus),
@@ -438,10 +445,10 @@ impl ActiveSetQp {
         let (a, b) = (&mut self.eq_a[..n], &mut self.eq_b[..n]);
         for j in 0..n {
             let (sg, free) = (self.sgn[j], self.sgn[j] == 0.0);
-            let zj = if sg > 0.0 { self.lo[j] } else if sg < 0.0 { self.hi[j] } else { self.z[j] };
+            let zj = pick(sg > 0.0, self.lo[j], pick(sg < 0.0, self.hi[j], self.z[j]));
             self.z[j] = zj;
-            a[j] = if free { self.g[j] } else { -zj };
-            b[j] = if free { self.hinv[j] } else { 1.0 };
+            a[j] = pick(free, self.g[j], -zj);
+            b[j] = pick(free, self.hinv[j], 1.0);
         }
         let mut rhs = std::mem::take(&mut self.v);
         for i in 0..q {
@@ -460,8 +467,8 @@ impl ActiveSetQp {
             let (sg, zj) = (self.sgn[j], self.z[j]);
             let free = sg == 0.0;
             let (z_free, u_fixed) = ((nu - self.g[j]) * self.hinv[j], sg * (self.h[j] * zj + self.g[j] - nu));
-            self.z[j] = if free { z_free } else { zj };
-            self.ub[j] = if free { self.ub[j] } else { u_fixed };
+            self.z[j] = pick(free, z_free, zj);
+            self.ub[j] = pick(free, self.ub[j], u_fixed);
         }
     }
 
@@ -637,13 +644,13 @@ impl ActiveSetQp {
         for j in 0..n {
             let (z, lo, hi) = (self.z[j], self.lo[j], self.hi[j]);
             let (below, above) = (z < lo, z > hi);
-            let sg = if below { 1.0 } else if above { -1.0 } else { 0.0 };
-            let at = if below { lo } else if above { hi } else { z };
+            let sg = f64::from(u8::from(below)) - f64::from(u8::from(above));
+            let at = pick(below, lo, pick(above, hi, z));
             let fixed = below || above;
             self.z[j] = at;
             self.sgn[j] = sg;
-            self.hf[j] = if fixed { 0.0 } else { self.hinv[j] };
-            self.ub[j] = if fixed { sg * (self.h[j] * at + self.g[j]) } else { 0.0 };
+            self.hf[j] = pick(fixed, 0.0, self.hinv[j]);
+            self.ub[j] = pick(fixed, sg * (self.h[j] * at + self.g[j]), 0.0);
             self.is_active[ms + j] = above;
             self.is_active[ms + n + j] = below;
         }
@@ -856,7 +863,7 @@ impl ActiveSetQp {
                 // branch: which multipliers fall changes with every step)
                 for k in 0..self.q {
                     let (u, r) = (self.u[k], self.rs[k]);
-                    let t = if r > 0.0 { u / r } else { f64::INFINITY };
+                    let t = pick(r > 0.0, u / r, f64::INFINITY);
                     if t < t1 {
                         t1 = t;
                         drop = k;
@@ -864,7 +871,7 @@ impl ActiveSetQp {
                 }
                 for (j, (&r, &u)) in self.rb.iter().zip(&self.ub).enumerate() {
                     // rb is 0 for a free variable
-                    let t = if r > 0.0 { u / r } else { f64::INFINITY };
+                    let t = pick(r > 0.0, u / r, f64::INFINITY);
                     if t < t1 {
                         t1 = t;
                         drop = self.n + j;
