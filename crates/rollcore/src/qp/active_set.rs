@@ -575,11 +575,7 @@ impl ActiveSetQp {
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn bound_id(&self, j: usize) -> usize {
         let (ms, n) = (self.m_soft, self.n);
-        if self.sgn[j] > 0.0 {
-            ms + n + j
-        } else {
-            ms + j
-        }
+        ms + j + n * usize::from(self.sgn[j] > 0.0)
     }
 
     /// Row k out of S. The factor's rows below k move up by one without their column k, which
@@ -717,9 +713,7 @@ impl ActiveSetQp {
                     *u = u.max(0.0);
                 }
                 for (u, s) in self.ub.iter_mut().zip(&self.sgn) {
-                    if *s != 0.0 {
-                        *u = u.max(0.0);
-                    }
+                    *u = pick(*s != 0.0, u.max(0.0), *u);
                 }
                 self.updates += nv as u32;
                 return Bulk::Kept;
