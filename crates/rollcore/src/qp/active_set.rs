@@ -934,8 +934,11 @@ impl ActiveSetQp {
         (self.bulk_kept, self.bulk_refused) = (0, 0);
         self.hot = false;
         let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
-        self.reset();
-        if len > 0 && self.hot_start(phi, len) {
+        // the hot start begins from the empty working set; the cold start resets by itself
+        if len > 0 && {
+            self.reset();
+            self.hot_start(phi, len)
+        } {
             self.hot = true;
         } else {
             self.cold_start();
