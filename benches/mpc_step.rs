@@ -11,7 +11,9 @@
 //! `OtherWork`, for callgrind's cache simulation), `--worst` (the slowest points between other
 //! work beside their hot medians), `--by-iter` (the random states' step time by iteration
 //! count), `--core-loss` (what a call after other work pays, and the VM's part in it),
-//! `--one K [--random]` (point K alone, for counting the code lines one step runs), `--agree`
+//! `--one K [--random]` (point K alone, for counting the code lines one step runs), `--split K…`
+//! (random point K's QP built and solved cold 2 000 times in a row: the step's cost with the
+//! branch predictors trained on that one point, beside the sweep's), `--agree`
 //! (every point's QP by the active set against clarabel; exit status 1 if one disagrees).
 
 use std::hint::black_box;
@@ -756,6 +758,8 @@ fn main() {
         return;
     }
     if let Some(i) = args.iter().position(|a| a == "--split") {
+        // --split K…: building (model, ZOH, condensing) and solving (cold) random point K's QP,
+        // medians of 2 000 repeats of that point alone
         let tr = random_trace();
         let (veh, tune) = (&tr.veh, &tr.tune);
         let lim = slip_limits(veh, tune.friction_limit);

@@ -3,6 +3,12 @@
 //! verification", Control Engineering Practice 77, 95–108.
 //!
 //! Conventions (docs/theory.md §1): ISO 8855 axes, SI units, wheel order fl, fr, rl, rr.
+//!
+//! Every function `RolloverMpc::step` runs carries
+//! `#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]`: the linker then
+//! keeps them together (20 code pages a step instead of 31), which a call after other work pays
+//! for in page walks (docs/performance.md). A new function on that path gets the attribute too;
+//! `benches/code_lines.py` shows the pages a step touches.
 
 pub mod error;
 pub mod model;
