@@ -223,18 +223,20 @@ impl CondensedQp {
         // columns, move i < N_c−1 repeats them i steps later, the held last move sums them.
         let last = NU * (n_c - 1);
         let mut held = [0.0; 4];
+        // Φ's entry (r, c) at c·N_p + r of its column-major storage
+        let phi = self.phi.as_mut_slice();
         for k in 0..n_p {
             for w in 0..4 {
                 let h = dot6(&ca, &mb[6 * w..6 * w + 6]);
                 if n_c > 1 {
-                    self.phi[(k, w)] = h;
+                    phi[w * n_p + k] = h;
                     for i in 1..(n_c - 1).min(n_p - k) {
-                        self.phi[(k + i, NU * i + w)] = h;
+                        phi[(NU * i + w) * n_p + k + i] = h;
                     }
                 }
                 if k + n_c - 1 < n_p {
                     held[w] += h;
-                    self.phi[(k + n_c - 1, last + w)] = held[w];
+                    phi[(last + w) * n_p + k + n_c - 1] = held[w];
                 }
             }
             offset += dot6(&ca, &me[..6]);
