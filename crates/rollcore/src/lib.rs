@@ -6,9 +6,10 @@
 //!
 //! Every function `RolloverMpc::step` runs carries
 //! `#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]`: the linker then
-//! keeps them together (20 code pages a step instead of 31), which a call after other work pays
-//! for in page walks (docs/performance.md). A new function on that path gets the attribute too;
-//! `benches/code_lines.py` shows the pages a step touches.
+//! keeps them together (the step's own code on 14 pages, instead of among the other crates'
+//! functions), and a call after other work pays fewer page walks (docs/performance.md). A new
+//! function on that path gets the attribute too; `benches/code_lines.py` shows the pages a step
+//! touches.
 
 pub mod error;
 pub mod model;
