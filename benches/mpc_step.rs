@@ -545,7 +545,8 @@ fn one_step(mpc: &mut RolloverMpc, p: &MpcInput) -> u32 {
 /// longer than usual (the VM left the core during it); after other work and 100 µs asleep
 /// (the core given up on purpose); asleep, then one byte of each page of the binary's code
 /// read (the page-table entries back); asleep, then all of the code read as data (its lines
-/// back in the caches too, the branch predictors still cold); asleep, then one step of a second
+/// back in the caches too, the branch predictors still cold); the same two for the step's own
+/// code only (its section, around `RolloverMpc::step`); asleep, then one step of a second
 /// controller on another state (the code and the predictors warm, this controller's data
 /// cold).
 fn core_loss(tr: &Trace) {
@@ -558,27 +559,21 @@ fn core_loss(tr: &Trace) {
             Some((usize::from_str_radix(a, 16).ok()?, usize::from_str_radix(b, 16).ok()?))
         })
         .collect();
-    // one byte every `stride` bytes of the code: 64, every line (its lines back in the caches);
-    // 4096, every page (its page-table entries back, its lines not)
-    let read_code = |stride: usize| {
-        let mut acc = 0u8;
-        for &(a, b) in &text {
-            for p in (a..b).step_by(stride) {
-                // SAFETY: every address read lies in a mapped r-xp segment of this binary
-                acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
-            }
-        }
-        black_box(acc);
-    };
     // the step's own code: on Linux its functions sit together in `.text.rollcore_step` (13
-    // pages around `RolloverMpc::step`, docs/performance.md); ±32 KiB of it covers them
+    // pages around `RolloverMpc::step`, docs/performance.md); ±32 KiB of it covers them, and
+    // is read only where it lies inside the binary's code
     let step_at = RolloverMpc::step as for<'a> fn(&'a mut RolloverMpc, &MpcInput) -> rollcore::Result<&'a rollcore::MpcOutput> as usize;
-    let own = [((step_at & !4095) - 32768, (step_at & !4095) + 32768)];
-    let read_own = |stride: usize| {
+    let own: Vec<(usize, usize)> = [((step_at & !4095) - 32768, (step_at & !4095) + 32768)]
+        .into_iter()
+        .filter(|(a, b)| text.iter().any(|t| t.0 <= *a && *b <= t.1))
+        .collect();
+    // one byte every `stride` bytes of `ranges`: 64, every line (its lines back in the caches);
+    // 4096, every page (its page-table entries back, its lines not)
+    let read = |ranges: &[(usize, usize)], stride: usize| {
         let mut acc = 0u8;
-        for &(a, b) in own.iter().filter(|(a, b)| text.iter().any(|t| t.0 <= *a && *b <= t.1)) {
+        for &(a, b) in ranges {
             for p in (a..b).step_by(stride) {
-                // SAFETY: the range lies inside a mapped r-xp segment of this binary (checked)
+                // SAFETY: every range lies inside a mapped r-xp segment of this binary
                 acc = acc.wrapping_add(unsafe { std::ptr::read_volatile(p as *const u8) });
             }
         }
@@ -611,19 +606,19 @@ fn core_loss(tr: &Trace) {
                     "asleep 100 us after it" => nap(),
                     "asleep, then a byte of each code page read" => {
                         nap();
-                        read_code(4096);
+                        read(&text, 4096);
                     }
                     "asleep, then the code read as data" => {
                         nap();
-                        read_code(64);
+                        read(&text, 64);
                     }
                     "asleep, then a byte of each of the step's pages" => {
                         nap();
-                        read_own(4096);
+                        read(&own, 4096);
                     }
                     "asleep, then the step's code read as data" => {
                         nap();
-                        read_own(64);
+                        read(&own, 64);
                     }
                     "asleep, then another controller's step" => {
                         nap();

@@ -60,6 +60,7 @@ pub fn initial_slip_angles(p: &VehicleParams, u0: f64, v0: f64, r0: f64, steer: 
 }
 
 /// The model state x₀ = [r, v, α_f, α_r, φ̇, φ] built from measured/estimated quantities.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn initial_state(
     p: &VehicleParams,
     u0: f64,
@@ -75,7 +76,6 @@ pub fn initial_state(
 
 /// Slip-angle limits ±μ·F_z,axle/C_α of the axles at static load [rad]: the end of the linear
 /// tyre range for friction coefficient `mu`.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
     let l = p.wheelbase();
     let fzf = p.m * G * p.l_r / l;
@@ -115,7 +115,6 @@ pub fn continuous_model(
 /// (eq. 9–12): the slopes replace C_αf, C_αr in A and C, the offsets enter d and y₀; and with
 /// the driver's steer moving at `steer_rate` [rad/s] over the horizon instead of held (it adds
 /// directly to α̇_f, since α_f = δ − atan((v + L_f·r)/u)).
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn continuous_model_with(
     p: &VehicleParams,
     u0: f64,
@@ -147,7 +146,6 @@ pub struct SparseE {
 }
 
 impl SparseE {
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn write(&self, e: &mut Matrix6<f64>) {
         e.fill_with_identity();
         e[(0, 0)] = self.e00;

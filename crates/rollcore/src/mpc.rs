@@ -329,7 +329,7 @@ impl RolloverMpc {
             self.friction.update(v, self.tune.ts, inp.yaw_rate, a_y, inp.steer, m_z, x0[2], x0[3]);
         }
         let steer_rate = match self.prev_steer.replace(inp.steer) {
-            Some(s0) => preview_rate_with(&self.tune, self.preview_decay, (inp.steer - s0) / self.tune.ts),
+            Some(s0) => preview_rate(&self.tune, self.preview_decay, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
         step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
@@ -464,7 +464,6 @@ pub fn step_model(
 /// gains −m_s·h_R/m in the φ̈ column), and with (v̇ + u·r) eliminated from the roll equation the
 /// roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m). The paper's App. B leaves the coupling out;
 /// identification from logs (docs/theory.md §11) and the validation matrix need it.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut crate::model::ContinuousModel) {
     (cm.e[(1, 4)], cm.e[(4, 4)]) = lateral_roll_coupling(p);
 }
@@ -521,20 +520,17 @@ pub fn friction_caps(
 /// Largest steer rate the preview continues [rad/s]: 1000°/s at the handwheel with a 14:1 ratio.
 pub const MAX_STEER_RATE: f64 = 1.25;
 
-/// The constant steer rate over the horizon [rad/s] that gives the same steer at its end as
-/// `rate` fading with the time constant τ = `steer_preview`: rate·τ·(1 − e^(−T/τ))/T.
-pub fn preview_rate(tune: &MpcTuning, rate: f64) -> f64 {
-    preview_rate_with(tune, preview_decay(tune), rate)
-}
-
-/// 1 − e^(−N_p·T_s/τ) of `preview_rate`, a constant of the tuning (kept by the controller, so
-/// the step calls no `exp`: one code page fewer on its path, docs/performance.md).
-pub fn preview_decay(tune: &MpcTuning) -> f64 {
+/// 1 − e^(−T/τ) of `preview_rate` (T = N_p·T_s, τ = `steer_preview`): a constant of the
+/// tuning, kept by the controller so that the step calls no `exp` (docs/performance.md).
+fn preview_decay(tune: &MpcTuning) -> f64 {
     1.0 - (-(tune.n_p as f64 * tune.ts) / tune.steer_preview).exp()
 }
 
+/// The constant steer rate over the horizon [rad/s] that gives the same steer at its end as
+/// `rate` fading with the time constant τ: rate·τ·(1 − e^(−T/τ))/T, with `decay` =
+/// `preview_decay(tune)`.
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
-fn preview_rate_with(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
+fn preview_rate(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
     let tau = tune.steer_preview;
     if !(tau > 0.0) || !rate.is_finite() {
         return 0.0;

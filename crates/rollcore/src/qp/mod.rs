@@ -39,7 +39,6 @@ pub fn scales_with(n: usize, torque_unit: f64) -> Vec<f64> {
 /// Solution and multipliers of the scaled problem (ẑ = z/d, rows: soft, upper, lower, then the
 /// differential rows, all of `duals`' length) in SI. The box and differential rows are in
 /// solver units (torques), so their multipliers scale by 1/d.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub(crate) fn to_si(d: &[f64], n_soft: usize, z: &[f64], lam: &[f64], x: &mut [f64], duals: &mut [f64]) {
     let n = d.len();
     for j in 0..n {
@@ -130,7 +129,6 @@ impl QpRunner {
 
     /// Solves `qp` (which must come from an MPC of the same tuning) with `kind`: (status,
     /// iterations, wall time [s], SI solution).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn solve(&mut self, qp: &CondensedQp, kind: crate::params::SolverKind) -> (QpStatus, u32, f64, &[f64]) {
         let solver = self.solvers.get(kind);
         let t0 = std::time::Instant::now();
