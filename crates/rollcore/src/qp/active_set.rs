@@ -742,10 +742,11 @@ impl ActiveSetQp {
         }
     }
 
-    /// The previous working set as equalities in one solve; false if it is dependent now or
-    /// not dual feasible.
+    /// The previous working set as equalities in one solve, from the empty set; false if it is
+    /// dependent now or not dual feasible.
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn hot_start(&mut self, phi: &[f64], len: usize) -> bool {
+        self.reset();
         let n = self.n;
         for idx in 0..len {
             let i = self.prev[idx];
@@ -934,11 +935,8 @@ impl ActiveSetQp {
         (self.bulk_kept, self.bulk_refused) = (0, 0);
         self.hot = false;
         let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
-        // the hot start begins from the empty working set; the cold start resets by itself
-        if len > 0 && {
-            self.reset();
-            self.hot_start(phi, len)
-        } {
+        // each start resets the working set itself (a failed hot start leaves it half built)
+        if len > 0 && self.hot_start(phi, len) {
             self.hot = true;
         } else {
             self.cold_start();
