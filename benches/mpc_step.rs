@@ -579,7 +579,6 @@ fn core_loss(tr: &Trace) {
         }
         black_box(acc);
     };
-    let nap = || std::thread::sleep(std::time::Duration::from_micros(100));
     let mut other = OtherWork::new();
     let mut warm = RolloverMpc::new(tr.veh, tr.tune).unwrap();
     println!("random states, whole step (active set), 3 passes per condition:");
@@ -602,26 +601,15 @@ fn core_loss(tr: &Trace) {
                 let t_o = Instant::now();
                 other.run(k);
                 work.push(t_o.elapsed().as_secs_f64());
+                if cond.starts_with("asleep") {
+                    std::thread::sleep(std::time::Duration::from_micros(100));
+                }
                 match cond {
-                    "asleep 100 us after it" => nap(),
-                    "asleep, then a byte of each code page read" => {
-                        nap();
-                        read(&text, 4096);
-                    }
-                    "asleep, then the code read as data" => {
-                        nap();
-                        read(&text, 64);
-                    }
-                    "asleep, then a byte of each of the step's pages" => {
-                        nap();
-                        read(&own, 4096);
-                    }
-                    "asleep, then the step's code read as data" => {
-                        nap();
-                        read(&own, 64);
-                    }
+                    "asleep, then a byte of each code page read" => read(&text, 4096),
+                    "asleep, then the code read as data" => read(&text, 64),
+                    "asleep, then a byte of each of the step's pages" => read(&own, 4096),
+                    "asleep, then the step's code read as data" => read(&own, 64),
                     "asleep, then another controller's step" => {
-                        nap();
                         black_box(warm.step(&tr.points[(k + 1) % tr.points.len()]).unwrap());
                     }
                     _ => {}
