@@ -302,12 +302,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
     // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
     // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
     // validity anyway.
-    let norm = ts
-        * out
-            .a
-            .iter()
-            .chain(out.b.iter())
-            .fold(0.0f64, |m, v| m.max(v.abs()));
+    let norm = ts * out.a.as_slice().iter().chain(out.b.as_slice()).fold(0.0f64, |m, v| m.max(v.abs()));
     if !(norm.is_finite() && norm < 100.0) {
         return Err(RollError::InvalidInput {
             field: "operating point",
@@ -316,10 +311,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
         });
     }
     zoh_in_place(ts, &mut out.a, &mut out.b, &mut out.e);
-    if !(out.a.iter().all(|v| v.is_finite())
-        && out.b.iter().all(|v| v.is_finite())
-        && out.e.iter().all(|v| v.is_finite()))
-    {
+    if !all_finite([out.a.as_slice(), out.b.as_slice(), out.e.as_slice()]) {
         return Err(RollError::InvalidInput {
             field: "operating point",
             value: norm,
@@ -327,6 +319,17 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
         });
     }
     Ok(())
+}
+
+/// Whether every entry is finite: a value is not when its exponent bits are all ones, and an
+/// OR over the bits needs no early exit, so it runs as a vector loop. (nalgebra's element
+/// iterator and `all`'s short circuit made these checks 2.4 k instructions of a
+/// 33 k-instruction step, docs/performance.md.)
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn all_finite(parts: [&[f64]; 3]) -> bool {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let bad = |p: &[f64]| p.iter().fold(0u64, |acc, v| acc | u64::from(v.to_bits() & EXP == EXP));
+    (bad(parts[0]) | bad(parts[1]) | bad(parts[2])) == 0
 }
 
 impl ContinuousModel {
@@ -583,6 +586,20 @@ pub fn prediction_model(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bit test against `f64::is_finite` on the values at its edges, in each of the parts.
+    #[test]
+    fn all_finite_is_is_finite() {
+        let edge = [0.0, -0.0, 1.0, f64::MAX, f64::MIN, f64::MIN_POSITIVE, 5e-324, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        for v in edge {
+            for part in 0..3 {
+                // A, B and d's lengths, the value at the last entry of one of them
+                let mut bufs = [vec![1.0; 36], vec![1.0; 30], vec![1.0; 6]];
+                *bufs[part].last_mut().unwrap() = v;
+                assert_eq!(all_finite([&bufs[0], &bufs[1], &bufs[2]]), v.is_finite(), "{v} in part {part}");
+            }
+        }
+    }
 
     /// Slip angles as the nonlinear functions of (v, r) they are (eq. 13, u ≫ w·r/2).
     fn slip(p: &VehicleParams, u0: f64, steer: f64, v: f64, r: f64) -> (f64, f64) {
