@@ -433,10 +433,12 @@ impl DiscreteModel {
 }
 
 /// Degree of the truncated Taylor series of the zero-order-hold blocks.
-const ZOH_DEGREE: usize = 12;
+const ZOH_DEGREE: usize = 20;
 /// 1-norm of the scaled augmented matrix below which the series is used: the truncation error
-/// is below θ^(q+1)/(q+1)! ≈ 2.4e-18 relative for θ = 1/4, q = 12.
-const ZOH_THETA: f64 = 0.25;
+/// is below θ^(q+1)/(q+1)! ≈ 9.8e-17 relative for θ = 3/2, q = 20. The step's models have a
+/// norm of 4.6–5.4 at T_s = 20 ms, so two squarings; degree 12 with θ = 1/4 (2.4e-18) took five,
+/// 17 products of 6×6 matrices against 13 now (docs/performance.md).
+const ZOH_THETA: f64 = 1.5;
 /// 1/k! for k = 0..=ZOH_DEGREE.
 const INV_FACT: [f64; ZOH_DEGREE + 1] = {
     let mut f = [1.0f64; ZOH_DEGREE + 1];
@@ -454,7 +456,7 @@ const INV_FACT: [f64; ZOH_DEGREE + 1] = {
 /// rows of the augmented matrix are zero, so its k-th power is [[Aᵏ, Aᵏ⁻¹B], [0, 0]] and
 /// exp = [[I + A·Ψ, Ψ·B], [0, I]] with Ψ = Σₖ Aᵏ/(k+1)!. With h = 2⁻ˢ, the blocks double by
 /// Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A test keeps it equal to nalgebra's Padé `exp` of the
-/// 11×11 matrix to 1e-13.
+/// 11×11 matrix to 1e-14.
 /// The constant input d = d_c·T_s is one more column of B: its block e comes out the same way.
 pub fn zoh(a: &Matrix6<f64>, b: &Matrix6x5<f64>, d: &Vector6<f64>) -> (Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>) {
     let (mut phi, mut gam, mut off) = (*a, *b, *d);
@@ -513,25 +515,27 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
     for (x, y) in bd.iter_mut().zip(b.as_slice().iter().chain(d.as_slice())) {
         *x = y * scale;
     }
-    // Ψ = Σ_{k=0}^{q−1} c_k·Aᵏ, c_k = 1/(k+1)!, by Paterson–Stockmeyer in A³: with the blocks
-    // P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A², Ψ = P₀ + A³(P₁ + A³(P₂ + A³·P₃)) — five 6×6
-    // products (A², A³ and three in the nest) instead of Horner's eleven. The buffers change
-    // roles by swapping references, not by copying (each copy was a call of memcpy).
-    const _: () = assert!(ZOH_DEGREE == 12);
-    let (mut a2, mut a3, mut b1, mut b2): (M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
+    // Ψ = Σ_{k=0}^{q−1} c_k·Aᵏ, c_k = 1/(k+1)!, by Paterson–Stockmeyer in A⁴: with the blocks
+    // P_i = c_{4i}·I + c_{4i+1}·A + c_{4i+2}·A² + c_{4i+3}·A³,
+    // Ψ = P₀ + A⁴(P₁ + A⁴(P₂ + A⁴(P₃ + A⁴·P₄))) — seven 6×6 products (A², A³, A⁴ and four in
+    // the nest) instead of Horner's nineteen. The buffers change roles by swapping references,
+    // not by copying (each copy was a call of memcpy).
+    const _: () = assert!(ZOH_DEGREE == 20);
+    let (mut a2, mut a3, mut a4, mut b1, mut b2): (M6, M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
     mul6(ah, ah, &mut a2);
     mul6(&a2, ah, &mut a3);
+    mul6(&a2, &a2, &mut a4);
     let (mut psi, mut tmp) = (&mut b1, &mut b2);
-    // tmp is zero: P₃ itself
-    ps_block(3, ah, &a2, tmp);
-    mul6(tmp, &a3, psi);
-    ps_block(2, ah, &a2, psi);
-    for i in [1, 0] {
-        mul6(&a3, psi, tmp);
-        ps_block(i, ah, &a2, tmp);
+    // tmp is zero: P₄ itself
+    ps_block(4, ah, &a2, &a3, tmp);
+    mul6(tmp, &a4, psi);
+    ps_block(3, ah, &a2, &a3, psi);
+    for i in [2, 1, 0] {
+        mul6(&a4, psi, tmp);
+        ps_block(i, ah, &a2, &a3, tmp);
         std::mem::swap(&mut psi, &mut tmp);
     }
-    // Φ = I + A·Ψ, [Γ | e] = Ψ·[B | d]; then Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A², A³
+    // Φ = I + A·Ψ, [Γ | e] = Ψ·[B | d]; then Φ(2h) = Φ(h)², Γ(2h) = (Φ(h) + I)·Γ(h). A², A³, A⁴
     // are done with: Φ starts in a2, [Γ | e] in a3, Φ + I in ah
     let (mut phi, mut gd, pe, mut spare) = (&mut a2, &mut a3, ah, tmp);
     mul6(pe, psi, phi);
@@ -556,15 +560,15 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
     d.as_mut_slice().copy_from_slice(&gd[30..]);
 }
 
-/// out += P_i = c_{3i}·I + c_{3i+1}·A + c_{3i+2}·A² (c_k = 1/(k+1)!), the blocks of `zoh`'s
-/// Paterson–Stockmeyer nest: one copy of the loop for its four uses.
+/// out += P_i = c_{4i}·I + c_{4i+1}·A + c_{4i+2}·A² + c_{4i+3}·A³ (c_k = 1/(k+1)!), the
+/// blocks of `zoh`'s Paterson–Stockmeyer nest: one copy of the loop for its five uses.
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
-fn ps_block(i: usize, a: &M6, a2: &M6, out: &mut M6) {
+fn ps_block(i: usize, a: &M6, a2: &M6, a3: &M6, out: &mut M6) {
     let c = |k: usize| INV_FACT[k + 1];
-    let (c0, c1, c2) = (c(3 * i), c(3 * i + 1), c(3 * i + 2));
-    for ((o, x), x2) in out.iter_mut().zip(a.iter()).zip(a2) {
-        *o = *o + c1 * x + c2 * x2;
+    let (c0, c1, c2, c3) = (c(4 * i), c(4 * i + 1), c(4 * i + 2), c(4 * i + 3));
+    for (((o, x), x2), x3) in out.iter_mut().zip(a.iter()).zip(a2).zip(a3) {
+        *o = *o + c1 * x + c2 * x2 + c3 * x3;
     }
     for k in 0..6 {
         out[7 * k] += c0;
@@ -796,7 +800,8 @@ mod tests {
                 }
             }
         }
-        assert!(worst < 1e-13, "largest relative difference {worst:e}");
+        // 2.1e-15 (degree 20, two squarings at T_s = 20 ms; 2.1e-14 with degree 12 and five)
+        assert!(worst < 1e-14, "largest relative difference {worst:e}");
     }
 
     #[test]
