@@ -373,11 +373,36 @@ fn random_trace() -> Trace {
     Trace { name: "random_10000", veh: VehicleParams::paper_equinox(), tune: MpcTuning::paper_simulation(), points }
 }
 
+/// The CPU the figures come from: the VMs of one kind have run on different hosts, and the
+/// step's time differed 4× between them (docs/performance.md, 2026-12-19). Linux only; "?"
+/// where a file is missing.
+fn machine() -> String {
+    let read = |path: &str| std::fs::read_to_string(path).map(|s| s.trim().to_string()).unwrap_or_else(|_| "?".into());
+    let cpuinfo = read("/proc/cpuinfo");
+    let field = |key: &str| {
+        cpuinfo.lines().find(|l| l.starts_with(key)).and_then(|l| l.split(':').nth(1)).map_or("?", str::trim).to_string()
+    };
+    let caches: Vec<String> = (0..4)
+        .map(|i| {
+            let dir = format!("/sys/devices/system/cpu/cpu0/cache/index{i}");
+            let (level, kind) = (read(&format!("{dir}/level")), read(&format!("{dir}/type")));
+            let name = match kind.as_str() {
+                "Data" => format!("L{level}d"),
+                "Instruction" => format!("L{level}i"),
+                _ => format!("L{level}"),
+            };
+            format!("{name} {}", read(&format!("{dir}/size")))
+        })
+        .collect();
+    format!("{}, {} MHz, caches of cpu0 {}", field("model name"), field("cpu MHz"), caches.join(" / "))
+}
+
 /// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
 /// (back to back) and between other work, for the active-set and the dense solvers; each point
 /// 5 times, the slowest point's median beside p50 and p99.
 fn headline(traces: &[Trace], random: &Trace) {
     println!("== whole MPC step: hot, and between other work (8 MiB pass + unrelated code before each call)");
+    println!("  machine: {}", machine());
     let mut other = OtherWork::new();
     for kind in [SolverKind::ActiveSet, SolverKind::Dense] {
         for between in [false, true] {
