@@ -913,10 +913,15 @@ impl ActiveSetQp {
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let n = self.n;
         let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
+        // H's check folded into the loop that scales it (`any`'s early exit kept it a
+        // separate, branchy pass)
+        let mut bad_h = false;
         for k in 0..n {
             let d = self.d[k];
-            self.h[k] = hd[k] * d * d;
-            self.hinv[k] = 1.0 / self.h[k];
+            let h = hd[k] * d * d;
+            bad_h |= !(h > 0.0 && h.is_finite());
+            self.h[k] = h;
+            self.hinv[k] = 1.0 / h;
             self.g[k] = g[k] * d;
             self.lo[k] = lb[k] / d;
             self.hi[k] = ub[k] / d;
@@ -927,7 +932,7 @@ impl ActiveSetQp {
         self.diff_bound = qp.diff_bound / self.d[0];
         let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
-        if self.h.iter().any(|h| !(*h > 0.0 && h.is_finite())) {
+        if bad_h {
             return (QpStatus::Failed(SolverStatus::NumericalError), 0);
         }
         let mut iters = 0u32;
