@@ -302,7 +302,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
     // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
     // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
     // validity anyway.
-    let norm = ts * out.a.as_slice().iter().chain(out.b.as_slice()).fold(0.0f64, |m, v| m.max(v.abs()));
+    let norm = ts * abs_max([out.a.as_slice(), out.b.as_slice()]);
     if !(norm.is_finite() && norm < 100.0) {
         return Err(RollError::InvalidInput {
             field: "operating point",
@@ -324,12 +324,29 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 /// Whether every entry is finite: a value is not when its exponent bits are all ones, and an
 /// OR over the bits needs no early exit, so it runs as a vector loop. (nalgebra's element
 /// iterator and `all`'s short circuit made these checks 2.4 k instructions of a
-/// 33 k-instruction step, docs/performance.md.)
+/// 33 k-instruction step, docs/performance.md.) Out of line with one loop for the parts: inlined,
+/// each part's length unrolled its own copy (34 code lines more on the step's path).
+#[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn all_finite(parts: [&[f64]; 3]) -> bool {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
-    let bad = |p: &[f64]| p.iter().fold(0u64, |acc, v| acc | u64::from(v.to_bits() & EXP == EXP));
-    (bad(parts[0]) | bad(parts[1]) | bad(parts[2])) == 0
+    let mut bad = 0u64;
+    for p in parts {
+        bad = p.iter().fold(bad, |acc, v| acc | u64::from(v.to_bits() & EXP == EXP));
+    }
+    bad == 0
+}
+
+/// max |v| over the parts (NaN ignored, as `f64::max` does; the finiteness check after the ZOH
+/// catches it). Out of line for the reason `all_finite` is.
+#[inline(never)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn abs_max(parts: [&[f64]; 2]) -> f64 {
+    let mut m = 0.0f64;
+    for p in parts {
+        m = p.iter().fold(m, |m, v| m.max(v.abs()));
+    }
+    m
 }
 
 impl ContinuousModel {
