@@ -325,7 +325,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 /// OR over the bits needs no early exit, so it runs as a vector loop. (nalgebra's element
 /// iterator and `all`'s short circuit made these checks 2.4 k instructions of a
 /// 33 k-instruction step, docs/performance.md.) Out of line with one loop for the parts: inlined,
-/// each part's length unrolled its own copy (34 code lines more on the step's path).
+/// each part's length unrolled its own copy (17 code lines more on the step's path).
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn all_finite(parts: [&[f64]; 3]) -> bool {
