@@ -486,9 +486,24 @@ type M6 = [f64; 36];
 
 /// out = x·y for column-major 6×6 matrices: one small loop every product of `zoh` shares
 /// (nalgebra's operators gave each product its own copy of the code and its own temporary).
+/// On x86-64 with AVX (every x86-64 CPU since 2011 but a few low-power ones; detected at run
+/// time, as the wheel is built for the x86-64 baseline) the 256-bit kernel: the same products and
+/// sums in the same order, so the same bits, in about half the instructions.
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn mul6(x: &M6, y: &M6, out: &mut M6) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, checked just now
+        return unsafe { mul6_avx(x, y, out) };
+    }
+    mul6_portable(x, y, out)
+}
+
+/// `mul6` for any target: column j of the product is Σ_k x_k·y_kj, summed from k = 0 up
+/// (the order the AVX kernel keeps).
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn mul6_portable(x: &M6, y: &M6, out: &mut M6) {
     for j in 0..6 {
         let mut col = [0.0; 6];
         for k in 0..6 {
@@ -499,6 +514,42 @@ fn mul6(x: &M6, y: &M6, out: &mut M6) {
             }
         }
         out[6 * j..6 * j + 6].copy_from_slice(&col);
+    }
+}
+
+/// `mul6` in 256-bit registers: x's six columns stay in twelve registers (rows 0–3 and 4–5),
+/// each column of the product is six broadcasts of y_kj, multiplies and adds. Separate multiply
+/// and add, no FMA: a fused multiply-add rounds once and would change the bits, and with them
+/// the bit-for-bit replay of a run on a CPU without FMA. (The baseline code LLVM makes of
+/// `mul6_portable` pairs columns, not rows, and spills: 450 instructions a call against ~200.)
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+unsafe fn mul6_avx(x: &M6, y: &M6, out: &mut M6) {
+    use std::arch::x86_64::*;
+    let (xp, op) = (x.as_ptr(), out.as_mut_ptr());
+    let mut lo = [_mm256_setzero_pd(); 6];
+    let mut hi = [_mm_setzero_pd(); 6];
+    for k in 0..6 {
+        // SAFETY: 6k + 5 ≤ 35, inside x's 36 entries; unaligned loads
+        unsafe {
+            lo[k] = _mm256_loadu_pd(xp.add(6 * k));
+            hi[k] = _mm_loadu_pd(xp.add(6 * k + 4));
+        }
+    }
+    for j in 0..6 {
+        let (mut cl, mut ch) = (_mm256_setzero_pd(), _mm_setzero_pd());
+        for k in 0..6 {
+            let b = _mm256_set1_pd(y[6 * j + k]);
+            cl = _mm256_add_pd(cl, _mm256_mul_pd(lo[k], b));
+            ch = _mm_add_pd(ch, _mm_mul_pd(hi[k], _mm256_castpd256_pd128(b)));
+        }
+        // SAFETY: 6j + 5 ≤ 35, inside out's 36 entries; out is borrowed mutably, so it
+        // overlaps neither x nor y
+        unsafe {
+            _mm256_storeu_pd(op.add(6 * j), cl);
+            _mm_storeu_pd(op.add(6 * j + 4), ch);
+        }
     }
 }
 
@@ -819,6 +870,53 @@ mod tests {
         }
         // 2.1e-15 (degree 20, two squarings at T_s = 20 ms; 2.1e-14 with degree 12 and five)
         assert!(worst < 1e-14, "largest relative difference {worst:e}");
+    }
+
+    /// The AVX kernel gives the portable loop's bits (same products, same order of sums), on
+    /// entries spanning 40 decades and both signs, zeros and subnormals among them; and both
+    /// are the product (a sum of six terms differs from nalgebra's by a few ulps at most).
+    #[test]
+    fn mul6_kernels_agree_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let m = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            match seed % 11 {
+                0 => 0.0,
+                1 => f64::MIN_POSITIVE * m,
+                _ => m * 10f64.powi((seed % 41) as i32 - 20),
+            }
+        };
+        let mut checked_avx = false;
+        for _ in 0..500 {
+            let (x, y): (M6, M6) = (std::array::from_fn(|_| next()), std::array::from_fn(|_| next()));
+            let mut portable = [0.0; 36];
+            mul6_portable(&x, &y, &mut portable);
+            let mut dispatched = [0.0; 36];
+            mul6(&x, &y, &mut dispatched);
+            assert_eq!(portable.map(f64::to_bits), dispatched.map(f64::to_bits));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                let mut avx = [0.0; 36];
+                // SAFETY: AVX detected
+                unsafe { mul6_avx(&x, &y, &mut avx) };
+                assert_eq!(portable.map(f64::to_bits), avx.map(f64::to_bits));
+                checked_avx = true;
+            }
+            // against nalgebra's product: two dot products of six terms, each within
+            // γ₆·Σ|x_ik·y_kj| of the exact one (γ₆ = 6ε/(1 − 6ε) ≤ 7ε)
+            let want = nalgebra::Matrix6::from_column_slice(&x) * nalgebra::Matrix6::from_column_slice(&y);
+            for (e, (g, w)) in portable.iter().zip(want.as_slice()).enumerate() {
+                let (i, j) = (e % 6, e / 6);
+                let mag: f64 = (0..6).map(|k| (x[6 * k + i] * y[6 * j + k]).abs()).sum();
+                assert!((g - w).abs() <= 14.0 * f64::EPSILON * mag, "({i}, {j}): {g} vs {w}");
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(checked_avx, std::arch::is_x86_feature_detected!("avx"));
+        let _ = checked_avx;
     }
 
     #[test]
