@@ -29,6 +29,10 @@ use nalgebra::{DMatrix, DVector, Vector6};
 use crate::model::{DiscreteModel, NU};
 use crate::params::{Actuators, MpcTuning, RiConstraint, VehicleParams, G};
 
+/// Width of a row of [A | B_T | e | x₀] in `CondensedQp::update`: six states, four torques,
+/// the offset, the initial state.
+const ROW: usize = 12;
+
 /// Which condensed move a prediction step k (0-based, y_{k+1}) uses.
 #[inline]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
@@ -212,41 +216,31 @@ impl CondensedQp {
 
         // Prediction (C.9–C.12): y_{k+1} = C A^{k+1} x₀ + Σ_{j≤k} C A^{k−j} B u_j.
         // The affine tyre offsets add Σ_{j≤k} C·A^j·e_d + y₀ (zero with the linear tyre).
-        // Row vector times the column-major matrices by hand: 13 × 4 small products a step,
-        // each a handful of multiply-adds that nalgebra's generic product wraps in far more code.
+        // Every step k needs the row c_k = C·A^k times A, the four torque columns of B, e and x₀:
+        // c_k·[A | B_T | e | x₀], one combination of the twelve-wide rows of that matrix
+        // (`horizon_rows`), which vectorises along the row.
         let (ma, mb, me, xs) = (model.a.as_slice(), model.b.as_slice(), model.e.as_slice(), x0.as_slice());
-        let dot6 = |row: &[f64; 6], col: &[f64]| row.iter().zip(col).map(|(r, c)| r * c).sum::<f64>();
-        let mut ca: [f64; 6] = [model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5]];
-        let mut offset = model.y0;
-        // Φ is written where it is not structurally zero (the zeros, the slack columns and the
-        // steps before a move, stay from `new`): the Markov parameters C·A^k·B are move 0's
-        // columns, move i < N_c−1 repeats them i steps later, the held last move sums them.
-        let last = NU * (n_c - 1);
-        let mut held = [0.0; 4];
-        // Φ's entry (r, c) at c·N_p + r of its column-major storage
-        let phi = self.phi.as_mut_slice();
-        for k in 0..n_p {
+        let mut rows = [[0.0; ROW]; 6];
+        for (i, row) in rows.iter_mut().enumerate() {
+            for j in 0..6 {
+                row[j] = ma[6 * j + i];
+            }
             for w in 0..4 {
-                let h = dot6(&ca, &mb[6 * w..6 * w + 6]);
-                if n_c > 1 {
-                    phi[w * n_p + k] = h;
-                    for i in 1..(n_c - 1).min(n_p - k) {
-                        phi[(NU * i + w) * n_p + k + i] = h;
-                    }
-                }
-                if k + n_c - 1 < n_p {
-                    held[w] += h;
-                    phi[(last + w) * n_p + k + n_c - 1] = held[w];
-                }
+                row[6 + w] = mb[6 * w + i];
             }
-            offset += dot6(&ca, &me[..6]);
-            let mut next = [0.0; 6];
-            for (j, nj) in next.iter_mut().enumerate() {
-                *nj = dot6(&ca, &ma[6 * j..6 * j + 6]);
-            }
-            ca = next;
-            self.y_free[k] = dot6(&ca, xs) + offset;
+            row[10] = me[i];
+            row[11] = xs[i];
         }
+        let c = [model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5]];
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX, checked just now
+            unsafe { self.horizon_avx(&rows, c, model.y0) };
+        } else {
+            self.horizon_rows(&rows, c, model.y0);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.horizon_rows(&rows, c, model.y0);
 
         // ±y_k + s·ΣT_k − ε_k ≤ B (C.13–C.15; the module's head for s and B).
         let bounds = Self::pair_bounds(veh, tune);
@@ -258,6 +252,91 @@ impl CondensedQp {
             self.b[p] = bound - self.y_free[k];
             self.b[np2 + p] = bound + self.y_free[k];
         }
+    }
+
+    /// Φ and y_free from the rows of [A | B_T | e | x₀] (`update`): out_k = c_k·rows holds
+    /// c_{k+1} = c_k·A, the Markov parameters c_k·B_w, c_k·e and c_k·x₀, each entry summed over
+    /// the rows from the first, the order of a dot product from its first term (so the bits of
+    /// the dot products this replaced). Φ is written where it is not structurally zero (the
+    /// zeros, the slack columns and the steps before a move, stay from `new`): the Markov
+    /// parameters are move 0's columns, move i < N_c−1 repeats them i steps later, the held
+    /// last move sums them. y_free[k] = c_{k+1}·x₀ + offset comes from the next step's out.
+    #[inline(always)]
+    fn horizon(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64, combine: impl Fn(&[f64; 6], &[[f64; ROW]; 6]) -> [f64; ROW]) {
+        let (n_p, n_c) = (self.n_p, self.n_c);
+        let last = NU * (n_c - 1);
+        let mut held = [0.0; 4];
+        let mut offset = y0;
+        let mut ca = c;
+        // Φ's entry (r, c) at c·N_p + r of its column-major storage
+        let phi = self.phi.as_mut_slice();
+        for k in 0..=n_p {
+            let out = combine(&ca, rows);
+            if k > 0 {
+                self.y_free[k - 1] = out[11] + offset;
+            }
+            if k == n_p {
+                break;
+            }
+            for w in 0..4 {
+                let h = out[6 + w];
+                if n_c > 1 {
+                    phi[w * n_p + k] = h;
+                    for i in 1..(n_c - 1).min(n_p - k) {
+                        phi[(NU * i + w) * n_p + k + i] = h;
+                    }
+                }
+                if k + n_c - 1 < n_p {
+                    held[w] += h;
+                    phi[(last + w) * n_p + k + n_c - 1] = held[w];
+                }
+            }
+            offset += out[10];
+            ca = [out[0], out[1], out[2], out[3], out[4], out[5]];
+        }
+    }
+
+    /// `horizon` for any target.
+    #[inline(never)]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+    fn horizon_rows(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64) {
+        self.horizon(rows, c, y0, |ca, rows| {
+            let mut out = rows[0].map(|r| ca[0] * r);
+            for i in 1..6 {
+                for (o, r) in out.iter_mut().zip(&rows[i]) {
+                    *o += ca[i] * r;
+                }
+            }
+            out
+        })
+    }
+
+    /// `horizon` with the twelve-wide combination in three 256-bit registers: the products
+    /// and sums of `horizon_rows` in the same order, multiplies and adds separate (a fused
+    /// multiply-add would round once and change the bits), so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline(never)]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+    unsafe fn horizon_avx(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64) {
+        use std::arch::x86_64::*;
+        self.horizon(rows, c, y0, |ca, rows| {
+            let mut acc = [_mm256_setzero_pd(); 3];
+            for (i, row) in rows.iter().enumerate() {
+                let b = _mm256_set1_pd(ca[i]);
+                for (q, a) in acc.iter_mut().enumerate() {
+                    // SAFETY: 4q + 3 ≤ 11, inside the row's 12 entries; unaligned load
+                    let p = _mm256_mul_pd(b, unsafe { _mm256_loadu_pd(row.as_ptr().add(4 * q)) });
+                    *a = if i == 0 { p } else { _mm256_add_pd(*a, p) };
+                }
+            }
+            let mut out = [0.0; ROW];
+            for (q, a) in acc.iter().enumerate() {
+                // SAFETY: 4q + 3 ≤ 11, inside out's 12 entries
+                unsafe { _mm256_storeu_pd(out.as_mut_ptr().add(4 * q), *a) };
+            }
+            out
+        })
     }
 
     /// Entry (r, c) of the inequality rows: row p (+) and n_pairs + p (−) of pair p at step k
@@ -309,6 +388,62 @@ impl CondensedQp {
 mod tests {
     use super::*;
     use crate::model::{continuous_model, initial_state};
+
+    /// The AVX horizon gives the portable one's bits (Φ and the free response), for the
+    /// car's and the axles' rows and a one-move window; and the dispatched `update` equals them.
+    #[test]
+    fn horizon_kernels_agree_bit_for_bit() {
+        let veh = VehicleParams::paper_equinox();
+        for (n_c, ri) in [(3, RiConstraint::Car), (3, RiConstraint::Axle), (1, RiConstraint::Car)] {
+            let tune = MpcTuning { n_c, ri_constraint: ri, ..MpcTuning::paper_simulation() };
+            let m = continuous_model(&veh, 24.0, 0.7, -0.35, 0.08).unwrap().discretise(tune.ts).unwrap();
+            let x0 = initial_state(&veh, 24.0, 0.7, -0.35, 0.08, -0.04, 0.3);
+            let mut qp = CondensedQp::new(&tune);
+            qp.update(&veh, &tune, &m, &x0, &[10.0; 4], &[0.0; 5], &[0.0; 4]);
+            let bits = |q: &CondensedQp| (q.phi.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), q.y_free.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            let dispatched = bits(&qp);
+            let mut rows = [[0.0; ROW]; 6];
+            for (i, row) in rows.iter_mut().enumerate() {
+                for j in 0..6 {
+                    row[j] = m.a[(i, j)];
+                }
+                for w in 0..4 {
+                    row[6 + w] = m.b[(i, w)];
+                }
+                (row[10], row[11]) = (m.e[i], x0[i]);
+            }
+            let c = [m.c[0], m.c[1], m.c[2], m.c[3], m.c[4], m.c[5]];
+            // each kernel into a fresh QP (Φ's structural zeros from `new`, y_free zero)
+            let mut fresh = CondensedQp::new(&tune);
+            fresh.horizon_rows(&rows, c, m.y0);
+            let portable = bits(&fresh);
+            assert_eq!(portable, dispatched, "n_c {n_c}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx") {
+                let mut fresh = CondensedQp::new(&tune);
+                // SAFETY: AVX detected
+                unsafe { fresh.horizon_avx(&rows, c, m.y0) };
+                assert_eq!(bits(&fresh), portable, "n_c {n_c}");
+            }
+            // against nalgebra's products: y_free[k] = C·A^{k+1}·x₀ + Σ_{j≤k} C·A^j·e + y₀, move 0's
+            // column of torque w at step k the Markov parameter C·A^k·B_w (relative 1e-12: the
+            // sums differ in order only)
+            let (mut ak, mut off) = (nalgebra::Matrix6::<f64>::identity(), m.y0);
+            let close = |got: f64, want: f64| (got - want).abs() <= 1e-12 * want.abs().max(1.0);
+            for k in 0..tune.n_p {
+                off += (m.c * ak * m.e)[0];
+                if n_c > 1 {
+                    for w in 0..4 {
+                        let markov = (m.c * ak * m.b.column(w))[0];
+                        assert!(close(qp.phi[(k, w)], markov), "n_c {n_c}, Φ({k}, {w}) {} vs {markov}", qp.phi[(k, w)]);
+                    }
+                }
+                ak = m.a * ak;
+                let want = (m.c * ak * x0)[0] + off;
+                assert!(close(qp.y_free[k], want), "n_c {n_c}, y_free[{k}] {} vs {want}", qp.y_free[k]);
+            }
+        }
+    }
 
     /// Each axle row, times χ_a·m·g, is that axle's lateral load transfer less RI_max times its
     /// load, the load computed here directly from the static split and the torques' transfer.
