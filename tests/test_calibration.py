@@ -7,7 +7,8 @@ from rollmpc.maneuvers import DEG, MPH, Fishhook, Sism, sism_swa_at
 from rollmpc.plant_params import PlantParams
 from rollmpc.simulate import simulate
 
-pytestmark = pytest.mark.slow
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("calibration")]
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,10 @@ from rollmpc.simulate import simulate  # noqa: E402
 G = 9.81
 
 
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = pytest.mark.xdist_group("commonroad")
+
+
 @pytest.fixture(scope="module")
 def van():
     return CommonRoadVehicle(3)

@@ -11,6 +11,10 @@ G = 9.81
 DEG = np.pi / 180
 
 
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = pytest.mark.xdist_group("estimator")
+
+
 @pytest.fixture
 def est_tune():
     return rollmpc.EstimatorTuning.paper_simulation()

@@ -6,7 +6,8 @@ import pytest
 from rollmpc import experiments as ex
 from rollmpc.maneuvers import DEG
 
-pytestmark = pytest.mark.slow
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("experiments")]
 
 AMPLITUDE = 6.5 * 26.42 * DEG   # 6.5 x the plant's SWA_0.3g (test_calibration measures it)
 

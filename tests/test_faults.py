@@ -6,7 +6,8 @@ import pytest
 import rollmpc
 from rollmpc.faults import campaign
 
-pytestmark = pytest.mark.slow
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("faults")]
 
 
 @pytest.fixture(scope="module")

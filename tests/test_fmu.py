@@ -28,6 +28,10 @@ INPUTS = ["u", "v", "yaw_rate", "roll_rate", "a_y", "u_dot", "v_dot", "steer",
 TORQUES = ["torque_fl", "torque_fr", "torque_rl", "torque_rr"]
 
 
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = pytest.mark.xdist_group("fmu")
+
+
 @pytest.fixture(scope="module")
 def fmu_path(tmp_path_factory):
     return build_fmu(tmp_path_factory.mktemp("fmu") / "rollmpc.fmu")

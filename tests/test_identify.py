@@ -19,6 +19,10 @@ PLANTS = {
 RT_MOUNT = (SensorParams.rt().imu_height, SensorParams.rt().imu_x)
 
 
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = pytest.mark.xdist_group("identify")
+
+
 def start_from(truth: VehicleParams) -> VehicleParams:
     """What a user starts from: the spec sheet right, the unknowns wrong (cornering stiffness
     ±25 %, roll stiffness −25 %, damping +40 %, roll axis 10 cm high, I_xx +10 %)."""

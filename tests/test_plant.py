@@ -14,6 +14,10 @@ from rollmpc.simulate import eq16, simulate
 G = 9.81
 
 
+# one worker for the module (its module-scoped fixtures computed once under pytest -n)
+pytestmark = pytest.mark.xdist_group("plant")
+
+
 @pytest.fixture(scope="module")
 def pp():
     return PlantParams.paper_equinox()

@@ -180,6 +180,9 @@ class Plant:
 
     def derivative(self, s: np.ndarray, side: int, full: bool = False):
         p = self.p
+        # Python floats, not numpy scalars: the same IEEE operations at a fraction of the cost
+        # (each operation on a numpy scalar goes through numpy's dispatch)
+        s = s.tolist()
         u, v, r = s[IU], s[IV], s[IR]
         phi, phid, th, thd = s[IPHI], s[IPHID], s[ITH], s[ITHD]
         delta = self.delta
@@ -200,7 +203,7 @@ class Plant:
         a_x = (fxb - drag) / p.m
         rp = self.roll_plane(phi, phid, th, thd, side, fyb)
         fz = self.wheel_loads(rp, a_x)
-        ds = np.empty(NS)
+        ds = [0.0] * NS     # a list while it is filled (numpy's item assignment costs more)
         psi = s[IPSI]
         ds[IX] = u * math.cos(psi) - v * math.sin(psi)
         ds[IY] = u * math.sin(psi) + v * math.cos(psi)
@@ -231,6 +234,7 @@ class Plant:
             ds[IW + i] = (s[ITM + i] + self.brake[i] * fade - t_roll - p.r_e * fx_s[i]) / p.wheel_inertia
             tc = min(max(self.cmd[i], self.motor_min[i]), self.motor_max[i])
             ds[ITM + i] = min(max((tc - s[ITM + i]) / p.motor_tau, -p.motor_rate), p.motor_rate)
+        ds = np.array(ds)
         if full:
             return ds, rp, fz, a_x, targets
         return ds
