@@ -1,6 +1,8 @@
 //! Interleaved A/B (`benches/ab/run.sh [REV]`): the rollcore of REV (built as `rollcore_old`) and the
 //! working tree's, stepped alternately on the same random states, each call after the same other
-//! work: the VM's load drifts, but both see it.
+//! work: the VM's load drifts, but both see it. `AB_SLEEP_US=2000` adds a third block: each call
+//! after other work and then that long asleep (the idle between a controller's 20 ms steps, in
+//! which a core may power down the upper halves of its vector units), over the first 2 000 states.
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -14,8 +16,11 @@ fn pct(v: &mut Vec<f64>, q: f64) -> f64 {
 fn main() {
     let pts = random_states();
     let mut other = OtherWork::new();
-    for between in [false, true] {
+    let sleep_us: u64 = std::env::var("AB_SLEEP_US").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+    let modes: &[(bool, u64)] = if sleep_us > 0 { &[(false, 0), (true, 0), (true, 1)] } else { &[(false, 0), (true, 0)] };
+    for &(between, asleep) in modes {
         let passes = 5;
+        let pts = if asleep > 0 { &pts[..2000.min(pts.len())] } else { &pts[..] };
         let (mut to, mut tn) = (vec![vec![]; pts.len()], vec![vec![]; pts.len()]);
         for pass in 0..passes {
             let mut a = rollcore_old::RolloverMpc::new(
@@ -34,6 +39,9 @@ fn main() {
                 for first_old in [pass % 2 == 0, pass % 2 != 0] {
                     if between {
                         other.run(k);
+                    }
+                    if asleep > 0 {
+                        std::thread::sleep(std::time::Duration::from_micros(sleep_us));
                     }
                     let t0 = Instant::now();
                     if first_old {
@@ -65,6 +73,6 @@ fn main() {
         };
         let (o, n) = (summary(&to), summary(&tn));
         println!("{}: old p50 {:.2} p99 {:.2} slowest median {:.2} (99.9% of medians {:.2}) | new p50 {:.2} p99 {:.2} slowest median {:.2} (99.9% {:.2}) us",
-                 if between { "between other work" } else { "hot" }, o.0, o.1, o.2, o.3, n.0, n.1, n.2, n.3);
+                 if asleep > 0 { format!("after other work and {sleep_us} us asleep") } else if between { "between other work".into() } else { "hot".into() }, o.0, o.1, o.2, o.3, n.0, n.1, n.2, n.3);
     }
 }

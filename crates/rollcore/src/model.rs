@@ -330,11 +330,14 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn all_finite(parts: [&[f64]; 3]) -> bool {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
+    // (bits & EXP) + 2⁵² carries into the sign bit exactly when the exponent is all ones (inf,
+    // NaN): an AND, an ADD and an OR an entry, which the baseline's 128-bit integer ops
+    // vectorise (a 64-bit compare per entry does not exist before SSE4.1 and stayed scalar)
     let mut bad = 0u64;
     for p in parts {
-        bad = p.iter().fold(bad, |acc, v| acc | u64::from(v.to_bits() & EXP == EXP));
+        bad = p.iter().fold(bad, |acc, v| acc | ((v.to_bits() & EXP) + (1 << 52)));
     }
-    bad == 0
+    bad >> 63 == 0
 }
 
 /// max |v| over the parts (NaN ignored, as `f64::max` does; the finiteness check after the ZOH
@@ -342,11 +345,21 @@ fn all_finite(parts: [&[f64]; 3]) -> bool {
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn abs_max(parts: [&[f64]; 2]) -> f64 {
-    let mut m = 0.0f64;
+    // four running maxima, one vector register: a maximum is exact and ignores NaN in any
+    // order, so the lanes give one running maximum's value to the bit
+    let mut m = [0.0f64; 4];
     for p in parts {
-        m = p.iter().fold(m, |m, v| m.max(v.abs()));
+        let mut quads = p.chunks_exact(4);
+        for q in &mut quads {
+            for l in 0..4 {
+                m[l] = m[l].max(q[l].abs());
+            }
+        }
+        for (l, v) in quads.remainder().iter().enumerate() {
+            m[l] = m[l].max(v.abs());
+        }
     }
-    m
+    m[0].max(m[1]).max(m[2].max(m[3]))
 }
 
 impl ContinuousModel {
@@ -670,6 +683,21 @@ mod tests {
                 let mut bufs = [vec![1.0; 36], vec![1.0; 30], vec![1.0; 6]];
                 *bufs[part].last_mut().unwrap() = v;
                 assert_eq!(all_finite([&bufs[0], &bufs[1], &bufs[2]]), v.is_finite(), "{v} in part {part}");
+            }
+        }
+    }
+
+    /// The four-lane maximum is the one running maximum of `f64::max`, to the bit, with NaNs,
+    /// zeros of both signs and infinities among the entries, at every length of the parts.
+    #[test]
+    fn abs_max_is_the_running_maximum() {
+        let vals = [0.0, -0.0, 1.5, -7.25, f64::NAN, 3e300, -f64::INFINITY, 5e-324, -2.0, 0.5];
+        for len_a in 0..12 {
+            for shift in 0..vals.len() {
+                let a: Vec<f64> = (0..len_a).map(|i| vals[(i * 7 + shift) % vals.len()]).collect();
+                let b: Vec<f64> = (0..(11 - len_a)).map(|i| vals[(i * 3 + shift + 1) % vals.len()]).collect();
+                let want = a.iter().chain(&b).fold(0.0f64, |m, v| m.max(v.abs()));
+                assert_eq!(abs_max([&a, &b]).to_bits(), want.to_bits(), "{a:?} {b:?}");
             }
         }
     }
