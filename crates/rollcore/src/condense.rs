@@ -311,9 +311,10 @@ impl CondensedQp {
         })
     }
 
-    /// `horizon` with the twelve-wide combination in three 256-bit registers: the products
-    /// and sums of `horizon_rows` in the same order, multiplies and adds separate (a fused
-    /// multiply-add would round once and change the bits), so the same bits.
+    /// `horizon` with the twelve-wide combination in six 128-bit registers, AVX's encoding (the
+    /// rows read from memory as operands): the products and sums of `horizon_rows` in the same
+    /// order, multiplies and adds separate (a fused multiply-add would round once and change the
+    /// bits), so the same bits. 128-bit for the reason `model::mul6_avx` is.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     #[inline(never)]
@@ -321,19 +322,19 @@ impl CondensedQp {
     unsafe fn horizon_avx(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64) {
         use std::arch::x86_64::*;
         self.horizon(rows, c, y0, |ca, rows| {
-            let mut acc = [_mm256_setzero_pd(); 3];
+            let mut acc = [_mm_setzero_pd(); 6];
             for (i, row) in rows.iter().enumerate() {
-                let b = _mm256_set1_pd(ca[i]);
+                let b = _mm_set1_pd(ca[i]);
                 for (q, a) in acc.iter_mut().enumerate() {
-                    // SAFETY: 4q + 3 ≤ 11, inside the row's 12 entries; unaligned load
-                    let p = _mm256_mul_pd(b, unsafe { _mm256_loadu_pd(row.as_ptr().add(4 * q)) });
-                    *a = if i == 0 { p } else { _mm256_add_pd(*a, p) };
+                    // SAFETY: 2q + 1 ≤ 11, inside the row's 12 entries; unaligned load
+                    let p = _mm_mul_pd(b, unsafe { _mm_loadu_pd(row.as_ptr().add(2 * q)) });
+                    *a = if i == 0 { p } else { _mm_add_pd(*a, p) };
                 }
             }
             let mut out = [0.0; ROW];
             for (q, a) in acc.iter().enumerate() {
-                // SAFETY: 4q + 3 ≤ 11, inside out's 12 entries
-                unsafe { _mm256_storeu_pd(out.as_mut_ptr().add(4 * q), *a) };
+                // SAFETY: 2q + 1 ≤ 11, inside out's 12 entries
+                unsafe { _mm_storeu_pd(out.as_mut_ptr().add(2 * q), *a) };
             }
             out
         })

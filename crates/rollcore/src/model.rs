@@ -500,8 +500,8 @@ type M6 = [f64; 36];
 /// out = x·y for column-major 6×6 matrices: one small loop every product of `zoh` shares
 /// (nalgebra's operators gave each product its own copy of the code and its own temporary).
 /// On x86-64 with AVX (every x86-64 CPU since 2011 but a few low-power ones; detected at run
-/// time, as the wheel is built for the x86-64 baseline) the 256-bit kernel: the same products and
-/// sums in the same order, so the same bits, in about half the instructions.
+/// time, as the wheel is built for the x86-64 baseline) the VEX-encoded kernel: the same products
+/// and sums in the same order, so the same bits, in 350 instructions a call instead of 450.
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn mul6(x: &M6, y: &M6, out: &mut M6) {
@@ -531,38 +531,34 @@ fn mul6_portable(x: &M6, y: &M6, out: &mut M6) {
     }
 }
 
-/// `mul6` in 256-bit registers: x's six columns stay in twelve registers (rows 0–3 and 4–5),
-/// each column of the product is six broadcasts of y_kj, multiplies and adds. Separate multiply
-/// and add, no FMA: a fused multiply-add rounds once and would change the bits, and with them
-/// the bit-for-bit replay of a run on a CPU without FMA. (The baseline code LLVM makes of
-/// `mul6_portable` pairs columns, not rows, and spills: 450 instructions a call against ~200.)
+/// `mul6` with AVX's encoding in 128-bit registers: each column of the product is three
+/// accumulators of two rows, six broadcasts of y_kj, multiplies (x read from memory, unaligned,
+/// which only the VEX encoding allows as an operand) and adds. (The baseline code LLVM makes of
+/// `mul6_portable` pairs columns, not rows, and spills: 450 instructions a call, this 350.)
+/// Separate multiply and add, no FMA: a fused multiply-add rounds once and would change the
+/// bits, and with them the bit-for-bit replay of a run on a CPU without FMA. Not 256-bit: that
+/// kernel took ~240 instructions, but on this Xeon the calls after other work had the slower
+/// tail in four of five interleaved runs (a 256-bit multiply is a "heavy" instruction for
+/// which the core may change its power license first; docs/performance.md).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 unsafe fn mul6_avx(x: &M6, y: &M6, out: &mut M6) {
     use std::arch::x86_64::*;
     let (xp, op) = (x.as_ptr(), out.as_mut_ptr());
-    let mut lo = [_mm256_setzero_pd(); 6];
-    let mut hi = [_mm_setzero_pd(); 6];
-    for k in 0..6 {
-        // SAFETY: 6k + 5 ≤ 35, inside x's 36 entries; unaligned loads
-        unsafe {
-            lo[k] = _mm256_loadu_pd(xp.add(6 * k));
-            hi[k] = _mm_loadu_pd(xp.add(6 * k + 4));
-        }
-    }
     for j in 0..6 {
-        let (mut cl, mut ch) = (_mm256_setzero_pd(), _mm_setzero_pd());
+        let mut acc = [_mm_setzero_pd(); 3];
         for k in 0..6 {
-            let b = _mm256_set1_pd(y[6 * j + k]);
-            cl = _mm256_add_pd(cl, _mm256_mul_pd(lo[k], b));
-            ch = _mm_add_pd(ch, _mm_mul_pd(hi[k], _mm256_castpd256_pd128(b)));
+            let b = _mm_set1_pd(y[6 * j + k]);
+            for (r, a) in acc.iter_mut().enumerate() {
+                // SAFETY: 6k + 2r + 1 ≤ 35, inside x's 36 entries; unaligned load
+                *a = _mm_add_pd(*a, _mm_mul_pd(unsafe { _mm_loadu_pd(xp.add(6 * k + 2 * r)) }, b));
+            }
         }
-        // SAFETY: 6j + 5 ≤ 35, inside out's 36 entries; out is borrowed mutably, so it
-        // overlaps neither x nor y
-        unsafe {
-            _mm256_storeu_pd(op.add(6 * j), cl);
-            _mm_storeu_pd(op.add(6 * j + 4), ch);
+        for (r, a) in acc.iter().enumerate() {
+            // SAFETY: 6j + 2r + 1 ≤ 35, inside out's 36 entries; out is borrowed mutably, so it
+            // overlaps neither x nor y
+            unsafe { _mm_storeu_pd(op.add(6 * j + 2 * r), *a) };
         }
     }
 }
