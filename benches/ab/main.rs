@@ -17,10 +17,11 @@ fn main() {
     let pts = random_states();
     let mut other = OtherWork::new();
     let sleep_us: u64 = std::env::var("AB_SLEEP_US").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
-    let modes: &[(bool, u64)] = if sleep_us > 0 { &[(false, 0), (true, 0), (true, 1)] } else { &[(false, 0), (true, 0)] };
+    // (after other work, then asleep)
+    let modes: &[(bool, bool)] = if sleep_us > 0 { &[(false, false), (true, false), (true, true)] } else { &[(false, false), (true, false)] };
     for &(between, asleep) in modes {
         let passes = 5;
-        let pts = if asleep > 0 { &pts[..2000.min(pts.len())] } else { &pts[..] };
+        let pts = if asleep { &pts[..2000.min(pts.len())] } else { &pts[..] };
         let (mut to, mut tn) = (vec![vec![]; pts.len()], vec![vec![]; pts.len()]);
         for pass in 0..passes {
             let mut a = rollcore_old::RolloverMpc::new(
@@ -40,7 +41,7 @@ fn main() {
                     if between {
                         other.run(k);
                     }
-                    if asleep > 0 {
+                    if asleep {
                         std::thread::sleep(std::time::Duration::from_micros(sleep_us));
                     }
                     let t0 = Instant::now();
@@ -73,6 +74,6 @@ fn main() {
         };
         let (o, n) = (summary(&to), summary(&tn));
         println!("{}: old p50 {:.2} p99 {:.2} slowest median {:.2} (99.9% of medians {:.2}) | new p50 {:.2} p99 {:.2} slowest median {:.2} (99.9% {:.2}) us",
-                 if asleep > 0 { format!("after other work and {sleep_us} us asleep") } else if between { "between other work".into() } else { "hot".into() }, o.0, o.1, o.2, o.3, n.0, n.1, n.2, n.3);
+                 if asleep { format!("after other work and {sleep_us} us asleep") } else if between { "between other work".into() } else { "hot".into() }, o.0, o.1, o.2, o.3, n.0, n.1, n.2, n.3);
     }
 }

@@ -33,6 +33,27 @@ use crate::params::{Actuators, MpcTuning, RiConstraint, VehicleParams, G};
 /// the offset, the initial state.
 const ROW: usize = 12;
 
+/// The rows of [A | B_T | e | x₀] (row i: A's row i, B's torque columns' entry i, e_i, x₀_i)
+/// into `rows`, and C: what `CondensedQp::horizon` combines. Written in place and always
+/// inlined, as the code it replaced in `update` was: returned by value, or inlined at LLVM's
+/// choice, `update` ran 98 instructions a step more (callgrind, the traces).
+#[inline(always)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn horizon_input(model: &DiscreteModel, x0: &Vector6<f64>, rows: &mut [[f64; ROW]; 6]) -> [f64; 6] {
+    let (ma, mb, me, xs) = (model.a.as_slice(), model.b.as_slice(), model.e.as_slice(), x0.as_slice());
+    for (i, row) in rows.iter_mut().enumerate() {
+        for j in 0..6 {
+            row[j] = ma[6 * j + i];
+        }
+        for w in 0..4 {
+            row[6 + w] = mb[6 * w + i];
+        }
+        row[10] = me[i];
+        row[11] = xs[i];
+    }
+    [model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5]]
+}
+
 /// Which condensed move a prediction step k (0-based, y_{k+1}) uses.
 #[inline]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
@@ -218,29 +239,10 @@ impl CondensedQp {
         // The affine tyre offsets add Σ_{j≤k} C·A^j·e_d + y₀ (zero with the linear tyre).
         // Every step k needs the row c_k = C·A^k times A, the four torque columns of B, e and x₀:
         // c_k·[A | B_T | e | x₀], one combination of the twelve-wide rows of that matrix
-        // (`horizon_rows`), which vectorises along the row.
-        let (ma, mb, me, xs) = (model.a.as_slice(), model.b.as_slice(), model.e.as_slice(), x0.as_slice());
+        // (`CondensedQp::horizon`), which vectorises along the row.
         let mut rows = [[0.0; ROW]; 6];
-        for (i, row) in rows.iter_mut().enumerate() {
-            for j in 0..6 {
-                row[j] = ma[6 * j + i];
-            }
-            for w in 0..4 {
-                row[6 + w] = mb[6 * w + i];
-            }
-            row[10] = me[i];
-            row[11] = xs[i];
-        }
-        let c = [model.c[0], model.c[1], model.c[2], model.c[3], model.c[4], model.c[5]];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX, checked just now
-            unsafe { self.horizon_avx(&rows, c, model.y0) };
-        } else {
-            self.horizon_rows(&rows, c, model.y0);
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        self.horizon_rows(&rows, c, model.y0);
+        let c = horizon_input(model, x0, &mut rows);
+        self.fill_horizon(&rows, c, model.y0);
 
         // ±y_k + s·ΣT_k − ε_k ≤ B (C.13–C.15; the module's head for s and B).
         let bounds = Self::pair_bounds(veh, tune);
@@ -252,6 +254,19 @@ impl CondensedQp {
             self.b[p] = bound - self.y_free[k];
             self.b[np2 + p] = bound + self.y_free[k];
         }
+    }
+
+    /// `horizon` by the kernel the CPU runs: `horizon_avx` where it has AVX, else `horizon_rows`
+    /// (always inlined, like `horizon_input`).
+    #[inline(always)]
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+    fn fill_horizon(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX, checked just now
+            return unsafe { self.horizon_avx(rows, c, y0) };
+        }
+        self.horizon_rows(rows, c, y0)
     }
 
     /// Φ and y_free from the rows of [A | B_T | e | x₀] (`update`): out_k = c_k·rows holds
@@ -404,16 +419,7 @@ mod tests {
             let bits = |q: &CondensedQp| (q.phi.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), q.y_free.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
             let dispatched = bits(&qp);
             let mut rows = [[0.0; ROW]; 6];
-            for (i, row) in rows.iter_mut().enumerate() {
-                for j in 0..6 {
-                    row[j] = m.a[(i, j)];
-                }
-                for w in 0..4 {
-                    row[6 + w] = m.b[(i, w)];
-                }
-                (row[10], row[11]) = (m.e[i], x0[i]);
-            }
-            let c = [m.c[0], m.c[1], m.c[2], m.c[3], m.c[4], m.c[5]];
+            let c = horizon_input(&m, &x0, &mut rows);
             // each kernel into a fresh QP (Φ's structural zeros from `new`, y_free zero)
             let mut fresh = CondensedQp::new(&tune);
             fresh.horizon_rows(&rows, c, m.y0);
