@@ -164,6 +164,46 @@ def test_bad_torque_arrays(veh, tune, torque, exc, msg):
         mpc.step(**(GOOD | {"driver_torque": torque}))
 
 
+@pytest.mark.parametrize("field", ["driver_torque", "brake_torque"])
+@pytest.mark.parametrize("make", [
+    lambda x: list(x),
+    lambda x: tuple(x),
+    lambda x: np.array(x),                                  # float64, read in place
+    lambda x: np.repeat(np.array(x), 2)[::2],               # float64 with a stride of 16 bytes
+    lambda x: np.array(x)[::-1][::-1],                      # negative strides, then back
+    lambda x: np.array(x, dtype=np.float32).astype(np.float64),
+    lambda x: np.array(x, dtype=np.float32),                # not float64: the sequence path
+    lambda x: np.array(x, dtype=np.int64),
+], ids=["list", "tuple", "f64", "strided", "reversed-twice", "f32-as-f64", "f32", "int"])
+def test_every_form_of_a_torque_gives_the_same_step(veh, tune, field, make):
+    """The bindings read a 1-D float64 array in place and anything else through the sequence
+    protocol: both must give the same numbers, so the same step bit for bit. (Whole numbers of
+    N·m, exact in float32 and int64 too.)"""
+    vals = [-120.0, -35.0, -80.0, -10.0] if field == "brake_torque" else [40.0, -12.0, 100.0, 7.0]
+    ref_mpc, mpc = rollmpc.RolloverMpc(veh, tune), rollmpc.RolloverMpc(veh, tune)
+    for k in range(3):
+        state = dict(GOOD, u=20.0 + k, steer=0.02 + 0.01 * k)
+        a = ref_mpc.step(**(state | {field: vals}))
+        b = mpc.step(**(state | {field: make(vals)}))
+        assert a.status == b.status == "solved"
+        np.testing.assert_array_equal(a.torque_adjustment, b.torque_adjustment)
+        np.testing.assert_array_equal(a.ri_predicted, b.ri_predicted)
+
+
+@pytest.mark.parametrize("torque, exc, msg", [
+    (np.zeros(3), ValueError, "driver_torque must have 4 elements, got 3"),
+    (np.zeros(10)[::2], ValueError, "driver_torque must have 4 elements, got 5"),
+    (np.zeros((2, 2)), TypeError, "driver_torque must be a sequence of 4 numbers"),
+    (np.array([0.0, np.nan, 0.0, 0.0]), ValueError, "driver_torque"),
+    (np.array([0.0, np.inf, 0.0, 0.0])[::-1], ValueError, "driver_torque"),
+])
+def test_bad_torque_arrays_of_float64(veh, tune, torque, exc, msg):
+    mpc = rollmpc.RolloverMpc(veh, tune)
+    with pytest.raises(exc, match=msg):
+        mpc.step(**(GOOD | {"driver_torque": torque}))
+    assert mpc.step(**GOOD).status == "solved"   # nothing lost
+
+
 def test_positive_brake_torque_raises(veh, tune):
     mpc = rollmpc.RolloverMpc(veh, tune)
     with pytest.raises(ValueError, match="brake_torque"):

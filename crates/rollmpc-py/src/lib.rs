@@ -2,7 +2,7 @@
 //! core, numpy arrays out. Long calls run detached from the interpreter (GIL released).
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -175,6 +175,13 @@ fn estimator_tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<EstimatorTuning> {
 }
 
 fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<[f64; N]> {
+    // A 1-D float64 array, what the control loop passes each step, is read in place. Through the
+    // sequence protocol each entry became a numpy scalar object and the iteration ended on an
+    // IndexError that numpy formats with sprintf: 7 200 instructions for four numbers, a fifth of
+    // the whole call (docs/performance.md, "The step's Python call").
+    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
+        return array_entries(a, name);
+    }
     if obj.is_instance_of::<pyo3::types::PyString>() {
         return Err(PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got a str")));
     }
@@ -189,6 +196,23 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResul
         })
         .into()
     })
+}
+
+fn array_entries<const N: usize>(a: &Bound<'_, PyArray1<f64>>, name: &'static str) -> PyResult<[f64; N]> {
+    if a.len() != N {
+        return Err(CoreError(RollError::WrongLength {
+            field: name,
+            expected: N,
+            got: a.len(),
+        })
+        .into());
+    }
+    let mut out = [0.0; N];
+    for (i, o) in out.iter_mut().enumerate() {
+        // get_owned copies one entry under the GIL, whatever the strides; no borrow to track
+        *o = a.get_owned(i).unwrap_or(f64::NAN);
+    }
+    Ok(out)
 }
 
 fn vehicle_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'py, PyDict>> {
