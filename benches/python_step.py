@@ -5,9 +5,15 @@
    and the ISO lane change through ``simulate``, which times each ``step`` call with
    ``time.perf_counter`` between the plant's Python steps (``RunResult.mpc_step_s``): the
    caches and branch predictors hold the plant's work, as on a car between tasks.
+3. The parts of such a call (``--parts``, also printed last by default): after 20 steps of our
+   plant each, a pair of ``perf_counter`` calls, a getter of the controller (Python's call into the
+   extension), a step below ``min_speed`` (the whole binding: arguments, the torque array, the
+   result object, the timers; no model, no solve) and a full step.
 
-Run: python benches/python_step.py
+Run: python benches/python_step.py [--parts]
+Instructions of the binding (host-independent): python benches/python_call.py under callgrind.
 """
+import sys
 import time
 
 import numpy as np
@@ -19,7 +25,46 @@ from rollmpc.maneuvers import MPH, Fishhook
 
 SOLVERS = ("active_set", "dense", "clarabel")
 
+
+def call_parts():
+    """Wall time of the parts of a step's call, each after 20 steps of our plant (µs)."""
+    tune = rollmpc.MpcTuning.paper_simulation()
+    pts = rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=0).mpc_inputs
+    pp = rollmpc.PlantParams.paper_equinox()
+    plant = rollmpc.Plant(pp, 22.0)
+    plant.set_inputs(30.0)
+    mpc, idle = rollmpc.RolloverMpc(pp.prediction_params(), tune), rollmpc.RolloverMpc(pp.prediction_params(), tune)
+    below = 0.5 * tune.min_speed
+    parts = {"perf_counter pair": [], "a getter": [], "a step below min_speed (binding only)": [], "a step": []}
+    for _ in range(3):
+        mpc.reset()
+        for p in pts:
+            st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
+            for name, acc in parts.items():
+                for _ in range(20):
+                    plant.step()
+                if name == "perf_counter pair":
+                    t0 = time.perf_counter()
+                elif name == "a getter":
+                    t0 = time.perf_counter()
+                    idle.fallback_count
+                elif name.startswith("a step below"):
+                    t0 = time.perf_counter()
+                    idle.step(below, *st[1:], drv, strict=False, lateral_accel=None)
+                else:
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, strict=False, lateral_accel=None)
+                acc.append(time.perf_counter() - t0)
+    print("the parts of a call, each after 20 steps of our plant:")
+    for name, acc in parts.items():
+        w = np.array(acc) * 1e6
+        print(f"  {name:38s} p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us (n={len(w)})")
+
+
 if __name__ == "__main__":
+    if "--parts" in sys.argv:
+        call_parts()
+        sys.exit()
     print("hot loop over the recorded points (5 passes):")
     for solver in SOLVERS:
         walls, rust = [], []
@@ -45,3 +90,4 @@ if __name__ == "__main__":
         w = np.concatenate([r.mpc_step_s for r in runs]) * 1e6
         print(f"  solver={solver:10s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us, "
               f"max {np.max(w):6.1f} us (n={len(w)}: 3 fishhooks at 50 mph, one ISO lane change)")
+    call_parts()
