@@ -122,8 +122,11 @@ def test_reproducible_bit_for_bit(veh, tune):
     np.testing.assert_array_equal(run(), run())
 
 
-def test_step_from_threads(veh, tune):
-    """The GIL is released during the solve: steps of separate controllers in threads agree."""
+@pytest.mark.parametrize("solver", ["active_set", "dense"])
+def test_step_from_threads(veh, tune, solver):
+    """Steps of separate controllers in threads agree: with the GIL held through the active set's
+    short step and released around the interior point's."""
+    tune = tune.replace(solver=solver)
     results = {}
 
     def work(i):

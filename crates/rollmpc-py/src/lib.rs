@@ -1,5 +1,6 @@
 //! pyo3 bindings of rollcore. Conversions only: Python objects in, Rust structs through the
-//! core, numpy arrays out. Long calls run detached from the interpreter (GIL released).
+//! core, numpy arrays out. Long calls run detached from the interpreter (GIL released); the
+//! active set's MPC step, a few µs, holds it (see `PyRolloverMpc::step`).
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
@@ -602,10 +603,18 @@ impl PyRolloverMpc {
             lateral_accel,
         };
         let inner = &mut self.inner;
-        let out = if strict {
-            py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?
-        } else {
-            py.detach(|| inner.step_tolerant(&inp).clone())
+        // The GIL is released when the step is long: the interior point or clarabel as the first
+        // choice (tens to hundreds of µs). The active set's step takes a few µs (its rare fallback
+        // included, well inside Python's 5 ms switch interval), and the release itself costs
+        // ~700 instructions on eight code pages of libpython and libc: held, a call after our
+        // plant's steps was 4-6 % faster in interleaved runs (docs/performance.md, "The step's
+        // Python call"). numpy holds it for small arrays the same way.
+        let long = inner.tuning().solver != SolverKind::ActiveSet;
+        let out = match (strict, long) {
+            (true, true) => py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?,
+            (true, false) => inner.step(&inp).map(|o| o.clone()).py()?,
+            (false, true) => py.detach(|| inner.step_tolerant(&inp).clone()),
+            (false, false) => inner.step_tolerant(&inp).clone(),
         };
         Ok(PyMpcOutput { inner: out })
     }
