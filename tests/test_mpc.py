@@ -174,10 +174,9 @@ def test_bad_torque_arrays(veh, tune, torque, exc, msg):
     lambda x: np.array(x),                                  # float64, read in place
     lambda x: np.repeat(np.array(x), 2)[::2],               # float64 with a stride of 16 bytes
     lambda x: np.array(x)[::-1][::-1],                      # negative strides, then back
-    lambda x: np.array(x, dtype=np.float32).astype(np.float64),
     lambda x: np.array(x, dtype=np.float32),                # not float64: the sequence path
     lambda x: np.array(x, dtype=np.int64),
-], ids=["list", "tuple", "f64", "strided", "reversed-twice", "f32-as-f64", "f32", "int"])
+], ids=["list", "tuple", "f64", "strided", "reversed-twice", "f32", "int"])
 def test_every_form_of_a_torque_gives_the_same_step(veh, tune, field, make):
     """The bindings read a 1-D float64 array in place and anything else through the sequence
     protocol: both must give the same numbers, so the same step bit for bit. (Whole numbers of

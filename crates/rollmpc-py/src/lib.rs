@@ -210,7 +210,8 @@ fn array_entries<const N: usize>(a: &Bound<'_, PyArray1<f64>>, name: &'static st
     }
     let mut out = [0.0; N];
     for (i, o) in out.iter_mut().enumerate() {
-        // get_owned copies one entry under the GIL, whatever the strides; no borrow to track
+        // get_owned copies one entry under the GIL, whatever the strides; no borrow to track. It
+        // cannot miss after the length check; a NaN would be refused by the step, not a panic.
         *o = a.get_owned(i).unwrap_or(f64::NAN);
     }
     Ok(out)
@@ -610,13 +611,15 @@ impl PyRolloverMpc {
         // plant's steps was 4-6 % faster in interleaved runs (docs/performance.md, "The step's
         // Python call"). numpy holds it for small arrays the same way.
         let long = inner.tuning().solver != SolverKind::ActiveSet;
-        let out = match (strict, long) {
-            (true, true) => py.detach(|| inner.step(&inp).map(|o| o.clone())).py()?,
-            (true, false) => inner.step(&inp).map(|o| o.clone()).py()?,
-            (false, true) => py.detach(|| inner.step_tolerant(&inp).clone()),
-            (false, false) => inner.step_tolerant(&inp).clone(),
+        let mut run = || {
+            if strict {
+                inner.step(&inp).cloned()
+            } else {
+                Ok(inner.step_tolerant(&inp).clone())
+            }
         };
-        Ok(PyMpcOutput { inner: out })
+        let out = if long { py.detach(run) } else { run() };
+        Ok(PyMpcOutput { inner: out.py()? })
     }
 
     /// Steps on which the first-choice solver did not finish and a fallback was asked.
