@@ -160,11 +160,18 @@ def test_non_finite_state_raises_value_error(veh, tune, field, value):
     ([0.0, float("nan"), 0.0, 0.0], ValueError, "driver_torque"),
     ("abcd", TypeError, "driver_torque"),
     (None, TypeError, "driver_torque"),
+    # float64 arrays, which the bindings read in place
+    (np.zeros(3), ValueError, "driver_torque must have 4 elements, got 3"),
+    (np.zeros(10)[::2], ValueError, "driver_torque must have 4 elements, got 5"),
+    (np.zeros((2, 2)), TypeError, "driver_torque must be a sequence of 4 numbers"),
+    (np.array([0.0, np.nan, 0.0, 0.0]), ValueError, "driver_torque"),
+    (np.array([0.0, np.inf, 0.0, 0.0])[::-1], ValueError, "driver_torque"),
 ])
 def test_bad_torque_arrays(veh, tune, torque, exc, msg):
     mpc = rollmpc.RolloverMpc(veh, tune)
     with pytest.raises(exc, match=msg):
         mpc.step(**(GOOD | {"driver_torque": torque}))
+    assert mpc.step(**GOOD).status == "solved"   # nothing lost
 
 
 @pytest.mark.parametrize("field", ["driver_torque", "brake_torque"])
@@ -190,20 +197,6 @@ def test_every_form_of_a_torque_gives_the_same_step(veh, tune, field, make):
         assert a.status == b.status == "solved"
         np.testing.assert_array_equal(a.torque_adjustment, b.torque_adjustment)
         np.testing.assert_array_equal(a.ri_predicted, b.ri_predicted)
-
-
-@pytest.mark.parametrize("torque, exc, msg", [
-    (np.zeros(3), ValueError, "driver_torque must have 4 elements, got 3"),
-    (np.zeros(10)[::2], ValueError, "driver_torque must have 4 elements, got 5"),
-    (np.zeros((2, 2)), TypeError, "driver_torque must be a sequence of 4 numbers"),
-    (np.array([0.0, np.nan, 0.0, 0.0]), ValueError, "driver_torque"),
-    (np.array([0.0, np.inf, 0.0, 0.0])[::-1], ValueError, "driver_torque"),
-])
-def test_bad_torque_arrays_of_float64(veh, tune, torque, exc, msg):
-    mpc = rollmpc.RolloverMpc(veh, tune)
-    with pytest.raises(exc, match=msg):
-        mpc.step(**(GOOD | {"driver_torque": torque}))
-    assert mpc.step(**GOOD).status == "solved"   # nothing lost
 
 
 def test_positive_brake_torque_raises(veh, tune):

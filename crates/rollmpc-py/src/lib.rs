@@ -189,24 +189,16 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResul
     let v: Vec<f64> = obj
         .extract()
         .map_err(|_| PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got {}", repr(obj))))?;
-    v.as_slice().try_into().map_err(|_| {
-        CoreError(RollError::WrongLength {
-            field: name,
-            expected: N,
-            got: v.len(),
-        })
-        .into()
-    })
+    v.as_slice().try_into().map_err(|_| wrong_length(name, N, v.len()))
+}
+
+fn wrong_length(field: &'static str, expected: usize, got: usize) -> PyErr {
+    CoreError(RollError::WrongLength { field, expected, got }).into()
 }
 
 fn array_entries<const N: usize>(a: &Bound<'_, PyArray1<f64>>, name: &'static str) -> PyResult<[f64; N]> {
     if a.len() != N {
-        return Err(CoreError(RollError::WrongLength {
-            field: name,
-            expected: N,
-            got: a.len(),
-        })
-        .into());
+        return Err(wrong_length(name, N, a.len()));
     }
     let mut out = [0.0; N];
     for (i, o) in out.iter_mut().enumerate() {
