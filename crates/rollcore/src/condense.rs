@@ -61,6 +61,37 @@ pub fn block_of(k: usize, n_c: usize) -> usize {
     k.min(n_c - 1)
 }
 
+/// out[k] += Σ_j Φ[k, j]·x[j] for a column-major Φ of `n_p` rows (`out`: n_p long, one column
+/// per entry of x), each row's sum taken in column order, as a pass down each column would: the
+/// same operations in the same order, so the same bits. Four rows at a time are summed in
+/// registers; the pass down each column loaded and stored every entry of `out` once per column
+/// (the active set's slacks and the prediction, docs/performance.md).
+#[inline]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+pub fn phi_mul_acc(phi: &[f64], n_p: usize, x: &[f64], out: &mut [f64]) {
+    let out = &mut out[..n_p];
+    let cols = phi.chunks_exact(n_p).zip(x);
+    let mut r = 0;
+    while r + 4 <= n_p {
+        let mut acc = [out[r], out[r + 1], out[r + 2], out[r + 3]];
+        for (col, xj) in cols.clone() {
+            let c = &col[r..r + 4];
+            for i in 0..4 {
+                acc[i] += c[i] * xj;
+            }
+        }
+        out[r..r + 4].copy_from_slice(&acc);
+        r += 4;
+    }
+    for (k, o) in out.iter_mut().enumerate().skip(r) {
+        let mut s = *o;
+        for (col, xj) in cols.clone() {
+            s += col[k] * xj;
+        }
+        *o = s;
+    }
+}
+
 /// Condensed QP data, allocated once for a tuning and refilled in place.
 #[derive(Debug, Clone)]
 pub struct CondensedQp {
@@ -380,15 +411,9 @@ impl CondensedQp {
     /// Predicted RI over the horizon for the decision vector z, written into `out` (N_p).
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn predict_into(&self, z: &[f64], out: &mut [f64]) {
-        for (k, o) in out.iter_mut().enumerate().take(self.n_p) {
-            *o = self.y_free[k];
-        }
-        // Φ is column-major: one pass down each column
-        for (col, zj) in self.phi.as_slice().chunks_exact(self.n_p).zip(z) {
-            for (o, f) in out.iter_mut().zip(col) {
-                *o += f * zj;
-            }
-        }
+        let out = &mut out[..self.n_p];
+        out.copy_from_slice(self.y_free.as_slice());
+        phi_mul_acc(self.phi.as_slice(), self.n_p, z, out);
     }
 
     /// Objective ½ zᵀHz + gᵀz (without the constant of eq. 22).
@@ -404,6 +429,51 @@ impl CondensedQp {
 mod tests {
     use super::*;
     use crate::model::{continuous_model, initial_state};
+
+    /// `phi_mul_acc` (four rows at a time) gives the bits of one pass down each column, for
+    /// every row count 1–21 (each remainder of four, and the rows one to three alone), with
+    /// and without a starting value in `out`, with zeros and signed zeros among the entries;
+    /// and it fails when a row's sum is taken in another order (checked by summing one row
+    /// backwards: that must differ somewhere, or this test could not tell).
+    #[test]
+    fn phi_mul_acc_is_the_column_pass_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            // entries across 1e-3..1e3 in magnitude, both signs, some exactly ±0
+            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            match seed % 11 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => (u - 0.5) * 10f64.powi((seed % 7) as i32 - 3),
+            }
+        };
+        let mut reversed_differs = false;
+        for n_p in 1..=21 {
+            for n in [1, 5, 15] {
+                let phi: Vec<f64> = (0..n * n_p).map(|_| next()).collect();
+                let x: Vec<f64> = (0..n).map(|_| next()).collect();
+                for start in [false, true] {
+                    let init: Vec<f64> = (0..n_p).map(|_| if start { next() } else { 0.0 }).collect();
+                    let mut want = init.clone();
+                    for (col, xj) in phi.chunks_exact(n_p).zip(&x) {
+                        for (o, f) in want.iter_mut().zip(col) {
+                            *o += f * xj;
+                        }
+                    }
+                    let mut got = init.clone();
+                    phi_mul_acc(&phi, n_p, &x, &mut got);
+                    let bits = |v: &[f64]| v.iter().map(|y| y.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&got), bits(&want), "n_p {n_p}, n {n}, start {start}");
+                    let back = (0..n).rev().fold(init[0], |s, j| s + phi[j * n_p] * x[j]);
+                    reversed_differs |= back.to_bits() != want[0].to_bits();
+                }
+            }
+        }
+        assert!(reversed_differs, "no row's sum depends on its order: the test cannot tell orders apart");
+    }
 
     /// The AVX horizon gives the portable one's bits (Φ and the free response), for the
     /// car's and the axles' rows and a one-move window; and the dispatched `update` equals them.

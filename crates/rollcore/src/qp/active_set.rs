@@ -55,7 +55,7 @@
 use ::clarabel::solver::SolverStatus;
 
 use super::{scales, QpSolver, QpStatus};
-use crate::condense::CondensedQp;
+use crate::condense::{phi_mul_acc, CondensedQp};
 use crate::model::NU;
 
 /// A constraint is violated when its slack is below −FEAS_TOL (scaled units: RI for the soft
@@ -306,24 +306,32 @@ impl ActiveSetQp {
         // every column, also where x is 0: adding ±0 leaves the sums' bits as they were, and a
         // test per column was a branch the predictor missed on every change of W
         self.phix.fill(0.0);
-        for (col, x) in phi.chunks_exact(n_p).zip(&self.xs) {
-            for (y, f) in self.phix.iter_mut().zip(col) {
-                *y += f * x;
-            }
-        }
+        phi_mul_acc(phi, n_p, &self.xs, &mut self.phix);
         for (b, t) in self.tsum.iter_mut().enumerate() {
             let u = &self.xs[NU * b..NU * b + 4];
             *t = u[0] + u[1] + u[2] + u[3];
         }
+        // pair p is at step k = p mod N_p, in move block min(k, N_c − 1): each of the first
+        // N_c − 1 steps has a block of its own, the rest share the last one, so the pairs go
+        // by runs of one block (its ΣT and ε loaded once, no index computed per pair)
         let np2 = ms / 2;
         let (sv_plus, sv_minus) = self.sv[..ms].split_at_mut(np2);
         let (b_plus, b_minus) = self.b[..ms].split_at(np2);
-        for (p, ((sp, sm), (bp, bm))) in sv_plus.iter_mut().zip(sv_minus).zip(b_plus.iter().zip(b_minus)).enumerate() {
-            let (k, blk) = pair_at(p, n_p, self.n_c);
-            let common = self.pair_s[p] * self.tsum[blk] - self.xs[NU * blk + 4];
-            let y = self.phix[k];
-            *sp = bp - (y + common);
-            *sm = bm - (common - y);
+        let last = self.n_c - 1;
+        let mut p = 0;
+        while p < np2 {
+            let k = if p < n_p { p } else { p - n_p };
+            let (blk, run) = if k < last { (k, 1) } else { (last, n_p - k) };
+            let (t, e) = (self.tsum[blk], self.xs[NU * blk + 4]);
+            let rows = (sv_plus[p..p + run].iter_mut().zip(&mut sv_minus[p..p + run]))
+                .zip(b_plus[p..p + run].iter().zip(&b_minus[p..p + run]))
+                .zip(self.pair_s[p..p + run].iter().zip(&self.phix[k..k + run]));
+            for (((sp, sm), (bp, bm)), (s, y)) in rows {
+                let common = s * t - e;
+                *sp = bp - (y + common);
+                *sm = bm - (common - y);
+            }
+            p += run;
         }
         let (up, rest) = self.sv[ms..].split_at_mut(n);
         let (lo, dr) = rest.split_at_mut(n);
