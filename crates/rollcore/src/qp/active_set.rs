@@ -155,6 +155,13 @@ fn pair_at(p: usize, n_p: usize, n_c: usize) -> (usize, usize) {
     (k, crate::condense::block_of(k, n_c))
 }
 
+/// The row of the bound that fixes variable j at side σ (upper bounds from m_soft, lower bounds
+/// after them; `ActiveSetQp::as_bound`'s inverse).
+#[inline(always)]
+fn bound_row(m_soft: usize, n: usize, j: usize, sgn: f64) -> usize {
+    m_soft + j + n * usize::from(sgn > 0.0)
+}
+
 /// `if c { a } else { b }` without a branch (a conditional move): where W's pattern decides, a
 /// branch is missed about as often as taken, and LLVM turns a plain `if` on f64 into one.
 #[inline(always)]
@@ -582,8 +589,7 @@ impl ActiveSetQp {
     /// The constraint index of the bound that fixes variable j (`as_bound`'s inverse).
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn bound_id(&self, j: usize) -> usize {
-        let (ms, n) = (self.m_soft, self.n);
-        ms + j + n * usize::from(self.sgn[j] > 0.0)
+        bound_row(self.m_soft, self.n, j, self.sgn[j])
     }
 
     /// Row k out of S. The factor's rows below k move up by one without their column k, which
@@ -922,17 +928,22 @@ impl ActiveSetQp {
         let n = self.n;
         let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
         // H's check folded into the loop that scales it (`any`'s early exit kept it a
-        // separate, branchy pass)
+        // separate, branchy pass); 0 < h < ∞ is `h > 0 && h.is_finite()` (NaN fails both) in
+        // two compares, where `is_finite` compiled to a dozen integer operations; every slice
+        // cut to n, so the loop indexes without bounds checks (80 instructions a variable
+        // before, docs/performance.md)
         let mut bad_h = false;
+        let (dd, hh, hinv, gs, lo, hi) = (&self.d[..n], &mut self.h[..n], &mut self.hinv[..n], &mut self.g[..n], &mut self.lo[..n], &mut self.hi[..n]);
+        let (hd, g, lb, ub) = (&hd[..n], &g[..n], &lb[..n], &ub[..n]);
         for k in 0..n {
-            let d = self.d[k];
+            let d = dd[k];
             let h = hd[k] * d * d;
-            bad_h |= !(h > 0.0 && h.is_finite());
-            self.h[k] = h;
-            self.hinv[k] = 1.0 / h;
-            self.g[k] = g[k] * d;
-            self.lo[k] = lb[k] / d;
-            self.hi[k] = ub[k] / d;
+            bad_h |= !(h > 0.0 && h < f64::INFINITY);
+            hh[k] = h;
+            hinv[k] = 1.0 / h;
+            gs[k] = g[k] * d;
+            lo[k] = lb[k] / d;
+            hi[k] = ub[k] / d;
         }
         // Φ read where it is (no copy: 24 cache lines fewer written per step)
         let phi = qp.phi.as_slice();
@@ -963,17 +974,17 @@ impl ActiveSetQp {
         // the solution in SI, and the working set for the next hot start (q ≤ n by
         // push_general; a solved set has at most n constraints in all, a failed one is not
         // kept); the multipliers are formed only when asked (`duals`)
-        let mut len = 0;
-        for p in 0..self.q {
-            self.prev[len] = self.s_ids[p];
-            len += 1;
-        }
+        let q = self.q;
+        self.prev[..q].copy_from_slice(&self.s_ids[..q]);
+        let mut len = q;
+        let ms = self.m_soft;
+        let (prev, sgn, x, z, d) = (&mut self.prev[..n], &self.sgn[..n], &mut self.x[..n], &self.z[..n], &self.d[..n]);
         for j in 0..n {
             // written at len whether fixed or not (a free variable's entry is overwritten by the
             // next fixed one or lies past the length kept): no branch on the pattern of W
-            self.prev[len.min(n - 1)] = self.bound_id(j);
-            len += usize::from(self.sgn[j] != 0.0);
-            self.x[j] = self.z[j] * self.d[j];
+            prev[len.min(n - 1)] = bound_row(ms, n, j, sgn[j]);
+            len += usize::from(sgn[j] != 0.0);
+            x[j] = z[j] * d[j];
         }
         self.prev_len = if status == QpStatus::Solved && len <= n { len } else { 0 };
         (status, self.updates)
