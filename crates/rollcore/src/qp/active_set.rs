@@ -457,13 +457,18 @@ impl ActiveSetQp {
         // the right-hand side's term row_j·a_j·b_j is (row_j·g_j)·h_j⁻¹ for a free variable and
         // (row_j·(−z_j))·1 for a fixed one, the same operations as before, so the same bits
         let (n, q) = (self.n, self.q);
+        // every slice cut to n, so the loops index without bounds checks
         let (a, b) = (&mut self.eq_a[..n], &mut self.eq_b[..n]);
-        for j in 0..n {
-            let (sg, free) = (self.sgn[j], self.sgn[j] == 0.0);
-            let zj = pick(sg > 0.0, self.lo[j], pick(sg < 0.0, self.hi[j], self.z[j]));
-            self.z[j] = zj;
-            a[j] = pick(free, self.g[j], -zj);
-            b[j] = pick(free, self.hinv[j], 1.0);
+        {
+            let (sgn, lo, hi, g, hinv) = (&self.sgn[..n], &self.lo[..n], &self.hi[..n], &self.g[..n], &self.hinv[..n]);
+            let z = &mut self.z[..n];
+            for j in 0..n {
+                let (sg, free) = (sgn[j], sgn[j] == 0.0);
+                let zj = pick(sg > 0.0, lo[j], pick(sg < 0.0, hi[j], z[j]));
+                z[j] = zj;
+                a[j] = pick(free, g[j], -zj);
+                b[j] = pick(free, hinv[j], 1.0);
+            }
         }
         let mut rhs = std::mem::take(&mut self.v);
         for i in 0..q {
@@ -477,13 +482,23 @@ impl ActiveSetQp {
         self.chol_solve(&mut rhs[..q]);
         self.u[..q].copy_from_slice(&rhs[..q]);
         self.v = rhs;
+        // Nᵀu = Σ_i u_i·n_i down the rows (each entry's sum in the order of i, from −0 as
+        // `Sum` starts: the bits of a sum per entry over S's column, which read S with a stride)
+        let nu = &mut self.nrv[..n];
+        nu.fill(-0.0);
+        for (row, ui) in self.s_rows[..q * n].chunks_exact(n).zip(&self.u[..q]) {
+            for (x, r) in nu.iter_mut().zip(row) {
+                *x += ui * r;
+            }
+        }
+        let (sgn, g, hinv, h) = (&self.sgn[..n], &self.g[..n], &self.hinv[..n], &self.h[..n]);
+        let (z, ub) = (&mut self.z[..n], &mut self.ub[..n]);
         for j in 0..n {
-            let nu: f64 = (0..q).map(|i| self.u[i] * self.s_rows[i * n + j]).sum();
-            let (sg, zj) = (self.sgn[j], self.z[j]);
+            let (sg, zj, nu) = (sgn[j], z[j], nu[j]);
             let free = sg == 0.0;
-            let (z_free, u_fixed) = ((nu - self.g[j]) * self.hinv[j], sg * (self.h[j] * zj + self.g[j] - nu));
-            self.z[j] = pick(free, z_free, zj);
-            self.ub[j] = pick(free, self.ub[j], u_fixed);
+            let (z_free, u_fixed) = ((nu - g[j]) * hinv[j], sg * (h[j] * zj + g[j] - nu));
+            z[j] = pick(free, z_free, zj);
+            ub[j] = pick(free, ub[j], u_fixed);
         }
     }
 
