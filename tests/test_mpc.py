@@ -183,11 +183,13 @@ def test_bad_torque_arrays(veh, tune, torque, exc, msg):
     lambda x: np.array(x)[::-1][::-1],                      # negative strides, then back
     lambda x: np.array(x, dtype=np.float32),                # not float64: the sequence path
     lambda x: np.array(x, dtype=np.int64),
-], ids=["list", "tuple", "f64", "strided", "reversed-twice", "f32", "int"])
+    lambda x: np.array(x, dtype=">f8" if np.little_endian else "<f8"),   # float64, other byte order
+], ids=["list", "tuple", "f64", "strided", "reversed-twice", "f32", "int", "f64-swapped"])
 def test_every_form_of_a_torque_gives_the_same_step(veh, tune, field, make):
     """The bindings read a 1-D float64 array in place and anything else through the sequence
-    protocol: both must give the same numbers, so the same step bit for bit. (Whole numbers of
-    N·m, exact in float32 and int64 too.)"""
+    protocol: both must give the same numbers, so the same step bit for bit (a float64 array of
+    the other byte order takes the sequence path too). (Whole numbers of N·m, exact in float32
+    and int64 too.)"""
     vals = [-120.0, -35.0, -80.0, -10.0] if field == "brake_torque" else [40.0, -12.0, 100.0, 7.0]
     ref_mpc, mpc = rollmpc.RolloverMpc(veh, tune), rollmpc.RolloverMpc(veh, tune)
     for k in range(3):

@@ -3,7 +3,8 @@
 //! active set's MPC step, a few µs, holds it (see `PyRolloverMpc::step`).
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::npyffi::NPY_TYPES;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -180,7 +181,7 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResul
     // sequence protocol each entry became a numpy scalar object and the iteration ended on an
     // IndexError that numpy formats with sprintf: 7 200 instructions for four numbers, a fifth of
     // the whole call (docs/performance.md, "The step's Python call").
-    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
+    if let Some(a) = float64_vector(obj) {
         return array_entries(a, name);
     }
     if obj.is_instance_of::<pyo3::types::PyString>() {
@@ -190,6 +191,22 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResul
         .extract()
         .map_err(|_| PyTypeError::new_err(format!("{name} must be a sequence of {N} numbers, got {}", repr(obj))))?;
     v.as_slice().try_into().map_err(|_| wrong_length(name, N, v.len()))
+}
+
+/// `obj` as a 1-D array of native float64, or None. The dtype is told by its type number and
+/// byte order, read from the array's own descriptor: `cast::<PyArray1<f64>>` asked numpy for the
+/// float64 descriptor first (`PyArray_DescrFromType`, a call onto a page of numpy's code on every
+/// step) to compare the two.
+fn float64_vector<'a, 'py>(obj: &'a Bound<'py, PyAny>) -> Option<&'a Bound<'py, PyArray1<f64>>> {
+    let a = obj.cast::<PyUntypedArray>().ok()?;
+    let dt = a.dtype();
+    let native_f64 = dt.num() == NPY_TYPES::NPY_DOUBLE as std::os::raw::c_int && dt.is_native_byteorder() != Some(false);
+    if a.ndim() != 1 || !native_f64 {
+        return None;
+    }
+    // SAFETY: an ndarray of one dimension whose elements are native-endian float64, which is
+    // what PyArray1<f64> is (the checks of `cast::<PyArray1<f64>>`, made on the descriptor)
+    Some(unsafe { a.cast_unchecked::<PyArray1<f64>>() })
 }
 
 fn wrong_length(field: &'static str, expected: usize, got: usize) -> PyErr {
