@@ -104,7 +104,7 @@ pub struct ActiveSetQp {
     /// per element mispredicts, which instruction counts hide).
     hf: Vec<f64>,
     sgn: Vec<f64>,
-    /// Σ_i r_i·n_i over the general rows (n).
+    /// Σ_i r_i·n_i over the general rows (n): the direction's N_S·r_S, and `eq_solve`'s N_S·u_S.
     nrv: Vec<f64>,
     /// General rows of W: ids, normals (row-major, n each), multipliers.
     s_ids: Vec<usize>,
