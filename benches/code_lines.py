@@ -16,26 +16,31 @@ import sys
 LINE, PAGE = 64, 4096
 
 
-def executed_addresses(path):
-    """(function name, instruction address) of every cost line of the profile. Callgrind
-    compresses names to "(id) name" once and "(id)" after, and addresses to "+d"/"-d" relative to
-    the last one; the cost line after a "calls=" line is the call's, at the call site."""
-    names, fn, addr, after_calls = {}, None, 0, False
+def cost_lines(path):
+    """(object, function name, instruction address, cost) of every cost line of the profile.
+    Callgrind compresses names to "(id) name" once and "(id)" after, and addresses to "+d"/"-d"
+    relative to the last one; the cost line after a "calls=" line is the call's inclusive cost,
+    at the call site, and is left out."""
+    names, objs, fn, ob, addr, after_calls = {}, {}, None, None, 0, False
     for raw in open(path):
         line = raw.strip()
-        m = re.match(r"c?fn=\((\d+)\)(?: (.*))?$", line)
+        m = re.match(r"c?(fn|ob)=\((\d+)\)(?: (.*))?$", line)
         if m:
-            if m.group(2):
-                names[m.group(1)] = m.group(2)
+            table = names if m.group(1) == "fn" else objs
+            if m.group(3):
+                table[m.group(2)] = m.group(3)
             if line.startswith("fn="):
-                fn = m.group(1)
+                fn = m.group(2)
+            elif line.startswith("ob="):
+                ob = m.group(2)
             continue
         if line.startswith("calls="):
             after_calls = True
             continue
         if not line or line[0] not in "0123456789+-*":
             continue
-        tok = line.split()[0]
+        fields = line.split()
+        tok = fields[0]
         if tok.startswith("0x"):
             addr = int(tok, 16)
         elif tok[0] == "+":
@@ -47,7 +52,14 @@ def executed_addresses(path):
         if after_calls:
             after_calls = False
             continue
-        yield names.get(fn, fn), addr
+        cost = int(fields[2]) if len(fields) >= 3 else 0
+        yield objs.get(ob, ob), names.get(fn, fn), addr, cost
+
+
+def executed_addresses(path):
+    """(function name, instruction address) of every cost line of the profile."""
+    for _, name, addr, _ in cost_lines(path):
+        yield name, addr
 
 
 def main(path):
