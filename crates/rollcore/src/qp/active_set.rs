@@ -327,8 +327,8 @@ impl ActiveSetQp {
         let last = self.n_c - 1;
         let mut p = 0;
         while p < np2 {
-            let k = if p < n_p { p } else { p - n_p };
-            let (blk, run) = if k < last { (k, 1) } else { (last, n_p - k) };
+            let (k, blk) = pair_at(p, n_p, self.n_c);
+            let run = if blk < last { 1 } else { n_p - k };
             let (t, e) = (self.tsum[blk], self.xs[NU * blk + 4]);
             let rows = (sv_plus[p..p + run].iter_mut().zip(&mut sv_minus[p..p + run]))
                 .zip(b_plus[p..p + run].iter().zip(&b_minus[p..p + run]))
