@@ -463,12 +463,21 @@ impl DiscreteModel {
 }
 
 /// Degree of the truncated Taylor series of the zero-order-hold blocks.
-const ZOH_DEGREE: usize = 20;
-/// 1-norm of the scaled augmented matrix below which the series is used: the truncation error
-/// is below θ^(q+1)/(q+1)! ≈ 9.8e-17 relative for θ = 3/2, q = 20. The step's models have a
-/// norm of 4.6–5.4 at T_s = 20 ms, so two squarings; degree 12 with θ = 1/4 (2.4e-18) took five,
-/// 17 products of 6×6 matrices against 13 now (docs/performance.md).
-const ZOH_THETA: f64 = 1.5;
+const ZOH_DEGREE: usize = 16;
+/// 1-norm of the balanced, scaled augmented matrix below which the series is used: the
+/// truncation error is below θ^(q+1)/(q+1)! ≈ 9.6e-17 relative for θ = 0.82, q = 16. The
+/// step's models have a 1-norm of 4.6–5.4 at T_s = 20 ms, but a spectral radius of 0.18–0.85:
+/// their entries span 2⁸ (rad/s against m/s and rad). Balanced (`balance`) the norm is 0.3–1.2
+/// over 4–40 m/s, so nearly every step needs no squaring: 8 products of 6×6 matrices, against
+/// 13 with degree 20, θ = 3/2 and two squarings unbalanced (docs/performance.md).
+const ZOH_THETA: f64 = 0.82;
+/// `balance`'s exponent for a row or column with no off-diagonal entries: the variable feeds
+/// nothing (or nothing feeds it), so scaling its row down (or its column) only lowers the
+/// other columns' norms; 2⁸ took the step's models as far as an unbounded search did.
+const BALANCE_DECOUPLED_EXP: i32 = 8;
+/// `balance`'s largest exponent either way: entries stay far from the subnormal range, where a
+/// scaling by a power of two would round.
+const BALANCE_MAX_EXP: i32 = 16;
 /// 1/k! for k = 0..=ZOH_DEGREE.
 const INV_FACT: [f64; ZOH_DEGREE + 1] = {
     let mut f = [1.0f64; ZOH_DEGREE + 1];
@@ -563,52 +572,116 @@ unsafe fn mul6_avx(x: &M6, y: &M6, out: &mut M6) {
     }
 }
 
+/// f = 2ᵏ for an exponent |k| ≤ 1022, built from its bits (`powi` is a call into compiler-rt).
+#[inline(always)]
+fn pow2(k: i32) -> f64 {
+    f64::from_bits(((1023 + k) as u64) << 52)
+}
+
+/// The diagonal F = diag(f) of powers of two that balances a column-major 6×6 A, one
+/// Gauss–Seidel sweep of Osborne's iteration (Parlett and Reinsch, 1969): each f_i about
+/// equalises the off-diagonal 1-norms of row i and column i of F⁻¹AF (from the exponents of the
+/// two sums), f and 1/f into `f`, `finv`. A scaling by a power of two does not round (entries
+/// away from the subnormal range, `BALANCE_MAX_EXP`), and every sum in a product of such
+/// matrices has all its terms scaled by the same power, so the series of F⁻¹AF is F⁻¹·(the
+/// series of A)·F bit for bit: balancing changes only the norm, and with it how many squarings
+/// `zoh` needs.
+#[inline(never)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn balance(a: &M6, f: &mut [f64; 6], finv: &mut [f64; 6]) {
+    let exponent = |x: f64| ((x.to_bits() >> 52) & 0x7ff) as i32;
+    *f = [1.0; 6];
+    *finv = [1.0; 6];
+    for i in 0..6 {
+        // off-diagonal sums of F⁻¹AF's column i and row i, Σ_j |a_ji|/f_j and Σ_j |a_ij|·f_j
+        // (f_i is not set yet: 0 for now, so the diagonal, which the similarity leaves, drops)
+        (f[i], finv[i]) = (0.0, 0.0);
+        let (mut c, mut r) = (0.0f64, 0.0f64);
+        for j in 0..6 {
+            c += a[6 * i + j].abs() * finv[j];
+            r += a[6 * j + i].abs() * f[j];
+        }
+        let k = if !(c > 0.0) && !(r > 0.0) {
+            0
+        } else if !(c > 0.0) {
+            BALANCE_DECOUPLED_EXP
+        } else if !(r > 0.0) {
+            -BALANCE_DECOUPLED_EXP
+        } else {
+            // f_i ≈ √(r/c): half the exponents' difference, rounded
+            ((exponent(r) - exponent(c) + 1) >> 1).clamp(-BALANCE_MAX_EXP, BALANCE_MAX_EXP)
+        };
+        (f[i], finv[i]) = (pow2(k), pow2(-k));
+    }
+}
+
+/// m_ij ← m_ij·(r_i·c_j) for a column-major 6×6 m: the ZOH's passes into and out of the
+/// balanced coordinates, one copy of the loop for all four.
+#[inline(never)]
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+fn scale6(m: &mut M6, r: &[f64; 6], c: &[f64; 6]) {
+    for (col, cj) in m.chunks_exact_mut(6).zip(c) {
+        for (x, ri) in col.iter_mut().zip(r) {
+            *x *= ri * cj;
+        }
+    }
+}
+
 /// `zoh` of (A·t, B·t, d·t) in place: A becomes Φ, B Γ and d the offset's block. The
 /// constant input d is one more column of B, so [B | d] is 6×6 and every product one `mul6`.
+/// The series runs on the balanced A' = F⁻¹AF and [B' | d'] = F⁻¹[B | d] (`balance`), and
+/// Φ = F·Φ'·F⁻¹, [Γ | e] = F·[Γ' | e'] (exact: F is powers of two).
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) {
-    // 1-norm (largest column sum) of the augmented matrix [[A, B], [0, 0]]·t
-    let col_sum = |c: &[f64]| c.iter().map(|v| v.abs()).sum::<f64>();
-    let norm = a.as_slice().chunks_exact(6).chain(b.as_slice().chunks_exact(6)).chain(std::iter::once(d.as_slice()))
-        .map(col_sum)
-        .fold(0.0f64, f64::max)
-        * t;
-    // h = 2⁻ˢ by halving (exact; `powi` was a call into compiler-rt, one more code page on the
-    // step's path)
+    // A balanced and scaled where it is (its lines are the output's: no seventh buffer)
+    let ah: &mut M6 = a
+        .as_mut_slice()
+        .try_into()
+        .expect("a 6×6 matrix has 36 entries");
+    let (mut f, mut finv) = ([1.0; 6], [1.0; 6]);
+    balance(ah, &mut f, &mut finv);
+    let mut bd: M6 = [0.0; 36];
+    bd[..30].copy_from_slice(b.as_slice());
+    bd[30..].copy_from_slice(d.as_slice());
+    // 1-norm (largest column sum) of the balanced augmented matrix [[A', B'], [0, 0]]·t:
+    // column j of A' is f_j·Σ_i |a_ij|/f_i, of [B' | d'] Σ_i |bd_ij|/f_i
+    let mut norm = 0.0f64;
+    for (j, (ca, cb)) in ah.chunks_exact(6).zip(bd.chunks_exact(6)).enumerate() {
+        let (mut sa, mut sb) = (0.0, 0.0);
+        for ((x, y), g) in ca.iter().zip(cb).zip(&finv) {
+            sa += x.abs() * g;
+            sb += y.abs() * g;
+        }
+        norm = norm.max(sa * f[j]).max(sb);
+    }
+    let norm = norm * t;
+    // h = 2⁻ˢ by halving (exact)
     let (mut squarings, mut h) = (0u32, 1.0f64);
     while norm * h > ZOH_THETA && squarings < 64 {
         squarings += 1;
         h *= 0.5;
     }
+    // A' and [B' | d'] times t/2ˢ: scale·2⁻ᵏ is exact, so this rounds as scaling by t/2ˢ alone
     let scale = t * h;
-    // A·t/2ˢ where A was (its lines are the output's: no seventh buffer)
-    let ah: &mut M6 = a
-        .as_mut_slice()
-        .try_into()
-        .expect("a 6×6 matrix has 36 entries");
-    for x in ah.iter_mut() {
-        *x *= scale;
-    }
-    let mut bd: M6 = [0.0; 36];
-    for (x, y) in bd.iter_mut().zip(b.as_slice().iter().chain(d.as_slice())) {
-        *x = y * scale;
-    }
+    let rows = finv.map(|g| g * scale);
+    scale6(ah, &rows, &f);
+    scale6(&mut bd, &rows, &[1.0; 6]);
     // Ψ = Σ_{k=0}^{q−1} c_k·Aᵏ, c_k = 1/(k+1)!, by Paterson–Stockmeyer in A⁴: with the blocks
     // P_i = c_{4i}·I + c_{4i+1}·A + c_{4i+2}·A² + c_{4i+3}·A³,
-    // Ψ = P₀ + A⁴(P₁ + A⁴(P₂ + A⁴(P₃ + A⁴·P₄))) — seven 6×6 products (A², A³, A⁴ and four in
-    // the nest) instead of Horner's nineteen. The buffers change roles by swapping references,
-    // not by copying (each copy was a call of memcpy).
-    const _: () = assert!(ZOH_DEGREE == 20);
+    // Ψ = P₀ + A⁴(P₁ + A⁴(P₂ + A⁴·P₃)) — six 6×6 products (A², A³, A⁴ and three in the nest)
+    // instead of Horner's fifteen. The buffers change roles by swapping references, not by
+    // copying (each copy was a call of memcpy).
+    const _: () = assert!(ZOH_DEGREE == 16);
     let (mut a2, mut a3, mut a4, mut b1, mut b2): (M6, M6, M6, M6, M6) = ([0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36], [0.0; 36]);
     mul6(ah, ah, &mut a2);
     mul6(&a2, ah, &mut a3);
     mul6(&a2, &a2, &mut a4);
     let (mut psi, mut tmp) = (&mut b1, &mut b2);
-    // tmp is zero: P₄ itself
-    ps_block(4, ah, &a2, &a3, tmp);
+    // tmp is zero: P₃ itself
+    ps_block(3, ah, &a2, &a3, tmp);
     mul6(tmp, &a4, psi);
-    ps_block(3, ah, &a2, &a3, psi);
-    for i in [2, 1, 0] {
+    ps_block(2, ah, &a2, &a3, psi);
+    for i in [1, 0] {
         mul6(&a4, psi, tmp);
         ps_block(i, ah, &a2, &a3, tmp);
         std::mem::swap(&mut psi, &mut tmp);
@@ -633,13 +706,16 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
         mul6(phi, phi, spare);
         std::mem::swap(&mut phi, &mut spare);
     }
+    // back from the balanced coordinates: Φ_ij·f_i/f_j, row i of [Γ | e] by f_i
+    scale6(phi, &f, &finv);
+    scale6(gd, &f, &[1.0; 6]);
     pe.copy_from_slice(&phi[..]);
     b.as_mut_slice().copy_from_slice(&gd[..30]);
     d.as_mut_slice().copy_from_slice(&gd[30..]);
 }
 
 /// out += P_i = c_{4i}·I + c_{4i+1}·A + c_{4i+2}·A² + c_{4i+3}·A³ (c_k = 1/(k+1)!), the
-/// blocks of `zoh`'s Paterson–Stockmeyer nest: one copy of the loop for its five uses.
+/// blocks of `zoh`'s Paterson–Stockmeyer nest: one copy of the loop for its four uses.
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn ps_block(i: usize, a: &M6, a2: &M6, a3: &M6, out: &mut M6) {
@@ -893,8 +969,53 @@ mod tests {
                 }
             }
         }
-        // 2.1e-15 (degree 20, two squarings at T_s = 20 ms; 2.1e-14 with degree 12 and five)
+        // 2.2e-15 balanced, degree 16, no squaring at T_s = 20 ms (2.1e-15 unbalanced with
+        // degree 20 and two squarings; 2.1e-14 with degree 12 and five)
         assert!(worst < 1e-14, "largest relative difference {worst:e}");
+    }
+
+    /// `balance` is an exact similarity (F⁻¹AF times f_i/f_j gives A's bits back, zeros and
+    /// both signs among the entries, decoupled rows and columns too), and it does what the ZOH
+    /// needs of it: the step's models, 1-norm 4.6–5.4 at T_s = 20 ms, come out at most 1.25.
+    #[test]
+    fn balance_is_exact_and_shrinks_the_norm() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let m = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            if seed % 5 == 0 { 0.0 } else { m * 10f64.powi((seed % 13) as i32 - 6) }
+        };
+        for _ in 0..300 {
+            let a: M6 = std::array::from_fn(|_| next());
+            let (mut f, mut finv) = ([0.0; 6], [0.0; 6]);
+            balance(&a, &mut f, &mut finv);
+            let mut b = a;
+            scale6(&mut b, &finv, &f);
+            let mut back = b;
+            scale6(&mut back, &f, &finv);
+            for (e, ((x, y), z)) in a.iter().zip(&b).zip(&back).enumerate() {
+                let (i, j) = (e % 6, e / 6);
+                assert_eq!(x.to_bits(), (y * (f[i] / f[j])).to_bits(), "({i}, {j})");
+                assert_eq!(x.to_bits(), z.to_bits(), "({i}, {j})");
+            }
+            assert!(f.iter().zip(&finv).all(|(x, g)| x.log2().fract() == 0.0 && x.log2().abs() <= BALANCE_MAX_EXP as f64 && x * g == 1.0));
+        }
+        let p = VehicleParams::paper_equinox();
+        let norm = |m: &M6| m.chunks_exact(6).map(|c| c.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0f64, f64::max);
+        for &u0 in &[4.0, 8.0, 12.0, 22.0, 35.0] {
+            for &(v0, r0, steer) in &[(0.0, 0.0, 0.0), (0.4, 0.3, 0.05), (-1.5, -0.6, -0.2)] {
+                let (ac, _) = continuous_model(&p, u0, v0, r0, steer).unwrap().explicit().unwrap();
+                let mut a: M6 = (ac * 0.02).as_slice().try_into().unwrap();
+                let before = norm(&a);
+                let (mut f, mut finv) = ([0.0; 6], [0.0; 6]);
+                balance(&a, &mut f, &mut finv);
+                scale6(&mut a, &finv, &f);
+                let after = norm(&a);
+                assert!(before > 4.5 && after <= 1.25, "u = {u0}: 1-norm {before} → {after}");
+            }
+        }
     }
 
     /// The AVX kernel gives the portable loop's bits (same products, same order of sums), on
