@@ -974,17 +974,24 @@ mod tests {
         assert!(worst < 1e-14, "largest relative difference {worst:e}");
     }
 
+    /// The tests' xorshift generator: each call the new state and a uniform number in [−½, ½).
+    fn xorshift(mut seed: u64) -> impl FnMut() -> (u64, f64) {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed, (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        }
+    }
+
     /// `balance` is an exact similarity (F⁻¹AF times f_i/f_j gives A's bits back, zeros and
     /// both signs among the entries, decoupled rows and columns too), and it does what the ZOH
     /// needs of it: the step's models, 1-norm 4.6–5.4 at T_s = 20 ms, come out at most 1.25.
     #[test]
     fn balance_is_exact_and_shrinks_the_norm() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = xorshift(0x2545_f491_4f6c_dd1d);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            let m = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let (seed, m) = rng();
             if seed % 5 == 0 { 0.0 } else { m * 10f64.powi((seed % 13) as i32 - 6) }
         };
         for _ in 0..300 {
@@ -1023,12 +1030,9 @@ mod tests {
     /// are the product (a sum of six terms differs from nalgebra's by a few ulps at most).
     #[test]
     fn mul6_kernels_agree_bit_for_bit() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = xorshift(0x9e37_79b9_7f4a_7c15);
         let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            let m = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let (seed, m) = rng();
             match seed % 11 {
                 0 => 0.0,
                 1 => f64::MIN_POSITIVE * m,
