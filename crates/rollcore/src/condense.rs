@@ -345,7 +345,6 @@ impl CondensedQp {
 
     /// `horizon` for any target.
     #[inline(never)]
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn horizon_rows(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64) {
         self.horizon(rows, c, y0, |ca, rows| {
             let mut out = rows[0].map(|r| ca[0] * r);

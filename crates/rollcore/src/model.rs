@@ -525,7 +525,6 @@ fn mul6(x: &M6, y: &M6, out: &mut M6) {
 /// `mul6` for any target: column j of the product is Σ_k x_k·y_kj, summed from k = 0 up
 /// (the order the AVX kernel keeps). Out of line: the dispatcher stays a test and a jump.
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn mul6_portable(x: &M6, y: &M6, out: &mut M6) {
     for j in 0..6 {
         let mut col = [0.0; 6];

@@ -757,9 +757,11 @@ mod fallback_tests {
         let want = reference.step(&inp).unwrap().clone();
         assert_eq!(want.status, MpcStatus::Solved);
         assert_eq!(reference.fallback_count(), 0);
-        // an active set that may take one step only: the dense solver takes over
+        // an active set that may take no dual step (this turn needs one after its guessed
+        // start): the dense solver takes over
+        assert!(want.iterations > 0, "the turn's solve needs no working-set change: it cannot show the fallback");
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
-        mpc.solvers.active = crate::qp::active_set::ActiveSetQp::new(&mpc.qp, 1);
+        mpc.solvers.active = crate::qp::active_set::ActiveSetQp::new(&mpc.qp, 0);
         let out = mpc.step(&inp).unwrap().clone();
         assert_eq!(out.status, MpcStatus::Solved);
         assert_eq!(mpc.fallback_count(), 1);

@@ -20,6 +20,8 @@ use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
 /// solves where it was refused (W would have had to give way).
 static BULK_KEPT: AtomicU32 = AtomicU32::new(0);
 static BULK_REFUSED: AtomicU32 = AtomicU32::new(0);
+/// Cold solves that started from the active set's guessed working set.
+static GUESSED: AtomicU32 = AtomicU32::new(0);
 
 fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
     let mut v: f64 = 0.0;
@@ -71,6 +73,7 @@ fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], pre
         assert!(violation(qp, &asq.x) < 1e-9, "active set ({what}) violation {}", violation(qp, &asq.x));
         BULK_KEPT.fetch_add(u32::from(asq.bulk_kept > 0), Relaxed);
         BULK_REFUSED.fetch_add(u32::from(asq.bulk_refused > 0), Relaxed);
+        GUESSED.fetch_add(u32::from(asq.guessed), Relaxed);
     };
     check_as(&mut asq, &qp, "cold");
     let mut near = CondensedQp::new(tune);
@@ -114,6 +117,9 @@ fn random_states_match_clarabel() {
     // counts, never take away)
     let (kept, refused) = (BULK_KEPT.load(Relaxed), BULK_REFUSED.load(Relaxed));
     assert!(kept > 100 && refused > 0, "bound fixing kept in {kept} solves, refused in {refused}");
+    // the guessed cold start was among them (its answers checked like every other)
+    let guessed = GUESSED.load(Relaxed);
+    assert!(guessed > 100, "a guessed start in only {guessed} solves");
 }
 
 /// The axle-wise rows (two ± pairs per step with a torque term) on states where the torques'

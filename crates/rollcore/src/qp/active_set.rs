@@ -70,6 +70,16 @@ const FEAS_TOL: f64 = 1e-10;
 /// version: 0.3, 0.5 and 1.0 within 0.5 % of each other on both; without the gate the random
 /// states took 21 % more instructions.
 const HOT_START_JUMP: f64 = 1.0;
+/// A cold start guesses its working set (`guess`) when the clipped minimiser violates a soft row
+/// by more than this [RI]. callgrind per step on the 10 000 random states (`--replay active_set
+/// --random`, `--dump-after`): 0.1, 0.15, 0.2, 0.25, 0.3, 0.5 gave 271.7, 273.7, 275.4, 277.1,
+/// 280.8, 286.8 M in all and 43.3, 43.4, 43.9, 44.3, 44.5, 46.1 k at p99, but below 0.2 more
+/// steps with few changes paid for a guess they did not need (p50 26.4 k at 0.1 and 0.15,
+/// 25.7 k at 0.2; 25.0 k without the guess; docs/performance.md).
+const GUESS_VIOLATION: f64 = 0.2;
+/// Rounds in which a guessed start fixes the bounds its minimiser violates before it lets go of
+/// negative multipliers (1: p90 36.3 k against 34.8 k with 2; 3: no change).
+const GUESS_ABSORB: u32 = 2;
 /// Below this zsᵀ·n_p a constraint's normal lies in the span of the working set's.
 const DEP_TOL: f64 = 1e-12;
 /// Below this a pivot of M's Cholesky factor is taken as zero (M singular: W dependent).
@@ -144,6 +154,10 @@ pub struct ActiveSetQp {
     pub bulk_kept: u32,
     pub bulk_refused: u32,
     updates: u32,
+    /// `sv` holds the slacks at z (`guess` computed them at the clipped minimiser and kept it).
+    fresh: bool,
+    /// The last solve started from `guess`'s working set (for the tests).
+    pub guessed: bool,
 }
 
 /// Prediction step k of soft-row pair p and its move block (pair p is at step p mod N_p; there
@@ -223,6 +237,8 @@ impl ActiveSetQp {
             linv: v(n),
             prev: vec![0; n],
             prev_len: 0,
+            fresh: false,
+            guessed: false,
             sv: v(m),
             phix: v(qp.n_p),
             tsum: v(qp.n_c),
@@ -681,6 +697,62 @@ impl ActiveSetQp {
         }
     }
 
+    /// A working set for a cold start (after `cold_start`) from the soft rows' structure, into
+    /// `prev` for `hot_start`; None (and the slacks at the clipped minimiser kept) when no soft
+    /// row is violated by more than GUESS_VIOLATION. The slowest cold solves were states the
+    /// torques cannot bring under the limit: all rows of one side violated at the clipped
+    /// minimiser, and at the optimum one row per move block binding with its ε > 0, the torques
+    /// of one side at the bound that eases the row, ε ≥ 0 elsewhere — which the dual method
+    /// reached one constraint at a time, adding rows it later dropped (18–25 changes). The
+    /// guess: each block whose most violated row exceeds the threshold contributes that row (ε
+    /// free) and those of its torques the clipped start holds at the bound on the side that
+    /// raises the row's nᵀz (σ_j·n_j < 0); any other block its ε ≥ 0. Only the speed depends on
+    /// it: `hot_start` makes any set a dual-feasible start.
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+    fn guess(&mut self, phi: &[f64]) -> Option<usize> {
+        self.slacks(phi);
+        let (n, ms, n_c) = (self.n, self.m_soft, self.n_c);
+        let np2 = ms / 2;
+        if self.sv[..ms].iter().fold(0.0f64, |a, &b| a.min(b)) > -GUESS_VIOLATION {
+            self.fresh = true;
+            return None;
+        }
+        // the most violated soft row of each move block beyond the threshold (`bulk` and
+        // `z_save` as scratch: its index and slack)
+        for b in 0..n_c {
+            self.bulk[b] = usize::MAX;
+            self.z_save[b] = -GUESS_VIOLATION;
+        }
+        for i in 0..ms {
+            let p = if i < np2 { i } else { i - np2 };
+            let (_, blk) = self.pair_at(p);
+            let s = self.sv[i];
+            if s < self.z_save[blk] {
+                self.z_save[blk] = s;
+                self.bulk[blk] = i;
+            }
+        }
+        let mut len = 0;
+        for b in 0..n_c {
+            let i = self.bulk[b];
+            if i == usize::MAX {
+                self.prev[len] = bound_row(ms, n, NU * b + 4, 1.0);
+                len += 1;
+                continue;
+            }
+            self.prev[len] = i;
+            len += 1;
+            self.general_normal(phi, i);
+            for j in NU * b..NU * b + 4 {
+                if self.np[j] * self.sgn[j] < 0.0 {
+                    self.prev[len] = bound_row(ms, n, j, self.sgn[j]);
+                    len += 1;
+                }
+            }
+        }
+        Some(len)
+    }
+
     /// Every bound the point violates fixed at once and one solve, instead of a dual step each
     /// (after a soft row joins, its direction pushes most torques past their limits together:
     /// the random states' longest solves were runs of such steps, docs/performance.md). A
@@ -771,10 +843,12 @@ impl ActiveSetQp {
         }
     }
 
-    /// The previous working set as equalities in one solve, from the empty set; false if it is
-    /// dependent now or not dual feasible.
+    /// The previous working set (or `guess`'s) as equalities in one solve, from the empty set;
+    /// false if it is dependent now or not dual feasible. In the first `absorb` rounds the bounds
+    /// the minimiser violates join before any multiplier is looked at (a guess fixes only the
+    /// torques it is sure of).
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
-    fn hot_start(&mut self, phi: &[f64], len: usize) -> bool {
+    fn hot_start(&mut self, phi: &[f64], len: usize, absorb: u32) -> bool {
         self.reset();
         let n = self.n;
         for idx in 0..len {
@@ -801,8 +875,31 @@ impl ActiveSetQp {
         // part of the old set that still holds instead of starting cold. All negative ones go
         // in one round, not the most negative alone: one solve per round instead of one per
         // constraint (the hot starts on the random states let go of up to 5 in a row).
-        for _ in 0..=len {
+        let mut absorb = absorb;
+        for _ in 0..=len + absorb as usize {
+            // len + absorb + 1 rounds: each but the last fixes a bound or lets a constraint go
             self.eq_solve();
+            if absorb > 0 {
+                absorb -= 1;
+                let mut any = false;
+                for j in 0..n {
+                    let (z, lo, hi) = (self.z[j], self.lo[j], self.hi[j]);
+                    if self.sgn[j] == 0.0 && (z < lo - FEAS_TOL || z > hi + FEAS_TOL) {
+                        let sg = if z < lo { 1 } else { -1 };
+                        self.fix(j, sg);
+                        let i = self.bound_id(j);
+                        self.is_active[i] = true;
+                        any = true;
+                        if !self.update_for_variable(j, true) {
+                            return false;
+                        }
+                    }
+                }
+                if any {
+                    continue;
+                }
+                absorb = 0;
+            }
             let q = self.q;
             let negative = |u: &f64| *u < -FEAS_TOL;
             let fixed_negative = (0..n).any(|j| self.sgn[j] != 0.0 && negative(&self.ub[j]));
@@ -840,7 +937,9 @@ impl ActiveSetQp {
         // step they made the random states' slowest solves, docs/performance.md)
         let mut try_bulk = true;
         loop {
-            self.slacks(phi);
+            if !std::mem::take(&mut self.fresh) {
+                self.slacks(phi);
+            }
             if try_bulk {
                 match self.fix_violated_bounds() {
                     Bulk::Kept => {
@@ -972,13 +1071,19 @@ impl ActiveSetQp {
         let mut iters = 0u32;
         self.updates = 0;
         (self.bulk_kept, self.bulk_refused) = (0, 0);
-        self.hot = false;
+        (self.hot, self.guessed, self.fresh) = (false, false, false);
         let len = if jump <= HOT_START_JUMP { self.prev_len } else { 0 };
         // each start resets the working set itself (a failed hot start leaves it half built)
-        if len > 0 && self.hot_start(phi, len) {
+        if len > 0 && self.hot_start(phi, len, 0) {
             self.hot = true;
         } else {
             self.cold_start();
+            if let Some(len) = self.guess(phi) {
+                self.guessed = self.hot_start(phi, len, GUESS_ABSORB);
+                if !self.guessed {
+                    self.cold_start();
+                }
+            }
         }
         let status = match self.run(phi, &mut iters) {
             Step::Done => QpStatus::Solved,
