@@ -35,7 +35,9 @@
 //! solved again until every multiplier is ≥ 0 — the minimiser over what is left is dual
 //! feasible, all the dual method needs (traces: 474 → 222 updates against starting cold,
 //! docs/performance.md); if the set is dependent now the method starts cold, from the
-//! unconstrained minimiser clipped to the box (the clipped bounds fixed). From either start the
+//! unconstrained minimiser clipped to the box (the clipped bounds fixed) — or, when that point
+//! violates a soft row by more than `GUESS_VIOLATION`, from a working set guessed from the soft
+//! rows' structure through the same solve as the hot start (`guess`). From any start the
 //! dual method goes on alike, with one shortcut: when two or more bounds are violated at once
 //! (a soft row just joined and pushed the torques past their limits together) they are fixed
 //! in one solve and kept if the multipliers allow (`fix_violated_bounds`, which keeps the
@@ -877,7 +879,8 @@ impl ActiveSetQp {
         // constraint (the hot starts on the random states let go of up to 5 in a row).
         let mut absorb = absorb;
         for _ in 0..=len + absorb as usize {
-            // len + absorb + 1 rounds: each but the last fixes a bound or lets a constraint go
+            // each round but the last fixes a bound or lets a constraint go; a set that needs
+            // more rounds than this is given up (false: the caller starts cold)
             self.eq_solve();
             if absorb > 0 {
                 absorb -= 1;
