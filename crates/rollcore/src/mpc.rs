@@ -85,6 +85,9 @@ pub struct MpcOutput {
     /// when no solution was applied; zeros when inactive).
     pub ri_predicted: Vec<f64>,
     pub status: MpcStatus,
+    /// Iterations of the solvers tried, summed: an interior point's iterations; the active
+    /// set's working-set changes after its start (the set a hot or guessed start solves
+    /// first is not counted).
     pub iterations: u32,
     /// Wall time of the whole step: model, discretisation, condensing and solve [s].
     pub solve_time_s: f64,

@@ -530,6 +530,9 @@ impl PyMpcOutput {
     fn status(&self) -> &'static str {
         self.inner.status.as_str()
     }
+    /// Iterations of the solvers tried, summed: an interior point's iterations; the active
+    /// set's working-set changes after its start (the set a hot or guessed start solves first
+    /// is not counted).
     #[getter]
     fn iterations(&self) -> u32 {
         self.inner.iterations
