@@ -92,6 +92,17 @@ fn mpc_step_allocations() {
         }
         assert_eq!(allocs() - before, 0, "the {} MPC step allocated", kind.as_str());
         assert_eq!(mpc.fallback_count(), 0);
+        // jumps between a calm state and a hard turn: each step's soft-row bounds move by more
+        // than the hot start's gate, so the active set starts cold, and on the turn from its
+        // guessed working set (the turn's rows violated by far more than its threshold)
+        let turn = MpcInput { yaw_rate: 0.6, roll: 0.15, steer: 0.16, driver_torque: [0.0; 4], ..inp(0) };
+        let calm = MpcInput { yaw_rate: 0.0, roll: 0.0, steer: 0.0, ..inp(0) };
+        let before = allocs();
+        for k in 0..20 {
+            let out = mpc.step(if k % 2 == 0 { &turn } else { &calm }).unwrap();
+            assert_eq!(out.status.as_str(), "solved");
+        }
+        assert_eq!(allocs() - before, 0, "the {} MPC step allocated on cold starts", kind.as_str());
     }
 
     let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: SolverKind::Clarabel, ..tune }).unwrap();
