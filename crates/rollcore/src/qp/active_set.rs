@@ -647,6 +647,15 @@ impl ActiveSetQp {
         self.rank_one(k, false) || self.factor()
     }
 
+    /// Variable j's bound σ into W (`fix`, and its constraint active); the factor left to the
+    /// caller (`release`'s inverse).
+    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+    fn hold(&mut self, j: usize, sg: i8) {
+        self.fix(j, sg);
+        let i = self.bound_id(j);
+        self.is_active[i] = true;
+    }
+
     /// Variable j's bound out of W (`free`, and its constraint no longer active); the factor
     /// left to the caller.
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
@@ -790,9 +799,7 @@ impl ActiveSetQp {
         let mut factored = true;
         for t in 0..nv {
             let j = self.bulk[t];
-            self.fix(j, side(self, j));
-            let i = self.bound_id(j);
-            self.is_active[i] = true;
+            self.hold(j, side(self, j));
             factored = factored && self.update_for_variable(j, true);
         }
         while factored && nv > 0 {
@@ -888,10 +895,7 @@ impl ActiveSetQp {
                 for j in 0..n {
                     let (z, lo, hi) = (self.z[j], self.lo[j], self.hi[j]);
                     if self.sgn[j] == 0.0 && (z < lo - FEAS_TOL || z > hi + FEAS_TOL) {
-                        let sg = if z < lo { 1 } else { -1 };
-                        self.fix(j, sg);
-                        let i = self.bound_id(j);
-                        self.is_active[i] = true;
+                        self.hold(j, if z < lo { 1 } else { -1 });
                         any = true;
                         if !self.update_for_variable(j, true) {
                             return false;
