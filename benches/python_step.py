@@ -8,9 +8,12 @@
 3. The parts of such a call (``--parts``, also printed last by default): after 20 steps of our
    plant each, a pair of ``perf_counter`` calls, a getter of the controller (Python's call into the
    extension), a step below ``min_speed`` (the whole binding: arguments, the torque array, the
-   result object, the timers; no model, no solve) and a full step.
+   result object, the timers; no model, no solve) and a full step, its arguments by position as
+   ``simulate`` passes them, and the same step with ``strict`` and ``lateral_accel`` as keywords.
+4. ``--call-forms``: two controllers stepped alternately on the same points after the same plant
+   steps, one called with keywords, one by position (in one process, so both see the same load).
 
-Run: python benches/python_step.py [--parts]
+Run: python benches/python_step.py [--parts | --call-forms]
 Instructions of the binding (host-independent): python benches/python_call.py under callgrind.
 """
 import sys
@@ -35,7 +38,8 @@ def call_parts():
     plant.set_inputs(30.0)
     mpc, idle = rollmpc.RolloverMpc(pp.prediction_params(), tune), rollmpc.RolloverMpc(pp.prediction_params(), tune)
     below = 0.5 * tune.min_speed
-    parts = {"perf_counter pair": [], "a getter": [], "a step below min_speed (binding only)": [], "a step": []}
+    parts = {"perf_counter pair": [], "a getter": [], "a step below min_speed (binding only)": [], "a step": [],
+             "a step, keyword arguments": []}
     for _ in range(3):
         mpc.reset()
         for p in pts:
@@ -50,7 +54,10 @@ def call_parts():
                     idle.fallback_count
                 elif name.startswith("a step below"):
                     t0 = time.perf_counter()
-                    idle.step(below, *st[1:], drv, strict=False, lateral_accel=None)
+                    idle.step(below, *st[1:], drv, None, False, None)
+                elif name == "a step":
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, None, False, None)
                 else:
                     t0 = time.perf_counter()
                     mpc.step(*st, drv, strict=False, lateral_accel=None)
@@ -61,9 +68,45 @@ def call_parts():
         print(f"  {name:38s} p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us (n={len(w)})")
 
 
+def call_forms(passes=4):
+    """p50 / p90 / p99 of a step after 20 plant steps, called with keywords and by position (µs):
+    two controllers on the same points, alternating which goes first."""
+    tune = rollmpc.MpcTuning.paper_simulation()
+    pts = rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=0).mpc_inputs
+    pp = rollmpc.PlantParams.paper_equinox()
+    plant = rollmpc.Plant(pp, 22.0)
+    plant.set_inputs(30.0)
+    mpcs = {form: rollmpc.RolloverMpc(pp.prediction_params(), tune) for form in ("keywords", "by position")}
+    walls = {form: [] for form in mpcs}
+    for rep in range(passes):
+        for mpc in mpcs.values():
+            mpc.reset()
+        for k, p in enumerate(pts):
+            st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
+            for form in (("keywords", "by position") if (k + rep) % 2 == 0 else ("by position", "keywords")):
+                mpc = mpcs[form]
+                for _ in range(20):
+                    plant.step()
+                if form == "keywords":
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, strict=False, lateral_accel=None)
+                else:
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, None, False, None)
+                walls[form].append(time.perf_counter() - t0)
+    print("a step after 20 plant steps, the two call forms alternating:")
+    for form, acc in walls.items():
+        w = np.array(acc) * 1e6
+        print(f"  {form:12s} p50 {np.median(w):6.1f} us, p90 {np.percentile(w, 90):6.1f} us, "
+              f"p99 {np.percentile(w, 99):6.1f} us (n={len(w)})")
+
+
 if __name__ == "__main__":
     if "--parts" in sys.argv:
         call_parts()
+        sys.exit()
+    if "--call-forms" in sys.argv:
+        call_forms()
         sys.exit()
     print("hot loop over the recorded points (5 passes):")
     for solver in SOLVERS:

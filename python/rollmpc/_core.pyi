@@ -75,7 +75,10 @@ class RolloverMpc:
         brake_torque: Sequence[float] | Arr | None = None,
         strict: bool = True,
         lateral_accel: float | None = None,
-    ) -> MpcOutput: ...
+    ) -> MpcOutput:
+        """One controller sample (SI). In a control loop pass every argument by position:
+        keywords are matched by name as strings, 6-8 µs a call after other work on a slow VM
+        (docs/performance.md, "Keyword arguments")."""
     @property
     def friction_estimate(self) -> tuple[float, float]: ...
     @property

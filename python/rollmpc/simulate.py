@@ -95,8 +95,12 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     gps = sensors.gps(truth)
     good_gps = gps
     t_last_imu = 0.0
+    # the extension's calls in this loop take every argument by position: pyo3 matches keyword
+    # names as strings, which cost 6-8 µs a call after the plant's steps on the slow VM
+    # (docs/performance.md, "Keyword arguments"); road_bank 0.0 and brake_torque None are the
+    # defaults, strict=False the control loop's mode
     est.update(1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"], meas["yaw_rate"], gps["u"], gps["v"],
-               gps["u_dot"], gps["v_dot"], strict=False)
+               gps["u_dot"], gps["v_dot"], 0.0, False)
     adj = np.zeros(4)
     out = None
     k_done = 0
@@ -126,7 +130,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             if sample is not None:
                 meas = sample
                 est.update(max(t - t_last_imu, 1e-6) if k else 1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"],
-                           meas["yaw_rate"], gps["u"], gps["v"], gps["u_dot"], gps["v_dot"], strict=False)
+                           meas["yaw_rate"], gps["u"], gps["v"], gps["u_dot"], gps["v_dot"], 0.0, False)
                 t_last_imu = t
         if mpc is not None and k % mpc_every == 0 and not any(f.skip_mpc(t) for f in faults):
             roll_in = est.roll if use_estimate else truth["roll"]
@@ -135,8 +139,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
                        hw / pp.steering_ratio)
             ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc
             t0 = time.perf_counter()
-            out = ctl.step(*step_in, drv, strict=False,
-                           lateral_accel=meas["a_y"] if tune.estimate_friction else None)
+            out = ctl.step(*step_in, drv, None, False, meas["a_y"] if tune.estimate_friction else None)
             mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)
