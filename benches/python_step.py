@@ -37,11 +37,15 @@ def call_parts():
     plant = rollmpc.Plant(pp, 22.0)
     plant.set_inputs(30.0)
     mpc, idle = rollmpc.RolloverMpc(pp.prediction_params(), tune), rollmpc.RolloverMpc(pp.prediction_params(), tune)
+    # the keyword call on a controller of its own: on `mpc` it would re-solve the state the step
+    # before it just solved, from its own working set
+    mpc_kw = rollmpc.RolloverMpc(pp.prediction_params(), tune)
     below = 0.5 * tune.min_speed
     parts = {"perf_counter pair": [], "a getter": [], "a step below min_speed (binding only)": [], "a step": [],
              "a step, keyword arguments": []}
     for _ in range(3):
         mpc.reset()
+        mpc_kw.reset()
         for p in pts:
             st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
             for name, acc in parts.items():
@@ -60,7 +64,7 @@ def call_parts():
                     mpc.step(*st, drv, None, False, None)
                 else:
                     t0 = time.perf_counter()
-                    mpc.step(*st, drv, strict=False, lateral_accel=None)
+                    mpc_kw.step(*st, drv, strict=False, lateral_accel=None)
                 acc.append(time.perf_counter() - t0)
     print("the parts of a call, each after 20 steps of our plant:")
     for name, acc in parts.items():
