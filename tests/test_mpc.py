@@ -201,6 +201,34 @@ def test_every_form_of_a_torque_gives_the_same_step(veh, tune, field, make):
         np.testing.assert_array_equal(a.ri_predicted, b.ri_predicted)
 
 
+def test_simulate_positional_calls_match_the_signatures(veh, tune):
+    """`simulate` passes the controller's and the estimator's arguments by position (keywords
+    cost several µs a call, docs/performance.md): the order it relies on is the bindings', and a
+    positional call is the keyword call bit for bit. Fails if a parameter is inserted or moved."""
+    import inspect
+    step = list(inspect.signature(rollmpc.RolloverMpc.step).parameters)[1:]
+    assert step == ["u", "v", "yaw_rate", "roll", "roll_rate", "steer", "driver_torque", "brake_torque",
+                    "strict", "lateral_accel"]
+    update = list(inspect.signature(rollmpc.RollEstimator.update).parameters)[1:]
+    assert update == ["dt", "roll_rate", "a_y", "yaw_rate", "u", "v", "u_dot", "v_dot", "road_bank", "strict"]
+    est_tune = rollmpc.EstimatorTuning.paper_simulation()
+    kw_mpc, pos_mpc = rollmpc.RolloverMpc(veh, tune), rollmpc.RolloverMpc(veh, tune)
+    kw_est, pos_est = rollmpc.RollEstimator(veh, est_tune), rollmpc.RollEstimator(veh, est_tune)
+    drv = np.array([40.0, -12.0, 100.0, 7.0])
+    for k in range(4):
+        st = (20.0 + k, 0.3, 0.4 + 0.05 * k, 0.03, 0.1, 0.04)
+        a = kw_mpc.step(*st, drv, strict=False, lateral_accel=6.5)
+        b = pos_mpc.step(*st, drv, None, False, 6.5)
+        assert a.status == b.status == "solved"
+        np.testing.assert_array_equal(a.torque_adjustment, b.torque_adjustment)
+        np.testing.assert_array_equal(a.ri_predicted, b.ri_predicted)
+        meas = (0.01, 0.1, 6.5, 0.4, 20.0, 0.3, 0.1, 0.2)
+        kw_est.update(*meas, strict=False)
+        pos_est.update(*meas, 0.0, False)
+        assert kw_est.roll == pos_est.roll
+    assert kw_mpc.friction_estimate == pos_mpc.friction_estimate
+
+
 def test_positive_brake_torque_raises(veh, tune):
     mpc = rollmpc.RolloverMpc(veh, tune)
     with pytest.raises(ValueError, match="brake_torque"):
