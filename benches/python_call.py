@@ -4,8 +4,9 @@ binding's instructions (docs/performance.md, "The step's Python call"):
     valgrind --tool=callgrind --toggle-collect='*__pymethod_step__*' python benches/python_call.py N
     valgrind --tool=callgrind --toggle-collect='*RolloverMpc::step_tolerant*' python benches/python_call.py N
 
-The difference between two N, divided by their difference, is a call's count: the first includes
-the binding, the second only the Rust step (run valgrind on the interpreter itself, not a pyenv
+`--keywords` passes `strict` and `lateral_accel` as keywords instead. The difference between two
+N, divided by their difference, is a call's count: the first includes the binding, the second only
+the Rust step (run valgrind on the interpreter itself, not a pyenv
 shim; PYTHONHASHSEED=0 for the same counts twice).
 """
 import sys
@@ -19,7 +20,11 @@ if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 100
     veh, tune, pts = load("dlc_55kmh")
     mpc = rollmpc.RolloverMpc(veh, tune)
-    # the arguments as simulate passes them: Python floats and a float64 array
+    # the arguments as simulate passes them: Python floats and a float64 array, all by position
+    # (keywords are matched by name, docs/performance.md "Keyword arguments")
     args = [(tuple(float(x) for x in p[:6]), np.ascontiguousarray(p[6:10])) for p in pts[:n]]
     for st, drv in args:
-        mpc.step(*st, drv, strict=False, lateral_accel=None)
+        if "--keywords" in sys.argv:
+            mpc.step(*st, drv, strict=False, lateral_accel=None)
+        else:
+            mpc.step(*st, drv, None, False, None)
