@@ -77,7 +77,7 @@ class RolloverMpc:
         lateral_accel: float | None = None,
     ) -> MpcOutput:
         """One controller sample (SI). In a control loop pass every argument by position:
-        keywords are matched by name as strings, 6-8 µs a call after other work on a slow VM
+        keywords are matched by name as strings, 5-8 µs a call after other work on a slow VM
         (docs/performance.md, "Keyword arguments")."""
     @property
     def friction_estimate(self) -> tuple[float, float]: ...

@@ -586,7 +586,7 @@ impl PyRolloverMpc {
     /// lateral_accel: the accelerometer's a_y as measured (with g·sin φ) [m/s²]; when given,
     /// the brush tyre's peak friction is estimated online (see `friction_estimate`).
     /// In a control loop pass every argument by position: keywords are matched by name as
-    /// strings, 6-8 µs a call after other work on a slow VM (docs/performance.md).
+    /// strings, 5-8 µs a call after other work on a slow VM (docs/performance.md).
     #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true, lateral_accel=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
