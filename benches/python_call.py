@@ -23,8 +23,9 @@ if __name__ == "__main__":
     # the arguments as simulate passes them: Python floats and a float64 array, all by position
     # (keywords are matched by name, docs/performance.md "Keyword arguments")
     args = [(tuple(float(x) for x in p[:6]), np.ascontiguousarray(p[6:10])) for p in pts[:n]]
+    keywords = "--keywords" in sys.argv
     for st, drv in args:
-        if "--keywords" in sys.argv:
+        if keywords:
             mpc.step(*st, drv, strict=False, lateral_accel=None)
         else:
             mpc.step(*st, drv, None, False, None)

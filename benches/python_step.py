@@ -29,13 +29,61 @@ from rollmpc.maneuvers import MPH, Fishhook
 SOLVERS = ("active_set", "dense", "clarabel")
 
 
-def call_parts():
-    """Wall time of the parts of a step's call, each after 20 steps of our plant (µs)."""
+def plant_and_points():
+    """The paper's simulation tuning, the controlled 50 mph fishhook's MPC inputs, the Equinox's
+    plant parameters and a plant of ours to step between the calls."""
     tune = rollmpc.MpcTuning.paper_simulation()
     pts = rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=0).mpc_inputs
     pp = rollmpc.PlantParams.paper_equinox()
     plant = rollmpc.Plant(pp, 22.0)
     plant.set_inputs(30.0)
+    return tune, pts, pp, plant
+
+
+def alternate(mpcs, plant, pts, passes, again=False):
+    """Wall times [s] of each controller's step on every point, after 20 steps of `plant`, the
+    controllers taking turns (which goes first alternates). `mpcs`: name -> (controller, True to
+    pass `strict` and `lateral_accel` as keywords, else every argument by position). `again`:
+    each also steps the same point once more right after all of them (under "<name> again")."""
+    walls = {key: [] for name in mpcs for key in ((name, name + " again") if again else (name,))}
+    names = list(mpcs)
+    for rep in range(passes):
+        for mpc, _ in mpcs.values():
+            mpc.reset()
+        for k, p in enumerate(pts):
+            st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
+            order = names if (k + rep) % 2 == 0 else names[::-1]
+            for name in order:
+                mpc, keywords = mpcs[name]
+                for _ in range(20):
+                    plant.step()
+                if keywords:
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, strict=False, lateral_accel=None)
+                else:
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, None, False, None)
+                walls[name].append(time.perf_counter() - t0)
+            if again:
+                for name in order:
+                    mpc, _ = mpcs[name]
+                    t0 = time.perf_counter()
+                    mpc.step(*st, drv, None, False, None)
+                    walls[name + " again"].append(time.perf_counter() - t0)
+    return walls
+
+
+def print_walls(walls, width):
+    """p50 / p90 / p99 of each list of wall times, in µs."""
+    for name, acc in walls.items():
+        w = np.array(acc) * 1e6
+        print(f"  {name:{width}s} p50 {np.median(w):6.1f} us, p90 {np.percentile(w, 90):6.1f} us, "
+              f"p99 {np.percentile(w, 99):6.1f} us (n={len(w)})")
+
+
+def call_parts():
+    """Wall time of the parts of a step's call, each after 20 steps of our plant (µs)."""
+    tune, pts, pp, plant = plant_and_points()
     mpc, idle = rollmpc.RolloverMpc(pp.prediction_params(), tune), rollmpc.RolloverMpc(pp.prediction_params(), tune)
     # the keyword call on a controller of its own: on `mpc` it would re-solve the state the step
     # before it just solved, from its own working set
@@ -75,34 +123,12 @@ def call_parts():
 def call_forms(passes=4):
     """p50 / p90 / p99 of a step after 20 plant steps, called with keywords and by position (µs):
     two controllers on the same points, alternating which goes first."""
-    tune = rollmpc.MpcTuning.paper_simulation()
-    pts = rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=0).mpc_inputs
-    pp = rollmpc.PlantParams.paper_equinox()
-    plant = rollmpc.Plant(pp, 22.0)
-    plant.set_inputs(30.0)
-    mpcs = {form: rollmpc.RolloverMpc(pp.prediction_params(), tune) for form in ("keywords", "by position")}
-    walls = {form: [] for form in mpcs}
-    for rep in range(passes):
-        for mpc in mpcs.values():
-            mpc.reset()
-        for k, p in enumerate(pts):
-            st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
-            for form in (("keywords", "by position") if (k + rep) % 2 == 0 else ("by position", "keywords")):
-                mpc = mpcs[form]
-                for _ in range(20):
-                    plant.step()
-                if form == "keywords":
-                    t0 = time.perf_counter()
-                    mpc.step(*st, drv, strict=False, lateral_accel=None)
-                else:
-                    t0 = time.perf_counter()
-                    mpc.step(*st, drv, None, False, None)
-                walls[form].append(time.perf_counter() - t0)
+    tune, pts, pp, plant = plant_and_points()
+    mpcs = {form: (rollmpc.RolloverMpc(pp.prediction_params(), tune), form == "keywords")
+            for form in ("keywords", "by position")}
+    walls = alternate(mpcs, plant, pts, passes)
     print("a step after 20 plant steps, the two call forms alternating:")
-    for form, acc in walls.items():
-        w = np.array(acc) * 1e6
-        print(f"  {form:12s} p50 {np.median(w):6.1f} us, p90 {np.percentile(w, 90):6.1f} us, "
-              f"p99 {np.percentile(w, 99):6.1f} us (n={len(w)})")
+    print_walls(walls, 12)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """The MPC step: always feasible, quiet when safe, opposes the yaw, predicts by rollout, and
 rejects bad input with ValueError naming the field."""
+import inspect
 import threading
 
 import numpy as np
@@ -205,7 +206,6 @@ def test_simulate_positional_calls_match_the_signatures(veh, tune):
     """`simulate` passes the controller's and the estimator's arguments by position (keywords
     cost several µs a call, docs/performance.md): the order it relies on is the bindings', and a
     positional call is the keyword call bit for bit. Fails if a parameter is inserted or moved."""
-    import inspect
     step = list(inspect.signature(rollmpc.RolloverMpc.step).parameters)[1:]
     assert step == ["u", "v", "yaw_rate", "roll", "roll_rate", "steer", "driver_torque", "brake_torque",
                     "strict", "lateral_accel"]

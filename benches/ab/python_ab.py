@@ -19,13 +19,10 @@ import importlib.util
 import shutil
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-import numpy as np
-
-import rollmpc
-from rollmpc.maneuvers import MPH, Fishhook
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from python_step import alternate, plant_and_points, print_walls  # noqa: E402
 
 
 def load(tag, library, tmp):
@@ -43,34 +40,11 @@ def load(tag, library, tmp):
 def main(lib_a, lib_b, passes):
     with tempfile.TemporaryDirectory() as tmp:
         builds = {"A": load("build_a", lib_a, tmp), "B": load("build_b", lib_b, tmp)}
-        tune = rollmpc.MpcTuning.paper_simulation()
-        pts = rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=0).mpc_inputs
-        pp = rollmpc.PlantParams.paper_equinox()
-        plant = rollmpc.Plant(pp, 22.0)
-        plant.set_inputs(30.0)
-        mpcs = {tag: m.RolloverMpc(pp.prediction_params(), tune) for tag, m in builds.items()}
-        walls = {key: [] for tag in mpcs for key in (tag, tag + " again")}
-        for rep in range(passes):
-            for mpc in mpcs.values():
-                mpc.reset()
-            for k, p in enumerate(pts):
-                st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
-                order = ("A", "B") if (k + rep) % 2 == 0 else ("B", "A")
-                for tag in order:
-                    for _ in range(20):
-                        plant.step()
-                    t0 = time.perf_counter()
-                    mpcs[tag].step(*st, drv, None, False, None)
-                    walls[tag].append(time.perf_counter() - t0)
-                for tag in order:
-                    t0 = time.perf_counter()
-                    mpcs[tag].step(*st, drv, None, False, None)
-                    walls[tag + " again"].append(time.perf_counter() - t0)
+        tune, pts, pp, plant = plant_and_points()
+        mpcs = {tag: (m.RolloverMpc(pp.prediction_params(), tune), False) for tag, m in builds.items()}
+        walls = alternate(mpcs, plant, pts, passes, again=True)
     print(f"A: {lib_a}\nB: {lib_b}")
-    for key, acc in walls.items():
-        w = np.array(acc) * 1e6
-        print(f"  {key:8s} p50 {np.median(w):6.1f} us, p90 {np.percentile(w, 90):6.1f} us, "
-              f"p99 {np.percentile(w, 99):6.1f} us (n={len(w)})")
+    print_walls(walls, 8)
 
 
 if __name__ == "__main__":
