@@ -16,6 +16,7 @@
 Run: python benches/python_step.py [--parts | --call-forms]
 Instructions of the binding (host-independent): python benches/python_call.py under callgrind.
 """
+import math
 import sys
 import time
 
@@ -89,8 +90,10 @@ def call_parts():
     # before it just solved, from its own working set
     mpc_kw = rollmpc.RolloverMpc(pp.prediction_params(), tune)
     below = 0.5 * tune.min_speed
-    parts = {"perf_counter pair": [], "a getter": [], "a step below min_speed (binding only)": [], "a step": [],
-             "a step, keyword arguments": []}
+    # the floor any call into compiled code pays here: a C function of another extension module
+    # (math's) and numpy on four numbers
+    parts = {"perf_counter pair": [], "math.hypot (another module)": [], "numpy: drv @ drv": [], "a getter": [],
+             "a step below min_speed (binding only)": [], "a step": [], "a step, keyword arguments": []}
     for _ in range(3):
         mpc.reset()
         mpc_kw.reset()
@@ -101,6 +104,12 @@ def call_parts():
                     plant.step()
                 if name == "perf_counter pair":
                     t0 = time.perf_counter()
+                elif name.startswith("math.hypot"):
+                    t0 = time.perf_counter()
+                    math.hypot(1.0, 2.0)
+                elif name.startswith("numpy"):
+                    t0 = time.perf_counter()
+                    drv @ drv
                 elif name == "a getter":
                     t0 = time.perf_counter()
                     idle.fallback_count
