@@ -6,7 +6,8 @@
    ``time.perf_counter`` between the plant's Python steps (``RunResult.mpc_step_s``): the
    caches and branch predictors hold the plant's work, as on a car between tasks.
 3. The parts of such a call (``--parts``, also printed last by default): after 20 steps of our
-   plant each, a pair of ``perf_counter`` calls, a getter of the controller (Python's call into the
+   plant each, a pair of ``perf_counter`` calls, ``math.hypot`` and numpy's ``drv @ drv`` (what
+   any call into compiled code pays there), a getter of the controller (Python's call into the
    extension), a step below ``min_speed`` (the whole binding: arguments, the torque array, the
    result object, the timers; no model, no solve) and a full step, its arguments by position as
    ``simulate`` passes them, and the same step with ``strict`` and ``lateral_accel`` as keywords.
