@@ -56,23 +56,25 @@ def alternate(mpcs, plant, pts, passes, again=False):
             st, drv = tuple(float(x) for x in p[:6]), np.array(p[6:10])
             order = names if (k + rep) % 2 == 0 else names[::-1]
             for name in order:
-                mpc, keywords = mpcs[name]
                 for _ in range(20):
                     plant.step()
-                if keywords:
-                    t0 = time.perf_counter()
-                    mpc.step(*st, drv, strict=False, lateral_accel=None)
-                else:
-                    t0 = time.perf_counter()
-                    mpc.step(*st, drv, None, False, None)
-                walls[name].append(time.perf_counter() - t0)
+                walls[name].append(timed_step(*mpcs[name], st, drv))
             if again:
                 for name in order:
-                    mpc, _ = mpcs[name]
-                    t0 = time.perf_counter()
-                    mpc.step(*st, drv, None, False, None)
-                    walls[name + " again"].append(time.perf_counter() - t0)
+                    walls[name + " again"].append(timed_step(*mpcs[name], st, drv))
     return walls
+
+
+def timed_step(mpc, keywords, st, drv):
+    """Wall time [s] of one step on state `st` with driver torques `drv`, `strict` and
+    `lateral_accel` passed as keywords or every argument by position. Only the call is timed."""
+    if keywords:
+        t0 = time.perf_counter()
+        mpc.step(*st, drv, strict=False, lateral_accel=None)
+    else:
+        t0 = time.perf_counter()
+        mpc.step(*st, drv, None, False, None)
+    return time.perf_counter() - t0
 
 
 def print_walls(walls, width):
@@ -105,10 +107,10 @@ def call_parts():
                     plant.step()
                 if name == "perf_counter pair":
                     t0 = time.perf_counter()
-                elif name.startswith("math.hypot"):
+                elif name == "math.hypot (another module)":
                     t0 = time.perf_counter()
                     math.hypot(1.0, 2.0)
-                elif name.startswith("numpy"):
+                elif name == "numpy: drv @ drv":
                     t0 = time.perf_counter()
                     drv @ drv
                 elif name == "a getter":
