@@ -78,6 +78,14 @@ fn load(name: &'static str, file: &str) -> Trace {
 /// (`--core-loss`, docs/performance.md). On this VM 17–38 % of the calls, in a 4 ms rhythm.
 const VM_EXIT_S: f64 = 5e-6;
 
+/// The host gauge: the dense interior point's hot p50 over the headline's points on the host of
+/// 2026-12-15/16, where the issue-17 targets were set and met (23.1–23.5 µs in its quiet runs,
+/// docs/performance.md). The VMs of this kind have since run on hosts up to 4.5× slower for the
+/// same code; the dense solver's code has not changed the way the active set's has, so its time
+/// says how fast the host is. An estimate: the active set and the dense solver need not slow
+/// alike (clarabel from Python slowed 5.5× on the host where the dense solver slowed 4.4×).
+const REF_DENSE_HOT_P50_US: f64 = 23.3;
+
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
@@ -397,13 +405,34 @@ fn machine() -> String {
     format!("{}, {} MHz, caches of cpu0 {}", field("model name"), field("cpu MHz"), caches.join(" / "))
 }
 
+/// The host gauge's reading: the dense interior point's hot p50 [s] over one pass of every
+/// headline point (`REF_DENSE_HOT_P50_US`).
+fn dense_gauge(traces: &[Trace], random: &Trace) -> f64 {
+    let mut t = Vec::with_capacity(11_000);
+    for tr in traces.iter().chain(std::iter::once(random)) {
+        let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: SolverKind::Dense, ..tr.tune }).unwrap();
+        for p in &tr.points {
+            let t0 = Instant::now();
+            black_box(mpc.step(p).unwrap().iterations);
+            t.push(t0.elapsed().as_secs_f64());
+        }
+    }
+    t.sort_by(f64::total_cmp);
+    pct(&t, 0.5)
+}
+
 /// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
 /// (back to back) and between other work, for the active-set and the dense solvers; each point
-/// 5 times, the slowest point's median beside p50 and p99.
+/// 5 times, the slowest point's median beside p50 and p99; last, the host gauge
+/// (`REF_DENSE_HOT_P50_US`) and the active set's figures at the speed of the host where the
+/// targets were set.
 fn headline(traces: &[Trace], random: &Trace) {
     println!("== whole MPC step: hot, and between other work (8 MiB pass + unrelated code before each call)");
     println!("  machine: {}", machine());
     let mut other = OtherWork::new();
+    // (solver, between other work, p50, p99, slowest point's median) [s], for the gauge line
+    let mut figures = Vec::new();
+    let mut gauges = vec![dense_gauge(traces, random)];
     for kind in [SolverKind::ActiveSet, SolverKind::Dense] {
         for between in [false, true] {
             let (mut all, mut worst, mut n_pts, mut fallbacks) = (Vec::new(), 0.0f64, 0usize, 0u64);
@@ -471,6 +500,10 @@ fn headline(traces: &[Trace], random: &Trace) {
                 fallbacks
             );
             println!("      {}; slowest: {worst_at}", per_trace.join("; "));
+            figures.push((kind, between, pct(&all, 0.5), pct(&all, 0.99), worst));
+            if kind == SolverKind::ActiveSet {
+                gauges.push(dense_gauge(traces, random));
+            }
             if between {
                 quiet_all.sort_by(f64::total_cmp);
                 println!(
@@ -481,6 +514,35 @@ fn headline(traces: &[Trace], random: &Trace) {
                 );
             }
         }
+    }
+    let fig = |kind, between| figures.iter().find(|f| f.0 == kind && f.1 == between).copied();
+    if let (Some(d), Some(h), Some(b)) =
+        (fig(SolverKind::Dense, false), fig(SolverKind::ActiveSet, false), fig(SolverKind::ActiveSet, true))
+    {
+        // each active-set block against the gauge taken right before and right after it (the
+        // host's speed drifts within minutes)
+        let (kh, kb) = ((gauges[0] + gauges[1]) / 2.0, (gauges[1] + gauges[2]) / 2.0);
+        let us = |x: f64| format!("{:.1}", x * 1e6);
+        println!(
+            "  host gauge: the dense IP's hot p50 {} us (one pass over every point before, between and after the active set's \
+             blocks: {} / {} / {} us) against {REF_DENSE_HOT_P50_US} us on the host where the targets were set (x{:.2} for the \
+             hot block, x{:.2} for the one between other work)",
+            us(d.2),
+            us(gauges[0]),
+            us(gauges[1]),
+            us(gauges[2]),
+            kh * 1e6 / REF_DENSE_HOT_P50_US,
+            kb * 1e6 / REF_DENSE_HOT_P50_US
+        );
+        let (kh, kb) = (kh * 1e6 / REF_DENSE_HOT_P50_US, kb * 1e6 / REF_DENSE_HOT_P50_US);
+        println!(
+            "      the active set at that host's speed (an estimate): hot p50 {:.2} us; between other work p50 {:.2} us, \
+             p99 {:.2} us, slowest point's median {:.2} us",
+            h.2 * 1e6 / kh,
+            b.2 * 1e6 / kb,
+            b.3 * 1e6 / kb,
+            b.4 * 1e6 / kb
+        );
     }
 }
 

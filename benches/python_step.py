@@ -4,7 +4,9 @@
 2. Between our plant's steps (issue 17 target: p50 ≤ 15 µs): the closed-loop 50 mph fishhook
    and the ISO lane change through ``simulate``, which times each ``step`` call with
    ``time.perf_counter`` between the plant's Python steps (``RunResult.mpc_step_s``): the
-   caches and branch predictors hold the plant's work, as on a car between tasks.
+   caches and branch predictors hold the plant's work, as on a car between tasks. Then the host
+   gauge: clarabel's hot step against its time on the host where the targets were set, and the
+   active set's figures scaled by the ratio (``REF_CLARABEL_P50_US``).
 3. The parts of such a call (``--parts``, also printed last by default): after 20 steps of our
    plant each, a pair of ``perf_counter`` calls, ``math.hypot`` and numpy's ``drv @ drv`` (what
    any call into compiled code pays there), a getter of the controller (Python's call into the
@@ -29,6 +31,11 @@ from rollmpc.experiments import double_lane_change
 from rollmpc.maneuvers import MPH, Fishhook
 
 SOLVERS = ("active_set", "dense", "clarabel")
+# The host gauge: clarabel's step from Python, hot, on the host of 2026-12-15 where the issue-17
+# targets were set and met (146–153 µs p50 in its quiet runs, docs/performance.md). Our VMs have
+# since run on hosts 4–6× slower for the same code; clarabel (a locked third-party version) says
+# how fast the host is. An estimate: our step and clarabel need not slow alike.
+REF_CLARABEL_P50_US = 150.0
 
 
 def plant_and_points():
@@ -151,6 +158,7 @@ if __name__ == "__main__":
         call_forms()
         sys.exit()
     print("hot loop over the recorded points (5 passes):")
+    hot_p50 = {}
     for solver in SOLVERS:
         walls, rust = [], []
         for trace in ("fishhook_50mph", "dlc_55kmh"):
@@ -165,14 +173,21 @@ if __name__ == "__main__":
                     walls.append(time.perf_counter() - t0)
                     rust.append(out.solve_time_s)
         w, r = np.array(walls) * 1e6, np.array(rust) * 1e6
+        hot_p50[solver] = np.median(w)
         print(f"  solver={solver:10s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us; "
               f"Rust time p50 {np.median(r):6.1f} us; overhead p50 {np.median(w - r):4.1f} us (n={len(w)})")
     print("between our plant's steps (closed loop, simulate):")
+    between_p50 = {}
     for solver in SOLVERS[:2]:
         tune = rollmpc.MpcTuning.paper_simulation().replace(solver=solver)
         runs = [rollmpc.simulate(Fishhook(speed=50 * MPH), mpc_tuning=tune, seed=s) for s in range(3)]
         runs.append(double_lane_change(mpc_tuning=rollmpc.MpcTuning.paper_double_lane_change().replace(solver=solver)))
         w = np.concatenate([r.mpc_step_s for r in runs]) * 1e6
+        between_p50[solver] = np.median(w)
         print(f"  solver={solver:10s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us, "
               f"max {np.max(w):6.1f} us (n={len(w)}: 3 fishhooks at 50 mph, one ISO lane change)")
+    k = hot_p50["clarabel"] / REF_CLARABEL_P50_US
+    print(f"host gauge: clarabel's hot p50 {hot_p50['clarabel']:.1f} us against {REF_CLARABEL_P50_US:.0f} us on the host "
+          f"where the targets were set (x{k:.2}); the active set at that host's speed (/ {k:.2}, an estimate): "
+          f"hot p50 {hot_p50['active_set'] / k:.1f} us, between our plant's steps p50 {between_p50['active_set'] / k:.1f} us")
     call_parts()
