@@ -79,11 +79,12 @@ fn load(name: &'static str, file: &str) -> Trace {
 const VM_EXIT_S: f64 = 5e-6;
 
 /// The host gauge: the dense interior point's hot p50 over the headline's points on the host of
-/// 2026-12-15/16, where the issue-17 targets were set and met (23.1–23.5 µs in its quiet runs,
-/// docs/performance.md). The VMs of this kind have since run on hosts up to 4.5× slower for the
-/// same code; the dense solver's code has not changed the way the active set's has, so its time
-/// says how fast the host is. An estimate: the active set and the dense solver need not slow
-/// alike (clarabel from Python slowed 5.5× on the host where the dense solver slowed 4.4×).
+/// 2026-12-15/16, on which the step met the issue-17 targets (the slowest point's median in 20 of
+/// 29 quieter runs): 23.1–23.5 µs in its quiet runs (docs/performance.md, "Where the step
+/// stands"). The VMs of this kind have since run on a host 3–5× slower for the same code; the
+/// dense solver's code has changed little since (3 % fewer instructions), so its time says how
+/// fast the host is. An estimate: code does not slow alike (in `python_step.py`'s hot loop the
+/// dense step slowed ×4.8–5.2, the active set's ×1.8–3.4).
 const REF_DENSE_HOT_P50_US: f64 = 23.3;
 
 fn median(v: &[f64]) -> f64 {

@@ -31,10 +31,11 @@ from rollmpc.experiments import double_lane_change
 from rollmpc.maneuvers import MPH, Fishhook
 
 SOLVERS = ("active_set", "dense", "clarabel")
-# The host gauge: clarabel's step from Python, hot, on the host of 2026-12-15 where the issue-17
-# targets were set and met (146–153 µs p50 in its quiet runs, docs/performance.md). Our VMs have
-# since run on hosts 4–6× slower for the same code; clarabel (a locked third-party version) says
-# how fast the host is. An estimate: our step and clarabel need not slow alike.
+# The host gauge: clarabel's step from Python, hot, on the host of 2026-12-15 where the step met
+# the issue-17 targets (146–153 µs p50 in its quiet runs, docs/performance.md, "Where the step
+# stands"). Our VMs have since run on a host 3–5× slower for the same code; clarabel (a locked
+# third-party version, settings unchanged) says how fast the host is. An estimate: code does not
+# slow alike (there the dense step slowed ×4.8–5.2, clarabel ×5.1–5.2, the active set ×1.8–3.4).
 REF_CLARABEL_P50_US = 150.0
 
 
