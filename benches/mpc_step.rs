@@ -521,21 +521,19 @@ fn headline(traces: &[Trace], random: &Trace) {
         (fig(SolverKind::Dense, false), fig(SolverKind::ActiveSet, false), fig(SolverKind::ActiveSet, true))
     {
         // each active-set block against the gauge taken right before and right after it (the
-        // host's speed drifts within minutes)
-        let (kh, kb) = ((gauges[0] + gauges[1]) / 2.0, (gauges[1] + gauges[2]) / 2.0);
+        // host's speed drifts within minutes): how many times slower than the reference host
+        let slower = |g0: f64, g1: f64| (g0 + g1) / 2.0 * 1e6 / REF_DENSE_HOT_P50_US;
+        let (kh, kb) = (slower(gauges[0], gauges[1]), slower(gauges[1], gauges[2]));
         let us = |x: f64| format!("{:.1}", x * 1e6);
         println!(
             "  host gauge: the dense IP's hot p50 {} us (one pass over every point before, between and after the active set's \
-             blocks: {} / {} / {} us) against {REF_DENSE_HOT_P50_US} us on the host where the targets were set (x{:.2} for the \
-             hot block, x{:.2} for the one between other work)",
+             blocks: {} / {} / {} us) against {REF_DENSE_HOT_P50_US} us on the host where the targets were set (x{kh:.2} for \
+             the hot block, x{kb:.2} for the one between other work)",
             us(d.2),
             us(gauges[0]),
             us(gauges[1]),
-            us(gauges[2]),
-            kh * 1e6 / REF_DENSE_HOT_P50_US,
-            kb * 1e6 / REF_DENSE_HOT_P50_US
+            us(gauges[2])
         );
-        let (kh, kb) = (kh * 1e6 / REF_DENSE_HOT_P50_US, kb * 1e6 / REF_DENSE_HOT_P50_US);
         println!(
             "      the active set at that host's speed (an estimate): hot p50 {:.2} us; between other work p50 {:.2} us, \
              p99 {:.2} us, slowest point's median {:.2} us",
