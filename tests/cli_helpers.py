@@ -1,4 +1,5 @@
 """The one way the tests run the command line: ``python -m rollmpc ARGS`` in a subprocess."""
+import signal
 import subprocess
 import sys
 
@@ -7,3 +8,17 @@ def run_cli(*args, timeout=600, cwd=None) -> subprocess.CompletedProcess:
     """Runs ``rollmpc ARGS`` (each argument str()-ed), capturing stdout and stderr as text."""
     return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout, cwd=cwd)
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def start_cli(*args) -> subprocess.Popen:
+    """Starts ``rollmpc ARGS`` without waiting (stdout and stderr piped, as text), for the tests
+    that interrupt it. SIGINT is set back to its default in the child first: a test runner
+    started in the background by a non-interactive shell (``nohup``, ``&``, some CI runners) has
+    SIGINT ignored, a child inherits that, and Python then keeps ignoring it, so the interrupt
+    tests would wait out their timeouts instead of testing the interruption."""
+    return subprocess.Popen([sys.executable, "-m", "rollmpc", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)

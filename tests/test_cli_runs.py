@@ -2,12 +2,10 @@
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
-from cli_helpers import run_cli  # noqa: E402
+from cli_helpers import run_cli, start_cli  # noqa: E402
 
 KEYS = ("peak_abs_ri_true peak_abs_ri_predicted peak_abs_roll_deg two_inch_lift rolled_over roll_est_rms_deg "
         "roll_est_max_err_deg peak_abs_sideslip_deg exit_speed_mph mpc_step_us_median mpc_step_us_max").split()
@@ -132,8 +130,7 @@ def test_bad_output_folders(tmp_path):
 @pytest.mark.slow
 def test_interrupted_sweep_keeps_finished_runs(tmp_path):
     out = tmp_path / "n"
-    p = subprocess.Popen([sys.executable, "-m", "rollmpc", "nhtsa", "--swa-deg", "171.7", "--out", str(out)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = start_cli("nhtsa", "--swa-deg", "171.7", "--out", out)
     log = out / "runs.jsonl"
     t0 = time.time()
     while time.time() - t0 < 120:

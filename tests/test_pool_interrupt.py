@@ -2,12 +2,11 @@
 of the local pool within seconds; the finished runs are kept and the interruption is said."""
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+from cli_helpers import start_cli
 
 
 def processes_with(tag: str) -> list[int]:
@@ -24,8 +23,7 @@ def processes_with(tag: str) -> list[int]:
 
 
 def start(out: Path):
-    p = subprocess.Popen([sys.executable, "-m", "rollmpc", "montecarlo", "--runs", "40", "--workers", "2",
-                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = start_cli("montecarlo", "--runs", "40", "--workers", "2", "--out", out)
     deadline = time.time() + 60
     while len(processes_with(str(out))) < 3 and time.time() < deadline:   # parent + 2 workers
         time.sleep(0.2)
