@@ -1,4 +1,5 @@
-"""The one way the tests run the command line: ``python -m rollmpc ARGS`` in a subprocess."""
+"""The ways the tests run the command line: ``python -m rollmpc ARGS`` in a subprocess, waited for
+(`run_cli`) or started to be interrupted (`start_cli`)."""
 import signal
 import subprocess
 import sys
