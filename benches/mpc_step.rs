@@ -418,8 +418,7 @@ fn dense_gauge(traces: &[Trace], random: &Trace) -> f64 {
             t.push(t0.elapsed().as_secs_f64());
         }
     }
-    t.sort_by(f64::total_cmp);
-    pct(&t, 0.5)
+    median(&t)
 }
 
 /// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
