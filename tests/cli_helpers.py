@@ -5,10 +5,14 @@ import subprocess
 import sys
 
 
+def _argv(args) -> list[str]:
+    """``python -m rollmpc ARGS`` with this interpreter, each argument str()-ed."""
+    return [sys.executable, "-m", "rollmpc", *map(str, args)]
+
+
 def run_cli(*args, timeout=600, cwd=None) -> subprocess.CompletedProcess:
     """Runs ``rollmpc ARGS`` (each argument str()-ed), capturing stdout and stderr as text."""
-    return subprocess.run([sys.executable, "-m", "rollmpc", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd)
+    return subprocess.run(_argv(args), capture_output=True, text=True, timeout=timeout, cwd=cwd)
 
 
 def _default_sigint() -> None:
@@ -21,5 +25,5 @@ def start_cli(*args) -> subprocess.Popen:
     started in the background by a non-interactive shell (``nohup``, ``&``, some CI runners) has
     SIGINT ignored, a child inherits that, and Python then keeps ignoring it, so the interrupt
     tests would wait out their timeouts instead of testing the interruption."""
-    return subprocess.Popen([sys.executable, "-m", "rollmpc", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
+    return subprocess.Popen(_argv(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
