@@ -1,13 +1,12 @@
 """Every numeric option of every command, for any string: a valid run goes (here a stub stands
 in for the command), anything else exits 2 with one line that names the option and its range.
 Derandomised hypothesis (conftest); a few cases as real subprocesses."""
-import subprocess
-import sys
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from cli_helpers import run_cli
 from rollmpc import cli
 
 OPTIONS = {
@@ -58,7 +57,7 @@ def test_any_string_in_any_numeric_option(monkeypatch, capsys, cmd, data, text):
                                   ["fishhook", "--swa-deg", "1e5"], ["montecarlo", "--workers", "100000", "--runs", "1"],
                                   ["fishhook", "--speed-mph", "abc"], ["flick", "--speed-kmh=--"]])
 def test_the_reported_cases_as_subprocesses(argv):
-    p = subprocess.run([sys.executable, "-m", "rollmpc", *argv], capture_output=True, text=True, timeout=60)
+    p = run_cli(*argv, timeout=60)
     assert p.returncode == 2, p.stderr
     assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert "_speed" not in p.stderr   # no internal names

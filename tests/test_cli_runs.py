@@ -161,10 +161,7 @@ def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
     """The CI subset of the validation matrix (docs/validation.md): with the default controller
     no spin, and no two-inch lift where the uncontrolled car lifts."""
     import json as _json
-    import subprocess
-    import sys as _sys
-    p = subprocess.run([_sys.executable, "-m", "rollmpc", "validate", "--quick", "--json", "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=600)
+    p = run_cli("validate", "--quick", "--json", "--out", tmp_path, timeout=600)
     assert p.returncode == 0, p.stderr
     res = _json.loads(p.stdout)
     cells = res["cells"]
@@ -184,9 +181,7 @@ def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
 
 
 def test_validate_unknown_plant_is_one_line_exit_2():
-    import subprocess
-    import sys as _sys
-    p = subprocess.run([_sys.executable, "-m", "rollmpc", "validate", "--plants", "tesla"], capture_output=True, text=True)
+    p = run_cli("validate", "--plants", "tesla", timeout=None)
     assert p.returncode == 2
     assert "unknown plant 'tesla'" in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
@@ -195,13 +190,10 @@ def test_no_slip_control_runs_the_bare_plant_and_says_so(tmp_path):
     """--no-slip-control: the run's setup in run.json has no slip control; by default it has the
     car's (rollmpc.actuators.SlipControl's settings)."""
     import json as _json
-    import subprocess
-    import sys as _sys
     setups = {}
     for flag in ("--slip-control", "--no-slip-control"):
         out = tmp_path / flag.strip("-")
-        p = subprocess.run([_sys.executable, "-m", "rollmpc", "flick", "--no-controller", flag, "--out", str(out), "--json"],
-                           capture_output=True, text=True, timeout=300)
+        p = run_cli("flick", "--no-controller", flag, "--out", out, "--json", timeout=300)
         assert p.returncode == 0, p.stderr[-500:]
         doc = _json.loads((out / "run.json").read_text())
         (setups[flag],) = doc["runs"].values()

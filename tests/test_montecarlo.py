@@ -1,9 +1,8 @@
 """Monte Carlo over an uncertain plant: reproducible whatever the workers, local or on Dask."""
-import subprocess
-import sys
 
 import pytest
 
+from cli_helpers import run_cli
 from rollmpc import montecarlo as mc
 
 pytestmark = pytest.mark.slow
@@ -45,14 +44,12 @@ def test_dask_local_cluster_equals_the_local_run():
 
 
 def test_cli_montecarlo(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "rollmpc", "montecarlo", "--runs", "2", "--workers", "2",
-                        "--out", str(tmp_path / "mc"), "--json"], capture_output=True, text=True, timeout=300)
+    r = run_cli("montecarlo", "--runs", "2", "--workers", "2", "--out", tmp_path / "mc", "--json", timeout=300)
     assert r.returncode == 0, r.stderr
     import json
     d = json.loads(r.stdout.strip().splitlines()[-1])
     assert d["runs"] == 2 and len(d["pass_rate_on_ci95"]) == 2
     assert (tmp_path / "mc" / "montecarlo.csv").read_text().count("\n") == 3
     assert (tmp_path / "mc" / "montecarlo.png").stat().st_size > 1000
-    bad = subprocess.run([sys.executable, "-m", "rollmpc", "montecarlo", "--runs", "0", "--out", str(tmp_path / "x")],
-                         capture_output=True, text=True)
+    bad = run_cli("montecarlo", "--runs", "0", "--out", tmp_path / "x", timeout=None)
     assert bad.returncode == 2 and "--runs" in bad.stderr and "Traceback" not in bad.stderr
