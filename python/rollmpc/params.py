@@ -152,6 +152,10 @@ class MpcTuning(TomlMixin):
         return dataclasses.replace(self, **changes)
 
 
+# the slowest observer gain for_sensors sets [1/s]: the estimate forgets a wrong start within ~3 s
+ETA2_MIN = 0.3
+
+
 @dataclass(frozen=True)
 class EstimatorTuning(TomlMixin):
     """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (docs/theory.md §3).
@@ -205,6 +209,16 @@ class EstimatorTuning(TomlMixin):
           error of the roll model on a hard turn's φ_ref = 3° (the vehicle is never known exactly);
 
         Γ_l = σ₁²/(σ₁² + σ₃²), within [0.05, 0.98]; Γ_u at least Γ_l + 0.02.
+
+        And η₂, the observer's crossover between the integrated roll rate and the stationary
+        value, from the same budget: a roll-gyro bias b leaves an offset b/η₂, and the stationary
+        value's error in a maneuver (the roll model's 10 % of φ_ref at ω_ref = 2π·1 Hz) passes
+        with weight about η₂/ω_ref; their squares' sum is least at η₂ = √(b·ω_ref/(0.1·φ_ref)),
+        b = the bias plus half an LSB, with a minute's drift beside it. Within [0.3 1/s, this
+        tuning's η₂]: `rt` 0.56 1/s, `consumer` 2.5 1/s (the paper's 38.5 trusts the gyro only
+        above 6 Hz, so a roll model unlike the car passed into the estimate). A gyro that fails
+        (stuck, a bias step) opens the estimator's gate back to the fast gain
+        (``crates/rollcore/src/estimator.rs``, ``GATE_TAU``).
         """
         sp = sensors
         u_ref, phi_ref, model_err, vddot_ref = 20.0, math.radians(3.0), 0.1, 10.0
@@ -228,7 +242,10 @@ class EstimatorTuning(TomlMixin):
         s3 = math.hypot(k_s2 * sp.accel_bias, model_err * phi_ref)
         gamma_l = min(max(s1 * s1 / (s1 * s1 + s3 * s3), 0.05), 0.98)
         gamma_u = min(max(self.gamma_u, gamma_l + 0.02), 1.0)
-        return self.replace(imu_height=sp.imu_height, imu_x=sp.imu_x, gamma_l=gamma_l, gamma_u=gamma_u)
+        omega_ref, drift_s = 2.0 * math.pi, 60.0
+        b_p = math.hypot(sp.roll_rate_bias + 0.5 * sp.gyro_lsb, sp.gyro_drift * math.sqrt(drift_s))
+        eta2 = min(max(math.sqrt(b_p * omega_ref / (model_err * phi_ref)), ETA2_MIN), self.eta2)
+        return self.replace(imu_height=sp.imu_height, imu_x=sp.imu_x, gamma_l=gamma_l, gamma_u=gamma_u, eta2=eta2)
 
     def replace(self, **changes: float) -> "EstimatorTuning":
         """A copy with some fields changed."""

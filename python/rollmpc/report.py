@@ -14,12 +14,12 @@ TWO_INCH = 0.0508
 
 
 # The unit of each time series in the CSV column names: s, m, rad, mps (m/s), radps (rad/s),
-# mps2 (m/s²), N, Nm (N·m); "" for a dimensionless one.
+# mps2 (m/s²), 1ps (1/s), N, Nm (N·m); "" for a dimensionless one.
 UNITS = {
     "t": "s", "handwheel": "rad", "delta": "rad", "u": "mps", "v": "mps", "yaw_rate": "radps", "roll": "rad",
     "roll_rate": "radps", "phi": "rad", "theta": "rad", "roll_est": "rad", "a_x": "mps2", "a_y": "mps2",
     "a_y_meas": "mps2", "ri_true": "", "ri_eq16": "", "ri_predicted": "", "sideslip": "rad", "x": "m", "y": "m",
-    "psi": "rad", "slack": "", "est_degraded": "", "gamma2": "", "fz": "N", "lift": "m", "torque_cmd": "Nm",
+    "psi": "rad", "slack": "", "est_degraded": "", "gamma2": "", "eta2": "1ps", "fz": "N", "lift": "m", "torque_cmd": "Nm",
     "adjustment": "Nm", "driver_torque": "Nm", "u_meas": "mps", "v_meas": "mps", "u_dot_meas": "mps2",
     "v_dot_meas": "mps2", "yaw_rate_meas": "radps", "roll_rate_meas": "radps", "brake": "Nm",
 }
@@ -74,6 +74,8 @@ class RunResult:
     ended: str = ""
     # the estimator's blend weight Γ₂ of eq. 4 [-]
     gamma2: np.ndarray | None = None
+    # the estimator's observer gain η₂ each step [1/s] (raised above its tuning where the gate opened)
+    eta2: np.ndarray | None = None
     # the sensor preset (SensorParams.name)
     sensors: str = "perfect"
     # what the sensors gave at each plant step (the last sample: IMU rate, GPS/INS rate):

@@ -77,7 +77,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     ch = {k: np.full(n, np.nan) for k in (
         "t", "handwheel", "delta", "u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta",
         "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
-        "x", "y", "psi", "slack", "est_degraded", "gamma2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
+        "x", "y", "psi", "slack", "est_degraded", "gamma2", "eta2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
         "yaw_rate_meas", "roll_rate_meas")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake")}
     layout = tune.actuators if controller else "in_wheel_awd"
@@ -162,6 +162,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             ch[key][k] = truth[key]
         ch["roll_est"][k] = est.roll
         ch["gamma2"][k] = est.gamma2
+        ch["eta2"][k] = est.eta2_now
         ch["est_degraded"][k] = len(est.degraded) > 0
         ch["a_y_meas"][k] = meas["a_y"]
         ch["yaw_rate_meas"][k], ch["roll_rate_meas"][k] = meas["yaw_rate"], meas["roll_rate"]

@@ -26,6 +26,22 @@ pub const MIN_SPEED: f64 = 3.0;
 /// accelerometer's lever arms [s]: 30 ms passes a fishhook's roll acceleration (1–2 Hz) and
 /// keeps the differentiated gyro noise (0.1°/s at 100 Hz: 14°/s² raw) below 1°/s².
 pub const LEVER_ARM_TAU: f64 = 0.03;
+/// The observer's fast gain η₂ [1/s] (the paper's simulation tuning, Table 2): what the gate
+/// below raises a slower η₂ to, and what a lost roll-rate signal runs with.
+pub const ETA2_FAST: f64 = 38.5;
+/// The gate on the observer's gain. A slow η₂ (`EstimatorTuning::for_sensors` sets it from the
+/// gyro's error budget) trusts the integrated roll rate over the stationary value in a
+/// maneuver's band; a gyro that is wrong (stuck, a bias step) then shows as a persistent
+/// disagreement |φ̄_s − φ̄̂| between the filtered stationary value and the observer's own. Its
+/// low-pass over `GATE_TAU` between `GATE_LO` and `GATE_HI` moves η₂ linearly to `ETA2_FAST`.
+/// A roll model's transient error on a car unlike the model (1–2.5° in a fishhook's reversal,
+/// alternating in sign) averages below `GATE_LO` over 0.5 s; a gyro stuck at a fishhook's roll
+/// rate passes it within 0.1 s (docs/theory.md, "Roll estimate on a car unlike its model").
+pub const GATE_TAU: f64 = 0.5;
+/// [rad] 0.7°.
+pub const GATE_LO: f64 = 0.7 * std::f64::consts::PI / 180.0;
+/// [rad] 1.5°.
+pub const GATE_HI: f64 = 1.5 * std::f64::consts::PI / 180.0;
 
 /// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -203,6 +219,9 @@ pub struct RollEstimator {
     pub degraded: u8,
     /// Time the estimate has been degraded without a break [s].
     pub degraded_time: f64,
+    /// The gate's low-passed |φ̄_s − φ̄̂| [rad] and the observer gain η₂ it gave last [1/s].
+    pub gate: f64,
+    pub eta2_now: f64,
     /// Previous (roll rate, yaw rate) and their filtered derivatives (φ̈, ṙ) for the lever arms.
     prev_rates: Option<(f64, f64)>,
     pub rate_derivatives: (f64, f64),
@@ -258,6 +277,8 @@ impl RollEstimator {
             n_updates: 0,
             degraded: 0,
             degraded_time: 0.0,
+            gate: 0.0,
+            eta2_now: tune.eta2,
             prev_rates: None,
             rate_derivatives: (0.0, 0.0),
             a_y_compensated: 0.0,
@@ -283,6 +304,8 @@ impl RollEstimator {
         self.n_updates = 0;
         self.degraded = 0;
         self.degraded_time = 0.0;
+        self.gate = 0.0;
+        self.eta2_now = self.tune.eta2;
         self.prev_rates = None;
         self.rate_derivatives = (0.0, 0.0);
         self.a_y_compensated = 0.0;
@@ -362,7 +385,7 @@ impl RollEstimator {
         }
         let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE | DEGRADED_LOW_SPEED) != 0 { Some(1.0) } else { None };
         let hold = flags & DEGRADED_A_Y != 0;
-        let phi = self.advance(&x, gamma, hold);
+        let phi = self.advance(&x, gamma, hold, flags & DEGRADED_ROLL_RATE != 0);
         self.degraded = flags;
         self.degraded_time = if flags != 0 { self.degraded_time + x.dt } else { 0.0 };
         phi
@@ -387,12 +410,13 @@ impl RollEstimator {
         let slow = inp.u < self.tune.min_speed;
         self.degraded = if slow { DEGRADED_LOW_SPEED } else { 0 };
         self.degraded_time = if slow { self.degraded_time + dt } else { 0.0 };
-        Ok(self.advance(inp, if slow { Some(1.0) } else { None }, false))
+        Ok(self.advance(inp, if slow { Some(1.0) } else { None }, false, false))
     }
 
     /// The estimator proper on checked inputs; `gamma2` overrides the blend weight, `hold_phi_s`
-    /// keeps the last stationary value (and leaves the variance window alone).
-    fn advance(&mut self, inp: &EstimatorInput, gamma2: Option<f64>, hold_phi_s: bool) -> f64 {
+    /// keeps the last stationary value (and leaves the variance window alone); `no_gyro`: the
+    /// roll rate was replaced by zero, so the observer follows φ_s with the fast gain.
+    fn advance(&mut self, inp: &EstimatorInput, gamma2: Option<f64>, hold_phi_s: bool, no_gyro: bool) -> f64 {
         let dt = inp.dt;
         // lever arms: the accelerometer reads a_y + x·ṙ − h·φ̈ (sensors at a mounting point)
         if let Some((p0, r0)) = self.prev_rates {
@@ -406,7 +430,7 @@ impl RollEstimator {
         let a_y = inp.a_y + self.tune.imu_height * self.rate_derivatives.0 - self.tune.imu_x * self.rate_derivatives.1;
         self.a_y_compensated = a_y;
         if hold_phi_s && self.x.is_some() {
-            return self.filter(dt, self.phi_s, inp.roll_rate);
+            return self.filter(dt, self.phi_s, inp.roll_rate, no_gyro);
         }
 
         // Eq. 1: a_y = v̇ + r·u + g·sin(φ + φ_r).
@@ -434,11 +458,26 @@ impl RollEstimator {
         self.count = (self.count + 1).min(n);
         self.gamma2 = gamma2.unwrap_or_else(|| self.blend_weight(self.window_variance()));
         self.phi_s = (1.0 - self.gamma2) * self.phi_s1 + self.gamma2 * self.phi_s2;
-        self.filter(dt, self.phi_s, inp.roll_rate)
+        self.filter(dt, self.phi_s, inp.roll_rate, no_gyro)
+    }
+
+    /// The observer gain for this sample: the tuning's η₂, raised toward `ETA2_FAST` by the
+    /// gate (see `GATE_TAU`) or fully without a gyro. Updates the gate's low-pass from the states.
+    fn gated_eta2(&mut self, x: &Vector3<f64>, dt: f64, no_gyro: bool) -> f64 {
+        let eta = self.tune.eta2;
+        let fast = eta.max(ETA2_FAST);
+        // the low-pass written without dividing by dt (any dt > 0), as the lever arms' derivative
+        let d = (x[0] - x[2]).abs();
+        self.gate += (d - self.gate) * dt / (GATE_TAU + dt);
+        if !self.gate.is_finite() {
+            self.gate = 0.0;
+        }
+        let share = if no_gyro { 1.0 } else { ((self.gate - GATE_LO) / (GATE_HI - GATE_LO)).clamp(0.0, 1.0) };
+        eta + (fast - eta) * share
     }
 
     /// Advances the linear part (module doc) by dt with inputs φ_s and φ̇_m; returns φ̂.
-    fn filter(&mut self, dt: f64, phi_s: f64, roll_rate: f64) -> f64 {
+    fn filter(&mut self, dt: f64, phi_s: f64, roll_rate: f64, no_gyro: bool) -> f64 {
         let w = Vector2::new(phi_s, roll_rate);
         let x = match self.x {
             // First sample: start at the stationary solution of the current inputs.
@@ -447,11 +486,19 @@ impl RollEstimator {
                 Vector3::new(r * self.phi_s, self.phi_s, r * self.phi_s)
             }
             Some(x) => {
-                if self.cached.map(|(d, _)| d != dt).unwrap_or(true) {
-                    self.cached = Some((dt, estimator_transition(&self.tune, dt)));
+                let eta2 = self.gated_eta2(&x, dt, no_gyro);
+                self.eta2_now = eta2;
+                if eta2 == self.tune.eta2 {
+                    if self.cached.map(|(d, _)| d != dt).unwrap_or(true) {
+                        self.cached = Some((dt, estimator_transition(&self.tune, dt)));
+                    }
+                    let tr = &self.cached.as_ref().expect("set above").1;
+                    tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
+                } else {
+                    // the gate is open: this sample's gain, discretised for this sample only
+                    let tr = estimator_transition(&EstimatorTuning { eta2, ..self.tune }, dt);
+                    tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
                 }
-                let tr = &self.cached.as_ref().expect("set above").1;
-                tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
             }
         };
         self.x = Some(x);

@@ -794,6 +794,12 @@ impl PyRollEstimator {
     fn phi_s1(&self) -> f64 {
         self.inner.phi_s1
     }
+    /// The observer gain η₂ of the last sample [1/s]: the tuning's, or higher where the gate
+    /// opened (a gyro that disagrees with the stationary value, or none).
+    #[getter]
+    fn eta2_now(&self) -> f64 {
+        self.inner.eta2_now
+    }
     /// Roll-dynamics stationary roll φ_s2 of the last sample (eq. 3) [rad].
     #[getter]
     fn phi_s2(&self) -> f64 {

@@ -279,19 +279,24 @@ class CommonRoadPlant:
         total = load.sum()
         # all four wheels unloaded (airborne): ±1 toward the body's roll, not eq. 15's 0/0
         ri = (load[1] + load[3] - load[0] - load[2]) / total if total > 0 else math.copysign(1.0, -s[6])
-        u, v, r = s[3], s[10], s[5]
+        # the model's v is its sprung mass C.G.'s; ours (and every sensor's mounting, rollmpc.sensors)
+        # is the point of the roll axis below it, h_R lower: v + h_R·φ̇, a_y + h_R·φ̈ in our axes
+        h_r = p.h_s - 0.5 * (p.h_raf + p.h_rar)
+        roll_rate, roll_accel = -s[7], -f[7]
+        u, v, r = s[3], s[10] + h_r * roll_rate, s[5]
+        v_dot = f[10] + h_r * roll_accel
         # each wheel's longitudinal slip (ω·R_w − v_x)/|v_x|, v_x its centre's speed along it, in
         # our wheel order (fl, fr, rl, rr; left at +y): what an ESC's slip control acts on
         (cd, sd), omega = (math.cos(s[2]), math.sin(s[2])), s[23:27][OURS_TO_MODEL]
-        vx = ((u - r * p.T_f / 2) * cd + (v + p.a * r) * sd, (u + r * p.T_f / 2) * cd + (v + p.a * r) * sd,
+        vx = ((u - r * p.T_f / 2) * cd + (s[10] + p.a * r) * sd, (u + r * p.T_f / 2) * cd + (s[10] + p.a * r) * sd,
               u - r * p.T_r / 2, u + r * p.T_r / 2)
         kappa = tuple(float((w * p.R_w - x) / max(abs(x), 1.0)) for w, x in zip(omega, vx))
         return dict(
             t=self.t, x=s[0], y=s[1], psi=s[4], u=u, v=v, yaw_rate=r,
             # the body's roll over the ground: the sprung mass's (the model's x7, mirrored)
-            phi=-s[6], theta=0.0, roll=-s[6], roll_rate=-s[7],
-            a_x=f[3] - r * v, a_y=f[10] + r * u, v_dot=f[10], u_dot=f[3],
-            roll_accel=-f[7], yaw_accel=f[5],
+            phi=-s[6], theta=0.0, roll=-s[6], roll_rate=roll_rate,
+            a_x=f[3] - r * v, a_y=v_dot + r * u, v_dot=v_dot, u_dot=f[3],
+            roll_accel=roll_accel, yaw_accel=f[5],
             fz=tuple(load), ri=float(ri), lift=tuple(self._lift(fz)),
             sideslip=math.atan2(v, max(abs(u), 0.5)), delta=s[2], handwheel=self.handwheel,
             side=0, rolled_over=False, kappa=kappa,
