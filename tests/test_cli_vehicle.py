@@ -74,3 +74,26 @@ def test_montecarlo_draws_around_the_nominal():
     assert d.plant().h_cg == d.h_cg                     # the default: exactly as before
     p = d.plant(heavy)
     assert p.m == pytest.approx(2400.0 * d.mass_scale) and p.h_cg == pytest.approx(0.8 + d.h_cg - 0.747)
+
+
+def test_a_library_car_without_a_plant_table_is_simulated_as_itself(tmp_path):
+    """`testlog --vehicle commonroad_vw_vanagon`: the library file has only a [vehicle] table; the
+    log is recorded on the CommonRoad Vanagon (not silently on our Equinox), its run.json says
+    so, and the sweep's amplitude comes from the van's own SISM (0.25 g: about 14°, not 25°)."""
+    pytest.importorskip("vehiclemodels")
+    log = tmp_path / "van.csv"
+    d = figures(run("testlog", "step", "--vehicle", "commonroad_vw_vanagon", "--out", log, "--json"))
+    assert d["plant"] == "commonroad_vw_vanagon" and 10.0 < d["amplitude_deg"] < 18.0
+    meta = json.loads(log.with_suffix(".run.json").read_text())
+    assert next(iter(meta["runs"].values()))["plant"]["kind"] == "CommonRoadVehicle"
+    # a speed the van's model cannot run: one line, exit 2
+    r = run("testlog", "sweep", "--vehicle", "commonroad_vw_vanagon", "--speed-mph", 120, "--out", tmp_path / "x.csv")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "commonroad_vw_vanagon" in r.stderr, r.stderr
+
+
+def test_a_file_without_a_plant_table_says_what_it_simulates(tmp_path):
+    p = tmp_path / "model_only.toml"
+    files.write(p, vehicle=VehicleParams.paper_equinox())
+    r = run("sism", "--vehicle", p, "--json")
+    assert r.returncode == 0
+    assert "has no [plant] table: simulating this package's Equinox" in r.stderr

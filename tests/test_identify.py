@@ -127,6 +127,73 @@ def test_a_users_minimal_log_is_read(tmp_path):
             "roll_rate_radps": res.roll_rate[k], "a_y_meas_mps2": res.a_y_meas[k], "delta_rad": res.delta[k]}
     p = tmp_path / "mine.csv"
     np.savetxt(p, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="")
-    fit = idf.identify([p], PlantParams.paper_equinox().prediction_params())
+    with pytest.warns(UserWarning, match="says no accelerometer mounting: 0 m above the roll axis"):
+        fit = idf.identify([p], PlantParams.paper_equinox().prediction_params())
     assert "l_s" in fit.held
     assert fit.fitted["c_alpha_f"] == pytest.approx(PlantParams.paper_equinox().prediction_params().c_alpha_f, rel=0.10)
+
+
+def test_testlog_then_identify_with_no_flags(tmp_path):
+    """The workflow as a new user runs it: `testlog sism`, `testlog sweep` (its amplitude from the
+    car's own SISM), `identify` with no flags — the accelerometer's mounting comes from the logs'
+    run.json (the `rt` preset's 0.25 m; assuming the roll axis gave k_φ +22 %): k_φ within ±10 %
+    of the plant's, the cornering stiffnesses within ±10 %."""
+    logs = []
+    for kind in ("sism", "sweep"):
+        log = tmp_path / f"{kind}.csv"
+        r = run("testlog", kind, "--out", log, "--json")
+        assert r.returncode == 0, r.stderr
+        logs.append(log)
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    assert d["plant"] == "equinox" and d["imu_height_m"] == 0.25 and 15.0 < d["amplitude_deg"] < 30.0
+    fitted = tmp_path / "fitted.toml"
+    r = run("identify", *logs, "--out", fitted, "--json")
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+    doc = json.loads(r.stdout.strip().splitlines()[-1])
+    assert doc["imu"] == [0.25, 0.0]
+    truth = PlantParams.paper_equinox().prediction_params()
+    for field in ("k_phi", "c_alpha_f", "c_alpha_r"):
+        assert doc[field] == pytest.approx(getattr(truth, field), rel=0.10), (field, doc[field])
+
+
+def _tamper(src_log, dst_log, **plant):
+    """A copy of a log and its run.json with the recorded car's fields changed."""
+    import shutil
+    shutil.copy(src_log, dst_log)
+    meta = json.loads(src_log.with_suffix(".run.json").read_text())
+    setup = next(iter(meta["runs"].values()))
+    setup["plant"].update(plant)
+    dst_log.with_suffix(".run.json").write_text(json.dumps(meta))
+
+
+def test_bad_log_sets_are_one_line_naming_the_logs(tmp_path):
+    """Logs of different cars, logs that disagree on the mounting, a base whose [sensors]
+    contradicts the logs, a log without excitation: one line each, exit 2, nothing written."""
+    from rollmpc import files
+    a = tmp_path / "a.csv"
+    assert run("testlog", "step", "--out", a, "--amplitude-deg", 20).returncode == 0
+    b = tmp_path / "b.csv"
+    _tamper(a, b, m=1500.0)
+    out = tmp_path / "f.toml"
+    r = run("identify", a, b, "--out", out)
+    assert r.returncode == 2 and "different cars" in r.stderr and "a.csv" in r.stderr and "b.csv" in r.stderr
+    c = tmp_path / "c.csv"
+    _tamper(a, c)
+    meta = json.loads(c.with_suffix(".run.json").read_text())
+    next(iter(meta["runs"].values()))["sensors"]["imu_height"] = 0.4
+    c.with_suffix(".run.json").write_text(json.dumps(meta))
+    r = run("identify", a, c, "--out", out)
+    assert r.returncode == 2 and "different accelerometer mountings" in r.stderr
+    base = tmp_path / "base.toml"
+    files.write(base, vehicle=VehicleParams.paper_equinox(), sensors=SensorParams.consumer())
+    r = run("identify", a, "--base", base, "--out", out)
+    assert r.returncode == 2 and "contradicts" in r.stderr and "(0.4, 0.2)" in r.stderr
+    quiet = simulate(SineSweep(amplitude=0.2 * np.pi / 180, sweep_time=4.0), PlantParams.paper_equinox(),
+                     controller=False, sensor_params=SensorParams.perfect())
+    q = tmp_path / "quiet.csv"
+    quiet.to_csv(q)
+    r = run("identify", q, "--out", out, "--imu-height", 0)
+    assert r.returncode == 2 and "no excitation" in r.stderr and "quiet.csv" in r.stderr
+    for p in (r,):
+        assert p.stderr.count("\n") == 1
+    assert not out.exists()

@@ -163,9 +163,12 @@ def _emit(args, figures: dict, lines: list[str]) -> None:
             print(line)
 
 
-def _params(args) -> dict:
+def _params(args, simulates: bool = True) -> dict:
     """The tables of ``--vehicle`` (a parameter file or a library name, :mod:`rollmpc.vehicles`);
-    {} without it. An explicit ``--sensors`` wins over the file's [sensors]."""
+    {} without it. An explicit ``--sensors`` wins over the file's [sensors]. A file without a
+    [plant] table: a library car this package simulates (the CommonRoad ones) runs as that plant;
+    any other, for a command that ``simulates``, says on stderr which plant it simulates — never a
+    silent substitute."""
     if not getattr(args, "vehicle", None):
         return {}
     from . import files, vehicles
@@ -173,6 +176,16 @@ def _params(args) -> dict:
         tables = files.load_all(vehicles.resolve(args.vehicle))
     except (ValueError, TypeError) as e:
         raise UserError(f"--vehicle {args.vehicle}: {e}") from None
+    if "plant" not in tables and simulates:
+        try:
+            plant = vehicles.library_plant(args.vehicle)
+        except ImportError as e:
+            raise UserError(f"--vehicle {args.vehicle}: {e}") from None
+        if plant is not None:
+            tables["plant"] = plant
+        else:
+            print(f"rollmpc: --vehicle {args.vehicle} has no [plant] table: simulating this package's Equinox "
+                  f"(PlantParams.paper_equinox), the file's [vehicle] as the controller's model", file=sys.stderr)
     if getattr(args, "h_cg", None) is not None and "plant" in tables:
         raise UserError(f"--h-cg and the [plant] table of --vehicle {args.vehicle} both set the C.G.: give one")
     if "plant" in tables:
@@ -319,7 +332,11 @@ def cmd_montecarlo(args) -> int:
     import csv
 
     from . import montecarlo as mc
+    from .plant_params import PlantParams
     params = _params(args)
+    if "plant" in params and not isinstance(params["plant"], PlantParams):
+        raise UserError(f"--vehicle {args.vehicle}: montecarlo draws around this package's plant (a [plant] table); "
+                        f"{params['plant'].name} is not one")
     out = _out_dir(args.out, "out/montecarlo")
     bar = _progress("montecarlo", args.runs, False)
 
@@ -396,13 +413,20 @@ def cmd_validate(args) -> int:
     for lay in layouts:
         if lay not in LAYOUTS:
             raise UserError(f"--layouts: unknown layout {lay!r}; known: {', '.join(LAYOUTS)}")
+    from .sensors import SensorParams
+    sensor_axis = args.sensors.split(",") if args.sensors else [va.SENSORS]
+    for s_ in sensor_axis:
+        try:
+            SensorParams.preset(s_)
+        except ValueError as e:
+            raise UserError(f"--sensors: {e}") from None
     out = _out_dir(args.out, "out/validate")
-    n = sum(len(speeds[p_]) for p_ in plants) * len(mans) * len(va.controllers(layouts))
+    n = len(va.cells(plants, mans, speeds, {p_: 0.0 for p_ in plants}, None, layouts, sensors=tuple(sensor_axis)))
     bar = _progress("validate", n, False)
     try:
         res = va.run(plants, mans, speeds, workers=args.workers,
                      progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts,
-                     **_slip(args))
+                     sensors=tuple(sensor_axis), **_slip(args))
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -416,6 +440,7 @@ def cmd_validate(args) -> int:
                + (f" --plants {args.plants}" if args.plants and not params else "")
                + (f" --maneuvers {args.maneuvers}" if args.maneuvers else "")
                + (f" --layouts {args.layouts}" if args.layouts else "")
+               + (f" --sensors {args.sensors}" if args.sensors else "")
                + ("" if args.slip_control else " --no-slip-control"))
     (out / "validation.md").write_text(va.markdown(res, command))
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
@@ -437,32 +462,33 @@ def _log_path(path: str, what: str) -> Path:
 
 
 def cmd_testlog(args) -> int:
-    from .maneuvers import MPH, SineSweep, Sism, StepSteer
+    from . import identify as idf
+    from .maneuvers import MPH
     from .plant_params import PlantParams
     from .sensors import SensorParams
-    from .simulate import simulate
     params = _params(args)
     out = _log_path(args.out, "--out")
     plant = params.get("plant") or PlantParams.paper_equinox()
     sensors = SensorParams.preset(args.sensors) if args.sensors else params.get("sensors") or SensorParams.rt()
     d = 1 if args.direction == "left" else -1
-    speed = args.speed_mph * MPH
-    amp = None if args.amplitude_deg is None else args.amplitude_deg * DEG
-    if args.kind == "sism":
-        m = Sism(speed=speed, direction=d)
-    elif args.kind == "sweep":
-        m = SineSweep(speed=speed, direction=d, **({"amplitude": amp} if amp else {}))
-    else:
-        m = StepSteer(speed=speed, direction=d, **({"amplitude": amp} if amp else {}))
-    run = simulate(m, plant, controller=False, sensor_params=sensors, seed=args.seed,
-                   dt=0.002 if args.kind == "sism" else 0.001)
+    try:
+        run, amp = idf.record(args.kind, plant, sensors, args.seed, args.speed_mph * MPH, d,
+                              None if args.amplitude_deg is None else args.amplitude_deg * DEG,
+                              args.a_y_target_g * idf.G)
+    except ValueError as e:
+        raise UserError(f"testlog {args.kind} on {getattr(plant, 'name', type(plant).__name__)}: {e}") from None
     run.to_csv(out)
     _SETUPS[out.stem] = run.setup
     _write_provenance(out.absolute().parent, args, name=out.stem + ".run.json")
-    kf = {"log": str(out), "kind": args.kind, "samples": int(len(run.t)), "duration_s": float(run.t[-1]),
-          "peak_abs_a_y_mps2": float(np.max(np.abs(run.a_y))), "sensors": sensors.name}
-    _emit(args, kf, [f"testlog {args.kind}: {len(run.t)} samples over {run.t[-1]:.1f} s, peak |a_y| "
-                     f"{kf['peak_abs_a_y_mps2']:.2f} m/s², sensors {sensors.name}", f"wrote {out}"])
+    kf = {"log": str(out), "kind": args.kind, "plant": run.plant, "samples": int(len(run.t)),
+          "duration_s": float(run.t[-1]), "peak_abs_a_y_mps2": float(np.max(np.abs(run.a_y))), "sensors": sensors.name,
+          "amplitude_deg": None if amp is None else amp / DEG,
+          "imu_height_m": sensors.imu_height, "imu_x_m": sensors.imu_x}
+    how = "" if amp is None else (f", handwheel {amp / DEG:.1f}°" + ("" if args.amplitude_deg is not None
+                                                                    else f" (the car's SISM at {args.a_y_target_g:g} g)"))
+    _emit(args, kf, [f"testlog {args.kind} on {run.plant}: {len(run.t)} samples over {run.t[-1]:.1f} s{how}, peak |a_y| "
+                     f"{kf['peak_abs_a_y_mps2']:.2f} m/s², sensors {sensors.name} (accelerometer {sensors.imu_height:g} m "
+                     f"above the roll axis, {sensors.imu_x:g} m ahead of the C.G.)", f"wrote {out}"])
     return 0
 
 
@@ -471,7 +497,7 @@ def cmd_identify(args) -> int:
     from . import identify as idf
     from .params import VehicleParams
     out = _log_path(args.out, "--out")
-    base, imu = VehicleParams.paper_equinox(), (0.0, 0.0)
+    base, imu = VehicleParams.paper_equinox(), None
     if args.base:
         try:
             tables = files.load_all(vehicles.resolve(args.base))
@@ -482,9 +508,26 @@ def cmd_identify(args) -> int:
         base = tables["vehicle"]
         if "sensors" in tables:
             imu = (tables["sensors"].imu_height, tables["sensors"].imu_x)
-    imu = (args.imu_height if args.imu_height is not None else imu[0], args.imu_x if args.imu_x is not None else imu[1])
+    # the mounting: the flags, else the logs' run.json (which a base [sensors] table must not
+    # contradict), else the base's [sensors], else the roll axis with a warning
+    import warnings as _w
     try:
-        res = idf.identify(args.logs, base, imu=imu, use_roll=args.with_roll)
+        logs = [idf.read_log(p) for p in args.logs]
+        if args.imu_height is not None or args.imu_x is not None:
+            logs_imu = idf.mounting(logs, None) if any(lg.imu for lg in logs) else (0.0, 0.0)
+            imu = (args.imu_height if args.imu_height is not None else (imu or logs_imu)[0],
+                   args.imu_x if args.imu_x is not None else (imu or logs_imu)[1])
+        else:
+            with _w.catch_warnings(record=True) as caught:
+                _w.simplefilter("always")
+                from_logs = idf.mounting(logs, None, default=imu or (0.0, 0.0))
+            if any(lg.imu for lg in logs) and imu is not None and tuple(imu) != tuple(from_logs):
+                raise UserError(f"--base {args.base}: its [sensors] mounting {tuple(imu)} m contradicts the logs' "
+                                f"{tuple(from_logs)} m (recorded by testlog); give --imu-height/--imu-x to choose")
+            if caught and imu is None:
+                print(f"rollmpc: warning: {caught[0].message}", file=sys.stderr)
+            imu = from_logs
+        res = idf.identify(logs, base, imu=imu, use_roll=args.with_roll)
     except ValueError as e:
         raise UserError(str(e)) from None
     files.write(out, vehicle=res.vehicle)
@@ -505,7 +548,7 @@ def cmd_identify(args) -> int:
 
 def cmd_fmu(args) -> int:
     from . import fmu
-    tables = _params(args)
+    tables = _params(args, simulates=False)
     if "plant" in tables and "vehicle" not in tables:
         tables["vehicle"] = tables["plant"].prediction_params()
     out = Path(args.out)
@@ -544,7 +587,7 @@ def cmd_demo(args) -> int:
     for name, runs, hcg in (("fishhook 50 mph", fh, ex.SIM_HCG), ("double lane change 55 km/h", dl, ex.EXP_HCG),
                             ("flick 45 km/h", fl, ex.EXP_HCG)):
         if "plant" in params:
-            hcg = params["plant"].h_cg
+            hcg = getattr(params["plant"], "h_cg", None) or params["plant"].prediction_params().h_cg
         pairs[f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"] = runs
     if bar is not None:
         bar.close()
@@ -576,15 +619,20 @@ def build_parser() -> argparse.ArgumentParser:
                                              "the paper's simulations and experiments")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    def common(sp, hcg_help):
+    def common(sp, hcg_help, sensor_axis=False):
         sp.add_argument("--out", help="output folder, created if its parent exists (default: out/<command>, created as needed)")
         sp.add_argument("--json", action="store_true", help="print the key figures as one JSON object")
         sp.add_argument("--seed", type=_seed, default=0, help="sensor-noise seed, 0 to 2^32-1")
         sp.add_argument("--h-cg", type=_h_cg, default=None, help=hcg_help)
-        sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default=None,
-                        help="sensor preset (SensorParams): perfect (the paper's comparisons), rt (RT3000-class "
-                             "GPS/INS, the default), consumer (ESC-grade IMU in the console, low-cost GNSS); "
-                             "wins over a [sensors] table of --vehicle")
+        if sensor_axis:
+            sp.add_argument("--sensors", default=None, metavar="PRESET[,PRESET...]",
+                            help="the sensors axis: comma-separated presets (perfect, rt, consumer); the first "
+                                 "for every controller, the others for the default (default: rt)")
+        else:
+            sp.add_argument("--sensors", choices=("perfect", "rt", "consumer"), default=None,
+                            help="sensor preset (SensorParams): perfect (the paper's comparisons), rt (RT3000-class "
+                                 "GPS/INS, the default), consumer (ESC-grade IMU in the console, low-cost GNSS); "
+                                 "wins over a [sensors] table of --vehicle")
         sp.add_argument("--vehicle", default=None, metavar="FILE.toml",
                         help="parameter file (or a library name: " + ", ".join(_library()) + "): [plant] the "
                              "simulated car, [vehicle] the controller's model, [mpc], [estimator], [sensors] "
@@ -621,7 +669,7 @@ def build_parser() -> argparse.ArgumentParser:
     mcp.add_argument("--dask-scheduler", default=None, help="run on this Dask scheduler (pip install 'rollmpc[dask]')")
     mcp.set_defaults(func=cmd_montecarlo)
     va = sub.add_parser("validate", help="plants x maneuvers x controller {off, linear, brush}: docs/validation.md")
-    common(va, "unused (each plant has its own)")
+    common(va, "unused (each plant has its own)", sensor_axis=True)
     va.add_argument("--quick", action="store_true", help="the CI subset (two plants, the fishhook)")
     va.add_argument("--plants", default=None, help="comma-separated plant names (default: all)")
     va.add_argument("--maneuvers", default=None, help="comma-separated: fishhook, j_turn, sine_with_dwell (default: all)")
@@ -643,7 +691,11 @@ def build_parser() -> argparse.ArgumentParser:
     tl.add_argument("--speed-mph", type=_speed_mph, default=50.0, help="speed, held [mph]")
     tl.add_argument("--direction", choices=("left", "right"), default="left")
     tl.add_argument("--amplitude-deg", type=_amplitude, default=None,
-                    help="handwheel amplitude of sweep/step [deg], 1 to 270 (default 25)")
+                    help="handwheel amplitude of sweep/step [deg], 1 to 270 (default: from the car's own SISM, "
+                         "the angle of --a-y-target-g)")
+    tl.add_argument("--a-y-target-g", type=_bounded(float, 0.05, 0.4, "a_y_target_g", " g"), default=0.25,
+                    help="the sweep's and step's steady lateral acceleration [g] when no amplitude is given "
+                         "(default 0.25: in the tyres' linear range, below identify's 0.4 g window)")
     tl.set_defaults(func=cmd_testlog, h_cg=None)
     idp = sub.add_parser("identify", help="fit the prediction model's unknowns (cornering and roll stiffness, roll "
                                           "damping, h_R, I_xx, l_s) to test logs")

@@ -30,13 +30,25 @@ The log: the CSV :meth:`rollmpc.report.RunResult.to_csv` writes (the measured co
 :data:`LOG_COLUMNS` (SI, the unit in the name): ``t_s, u_mps, v_mps, yaw_rate_radps,
 roll_rate_radps, a_y_meas_mps2, delta_rad`` (road-wheel steer); optional ``ri_true`` (for l_s) and
 ``roll_rad`` (a measured roll, used with ``use_roll=True``).
+
+The accelerometer's mounting: ``rollmpc testlog`` writes it (with the car it recorded) into the
+log's ``<log>.run.json``; :func:`read_log` reads it from there, :func:`identify` uses it unless told
+``imu=`` (a log without it: one warning naming the default, the roll axis). Logs recorded on
+different cars, or with different mountings, are an error naming both.
+
+Recording: :func:`record` runs an identification test on any plant (ours, the CommonRoad
+vehicles, any :class:`rollmpc.plants.PlantSpec`) with its amplitude from the car's own SISM
+(:func:`log_amplitude`: the handwheel angle of ``AY_TEST`` = 0.25 g), so every log stays in the
+linear range whatever the car's tyres.
 """
 from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 import math
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +66,9 @@ MAX_REL_CI = 0.25         # an interval wider than ±25 % of the value: not dete
 HOLD_ORDER = ("i_xx", "h_r", "b_phi", "k_phi", "c_alpha_r", "c_alpha_f")
 QUASI_STATIC = 2.0        # m/s³: |da_y/dt| below which (over 1 s) a sample counts as steady for l_s (SISM: 1.5)
 RATE_HZ = 100.0           # the fit's sample rate (logs are resampled to it)
+AY_TEST = 0.25 * G        # m/s²: the sweep's and the step's steady lateral acceleration (record): below
+                          # AY_LIMIT with room for the step's overshoot and the sensors' g·sin φ
+MIN_EXCITATION = 0.05 * G  # m/s²: a log whose |a_y| never passes this in its window says nothing
 FITTED = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "h_r", "i_xx")
 
 # quantity -> accepted columns, the first present is used (measured before true)
@@ -83,6 +98,10 @@ class Log:
     steer: np.ndarray
     ri: np.ndarray | None = None
     roll: np.ndarray | None = None
+    # from the log's run.json where it has one: the accelerometer's (height above the roll axis,
+    # distance ahead of the C.G.) [m] and the car it was recorded on (its setup's plant fields)
+    imu: tuple | None = None
+    car: dict | None = None
 
 
 def read_log(path) -> Log:
@@ -129,9 +148,98 @@ def read_log(path) -> Log:
         raise ValueError(f"log {path}: less than 2 s in the linear range (|a_y| ≤ {AY_LIMIT:.2f} m/s²)")
     if np.min(res["u"][:end]) < 5.0:
         raise ValueError(f"log {path}: the model needs speed ≥ 5 m/s in the fit window")
+    if np.max(np.abs(res["a_y"][:end])) < MIN_EXCITATION:
+        raise ValueError(f"log {path}: no excitation (|a_y| never above {MIN_EXCITATION:.2f} m/s² in the fit window)")
     sl = slice(0, end)
-    return Log(name=os.path.basename(path), t=tr[sl] - tr[0],
+    imu, car = _provenance(path)
+    return Log(name=os.path.basename(path), t=tr[sl] - tr[0], imu=imu, car=car,
                **{q: (x[sl] if x is not None else None) for q, x in res.items()})
+
+
+def _provenance(path: str):
+    """(mounting, car) from ``<log>.run.json`` beside the log (``rollmpc testlog`` writes it), or
+    (None, None) without one; a file that is there but unreadable is an error naming it."""
+    root, _ = os.path.splitext(path)
+    meta = root + ".run.json"
+    if not os.path.exists(meta):
+        return None, None
+    try:
+        with open(meta) as fh:
+            doc = json.load(fh)
+        setup = next(iter(doc["runs"].values()))
+        sens = setup["sensors"]
+        return (float(sens["imu_height"]), float(sens["imu_x"])), setup.get("plant")
+    except (OSError, ValueError, KeyError, TypeError, StopIteration) as e:
+        raise ValueError(f"log {path}: its {os.path.basename(meta)} does not say the sensors' mounting ({e!r})") from None
+
+
+def mounting(logs, imu=None, default=(0.0, 0.0)) -> tuple:
+    """The accelerometer's (height above the roll axis, distance ahead of the C.G.) [m] for a fit
+    of ``logs``: ``imu`` where given; else the logs' own (``Log.imu``), which must agree; a log
+    without one: ``default`` with one warning naming it. Logs of different cars: a ValueError
+    naming both."""
+    cars = [(lg.name, lg.car) for lg in logs if lg.car is not None]
+    for name, car in cars[1:]:
+        if car != cars[0][1]:
+            raise ValueError(f"logs of different cars mixed: {cars[0][0]} ({_car(cars[0][1])}) and {name} ({_car(car)})")
+    if imu is not None:
+        return tuple(float(x) for x in imu)
+    known = [(lg.name, lg.imu) for lg in logs if lg.imu is not None]
+    for name, m in known[1:]:
+        if m != known[0][1]:
+            raise ValueError(f"logs with different accelerometer mountings: {known[0][0]} {known[0][1]} and {name} {m} "
+                             "(give imu= / --imu-height, --imu-x if one is wrong)")
+    missing = [lg.name for lg in logs if lg.imu is None]
+    if missing:
+        if known:
+            warnings.warn(f"log {missing[0]} says no accelerometer mounting: the other logs' {known[0][1]} m is used",
+                          stacklevel=3)
+            return known[0][1]
+        warnings.warn(f"log {missing[0]} says no accelerometer mounting: {default[0]:g} m above the roll axis, "
+                      f"{default[1]:g} m ahead of the C.G. assumed (give imu= or --imu-height, --imu-x)", stacklevel=3)
+        return tuple(default)
+    return known[0][1]
+
+
+def _car(car: dict) -> str:
+    return ", ".join(f"{k} {v}" for k, v in car.items() if k in ("kind", "vehicle", "m", "h_cg")) or "?"
+
+
+def log_amplitude(plant, speed: float, a_y_target: float = AY_TEST, direction: int = 1) -> float:
+    """The handwheel angle [rad] at which ``plant`` reaches |a_y| = ``a_y_target`` [m/s²] in its
+    own SISM at ``speed`` [m/s] (the straight-line fit of SWA_0.3g, :func:`rollmpc.maneuvers.sism_swa_at`,
+    read at that level). A car the SISM cannot take to 0.375 g at that speed: ValueError."""
+    from .maneuvers import Sism, sism_swa_at
+    from .simulate import simulate
+    if not (0.05 * G <= a_y_target <= AY_LIMIT):
+        raise ValueError(f"a_y_target must be in [{0.05 * G:.2f}, {AY_LIMIT:.2f}] m/s² (the linear range), got {a_y_target!r}")
+    r = simulate(Sism(speed=speed, direction=direction), plant=plant, controller=False, dt=0.002)
+    return sism_swa_at(r.handwheel, r.a_y, level_g=a_y_target / G)
+
+
+def record(kind: str, plant=None, sensors=None, seed: int = 0, speed: float | None = None, direction: int = 1,
+           amplitude: float | None = None, a_y_target: float = AY_TEST):
+    """An identification test on ``plant`` (default our Equinox; any plant spec), controller off,
+    speed held, with ``sensors`` (a SensorParams or a preset name; default ``rt``): ``kind``
+    "sism", "sweep" (0.2 → 2 Hz) or "step". The sweep's and the step's handwheel amplitude
+    [rad] is ``amplitude`` or, by default, :func:`log_amplitude` at ``a_y_target``. Returns the
+    RunResult (``.to_csv`` writes the log) and the amplitude used (None for the SISM)."""
+    from .maneuvers import MPH, SineSweep, Sism, StepSteer
+    from .plant_params import PlantParams
+    from .sensors import SensorParams
+    from .simulate import simulate
+    plant = plant or PlantParams.paper_equinox()
+    sp = SensorParams.preset(sensors) if isinstance(sensors, str) else (sensors or SensorParams.rt())
+    speed = 50.0 * MPH if speed is None else speed
+    if kind == "sism":
+        m, amp = Sism(speed=speed, direction=direction), None
+    elif kind in ("sweep", "step"):
+        amp = amplitude if amplitude is not None else log_amplitude(plant, speed, a_y_target, direction)
+        m = (SineSweep if kind == "sweep" else StepSteer)(speed=speed, direction=direction, amplitude=amp)
+    else:
+        raise ValueError(f"kind must be one of sism, sweep, step, got {kind!r}")
+    run = simulate(m, plant=plant, controller=False, sensor_params=sp, seed=seed, dt=0.002 if kind == "sism" else 0.001)
+    return run, amp
 
 
 def _matrices(p: dict, base: VehicleParams, u: float, imu: tuple[float, float]):
@@ -218,25 +326,27 @@ class Identification:
     speed_spread: dict
     # fitted quantities the controller's model does not have (the tyres' relaxation length)
     nuisance: dict
+    # the accelerometer's mounting the fit used (height above the roll axis, ahead of the C.G.) [m]
+    imu: tuple = (0.0, 0.0)
 
     def model_values(self) -> dict:
         """Every model quantity of the fit (vehicle fields and the nuisance ones)."""
         return {**_values(self.vehicle), "relax": self.nuisance["relaxation_length_m"]}
 
     def to_json(self) -> dict:
-        return {**self.fitted, "ci95": self.ci95, "held": self.held, "rms": self.rms,
+        return {**self.fitted, "ci95": self.ci95, "held": self.held, "rms": self.rms, "imu": list(self.imu),
                 "logs": [lg.name for lg in self.logs], "speed_spread": self.speed_spread, "nuisance": self.nuisance}
 
 
 SIGNALS = ("yaw_rate", "v", "roll_rate", "a_y")
 
 
-def identify(logs, base: VehicleParams | None = None, imu=(0.0, 0.0), use_roll: bool = False,
+def identify(logs, base: VehicleParams | None = None, imu=None, use_roll: bool = False,
              hold=()) -> Identification:
     """Fits the model to ``logs`` (paths or :class:`Log`) from ``base`` (default: the paper's
     Equinox) as the start and for everything not fitted; ``imu`` = (height above the roll axis,
-    distance ahead of the C.G.) [m] of the accelerometer; ``hold``: fields to keep at the base
-    value from the start (VehicleParams names, e.g. "i_xx")."""
+    distance ahead of the C.G.) [m] of the accelerometer, default the logs' own (:func:`mounting`);
+    ``hold``: fields to keep at the base value from the start (VehicleParams names, e.g. "i_xx")."""
     from scipy.optimize import least_squares
     base = base or VehicleParams.paper_equinox()
     logs = [lg if isinstance(lg, Log) else read_log(lg) for lg in logs]
@@ -257,6 +367,7 @@ def identify(logs, base: VehicleParams | None = None, imu=(0.0, 0.0), use_roll: 
     if unknown:
         raise ValueError(f"hold: {unknown[0]!r} is not a fitted field ({', '.join(f if f != 'h_r' else 'h_roll_axis' for f in FITTED)})")
     held: list[str] = [names.get(h, h) for h in hold]
+    imu = mounting(logs, imu)
     free = [n for n in FITTED if n not in held] + ["relax"]
     while True:
         def residuals(z):
@@ -337,7 +448,8 @@ def identify(logs, base: VehicleParams | None = None, imu=(0.0, 0.0), use_roll: 
         sim = simulate_log(fitted_p, base, lg, imu)
         rms[lg.name] = {s: float(np.sqrt(np.mean((sim[:, i] - mm[:, i]) ** 2))) for i, s in enumerate(signals)}
     spread = {lg.name: float((np.max(lg.u) - np.min(lg.u)) / np.mean(lg.u)) for lg in logs}
-    return Identification(vehicle, fitted, ci, held, rms, logs, spread, {"relaxation_length_m": fitted_p["relax"]})
+    return Identification(vehicle, fitted, ci, held, rms, logs, spread, {"relaxation_length_m": fitted_p["relax"]},
+                          tuple(imu))
 
 
 def write_report(result: Identification, folder, imu=(0.0, 0.0)) -> None:

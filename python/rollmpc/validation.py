@@ -5,7 +5,10 @@ knows their car exactly), and the CommonRoad multibody vehicles (``rollmpc.plant
 Maneuvers: the NHTSA fishhook at each plant's own 6.5 × SWA_0.3g, the NHTSA J-turn (1000°/s to
 8 × SWA_0.3g, held), the sine with dwell of FMVSS 126 (0.7 Hz, 500 ms dwell, 6.5 × SWA_0.3g).
 Each plant's SWA_0.3g comes from its own SISM at 50 mph. Sensors: the ``rt`` preset, the
-estimator told its mounting and error budget (``EstimatorTuning.for_sensors``).
+estimator told its mounting and error budget (``EstimatorTuning.for_sensors``); a sensors axis
+(``sensors=("rt", "consumer")``) runs the default controller(s) again with each further preset (the
+controller-off runs, sensor-independent for the car, and the paper's controllers once, with the
+first). Every cell reports the roll estimate's RMS and max error against the truth.
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
 uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
@@ -27,7 +30,9 @@ from .experiments import sensing
 from .tyre import TyreParams
 
 SPIN_DEG = 10.0
-SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.sensors)
+SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.sensors) unless a sensors axis is given
+# the roll estimate's targets, controller on, estimator in the loop [deg]: (RMS, max) per preset
+ESTIMATE_TARGETS = {"rt": (0.5, 1.5), "consumer": (0.8, 2.5)}
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
 # off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
@@ -142,6 +147,8 @@ class Cell:
     model: object = None
     # the actuator path's wheel-slip control (rollmpc.actuators.SlipControl), None: none
     slip_control: object = DEFAULT_SLIP_CONTROL
+    # the sensor preset (rollmpc.sensors.SensorParams.preset)
+    sensors: str = SENSORS
 
 
 def run_cell(cell: Cell) -> dict:
@@ -151,16 +158,20 @@ def run_cell(cell: Cell) -> dict:
     try:
         r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
                      controller=tune is not None, mpc_tuning=tune, controller_model=model,
-                     slip_control=cell.slip_control, **sensing(SENSORS, EstimatorTuning.paper_simulation(), model))
+                     slip_control=cell.slip_control, **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
     except (ValueError, FloatingPointError, OverflowError) as e:
-        return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph,
+        return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "sensors": cell.sensors,
                 "controller": cell.controller, "swa_rad": cell.swa_rad, "error": str(e), "ended": "error"}
     dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
     lifted = np.max(r.lift, axis=1) > 0.001
     beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
     facing_back = bool(len(r.u) and r.u[-1] < 0)
+    est_err = (r.roll_est - r.roll) / DEG
     return {
         "plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "controller": cell.controller,
+        "sensors": cell.sensors,
+        "est_rms_deg": float(np.sqrt(np.nanmean(est_err ** 2))) if len(r.t) else float("nan"),
+        "est_max_deg": float(np.nanmax(np.abs(est_err))) if len(r.t) else float("nan"),
         "peak_abs_ri_true": float(np.nanmax(np.abs(r.ri_true))),
         "two_inch_lift": bool(r.two_inch_lift), "lifted_wheel_s": float(lifted.sum() * dt),
         "rolled_over": bool(r.rolled_over), "peak_abs_roll_deg": float(np.nanmax(np.abs(r.roll)) / DEG),
@@ -177,17 +188,29 @@ def controllers(layouts=()) -> tuple:
 
 
 def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None,
-          layouts=(), slip_control=DEFAULT_SLIP_CONTROL) -> list[Cell]:
+          layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,)) -> list[Cell]:
+    """Every cell: each controller with the first sensor preset; the default controller (and its
+    other layouts) again with each further preset."""
     custom = custom or {}
-    return [Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)), slip_control)
-            for p in plants for m in maneuvers for s in speeds[p] for c in controllers(layouts)]
+    out = []
+    for p in plants:
+        for m in maneuvers:
+            for s in speeds[p]:
+                for i, sens in enumerate(sensors):
+                    for c in controllers(layouts):
+                        if i == 0 or c == "default" or c.startswith("default/"):
+                            out.append(Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)), slip_control, sens))
+    return out
 
 
 def verdicts(rows: list[dict]) -> list[dict]:
-    """Adds per row the yaw-rate loss against the uncontrolled run and the cell's pass/fail."""
+    """Adds per row the yaw-rate loss against the uncontrolled run and the cell's pass/fail (the
+    uncontrolled run and the paper's controller of the same plant, maneuver and speed, whatever
+    the sensors: the car without a controller does not see them)."""
     off = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "off"}
     lin_rows = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "linear"}
     for r in rows:
+        r.setdefault("sensors", SENSORS)
         o = off.get((r["plant"], r["maneuver"], r["speed_mph"]))
         r["yaw_rate_loss"] = (1.0 - r["peak_abs_yaw_rate"] / o["peak_abs_yaw_rate"]
                               if o and r.get("peak_abs_yaw_rate") and o.get("peak_abs_yaw_rate") else float("nan"))
@@ -201,29 +224,44 @@ def verdicts(rows: list[dict]) -> list[dict]:
         r["pass"] = ok
         # the stricter targets, reported beside the verdict
         r["ri_within_ri_max_0.10"] = (not off_lifts) or r["peak_abs_ri_true"] <= RI_MAX + 0.10
+        lim = ESTIMATE_TARGETS.get(r["sensors"])
+        r["estimate_within_target"] = (None if lim is None or "est_rms_deg" not in r
+                                       else bool(r["est_rms_deg"] <= lim[0] and r["est_max_deg"] <= lim[1]))
         lin = lin_rows.get((r["plant"], r["maneuver"], r["speed_mph"]))
         r["ri_minus_linear"] = r["peak_abs_ri_true"] - lin["peak_abs_ri_true"] if lin and "error" not in lin else float("nan")
     return rows
 
 
 def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None,
-        layouts=(), slip_control=DEFAULT_SLIP_CONTROL) -> dict:
+        layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,)) -> dict:
     """The matrix: SWA per plant, then every cell (on the local pool when workers > 1).
     ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams);
     ``slip_control``: every cell's actuator path with this wheel-slip control (default: a car's ABS /
-    traction control; None: none, the bare plants)."""
+    traction control; None: none, the bare plants); ``sensors``: the sensors axis (presets), the
+    first for every controller, the others for the default controller(s)."""
     custom = custom or {}
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
-    todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control)
+    todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control, tuple(sensors))
     rows = pool_map(run_cell, todo, workers, progress)
     rows = verdicts(rows)
     graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows, "summary": summary(rows),
+            "sensors": list(sensors),
             "pass": bool(graded) and all(r["pass"] for r in graded),
-            "fails_by_controller": {c: sum(1 for r in rows if r["controller"] == c and r["pass"] is False)
-                                    for c in controllers(layouts) if c != "off"},
-            "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {r['controller']}"
-                       for r in graded if not r["pass"]]}
+            "fails_by_controller": {label(c, s): sum(1 for r in rows if r["controller"] == c and r["sensors"] == s
+                                                     and r["pass"] is False)
+                                    for s in sensors for c in controllers(layouts)
+                                    if c != "off" and any(r["controller"] == c and r["sensors"] == s for r in rows)},
+            "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {label(r['controller'], r['sensors'])}"
+                       for r in graded if not r["pass"]],
+            "estimate_misses": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {label(r['controller'], r['sensors'])}"
+                                f" ({r['est_rms_deg']:.2f}° / {r['est_max_deg']:.2f}°)"
+                                for r in rows if r["controller"] != "off" and r.get("estimate_within_target") is False]}
+
+
+def label(controller: str, sensors: str) -> str:
+    """A controller's name in the tables: with its sensor preset where that is not the matrix's first."""
+    return controller if sensors == SENSORS else f"{controller} [{sensors}]"
 
 
 QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],
@@ -240,64 +278,88 @@ def default_speeds(plants) -> dict:
 
 
 def summary(rows: list[dict]) -> dict:
-    """Per controller (not "off"), over its cells: failed cells, spins, two-inch lifts, cells with
-    a wheel lifted at all, the largest peak sideslip [deg], cells where the uncontrolled car lifts
-    a wheel and the peak true RI exceeds RI_max + 0.10, and cells more than 0.02 above the paper's
-    controller (``linear``) where that one does not spin — the targets of docs/validation.md."""
+    """Per controller (not "off") and sensor preset (``label``), over its cells: failed cells,
+    spins, two-inch lifts, cells with a wheel lifted at all, the largest peak sideslip [deg],
+    cells where the uncontrolled car lifts a wheel and the peak true RI exceeds RI_max + 0.10,
+    and cells more than 0.02 above the paper's controller (``linear``) where that one does not
+    spin — the targets of docs/validation.md; and the roll estimate's worst cell by RMS and by
+    max error [deg] with the number of cells outside its preset's target."""
     lin_spins = {(r["plant"], r["maneuver"], r["speed_mph"]) for r in rows
                  if r["controller"] == "linear" and (r.get("spin") or "error" in r)}
     out = {}
-    for c in dict.fromkeys(r["controller"] for r in rows):
+    groups = dict.fromkeys((r["controller"], r.get("sensors", SENSORS)) for r in rows)
+    for c, sens in groups:
         if c == "off":
             continue
-        mine = [r for r in rows if r["controller"] == c]
+        mine = [r for r in rows if r["controller"] == c and r.get("sensors", SENSORS) == sens]
         ok = [r for r in mine if "error" not in r]
         above = [r for r in ok if c != "linear" and (r["plant"], r["maneuver"], r["speed_mph"]) not in lin_spins
                  and math.isfinite(r.get("ri_minus_linear", float("nan"))) and r["ri_minus_linear"] > 0.02]
-        out[c] = {"cells": len(mine), "failed": sum(1 for r in mine if r["pass"] is False),
-                  "errors": len(mine) - len(ok), "spins": sum(1 for r in ok if r["spin"]),
-                  "two_inch_lifts": sum(1 for r in ok if r["two_inch_lift"]),
-                  "wheel_lifted": sum(1 for r in ok if r["lifted_wheel_s"] > 0),
-                  "peak_sideslip_deg": max((r["peak_abs_sideslip_deg"] for r in ok), default=float("nan")),
-                  "ri_above_ri_max_0.10": sum(1 for r in ok if not r.get("ri_within_ri_max_0.10", True)),
-                  "above_linear_0.02": None if c == "linear" else len(above)}
+        est = [r for r in ok if math.isfinite(r.get("est_rms_deg", float("nan")))]
+        worst_rms = max(est, key=lambda r: r["est_rms_deg"], default=None)
+        worst_max = max(est, key=lambda r: r["est_max_deg"], default=None)
+        out[label(c, sens)] = {
+            "cells": len(mine), "failed": sum(1 for r in mine if r["pass"] is False),
+            "errors": len(mine) - len(ok), "spins": sum(1 for r in ok if r["spin"]),
+            "two_inch_lifts": sum(1 for r in ok if r["two_inch_lift"]),
+            "wheel_lifted": sum(1 for r in ok if r["lifted_wheel_s"] > 0),
+            "peak_sideslip_deg": max((r["peak_abs_sideslip_deg"] for r in ok), default=float("nan")),
+            "ri_above_ri_max_0.10": sum(1 for r in ok if not r.get("ri_within_ri_max_0.10", True)),
+            "above_linear_0.02": None if c == "linear" else len(above),
+            "est_rms_worst_deg": worst_rms["est_rms_deg"] if worst_rms else float("nan"),
+            "est_rms_worst_cell": _cell_name(worst_rms) if worst_rms else "",
+            "est_max_worst_deg": worst_max["est_max_deg"] if worst_max else float("nan"),
+            "est_max_worst_cell": _cell_name(worst_max) if worst_max else "",
+            "estimate_misses": sum(1 for r in ok if r.get("estimate_within_target") is False)}
     return out
 
 
+def _cell_name(r: dict) -> str:
+    return f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph"
+
+
 def markdown(res: dict, command: str) -> str:
-    lines = ["# Validation matrix", "", f"Made by `{command}`. Sensors: the `{SENSORS}` preset. Each plant's SWA_0.3g from its own SISM at 50 mph; "
+    lines = ["# Validation matrix", "", f"Made by `{command}`. Sensors: " + ", ".join(f"`{x}`" for x in res.get("sensors", [SENSORS]))
+             + " (the first for every controller, the others for the default). Each plant's SWA_0.3g from its own SISM at 50 mph; "
              "controller model: the nominal Equinox for our plant's variants, the published numbers for CommonRoad's "
              "vehicles. A cell fails on a spin (peak sideslip > 10° or facing back), and where the uncontrolled car lifts "
              "a wheel, on a roll-over or a two-inch lift.", "",
              f"Overall (the default controller): **{'pass' if res['pass'] else 'FAIL'}**"
              + (f" — failed: {', '.join(res['failed'])}" if res["failed"] else ""), "",
              "Failed cells per controller: " + ", ".join(f"{c} {n}" for c, n in res["fails_by_controller"].items())
-             + f" (of {sum(1 for r in res['cells'] if r['controller'] == 'default')} each).", "",
+             + f" (of {sum(1 for r in res['cells'] if r['controller'] == 'default' and r.get('sensors', SENSORS) == SENSORS)} each).", "",
+             "Roll estimate, controller on, estimator in the loop (targets: "
+             + ", ".join(f"`{k}` ≤ {a:g}° RMS and ≤ {b:g}° max" for k, (a, b) in ESTIMATE_TARGETS.items()) + "): "
+             + (f"{len(res.get('estimate_misses', []))} cells outside — " + "; ".join(res["estimate_misses"])
+                if res.get("estimate_misses") else "every cell within its target") + ".", "",
              "| controller | cells | failed | spins | 2-inch lifts | a wheel lifted | largest peak β ° | "
-             f"RI > {RI_MAX + 0.10:.2f} where off lifts | > linear + 0.02 where linear holds |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"RI > {RI_MAX + 0.10:.2f} where off lifts | > linear + 0.02 where linear holds | worst estimate RMS ° | worst estimate max ° |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c, m in summary(res["cells"]).items():
         above = "—" if m["above_linear_0.02"] is None else str(m["above_linear_0.02"])
         lines.append(f"| {c} | {m['cells']} | {m['failed']} | {m['spins']} | {m['two_inch_lifts']} | {m['wheel_lifted']} | "
-                     f"{m['peak_sideslip_deg']:.1f} | {m['ri_above_ri_max_0.10']} | {above} |")
+                     f"{m['peak_sideslip_deg']:.1f} | {m['ri_above_ri_max_0.10']} | {above} | "
+                     f"{m['est_rms_worst_deg']:.2f} ({m['est_rms_worst_cell']}) | {m['est_max_worst_deg']:.2f} ({m['est_max_worst_cell']}) |")
     lines.append("")
     plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
     for p in plants:
         lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
-                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | exit mph | ended | pass | RI − linear |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | exit mph | ended | pass | RI − linear | estimate RMS / max ° |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in res["cells"]:
             if r["plant"] != p:
                 continue
             if "error" in r:
-                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {r['controller']} | error: {r['error']} |||||||||")
+                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {label(r['controller'], r.get('sensors', SENSORS))} | error: {r['error']} ||||||||||")
                 continue
             ps = "—" if r["pass"] is None else ("yes" if r["pass"] else "**no**")
             dl = r.get("ri_minus_linear", float("nan"))
             dl = f"{dl:+.3f}" if r["controller"] in ("brush", "default") and math.isfinite(dl) else ""
             loss = "" if not math.isfinite(r["yaw_rate_loss"]) else f"{100 * r['yaw_rate_loss']:.0f} %"
-            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {r['controller']} | {r['peak_abs_ri_true']:.3f} | "
+            est = (f"{r['est_rms_deg']:.2f} / {r['est_max_deg']:.2f}" + (" **miss**" if r.get("estimate_within_target") is False else "")
+                   if math.isfinite(r.get("est_rms_deg", float("nan"))) else "")
+            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {label(r['controller'], r.get('sensors', SENSORS))} | {r['peak_abs_ri_true']:.3f} | "
                          f"{'yes' if r['two_inch_lift'] else 'no'} | {r['lifted_wheel_s']:.2f} | {r['peak_abs_roll_deg']:.1f} | "
-                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} |")
+                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} | {est} |")
         lines.append("")
     return "\n".join(lines) + "\n"
