@@ -76,41 +76,77 @@ def test_estimate_meets_its_targets_on_every_kind_of_car(plant, sensors):
 
 
 def _steady_turn_with_gyro(tune, veh, fault):
-    """A steady 6 m/s² turn at 20 m/s fed straight to the estimator (exact signals, the roll eq. 3
-    gives), then from t = 2 s the roll-rate gyro `fault`: ("stuck", value) or ("bias", value)."""
+    """A steady 6 m/s² left turn at 20 m/s fed straight to the estimator (exact signals, the roll
+    eq. 3 gives), then from t = 2 s the roll-rate gyro `fault`: ("stuck", value) or ("bias",
+    value) — in the steady turn the true rate is 0, so both read `value`."""
     est = rollmpc.RollEstimator(veh, tune)
     phi = veh.m_s * veh.h_r * 6.0 / (veh.k_phi - veh.m_s * 9.81 * veh.h_r)
     a_meas = 6.0 + 9.81 * math.sin(phi)
     out = []
     for k in range(600):
         t = 0.01 * k
-        # a stuck gyro reads its value, a biased one the true rate (0 in the steady turn) plus it
         p = fault[1] if t >= 2.0 else 0.0
         est.update(0.01, p, a_meas, 6.0 / 20.0, 20.0, 0.0, 0.0, 0.0, 0.0, False)
         out.append((t, est.roll - phi, est.eta2_now))
     return np.array(out).T
 
 
-@pytest.mark.parametrize("fault, max_err_deg, min_eta", [(("stuck", 10 * DEG), 3.0, 10.0), (("bias", 1.0 * DEG), 1.5, 2.0)])
-def test_a_failing_gyro_opens_the_gate(fault, max_err_deg, min_eta):
-    """With `rt`'s slow observer gain (0.56 1/s) a roll-rate gyro stuck at 10°/s would integrate
-    to 7.8° of error within a second and a 1°/s bias step would leave 1.8°; the gate (a
-    low-passed |φ̄_s − φ̄̂| between 0.7° and 1.5°) raises η₂ toward the fast gain: the stuck gyro's
-    error stays below 3° (measured 2.8°), the bias step's below 1.5° (1.15°). Before the fault
-    the gain is the tuning's and the estimate exact. The gate cannot tell a failing gyro from a
-    roll model's transient error by size, only by persistence: lower thresholds cost the
-    Vanagon's healthy estimate (docs/theory.md, "Roll estimate on a car unlike its model")."""
+def _rt_tuning():
     veh = VehicleParams.paper_equinox()
-    tune = EstimatorTuning.paper_simulation().for_sensors(veh, SensorParams.rt())
+    return veh, EstimatorTuning.paper_simulation().for_sensors(veh, SensorParams.rt())
+
+
+@pytest.mark.parametrize("bias_deg_s, max_deg", [(-1.0, 1.8), (-3.0, 1.8), (-10.0, 3.0)])
+def test_a_gyro_bias_against_the_turn_opens_the_gate(bias_deg_s, max_deg):
+    """`rt`'s slow observer gain (0.56 1/s) alone would leave a bias b as b/η₂ (1.8° per °/s).
+    A bias that takes the estimate below the stationary value (less roll than eq. 3 explains)
+    opens the gate between 0.7° and 1.5°: the error stays below 1.8° for 1 and 3 °/s (measured 1.15°
+    and 1.76°), below 3° for 10 °/s (2.8°; 18° without the gate), the gain
+    rose above the tuning's; before the fault the estimate is exact with the tuning's gain."""
+    veh, tune = _rt_tuning()
     assert tune.eta2 < 1.0
-    t, err, eta = _steady_turn_with_gyro(tune, veh, fault)
-    assert np.all(eta[t < 2.0] == tune.eta2)
-    assert np.abs(err[t < 2.0]).max() < 0.01 * DEG
-    assert eta.max() > min_eta
-    assert np.abs(err).max() < max_err_deg * DEG, np.abs(err).max() / DEG
-    # the slow gain alone, for scale: the same fault without the gate, 4 s after it began
-    loose = tune.eta2
-    assert fault[1] / loose * (1 - math.exp(-loose * 4.0)) > np.abs(err).max()
+    t, err, eta = _steady_turn_with_gyro(tune, veh, ("bias", bias_deg_s * DEG))
+    assert np.all(eta[t < 2.0] == tune.eta2) and np.abs(err[t < 2.0]).max() < 0.01 * DEG
+    assert eta.max() > 3.0
+    assert np.abs(err).max() < max_deg * DEG, np.abs(err).max() / DEG
+    assert abs(bias_deg_s) * DEG / tune.eta2 * (1 - math.exp(-4.0 * tune.eta2)) > np.abs(err).max()
+
+
+@pytest.mark.parametrize("bias_deg_s, max_deg", [(1.0, 1.9), (3.0, 4.5), (10.0, 7.0)])
+def test_more_roll_than_the_model_is_left_to_the_gyro_up_to_the_wide_gate(bias_deg_s, max_deg):
+    """The other direction: a gyro that says more roll than eq. 3, on the turn's side, is what a
+    car softer than its model or on two wheels shows, so the gate opens only between 3° and 6°
+    (the price, pinned here: a +1°/s bias leaves its b/η₂ = 1.8°, +3°/s up to 4.4°, +10°/s up to
+    6.8°, settling below 4°; without the gate it would be 5.4° and 18°)."""
+    veh, tune = _rt_tuning()
+    t, err, eta = _steady_turn_with_gyro(tune, veh, ("bias", bias_deg_s * DEG))
+    assert np.abs(err).max() < max_deg * DEG, np.abs(err).max() / DEG
+    assert abs(err[-1]) < 4.0 * DEG
+
+
+def test_a_stuck_gyro_is_caught_by_its_signal():
+    """A roll-rate gyro stuck at 10°/s while the lateral acceleration ramps from 2 to 7 m/s²
+    (over 2 s, 20 m/s): its reading repeats bit for bit, the tolerant update reports "roll_rate"
+    within 0.2 s and runs the observer as without a gyro (the fast gain, no integration): the
+    estimate stays within 0.5° of eq. 3's roll, where integrating the stuck reading at the slow
+    gain would have drifted by degrees."""
+    veh, tune = _rt_tuning()
+    est = rollmpc.RollEstimator(veh, tune)
+    ks = veh.m_s * veh.h_r / (veh.k_phi - veh.m_s * 9.81 * veh.h_r)
+    flagged, worst = None, 0.0
+    for k in range(400):
+        t = 0.01 * k
+        a = 2.0 + 5.0 * min(max(t - 1.0, 0.0) / 2.0, 1.0)
+        phi = ks * a
+        rate = 10 * DEG if t >= 1.0 else 0.0
+        est.update(0.01, rate, a + 9.81 * math.sin(phi), a / 20.0, 20.0, 0.0, 0.0, 0.0, 0.0, False)
+        if flagged is None and "roll_rate" in est.degraded:
+            flagged = t
+        if t >= 1.3:
+            worst = max(worst, abs(est.roll - phi))
+    assert flagged is not None and flagged - 1.0 <= 0.2, flagged
+    assert est.eta2_now >= 38.5
+    assert worst < 0.5 * DEG, worst / DEG
 
 
 def test_paper_tuning_keeps_its_gain():

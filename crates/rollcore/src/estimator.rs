@@ -31,17 +31,32 @@ pub const LEVER_ARM_TAU: f64 = 0.03;
 pub const ETA2_FAST: f64 = 38.5;
 /// The gate on the observer's gain. A slow η₂ (`EstimatorTuning::for_sensors` sets it from the
 /// gyro's error budget) trusts the integrated roll rate over the stationary value in a
-/// maneuver's band; a gyro that is wrong (stuck, a bias step) then shows as a persistent
-/// disagreement |φ̄_s − φ̄̂| between the filtered stationary value and the observer's own. Its
-/// low-pass over `GATE_TAU` between `GATE_LO` and `GATE_HI` moves η₂ linearly to `ETA2_FAST`.
-/// A roll model's transient error on a car unlike the model (1–2.5° in a fishhook's reversal,
-/// alternating in sign) averages below `GATE_LO` over 0.5 s; a gyro stuck at a fishhook's roll
-/// rate passes it within 0.1 s (docs/theory.md, "Roll estimate on a car unlike its model").
+/// maneuver's band; a gyro that is wrong (a bias step) then shows as a persistent disagreement
+/// d = φ̄_s − φ̄̂ between the filtered stationary value and the observer's own. Its signed
+/// low-pass over `GATE_TAU` moves η₂ linearly to `ETA2_FAST` between two thresholds, which depend
+/// on its direction: more roll than the stationary value, on its side (φ̂ beyond φ_s), is what a
+/// car softer than its model or a car on two wheels shows — eq. 3 cannot explain that roll, the
+/// gyro measures it — so it opens only between `GATE_EXCESS_LO` and `GATE_EXCESS_HI`; less roll,
+/// or roll against the turn, has no such cause: `GATE_LO` to `GATE_HI`. A roll model's transient
+/// error on a car unlike the model (1–2.5° in a fishhook's reversal, alternating in sign) averages
+/// below them; a symmetric gate at 0.7° put 5° of error into the Ford Escort's lifted fishhook. A
+/// stuck gyro is caught sooner, by its signal (`STUCK_SAMPLES`). docs/theory.md, "Roll estimate
+/// on a car unlike its model".
 pub const GATE_TAU: f64 = 0.5;
 /// [rad] 0.7°.
 pub const GATE_LO: f64 = 0.7 * std::f64::consts::PI / 180.0;
 /// [rad] 1.5°.
 pub const GATE_HI: f64 = 1.5 * std::f64::consts::PI / 180.0;
+/// [rad] 3°.
+pub const GATE_EXCESS_LO: f64 = 3.0 * std::f64::consts::PI / 180.0;
+/// [rad] 6°.
+pub const GATE_EXCESS_HI: f64 = 6.0 * std::f64::consts::PI / 180.0;
+/// A roll rate that repeats bit for bit this many samples while the lateral acceleration moves by
+/// more than `STUCK_A_Y` is a stuck gyro (a real one's noise and the roll the a_y change brings
+/// move it): the tolerant update then treats it as lost (`DEGRADED_ROLL_RATE`).
+pub const STUCK_SAMPLES: u32 = 10;
+/// [m/s²]
+pub const STUCK_A_Y: f64 = 0.5;
 
 /// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -219,9 +234,11 @@ pub struct RollEstimator {
     pub degraded: u8,
     /// Time the estimate has been degraded without a break [s].
     pub degraded_time: f64,
-    /// The gate's low-passed |φ̄_s − φ̄̂| [rad] and the observer gain η₂ it gave last [1/s].
+    /// The gate's low-passed φ̄_s − φ̄̂ [rad] and the observer gain η₂ it gave last [1/s].
     pub gate: f64,
     pub eta2_now: f64,
+    /// The last roll rate, how many samples it has repeated and the a_y when it began.
+    stuck: (f64, u32, f64),
     /// Previous (roll rate, yaw rate) and their filtered derivatives (φ̈, ṙ) for the lever arms.
     prev_rates: Option<(f64, f64)>,
     pub rate_derivatives: (f64, f64),
@@ -279,6 +296,7 @@ impl RollEstimator {
             degraded_time: 0.0,
             gate: 0.0,
             eta2_now: tune.eta2,
+            stuck: (f64::NAN, 0, 0.0),
             prev_rates: None,
             rate_derivatives: (0.0, 0.0),
             a_y_compensated: 0.0,
@@ -306,6 +324,7 @@ impl RollEstimator {
         self.degraded_time = 0.0;
         self.gate = 0.0;
         self.eta2_now = self.tune.eta2;
+        self.stuck = (f64::NAN, 0, 0.0);
         self.prev_rates = None;
         self.rate_derivatives = (0.0, 0.0);
         self.a_y_compensated = 0.0;
@@ -372,7 +391,7 @@ impl RollEstimator {
             flags |= DEGRADED_A_Y;
             x.a_y = 0.0;
         }
-        if !ok(inp.roll_rate, 20.0) {
+        if !ok(inp.roll_rate, 20.0) || self.gyro_stuck(inp.roll_rate, x.a_y) {
             flags |= DEGRADED_ROLL_RATE;
             x.roll_rate = 0.0;
         }
@@ -389,6 +408,15 @@ impl RollEstimator {
         self.degraded = flags;
         self.degraded_time = if flags != 0 { self.degraded_time + x.dt } else { 0.0 };
         phi
+    }
+
+    /// Counts the samples the roll rate has repeated bit for bit (see `STUCK_SAMPLES`); true while
+    /// it is stuck with the lateral acceleration moving.
+    fn gyro_stuck(&mut self, roll_rate: f64, a_y: f64) -> bool {
+        let (last, n, a0) = self.stuck;
+        self.stuck = if roll_rate.to_bits() == last.to_bits() { (last, n.saturating_add(1), a0) } else { (roll_rate, 0, a_y) };
+        let (_, n, a0) = self.stuck;
+        n >= STUCK_SAMPLES && (a_y - a0).abs() > STUCK_A_Y
     }
 
     /// One sample; returns φ̂ [rad]. Non-finite inputs or dt ≤ 0 are an error and leave the
@@ -467,12 +495,14 @@ impl RollEstimator {
         let eta = self.tune.eta2;
         let fast = eta.max(ETA2_FAST);
         // the low-pass written without dividing by dt (any dt > 0), as the lever arms' derivative
-        let d = (x[0] - x[2]).abs();
+        let d = x[0] - x[2];
         self.gate += (d - self.gate) * dt / (GATE_TAU + dt);
         if !self.gate.is_finite() {
             self.gate = 0.0;
         }
-        let share = if no_gyro { 1.0 } else { ((self.gate - GATE_LO) / (GATE_HI - GATE_LO)).clamp(0.0, 1.0) };
+        // φ̄̂ beyond φ̄_s on its side: more roll than the model explains
+        let (lo, hi) = if self.gate * x[0] < 0.0 { (GATE_EXCESS_LO, GATE_EXCESS_HI) } else { (GATE_LO, GATE_HI) };
+        let share = if no_gyro { 1.0 } else { ((self.gate.abs() - lo) / (hi - lo)).clamp(0.0, 1.0) };
         eta + (fast - eta) * share
     }
 
