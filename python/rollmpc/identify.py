@@ -307,6 +307,41 @@ def _steady(a_y: np.ndarray, window_s: float = 1.0) -> np.ndarray:
 RELAX0 = 0.4   # m, the start of the relaxation length (a car tyre's is 0.3–0.6 m)
 
 
+def steady_roll_gain(logs):
+    """The car's static roll gain dφ/da_y [rad/(m/s²)] from the quasi-static samples of ``logs``
+    (a step steer's hold; a SISM on a car whose a_y rises slowly enough), model-free: in a steady
+    turn eq. 1 holds with v̇ from the GPS/INS velocity, φ = (a_y,meas − u·r − v̇)/g, and that roll
+    against a = u·r + v̇ is a line whose slope is the gain. With turns both ways (each ≥ 0.5 s)
+    the line's intercept takes the accelerometer's bias; turns one way only: through the origin
+    (a bias b then errs by b/(g·a): `rt`'s 0.01 m/s² 0.3 % at 3 m/s²). (gain, its relative 95 %
+    half-interval), or None with less than 1 s of steady turning."""
+    xs, ys = [], []
+    k = int(0.2 * RATE_HZ)
+    for lg in logs:
+        v = np.convolve(lg.v, np.ones(k) / k, mode="same")
+        a = lg.u * lg.yaw_rate + np.gradient(v, 1.0 / RATE_HZ)
+        smooth = np.convolve(lg.a_y, np.ones(k) / k, mode="same")
+        rate = np.abs(np.gradient(smooth, 1.0 / RATE_HZ))
+        n = int(RATE_HZ)
+        worst = np.array([rate[max(0, i - n):i + 1].max() for i in range(len(rate))])
+        idx = np.arange(len(rate))
+        turning = (worst < QUASI_STATIC) & (np.abs(smooth) > 0.5) & (idx > k) & (idx < len(rate) - k)
+        xs.append(a[turning])
+        ys.append((lg.a_y[turning] - a[turning]) / G)
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    if len(x) < RATE_HZ:
+        return None
+    both = min((x > 0).sum(), (x < 0).sum()) >= 0.5 * RATE_HZ
+    a_mat = np.column_stack([x, np.ones_like(x)]) if both else x[:, None]
+    coef, *_ = np.linalg.lstsq(a_mat, y, rcond=None)
+    r = y - a_mat @ coef
+    cov = np.linalg.inv(a_mat.T @ a_mat) * float(r @ r) / max(len(y) - a_mat.shape[1], 1)
+    gain = float(coef[0])
+    if not gain > 0:
+        return None
+    return gain, float(1.96 * math.sqrt(cov[0, 0]) / gain)
+
+
 def _values(base: VehicleParams) -> dict:
     return {"c_alpha_f": base.c_alpha_f, "c_alpha_r": base.c_alpha_r, "k_phi": base.k_phi, "b_phi": base.b_phi,
             "h_r": base.h_r, "i_xx": base.i_xx, "relax": RELAX0}
@@ -368,11 +403,24 @@ def identify(logs, base: VehicleParams | None = None, imu=None, use_roll: bool =
         raise ValueError(f"hold: {unknown[0]!r} is not a fitted field ({', '.join(f if f != 'h_r' else 'h_roll_axis' for f in FITTED)})")
     held: list[str] = [names.get(h, h) for h in hold]
     imu = mounting(logs, imu)
-    free = [n for n in FITTED if n not in held] + ["relax"]
+    # the static roll gain seen by the body, where the logs have steady turning: k_φ then follows
+    # from h_R (k_φ = m_s·h_R·(1/gain + g)) instead of being a free parameter — on a car built
+    # unlike the model (unsprung masses, tyre compliance) the dynamic fit trades k_φ against h_R
+    # and I_xx and misses the gain by 25 %, the quasi-static kinematics do not
+    roll_gain = None if "k_phi" in held else steady_roll_gain(logs)
+    if roll_gain is not None and roll_gain[1] > MAX_REL_CI:
+        roll_gain = None
+
+    def k_from_gain(hr):
+        return base.m_s * hr * (1.0 / roll_gain[0] + G)
+
+    free = [n for n in FITTED if n not in held and not (n == "k_phi" and roll_gain)] + ["relax"]
     while True:
         def residuals(z):
             p = dict(p0)
             p.update({n: p0[n] * zi for n, zi in zip(free, z)})
+            if roll_gain:
+                p["k_phi"] = k_from_gain(p["h_r"])
             out = []
             for lg, mm in zip(logs, meas):
                 sim = simulate_log(p, base, lg, imu)[:, :mm.shape[1]]
@@ -417,9 +465,16 @@ def identify(logs, base: VehicleParams | None = None, imu=None, use_roll: bool =
                 v, lo, hi = base.h_cg - v, base.h_cg - hi, base.h_cg - lo
             fitted[name] = float(v)
             ci[name] = [float(lo), float(hi)]
+        if roll_gain:
+            # k_φ from the steady roll gain and the fitted h_R; its interval from both
+            fitted_p["k_phi"] = k = k_from_gain(fitted_p["h_r"])
+            g_part = roll_gain[1] * (1.0 / roll_gain[0]) / (1.0 / roll_gain[0] + G)
+            h_part = half[free.index("h_r")] if "h_r" in free else 0.0
+            rel = math.hypot(g_part, h_part)
+            fitted["k_phi"], ci["k_phi"] = float(k), [float(k * (1 - rel)), float(k * (1 + rel))]
     held = ["h_roll_axis" if n == "h_r" else n for n in held if n != "relax"]
     changes = {("h_roll_axis" if n == "h_r" else n): (base.h_cg - fitted_p[n] if n == "h_r" else fitted_p[n])
-               for n in FITTED if n in free}
+               for n in FITTED if n in free or (n == "k_phi" and "k_phi" in fitted)}
     # l_s from the true RI where the log has it: eq. 16 reads RI = (2·h_R/l_s)·a_y,meas/g in the
     # linear range (a_y,meas carries g·φ), a regression through the origin
     # (steady samples only: in a transient the true RI leads and lags eq. 16, docs/theory.md §11)
