@@ -31,3 +31,24 @@ def test_summary_counts_each_target():
     assert d["above_linear_0.02"] == 2               # A (+0.15) and C (+0.43); B: the paper's spins
     assert lin["failed"] == 1 and lin["spins"] == 1 and lin["above_linear_0.02"] is None
     assert lin["peak_sideslip_deg"] == 80.0
+
+
+def test_the_axes_label_their_cells():
+    """The sensors axis runs every controller with the first preset and the default again with
+    each further one; the fitted-model axis the default once more, with the fitted model; the
+    summary keeps them apart and reports the estimate's worst cell and the cells outside the
+    estimate targets (`rt` 0.5° RMS / 1.5° max, `consumer` 0.8° / 2.5°)."""
+    cs = va.cells(["p"], ["fishhook"], {"p": [40.0]}, {"p": 0.1}, sensors=("rt", "consumer"), fitted={"p": "model"})
+    names = [(c.controller, c.sensors, c.model_name) for c in cs]
+    assert names == [("off", "rt", "derived"), ("linear", "rt", "derived"), ("brush", "rt", "derived"),
+                     ("default", "rt", "derived"), ("default", "consumer", "derived"), ("default", "rt", "fitted")]
+    assert cs[-1].model == "model"
+    rows = [dict(_cell("off", 1.0), sensors="rt", model="derived", est_rms_deg=9.0, est_max_deg=20.0),
+            dict(_cell("default", 0.8), sensors="rt", model="derived", est_rms_deg=0.2, est_max_deg=0.6),
+            dict(_cell("default", 0.8), sensors="consumer", model="derived", est_rms_deg=0.9, est_max_deg=1.0),
+            dict(_cell("default", 0.85), sensors="rt", model="fitted", est_rms_deg=0.3, est_max_deg=1.6)]
+    s = va.summary(va.verdicts(rows))
+    assert set(s) == {"default", "default [consumer]", "default [fitted]"}
+    assert s["default [consumer]"]["estimate_misses"] == 1 and s["default [consumer]"]["est_rms_worst_deg"] == 0.9
+    assert s["default [fitted]"]["estimate_misses"] == 1 and s["default"]["estimate_misses"] == 0
+    assert s["default"]["est_max_worst_cell"] == "p fishhook 40 mph"

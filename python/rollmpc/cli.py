@@ -421,12 +421,18 @@ def cmd_validate(args) -> int:
         except ValueError as e:
             raise UserError(f"--sensors: {e}") from None
     out = _out_dir(args.out, "out/validate")
-    n = len(va.cells(plants, mans, speeds, {p_: 0.0 for p_ in plants}, None, layouts, sensors=tuple(sensor_axis)))
+    models = args.models.split(",") if args.models else ["derived"]
+    for m_ in models:
+        if m_ not in ("derived", "fitted"):
+            raise UserError(f"--models: unknown controller model {m_!r}; known: derived, fitted")
+    fitting = {p_: True for p_ in plants} if "fitted" in models else None
+    n = len(va.cells(plants, mans, speeds, {p_: 0.0 for p_ in plants}, None, layouts, sensors=tuple(sensor_axis),
+                     fitted=fitting))
     bar = _progress("validate", n, False)
     try:
         res = va.run(plants, mans, speeds, workers=args.workers,
                      progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts,
-                     sensors=tuple(sensor_axis), **_slip(args))
+                     sensors=tuple(sensor_axis), models=tuple(models), **_slip(args))
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -441,6 +447,7 @@ def cmd_validate(args) -> int:
                + (f" --maneuvers {args.maneuvers}" if args.maneuvers else "")
                + (f" --layouts {args.layouts}" if args.layouts else "")
                + (f" --sensors {args.sensors}" if args.sensors else "")
+               + (f" --models {args.models}" if args.models else "")
                + ("" if args.slip_control else " --no-slip-control"))
     (out / "validation.md").write_text(va.markdown(res, command))
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
@@ -677,6 +684,9 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--layouts", default=None, help="comma-separated actuator layouts for the default controller: "
                                                      "in_wheel_awd, in_wheel_awd_brakes (the default controller's own), brakes, rear_tv, "
                                                      "front_motor, rear_motor")
+    va.add_argument("--models", default=None, metavar="MODEL[,MODEL...]",
+                    help="controller models: derived (published numbers; the nominal for our variants), fitted (each "
+                         "plant's own test logs through identify, for the default controller); default: derived")
     slip_flag(va)
     va.set_defaults(func=cmd_validate)
     tl = sub.add_parser("testlog", help="record an identification test (sism, sweep, step) on the plant with "

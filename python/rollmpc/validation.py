@@ -8,7 +8,10 @@ Each plant's SWA_0.3g comes from its own SISM at 50 mph. Sensors: the ``rt`` pre
 estimator told its mounting and error budget (``EstimatorTuning.for_sensors``); a sensors axis
 (``sensors=("rt", "consumer")``) runs the default controller(s) again with each further preset (the
 controller-off runs, sensor-independent for the car, and the paper's controllers once, with the
-first). Every cell reports the roll estimate's RMS and max error against the truth.
+first). Every cell reports the roll estimate's RMS and max error against the truth. A
+controller-model axis (``models=("derived", "fitted")``) runs the default controller again with the
+model each plant's own test logs give (:func:`fitted_model`: SISM, sweep and step steers left and
+right, ``rt`` sensors, :func:`rollmpc.identify.identify` from the derived model as the spec sheet).
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
 uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
@@ -149,6 +152,9 @@ class Cell:
     slip_control: object = DEFAULT_SLIP_CONTROL
     # the sensor preset (rollmpc.sensors.SensorParams.preset)
     sensors: str = SENSORS
+    # which controller model: "derived" (published numbers / the nominal) or "fitted" (from the
+    # plant's own test logs; then ``model`` carries it)
+    model_name: str = "derived"
 
 
 def run_cell(cell: Cell) -> dict:
@@ -161,6 +167,7 @@ def run_cell(cell: Cell) -> dict:
                      slip_control=cell.slip_control, **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
     except (ValueError, FloatingPointError, OverflowError) as e:
         return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "sensors": cell.sensors,
+                "model": cell.model_name,
                 "controller": cell.controller, "swa_rad": cell.swa_rad, "error": str(e), "ended": "error"}
     dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
     lifted = np.max(r.lift, axis=1) > 0.001
@@ -169,7 +176,7 @@ def run_cell(cell: Cell) -> dict:
     est_err = (r.roll_est - r.roll) / DEG
     return {
         "plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "controller": cell.controller,
-        "sensors": cell.sensors,
+        "sensors": cell.sensors, "model": cell.model_name,
         "est_rms_deg": float(np.sqrt(np.nanmean(est_err ** 2))) if len(r.t) else float("nan"),
         "est_max_deg": float(np.nanmax(np.abs(est_err))) if len(r.t) else float("nan"),
         "peak_abs_ri_true": float(np.nanmax(np.abs(r.ri_true))),
@@ -188,9 +195,10 @@ def controllers(layouts=()) -> tuple:
 
 
 def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None,
-          layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,)) -> list[Cell]:
+          layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), fitted: dict | None = None) -> list[Cell]:
     """Every cell: each controller with the first sensor preset; the default controller (and its
-    other layouts) again with each further preset."""
+    other layouts) again with each further preset; with ``fitted`` (plant → fitted VehicleParams)
+    the default controller with the first preset and that model."""
     custom = custom or {}
     out = []
     for p in plants:
@@ -200,7 +208,46 @@ def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None
                     for c in controllers(layouts):
                         if i == 0 or c == "default" or c.startswith("default/"):
                             out.append(Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)), slip_control, sens))
+                if fitted and p in fitted:
+                    spec = custom.get(p, (None, None))[0]
+                    out.append(Cell(p, m, s, "default", swa[p], spec, fitted[p], slip_control, sensors[0], "fitted"))
     return out
+
+
+# the test logs of a fitted model: (kind, direction)
+FIT_LOGS = (("sism", 1), ("sweep", 1), ("step", 1), ("step", -1))
+
+
+def fitted_model(name: str, spec=None, seed: int = 0):
+    """The controller model a user gets for plant ``name`` (or ``spec``) from its own test logs
+    (``FIT_LOGS`` at 50 mph, `rt` sensors, amplitudes from its SISM at 0.25 g), fitted by
+    :func:`rollmpc.identify.identify` from the derived model (:func:`controller_model`; the
+    nominal Equinox for our variants) as the spec sheet. Returns the Identification."""
+    import tempfile
+    import warnings
+    from pathlib import Path
+
+    from . import identify as idf
+    from .sensors import SensorParams
+    spec = spec or plant_spec(name)
+    base = controller_model(name) if spec is None or name in all_plant_names() else spec.prediction_params()
+    sp = SensorParams.rt()
+    with tempfile.TemporaryDirectory() as d:
+        logs = []
+        for i, (kind, direction) in enumerate(FIT_LOGS):
+            run, _ = idf.record(kind, spec, sp, seed + i, direction=direction)
+            path = Path(d) / f"{kind}_{i}.csv"
+            run.to_csv(path)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                logs.append(idf.read_log(path))
+        return idf.identify(logs, base, imu=(sp.imu_height, sp.imu_x))
+
+
+def _fit_job(job):
+    name, spec = job
+    res = fitted_model(name, spec)
+    return name, res.vehicle, {"fitted": res.fitted, "held": res.held}
 
 
 def verdicts(rows: list[dict]) -> list[dict]:
@@ -233,35 +280,52 @@ def verdicts(rows: list[dict]) -> list[dict]:
 
 
 def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None,
-        layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,)) -> dict:
+        layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), models=("derived",)) -> dict:
     """The matrix: SWA per plant, then every cell (on the local pool when workers > 1).
     ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams);
     ``slip_control``: every cell's actuator path with this wheel-slip control (default: a car's ABS /
     traction control; None: none, the bare plants); ``sensors``: the sensors axis (presets), the
-    first for every controller, the others for the default controller(s)."""
+    first for every controller, the others for the default controller(s); ``models``: with
+    "fitted", each plant's controller from its own test logs too (:func:`fitted_model`)."""
     custom = custom or {}
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
-    todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control, tuple(sensors))
+    fits = {}
+    if "fitted" in models:
+        for name, vehicle, info in pool_map(_fit_job, [(p, custom.get(p, (None,))[0]) for p in plants], workers):
+            fits[name] = (vehicle, info)
+    todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control, tuple(sensors),
+                 {p: v for p, (v, _) in fits.items()})
     rows = pool_map(run_cell, todo, workers, progress)
     rows = verdicts(rows)
     graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows, "summary": summary(rows),
             "sensors": list(sensors),
+            "fitted_models": {p: {"fields": {k: [_derived_value(p, custom, k), v] for k, v in info["fitted"].items()},
+                                  "held": info["held"]} for p, (_, info) in fits.items()},
             "pass": bool(graded) and all(r["pass"] for r in graded),
-            "fails_by_controller": {label(c, s): sum(1 for r in rows if r["controller"] == c and r["sensors"] == s
-                                                     and r["pass"] is False)
-                                    for s in sensors for c in controllers(layouts)
-                                    if c != "off" and any(r["controller"] == c and r["sensors"] == s for r in rows)},
-            "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {label(r['controller'], r['sensors'])}"
+            "fails_by_controller": {lab: sum(1 for r in rows if _lab(r) == lab and r["pass"] is False)
+                                    for lab in dict.fromkeys(_lab(r) for r in rows if r["controller"] != "off")},
+            "failed": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {_lab(r)}"
                        for r in graded if not r["pass"]],
-            "estimate_misses": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {label(r['controller'], r['sensors'])}"
+            "estimate_misses": [f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph {_lab(r)}"
                                 f" ({r['est_rms_deg']:.2f}° / {r['est_max_deg']:.2f}°)"
                                 for r in rows if r["controller"] != "off" and r.get("estimate_within_target") is False]}
 
 
-def label(controller: str, sensors: str) -> str:
-    """A controller's name in the tables: with its sensor preset where that is not the matrix's first."""
-    return controller if sensors == SENSORS else f"{controller} [{sensors}]"
+def label(controller: str, sensors: str, model: str = "derived") -> str:
+    """A controller's name in the tables: with its sensor preset where that is not the matrix's
+    first, and "fitted" where its model comes from the plant's test logs."""
+    tags = ([] if sensors == SENSORS else [sensors]) + ([] if model == "derived" else [model])
+    return controller + (f" [{', '.join(tags)}]" if tags else "")
+
+
+def _lab(r: dict) -> str:
+    return label(r["controller"], r.get("sensors", SENSORS), r.get("model", "derived"))
+
+
+def _derived_value(plant: str, custom: dict, field: str) -> float:
+    model = custom.get(plant, (None, None))[1] or controller_model(plant)
+    return float(getattr(model, field))
 
 
 QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],
@@ -287,18 +351,18 @@ def summary(rows: list[dict]) -> dict:
     lin_spins = {(r["plant"], r["maneuver"], r["speed_mph"]) for r in rows
                  if r["controller"] == "linear" and (r.get("spin") or "error" in r)}
     out = {}
-    groups = dict.fromkeys((r["controller"], r.get("sensors", SENSORS)) for r in rows)
-    for c, sens in groups:
+    groups = dict.fromkeys((r["controller"], _lab(r)) for r in rows)
+    for c, lab in groups:
         if c == "off":
             continue
-        mine = [r for r in rows if r["controller"] == c and r.get("sensors", SENSORS) == sens]
+        mine = [r for r in rows if _lab(r) == lab]
         ok = [r for r in mine if "error" not in r]
         above = [r for r in ok if c != "linear" and (r["plant"], r["maneuver"], r["speed_mph"]) not in lin_spins
                  and math.isfinite(r.get("ri_minus_linear", float("nan"))) and r["ri_minus_linear"] > 0.02]
         est = [r for r in ok if math.isfinite(r.get("est_rms_deg", float("nan")))]
         worst_rms = max(est, key=lambda r: r["est_rms_deg"], default=None)
         worst_max = max(est, key=lambda r: r["est_max_deg"], default=None)
-        out[label(c, sens)] = {
+        out[lab] = {
             "cells": len(mine), "failed": sum(1 for r in mine if r["pass"] is False),
             "errors": len(mine) - len(ok), "spins": sum(1 for r in ok if r["spin"]),
             "two_inch_lifts": sum(1 for r in ok if r["two_inch_lift"]),
@@ -341,6 +405,16 @@ def markdown(res: dict, command: str) -> str:
                      f"{m['peak_sideslip_deg']:.1f} | {m['ri_above_ri_max_0.10']} | {above} | "
                      f"{m['est_rms_worst_deg']:.2f} ({m['est_rms_worst_cell']}) | {m['est_max_worst_deg']:.2f} ({m['est_max_worst_cell']}) |")
     lines.append("")
+    if res.get("fitted_models"):
+        fields = list(dict.fromkeys(k for f in res["fitted_models"].values() for k in f["fields"]))
+        lines += ["Fitted controller models (`default [fitted]`: each plant's own test logs — "
+                  + ", ".join(f"{k} {'left' if d > 0 else 'right'}" for k, d in FIT_LOGS)
+                  + ", `rt` sensors — fitted from the derived model): derived → fitted.", "",
+                  "| plant | " + " | ".join(fields) + " | held |", "|---|" + "---|" * (len(fields) + 1)]
+        for p, f in res["fitted_models"].items():
+            cellv = [f"{f['fields'][k][0]:.4g} → {f['fields'][k][1]:.4g}" if k in f["fields"] else "—" for k in fields]
+            lines.append(f"| {p} | " + " | ".join(cellv) + f" | {', '.join(f['held']) or '—'} |")
+        lines.append("")
     plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
     for p in plants:
         lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
@@ -350,7 +424,7 @@ def markdown(res: dict, command: str) -> str:
             if r["plant"] != p:
                 continue
             if "error" in r:
-                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {label(r['controller'], r.get('sensors', SENSORS))} | error: {r['error']} ||||||||||")
+                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | error: {r['error']} ||||||||||")
                 continue
             ps = "—" if r["pass"] is None else ("yes" if r["pass"] else "**no**")
             dl = r.get("ri_minus_linear", float("nan"))
@@ -358,7 +432,7 @@ def markdown(res: dict, command: str) -> str:
             loss = "" if not math.isfinite(r["yaw_rate_loss"]) else f"{100 * r['yaw_rate_loss']:.0f} %"
             est = (f"{r['est_rms_deg']:.2f} / {r['est_max_deg']:.2f}" + (" **miss**" if r.get("estimate_within_target") is False else "")
                    if math.isfinite(r.get("est_rms_deg", float("nan"))) else "")
-            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {label(r['controller'], r.get('sensors', SENSORS))} | {r['peak_abs_ri_true']:.3f} | "
+            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | {r['peak_abs_ri_true']:.3f} | "
                          f"{'yes' if r['two_inch_lift'] else 'no'} | {r['lifted_wheel_s']:.2f} | {r['peak_abs_roll_deg']:.1f} | "
                          f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} | {est} |")
         lines.append("")
