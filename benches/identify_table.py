@@ -1,6 +1,7 @@
 """The identification table of docs/theory.md §11 ("Identification from test logs").
 
 Run: python benches/identify_table.py   (about 40 s; deterministic: seed 3)
+     python benches/identify_table.py --own-car   (each plant from its own logs; about 3 min)
 Each plant of tests/test_identify.py: SISM and sweep logs with the rt sensors, the fit started from
 the test's wrong unknowns; the error of each fitted field against PlantParams.prediction_params().
 """
@@ -18,7 +19,7 @@ from rollmpc.maneuvers import SineSweep, Sism  # noqa: E402
 
 FIELDS = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "i_xx", "h_roll_axis", "l_s")
 
-if __name__ == "__main__":
+if __name__ == "__main__" and "--own-car" not in sys.argv:
     print("| plant | C_αf | C_αr | k_φ | b_φ | I_xx | h_roll_axis | l_s | held |")
     print("|---|---|---|---|---|---|---|---|---|")
     with TemporaryDirectory() as d:
@@ -40,3 +41,63 @@ if __name__ == "__main__":
                 return f"{100 * (res.fitted[k] / getattr(truth, k) - 1):+.1f} %"
             cells = [err(k) for k in FIELDS]
             print(f"| {name} | " + " | ".join(cells) + f" | {', '.join(res.held)} |")
+
+
+def equivalent_table():
+    """``--own-car``: each plant's controller model from its own test logs (validation.fitted_model:
+    SISM, sweep, steps both ways, rt), the equivalent quantities the controller uses against the
+    car's own — the static roll gain dφ/da_y and the RI gain dRI/d(a_y,meas/g) read off the true
+    roll and the true RI (wheel loads) in the steps' steady turns — and the derived model's."""
+    import numpy as np
+
+    from rollmpc import validation as va
+    from rollmpc.pool import pool_map
+
+    def gains(v):
+        return v.m_s * v.h_r / (v.k_phi - v.m_s * 9.81 * v.h_r), 2 * v.h_r / v.l_s
+
+    rows = pool_map(_own_car_row, ["equinox", "equinox_mass_up", "equinox_hcg_up", "commonroad_ford_escort",
+                                   "commonroad_bmw_320i", "commonroad_vw_vanagon"], 2)
+    print("| plant | roll gain: car / derived / fitted [°/(m/s²)] | RI gain: car / derived / fitted | C_αf derived → fitted | C_αr derived → fitted | held |")
+    print("|---|---|---|---|---|---|")
+    for name, car_roll, car_ri, fit in rows:
+        d = va.controller_model(name)
+        (gd, rd), (gf, rf) = gains(d), gains(fit.vehicle)
+        deg = 180 / np.pi
+        print(f"| {name} | {car_roll * deg:.3f} / {gd * deg:.3f} ({100 * (gd / car_roll - 1):+.0f} %) / {gf * deg:.3f} "
+              f"({100 * (gf / car_roll - 1):+.0f} %) | {car_ri:.3f} / {rd:.3f} ({100 * (rd / car_ri - 1):+.0f} %) / {rf:.3f} "
+              f"({100 * (rf / car_ri - 1):+.0f} %) | {d.c_alpha_f:.4g} → {fit.vehicle.c_alpha_f:.4g} | "
+              f"{d.c_alpha_r:.4g} → {fit.vehicle.c_alpha_r:.4g} | {', '.join(fit.held) or '—'} |")
+
+
+def _own_car_row(name):
+    import warnings
+
+    import numpy as np
+
+    from rollmpc import SensorParams, simulate
+    from rollmpc import identify as idf
+    from rollmpc import validation as va
+    from rollmpc.maneuvers import StepSteer
+    warnings.simplefilter("ignore")
+    spec = va.plant_spec(name)
+    fit = va.fitted_model(name)
+    # the car's own gains: a perfect-sensor step each way, the steady part (the last 2 s)
+    xs, roll, ri = [], [], []
+    amp = idf.log_amplitude(spec, StepSteer().speed)
+    for d in (1, -1):
+        r = simulate(StepSteer(amplitude=amp, direction=d), plant=spec, controller=False,
+                     sensor_params=SensorParams.perfect().noiseless())
+        k = r.t >= r.t[-1] - 2.0
+        a_meas = r.a_y[k] * np.cos(r.roll[k]) + 9.81 * np.sin(r.roll[k])
+        xs.append((r.a_y[k], a_meas))
+        roll.append(r.roll[k])
+        ri.append(r.ri_true[k])
+    a = np.concatenate([x[0] for x in xs])
+    am = np.concatenate([x[1] for x in xs])
+    phi, rix = np.concatenate(roll), np.concatenate(ri)
+    return name, float(phi @ a / (a @ a)), float(rix @ (am / 9.81) / ((am / 9.81) @ (am / 9.81))), fit
+
+
+if __name__ == "__main__" and "--own-car" in sys.argv:
+    equivalent_table()
