@@ -20,6 +20,10 @@ def test_tutorial_runs(tmp_path, monkeypatch):
     # estimate within the rt targets (0.5° RMS, 1.5° max), its roll gain the car's
     assert (tmp_path / "my_van.toml").exists()
     assert ns["off"].two_inch_lift and not ns["on"].two_inch_lift
+    # the fitted model's peak RI near the spec-sheet model's (docs/validation.md, `default [fitted]`:
+    # within 0.06 in every cell; here +0.052)
+    ri_on, ri_derived = (np.max(np.abs(ns[k].ri_true)) for k in ("on", "derived"))
+    assert abs(ri_on - ri_derived) <= 0.06, (ri_on, ri_derived)
     err = ns["err"]
     assert np.sqrt(np.mean(err ** 2)) <= 0.5 and np.max(np.abs(err)) <= 1.5
     v = ns["fit"].vehicle

@@ -712,12 +712,13 @@ def build_parser() -> argparse.ArgumentParser:
     idp.add_argument("logs", nargs="+", metavar="LOG.csv")
     idp.add_argument("--base", default=None, metavar="BASE.toml",
                      help="[vehicle]: start and everything not fitted (default the paper's Equinox); its [sensors] "
-                          "table gives the accelerometer's mounting")
+                          "table gives the accelerometer's mounting where the logs' run.json does not")
     idp.add_argument("--out", required=True, metavar="FITTED.toml", help="the fitted vehicle, a [vehicle] table")
     idp.add_argument("--json", action="store_true", help="print the fitted fields, ci95 and held as JSON")
     idp.add_argument("--report", default=None, metavar="DIR", help="measured against fitted per signal, and the table")
     idp.add_argument("--imu-height", type=_imu_height, default=None,
-                     help="accelerometer height above the roll axis [m] (default from --base, else 0)")
+                     help="accelerometer height above the roll axis [m] (default: the logs' run.json, else "
+                          "--base's [sensors], else 0 with a warning)")
     idp.add_argument("--imu-x", type=_imu_x, default=None,
                      help="accelerometer distance ahead of the C.G. [m]")
     idp.add_argument("--with-roll", action="store_true", help="also fit the logs' roll_rad (a measured roll angle)")
