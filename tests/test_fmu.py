@@ -171,6 +171,9 @@ def test_simulate_fmu_with_an_input_table(fmu_path):
     signals["a_y"] = np.where(t > 0.2, 9.0 + 9.81 * 0.08, 0.0)
     signals["v"] = np.where(t > 0.2, -0.5, 0.0)
     signals["steer"] = np.where(t > 0.2, 0.09, 0.0)
+    # the body rolls into the turn (0.05 rad over 0.2 s): a roll rate that stayed bit for bit at 0
+    # while a_y stepped would be a stuck gyro, and the estimator would say so (status 4)
+    signals["roll_rate"] = np.where((t > 0.2) & (t < 0.4), 0.4 * np.sin(np.pi * (t - 0.2) / 0.2), 0.0)
     res = fmpy.simulate_fmu(str(fmu_path), start_time=0.0, stop_time=0.99, step_size=0.01, input=signals,
                             output=["torque_fl", "torque_fr", "roll_estimate", "ri_predicted", "status"])
     assert len(res) >= 99

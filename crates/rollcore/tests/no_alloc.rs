@@ -65,6 +65,39 @@ fn estimator_update_allocates_nothing() {
 /// (clarabel 0.11 rebuilds its timer tree in every `solve`, one heap allocation; that is inside
 /// the solver crate and not ours to remove).
 #[test]
+fn gated_and_stuck_gyro_paths_allocate_nothing() {
+    // a slow observer gain (as `for_sensors` sets for `rt`) and a gyro that goes wrong: its bias
+    // opens the gate (a fresh discretisation each sample), then it sticks while a_y moves (the
+    // tolerant update's stuck-gyro path)
+    let veh = VehicleParams::paper_equinox();
+    let tune = EstimatorTuning { eta2: 0.56, ..EstimatorTuning::paper_simulation() };
+    let mut est = RollEstimator::new(&veh, tune).unwrap();
+    let before = allocs();
+    let mut opened = false;
+    for k in 0..2000 {
+        let t = k as f64 * 0.01;
+        // biased against the turn, with its noise; then stuck
+        let roll_rate = if k < 1000 { -0.2 + 1e-4 * (k as f64).sin() } else { 0.05 };
+        let inp = EstimatorInput {
+            dt: 0.01,
+            roll_rate,
+            a_y: 6.0 + 2.0 * (t * 0.5).sin(),
+            yaw_rate: 0.3,
+            u: 20.0,
+            v: 0.0,
+            u_dot: 0.0,
+            v_dot: 0.0,
+            road_bank: 0.0,
+        };
+        est.update_tolerant(&inp);
+        opened |= k < 1000 && est.eta2_now > tune.eta2 && est.degraded == 0;
+    }
+    let after = allocs();
+    assert!(opened && est.degraded != 0, "the gate opened and the stuck gyro was flagged");
+    assert_eq!(after - before, 0, "estimator allocated {} times in 2000 updates", after - before);
+}
+
+#[test]
 fn mpc_step_allocations() {
     use rollcore::model::initial_state;
     use rollcore::qp::clarabel::ClarabelQp;
