@@ -158,14 +158,18 @@ def test_default_output_folder_is_created_on_a_fresh_checkout(tmp_path):
 
 @pytest.mark.slow
 def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
-    """The CI subset of the validation matrix (docs/validation.md): with the default controller
-    no spin, and no two-inch lift where the uncontrolled car lifts."""
+    """The CI subset of the validation matrix (docs/validation.md), with the consumer sensors as
+    its sensors axis: with the default controller no spin, and no two-inch lift where the
+    uncontrolled car lifts; the roll estimate within its targets in every controlled cell (`rt`
+    0.5° RMS and 1.5° max, `consumer` 0.8° and 2.5°)."""
     import json as _json
-    p = run_cli("validate", "--quick", "--json", "--out", tmp_path, timeout=600)
+    p = run_cli("validate", "--quick", "--sensors", "rt,consumer", "--json", "--out", tmp_path, timeout=600)
     assert p.returncode == 0, p.stderr
     res = _json.loads(p.stdout)
     cells = res["cells"]
     assert {c["controller"] for c in cells} == {"off", "linear", "brush", "default"}
+    assert {c["sensors"] for c in cells if c["controller"] == "default"} == {"rt", "consumer"}
+    assert res["estimate_misses"] == [] and all(c["estimate_within_target"] for c in cells if c["controller"] != "off")
     for c in cells:
         for key in ("plant", "maneuver", "speed_mph", "peak_abs_ri_true", "two_inch_lift", "lifted_wheel_s",
                     "rolled_over", "peak_abs_roll_deg", "peak_abs_sideslip_deg"):
