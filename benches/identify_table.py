@@ -58,16 +58,21 @@ def equivalent_table():
 
     rows = pool_map(_own_car_row, ["equinox", "equinox_mass_up", "equinox_hcg_up", "commonroad_ford_escort",
                                    "commonroad_bmw_320i", "commonroad_vw_vanagon"], 2)
-    print("| plant | roll gain: car / derived / fitted [°/(m/s²)] | RI gain: car / derived / fitted | C_αf derived → fitted | C_αr derived → fitted | held |")
+    def rel(x, ref):
+        return f"{100 * (x / ref - 1):+.0f} %"
+
+    print("| plant | roll gain [°/(m/s²)]: car / derived / fitted | RI gain: car / derived / fitted | "
+          "C_αf [kN/rad]: car / derived / fitted | C_αr [kN/rad]: car / derived / fitted | held |")
     print("|---|---|---|---|---|---|")
-    for name, car_roll, car_ri, fit in rows:
-        d = va.controller_model(name)
-        (gd, rd), (gf, rf) = gains(d), gains(fit.vehicle)
+    for name, car_roll, car_ri, car_cf, car_cr, fit in rows:
+        d, f = va.controller_model(name), fit.vehicle
+        (gd, rd), (gf, rf) = gains(d), gains(f)
         deg = 180 / np.pi
-        print(f"| {name} | {car_roll * deg:.3f} / {gd * deg:.3f} ({100 * (gd / car_roll - 1):+.0f} %) / {gf * deg:.3f} "
-              f"({100 * (gf / car_roll - 1):+.0f} %) | {car_ri:.3f} / {rd:.3f} ({100 * (rd / car_ri - 1):+.0f} %) / {rf:.3f} "
-              f"({100 * (rf / car_ri - 1):+.0f} %) | {d.c_alpha_f:.4g} → {fit.vehicle.c_alpha_f:.4g} | "
-              f"{d.c_alpha_r:.4g} → {fit.vehicle.c_alpha_r:.4g} | {', '.join(fit.held) or '—'} |")
+        print(f"| {name} | {car_roll * deg:.3f} / {gd * deg:.3f} ({rel(gd, car_roll)}) / {gf * deg:.3f} ({rel(gf, car_roll)}) | "
+              f"{car_ri:.3f} / {rd:.3f} ({rel(rd, car_ri)}) / {rf:.3f} ({rel(rf, car_ri)}) | "
+              f"{car_cf / 1e3:.0f} / {d.c_alpha_f / 1e3:.0f} ({rel(d.c_alpha_f, car_cf)}) / {f.c_alpha_f / 1e3:.0f} ({rel(f.c_alpha_f, car_cf)}) | "
+              f"{car_cr / 1e3:.0f} / {d.c_alpha_r / 1e3:.0f} ({rel(d.c_alpha_r, car_cr)}) / {f.c_alpha_r / 1e3:.0f} ({rel(f.c_alpha_r, car_cr)}) | "
+              f"{', '.join(fit.held) or '—'} |")
 
 
 def _own_car_row(name):
@@ -82,8 +87,11 @@ def _own_car_row(name):
     warnings.simplefilter("ignore")
     spec = va.plant_spec(name)
     fit = va.fitted_model(name)
-    # the car's own gains: a perfect-sensor step each way, the steady part (the last 2 s)
-    xs, roll, ri = [], [], []
+    # the car's own gains: a perfect-sensor step each way, the steady part (the last 2 s); the
+    # axle stiffnesses the same way, each axle's force from the steady-state balance
+    # (F_f = m·a·l_r/L, F_r = m·a·l_f/L) over its slip angle, the derived model's geometry
+    geo = va.controller_model(name)
+    xs, roll, ri, fa, fr = [], [], [], [], []
     amp = idf.log_amplitude(spec, StepSteer().speed)
     for d in (1, -1):
         r = simulate(StepSteer(amplitude=amp, direction=d), plant=spec, controller=False,
@@ -93,10 +101,20 @@ def _own_car_row(name):
         xs.append((r.a_y[k], a_meas))
         roll.append(r.roll[k])
         ri.append(r.ri_true[k])
+        lf, lr, m = geo.l_f, geo.l_r, geo.m
+        alpha_f = r.delta[k] - (r.v[k] + lf * r.yaw_rate[k]) / r.u[k]
+        alpha_r = -(r.v[k] - lr * r.yaw_rate[k]) / r.u[k]
+        fa.append((m * r.a_y[k] * lr / (lf + lr), alpha_f))
+        fr.append((m * r.a_y[k] * lf / (lf + lr), alpha_r))
     a = np.concatenate([x[0] for x in xs])
     am = np.concatenate([x[1] for x in xs])
     phi, rix = np.concatenate(roll), np.concatenate(ri)
-    return name, float(phi @ a / (a @ a)), float(rix @ (am / 9.81) / ((am / 9.81) @ (am / 9.81))), fit
+    def slope(pairs):
+        y, x = (np.concatenate([p[i] for p in pairs]) for i in (0, 1))
+        return float(y @ x / (x @ x))
+
+    return (name, float(phi @ a / (a @ a)), float(rix @ (am / 9.81) / ((am / 9.81) @ (am / 9.81))),
+            slope(fa), slope(fr), fit)
 
 
 if __name__ == "__main__" and "--own-car" in sys.argv:
