@@ -320,6 +320,25 @@ fn estimator_stats() {
     }
     println!("estimator:");
     report("estimator update (fixed dt)", t);
+    // the gate open (a slow η₂ and a gyro biased against the turn: a fresh discretisation of the
+    // observer each sample), in the same run as the cached path above
+    let tune = EstimatorTuning { eta2: 0.56, ..EstimatorTuning::paper_simulation() };
+    let mut est = RollEstimator::new(&veh, tune).unwrap();
+    let biased = |k: u32| EstimatorInput { roll_rate: est_input(k).roll_rate - 0.2, a_y: 5.0, ..est_input(k) };
+    for k in 0..600u32 {
+        est.update(&biased(k)).unwrap();
+    }
+    let mut t = Vec::with_capacity(20000);
+    let mut open = 0usize;
+    for k in 600..20600u32 {
+        let inp = biased(k);
+        let t0 = Instant::now();
+        black_box(est.update(&inp).unwrap());
+        t.push(t0.elapsed().as_secs_f64());
+        open += usize::from(est.eta2_now > tune.eta2);
+    }
+    println!("  (gate open in {open} of {} samples)", t.len());
+    report("estimator update, gate open", t);
 }
 
 fn criterion_benches(c: &mut Criterion, tr: &Trace) {
