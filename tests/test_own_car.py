@@ -56,17 +56,20 @@ def _errors(r):
 
 
 @pytest.mark.parametrize("sensors", ["rt", "consumer"])
-@pytest.mark.parametrize("plant", ["equinox", "vw_vanagon", "bmw_320i"])
+@pytest.mark.parametrize("plant", ["equinox", "vw_vanagon", "bmw_320i", "ford_escort"])
 def test_estimate_meets_its_targets_on_every_kind_of_car(plant, sensors):
-    """The 50 mph fishhook on our Equinox, 32 mph on the Vanagon, 50 mph on the BMW (each plant's
-    SWA_0.3g at 50 mph, rounded), controller on, the estimator in the loop: the estimate within
-    the targets (`rt` ≤ 0.5° RMS and 1.5° max; `consumer` 0.8° and 2.5°). With the paper's
+    """The 50 mph fishhook on our Equinox, 32 mph on the Vanagon, 50 mph on the BMW and the Escort
+    (each plant's SWA_0.3g at 50 mph, rounded), controller on, the estimator in the loop: the
+    estimate within the targets (`rt` ≤ 0.5° RMS and 1.5° max; `consumer` 0.8° and 2.5°), no
+    two-inch lift. (The Escort with `consumer` sensors lifted two inches while the MPC got the
+    GNSS's velocity 0.1 s late at 10 Hz; with the estimator's v̂ it holds, RI 0.71.) With the paper's
     observer gain (η₂ 38.5 1/s; `python benches/estimator_table.py`) the Vanagon's `rt` estimate
     is 0.56°/2.65° and the consumer's 0.48°/2.14°; on our plant 0.17°/0.75° and 0.21°/0.95°, the
     bounds here with 0.05° added (no worse than the paper's observer)."""
     spec, speed, swa = {"equinox": (rollmpc.PlantParams.paper_equinox(0.747), 50.0, 26.42),
                         "vw_vanagon": (CommonRoadVehicle(3), 32.0, 16.15),
-                        "bmw_320i": (CommonRoadVehicle(2), 50.0, 16.11)}[plant]
+                        "bmw_320i": (CommonRoadVehicle(2), 50.0, 16.11),
+                        "ford_escort": (CommonRoadVehicle(1), 50.0, 16.15)}[plant]
     r = _fishhook(spec, speed, swa, sensors)
     rms, peak = _errors(r)
     lim_rms, lim_max = TARGETS[sensors]

@@ -20,6 +20,12 @@ from .sensors import SensorParams, Sensors
 
 # the actuator path's default: a car's ABS / traction control (docs/theory.md §11)
 DEFAULT_SLIP_CONTROL = SlipControl()
+# a GPS/INS velocity later than this (latency plus half a sample) reaches the MPC through the
+# estimator's lateral-velocity observer (RollEstimator.v_hat: the IMU bridges its samples), a
+# prompter one as it is; `rt` (100 Hz, 3.5 ms: 8.5 ms) as it is, `consumer` (10 Hz, 0.1 s: 0.15 s)
+# through v_hat — the raw one, 0.15 s late in a 1.3 Hz maneuver, set up a roll oscillation that
+# lifted the Ford Escort two inches (docs/theory.md, "Roll estimate on a car unlike its model")
+LATE_VELOCITY = 0.02   # s
 
 G = 9.81
 TWO_INCH = 0.0508  # m
@@ -102,6 +108,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     est.update(1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"], meas["yaw_rate"], gps["u"], gps["v"],
                gps["u_dot"], gps["v_dot"], 0.0, False)
     adj = np.zeros(4)
+    late_velocity = sp.gps_latency + 0.5 / sp.gps_rate_hz > LATE_VELOCITY
     out = None
     k_done = 0
     for k in range(n):
@@ -135,7 +142,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         if mpc is not None and k % mpc_every == 0 and not any(f.skip_mpc(t) for f in faults):
             roll_in = est.roll if use_estimate else truth["roll"]
             # GPS lost: the last good velocities (documented in rollmpc.faults)
-            step_in = (good_gps["u"], good_gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
+            step_in = (good_gps["u"], est.v_hat if late_velocity else good_gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
                        hw / pp.steering_ratio)
             ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc
             t0 = time.perf_counter()

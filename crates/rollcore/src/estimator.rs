@@ -57,6 +57,13 @@ pub const GATE_EXCESS_HI: f64 = 6.0 * std::f64::consts::PI / 180.0;
 pub const STUCK_SAMPLES: u32 = 10;
 /// [m/s²]
 pub const STUCK_A_Y: f64 = 0.5;
+/// Gain of the lateral-velocity observer [1/s] (`v_hat`): v̂ integrates the lateral acceleration
+/// the IMU gives, v̇ = a_y,c − r·u − g·sin φ̂, and is pulled toward the GPS/INS velocity at this
+/// rate. Its errors: an accelerometer bias b leaves b/K_V (a consumer IMU's 0.08 m/s²: 0.04 m/s),
+/// and of a GNSS velocity late by L (a 10 Hz one: L plus half a sample) the pull passes about
+/// K_V·L of its lag — a 10 Hz velocity 0.1 s late reaches the MPC with half its error or less
+/// (docs/theory.md, "Roll estimate on a car unlike its model").
+pub const K_V: f64 = 2.0;
 
 /// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -239,6 +246,8 @@ pub struct RollEstimator {
     pub eta2_now: f64,
     /// The last roll rate, how many samples it has repeated and the a_y when it began.
     stuck: (f64, u32, f64),
+    /// The lateral-velocity observer's v̂ [m/s] (see `K_V`); None before the first sample.
+    v_hat: Option<f64>,
     /// Previous (roll rate, yaw rate) and their filtered derivatives (φ̈, ṙ) for the lever arms.
     prev_rates: Option<(f64, f64)>,
     pub rate_derivatives: (f64, f64),
@@ -297,6 +306,7 @@ impl RollEstimator {
             gate: 0.0,
             eta2_now: tune.eta2,
             stuck: (f64::NAN, 0, 0.0),
+            v_hat: None,
             prev_rates: None,
             rate_derivatives: (0.0, 0.0),
             a_y_compensated: 0.0,
@@ -325,6 +335,7 @@ impl RollEstimator {
         self.gate = 0.0;
         self.eta2_now = self.tune.eta2;
         self.stuck = (f64::NAN, 0, 0.0);
+        self.v_hat = None;
         self.prev_rates = None;
         self.rate_derivatives = (0.0, 0.0);
         self.a_y_compensated = 0.0;
@@ -338,6 +349,25 @@ impl RollEstimator {
     /// The current roll estimate φ̂ [rad].
     pub fn roll(&self) -> f64 {
         self.states()[1]
+    }
+
+    /// The lateral velocity v̂ [m/s] of the observer `K_V` describes: the GPS/INS velocity with
+    /// the IMU's acceleration bridging its samples and its latency (0 before the first sample).
+    pub fn v_hat(&self) -> f64 {
+        self.v_hat.unwrap_or(0.0)
+    }
+
+    /// v̂ over dt: the IMU's v̇ and the pull of the measured v. Uses the roll estimate of the
+    /// previous sample. Without the GPS/INS (`gps` false: no u for r·u either) v̂ is held.
+    fn advance_v(&mut self, dt: f64, a_y: f64, yaw_rate: f64, u: f64, v: f64, gps: bool) {
+        if !gps {
+            return;
+        }
+        let next = match self.v_hat {
+            None => v,
+            Some(vh) => vh + dt * (a_y - yaw_rate * u - G * self.roll().sin() + K_V * (v - vh)),
+        };
+        self.v_hat = Some(if next.is_finite() && next.abs() <= 100.0 { next } else { v });
     }
 
     /// σ of eq. 4: the variance of |a_y| over the window (population variance of what it
@@ -404,7 +434,7 @@ impl RollEstimator {
         }
         let gamma = if flags & (DEGRADED_GPS | DEGRADED_YAW_RATE | DEGRADED_LOW_SPEED) != 0 { Some(1.0) } else { None };
         let hold = flags & DEGRADED_A_Y != 0;
-        let phi = self.advance(&x, gamma, hold, flags & DEGRADED_ROLL_RATE != 0);
+        let phi = self.advance(&x, gamma, hold, flags & DEGRADED_ROLL_RATE != 0, flags & DEGRADED_GPS == 0);
         self.degraded = flags;
         self.degraded_time = if flags != 0 { self.degraded_time + x.dt } else { 0.0 };
         phi
@@ -438,13 +468,14 @@ impl RollEstimator {
         let slow = inp.u < self.tune.min_speed;
         self.degraded = if slow { DEGRADED_LOW_SPEED } else { 0 };
         self.degraded_time = if slow { self.degraded_time + dt } else { 0.0 };
-        Ok(self.advance(inp, if slow { Some(1.0) } else { None }, false, false))
+        Ok(self.advance(inp, if slow { Some(1.0) } else { None }, false, false, true))
     }
 
     /// The estimator proper on checked inputs; `gamma2` overrides the blend weight, `hold_phi_s`
     /// keeps the last stationary value (and leaves the variance window alone); `no_gyro`: the
-    /// roll rate was replaced by zero, so the observer follows φ_s with the fast gain.
-    fn advance(&mut self, inp: &EstimatorInput, gamma2: Option<f64>, hold_phi_s: bool, no_gyro: bool) -> f64 {
+    /// roll rate was replaced by zero, so the observer follows φ_s with the fast gain; `gps`: u, v
+    /// are usable (the lateral-velocity observer's input).
+    fn advance(&mut self, inp: &EstimatorInput, gamma2: Option<f64>, hold_phi_s: bool, no_gyro: bool, gps: bool) -> f64 {
         let dt = inp.dt;
         // lever arms: the accelerometer reads a_y + x·ṙ − h·φ̈ (sensors at a mounting point)
         if let Some((p0, r0)) = self.prev_rates {
@@ -457,6 +488,8 @@ impl RollEstimator {
         self.prev_rates = Some((inp.roll_rate, inp.yaw_rate));
         let a_y = inp.a_y + self.tune.imu_height * self.rate_derivatives.0 - self.tune.imu_x * self.rate_derivatives.1;
         self.a_y_compensated = a_y;
+        // a replaced a_y (hold_phi_s) would integrate as 0: v̂ is held then, as without the GPS
+        self.advance_v(dt, a_y, inp.yaw_rate, inp.u, inp.v, gps && !hold_phi_s);
         if hold_phi_s && self.x.is_some() {
             return self.filter(dt, self.phi_s, inp.roll_rate, no_gyro);
         }
@@ -567,6 +600,35 @@ mod tests {
         assert!(est.update(&input(0.0, 2.0)).is_err());
         assert!(est.update(&input(0.01, f64::NAN)).is_err());
         assert_eq!(before, (est.states(), est.n_updates, est.window.clone(), est.head));
+    }
+
+    #[test]
+    fn v_hat_bridges_a_late_slow_velocity() {
+        // v swings by 0.5 m/s over 1 s (a lane change's sideslip build-up, v̇ up to 1.6 m/s²) at
+        // u = 20 m/s, r = 0, the body rolling as eq. 3 says: the accelerometer reads v̇ + g·sin φ
+        // with the roll rate to match; the GPS/INS gives v (and v̇) at 10 Hz, 0.1 s late. v̂'s
+        // worst error is under half the late GPS's (0.070 against 0.147 m/s: the pull toward the
+        // late velocity still passes K_V·L of its lag).
+        // the estimator as `for_sensors` tunes it for such a GNSS: eq. 3 weighted, a slow η₂
+        let veh = VehicleParams::paper_equinox();
+        let tune = EstimatorTuning { gamma_l: 0.98, gamma_u: 1.0, eta2: 2.5, ..EstimatorTuning::paper_simulation() };
+        let mut est = RollEstimator::new(&veh, tune).unwrap();
+        let gain = veh.m_s * veh.h_r() / (veh.k_phi - veh.m_s * G * veh.h_r());
+        let v_of = |t: f64| 0.25 * (1.0 - (std::f64::consts::PI * (t - 1.0).clamp(0.0, 1.0)).cos());
+        let vdot_of = |t: f64| if (1.0..2.0).contains(&t) { 0.25 * std::f64::consts::PI * (std::f64::consts::PI * (t - 1.0)).sin() } else { 0.0 };
+        let (mut worst_gps, mut worst_hat) = (0.0f64, 0.0f64);
+        for k in 0..400 {
+            let t = k as f64 * 0.01;
+            let phi = gain * vdot_of(t);
+            let roll_rate = (gain * vdot_of(t + 0.005) - gain * vdot_of(t - 0.005)) / 0.01;
+            let late = ((t - 0.1).max(0.0) * 10.0).floor() / 10.0;
+            let v_gps = v_of(late);
+            let inp = EstimatorInput { v: v_gps, v_dot: vdot_of(late), roll_rate, a_y: vdot_of(t) + G * phi.sin(), ..input(0.01, 0.0) };
+            est.update(&inp).unwrap();
+            worst_gps = worst_gps.max((v_gps - v_of(t)).abs());
+            worst_hat = worst_hat.max((est.v_hat() - v_of(t)).abs());
+        }
+        assert!(worst_hat < 0.5 * worst_gps, "v_hat {worst_hat} against the GPS's {worst_gps}");
     }
 
     #[test]

@@ -794,6 +794,12 @@ impl PyRollEstimator {
     fn phi_s1(&self) -> f64 {
         self.inner.phi_s1
     }
+    /// The lateral velocity v̂ [m/s]: the GPS/INS v with the IMU's acceleration bridging its
+    /// samples and latency (rollcore's `K_V`).
+    #[getter]
+    fn v_hat(&self) -> f64 {
+        self.inner.v_hat()
+    }
     /// The observer gain η₂ of the last sample [1/s]: the tuning's, or higher where the gate
     /// opened (a gyro that disagrees with the stationary value, or none).
     #[getter]
