@@ -218,19 +218,21 @@ def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None
 FIT_LOGS = (("sism", 1), ("sweep", 1), ("step", 1), ("step", -1))
 
 
-def fitted_model(name: str, spec=None, seed: int = 0):
+def fitted_model(name: str, spec=None, seed: int = 0, base=None):
     """The controller model a user gets for plant ``name`` (or ``spec``) from its own test logs
     (``FIT_LOGS`` at 50 mph, `rt` sensors, amplitudes from its SISM at 0.25 g), fitted by
     :func:`rollmpc.identify.identify` from the derived model (:func:`controller_model`; the
-    nominal Equinox for our variants) as the spec sheet. Returns the Identification."""
+    nominal Equinox for our variants; ``base`` for a plant not in the registry) as the spec sheet.
+    Returns the Identification."""
     import tempfile
     import warnings
     from pathlib import Path
 
     from . import identify as idf
     from .sensors import SensorParams
+    if base is None:
+        base = controller_model(name) if name in all_plant_names() else spec.prediction_params()
     spec = spec or plant_spec(name)
-    base = controller_model(name) if spec is None or name in all_plant_names() else spec.prediction_params()
     sp = SensorParams.rt()
     with tempfile.TemporaryDirectory() as d:
         logs = []
@@ -245,8 +247,8 @@ def fitted_model(name: str, spec=None, seed: int = 0):
 
 
 def _fit_job(job):
-    name, spec = job
-    res = fitted_model(name, spec)
+    name, spec, base = job
+    res = fitted_model(name, spec, base=base)
     return name, res.vehicle, {"fitted": res.fitted, "held": res.held}
 
 
@@ -291,7 +293,8 @@ def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
     fits = {}
     if "fitted" in models:
-        for name, vehicle, info in pool_map(_fit_job, [(p, custom.get(p, (None,))[0]) for p in plants], workers):
+        jobs = [(p, *custom.get(p, (None, None))) for p in plants]
+        for name, vehicle, info in pool_map(_fit_job, jobs, workers):
             fits[name] = (vehicle, info)
     todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control, tuple(sensors),
                  {p: v for p, (v, _) in fits.items()})
