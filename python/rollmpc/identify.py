@@ -320,12 +320,9 @@ def steady_roll_gain(logs):
     for lg in logs:
         v = np.convolve(lg.v, np.ones(k) / k, mode="same")
         a = lg.u * lg.yaw_rate + np.gradient(v, 1.0 / RATE_HZ)
-        smooth = np.convolve(lg.a_y, np.ones(k) / k, mode="same")
-        rate = np.abs(np.gradient(smooth, 1.0 / RATE_HZ))
-        n = int(RATE_HZ)
-        worst = np.array([rate[max(0, i - n):i + 1].max() for i in range(len(rate))])
-        idx = np.arange(len(rate))
-        turning = (worst < QUASI_STATIC) & (np.abs(smooth) > 0.5) & (idx > k) & (idx < len(rate) - k)
+        # the steady samples of l_s's regression, less the smoothing's edges
+        idx = np.arange(len(a))
+        turning = _steady(lg.a_y) & (idx > k) & (idx < len(a) - k)
         xs.append(a[turning])
         ys.append((lg.a_y[turning] - a[turning]) / G)
     x, y = np.concatenate(xs), np.concatenate(ys)

@@ -303,8 +303,10 @@ def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom
     graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows, "summary": summary(rows),
             "sensors": list(sensors),
-            "fitted_models": {p: {"fields": {k: [_derived_value(p, custom, k), v] for k, v in info["fitted"].items()},
-                                  "held": info["held"]} for p, (_, info) in fits.items()},
+            "fitted_models": {p: {"fields": {k: [float(getattr(derived, k)), v] for k, v in info["fitted"].items()},
+                                  "held": info["held"]}
+                              for p, (_, info) in fits.items()
+                              for derived in [custom.get(p, (None, None))[1] or controller_model(p)]},
             "pass": bool(graded) and all(r["pass"] for r in graded),
             "fails_by_controller": {lab: sum(1 for r in rows if _lab(r) == lab and r["pass"] is False)
                                     for lab in dict.fromkeys(_lab(r) for r in rows if r["controller"] != "off")},
@@ -324,11 +326,6 @@ def label(controller: str, sensors: str, model: str = "derived") -> str:
 
 def _lab(r: dict) -> str:
     return label(r["controller"], r.get("sensors", SENSORS), r.get("model", "derived"))
-
-
-def _derived_value(plant: str, custom: dict, field: str) -> float:
-    model = custom.get(plant, (None, None))[1] or controller_model(plant)
-    return float(getattr(model, field))
 
 
 QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],

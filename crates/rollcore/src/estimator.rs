@@ -116,7 +116,7 @@ impl EstimatorTuning {
     /// Table 2, simulation: f₁ 183, f₂ 152, η₁ 9.4, η₂ 38.5.
     pub fn paper_simulation() -> Self {
         let (gamma_u, gamma_l, xi, n_a) = Self::blend();
-        Self { f1: 183.0, f2: 152.0, eta1: 9.4, eta2: 38.5, gamma_u, gamma_l, xi, n_a, imu_height: 0.0, imu_x: 0.0, min_speed: MIN_SPEED }
+        Self { f1: 183.0, f2: 152.0, eta1: 9.4, eta2: ETA2_FAST, gamma_u, gamma_l, xi, n_a, imu_height: 0.0, imu_x: 0.0, min_speed: MIN_SPEED }
     }
 
     /// Table 2, experiment: f₁ 218, f₂ 165, η₁ 10.6, η₂ 52.
@@ -551,17 +551,18 @@ impl RollEstimator {
             Some(x) => {
                 let eta2 = self.gated_eta2(&x, dt, no_gyro);
                 self.eta2_now = eta2;
-                if eta2 == self.tune.eta2 {
+                let fresh;
+                let tr = if eta2 == self.tune.eta2 {
                     if self.cached.map(|(d, _)| d != dt).unwrap_or(true) {
                         self.cached = Some((dt, estimator_transition(&self.tune, dt)));
                     }
-                    let tr = &self.cached.as_ref().expect("set above").1;
-                    tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
+                    &self.cached.as_ref().expect("set above").1
                 } else {
                     // the gate is open: this sample's gain, discretised for this sample only
-                    let tr = estimator_transition(&EstimatorTuning { eta2, ..self.tune }, dt);
-                    tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
-                }
+                    fresh = estimator_transition(&EstimatorTuning { eta2, ..self.tune }, dt);
+                    &fresh
+                };
+                tr.phi * x + tr.gamma0 * self.w_prev + tr.gamma1 * (w - self.w_prev)
             }
         };
         self.x = Some(x);
