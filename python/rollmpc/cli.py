@@ -520,14 +520,13 @@ def cmd_identify(args) -> int:
     import warnings as _w
     try:
         logs = [idf.read_log(p) for p in args.logs]
+        with _w.catch_warnings(record=True) as caught:
+            _w.simplefilter("always")
+            from_logs = idf.mounting(logs, None, default=imu or (0.0, 0.0))
         if args.imu_height is not None or args.imu_x is not None:
-            logs_imu = idf.mounting(logs, None) if any(lg.imu for lg in logs) else (0.0, 0.0)
-            imu = (args.imu_height if args.imu_height is not None else (imu or logs_imu)[0],
-                   args.imu_x if args.imu_x is not None else (imu or logs_imu)[1])
+            imu = (args.imu_height if args.imu_height is not None else from_logs[0],
+                   args.imu_x if args.imu_x is not None else from_logs[1])
         else:
-            with _w.catch_warnings(record=True) as caught:
-                _w.simplefilter("always")
-                from_logs = idf.mounting(logs, None, default=imu or (0.0, 0.0))
             if any(lg.imu for lg in logs) and imu is not None and tuple(imu) != tuple(from_logs):
                 raise UserError(f"--base {args.base}: its [sensors] mounting {tuple(imu)} m contradicts the logs' "
                                 f"{tuple(from_logs)} m (recorded by testlog); give --imu-height/--imu-x to choose")
