@@ -155,6 +155,8 @@ class CommonRoadPlant:
         p = copy.deepcopy(params[spec.vehicle]())
         p.steering.v_min, p.steering.v_max = -STEER_RATE_MAX, STEER_RATE_MAX
         self.spec, self.p, self.dt = spec, p, float(dt)
+        # the C.G. above the roll axis, as prediction_params derives it (h_cg − h_roll_axis)
+        self._h_r = p.h_s - 0.5 * (p.h_raf + p.h_rar)
         self._tm, self._mb = tm, mb
         self.s = np.array(init_mb([0.0, 0.0, 0.0, float(speed), 0.0, 0.0, 0.0], p), dtype=float)
         self.t = 0.0
@@ -281,10 +283,9 @@ class CommonRoadPlant:
         ri = (load[1] + load[3] - load[0] - load[2]) / total if total > 0 else math.copysign(1.0, -s[6])
         # the model's v is its sprung mass C.G.'s; ours (and every sensor's mounting, rollmpc.sensors)
         # is the point of the roll axis below it, h_R lower: v + h_R·φ̇, a_y + h_R·φ̈ in our axes
-        h_r = p.h_s - 0.5 * (p.h_raf + p.h_rar)
         roll_rate, roll_accel = -s[7], -f[7]
-        u, v, r = s[3], s[10] + h_r * roll_rate, s[5]
-        v_dot = f[10] + h_r * roll_accel
+        u, v, r = s[3], s[10] + self._h_r * roll_rate, s[5]
+        v_dot = f[10] + self._h_r * roll_accel
         # each wheel's longitudinal slip (ω·R_w − v_x)/|v_x|, v_x its centre's speed along it, in
         # our wheel order (fl, fr, rl, rr; left at +y): what an ESC's slip control acts on
         (cd, sd), omega = (math.cos(s[2]), math.sin(s[2])), s[23:27][OURS_TO_MODEL]

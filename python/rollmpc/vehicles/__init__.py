@@ -73,9 +73,7 @@ def contents(name: str) -> str:
         plant = PlantParams.paper_equinox(0.647 if name.endswith("experiment") else 0.747)
         tables = {"vehicle": plant.prediction_params(), "plant": plant}
     else:
-        from ..plants.commonroad import VEHICLES, CommonRoadVehicle
-        number = {v: k for k, v in VEHICLES.items()}[name[len("commonroad_"):]]
-        tables = {"vehicle": CommonRoadVehicle(number).prediction_params()}
+        tables = {"vehicle": library_plant(name).prediction_params()}
     header = "".join(f"# {line}\n" for line in SOURCES[name].splitlines())
     buf = io.BytesIO()
     tomli_w.dump({k: to_dict(v) for k, v in tables.items()}, buf)
