@@ -1,0 +1,43 @@
+"""The step's instruction count cannot regress unnoticed: callgrind counts the MPC step over the
+recorded traces and the random states (benches/step_count.py) and the p99 stays under a bound
+10 % above the figures docs/performance.md states ("The step, counted"). Counted, not clocked:
+the same binary and inputs give the same counts on any x86-64 host, whatever else it runs."""
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
+import step_count  # noqa: E402
+
+# p99 of the whole step's instructions, as `python benches/step_count.py` prints them
+P99 = {"recorded traces": 33_012, "random states": 43_659}
+# every stage is counted: the stages' sum is the step (benches/step_instructions.py's totals)
+P50 = {"recorded traces": 19_684, "random states": 25_624}
+
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("cargo")]
+
+
+@pytest.fixture(scope="module")
+def binary():
+    if shutil.which("valgrind") is None:
+        pytest.fail("valgrind is needed (Debian's package `valgrind`; .ci/run installs it)")
+    return step_count.bench_binary()
+
+
+@pytest.mark.parametrize("name", sorted(P99))
+def test_step_instructions_p99_does_not_regress(binary, name):
+    counts = step_count.stage_counts(binary, random=name == "random states")
+    s = step_count.summary(counts)
+    assert s["steps"] == (873 if name == "recorded traces" else 10_000)
+    # no stage is empty: a renamed function would silently move its cost to the next stage
+    for stage in step_count.STAGES:
+        assert s[stage]["p50"] > 500, (stage, s[stage])
+    assert s["step"]["p99"] <= 1.10 * P99[name], (
+        f"{name}: step p99 {s['step']['p99']:.0f} instructions, more than 10 % above {P99[name]}")
+    # a large drop is news too: the docs' figures would be stale
+    assert s["step"]["p99"] >= 0.80 * P99[name], s["step"]
+    assert abs(s["step"]["p50"] - P50[name]) <= 0.10 * P50[name], s["step"]
