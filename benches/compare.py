@@ -4,7 +4,10 @@ the recorded operating points (benches/data), all measured in one run.
     pip install '.[bench]' && python benches/compare.py [--markdown docs/performance_table.md]
 
 The reference step here is written in numpy/scipy (scipy.linalg.expm, vectorised condensing) and
-solved by DAQP, OSQP, clarabel's Python package and quadprog; each answer is checked against
+solved by DAQP, OSQP, clarabel's Python package and quadprog, and in CasADi (the model,
+discretisation and condensing as one SX function, solved by its bundled qpOASES, hot-started);
+both implement the paper's options (no steer preview, the four motors only), and rollmpc runs
+with the same options here; each answer is checked against
 rollmpc's (first move within 1 N·m, objective within 1e-6 relative plus 1e-8 absolute, clarabel's gap tolerance), with the variables scaled to
 kN·m (as rollmpc does) and, to show why that matters, unscaled.
 """
@@ -26,13 +29,18 @@ G = 9.81
 DATA = Path(__file__).parent / "data"
 
 
-def load(name):
+def load(name, reference=True):
+    """The trace's vehicle, tuning and points; `reference`: with the paper's options (below)."""
     path = DATA / f"{name}.csv"
     header = path.read_text().splitlines()[0]
     kv = dict(x.split("=") for x in header[1:].split())
     pts = np.loadtxt(path, delimiter=",", skiprows=2)
     veh = PlantParams.paper_equinox(float(kv["h_cg"])).prediction_params()
+    # the paper's options, which the reference stacks here implement: no steer preview, the
+    # four motors only (rollmpc's QP is then the same to rounding: tests/test_compare.py)
     tune = getattr(rollmpc.MpcTuning, kv["tuning"])()
+    if reference:
+        tune = tune.replace(steer_preview=0.0, actuators="in_wheel_awd")
     return veh, tune, pts
 
 
@@ -65,8 +73,9 @@ def numpy_qp(p, t, pt, prev):
     Ad, Bd = Ed[:6, :6], Ed[:6, 6:]
     L = p.l_f + p.l_r
     lim = t.friction_limit * p.m * G * np.array([p.l_r / L / p.c_alpha_f, p.l_f / L / p.c_alpha_r])
-    af = np.clip(d - np.arctan((v + p.l_f * r) / u), -lim[0], lim[0])
-    ar = np.clip(-np.arctan((v - p.l_r * r) / u), -lim[1], lim[1])
+    af, ar = d - np.arctan((v + p.l_f * r) / u), -np.arctan((v - p.l_r * r) / u)
+    if t.friction_limit > 0:  # 0: the slip angles are not clipped (as rollcore's model_state)
+        af, ar = np.clip(af, -lim[0], lim[0]), np.clip(ar, -lim[1], lim[1])
     x0 = np.array([r, v, af, ar, rr, roll])
     n_p, n_c = t.n_p, t.n_c
     # rows C A^k, k = 0..N_p
@@ -101,6 +110,119 @@ def numpy_qp(p, t, pt, prev):
     lb = np.tile(np.append(np.full(4, p.t_min), 0.0), n_c)
     ub = np.tile(np.append(np.full(4, p.t_max), t.slack_max), n_c)
     return H, g, Ain, bin_, lb, ub
+
+
+def casadi_qp(p, t):
+    """The same model, discretisation and condensed QP as ``numpy_qp``, built as one CasADi SX
+    function of the operating point and the previous move, in kN·m (as rollmpc scales it).
+    Returns (function (point[10], prev[5]) -> (g, A, b), H's diagonal, lb, ub). CasADi's SX has no
+    matrix exponential (its ``expm`` needs the SLICOT plugin, not in the PyPI wheel): the ZOH
+    here is scaling and squaring (2⁻⁶, |M|·2⁻⁶ ≤ 0.03 at min_speed) of a 10-term Taylor series,
+    within 1e-15 of scipy's expm on these points."""
+    import casadi as ca
+
+    pt, prev = ca.SX.sym("pt", 10), ca.SX.sym("prev", 5)
+    u, v, r, roll, rr, d = (pt[i] for i in range(6))
+    c, s = ca.cos(d), ca.sin(d)
+    hr = p.h_cg - p.h_roll_axis
+    Df, Dr = u + (v + p.l_f * r) ** 2 / u, u + (v - p.l_r * r) ** 2 / u
+    E = ca.SX.eye(6)
+    E[0, 0] = p.i_z
+    E[2, 0], E[2, 1], E[3, 0], E[3, 1] = p.l_f / Df, 1 / Df, -p.l_r / Dr, 1 / Dr
+    E[4, 4], E[4, 5] = p.i_xx + p.m_s * hr**2, p.b_phi
+    A = ca.SX.zeros(6, 6)
+    A[0, 2], A[0, 3] = p.c_alpha_f * p.l_f * c, -p.c_alpha_r * p.l_r
+    A[1, 0], A[1, 2], A[1, 3] = -u, p.c_alpha_f * c / p.m, p.c_alpha_r / p.m
+    A[4, 2], A[4, 3] = p.c_alpha_f * c * p.m_s * hr / p.m, p.c_alpha_r * p.m_s * hr / p.m
+    A[4, 5], A[5, 4] = p.m_s * G * hr - p.k_phi, 1.0
+    B = ca.SX.zeros(6, 5)
+    for w, arm in enumerate([2 * p.l_f * s - p.w_f * c, 2 * p.l_f * s + p.w_f * c, -p.w_r, p.w_r]):
+        B[0, w] = arm / (2 * p.r_e)
+    k = 2 * hr / (p.m * p.l_s * G)
+    C = ca.horzcat(0, 0, k * p.c_alpha_f * c, k * p.c_alpha_r, 0, 2 * hr / p.l_s)
+    Einv = ca.inv(E)  # SX has no linear solve; E is 6×6 with 6 off-diagonal entries
+    M = ca.SX.zeros(11, 11)
+    M[:6, :6], M[:6, 6:] = Einv @ A * t.ts, Einv @ B * t.ts
+    term = Ed = ca.SX.eye(11)
+    for j in range(1, 11):
+        term = term @ (M / 64.0) / j
+        Ed = Ed + term
+    for _ in range(6):
+        Ed = Ed @ Ed
+    Ad, Bd = Ed[:6, :6], Ed[:6, 6:10]
+    af, ar = d - ca.atan((v + p.l_f * r) / u), -ca.atan((v - p.l_r * r) / u)
+    if t.friction_limit > 0:
+        L = p.l_f + p.l_r
+        lim = t.friction_limit * p.m * G * np.array([p.l_r / L / p.c_alpha_f, p.l_f / L / p.c_alpha_r])
+        af, ar = ca.fmin(ca.fmax(af, -lim[0]), lim[0]), ca.fmin(ca.fmax(ar, -lim[1]), lim[1])
+    x0 = ca.vertcat(r, v, af, ar, rr, roll)
+    n_p, n_c = t.n_p, t.n_c
+    CA = [C]
+    for _ in range(n_p):
+        CA.append(CA[-1] @ Ad)
+    h = [CA[i] @ Bd * 1000.0 for i in range(n_p)]  # Markov parameters per kN·m
+    zero = ca.SX.zeros(1, 4)
+    rows = []
+    for kk in range(n_p):
+        blocks = []
+        for i in range(n_c):
+            if kk < i:
+                blk = zero
+            elif i < n_c - 1:
+                blk = h[kk - i]
+            else:  # the last move holds to the end of the horizon
+                blk = sum(h[: kk - i + 1], zero)
+            blocks += [blk, ca.SX(0.0)]
+        rows.append(ca.horzcat(*blocks))
+    Phi = ca.vertcat(*rows)
+    blk = np.minimum(np.arange(n_p), n_c - 1)
+    Aeps = np.zeros((n_p, 5 * n_c))
+    Aeps[np.arange(n_p), 5 * blk + 4] = -1.0
+    yfree = ca.vertcat(*[CA[i + 1] @ x0 for i in range(n_p)])
+    mult = np.ones(n_c)
+    mult[-1] = n_p - n_c + 1
+    rw, tw = np.array([t.r_t] * 4 + [t.r2_eps]), np.array([t.t_t] * 4 + [t.t_eps])
+    dsc = np.array([1000.0] * 4 + [1.0])
+    gblk = (np.array([0, 0, 0, 0, t.r1_eps]) - rw * ca.vertcat(pt[6:10], 0.0) - tw * prev) * dsc
+    fn = ca.Function("rollmpc_qp", [pt, prev], [ca.vertcat(*[mult[i] * gblk for i in range(n_c)]),
+                                                 ca.vertcat(Phi + Aeps, -Phi + Aeps),
+                                                 ca.vertcat(t.ri_max - yfree, t.ri_max + yfree)])
+    H = np.repeat(mult, 5) * np.tile((rw + tw) * dsc * dsc, n_c)
+    lb = np.tile(np.append(np.full(4, p.t_min / 1000.0), 0.0), n_c)
+    ub = np.tile(np.append(np.full(4, p.t_max / 1000.0), t.slack_max), n_c)
+    return fn, H, lb, ub
+
+
+class CasadiStack:
+    """The step as a CasADi user would write it: ``casadi_qp``'s function, then qpOASES through
+    ``casadi.conic`` (qpOASES's own hot start: CasADi keeps its solver between calls, and the
+    last primal and dual solution is passed as x0, lam_x0, lam_a0). HPIPM is not here: its
+    ``casadi.conic`` plugin takes an optimal-control structure only ([x0 u0 x1 …] with the
+    dynamics as equality rows), and refuses the condensed QP, also posed as one stage with a
+    dummy state ("specified structure of A does not correspond to what the interface can
+    handle", casadi 3.7–3.8)."""
+
+    def __init__(self, veh, tune):
+        import casadi as ca
+
+        self.fn, self.h, self.lb, self.ub = casadi_qp(veh, tune)
+        self.qp = ca.conic("rollmpc", "qpoases", {"h": ca.Sparsity.diag(len(self.h)), "a": self.fn.sparsity_out(1)},
+                           {"printLevel": "none", "error_on_fail": False})
+        self.last = None
+
+    def build(self, pt, prev):
+        return self.fn(pt[:10], prev)
+
+    def solve(self, g, A, b):
+        args = dict(h=np.diag(self.h), g=g, a=A, lba=-np.inf, uba=b, lbx=self.lb, ubx=self.ub)
+        if self.last is not None:
+            args.update(x0=self.last["x"], lam_x0=self.last["lam_x"], lam_a0=self.last["lam_a"])
+        sol = self.qp(**args)
+        if not self.qp.stats()["success"]:
+            self.last = None
+            return None
+        self.last = sol
+        return np.array(sol["x"]).ravel() * np.where(np.arange(len(self.h)) % 5 < 4, 1000.0, 1.0)
 
 
 def solve_daqp(H, g, A, b, lb, ub):
@@ -178,7 +300,7 @@ def solver_table() -> str:
             r["dmove"] = max(r["dmove"], float(np.max(np.abs(np.asarray(z)[:4] - z_ref[:4]))))
 
     for trace in ("fishhook_50mph", "dlc_55kmh"):
-        veh, tune, pts = load(trace)
+        veh, tune, pts = load(trace, reference=False)
         mpc = rollmpc.RolloverMpc(veh, tune)
         hot, cold = rollmpc._core.QpRunner(veh, tune), rollmpc._core.QpRunner(veh, tune)
         model = None
@@ -243,6 +365,7 @@ def main():
         veh, tune, pts = load(trace)
         mpc = rollmpc.RolloverMpc(veh, tune)
         mpc_cl = rollmpc.RolloverMpc(veh, tune.replace(solver="clarabel"))
+        cas = CasadiStack(veh, tune)
         prev = None
         n_points += len(pts)
         for pt in pts:
@@ -262,7 +385,25 @@ def main():
             H, g, A, b, lb, ub = numpy_qp(veh, tune, pt, pv)
             rows.setdefault("numpy/scipy model + condensing", []).append(time.perf_counter() - t0)
             obj = lambda z: 0.5 * np.sum(H * z * z) + g @ z  # noqa: E731
-            for name, fn in SOLVERS.items():
+            t0 = time.perf_counter()
+            gc, Ac, bc = cas.build(pt, pv)
+            rows.setdefault("CasADi model + condensing (SX function)", []).append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            zc = cas.solve(gc, Ac, bc)
+            rows.setdefault("QP solve: CasADi qpOASES, hot", []).append(time.perf_counter() - t0)
+            rows.setdefault("CasADi step (model + condensing + qpOASES)", []).append(
+                rows["CasADi model + condensing (SX function)"][-1] + rows["QP solve: CasADi qpOASES, hot"][-1])
+            for name, fn in [("CasADi qpOASES, hot", None), *SOLVERS.items()]:
+                if fn is None:
+                    a = agree.setdefault(name, [0, 0, 0.0, 0.0])
+                    if zc is None:
+                        a[0] += 1
+                        continue
+                    dmove = float(np.max(np.abs(zc[:4] - z_ref[:4])))
+                    dabs = abs(obj(zc) - obj(z_ref))
+                    a[2], a[3] = max(a[2], dmove), max(a[3], min(dabs / max(abs(obj(z_ref)), 1e-300), dabs / 1e-2))
+                    a[1] += dmove > 1.0 or dabs > 1e-6 * abs(obj(z_ref)) + 1e-8
+                    continue
                 for scale in (True, False):
                     key = f"{name}{'' if scale else ', unscaled'}"
                     t0 = time.perf_counter()
