@@ -1,4 +1,4 @@
-// Shared by benches/mpc_step.rs and benches/ab/main.rs (`include!`d: the A/B crate is built
+// Shared by benches/mpc_step.rs and tools/ab/main.rs (`include!`d: the A/B crate is built
 // outside the workspace): the random operating points and the work between calls.
 
 /// Work a controller's core does between two calls on an ECU: a pass over 8 MiB (evicts the

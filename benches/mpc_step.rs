@@ -1,6 +1,6 @@
 //! Timing of the MPC step and its stages over recorded operating points (`cargo bench` from the
 //! repository root). The points are every controller step of the controlled 50 mph fishhook and
-//! of the double lane change (`benches/data/*.csv`, written by `benches/record_points.py`).
+//! of the double lane change (`benches/data/*.csv`, written by `tools/record_points.py`).
 //!
 //! First a per-call pass prints median, p99 and max per stage (and the slowest point's median
 //! over the passes) and the solvers' iteration histograms; then criterion measures the same stages.
@@ -13,8 +13,8 @@
 //! count), `--core-loss` (what a call after other work pays, and the VM's part in it),
 //! `--one K [--random]` (point K alone, for counting the code lines one step runs), `--split K…`
 //! (random point K's QP built and solved cold 2 000 times in a row: the step's cost with the
-//! branch predictors trained on that one point, beside the sweep's), `--agree`
-//! (every point's QP by the active set against clarabel; exit status 1 if one disagrees).
+//! branch predictors trained on that one point, beside the sweep's). The agreement of
+//! every point's QP by the active set with clarabel is a test (crates/rollcore/tests/agree.rs).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -588,57 +588,6 @@ fn by_iterations(tr: &Trace) {
     }
 }
 
-/// `--agree`: every point's QP (built as in the per-stage pass) solved by the active set,
-/// hot-started along the trace as in the controller, and by clarabel at tight tolerances: the largest difference
-/// of the first move [N·m] and of the objective (relative), and the solves that failed.
-fn agree(traces: &[Trace], random: &Trace) {
-    let mut bad = 0usize;
-    for tr in traces.iter().chain(std::iter::once(random)) {
-        let (veh, tune) = (&tr.veh, &tr.tune);
-        let lim = slip_limits(veh, tune.friction_limit);
-        let mut qp = pattern_qp(veh, tune).unwrap();
-        let mut active = ActiveSetQp::new(&qp, tune.max_iter);
-        // tolerances tighter than the MPC's 1e-8, with iterative refinement: at the default a
-        // torque's cost r_T·T² is below clarabel's gap tolerance within about 0.7 N·m
-        let tight = ClarabelConfig { tol: 1e-12, iterative_refinement: true, ..ClarabelConfig::default() };
-        let mut cl = ClarabelQp::with_config(tune, &qp, tight).unwrap();
-        let (mut d_move, mut d_obj, mut failed, mut cl_failed) = (0.0f64, 0.0f64, 0usize, 0usize);
-        let mut worst = 0;
-        for (k, p) in tr.points.iter().enumerate() {
-            point_qp(veh, tune, lim, p, &mut qp);
-            let info = cl.solve(&qp);
-            let (status, _) = active.solve(&qp);
-            if status != rollcore::qp::QpStatus::Solved {
-                failed += 1;
-                continue;
-            }
-            if !matches!(info.status, clarabel::solver::SolverStatus::Solved | clarabel::solver::SolverStatus::AlmostSolved) {
-                cl_failed += 1;
-                continue;
-            }
-            // the tests' measure: relative, with 1e-8 absolute (r_T·(0.7 N·m)², the cost of a
-            // torque within the first-move tolerance) for objectives near zero
-            let (oc, oa) = (qp.objective(&cl.x), qp.objective(&active.x));
-            d_obj = d_obj.max((oc - oa).abs() / (oc.abs() + 1e-2));
-            for w in 0..4 {
-                if (cl.x[w] - active.x[w]).abs() > d_move {
-                    d_move = (cl.x[w] - active.x[w]).abs();
-                    worst = k;
-                }
-            }
-        }
-        bad += failed + usize::from(d_move > 0.5);
-        println!(
-            "{}: {} QPs, active set failed {failed}, clarabel not solved {cl_failed}; largest |Δ first move| {d_move:.2e} N·m (point {worst}), largest Δ objective {d_obj:.2e} (relative, + 1e-8 absolute)",
-            tr.name,
-            tr.points.len()
-        );
-    }
-    if bad > 0 {
-        std::process::exit(1);
-    }
-}
-
 #[inline(never)]
 fn one_step(mpc: &mut RolloverMpc, p: &MpcInput) -> u32 {
     black_box(mpc.step(p).unwrap().iterations)
@@ -869,10 +818,6 @@ fn main() {
             ts.sort_by(f64::total_cmp);
             println!("point {k}: build {:.2} us, solve {:.2} us ({it} updates)", pct(&tq, 0.5) * 1e6, pct(&ts, 0.5) * 1e6);
         }
-        return;
-    }
-    if args.iter().any(|a| a == "--agree") {
-        agree(&traces, &random_trace());
         return;
     }
     if args.iter().any(|a| a == "--core-loss") {

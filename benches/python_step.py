@@ -17,7 +17,7 @@
    steps, one called with keywords, one by position (in one process, so both see the same load).
 
 Run: python benches/python_step.py [--parts | --call-forms]
-Instructions of the binding (host-independent): python benches/python_call.py under callgrind.
+Instructions of the binding (host-independent): python tools/python_call.py under callgrind.
 """
 import math
 import sys

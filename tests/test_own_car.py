@@ -63,7 +63,7 @@ def test_estimate_meets_its_targets_on_every_kind_of_car(plant, sensors):
     estimate within the targets (`rt` ≤ 0.5° RMS and 1.5° max; `consumer` 0.8° and 2.5°), no
     two-inch lift. (The Escort with `consumer` sensors lifted two inches while the MPC got the
     GNSS's velocity 0.1 s late at 10 Hz; with the estimator's v̂ it holds, RI 0.71.) With the paper's
-    observer gain (η₂ 38.5 1/s; `python benches/estimator_table.py`) the Vanagon's `rt` estimate
+    observer gain (η₂ 38.5 1/s; `python tools/estimator_table.py`) the Vanagon's `rt` estimate
     is 0.56°/2.65° and the consumer's 0.48°/2.14°; on our plant 0.17°/0.75° and 0.21°/0.95°, the
     bounds here with 0.05° added (no worse than the paper's observer)."""
     spec, speed, swa = {"equinox": (rollmpc.PlantParams.paper_equinox(0.747), 50.0, 26.42),

@@ -3,7 +3,7 @@
 tails of the step (p99, the slowest point) read off the counts, step by step.
 
     cargo bench -p rollcore --bench mpc_step --no-run
-    python benches/step_instructions.py target/release/deps/mpc_step-<hash> [--random] [--save F] [--against G]
+    python tools/step_instructions.py target/release/deps/mpc_step-<hash> [--random] [--save F] [--against G]
 
 Runs the bench's `--replay active_set [--random]` under callgrind with one dump after each call
 of `RolloverMpc::step` (its cost alone: `--toggle-collect`), and prints the sum, the median,

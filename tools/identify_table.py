@@ -1,7 +1,7 @@
 """The identification table of docs/theory.md §11 ("Identification from test logs").
 
-Run: python benches/identify_table.py   (about 40 s; deterministic: seed 3)
-     python benches/identify_table.py --own-car   (each plant from its own logs; about 3 min)
+Run: python tools/identify_table.py   (about 40 s; deterministic: seed 3)
+     python tools/identify_table.py --own-car   (each plant from its own logs; about 3 min)
 Each plant of tests/test_identify.py: SISM and sweep logs with the rt sensors, the fit started from
 the test's wrong unknowns; the error of each fitted field against PlantParams.prediction_params().
 """

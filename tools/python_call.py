@@ -1,8 +1,8 @@
 """RolloverMpc.step called from Python N times on the recorded lane change, for counting the
 binding's instructions (docs/performance.md, "The step's Python call"):
 
-    valgrind --tool=callgrind --toggle-collect='*__pymethod_step__*' python benches/python_call.py N
-    valgrind --tool=callgrind --toggle-collect='*RolloverMpc::step_tolerant*' python benches/python_call.py N
+    valgrind --tool=callgrind --toggle-collect='*__pymethod_step__*' python tools/python_call.py N
+    valgrind --tool=callgrind --toggle-collect='*RolloverMpc::step_tolerant*' python tools/python_call.py N
 
 `--keywords` passes `strict` and `lateral_accel` as keywords instead. The difference between two
 N, divided by their difference, is a call's count: the first includes the binding, the second only

@@ -3,7 +3,7 @@
 # against the working tree's, stepped alternately on the same 10 000 random states, hot and
 # after other work (docs/performance.md). Both calls of a pair see the same load, so the ratio
 # holds on a loaded VM where two separate bench runs minutes apart do not.
-#   benches/ab/run.sh [REV]
+#   tools/ab/run.sh [REV]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 rev="${1:-HEAD~1}"
@@ -34,7 +34,7 @@ opt-level = 3
 lto = "thin"
 codegen-units = 1
 TOML
-cp "$root/benches/ab/main.rs" "$root/benches/common.rs" "$work/ab/src/"
+cp "$root/tools/ab/main.rs" "$root/benches/common.rs" "$work/ab/src/"
 cp "$root/Cargo.lock" "$work/ab/Cargo.lock"
 echo "old: $(git -C "$root" rev-parse --short "$rev"), new: the working tree"
 cargo run --quiet --release --manifest-path "$work/ab/Cargo.toml"

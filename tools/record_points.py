@@ -1,6 +1,6 @@
 """Records the MPC inputs of every controller step of the controlled 50 mph fishhook (paper
 simulation) and the double lane change (experiment), for the Rust benchmarks and compare.py.
-Run: python benches/record_points.py   (writes benches/data/*.csv; seed 0, deterministic)"""
+Run: python tools/record_points.py   (writes benches/data/*.csv; seed 0, deterministic)"""
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +9,7 @@ from rollmpc import experiments as ex
 from rollmpc.maneuvers import DEG
 from rollmpc.plant_params import PlantParams
 
-HERE = Path(__file__).parent / "data"
+HERE = Path(__file__).resolve().parent.parent / "benches" / "data"
 COLS = "u,v,yaw_rate,roll,roll_rate,steer,drv_fl,drv_fr,drv_rl,drv_rr"
 
 

@@ -1,4 +1,4 @@
-"""Runs the fault campaign and writes docs/robustness.md. Run: python benches/robustness.py"""
+"""Runs the fault campaign and writes docs/robustness.md. Run: python tools/robustness.py"""
 from pathlib import Path
 
 from rollmpc.faults import campaign
@@ -10,7 +10,7 @@ HEAD = """# Robustness: faults in the closed loop
 Every fault of `rollmpc.faults.fault_set` on the controlled 50 mph fishhook (paper simulation,
 C.G. 0.747 m; faults from t = 1.0 s, the counter-steer) and on the controlled 55 km/h double lane
 change (experiment, C.G. 0.647 m; faults from t = 6.8 s, the second lane change), `rt` sensors, beside the
-healthy run. Written by `python benches/robustness.py` (seed 0); asserted by
+healthy run. Written by `python tools/robustness.py` (seed 0); asserted by
 `tests/test_faults.py`. What the loop does with each fault is in the docstring of
 `python/rollmpc/faults.py`.
 

@@ -1,4 +1,4 @@
-//! Interleaved A/B (`benches/ab/run.sh [REV]`): the rollcore of REV (built as `rollcore_old`) and the
+//! Interleaved A/B (`tools/ab/run.sh [REV]`): the rollcore of REV (built as `rollcore_old`) and the
 //! working tree's, stepped alternately on the same random states, each call after the same other
 //! work: the VM's load drifts, but both see it. `AB_SLEEP_US=2000` adds a third block: each call
 //! after other work and then that long asleep (the idle between a controller's 20 ms steps, in

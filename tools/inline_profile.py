@@ -8,7 +8,7 @@ charges it to the innermost frame whose name is one of NAMES.
         cargo bench -p rollcore --bench mpc_step --no-run --target-dir /tmp/tgt_dbg
     valgrind --tool=callgrind --dump-instr=yes --toggle-collect='*one_step*' \\
         --callgrind-out-file=/tmp/cg.one /tmp/tgt_dbg/release/deps/mpc_step-<hash> --one 2687 --random
-    python benches/inline_profile.py /tmp/cg.one /tmp/tgt_dbg/release/deps/mpc_step-<hash> [NAMES] [--lines NAME]
+    python tools/inline_profile.py /tmp/cg.one /tmp/tgt_dbg/release/deps/mpc_step-<hash> [NAMES] [--lines NAME]
 
 NAMES: comma-separated function names (default: the active set's methods). Instructions whose
 chain has none of them are charged to the outermost frame of their chain. `--lines NAME` splits NAME's

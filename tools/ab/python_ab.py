@@ -7,7 +7,7 @@ drifts; here both builds see the same minutes. Build each with
 
 and run
 
-    python benches/ab/python_ab.py /tmp/tgt_a/release/lib_core.so /tmp/tgt_b/release/lib_core.so [PASSES]
+    python tools/ab/python_ab.py /tmp/tgt_a/release/lib_core.so /tmp/tgt_b/release/lib_core.so [PASSES]
 
 Each library is loaded as the ``_core`` of a package of its own (the init symbol is
 ``PyInit__core``), so the installed ``rollmpc`` supplies the parameters and the plant. Prints,
@@ -21,7 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent.parent / "benches"))
 from python_step import alternate, plant_and_points, print_walls  # noqa: E402
 
 

@@ -4,7 +4,7 @@
     cargo bench --bench mpc_step --no-run
     valgrind --tool=callgrind --dump-instr=yes --toggle-collect='*one_step*' \\
         --callgrind-out-file=/tmp/cg.one target/release/deps/mpc_step-<hash> --one 100
-    python benches/code_lines.py /tmp/cg.one
+    python tools/code_lines.py /tmp/cg.one
 
 Prints the distinct 64-byte lines and 4 KiB pages of the instructions executed, and the lines
 per function (a line shared by two functions counts for both there, once in the total).

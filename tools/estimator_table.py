@@ -4,7 +4,7 @@ default), the estimator in the loop, `rt` and `consumer` sensors, with the paper
 (η₂ = 38.5 1/s) and with `EstimatorTuning.for_sensors`'s (η₂ from the gyro's error budget, the
 gate). Prints a markdown table of RMS / max error [deg] and the peak true RI.
 
-    python benches/estimator_table.py
+    python tools/estimator_table.py
 """
 import numpy as np
 
