@@ -7,7 +7,8 @@
 //!
 //! Modes (`cargo bench --bench mpc_step -- MODE`): `--headline-only` (the issue-17 figures: the
 //! whole step hot and between other work), `--replay SOLVER [--random] [--actuators LAYOUT]`
-//! (each point once, for callgrind), `--replay-between [--random]` (each point once after
+//! (each point once, for callgrind), `--estimator` (estimator updates, gate closed then
+//! open, for callgrind), `--replay-between [--random]` (each point once after
 //! `OtherWork`, for callgrind's cache simulation), `--worst` (the slowest points between other
 //! work beside their hot medians), `--by-iter` (the random states' step time by iteration
 //! count), `--core-loss` (what a call after other work pays, and the VM's part in it),
@@ -339,6 +340,40 @@ fn estimator_stats() {
     }
     println!("  (gate open in {open} of {} samples)", t.len());
     report("estimator update, gate open", t);
+}
+
+/// One estimator update with the gate closed (the cached transition) / open (a fresh
+/// discretisation), out of line so that callgrind can count each (`--estimator`).
+#[inline(never)]
+fn est_closed(est: &mut RollEstimator, inp: &EstimatorInput) {
+    black_box(est.update(inp).unwrap());
+}
+
+#[inline(never)]
+fn est_open(est: &mut RollEstimator, inp: &EstimatorInput) {
+    black_box(est.update(inp).unwrap());
+}
+
+/// `--estimator`: 2 000 updates with the gate closed, then 2 000 with it open (the inputs of
+/// `estimator_stats`), for callgrind (benches/step_count.py).
+fn estimator_replay() {
+    let veh = VehicleParams::paper_equinox();
+    let mut est = RollEstimator::new(&veh, EstimatorTuning::paper_simulation()).unwrap();
+    for k in 0..2000u32 {
+        est_closed(&mut est, &est_input(k));
+    }
+    let tune = EstimatorTuning { eta2: 0.56, ..EstimatorTuning::paper_simulation() };
+    let mut est = RollEstimator::new(&veh, tune).unwrap();
+    let biased = |k: u32| EstimatorInput { roll_rate: est_input(k).roll_rate - 0.2, a_y: 5.0, ..est_input(k) };
+    for k in 0..600u32 {
+        est.update(&biased(k)).unwrap();
+    }
+    let mut open = 0;
+    for k in 600..2600u32 {
+        est_open(&mut est, &biased(k));
+        open += usize::from(est.eta2_now > tune.eta2);
+    }
+    println!("gate open in {open} of 2000 samples");
 }
 
 fn criterion_benches(c: &mut Criterion, tr: &Trace) {
@@ -773,6 +808,10 @@ fn main() {
                 black_box(mpc.step(p).unwrap().iterations);
             }
         }
+        return;
+    }
+    if args.iter().any(|a| a == "--estimator") {
+        estimator_replay();
         return;
     }
     if args.iter().any(|a| a == "--worst") {

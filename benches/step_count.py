@@ -16,6 +16,8 @@ counter at each stage boundary of `RolloverMpc::step`:
 - QP: the solver chain (active set hot-started from the last step; its fallbacks if any);
 - rest: clipping to the box, the RI prediction, the output.
 
+The roll estimator's update is counted the same way (`--estimator`: the gate closed, then open).
+
 DAQP (PyPI `daqp`, C) solves the QPs the step built on the recorded traces (`RolloverMpc.last_qp`,
 scaled to kN·m as rollmpc scales them), under callgrind in a child Python: hot (one `daqp.Model`,
 its H, f, A and bounds updated each step: `daqp_update_ldp` + `daqp_solve`; without H,
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -101,6 +104,26 @@ def stage_counts(binary: pathlib.Path, random: bool) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
+def per_call(cmd: list[str], fn: str) -> np.ndarray:
+    """Instructions of each call of function `fn` (its exact name) while `cmd` runs. One
+    function a run: with two --toggle-collect options and dumps, valgrind 3.19's callgrind
+    dropped the first function's counts."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = pathlib.Path(tmp)
+        full = ["valgrind", "--tool=callgrind", f"--toggle-collect={fn}", f"--dump-after={fn}",
+                f"--callgrind-out-file={tmp / 'cg'}", *cmd]
+        # a fixed hash seed: the Python child's allocations, and so DAQP's counts, repeat
+        env = {**os.environ, "PYTHONHASHSEED": "0"}
+        subprocess.run(full, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        return np.array([c for trig, c in _dumps(tmp) if trig.startswith("--dump-after")], dtype=float)
+
+
+def estimator_counts(binary: pathlib.Path) -> dict[str, np.ndarray]:
+    """Instructions per estimator update, gate closed (the cached transition) and open (the
+    observer discretised afresh), 2 000 updates each (the bench's `--estimator`)."""
+    return {k: per_call([str(binary), "--estimator"], f"mpc_step::est_{k}") for k in ("closed", "open")}
+
+
 def summary(counts: np.ndarray) -> dict:
     """p50, p99 and max per stage and for the whole step (the stages' sum)."""
     cols = {s: counts[:, i] for i, s in enumerate(STAGES)}
@@ -161,17 +184,13 @@ def daqp_child(qp_file: str, mode: str) -> None:
 
 
 def daqp_counts(mode: str, qp_file: pathlib.Path) -> tuple[np.ndarray, dict]:
-    """DAQP's instructions per QP (hot: update + solve; cold: daqp_quadprog)."""
+    """DAQP's instructions per QP (hot: daqp_update_ldp + daqp_solve; cold: daqp_quadprog), and
+    its answers' check."""
+    cmd = [sys.executable, __file__, "--daqp-child", str(qp_file), mode]
     fns = ["daqp_update_ldp", "daqp_solve"] if mode == "hot" else ["daqp_quadprog"]
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = pathlib.Path(tmp)
-        cmd = ["valgrind", "--tool=callgrind", *(f"--toggle-collect={f}" for f in fns),
-               f"--dump-after={fns[-1]}", f"--callgrind-out-file={tmp / 'cg'}",
-               sys.executable, __file__, "--daqp-child", str(qp_file), mode]
-        res = subprocess.run(cmd, check=True, capture_output=True, text=True)
-        check = json.loads(res.stdout.strip().splitlines()[-1])
-        counts = [c for trig, c in _dumps(tmp) if trig.startswith("--dump-after")]
-    return np.array(counts, dtype=float), check
+    parts = [per_call(cmd, f) for f in fns]
+    res = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return sum(parts), json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def fmt(x: float) -> str:
@@ -196,6 +215,13 @@ def main(argv: list[str]) -> None:
         for k in (*STAGES, "step"):
             label = "whole step" if k == "step" else k
             print(f"| {label} | {fmt(s[k]['p50'])} | {fmt(s[k]['p99'])} | {fmt(s[k]['max'])} |")
+    est = estimator_counts(binary)
+    print("\nthe roll estimator, instructions per update (callgrind, 2 000 updates each)")
+    print("| gate | p50 | p99 | max |\n|---|---|---|---|")
+    for k, c in est.items():
+        p = np.percentile(c, [50, 99])
+        result[f"estimator {k}"] = {"p50": float(p[0]), "p99": float(p[1]), "max": float(c.max())}
+        print(f"| {k} | {fmt(p[0])} | {fmt(p[1])} | {fmt(c.max())} |")
     if not args.no_daqp:
         with tempfile.TemporaryDirectory() as tmp:
             qp_file = pathlib.Path(tmp) / "qps.npz"
