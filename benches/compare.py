@@ -284,7 +284,7 @@ def solver_table() -> str:
     DAQP (hot: one ``daqp.Model`` updated step by step, which keeps its working set; cold:
     ``daqp.solve``). Solve times are each solver's own (Rust ``Instant`` for rollmpc, DAQP's
     ``solve_time``); "Python call" adds the call from Python. qpOASES: no package on PyPI reaches
-    it here (``pip download qpoases``: no matching distribution, 2026-12-15)."""
+    it as a package of its own; CasADi's bundled qpOASES is in ``main``'s table."""
     import daqp
     rec = {}
     n_points = 0
@@ -338,6 +338,15 @@ def solver_table() -> str:
             call = time.perf_counter() - t0
             note("DAQP, cold (daqp.solve)", info["solve_time"], call, info["iterations"], x * d if flag >= 1 else None, z_ref)
     base = np.median(rec["rollmpc active set, hot"]["solve"])
+    base99 = pct(rec["rollmpc active set, hot"]["solve"], 99)
+    doc = [f"The {n_points} QPs the MPC built on the recorded traces (its own options), one run; each solver's own "
+           "solve time over rollmpc's active set (hot) in the same run:", "",
+           "| QP solver | p50 / active set | p99 / active set | mean iterations | failed | max Δ first move vs clarabel N·m |",
+           "|---|---|---|---|---|---|"]
+    for key, r in rec.items():
+        doc.append(f"| {key} | {np.median(r['solve']) / base:.2f} | {pct(r['solve'], 99) / base99:.2f} | "
+                   f"{np.mean(r['iters']):.1f} | {r['failed']} | {r['dmove']:.2g} |")
+    solver_table.doc = "\n".join(doc)
     lines = [f"The {n_points} QPs the MPC built on the recorded traces, one run (`python benches/compare.py`):", "",
              "| QP solver | solve p50 µs | solve p99 µs | p50 / active set (hot) | Python call p50 µs | mean iterations | failed | max Δ first move vs clarabel N·m |",
              "|---|---|---|---|---|---|---|---|"]
@@ -345,7 +354,6 @@ def solver_table() -> str:
         lines.append(f"| {key} | {pct(r['solve'], 50):.2f} | {pct(r['solve'], 99):.2f} | {np.median(r['solve']) / base:.2f} | "
                      f"{pct(r['call'], 50):.1f} | {np.mean(r['iters']):.1f} | {r['failed']} | {r['dmove']:.2g} |")
     lines.append("")
-    lines.append("qpOASES: not measured; no package on PyPI reaches it here (`pip download qpoases`: no matching distribution).")
     return "\n".join(lines)
 
 
@@ -445,7 +453,17 @@ def main():
     text = "\n".join(lines) + "\n\n" + table
     print(text)
     if args.markdown:
-        Path(args.markdown).write_text(text + "\n")
+        # the ratios only: a wall time on a shared VM says little, a ratio in one run carries over
+        base99 = pct(rows["rollmpc.RolloverMpc.step (Python call)"], 99)
+        doc = [f"{n_points} recorded MPC steps (controlled fishhook 50 mph + DLC 55 km/h), one run; the paper's "
+               "options (no steer preview, motors only) for every stack; time over rollmpc's step called from Python:", "",
+               "| stage / solver | p50 / rollmpc step | p99 / rollmpc step | failed | disagree | max Δ first move N·m | max Δ objective (rel.) |",
+               "|---|---|---|---|---|---|---|"]
+        for key, t in rows.items():
+            a = agree.get(key.removeprefix("QP solve: "))
+            extra = f"{a[0]} | {a[1]} | {a[2]:.2g} | {a[3]:.2g}" if a else " | | | "
+            doc.append(f"| {key} | {np.median(t) / base:.2f} | {pct(t, 99) / base99:.2f} | {extra} |")
+        Path(args.markdown).write_text("\n".join(doc) + "\n\n" + solver_table.doc + "\n")
 
 
 if __name__ == "__main__":
