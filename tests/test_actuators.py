@@ -1,6 +1,7 @@
 """Actuator layouts (rollmpc.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
 the split sends each torque where it can go, the hydraulic brakes lag as specified, and the brake
 layouts hold the 50 mph fishhook on our plant."""
+from figures import FISHHOOK_AMPLITUDE
 import numpy as np
 import pytest
 
@@ -21,7 +22,8 @@ def bounds(layout, drv):
 def test_the_qp_bounds_follow_the_layout():
     drv = [300.0, 300.0, 300.0, 300.0]
     lb, ub = bounds("in_wheel_awd", drv)
-    np.testing.assert_allclose(lb, [-1800] * 4) and np.testing.assert_allclose(ub, [1800] * 4)
+    np.testing.assert_allclose(lb, [-1800] * 4)
+    np.testing.assert_allclose(ub, [1800] * 4)
     # brakes: the driver's torque is the most a wheel gets; brake_max below it the least
     lb, ub = bounds("brakes", drv)
     np.testing.assert_allclose(ub, drv)
@@ -89,7 +91,7 @@ def test_the_axle_motors_hold_the_50_mph_fishhook(layout):
     from rollmpc.maneuvers import DEG
     from rollmpc.actuators import DIFFERENTIAL
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
-    r = ex.fishhook(50.0, 6.5 * 26.42 * DEG, 1, True, mpc_tuning=tune)
+    r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, mpc_tuning=tune)
     kf = r.key_figures()
     assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.85 and kf["peak_abs_sideslip_deg"] <= 10.0, kf
     l, rr = DIFFERENTIAL[layout]
@@ -143,7 +145,7 @@ def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
     from rollmpc import experiments as ex
     from rollmpc.maneuvers import DEG
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
-    r = ex.fishhook(50.0, 6.5 * 26.42 * DEG, 1, True, mpc_tuning=tune)
+    r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, mpc_tuning=tune)
     kf = r.key_figures()
     assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.85 and kf["peak_abs_sideslip_deg"] <= 10.0, kf
     assert np.all(r.brake <= 0.0) and np.min(r.brake) < -200.0          # the brakes did the work
@@ -188,7 +190,7 @@ def test_a_rate_limited_motor_still_holds_ri_max(layout):
     for rate in (1.0e6, 5.0e3):
         pp = rollmpc.PlantParams.paper_equinox(0.747).replace(motor_rate=rate)
         model = pp.prediction_params()
-        r = rollmpc.simulate(Fishhook(amplitude=6.5 * 26.42 * DEG, speed=50 * MPH, direction=1), plant=pp,
+        r = rollmpc.simulate(Fishhook(amplitude=FISHHOOK_AMPLITUDE, speed=50 * MPH, direction=1), plant=pp,
                              mpc_tuning=tune, controller_model=model,
                              **V.sensing(V.SENSORS, rollmpc.EstimatorTuning.paper_simulation(), model))
         assert not r.two_inch_lift

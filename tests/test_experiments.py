@@ -1,5 +1,6 @@
 """The paper's results reproduced on the real closed loop (issue 5, docs/theory.md §9)."""
 
+from figures import FISHHOOK_AMPLITUDE
 import numpy as np
 import pytest
 
@@ -9,7 +10,7 @@ from rollmpc.maneuvers import DEG
 # one worker for the module (its module-scoped fixtures computed once under pytest -n)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("experiments")]
 
-AMPLITUDE = 6.5 * 26.42 * DEG   # 6.5 x the plant's SWA_0.3g (test_calibration measures it)
+AMPLITUDE = FISHHOOK_AMPLITUDE   # 6.5 x the plant's SWA_0.3g (tests/figures.py, pinned by test_readme_figures)
 
 
 def yaw_moment(run):

@@ -1,5 +1,6 @@
 """Faults in the closed loop (robustness issue): no exception, no NaN in the torque command,
 limits respected, no roll-over for any fault where the healthy controller had margin."""
+from figures import FISHHOOK_AMPLITUDE
 import numpy as np
 import pytest
 
@@ -85,6 +86,6 @@ def test_a_dead_motor_stays_dead_beside_another_fault():
     from rollmpc.simulate import simulate
     fs = fault_set(1.0)
     dead = next(f for f in fs if f.kind == "motor_dead")
-    r = simulate(Fishhook(amplitude=171.7 * DEG, speed=50 * MPH), PlantParams.paper_equinox(), faults=[dead, fs[0]])
+    r = simulate(Fishhook(amplitude=FISHHOOK_AMPLITUDE, speed=50 * MPH), PlantParams.paper_equinox(), faults=[dead, fs[0]])
     # never driven; braked only by its hydraulic brake
     assert np.all(r.torque_cmd[:, 0] <= 0.0) and not r.rolled_over

@@ -1,6 +1,7 @@
 """Identification of the prediction model from test logs (rollmpc.identify, rollmpc testlog /
 identify): recovery on our plant with realistic sensors, held parameters, the fitted file in the
 loop, bad logs."""
+from figures import FISHHOOK_AMPLITUDE
 import json
 
 import numpy as np
@@ -83,7 +84,7 @@ def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):
     from rollmpc import experiments as ex
     from rollmpc.maneuvers import DEG
     truth, base, res = fits["equinox"]
-    r = ex.fishhook(50.0, 6.5 * 26.42 * DEG, 1, True, controller_model=res.vehicle)
+    r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, controller_model=res.vehicle)
     kf = r.key_figures()
     assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.80, kf
 

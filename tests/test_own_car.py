@@ -1,6 +1,7 @@
 """A car built unlike the controller's model (docs/theory.md, "Roll estimate on a car unlike its
 model"): the CommonRoad multibody vans and saloons beside our plant, the roll estimate in the
 closed loop, the observer's gate for a gyro that fails."""
+from figures import SWA_03G_DEG
 import math
 
 import numpy as np
@@ -66,7 +67,7 @@ def test_estimate_meets_its_targets_on_every_kind_of_car(plant, sensors):
     observer gain (η₂ 38.5 1/s; `python tools/estimator_table.py`) the Vanagon's `rt` estimate
     is 0.56°/2.65° and the consumer's 0.48°/2.14°; on our plant 0.17°/0.75° and 0.21°/0.95°, the
     bounds here with 0.05° added (no worse than the paper's observer)."""
-    spec, speed, swa = {"equinox": (rollmpc.PlantParams.paper_equinox(0.747), 50.0, 26.42),
+    spec, speed, swa = {"equinox": (rollmpc.PlantParams.paper_equinox(0.747), 50.0, SWA_03G_DEG),
                         "vw_vanagon": (CommonRoadVehicle(3), 32.0, 16.15),
                         "bmw_320i": (CommonRoadVehicle(2), 50.0, 16.11),
                         "ford_escort": (CommonRoadVehicle(1), 50.0, 16.15)}[plant]

@@ -3,8 +3,8 @@
 Tolerances: QP data 1e-9 relative (matrix-wise). KKT: primal feasibility 1e-6 (RI units and
 N·m), complementarity |λ·s| ≤ 1e-6 per row (objective units, unit-invariant; the objectives here
 are 0.01–10), stationarity residual ≤ 1e-6 of the largest term. Second
-solver (quadprog, dense active set) on the first move: torques within 1e-5 of the torque range
-(t_max − t_min = 3600 N·m, i.e. 0.036 N·m), slack within 1e-5.
+solver (quadprog, dense active set) on the first move: torques within 1e-6 N·m (both are exact on
+their working sets: the largest difference seen is 1.7e-11 N·m), slack within 1e-5.
 """
 import numpy as np
 import pytest
@@ -91,9 +91,7 @@ def test_solution_is_kkt_and_matches_second_solver(veh, tune, seed):
     assert np.max(np.abs(res)) <= 1e-6 * big, (np.max(np.abs(res)), big)
     # second solver on the same QP
     zq = solve_quadprog(H, g, A, b, lb, ub)
-    # 0.5 N·m: a wheel's box edge at the driver's own torque (the friction cap) is met to about
-    # 0.1 N·m by the interior point's stopping rule
-    assert np.max(np.abs(z[:4] - zq[:4])) <= 0.5, (z[:5], zq[:5])
+    assert np.max(np.abs(z[:4] - zq[:4])) <= 1e-6, (z[:5], zq[:5])
     assert abs(z[4] - zq[4]) <= 1e-5
     # the applied torque is the first move, the adjustment eq. 24
     np.testing.assert_allclose(out.torque, z[:4])
