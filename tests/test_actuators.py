@@ -177,6 +177,7 @@ def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path
     assert "in_wheel_awd_brakes" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("layout", ["in_wheel_awd_brakes", "front_motor"])
 def test_a_rate_limited_motor_still_holds_ri_max(layout):
     """Why the prediction leaves the motors' rate limit out: on our plant's 50 mph fishhook a motor

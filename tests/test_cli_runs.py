@@ -190,6 +190,7 @@ def test_validate_unknown_plant_is_one_line_exit_2():
     assert "unknown plant 'tesla'" in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_no_slip_control_runs_the_bare_plant_and_says_so(tmp_path):
     """--no-slip-control: the run's setup in run.json has no slip control; by default it has the
     car's (rollmpc.actuators.SlipControl's settings)."""

@@ -18,6 +18,7 @@ def figures(r):
     return {k: v for k, v in d.items() if k not in TIMING}
 
 
+@pytest.mark.slow
 def test_a_file_with_the_default_car_gives_the_default_run(tmp_path):
     # the lane change's car (C.G. 0.647 m) written out and read back: the same run, bit for bit
     p = tmp_path / "car.toml"
@@ -26,6 +27,7 @@ def test_a_file_with_the_default_car_gives_the_default_run(tmp_path):
     assert figures(run("dlc", "--json", "--vehicle", p, "--out", tmp_path / "b")) == base
 
 
+@pytest.mark.slow
 def test_the_mpc_table_changes_the_controller(tmp_path):
     p = tmp_path / "tuning.toml"
     files.write(p, mpc=MpcTuning.paper_double_lane_change().replace(ri_max=0.45))
@@ -76,6 +78,7 @@ def test_montecarlo_draws_around_the_nominal():
     assert p.m == pytest.approx(2400.0 * d.mass_scale) and p.h_cg == pytest.approx(0.8 + d.h_cg - 0.747)
 
 
+@pytest.mark.slow
 def test_a_library_car_without_a_plant_table_is_simulated_as_itself(tmp_path):
     """`testlog --vehicle commonroad_vw_vanagon`: the library file has only a [vehicle] table; the
     log is recorded on the CommonRoad Vanagon (not silently on our Equinox), its run.json says
@@ -91,6 +94,7 @@ def test_a_library_car_without_a_plant_table_is_simulated_as_itself(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "commonroad_vw_vanagon" in r.stderr, r.stderr
 
 
+@pytest.mark.slow
 def test_a_file_without_a_plant_table_says_what_it_simulates(tmp_path):
     p = tmp_path / "model_only.toml"
     files.write(p, vehicle=VehicleParams.paper_equinox())

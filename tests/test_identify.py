@@ -48,6 +48,7 @@ def fits(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(PLANTS))
 def test_cornering_and_roll_stiffness_are_recovered(fits, name):
     """Issue 16's targets: C_αf, C_αr within ±10 % of the plant's (PlantParams.prediction_params),
@@ -92,6 +93,7 @@ def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):
 run = run_cli
 
 
+@pytest.mark.slow
 def test_testlog_and_identify_on_the_command_line(tmp_path):
     log = tmp_path / "step.csv"
     r = run("testlog", "step", "--out", log, "--json")
@@ -134,6 +136,7 @@ def test_a_users_minimal_log_is_read(tmp_path):
     assert fit.fitted["c_alpha_f"] == pytest.approx(PlantParams.paper_equinox().prediction_params().c_alpha_f, rel=0.10)
 
 
+@pytest.mark.slow
 def test_testlog_then_identify_with_no_flags(tmp_path):
     """The workflow as a new user runs it: `testlog sism`, `testlog sweep` (its amplitude from the
     car's own SISM), `identify` with no flags — the accelerometer's mounting comes from the logs'
@@ -167,6 +170,7 @@ def _tamper(src_log, dst_log, **plant):
     dst_log.with_suffix(".run.json").write_text(json.dumps(meta))
 
 
+@pytest.mark.slow
 def test_bad_log_sets_are_one_line_naming_the_logs(tmp_path):
     """Logs of different cars, logs that disagree on the mounting, a base whose [sensors]
     contradicts the logs, a log without excitation: one line each, exit 2, nothing written."""

@@ -23,6 +23,7 @@ pytestmark = pytest.mark.xdist_group("own_car")
 TARGETS = {"rt": (0.5, 1.5), "consumer": (0.8, 2.5)}
 
 
+@pytest.mark.slow
 def test_commonroad_reports_the_roll_axis_point():
     """The adapter's v, a_y are those of the body point on the roll axis below the sprung C.G.
     (as our plant's frame, and as the sensors' mounting is measured from): the roll of the van in
@@ -56,6 +57,7 @@ def _errors(r):
     return float(np.sqrt(np.mean(e ** 2))), float(np.max(np.abs(e)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sensors", ["rt", "consumer"])
 @pytest.mark.parametrize("plant", ["equinox", "vw_vanagon", "bmw_320i", "ford_escort"])
 def test_estimate_meets_its_targets_on_every_kind_of_car(plant, sensors):

@@ -4,6 +4,7 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 
 from rollmpc import EstimatorTuning, MpcTuning, PlantParams, SensorParams, VehicleParams, files, simulate
 from rollmpc.maneuvers import Fishhook
@@ -27,6 +28,7 @@ def _rebuild(setup: dict, maneuver_cls):
     return maneuver_cls(**{k: v for k, v in setup["maneuver"].items() if k in init}), kw
 
 
+@pytest.mark.slow
 def test_run_json_reproduces_the_run(tmp_path):
     out = tmp_path / "fh"
     r = run("fishhook", "--speed-mph", 45, "--swa-deg", 160, "--sensors", "consumer", "--seed", 7, "--out", out)
@@ -44,6 +46,7 @@ def test_run_json_reproduces_the_run(tmp_path):
             assert written[k] == (None if isinstance(v, float) and not np.isfinite(v) else v), k
 
 
+@pytest.mark.slow
 def test_dlc_writes_its_key_figures_and_setup(tmp_path):
     out = tmp_path / "dlc"
     r = run("dlc", "--out", out, "--json")

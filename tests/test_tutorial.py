@@ -8,6 +8,7 @@ import pytest
 DOC = Path(__file__).parent.parent / "docs" / "tutorial.md"
 
 
+@pytest.mark.slow
 def test_tutorial_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)               # the tutorial writes its files here
     blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
