@@ -5,7 +5,7 @@
 //! First a per-call pass prints median, p99 and max per stage (and the slowest point's median
 //! over the passes) and the solvers' iteration histograms; then criterion measures the same stages.
 //!
-//! Modes (`cargo bench --bench mpc_step -- MODE`): `--headline-only` (the issue-17 figures: the
+//! Modes (`cargo bench --bench mpc_step -- MODE`): `--headline-only` (the
 //! whole step hot and between other work), `--replay SOLVER [--random] [--actuators LAYOUT]`
 //! (each point once, for callgrind), `--estimator` (estimator updates, gate closed then
 //! open, for callgrind), `--replay-between [--random]` (each point once after
@@ -76,17 +76,8 @@ fn load(name: &'static str, file: &str) -> Trace {
 /// A call's other work that took this much longer than the pass's median lost the core to
 /// the VM's host on the way (a VM exit: the host's timer, another guest): the call after it
 /// is then nearly as slow as after 100 µs asleep, the first call after the core moved
-/// (`--core-loss`, docs/performance.md). On this VM 17–38 % of the calls, in a 4 ms rhythm.
+/// (`--core-loss`).
 const VM_EXIT_S: f64 = 5e-6;
-
-/// The host gauge: the dense interior point's hot p50 over the headline's points on the host of
-/// 2026-12-15/16, on which the step met the issue-17 targets (the slowest point's median in 20 of
-/// 29 quieter runs): 23.1–23.5 µs in its quiet runs (docs/performance.md, "Where the step
-/// stands"). The VMs of this kind have since run on a host 3–5× slower for the same code; the
-/// dense solver's code has changed little since (3 % fewer instructions), so its time says how
-/// fast the host is. An estimate: code does not slow alike (in `python_step.py`'s hot loop the
-/// dense step slowed ×4.8–5.2, the active set's ×1.8–3.4).
-const REF_DENSE_HOT_P50_US: f64 = 23.3;
 
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
@@ -411,7 +402,7 @@ fn criterion_benches(c: &mut Criterion, tr: &Trace) {
 
 /// One pass of the default (dense) MPC step over both traces, nothing else: for counting
 /// instructions, which unlike wall time do not depend on what else the VM runs —
-/// `valgrind --tool=callgrind <bench binary> --replay` (see docs/performance.md).
+/// `valgrind --tool=callgrind <bench binary> --replay`.
 fn replay(traces: &[Trace], solver: SolverKind) {
     for tr in traces {
         let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver, ..tr.tune }).unwrap();
@@ -436,9 +427,8 @@ fn random_trace() -> Trace {
     Trace { name: "random_10000", veh: VehicleParams::paper_equinox(), tune: MpcTuning::paper_simulation(), points }
 }
 
-/// The CPU the figures come from: the VMs of one kind have run on different hosts, and the
-/// step's time differed 4× between them (docs/performance.md, 2026-12-19). Linux only; "?"
-/// where a file is missing.
+/// The CPU the figures come from: a wall time belongs to its host. Linux only; "?" where a
+/// file is missing.
 fn machine() -> String {
     let read = |path: &str| std::fs::read_to_string(path).map(|s| s.trim().to_string()).unwrap_or_else(|_| "?".into());
     let cpuinfo = read("/proc/cpuinfo");
@@ -460,33 +450,16 @@ fn machine() -> String {
     format!("{}, {} MHz, caches of cpu0 {}", field("model name"), field("cpu MHz"), caches.join(" / "))
 }
 
-/// The host gauge's reading: the dense interior point's hot p50 [s] over one pass of every
-/// headline point (`REF_DENSE_HOT_P50_US`).
-fn dense_gauge(traces: &[Trace], random: &Trace) -> f64 {
-    let mut t = Vec::with_capacity(11_000);
-    for tr in traces.iter().chain(std::iter::once(random)) {
-        let mut mpc = RolloverMpc::new(tr.veh, MpcTuning { solver: SolverKind::Dense, ..tr.tune }).unwrap();
-        for p in &tr.points {
-            let t0 = Instant::now();
-            black_box(mpc.step(p).unwrap().iterations);
-            t.push(t0.elapsed().as_secs_f64());
-        }
-    }
-    median(&t)
-}
-
-/// The issue-17 figures: the whole MPC step over both traces and 10 000 random states, hot
-/// (back to back) and between other work, for the active-set and the dense solvers; each point
-/// 5 times, the slowest point's median beside p50 and p99; last, the host gauge
-/// (`REF_DENSE_HOT_P50_US`) and the active set's figures at the speed of the host where the
-/// targets were set.
+/// The whole MPC step over both traces and 10 000 random states, hot (back to back) and between
+/// other work, for the active-set and the dense solvers; each point 5 times, the slowest point's
+/// median beside p50 and p99; last, the active set's figures as ratios to the dense solver's in
+/// the same run (a wall time on a shared VM belongs to its minute; a ratio in one run carries over).
 fn headline(traces: &[Trace], random: &Trace) {
     println!("== whole MPC step: hot, and between other work (8 MiB pass + unrelated code before each call)");
     println!("  machine: {}", machine());
     let mut other = OtherWork::new();
-    // (solver, between other work, p50, p99, slowest point's median) [s], for the gauge line
+    // (solver, between other work, p50, p99, slowest point's median) [s], for the ratio line
     let mut figures = Vec::new();
-    let mut gauges = vec![dense_gauge(traces, random)];
     for kind in [SolverKind::ActiveSet, SolverKind::Dense] {
         for between in [false, true] {
             let (mut all, mut worst, mut n_pts, mut fallbacks) = (Vec::new(), 0.0f64, 0usize, 0u64);
@@ -555,9 +528,6 @@ fn headline(traces: &[Trace], random: &Trace) {
             );
             println!("      {}; slowest: {worst_at}", per_trace.join("; "));
             figures.push((kind, between, pct(&all, 0.5), pct(&all, 0.99), worst));
-            if kind == SolverKind::ActiveSet {
-                gauges.push(dense_gauge(traces, random));
-            }
             if between {
                 quiet_all.sort_by(f64::total_cmp);
                 println!(
@@ -570,31 +540,16 @@ fn headline(traces: &[Trace], random: &Trace) {
         }
     }
     let fig = |kind, between| figures.iter().find(|f| f.0 == kind && f.1 == between).copied();
-    if let (Some(d), Some(h), Some(b)) =
-        (fig(SolverKind::Dense, false), fig(SolverKind::ActiveSet, false), fig(SolverKind::ActiveSet, true))
-    {
-        // each active-set block against the gauge taken right before and right after it (the
-        // host's speed drifts within minutes): how many times slower than the reference host
-        let slower = |g0: f64, g1: f64| (g0 + g1) / 2.0 * 1e6 / REF_DENSE_HOT_P50_US;
-        let (kh, kb) = (slower(gauges[0], gauges[1]), slower(gauges[1], gauges[2]));
-        let us = |x: f64| format!("{:.1}", x * 1e6);
-        println!(
-            "  host gauge: the dense IP's hot p50 {} us (one pass over every point before, between and after the active set's \
-             blocks: {} / {} / {} us) against {REF_DENSE_HOT_P50_US} us on the host where the targets were set (x{kh:.2} for \
-             the hot block, x{kb:.2} for the one between other work)",
-            us(d.2),
-            us(gauges[0]),
-            us(gauges[1]),
-            us(gauges[2])
-        );
-        println!(
-            "      the active set at that host's speed (an estimate): hot p50 {:.2} us; between other work p50 {:.2} us, \
-             p99 {:.2} us, slowest point's median {:.2} us",
-            h.2 * 1e6 / kh,
-            b.2 * 1e6 / kb,
-            b.3 * 1e6 / kb,
-            b.4 * 1e6 / kb
-        );
+    for between in [false, true] {
+        if let (Some(a), Some(d)) = (fig(SolverKind::ActiveSet, between), fig(SolverKind::Dense, between)) {
+            println!(
+                "  active set / dense, {}: p50 {:.3}, p99 {:.3}, slowest point's median {:.3}",
+                if between { "between other work" } else { "hot" },
+                a.2 / d.2,
+                a.3 / d.3,
+                a.4 / d.4
+            );
+        }
     }
 }
 
@@ -648,7 +603,7 @@ fn core_loss(tr: &Trace) {
         })
         .collect();
     // the step's own code: on Linux its functions sit together in `.text.rollcore_step` (13
-    // pages around `RolloverMpc::step`, docs/performance.md); ±32 KiB of it covers them, and
+    // pages around `RolloverMpc::step`); ±32 KiB of it covers them, and
     // is read only where it lies inside the binary's code
     let step_at = RolloverMpc::step as for<'a> fn(&'a mut RolloverMpc, &MpcInput) -> rollcore::Result<&'a rollcore::MpcOutput> as usize;
     let own: Vec<(usize, usize)> = [((step_at & !4095) - 32768, (step_at & !4095) + 32768)]
@@ -821,7 +776,7 @@ fn main() {
     if let Some(i) = args.iter().position(|a| a == "--one") {
         // --one K [--random]: points 0..K, then point K alone inside `one_step`, for
         // valgrind --tool=callgrind --dump-instr=yes --toggle-collect='*one_step*' (the code
-        // lines and pages one step runs, docs/performance.md)
+        // lines and pages one step runs)
         let k: usize = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(0);
         let tr = if args.iter().any(|a| a == "--random") { random_trace() } else { traces.into_iter().next().unwrap() };
         let k = k.min(tr.points.len() - 1);

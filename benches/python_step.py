@@ -1,12 +1,11 @@
 """Wall time of rollmpc.RolloverMpc.step called from Python (docs/performance.md).
 
-1. Hot loop over the recorded operating points (issue 7 target: p50 ≤ 40 µs), per solver.
-2. Between our plant's steps (issue 17 target: p50 ≤ 15 µs): the closed-loop 50 mph fishhook
-   and the ISO lane change through ``simulate``, which times each ``step`` call with
-   ``time.perf_counter`` between the plant's Python steps (``RunResult.mpc_step_s``): the
-   caches and branch predictors hold the plant's work, as on a car between tasks. Then the host
-   gauge: clarabel's hot step against its time on the host where the targets were set, and the
-   active set's figures scaled by the ratio (``REF_CLARABEL_P50_US``).
+1. Hot loop over the recorded operating points, per solver.
+2. Between our plant's steps: the closed-loop 50 mph fishhook and the ISO lane change through
+   ``simulate``, which times each ``step`` call with ``time.perf_counter`` between the plant's
+   Python steps (``RunResult.mpc_step_s``): the caches and branch predictors hold the plant's
+   work, as on a car between tasks. Then the ratios that carry over to another host: each
+   solver's p50 over the active set's, in the same run.
 3. The parts of such a call (``--parts``, also printed last by default): after 20 steps of our
    plant each, a pair of ``perf_counter`` calls, ``math.hypot`` and numpy's ``drv @ drv`` (what
    any call into compiled code pays there), a getter of the controller (Python's call into the
@@ -31,12 +30,6 @@ from rollmpc.experiments import double_lane_change
 from rollmpc.maneuvers import MPH, Fishhook
 
 SOLVERS = ("active_set", "dense", "clarabel")
-# The host gauge: clarabel's step from Python, hot, on the host of 2026-12-15 where the step met
-# the issue-17 targets (146–153 µs p50 in its quiet runs, docs/performance.md, "Where the step
-# stands"). Our VMs have since run on a host 3–5× slower for the same code; clarabel (a locked
-# third-party version, settings unchanged) says how fast the host is. An estimate: code does not
-# slow alike (there the dense step slowed ×4.8–5.2, clarabel ×5.1–5.2, the active set ×1.8–3.4).
-REF_CLARABEL_P50_US = 150.0
 
 
 def plant_and_points():
@@ -187,8 +180,7 @@ if __name__ == "__main__":
         between_p50[solver] = np.median(w)
         print(f"  solver={solver:10s}: Python call p50 {np.median(w):6.1f} us, p99 {np.percentile(w, 99):6.1f} us, "
               f"max {np.max(w):6.1f} us (n={len(w)}: 3 fishhooks at 50 mph, one ISO lane change)")
-    k = hot_p50["clarabel"] / REF_CLARABEL_P50_US
-    print(f"host gauge: clarabel's hot p50 {hot_p50['clarabel']:.1f} us against {REF_CLARABEL_P50_US:.0f} us on the host "
-          f"where the targets were set (x{k:.2}); the active set at that host's speed (/ {k:.2}, an estimate): "
-          f"hot p50 {hot_p50['active_set'] / k:.1f} us, between our plant's steps p50 {between_p50['active_set'] / k:.1f} us")
+    print("ratios in this run (p50 over the active set's): hot " +
+          ", ".join(f"{s} {hot_p50[s] / hot_p50['active_set']:.2f}" for s in SOLVERS[1:]) +
+          f"; between our plant's steps dense {between_p50['dense'] / between_p50['active_set']:.2f}")
     call_parts()

@@ -1,5 +1,5 @@
 """Code lines and pages one MPC step runs, from a callgrind profile with instruction addresses
-(docs/performance.md, "What a call after other work pays").
+.
 
     cargo bench --bench mpc_step --no-run
     valgrind --tool=callgrind --dump-instr=yes --toggle-collect='*one_step*' \\

@@ -1,5 +1,4 @@
-"""Instructions of a callgrind profile by the function they were inlined from (docs/performance.md,
-"Fewer instructions in the solver's loops"). Callgrind charges inlined code to the function it
+"""Instructions of a callgrind profile by the function they were inlined from. Callgrind charges inlined code to the function it
 was inlined into (the active set's `solve` holds its slacks, direction and ratio tests); this
 walks each executed address's inline chain (`addr2line -i`, from a build with line tables) and
 charges it to the innermost frame whose name is one of NAMES.

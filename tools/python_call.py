@@ -1,5 +1,5 @@
 """RolloverMpc.step called from Python N times on the recorded lane change, for counting the
-binding's instructions (docs/performance.md, "The step's Python call"):
+binding's instructions:
 
     valgrind --tool=callgrind --toggle-collect='*__pymethod_step__*' python tools/python_call.py N
     valgrind --tool=callgrind --toggle-collect='*RolloverMpc::step_tolerant*' python tools/python_call.py N
@@ -21,7 +21,7 @@ if __name__ == "__main__":
     veh, tune, pts = load("dlc_55kmh")
     mpc = rollmpc.RolloverMpc(veh, tune)
     # the arguments as simulate passes them: Python floats and a float64 array, all by position
-    # (keywords are matched by name, docs/performance.md "Keyword arguments")
+    # (keywords are matched by name, which costs time)
     args = [(tuple(float(x) for x in p[:6]), np.ascontiguousarray(p[6:10])) for p in pts[:n]]
     keywords = "--keywords" in sys.argv
     for st, drv in args:

@@ -31,10 +31,6 @@ if __name__ == "__main__":
     ok = all(r["torque_finite"] and r["torque_within_limits"] for r in rows)
     lines += ["", ("Every torque command was finite and within the motor limits in every run above."
                    if ok else "SOME TORQUE COMMANDS WERE NOT FINITE OR OUTSIDE THE LIMITS: see the runs."),
-              "", "Soak (`python benches/soak.py --minutes 10`, random fishhooks, lane changes and flicks in "
-              "the loop, seed 0), measured 2026-12-14: 306 runs, no non-finite torque command, all 115 035 MPC "
-              "steps solved; resident set 38.1 MB after the first run, 41.5 MB at the end. A 3-minute run "
-              "ended at 42.9 MB: the growth comes in the first minute (allocator arenas filling) and does not "
-              "continue, i.e. memory is flat.", ""]
+              ""]
     DOC.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

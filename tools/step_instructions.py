@@ -1,5 +1,5 @@
 """Instructions of every MPC step of a replay, from callgrind, and their distribution
-(docs/performance.md, "A guessed cold start"). Host-independent, unlike the wall times: the
+. Host-independent, unlike the wall times: the
 tails of the step (p99, the slowest point) read off the counts, step by step.
 
     cargo bench -p rollcore --bench mpc_step --no-run

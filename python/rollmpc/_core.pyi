@@ -78,7 +78,7 @@ class RolloverMpc:
     ) -> MpcOutput:
         """One controller sample (SI). In a control loop pass every argument by position:
         keywords are matched by name as strings, 5-8 µs a call after other work on a slow VM
-        (docs/performance.md, "Keyword arguments")."""
+       ."""
     @property
     def friction_estimate(self) -> tuple[float, float]: ...
     @property

@@ -1,5 +1,5 @@
 """Two builds of the extension in one process, their controllers stepped alternately after the
-same steps of our plant (docs/performance.md, "Keyword arguments, and what code pages cost").
+same steps of our plant.
 Two runs of ``python benches/python_step.py`` minutes apart decide nothing on a VM whose speed
 drifts; here both builds see the same minutes. Build each with
 

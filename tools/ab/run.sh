@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Interleaved A/B of the whole MPC step: the rollcore of git revision REV (default: HEAD~1)
 # against the working tree's, stepped alternately on the same 10 000 random states, hot and
-# after other work (docs/performance.md). Both calls of a pair see the same load, so the ratio
+# after other work. Both calls of a pair see the same load, so the ratio
 # holds on a loaded VM where two separate bench runs minutes apart do not.
 #   tools/ab/run.sh [REV]
 set -euo pipefail

@@ -65,7 +65,7 @@ pub fn block_of(k: usize, n_c: usize) -> usize {
 /// per entry of x), each row's sum taken in column order, as a pass down each column would: the
 /// same operations in the same order, so the same bits. Four rows at a time are summed in
 /// registers; the pass down each column loaded and stored every entry of `out` once per column
-/// (the active set's slacks and the prediction, docs/performance.md). Out of line: one copy
+/// (the active set's slacks and the prediction). Out of line: one copy
 /// of its code on the step's path for both callers.
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]

@@ -324,7 +324,7 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 /// Whether every entry is finite: a value is not when its exponent bits are all ones, and an
 /// OR over the bits needs no early exit, so it runs as a vector loop. (nalgebra's element
 /// iterator and `all`'s short circuit made these checks 2.4 k instructions of a
-/// 33 k-instruction step, docs/performance.md.) Out of line with one loop for the parts: inlined,
+/// 33 k-instruction step.) Out of line with one loop for the parts: inlined,
 /// each part's length unrolled its own copy (17 code lines more on the step's path).
 #[inline(never)]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
@@ -398,7 +398,7 @@ impl ContinuousModel {
     }
 
     /// The general path of `explicit_all` (one LU of E for all three), out of line: the step's
-    /// path does not carry the LU's code (docs/performance.md, code on the step's path).
+    /// path does not carry the LU's code (code on the step's path).
     #[cold]
     #[inline(never)]
     fn explicit_lu(&self) -> Result<(Matrix6<f64>, Matrix6x5<f64>, Vector6<f64>)> {
@@ -469,7 +469,7 @@ const ZOH_DEGREE: usize = 16;
 /// step's models have a 1-norm of 4.6–5.4 at T_s = 20 ms, but a spectral radius of 0.18–0.85:
 /// their entries span 2⁸ (rad/s against m/s and rad). Balanced (`balance`) the norm is 0.3–1.2
 /// over 4–40 m/s, so nearly every step needs no squaring: 8 products of 6×6 matrices, against
-/// 13 with degree 20, θ = 3/2 and two squarings unbalanced (docs/performance.md).
+/// 13 with degree 20, θ = 3/2 and two squarings unbalanced.
 const ZOH_THETA: f64 = 0.82;
 /// `balance`'s exponent for a row or column with no off-diagonal entries: the variable feeds
 /// nothing (or nothing feeds it), so scaling its row down (or its column) only lowers the
@@ -545,9 +545,9 @@ fn mul6_portable(x: &M6, y: &M6, out: &mut M6) {
 /// `mul6_portable` pairs columns, not rows, and spills: 450 instructions a call, this 350.)
 /// Separate multiply and add, no FMA: a fused multiply-add rounds once and would change the
 /// bits, and with them the bit-for-bit replay of a run on a CPU without FMA. Not 256-bit: that
-/// kernel took ~240 instructions, but on this Xeon the calls after other work had the slower
-/// tail in four of five interleaved runs (a 256-bit multiply is a "heavy" instruction for
-/// which the core may change its power license first; docs/performance.md).
+/// kernel took ~240 instructions, but the calls after other work had the slower tail in four of
+/// five interleaved A/B runs (`tools/ab/run.sh`; a 256-bit multiply is a "heavy" instruction for
+/// which a core may change its power license first).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]

@@ -524,7 +524,7 @@ pub fn friction_caps(
 pub const MAX_STEER_RATE: f64 = 1.25;
 
 /// 1 − e^(−T/τ) of `preview_rate` (T = N_p·T_s, τ = `steer_preview`): a constant of the
-/// tuning, kept by the controller so that the step calls no `exp` (docs/performance.md).
+/// tuning, kept by the controller so that the step calls no `exp`.
 fn preview_decay(tune: &MpcTuning) -> f64 {
     1.0 - (-(tune.n_p as f64 * tune.ts) / tune.steer_preview).exp()
 }

@@ -392,7 +392,7 @@ impl MpcTuning {
             // normal driving (|RI| ≤ 3 in the tests) still need a feasible slack.
             slack_max: 100.0,
             // Not in the paper: the interior points converge in 6–12 iterations on this problem,
-            // the active set in 0–25 dual steps after its hot start (docs/performance.md).
+            // the active set in 0–25 dual steps after its hot start.
             max_iter: 50,
             // Not in the paper: no clamp; the brush tyre saturates by itself.
             friction_limit: 0.0,
@@ -426,7 +426,7 @@ impl MpcTuning {
             // The paper's (off): the coupling helps the validation matrix but costs the ISO lane
             // change (docs/theory.md §11 "Lateral–roll coupling").
             roll_coupling: false,
-            // Not in the paper: the dual active set, hot-started (docs/performance.md: 4–5 times
+            // Not in the paper: the dual active set, hot-started (4–5 times
             // fewer instructions per step than the dense interior point, and exact on its
             // working set); the interior points remain its fallbacks.
             solver: SolverKind::ActiveSet,

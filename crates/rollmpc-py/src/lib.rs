@@ -180,7 +180,7 @@ fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResul
     // A 1-D float64 array, what the control loop passes each step, is read in place. Through the
     // sequence protocol each entry became a numpy scalar object and the iteration ended on an
     // IndexError that numpy formats with sprintf: 7 200 instructions for four numbers, a fifth of
-    // the whole call (docs/performance.md, "The step's Python call").
+    // the whole call.
     if let Some(a) = float64_vector(obj) {
         return array_entries(a, name);
     }
@@ -586,7 +586,8 @@ impl PyRolloverMpc {
     /// lateral_accel: the accelerometer's a_y as measured (with g·sin φ) [m/s²]; when given,
     /// the brush tyre's peak friction is estimated online (see `friction_estimate`).
     /// In a control loop pass every argument by position: keywords are matched by name as
-    /// strings, 5-8 µs a call after other work on a slow VM (docs/performance.md).
+    /// strings, which costs about as much as the binding's own conversions
+    /// (`python benches/python_step.py --call-forms` compares the two in one run).
     #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true, lateral_accel=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
@@ -622,8 +623,8 @@ impl PyRolloverMpc {
         // choice (tens to hundreds of µs). The active set's step takes a few µs (its rare fallback
         // included, well inside Python's 5 ms switch interval), and the release itself costs
         // ~700 instructions on eight code pages of libpython and libc: held, a call after our
-        // plant's steps was 4-6 % faster in interleaved runs (docs/performance.md, "The step's
-        // Python call"). numpy holds it for small arrays the same way.
+        // plant's steps was 4-6 % faster in interleaved runs (`tools/ab/python_ab.py`). numpy
+        // holds it for small arrays the same way.
         let long = inner.tuning().solver != SolverKind::ActiveSet;
         let mut run = || {
             if strict {

@@ -15,8 +15,7 @@
 //! of S), a rank-one downdate or update by rotations (O(|S|²)); a dropped row leaves the rows
 //! below it a rank-one update of their trailing block. A downdate whose pivot would fall below
 //! the tolerance refactors from scratch (which then decides whether M is singular). (1.5 %
-//! fewer instructions on the random states than refactoring, the same iterations:
-//! docs/performance.md.) The minimiser over W and its multipliers:
+//! fewer instructions on the random states than refactoring, the same iterations.) The minimiser over W and its multipliers:
 //!
 //! ```text
 //! z_B = the bounds,   M·u_S = b_S − N_S,Bᵀ·z_B + N_S,Fᵀ·H_F⁻¹·g_F,   z_F = H_F⁻¹·(N_S,F·u_S − g_F),
@@ -28,13 +27,13 @@
 //! r_j = σ_j·(n_pj − Σ_i r_i·n_ij). The loops over the variables multiply by 1/h_j (0 when fixed)
 //! and σ_j (0 when free) rather than test the fixed flag per element. (The first version kept the
 //! null-space factors J = L⁻ᵀQ and R of the whole working set and rotated them on every change:
-//! slower in wall time, docs/performance.md.)
+//! slower in interleaved A/B runs, `tools/ab/run.sh`.)
 //!
 //! **Hot start.** The previous step's working set is taken as equalities in one solve of the
 //! system above. The constraints whose multipliers are negative now are let go and the rest
 //! solved again until every multiplier is ≥ 0 — the minimiser over what is left is dual
-//! feasible, all the dual method needs (traces: 474 → 222 updates against starting cold,
-//! docs/performance.md); if the set is dependent now the method starts cold, from the
+//! feasible, all the dual method needs (traces: 474 → 222 updates against starting cold); if
+//! the set is dependent the method starts cold, from the
 //! unconstrained minimiser clipped to the box (the clipped bounds fixed) — or, when that point
 //! violates a soft row by more than `GUESS_VIOLATION`, from a working set guessed from the soft
 //! rows' structure through the same solve as the hot start (`guess`). From any start the
@@ -77,7 +76,7 @@ const HOT_START_JUMP: f64 = 1.0;
 /// --random`, `--dump-after`): 0.1, 0.15, 0.2, 0.25, 0.3, 0.5 gave 271.7, 273.7, 275.4, 277.1,
 /// 280.8, 286.8 M in all and 43.3, 43.4, 43.9, 44.3, 44.5, 46.1 k at p99, but below 0.2 more
 /// steps with few changes paid for a guess they did not need (p50 26.4 k at 0.1 and 0.15,
-/// 25.7 k at 0.2; 25.0 k without the guess; docs/performance.md).
+/// 25.7 k at 0.2; 25.0 k without the guess).
 const GUESS_VIOLATION: f64 = 0.2;
 /// Rounds in which a guessed start fixes the bounds its minimiser violates before it lets go of
 /// negative multipliers (1: p90 36.3 k against 34.8 k with 2; 3: no change).
@@ -686,7 +685,7 @@ impl ActiveSetQp {
     /// The unconstrained minimiser clipped to the box, every clipped variable fixed at its bound.
     /// H is diagonal, so with no general row in W this is the minimiser over those bounds, each
     /// multiplier σ_j·(h_j·z_j + g_j) > 0: a dual-feasible start that saves the dual method one
-    /// step per bound (7 % fewer instructions on the random states, docs/performance.md).
+    /// step per bound (7 % fewer instructions on the random states).
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn cold_start(&mut self) {
         self.reset();
@@ -766,7 +765,7 @@ impl ActiveSetQp {
 
     /// Every bound the point violates fixed at once and one solve, instead of a dual step each
     /// (after a soft row joins, its direction pushes most torques past their limits together:
-    /// the random states' longest solves were runs of such steps, docs/performance.md). A
+    /// the random states' longest solves were runs of such steps). A
     /// fixed bound whose multiplier comes out negative is let go again, the most negative
     /// first. Kept only if every multiplier of W itself stays ≥ 0: then the point is the
     /// minimiser over W ∪ V with all multipliers ≥ 0 — dual feasible, as the method needs —
@@ -941,7 +940,7 @@ impl ActiveSetQp {
         let m = self.m;
         // once W itself would have to give way, the bounds go one at a time for the rest of the
         // solve (a refused attempt costs a solve and a refactorisation; retried after every
-        // step they made the random states' slowest solves, docs/performance.md)
+        // step they made the random states' slowest solves)
         let mut try_bulk = true;
         loop {
             if !std::mem::take(&mut self.fresh) {
@@ -1052,7 +1051,7 @@ impl ActiveSetQp {
         // separate, branchy pass); 0 < h < ∞ is `h > 0 && h.is_finite()` (NaN fails both) in
         // two compares, where `is_finite` compiled to a dozen integer operations; every slice
         // cut to n, so the loop indexes without bounds checks (80 instructions a variable
-        // before, docs/performance.md)
+        // before)
         let mut bad_h = false;
         let (dd, hh, hinv, gs, lo, hi) = (&self.d[..n], &mut self.h[..n], &mut self.hinv[..n], &mut self.g[..n], &mut self.lo[..n], &mut self.hi[..n]);
         let (hd, g, lb, ub) = (&hd[..n], &g[..n], &lb[..n], &ub[..n]);

@@ -16,7 +16,7 @@ use crate::params::MpcTuning;
 use super::{scales_with, to_si, QpSolver, QpStatus, TORQUE_SCALE};
 
 /// The clarabel settings that matter here; `Default` is what the MPC uses. The timing study of
-/// `cargo bench` varies them one at a time (docs/performance.md).
+/// `cargo bench` varies them one at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClarabelConfig {
     /// Gap and feasibility tolerances (absolute and relative).
@@ -30,7 +30,7 @@ pub struct ClarabelConfig {
 impl Default for ClarabelConfig {
     /// Iterative refinement is off: on the scaled 15-variable problem it changes the first move by
     /// at most 0.002 N·m over the recorded fishhook and lane change and costs 35 % of the solve
-    /// time (docs/performance.md).
+    /// time.
     fn default() -> Self {
         Self { tol: 1e-8, equilibrate: true, iterative_refinement: false, torque_scale: TORQUE_SCALE }
     }
