@@ -1,12 +1,12 @@
 """Actuator layouts (rollmpc.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
 the split sends each torque where it can go, the hydraulic brakes lag as specified, and the brake
 layouts hold the 50 mph fishhook on our plant."""
-from figures import FISHHOOK_AMPLITUDE
 import numpy as np
 import pytest
 
 import rollmpc
 from rollmpc.actuators import BrakeActuator, BrakeDynamics, split
+from figures import FISHHOOK_AMPLITUDE
 
 VEH = rollmpc.VehicleParams.paper_equinox()
 
@@ -88,7 +88,6 @@ def test_the_axle_motors_hold_the_50_mph_fishhook(layout):
     no two-inch lift, true RI ≤ 0.85, no spin; the axle's two motor torques are one at every step and the wheel
     torques differ by no more than brake_max."""
     from rollmpc import experiments as ex
-    from rollmpc.maneuvers import DEG
     from rollmpc.actuators import DIFFERENTIAL
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
     r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, mpc_tuning=tune)
@@ -143,7 +142,6 @@ def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
     """Issue 18's targets on our plant, with the brakes' dynamics: no two-inch lift, true RI ≤ 0.85,
     no spin (sideslip ≤ 10°); the drive torque is the driver's (no controllable motor at the front)."""
     from rollmpc import experiments as ex
-    from rollmpc.maneuvers import DEG
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
     r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, mpc_tuning=tune)
     kf = r.key_figures()
@@ -184,7 +182,7 @@ def test_a_rate_limited_motor_still_holds_ri_max(layout):
     ramping at 5 kN·m/s (1800 N·m in 0.36 s, slower than any traction motor) raises the peak true
     RI (measured 0.608 → 0.718 with the default layout; front_motor 0.699 → 0.691) but the MPC
     still holds it below RI_max without a lift: the next step sees the torque the motor reached."""
-    from rollmpc.maneuvers import DEG, MPH, Fishhook
+    from rollmpc.maneuvers import MPH, Fishhook
     from rollmpc import validation as V
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
     peak = {}

@@ -1,11 +1,10 @@
 """The paper's results reproduced on the real closed loop (issue 5, docs/theory.md §9)."""
 
-from figures import FISHHOOK_AMPLITUDE
 import numpy as np
 import pytest
 
 from rollmpc import experiments as ex
-from rollmpc.maneuvers import DEG
+from figures import FISHHOOK_AMPLITUDE
 
 # one worker for the module (its module-scoped fixtures computed once under pytest -n)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("experiments")]

@@ -1,11 +1,11 @@
 """Faults in the closed loop (robustness issue): no exception, no NaN in the torque command,
 limits respected, no roll-over for any fault where the healthy controller had margin."""
-from figures import FISHHOOK_AMPLITUDE
 import numpy as np
 import pytest
 
 import rollmpc
 from rollmpc.faults import campaign
+from figures import FISHHOOK_AMPLITUDE
 
 # one worker for the module (its module-scoped fixtures computed once under pytest -n)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("faults")]
@@ -81,7 +81,7 @@ def test_tolerant_estimator_replaces_signals(veh):
 def test_a_dead_motor_stays_dead_beside_another_fault():
     """Two faults at once: the sensor fault must not give the dead motor its torque back."""
     from rollmpc.faults import fault_set
-    from rollmpc.maneuvers import DEG, MPH, Fishhook
+    from rollmpc.maneuvers import MPH, Fishhook
     from rollmpc.plant_params import PlantParams
     from rollmpc.simulate import simulate
     fs = fault_set(1.0)

@@ -1,21 +1,26 @@
 """A car built unlike the controller's model (docs/theory.md, "Roll estimate on a car unlike its
 model"): the CommonRoad multibody vans and saloons beside our plant, the roll estimate in the
 closed loop, the observer's gate for a gyro that fails."""
-from figures import SWA_03G_DEG
 import math
+import re
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rollmpc
-from rollmpc.experiments import sensing
-from rollmpc.maneuvers import DEG, MPH, Fishhook, Sism
+from rollmpc.maneuvers import DEG, MPH, Fishhook
 from rollmpc.params import EstimatorTuning, VehicleParams
 from rollmpc.sensors import SensorParams
+from rollmpc import validation as va
 from rollmpc.simulate import simulate
 
 pytest.importorskip("vehiclemodels")
 from rollmpc.plants.commonroad import CommonRoadVehicle  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+import estimator_table  # noqa: E402
 
 pytestmark = pytest.mark.xdist_group("own_car")
 
@@ -46,40 +51,43 @@ def test_commonroad_reports_the_roll_axis_point():
     assert abs(-c[2] / k_i - 1) < 0.15, (c, k_i)
 
 
-def _fishhook(plant, speed_mph, swa_deg, sensors, seed=0):
-    model = plant.prediction_params()
-    return simulate(Fishhook(amplitude=6.5 * swa_deg * DEG, speed=speed_mph * MPH), plant=plant, controller=True,
-                    controller_model=model, seed=seed, **sensing(sensors, EstimatorTuning.paper_simulation(), model))
+THEORY = Path(__file__).resolve().parent.parent / "docs" / "theory.md"
 
 
-def _errors(r):
-    e = (r.roll_est - r.roll) / DEG
-    return float(np.sqrt(np.mean(e ** 2))), float(np.max(np.abs(e)))
+def _estimator_table() -> dict:
+    """docs/theory.md's table of `python tools/estimator_table.py`: (plant, sensors) → the
+    budget column's printed RMS, max and peak RI."""
+    out = {}
+    for line in THEORY.read_text().splitlines():
+        m = re.match(r"^\| (\S+) \d+(?:\.\d+)? mph \| `(\w+)` \| [^|]+ \| [^|]+ \| (\d+\.\d+) / (\d+\.\d+) \| (\d+\.\d+)", line)
+        if m:
+            out[(m.group(1), m.group(2))] = m.group(3, 4, 5)
+    return out
+
+
+@pytest.fixture(scope="module")
+def swa():
+    return {p: va.swa_03g(p) for p, _ in estimator_table.CASES}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sensors", ["rt", "consumer"])
-@pytest.mark.parametrize("plant", ["equinox", "vw_vanagon", "bmw_320i", "ford_escort"])
-def test_estimate_meets_its_targets_on_every_kind_of_car(plant, sensors):
-    """The 50 mph fishhook on our Equinox, 32 mph on the Vanagon, 50 mph on the BMW and the Escort
-    (each plant's SWA_0.3g at 50 mph, rounded), controller on, the estimator in the loop: the
-    estimate within the targets (`rt` ≤ 0.5° RMS and 1.5° max; `consumer` 0.8° and 2.5°), no
-    two-inch lift. (The Escort with `consumer` sensors lifted two inches while the MPC got the
-    GNSS's velocity 0.1 s late at 10 Hz; with the estimator's v̂ it holds, RI 0.71.) With the paper's
-    observer gain (η₂ 38.5 1/s; `python tools/estimator_table.py`) the Vanagon's `rt` estimate
-    is 0.56°/2.65° and the consumer's 0.48°/2.14°; on our plant 0.17°/0.75° and 0.21°/0.95°, the
-    bounds here with 0.05° added (no worse than the paper's observer)."""
-    spec, speed, swa = {"equinox": (rollmpc.PlantParams.paper_equinox(0.747), 50.0, SWA_03G_DEG),
-                        "vw_vanagon": (CommonRoadVehicle(3), 32.0, 16.15),
-                        "bmw_320i": (CommonRoadVehicle(2), 50.0, 16.11),
-                        "ford_escort": (CommonRoadVehicle(1), 50.0, 16.15)}[plant]
-    r = _fishhook(spec, speed, swa, sensors)
-    rms, peak = _errors(r)
+@pytest.mark.parametrize("plant,mph", estimator_table.CASES)
+def test_estimate_meets_its_targets_on_every_kind_of_car(swa, plant, mph, sensors):
+    """The fishhook at 6.5 × each plant's SWA_0.3g (50 mph on our Equinox, the BMW and the
+    Escort, 32 mph on the Vanagon), the default controller, the estimator in the loop with
+    `for_sensors`' gain: the estimate within the targets (`rt` ≤ 0.5° RMS and 1.5° max;
+    `consumer` 0.8° and 2.5°), no two-inch lift, and the figures docs/theory.md's table prints
+    (`python tools/estimator_table.py`), at their printed precision. (The Escort with `consumer`
+    sensors lifted two inches while the MPC got the GNSS's velocity 0.1 s late at 10 Hz; with the
+    estimator's v̂ it holds.)"""
+    _, _, _, _, rms, peak, ri, lift = estimator_table.one((plant, mph, sensors, "budget", swa[plant]))
     lim_rms, lim_max = TARGETS[sensors]
-    if plant == "equinox":
-        lim_rms, lim_max = {"rt": (0.17 + 0.05, 0.75 + 0.05), "consumer": (0.21 + 0.05, 0.95 + 0.05)}[sensors]
     assert rms <= lim_rms and peak <= lim_max, (plant, sensors, rms, peak)
-    assert not r.two_inch_lift and not r.rolled_over
+    assert not lift
+    doc_rms, doc_max, doc_ri = _estimator_table()[(plant, sensors)]
+    for value, printed in ((rms, doc_rms), (peak, doc_max), (ri, doc_ri)):
+        assert abs(value - float(printed)) <= 0.005 + 1e-9, (plant, sensors, value, printed)
 
 
 def _steady_turn_with_gyro(tune, veh, fault):

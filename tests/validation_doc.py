@@ -1,0 +1,50 @@
+"""docs/validation.md read back: its summary table and its cells, as printed (strings keep the
+printed precision)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "validation.md"
+CELL_COLS = ["maneuver", "mph", "controller", "peak RI", "2-inch lift", "lifted s", "peak roll °", "peak β °",
+             "yaw-rate loss", "exit mph", "ended", "pass", "RI − linear", "estimate RMS / max °"]
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
+def summary_table(text: str | None = None) -> dict[str, dict[str, str]]:
+    """The per-controller summary: controller label → column → printed value."""
+    lines = (text or DOC.read_text()).splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | cells | failed"))
+    head = _cells(lines[i])
+    out = {}
+    for ln in lines[i + 2:]:
+        if not ln.startswith("|"):
+            break
+        row = dict(zip(head, _cells(ln)))
+        out[row["controller"]] = row
+    return out
+
+
+def cell_rows(text: str | None = None) -> list[dict[str, str]]:
+    """Every cell row, with its plant (the section it is under)."""
+    rows, plant = [], None
+    for ln in (text or DOC.read_text()).splitlines():
+        m = re.match(r"^## (\S+) \(SWA_0\.3g", ln)
+        if m:
+            plant = m.group(1)
+            continue
+        if plant and ln.startswith("|") and not ln.startswith("| maneuver") and not ln.startswith("|---"):
+            c = _cells(ln)
+            if len(c) == len(CELL_COLS):
+                rows.append({"plant": plant, **dict(zip(CELL_COLS, c))})
+    return rows
+
+
+def close(value: float, printed: str) -> bool:
+    """`value` rounds to `printed` (half a unit of its last digit; "+0.097" and "-0.117" too)."""
+    printed = printed.strip().rstrip("%").strip()
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    return abs(value - float(printed)) <= 0.5 * 10.0**-decimals + 1e-9
