@@ -1,0 +1,100 @@
+"""The validation matrix with the default controller changed: the tables of docs/theory.md §11
+that compare one setting against another (the steer preview's τ, the slip control's threshold,
+the RI output, …) are made by this.
+
+    python tools/matrix_variant.py --set steer_preview=0.05 [--set ri_output=suspension]
+        [--slip kappa_max=0.08] [--no-slip-control] [--plants equinox,commonroad_ford_escort]
+        [--maneuvers fishhook] [--quick] [--workers 2] [--json F]
+
+`--set FIELD=VALUE` replaces a field of the default's MpcTuning (numbers, booleans and names as
+in a vehicle file's [mpc] table); `--slip FIELD=VALUE` a field of every cell's wheel-slip control
+(`rollmpc.actuators.SlipControl`: kappa_max, release_s, reapply_s). The paper's controller
+(`linear`) runs beside it with the same slip control, as the matrix's reference. Prints the
+summary row of each (the columns of docs/validation.md's summary), then the cells where the
+variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+from rollmpc import validation as va
+from rollmpc.actuators import SlipControl
+from rollmpc.params import MpcTuning
+
+
+def _value(text: str):
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False}.get(text.lower(), text)
+
+
+def _pairs(items, what: str, allowed) -> dict:
+    out = {}
+    for item in items:
+        if "=" not in item:
+            sys.exit(f"{what}: expected FIELD=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        if k not in allowed:
+            sys.exit(f"{what}: unknown field {k!r}; known: {', '.join(sorted(allowed))}")
+        out[k] = _value(v)
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    ap.add_argument("--slip", action="append", default=[], metavar="FIELD=VALUE")
+    ap.add_argument("--no-slip-control", action="store_true")
+    ap.add_argument("--plants")
+    ap.add_argument("--maneuvers")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--json")
+    args = ap.parse_args(argv)
+    fields = {f.name for f in dataclasses.fields(MpcTuning)}
+    changes = _pairs(args.set, "--set", fields)
+    slip = _pairs(args.slip, "--slip", {f.name for f in dataclasses.fields(SlipControl)})
+    variant = MpcTuning.paper_simulation().replace(**changes)  # validates the values
+    base_tuning = va.tuning
+
+    def tuning(controller: str):
+        return variant if controller == "default" else base_tuning(controller)
+
+    # the workers fork from this process (rollmpc.pool), so they see the variant too
+    va.tuning = tuning
+    va.CONTROLLERS = ("off", "linear", "default")
+    slip_control = None if args.no_slip_control else SlipControl(**slip)
+    if args.quick:
+        plants, mans, speeds = va.QUICK["plants"], va.QUICK["maneuvers"], va.QUICK["speeds"]
+    else:
+        plants = args.plants.split(",") if args.plants else va.all_plant_names()
+        mans = args.maneuvers.split(",") if args.maneuvers else list(va.MANEUVERS)
+        speeds = va.default_speeds(plants)
+    res = va.run(plants, mans, speeds, workers=args.workers, slip_control=slip_control)
+    label = ", ".join(f"{k}={v}" for k, v in {**changes, **{f"slip.{k}": v for k, v in slip.items()}}.items()) or "as is"
+    print(f"default with {label}; slip control {'off' if slip_control is None else dataclasses.asdict(slip_control)}")
+    print("| controller | cells | failed | spins | 2-inch lifts | a wheel lifted | largest peak β ° | "
+          "RI > 0.90 where off lifts | > linear + 0.02 where linear holds |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for lab in ("linear", "default"):
+        s = res["summary"][lab]
+        above = "—" if s["above_linear_0.02"] is None else s["above_linear_0.02"]
+        print(f"| {lab} | {s['cells']} | {s['failed']} | {s['spins']} | {s['two_inch_lifts']} | {s['wheel_lifted']} | "
+              f"{s['peak_sideslip_deg']:.1f} | {s['ri_above_ri_max_0.10']} | {above} |")
+    for r in res["cells"]:
+        if r["controller"] == "default" and (r.get("ri_minus_linear", 0) > 0.02 or r["lifted_wheel_s"] > 0):
+            print(f"  {r['plant']} {r['maneuver']} {r['speed_mph']:g} mph: peak RI {r['peak_abs_ri_true']:.3f} "
+                  f"({r.get('ri_minus_linear', float('nan')):+.3f} against linear), lifted {r['lifted_wheel_s']:.2f} s")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(res, f, indent=1, default=str)
+
+
+if __name__ == "__main__":
+    main()
