@@ -101,3 +101,21 @@ def test_a_file_without_a_plant_table_says_what_it_simulates(tmp_path):
     r = run("sism", "--vehicle", p, "--json")
     assert r.returncode == 0
     assert "has no [plant] table: simulating this package's Equinox" in r.stderr
+
+
+@pytest.mark.slow
+def test_a_file_that_names_a_base_runs_as_the_base_changed(tmp_path):
+    """A vehicle file with `base = "paper_equinox"` and one key: `rollmpc sism --vehicle F` runs
+    the base car with that key changed (the C.G. at 0.9 m: its SWA_0.3g moves), and a file
+    whose base is a CommonRoad car runs on that car, no "no [plant]" notice."""
+    base = figures(run("sism", "--vehicle", "paper_equinox", "--json"))
+    f = tmp_path / "tall.toml"
+    f.write_text('base = "paper_equinox"\n\n[plant]\nh_cg = 0.9\n')
+    tall = figures(run("sism", "--vehicle", f, "--json"))
+    assert tall["swa_03g_deg"] != base["swa_03g_deg"]
+    pytest.importorskip("vehiclemodels")
+    g = tmp_path / "van.toml"
+    g.write_text('base = "commonroad_vw_vanagon"\n\n[vehicle]\nk_phi = 1.1e5\n')
+    r = run("sism", "--vehicle", g, "--json")
+    assert r.returncode == 0 and "no [plant]" not in r.stderr, r.stderr
+    assert abs(figures(r)["swa_03g_deg"] - 16.15) < 0.5   # the van's own SISM (docs/validation.md)

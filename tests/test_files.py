@@ -1,4 +1,5 @@
 """Parameter files (TOML): exact round trips, strict reading, the shipped vehicle library."""
+import dataclasses
 import math
 
 import pytest
@@ -123,3 +124,61 @@ def test_the_commonroad_files_match_the_adapter():
     pytest.importorskip("vehiclemodels")
     from rollmpc.plants.commonroad import CommonRoadVehicle
     assert VehicleParams.from_toml(vehicles.path("commonroad_vw_vanagon")) == CommonRoadVehicle(3).prediction_params()
+
+
+def test_a_file_names_a_base_and_sets_only_what_differs(tmp_path):
+    """`base = "paper_equinox"` and one key: the library car with that key changed, its other
+    tables (the controller's model) the base's; a sub-table ([plant.tyre]) merges key by key."""
+    f = tmp_path / "tall.toml"
+    f.write_text('base = "paper_equinox"\n\n[plant]\nh_cg = 0.8\n\n[plant.tyre]\nmu_y = 1.0\n')
+    lib = files.load_all(vehicles.path("paper_equinox"))
+    got = files.load_all(f)
+    assert got["plant"] == dataclasses.replace(lib["plant"], h_cg=0.8, tyre=dataclasses.replace(lib["plant"].tyre, mu_y=1.0))
+    assert got["vehicle"] == lib["vehicle"]
+    # a base by path, relative to the naming file, and a chain of bases
+    g = tmp_path / "taller.toml"
+    g.write_text('base = "tall.toml"\n\n[plant]\nm = 2400.0\n')
+    p = PlantParams.from_toml(g)
+    assert (p.h_cg, p.m, p.tyre.mu_y) == (0.8, 2400.0, 1.0)
+
+
+def test_without_a_base_every_missing_key_is_named_at_once(tmp_path):
+    f = tmp_path / "one.toml"
+    f.write_text("[plant]\nh_cg = 0.8\n")
+    with pytest.raises(ValueError) as e:
+        PlantParams.from_toml(f)
+    msg = str(e.value)
+    assert "missing keys 'm', 'm_s', 'i_z'" in msg and "'rollover_limit_deg'" in msg and "base =" in msg
+    assert "'h_cg'" not in msg
+
+
+def test_bad_bases_are_named(tmp_path):
+    f = tmp_path / "a.toml"
+    f.write_text('base = "no_such_car"\n[vehicle]\nh_cg = 0.7\n')
+    with pytest.raises(ValueError, match="base 'no_such_car' is neither a file nor a library vehicle"):
+        VehicleParams.from_toml(f)
+    f.write_text('base = "b.toml"\n[vehicle]\nh_cg = 0.7\n')
+    (tmp_path / "b.toml").write_text('base = "a.toml"\n')
+    with pytest.raises(ValueError, match="cycle of bases"):
+        VehicleParams.from_toml(f)
+    f.write_text('base = 3\n[vehicle]\nh_cg = 0.7\n')
+    with pytest.raises(TypeError, match="base must be a library name or a path"):
+        VehicleParams.from_toml(f)
+
+
+def test_to_toml_writes_the_difference_from_a_base(tmp_path):
+    veh = files.load_all(vehicles.path("commonroad_bmw_320i"))["vehicle"]
+    mine = dataclasses.replace(veh, h_cg=veh.h_cg + 0.05, k_phi=5.0e4)
+    f = tmp_path / "mine.toml"
+    mine.to_toml(f, base="commonroad_bmw_320i")
+    text = f.read_text()
+    assert 'base = "commonroad_bmw_320i"' in text
+    assert sorted(files.read(f)["vehicle"]) == sorted(files.to_dict(veh))   # merged back in full
+    body = text.split("[vehicle]", 1)[1]
+    assert sorted(ln.split(" =")[0] for ln in body.strip().splitlines()) == ["h_cg", "k_phi"]
+    assert VehicleParams.from_toml(f) == mine
+    # a plant with a changed tyre: only that key of [plant.tyre]
+    pp = PlantParams.paper_equinox()
+    pp2 = dataclasses.replace(pp, tyre=dataclasses.replace(pp.tyre, mu_y=1.0))
+    pp2.to_toml(f, base="paper_equinox")
+    assert "[plant.tyre]\nmu_y = 1.0" in f.read_text() and PlantParams.from_toml(f) == pp2

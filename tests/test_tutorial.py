@@ -12,11 +12,14 @@ DOC = Path(__file__).parent.parent / "docs" / "tutorial.md"
 def test_tutorial_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)               # the tutorial writes its files here
     blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
-    assert len(blocks) == 5
+    assert len(blocks) == 6
     ns: dict = {}
     for i, code in enumerate(blocks):
         exec(compile(code, f"tutorial block {i + 1}", "exec"), ns)
     assert (tmp_path / "my_car.toml").exists() and (tmp_path / "step_steer.png").stat().st_size > 1000
+    # section 1: the file with a base holds only the keys that differ from it
+    assert "base = \"paper_equinox\"" in (tmp_path / "my_plant.toml").read_text()
+    assert len((tmp_path / "my_plant.toml").read_text().splitlines()) < 12
     # section 5: the van's fitted model holds the fishhook the uncontrolled van fails, its roll
     # estimate within the rt targets (0.5° RMS, 1.5° max), its roll gain the car's
     assert (tmp_path / "my_van.toml").exists()

@@ -166,7 +166,8 @@ def _emit(args, figures: dict, lines: list[str]) -> None:
 def _params(args, simulates: bool = True) -> dict:
     """The tables of ``--vehicle`` (a parameter file or a library name, :mod:`rollmpc.vehicles`);
     {} without it. An explicit ``--sensors`` wins over the file's [sensors]. A file without a
-    [plant] table: a library car this package simulates (the CommonRoad ones) runs as that plant;
+    [plant] table: a library car this package simulates (the CommonRoad ones), named or the file's
+    base, runs as that plant;
     any other, for a command that ``simulates``, says on stderr which plant it simulates — never a
     silent substitute."""
     if not getattr(args, "vehicle", None):
@@ -177,8 +178,13 @@ def _params(args, simulates: bool = True) -> dict:
     except (ValueError, TypeError) as e:
         raise UserError(f"--vehicle {args.vehicle}: {e}") from None
     if "plant" not in tables and simulates:
+        # a library car this package simulates, named or the file's base (or its base's)
+        plant = None
         try:
-            plant = vehicles.library_plant(args.vehicle)
+            for name in [args.vehicle, *files.bases(vehicles.resolve(args.vehicle))]:
+                plant = vehicles.library_plant(name)
+                if plant is not None:
+                    break
         except ImportError as e:
             raise UserError(f"--vehicle {args.vehicle}: {e}") from None
         if plant is not None:

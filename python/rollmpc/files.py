@@ -5,9 +5,17 @@ A file has up to five tables, ``[vehicle]`` (the controller's model, :class:`Veh
 simulated car, :class:`PlantParams`, its tyre as ``[plant.tyre]``) and ``[sensors]``
 (:class:`SensorParams`). Keys are the dataclass fields, values SI as everywhere in the package.
 
+A file may name a base, ``base = "paper_equinox"`` (a library name, :mod:`rollmpc.vehicles`, or
+a path, relative to the file), and set only what differs: each table it names is the base's table
+with its keys replaced (``[plant.tyre]`` key by key too); a table it does not name is the base's
+as it is (so ``[plant] h_cg = 0.8`` on ``paper_equinox`` keeps the base's ``[vehicle]``, the
+controller's model of the 0.747 m car; name ``[vehicle]`` keys too to change the model). A base
+may name its own base. ``write(path, base=..., ...)`` and ``to_toml(path, base=...)`` write only
+the differences from a base.
+
 Reading is strict, because a typo in a vehicle file must not silently leave a default in place:
 an unknown key, a missing key or a value of the wrong type is an error naming the file, the
-table and the key. Every value round-trips exactly (floats are written with ``repr``'s shortest
+table and the key (every missing key at once). Every value round-trips exactly (floats are written with ``repr``'s shortest
 exact digits by tomli-w). Reading uses the standard library's ``tomllib`` (``tomli`` before 3.11).
 """
 from __future__ import annotations
@@ -86,7 +94,10 @@ def from_dict(cls, data: dict, where: str | None = None):
         raise ValueError(f"{where}: unknown key {unknown[0]!r} (keys: {', '.join(names)})")
     missing = [k for k in names if k not in data]
     if missing:
-        raise ValueError(f"{where}: missing key {missing[0]!r}")
+        keys = ", ".join(repr(k) for k in missing)
+        raise ValueError(f"{where}: missing key{'s' if len(missing) > 1 else ''} {keys} (set "
+                         f"{'them' if len(missing) > 1 else 'it'}, or name a base the file changes, "
+                         f"e.g. base = \"paper_equinox\" before the tables)")
     kw = {k: _value(where, k, hints[k], data[k]) for k in names}
     try:
         return cls(**kw)
@@ -94,8 +105,52 @@ def from_dict(cls, data: dict, where: str | None = None):
         raise type(e)(f"{where}: {e}") from None
 
 
-def read(path) -> dict:
-    """The tables of a parameter file as dicts (only the known tables; any other is an error)."""
+def _merge(base: dict, over: dict) -> dict:
+    """``base`` with ``over``'s keys replaced, sub-tables merged the same way."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) else v
+    return out
+
+
+def base_path(base, relative_to=None) -> str:
+    """A base's file: a library name (:mod:`rollmpc.vehicles`) or a path (relative to the folder
+    ``relative_to``, the naming file's)."""
+    from . import vehicles
+    b = os.fspath(base)
+    if b in vehicles.names():
+        return os.fspath(vehicles.path(b))
+    if relative_to is not None and not os.path.isabs(b):
+        b = os.path.join(relative_to, b)
+    if not os.path.isfile(b):
+        raise ValueError(f"base {os.fspath(base)!r} is neither a file nor a library vehicle "
+                         f"({', '.join(vehicles.names())})")
+    return b
+
+
+def bases(path) -> list[str]:
+    """The chain of bases a file names (its base, that one's base, …), as written (library names
+    stay names, so that a caller can tell a library car)."""
+    out, seen, path = [], set(), os.fspath(path)
+    while True:
+        try:
+            with open(path, "rb") as fh:
+                base = tomllib.load(fh).get("base")
+        except (OSError, tomllib.TOMLDecodeError):
+            return out
+        if not isinstance(base, str) or os.path.realpath(path) in seen:
+            return out
+        seen.add(os.path.realpath(path))
+        out.append(base)
+        try:
+            path = base_path(base, os.path.dirname(path))
+        except ValueError:
+            return out
+
+
+def read(path, _chain: tuple = ()) -> dict:
+    """The tables of a parameter file as dicts, merged onto its base's if it names one (only the
+    known tables; any other is an error)."""
     path = os.fspath(path)
     try:
         with open(path, "rb") as fh:
@@ -104,10 +159,23 @@ def read(path) -> dict:
         raise ValueError(f"parameter file {path!r} does not exist") from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{path}: not valid TOML: {e}") from None
+    base = doc.pop("base", None)
     other = [k for k in doc if k not in TABLES]
     if other:
-        raise ValueError(f"{path}: unknown table or key {other[0]!r} (tables: {', '.join(TABLES)})")
-    return doc
+        raise ValueError(f"{path}: unknown table or key {other[0]!r} (tables: {', '.join(TABLES)}; "
+                         f"and base = \"NAME or PATH\")")
+    if base is None:
+        return doc
+    if not isinstance(base, str):
+        raise TypeError(f"{path}: base must be a library name or a path (a string), got {base!r}")
+    try:
+        bpath = base_path(base, os.path.dirname(path))
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+    here = os.path.realpath(path)
+    if os.path.realpath(bpath) in _chain + (here,):
+        raise ValueError(f"{path}: base {base!r} names this file again (a cycle of bases)")
+    return _merge(read(bpath, _chain + (here,)), doc)
 
 
 def load(cls, path, table: str | None = None):
@@ -134,8 +202,23 @@ def _check_finite(where: str, d: dict) -> None:
             raise ValueError(f"{where}: {k} = {v!r} cannot be written (TOML files hold finite values here)")
 
 
-def write(path, **tables) -> None:
-    """Writes parameter objects as tables of one file, e.g. ``write(p, vehicle=v, mpc=t)``."""
+def _diff(d: dict, base: dict) -> dict:
+    """The keys of ``d`` whose values differ from ``base``'s (sub-tables likewise)."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            sub = _diff(v, base[k])
+            if sub:
+                out[k] = sub
+        elif k not in base or base[k] != v or type(base[k]) is not type(v):
+            out[k] = v
+    return out
+
+
+def write(path, base=None, **tables) -> None:
+    """Writes parameter objects as tables of one file, e.g. ``write(p, vehicle=v, mpc=t)``; with
+    ``base`` (a library name or a path), the file names it and holds only what differs from it
+    (reading it back gives the same objects)."""
     doc = {}
     for name, obj in tables.items():
         if name not in TABLES:
@@ -147,13 +230,17 @@ def write(path, **tables) -> None:
         d = to_dict(obj)
         _check_finite(f"[{name}]", d)
         doc[name] = d
+    if base is not None:
+        bdoc = read(base_path(base))
+        doc = {"base": os.fspath(base), **{k: _diff(v, bdoc.get(k, {})) for k, v in doc.items()}}
     with open(os.fspath(path), "wb") as fh:
         tomli_w.dump(doc, fh)
 
 
-def save(obj, path) -> None:
-    """Writes one parameter object as its table (the file holds that table only)."""
-    write(path, **{table_of(type(obj)): obj})
+def save(obj, path, base=None) -> None:
+    """Writes one parameter object as its table (the file holds that table only; with ``base``,
+    only its differences from the base's)."""
+    write(path, base=base, **{table_of(type(obj)): obj})
 
 
 class TomlMixin:
@@ -165,6 +252,7 @@ class TomlMixin:
         or missing key, or a wrong type, is an error naming it."""
         return load(cls, path)
 
-    def to_toml(self, path) -> None:
-        """Writes this object as its table of a new TOML file (exact round trip)."""
-        save(self, path)
+    def to_toml(self, path, base=None) -> None:
+        """Writes this object as its table of a new TOML file (exact round trip); with ``base``
+        (a library name or a path) only the keys that differ from the base's table."""
+        save(self, path, base=base)
