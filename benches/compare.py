@@ -274,6 +274,19 @@ def scaled(fn, H, g, A, b, lb, ub):
     return None if z is None else z * d
 
 
+def note_agreement(a, z, z_ref, obj):
+    """Adds one answer to a solver's tally a = [failed, disagreeing, max Δ first move [N·m], max Δ
+    objective]: the objective's difference relative, with an absolute floor of clarabel's gap
+    tolerance 1e-8 (where nothing is active the optimum is the driver torque, objective ≈ 0)."""
+    if z is None:
+        a[0] += 1
+        return
+    dmove = float(np.max(np.abs(z[:4] - z_ref[:4])))
+    dabs = abs(obj(z) - obj(z_ref))
+    a[2], a[3] = max(a[2], dmove), max(a[3], min(dabs / max(abs(obj(z_ref)), 1e-300), dabs / 1e-2))
+    a[1] += bool(dmove > 1.0 or dabs > 1e-6 * abs(obj(z_ref)) + 1e-8)
+
+
 def pct(x, q):
     return float(np.percentile(np.asarray(x) * 1e6, q))
 
@@ -401,17 +414,8 @@ def main():
             rows.setdefault("QP solve: CasADi qpOASES, hot", []).append(time.perf_counter() - t0)
             rows.setdefault("CasADi step (model + condensing + qpOASES)", []).append(
                 rows["CasADi model + condensing (SX function)"][-1] + rows["QP solve: CasADi qpOASES, hot"][-1])
-            for name, fn in [("CasADi qpOASES, hot", None), *SOLVERS.items()]:
-                if fn is None:
-                    a = agree.setdefault(name, [0, 0, 0.0, 0.0])
-                    if zc is None:
-                        a[0] += 1
-                        continue
-                    dmove = float(np.max(np.abs(zc[:4] - z_ref[:4])))
-                    dabs = abs(obj(zc) - obj(z_ref))
-                    a[2], a[3] = max(a[2], dmove), max(a[3], min(dabs / max(abs(obj(z_ref)), 1e-300), dabs / 1e-2))
-                    a[1] += dmove > 1.0 or dabs > 1e-6 * abs(obj(z_ref)) + 1e-8
-                    continue
+            note_agreement(agree.setdefault("CasADi qpOASES, hot", [0, 0, 0.0, 0.0]), zc, z_ref, obj)
+            for name, fn in SOLVERS.items():
                 for scale in (True, False):
                     key = f"{name}{'' if scale else ', unscaled'}"
                     t0 = time.perf_counter()
@@ -420,18 +424,7 @@ def main():
                     except Exception:  # noqa: BLE001 - a solver error counts as a failure
                         z = None
                     rows.setdefault(f"QP solve: {key}", []).append(time.perf_counter() - t0)
-                    a = agree.setdefault(key, [0, 0, 0.0, 0.0])
-                    if z is None:
-                        a[0] += 1
-                        continue
-                    dmove = float(np.max(np.abs(z[:4] - z_ref[:4])))
-                    # relative, with an absolute floor of clarabel's gap tolerance 1e-8: where
-                    # nothing is active the optimum is the driver torque, objective ≈ 0
-                    dabs = abs(obj(z) - obj(z_ref))
-                    dobj = dabs / max(abs(obj(z_ref)), 1e-300)
-                    a[2], a[3] = max(a[2], dmove), max(a[3], min(dobj, dabs / 1e-2))
-                    if dmove > 1.0 or dabs > 1e-6 * abs(obj(z_ref)) + 1e-8:
-                        a[1] += 1
+                    note_agreement(agree.setdefault(key, [0, 0, 0.0, 0.0]), z, z_ref, obj)
             prev = z_ref[:5].copy() if out.status in ("solved", "almost_solved") else np.append(pt[6:10], 0.0)
     base = np.median(rows["rollmpc.RolloverMpc.step (Python call)"])
     cpu = platform.processor() or platform.machine()

@@ -63,6 +63,33 @@ def test_cornering_and_roll_stiffness_are_recovered(fits, name):
     assert res.vehicle.h_r == pytest.approx(truth.h_r, rel=0.15)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(PLANTS))
+def test_the_identification_table_is_these_fits(fits, name):
+    """docs/theory.md's identification table (`python tools/identify_table.py`, the same logs and
+    start) shows these fits: each field's error against the plant's, at its printed precision
+    (0.1 %), and the held fields."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "theory.md").read_text()
+    line = next(ln for ln in text.splitlines()
+                if ln.startswith(f"| {name} | ") and re.match(r"^\| \S+ \| [+-]\d+\.\d %", ln))
+    cells = [c.strip() for c in line.strip().strip("|").split("|")][1:]
+    truth, base, res = fits[name]
+    fields = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "i_xx", "h_roll_axis", "l_s")
+    for field, printed in zip(fields, cells):
+        if printed == "held":
+            assert field in res.held, (field, res.held)
+            continue
+        if field == "h_roll_axis":
+            err = 100 * ((truth.h_cg - res.fitted[field]) / truth.h_r - 1)
+        else:
+            err = 100 * (res.fitted[field] / getattr(truth, field) - 1)
+        value = float(re.search(r"[+-]\d+\.\d", printed).group(0))
+        assert abs(err - value) <= 0.05 + 1e-9, (field, err, printed)
+    assert cells[len(fields)].replace(" ", "") == ",".join(res.held)
+
+
 def test_held_fields_stay_at_the_base(fits, tmp_path):
     truth, base, res = fits["heavier_taller"]
     for field in res.held:

@@ -19,10 +19,9 @@ What the loop does with each (documented behaviour, asserted by the tests):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-DEG = math.pi / 180.0
+from .units import DEG_TO_RAD as DEG
 NAN = float("nan")
 
 

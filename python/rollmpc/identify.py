@@ -55,7 +55,7 @@ import numpy as np
 
 from .params import VehicleParams
 
-G = 9.81
+from .units import G
 AY_LIMIT = 0.4 * G        # m/s²: the linear range of the tyres the model assumes
 MAX_REL_CI = 0.25         # an interval wider than ±25 % of the value: not determined
 # Which parameter to hold when the logs leave a direction undetermined, among those in it: the one

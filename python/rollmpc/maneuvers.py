@@ -9,9 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-MPH = 0.44704          # m/s per mph
-KMH = 1.0 / 3.6        # m/s per km/h
-DEG = math.pi / 180.0
+from .units import G, KMH, MPH
+from .units import DEG_TO_RAD as DEG   # kept: `from rollmpc.maneuvers import DEG` (degrees → rad)
 
 
 class SpeedHold:
@@ -127,7 +126,7 @@ class Fishhook(_SteerChecks):
 def sism_swa_at(handwheel, a_y, level_g: float = 0.3, lo_g: float = 0.1, hi_g: float = 0.375) -> float:
     """Handwheel angle [rad] at |a_y| = level_g from a straight-line fit of |handwheel| against
     |a_y| over lo_g..hi_g (docs/theory.md §8), using the samples before |a_y| first exceeds hi_g."""
-    ay = np.abs(np.asarray(a_y)) / 9.81
+    ay = np.abs(np.asarray(a_y)) / G
     hw = np.abs(np.asarray(handwheel))
     above = np.nonzero(ay > hi_g)[0]
     end = above[0] if len(above) else len(ay)

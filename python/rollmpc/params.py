@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from . import _core
 from .files import TomlMixin
+from .units import G
 
 _SIM = _core.mpc_tuning_preset("paper_simulation")
 
@@ -236,7 +237,7 @@ class EstimatorTuning(TomlMixin):
             step_q = sp.velocity_lsb / math.sqrt(12.0) * math.sqrt(2.0)
             k = h / (sp.velocity_rate_tau + h)
             s_vdot = math.hypot(step_v, step_q) / h * math.sqrt(k / (2.0 - k))
-        g = 9.81
+        g = G
         s1 = math.sqrt(sp.accel_bias ** 2 + (u_ref * sp.yaw_rate_bias) ** 2 + s_vdot ** 2 + (lag * vddot_ref) ** 2) / g
         k_s2 = vehicle.m_s * vehicle.h_r / vehicle.k_phi
         s3 = math.hypot(k_s2 * sp.accel_bias, model_err * phi_ref)

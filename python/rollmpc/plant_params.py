@@ -14,7 +14,7 @@ from .params import VehicleParams
 from .tyre import TyreParams, cornering_stiffness
 from .files import TomlMixin
 
-GRAVITY = 9.81
+from .units import G as GRAVITY
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-DEG = 180.0 / math.pi
-MPH = 0.44704
-TWO_INCH = 0.0508
+from .units import G, MPH, TWO_INCH
+from .units import RAD_TO_DEG
 
 
 # The unit of each time series in the CSV column names: s, m, rad, mps (m/s), radps (rad/s),
@@ -113,7 +112,7 @@ class RunResult:
 
     def key_figures(self) -> dict:
         """The run's key figures with the names of docs/theory.md §10 (degrees, mph, µs at this edge)."""
-        err = (self.roll_est - self.roll) * DEG
+        err = (self.roll_est - self.roll) * RAD_TO_DEG
         # the estimate is judged while the vehicle is on its wheels (it is not meant for a
         # vehicle on its side)
         ok = np.abs(self.roll) < math.radians(20)
@@ -128,12 +127,12 @@ class RunResult:
             # what the MPC predicted; without a controller nothing was predicted (JSON null)
             "peak_abs_ri_predicted": float(np.nanmax(np.abs(self.ri_predicted))) if np.any(np.isfinite(self.ri_predicted)) else float("nan"),
             "peak_abs_ri_eq16": float(np.max(np.abs(self.ri_eq16))),
-            "peak_abs_roll_deg": float(np.max(np.abs(self.roll)) * DEG),
+            "peak_abs_roll_deg": float(np.max(np.abs(self.roll)) * RAD_TO_DEG),
             "two_inch_lift": self.two_inch_lift,
             "rolled_over": bool(self.rolled_over),
             "roll_est_rms_deg": float(np.sqrt(np.mean(err**2))),
             "roll_est_max_err_deg": float(np.max(np.abs(err))),
-            "peak_abs_sideslip_deg": float(np.max(np.abs(self.sideslip)) * DEG),
+            "peak_abs_sideslip_deg": float(np.max(np.abs(self.sideslip)) * RAD_TO_DEG),
             "exit_speed_mph": float(self.u[-1] / MPH),
             # no controller, no steps: not a number (JSON null), not a zero time
             "mpc_step_us_median": float(np.median(steps)) if len(steps) else float("nan"),
@@ -233,7 +232,7 @@ def plot_runs(runs: list, path) -> None:
     def steer(ax):
         for r in runs:
             st = _style(r)
-            ax.plot(r.t, r.handwheel * DEG, label=f"handwheel [deg], {_tag(r)}", **st)
+            ax.plot(r.t, r.handwheel * RAD_TO_DEG, label=f"handwheel [deg], {_tag(r)}", **st)
         ax2 = ax.twinx()
         for r in runs:
             ax2.plot(r.t, r.a_y, ls="--", label=f"a_y [m/s²], {_tag(r)}", **_style(r))
@@ -241,8 +240,8 @@ def plot_runs(runs: list, path) -> None:
 
     def roll(ax):
         for r in runs:
-            ax.plot(r.t, r.roll * DEG, label=f"true, {_tag(r)}", **_style(r))
-            ax.plot(r.t, r.roll_est * DEG, ls="--", label=f"estimate, {_tag(r)}", **_style(r))
+            ax.plot(r.t, r.roll * RAD_TO_DEG, label=f"true, {_tag(r)}", **_style(r))
+            ax.plot(r.t, r.roll_est * RAD_TO_DEG, ls="--", label=f"estimate, {_tag(r)}", **_style(r))
 
     def ri(ax):
         for r in runs:
@@ -262,8 +261,8 @@ def plot_runs(runs: list, path) -> None:
 
     def yaw(ax):
         for r in runs:
-            ax.plot(r.t, r.yaw_rate * DEG, label=f"yaw rate [deg/s], {_tag(r)}", **_style(r))
-            ax.plot(r.t, r.sideslip * DEG, ls="--", label=f"sideslip [deg], {_tag(r)}", **_style(r))
+            ax.plot(r.t, r.yaw_rate * RAD_TO_DEG, label=f"yaw rate [deg/s], {_tag(r)}", **_style(r))
+            ax.plot(r.t, r.sideslip * RAD_TO_DEG, ls="--", label=f"sideslip [deg], {_tag(r)}", **_style(r))
 
     def blend(ax):
         # eq. 4's blend: 0 trusts the kinematics (eq. 1), 1 the roll dynamics (eq. 3)
@@ -315,9 +314,9 @@ def plot_sism(res, path) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for run, swa, label in ((res.left, res.swa_left, "left"), (res.right, res.swa_right, "right")):
-        ay = np.abs(run.a_y) / 9.81
-        ax.plot(ay, np.abs(run.handwheel) * DEG, lw=1, label=f"{label}: SWA_0.3g = {swa * DEG:.2f} deg")
-        ax.plot([0.3], [swa * DEG], "o")
+        ay = np.abs(run.a_y) / G
+        ax.plot(ay, np.abs(run.handwheel) * RAD_TO_DEG, lw=1, label=f"{label}: SWA_0.3g = {swa * RAD_TO_DEG:.2f} deg")
+        ax.plot([0.3], [swa * RAD_TO_DEG], "o")
     ax.axvspan(0.1, 0.375, alpha=0.1)
     ax.set_xlabel("|a_y| [g]")
     ax.set_ylabel("|handwheel| [deg]")
@@ -356,7 +355,7 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
     for off, on in pairs.values():
         by["dlc" if on.course is not None else on.maneuver] = (off, on)
     rows = [("Fig. 4 (SISM)", "SWA_0.3g 26.76° left, 26.51° right",
-             f"{sism_res.swa_left * DEG:.2f}° left, {sism_res.swa_right * DEG:.2f}° right")]
+             f"{sism_res.swa_left * RAD_TO_DEG:.2f}° left, {sism_res.swa_right * RAD_TO_DEG:.2f}° right")]
 
     def peak(r, name, scale=1.0):
         return float(np.nanmax(np.abs(getattr(r, name)))) * scale
@@ -367,8 +366,8 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
             ("Fig. 5 (fishhook steer, a_y)", "same steer off and on; a_y lower with the controller",
              f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
             ("Fig. 6–7 (roll)", "off: rolls over (roll to 80°); on: roll about 6°; estimate on CarSim's",
-             f"off: {'rolls over' if off.rolled_over else 'stays up'} (peak {peak(off, 'roll', DEG):.0f}°); on: "
-             f"{peak(on, 'roll', DEG):.1f}°; estimate RMS {_f(on.key_figures()['roll_est_rms_deg'])}°"),
+             f"off: {'rolls over' if off.rolled_over else 'stays up'} (peak {peak(off, 'roll', RAD_TO_DEG):.0f}°); on: "
+             f"{peak(on, 'roll', RAD_TO_DEG):.1f}°; estimate RMS {_f(on.key_figures()['roll_est_rms_deg'])}°"),
             ("Fig. 8 (RI)", "on: held after the counter-steer (RI_max 0.80); off: high, then roll-over",
              f"peak true RI off {peak(off, 'ri_true'):.2f}, on {peak(on, 'ri_true'):.2f}"),
             ("Fig. 9 (torques)", "the adjustments oppose the yaw rate",
@@ -403,9 +402,9 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
             ("Fig. 18 (flick steer, a_y)", "a_y peaks slightly lower with the controller",
              f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
             ("Fig. 19 (yaw rate, sideslip)", "yaw rate slightly reduced (t ≈ 3.5 s)",
-             f"peak yaw rate off {peak(off, 'yaw_rate', DEG):.1f}, on {peak(on, 'yaw_rate', DEG):.1f} °/s"),
+             f"peak yaw rate off {peak(off, 'yaw_rate', RAD_TO_DEG):.1f}, on {peak(on, 'yaw_rate', RAD_TO_DEG):.1f} °/s"),
             ("Fig. 20 (roll)", "roll slightly less with the controller; estimate agrees",
-             f"peak roll off {peak(off, 'roll', DEG):.1f}°, on {peak(on, 'roll', DEG):.1f}°"),
+             f"peak roll off {peak(off, 'roll', RAD_TO_DEG):.1f}°, on {peak(on, 'roll', RAD_TO_DEG):.1f}°"),
             ("Fig. 21 (RI)", "on: held near RI_max 0.60",
              f"peak true RI off {peak(off, 'ri_true'):.2f}, on {peak(on, 'ri_true'):.2f}"),
         ]
@@ -422,8 +421,8 @@ def write_report(out, sism_res, pairs: dict, seconds: float):
     out = Path(out)
     plot_sism(sism_res, out / "sism.png")
     lines = ["# rollmpc demo report", "",
-             f"SISM at 50 mph: SWA_0.3g left {sism_res.swa_left * DEG:.2f} deg, right {sism_res.swa_right * DEG:.2f} deg "
-             f"(paper 26.76 / 26.51); fishhook amplitude 6.5 x average = {6.5 * sism_res.swa * DEG:.1f} deg (paper 173.1).",
+             f"SISM at 50 mph: SWA_0.3g left {sism_res.swa_left * RAD_TO_DEG:.2f} deg, right {sism_res.swa_right * RAD_TO_DEG:.2f} deg "
+             f"(paper 26.76 / 26.51); fishhook amplitude 6.5 x average = {6.5 * sism_res.swa * RAD_TO_DEG:.1f} deg (paper 173.1).",
              "", "## The paper's figures and this run", "", *paper_vs_here(sism_res, pairs), "",
              "![SISM](sism.png)", ""]
     keys = ["peak_abs_ri_true", "peak_abs_ri_predicted", "peak_abs_ri_eq16", "peak_abs_roll_deg", "two_inch_lift",

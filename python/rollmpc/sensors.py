@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from .files import TomlMixin
 
-DEG = math.pi / 180.0
-G = 9.81
+from .units import G
+from .units import DEG_TO_RAD as DEG
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,7 @@ DEFAULT_SLIP_CONTROL = SlipControl()
 # lifted the Ford Escort two inches (docs/theory.md, "Roll estimate on a car unlike its model")
 LATE_VELOCITY = 0.02   # s
 
-G = 9.81
-TWO_INCH = 0.0508  # m
+from .units import G
 
 
 def eq16(veh, roll: float, a_y: float) -> float:

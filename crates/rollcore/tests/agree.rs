@@ -13,25 +13,12 @@ use rollcore::qp::QpStatus;
 use rollcore::{MpcInput, MpcTuning, VehicleParams};
 
 #[allow(dead_code, unused_macros)]
+#[macro_use]
 mod bench_common {
     use std::hint::black_box;
     include!("../../../benches/common.rs");
     pub fn states() -> Vec<[f64; 10]> {
         random_states()
-    }
-}
-
-fn input(p: &[f64]) -> MpcInput {
-    MpcInput {
-        u: p[0],
-        v: p[1],
-        yaw_rate: p[2],
-        roll: p[3],
-        roll_rate: p[4],
-        steer: p[5],
-        driver_torque: [p[6], p[7], p[8], p[9]],
-        brake_torque: [0.0; 4],
-        lateral_accel: None,
     }
 }
 
@@ -55,7 +42,7 @@ fn trace(file: &str) -> (VehicleParams, MpcTuning, Vec<MpcInput>) {
         ..VehicleParams::paper_equinox()
     };
     lines.next();
-    let pts = lines.map(|l| input(&l.split(',').map(|x| x.parse().unwrap()).collect::<Vec<f64>>())).collect();
+    let pts = lines.map(|l| mpc_input!(rollcore, l.split(',').map(|x| x.parse().unwrap()).collect::<Vec<f64>>())).collect();
     (veh, tune, pts)
 }
 
@@ -103,7 +90,7 @@ fn the_active_set_agrees_with_clarabel_on_the_recorded_traces() {
 fn the_active_set_agrees_with_clarabel_on_the_random_states() {
     // every 5th state: 2 000 tight clarabel solves keep this under 30 s in a debug build
     // (`cargo bench`'s binary solves them all; the solver tests cover other random points)
-    let pts: Vec<MpcInput> = bench_common::states().iter().step_by(5).map(|p| input(p)).collect();
+    let pts: Vec<MpcInput> = bench_common::states().iter().step_by(5).map(|p| mpc_input!(rollcore, p)).collect();
     let (failed, cl_failed, d_move) = agree(&VehicleParams::paper_equinox(), &MpcTuning::paper_simulation(), &pts);
     assert_eq!(failed, 0);
     assert_eq!(cl_failed, 0);

@@ -36,8 +36,7 @@ import numpy as np
 
 from ..params import VehicleParams
 
-G = 9.81
-TWO_INCH = 0.0508         # m
+from ..units import G, TWO_INCH
 STEER_TAU = 0.02          # s, steering servo time constant
 STEER_RATE_MAX = 20.0     # rad/s at the road wheel
 NS = 29
