@@ -6,7 +6,8 @@ fmi2GetReal of the 4 torques), split into steps with and without an MPC sample, 
 solve_time_s the FMU reports. C: examples/c/example.c against the release library (its
 step_us_p50/p99 lines: rollmpc_mpc_step in a hot loop).
 
-Run: python benches/fmu_step.py  (needs fmpy and a C compiler)
+Run: python benches/fmu_step.py  (needs fmpy and a C compiler); the last table (ratios to the MPC
+step inside the FMU, in the same run) is docs/integration.md's "Cost of a step".
 """
 from __future__ import annotations
 
@@ -95,3 +96,13 @@ if __name__ == "__main__":
     print(f"  solve_time_s inside (MPC):  p50 {np.median(s):6.1f} us, p99 {np.percentile(s, 99):6.1f} us")
     p50, p99 = c_step()
     print(f"C (examples/c/example.c, rollmpc_mpc_step hot loop, release): p50 {p50:.1f} us, p99 {p99:.1f} us")
+    # the figures that carry over to another host: each path over the MPC step inside the FMU,
+    # measured in the same run
+    ref = np.median(s)
+    print("| path | p50 / the MPC step inside the FMU |\n|---|---|")
+    for label, v in (("FMPy, step with an MPC sample (fmi2SetReal of 12 inputs, fmi2DoStep, fmi2GetReal of 4 torques)",
+                      np.median(w)),
+                     ("FMPy, step without an MPC sample (the estimator only)", np.median(wo)),
+                     ("inside the FMU: the MPC step (`solve_time_s`), between plant steps", ref),
+                     ("C, `rollmpc_mpc_step` in a hot loop (examples/c/example.c, release)", p50)):
+        print(f"| {label} | {v / ref:.2f} |")
