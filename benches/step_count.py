@@ -41,21 +41,23 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 STAGES = ("model", "discretisation", "condensing", "QP", "rest")
-# callgrind's dump triggers (function names of the bench's release build) and the stage each ends
-TRIGGERS = {
-    "--dump-before=rollcore::model::zoh_in_place": "model",
-    "--dump-after=rollcore::model::zoh_in_place": "discretisation",
-    "--dump-after=rollcore::condense::CondensedQp::update": "condensing",
-    "--dump-after=*solve_qp": "QP",
-    "--dump-after=rollcore::mpc::RolloverMpc::step": "rest",
-}
+# callgrind's dump triggers (function patterns of the bench's release build); `_stage` names the
+# stage each dump ends from the function callgrind reports it matched
+TRIGGERS = ("--dump-before=*::zoh_in_place", "--dump-after=*::zoh_in_place", "--dump-after=*CondensedQp::update",
+            "--dump-after=*solve_qp", "--dump-after=rollcore::mpc::RolloverMpc::step")
 
 
 def _stage(trigger: str) -> str | None:
-    """The stage a dump's trigger ends (callgrind names the function a pattern matched)."""
+    """The stage a dump's trigger ends, or None (the program's end)."""
     if "solve_qp" in trigger:
         return "QP"
-    return TRIGGERS.get(trigger)
+    if trigger.endswith("::zoh_in_place"):
+        return "model" if trigger.startswith("--dump-before") else "discretisation"
+    if trigger.endswith("CondensedQp::update"):
+        return "condensing"
+    if trigger.endswith("RolloverMpc::step"):
+        return "rest"
+    return None
 
 
 def bench_binary() -> pathlib.Path:

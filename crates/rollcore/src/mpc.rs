@@ -3,7 +3,6 @@
 
 use std::time::Instant;
 
-use clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, input_in, Result, RollError};
@@ -11,8 +10,7 @@ use crate::model::{continuous_model, initial_state, slip_limits, torque_yaw_arms
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
-use crate::qp::clarabel::status_name;
-use crate::qp::{QpStatus, Solvers};
+use crate::qp::{QpFailure, QpStatus, Solvers};
 
 /// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
 /// angle; torques per wheel fl, fr, rl, rr).
@@ -49,7 +47,7 @@ pub enum MpcStatus {
     /// Invalid inputs in `step_tolerant`: the last valid adjustment held for a bounded time.
     Degraded,
     /// Any other solver outcome: zero adjustment (driver torque only).
-    Failed(SolverStatus),
+    Failed(QpFailure),
 }
 
 /// How many samples `step_tolerant` holds the last valid adjustment (100 ms at T_s = 20 ms).
@@ -68,7 +66,7 @@ impl MpcStatus {
             MpcStatus::SolvedByClarabel => "solved_by_clarabel",
             MpcStatus::Inactive => "inactive",
             MpcStatus::Degraded => "degraded",
-            MpcStatus::Failed(s) => status_name(*s),
+            MpcStatus::Failed(s) => s.as_str(),
         }
     }
 }
@@ -347,7 +345,7 @@ impl RolloverMpc {
             SolverKind::Dense => &[SolverKind::Dense, SolverKind::Clarabel],
             SolverKind::Clarabel => &[SolverKind::Clarabel],
         };
-        let mut status = SolverStatus::Unsolved;
+        let mut status = QpStatus::Failed(QpFailure::Unsolved);
         let mut by_clarabel = false;
         for (rank, kind) in chain.iter().enumerate() {
             let solver = self.solvers.get(*kind);
@@ -356,11 +354,7 @@ impl RolloverMpc {
             let last = rank + 1 == chain.len();
             let done = st == QpStatus::Solved || (last && st == QpStatus::AlmostSolved);
             if done || last {
-                status = match st {
-                    QpStatus::Solved => SolverStatus::Solved,
-                    QpStatus::AlmostSolved => SolverStatus::AlmostSolved,
-                    QpStatus::Failed(f) => f,
-                };
+                status = st;
                 self.sol_x.copy_from_slice(solver.x());
                 self.sol_kind = *kind;
                 by_clarabel = rank > 0 && *kind == SolverKind::Clarabel;
@@ -371,7 +365,7 @@ impl RolloverMpc {
             }
         }
         let x = &mut self.sol_x;
-        let usable = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+        let usable = matches!(status, QpStatus::Solved | QpStatus::AlmostSolved)
             && x.iter().all(|v| v.is_finite());
         if usable {
             // Interior-point iterates sit a hair inside or outside the box: clip to it (x is
@@ -380,9 +374,9 @@ impl RolloverMpc {
             for (j, xj) in x.iter_mut().enumerate() {
                 *xj = xj.max(self.qp.lb[j]).min(self.qp.ub[j]);
             }
-            out.status = if status == SolverStatus::Solved && by_clarabel {
+            out.status = if status == QpStatus::Solved && by_clarabel {
                 MpcStatus::SolvedByClarabel
-            } else if status == SolverStatus::Solved {
+            } else if status == QpStatus::Solved {
                 MpcStatus::Solved
             } else {
                 MpcStatus::AlmostSolved
@@ -396,10 +390,9 @@ impl RolloverMpc {
             self.prev = Some([x[0], x[1], x[2], x[3], x[4]]);
         } else {
             // a "solved" answer with non-finite numbers is a numerical failure
-            out.status = if matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-                MpcStatus::Failed(SolverStatus::NumericalError)
-            } else {
-                MpcStatus::Failed(status)
+            out.status = match status {
+                QpStatus::Failed(f) => MpcStatus::Failed(f),
+                QpStatus::Solved | QpStatus::AlmostSolved => MpcStatus::Failed(QpFailure::NumericalError),
             };
             for (j, z) in self.z_drv.iter_mut().enumerate() {
                 *z = if j % NU < 4 { drv[j % NU] } else { 0.0 };

@@ -725,7 +725,7 @@ impl PyQpRunner {
         let name = match st {
             rollcore::qp::QpStatus::Solved => "solved",
             rollcore::qp::QpStatus::AlmostSolved => "almost_solved",
-            rollcore::qp::QpStatus::Failed(f) => rollcore::qp::clarabel::status_name(f),
+            rollcore::qp::QpStatus::Failed(f) => f.as_str(),
         };
         Ok((name, it, dt, vec1(py, x)))
     }

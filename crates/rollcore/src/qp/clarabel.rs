@@ -13,7 +13,7 @@ use crate::condense::{block_of, CondensedQp};
 use crate::error::{Result, RollError};
 use crate::model::NU;
 use crate::params::MpcTuning;
-use super::{scales_with, to_si, QpSolver, QpStatus, TORQUE_SCALE};
+use super::{scales_with, to_si, QpFailure, QpSolver, QpStatus, TORQUE_SCALE};
 
 /// The clarabel settings that matter here; `Default` is what the MPC uses. The timing study of
 /// `cargo bench` varies them one at a time.
@@ -211,12 +211,7 @@ fn fill_qb(n: usize, n_ineq: usize, scale: &[f64], qp: &CondensedQp, q: &mut [f6
 impl QpSolver for ClarabelQp {
     fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let info = self.solve(qp);
-        let st = match info.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
-            other => QpStatus::Failed(other),
-        };
-        (st, info.iterations)
+        (qp_status(info.status), info.iterations)
     }
     fn x(&self) -> &[f64] {
         &self.x
@@ -226,20 +221,20 @@ impl QpSolver for ClarabelQp {
     }
 }
 
-/// snake_case name of a solver status, used as the MPC status string.
-pub fn status_name(s: SolverStatus) -> &'static str {
+/// clarabel's outcome as this crate's (`Solved` and `AlmostSolved` are not failures).
+pub fn qp_status(s: SolverStatus) -> QpStatus {
     match s {
-        SolverStatus::Unsolved => "unsolved",
-        SolverStatus::Solved => "solved",
-        SolverStatus::PrimalInfeasible => "primal_infeasible",
-        SolverStatus::DualInfeasible => "dual_infeasible",
-        SolverStatus::AlmostSolved => "almost_solved",
-        SolverStatus::AlmostPrimalInfeasible => "almost_primal_infeasible",
-        SolverStatus::AlmostDualInfeasible => "almost_dual_infeasible",
-        SolverStatus::MaxIterations => "max_iterations",
-        SolverStatus::MaxTime => "max_time",
-        SolverStatus::NumericalError => "numerical_error",
-        SolverStatus::InsufficientProgress => "insufficient_progress",
-        SolverStatus::CallbackTerminated => "callback_terminated",
+        SolverStatus::Solved => QpStatus::Solved,
+        SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
+        SolverStatus::Unsolved => QpStatus::Failed(QpFailure::Unsolved),
+        SolverStatus::PrimalInfeasible => QpStatus::Failed(QpFailure::PrimalInfeasible),
+        SolverStatus::DualInfeasible => QpStatus::Failed(QpFailure::DualInfeasible),
+        SolverStatus::AlmostPrimalInfeasible => QpStatus::Failed(QpFailure::AlmostPrimalInfeasible),
+        SolverStatus::AlmostDualInfeasible => QpStatus::Failed(QpFailure::AlmostDualInfeasible),
+        SolverStatus::MaxIterations => QpStatus::Failed(QpFailure::MaxIterations),
+        SolverStatus::MaxTime => QpStatus::Failed(QpFailure::MaxTime),
+        SolverStatus::NumericalError => QpStatus::Failed(QpFailure::NumericalError),
+        SolverStatus::InsufficientProgress => QpStatus::Failed(QpFailure::InsufficientProgress),
+        SolverStatus::CallbackTerminated => QpStatus::Failed(QpFailure::CallbackTerminated),
     }
 }

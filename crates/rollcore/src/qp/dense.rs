@@ -538,8 +538,8 @@ impl QpSolver for DenseQp {
         let (st, it) = self.solve(qp);
         let st = match st {
             DenseStatus::Solved => QpStatus::Solved,
-            DenseStatus::MaxIterations => QpStatus::Failed(::clarabel::solver::SolverStatus::MaxIterations),
-            DenseStatus::NumericalError => QpStatus::Failed(::clarabel::solver::SolverStatus::NumericalError),
+            DenseStatus::MaxIterations => QpStatus::Failed(super::QpFailure::MaxIterations),
+            DenseStatus::NumericalError => QpStatus::Failed(super::QpFailure::NumericalError),
         };
         (st, it)
     }

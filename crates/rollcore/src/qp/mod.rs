@@ -17,7 +17,6 @@ pub mod active_set;
 pub mod clarabel;
 pub mod dense;
 
-use ::clarabel::solver::SolverStatus;
 
 use crate::condense::CondensedQp;
 use crate::model::NU;
@@ -60,8 +59,42 @@ pub enum QpStatus {
     Solved,
     /// clarabel's reduced-accuracy solution.
     AlmostSolved,
-    /// Anything else, named as clarabel names its outcomes (max_iterations, numerical_error, …).
-    Failed(SolverStatus),
+    /// Anything else.
+    Failed(QpFailure),
+}
+
+/// Why a solve gave no usable answer. The names are clarabel's outcomes (the dense and the
+/// active-set solvers report theirs in the same terms); `as_str` is the status string of the
+/// Python and C APIs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpFailure {
+    Unsolved,
+    PrimalInfeasible,
+    DualInfeasible,
+    AlmostPrimalInfeasible,
+    AlmostDualInfeasible,
+    MaxIterations,
+    MaxTime,
+    NumericalError,
+    InsufficientProgress,
+    CallbackTerminated,
+}
+
+impl QpFailure {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            QpFailure::Unsolved => "unsolved",
+            QpFailure::PrimalInfeasible => "primal_infeasible",
+            QpFailure::DualInfeasible => "dual_infeasible",
+            QpFailure::AlmostPrimalInfeasible => "almost_primal_infeasible",
+            QpFailure::AlmostDualInfeasible => "almost_dual_infeasible",
+            QpFailure::MaxIterations => "max_iterations",
+            QpFailure::MaxTime => "max_time",
+            QpFailure::NumericalError => "numerical_error",
+            QpFailure::InsufficientProgress => "insufficient_progress",
+            QpFailure::CallbackTerminated => "callback_terminated",
+        }
+    }
 }
 
 /// A solver of the condensed QP. Implementations allocate at construction only.

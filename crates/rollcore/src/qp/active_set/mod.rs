@@ -53,7 +53,7 @@
 //! here (`super::scales`). Every buffer is allocated at construction; a solve allocates nothing
 //! and, for the same inputs and the same previous working set, takes the same steps.
 
-use ::clarabel::solver::SolverStatus;
+use super::QpFailure;
 
 use super::{scales, QpSolver, QpStatus};
 use crate::condense::{phi_mul_acc, CondensedQp};
@@ -189,7 +189,7 @@ fn pick(c: bool, a: f64, b: f64) -> f64 {
 
 enum Step {
     Done,
-    Fail(SolverStatus),
+    Fail(QpFailure),
 }
 
 /// The outcome of `fix_violated_bounds`.
@@ -689,7 +689,7 @@ impl ActiveSetQp {
                         self.bulk_refused += 1;
                         try_bulk = false;
                     }
-                    Bulk::Failed => return Step::Fail(SolverStatus::NumericalError),
+                    Bulk::Failed => return Step::Fail(QpFailure::NumericalError),
                     Bulk::Fewer => {}
                 }
             }
@@ -706,14 +706,14 @@ impl ActiveSetQp {
                 return Step::Done;
             }
             if !worst.is_finite() {
-                return Step::Fail(SolverStatus::NumericalError);
+                return Step::Fail(QpFailure::NumericalError);
             }
             let rhs = self.normal(phi, p);
             let mut u_plus = 0.0;
             loop {
                 *iters += 1;
                 if *iters > self.max_iter {
-                    return Step::Fail(SolverStatus::MaxIterations);
+                    return Step::Fail(QpFailure::MaxIterations);
                 }
                 let ns = self.direction();
                 // the largest dual step keeping every multiplier ≥ 0: general rows, then bounds
@@ -741,7 +741,7 @@ impl ActiveSetQp {
                 let t2 = if ns > DEP_TOL { -slack_p / ns } else { f64::INFINITY };
                 let t = t1.min(t2);
                 if !t.is_finite() {
-                    return Step::Fail(SolverStatus::PrimalInfeasible);
+                    return Step::Fail(QpFailure::PrimalInfeasible);
                 }
                 if t2.is_finite() {
                     for (z, s) in self.z.iter_mut().zip(&self.zs) {
@@ -757,7 +757,7 @@ impl ActiveSetQp {
                 u_plus += t;
                 if t2 <= t1 {
                     if !self.add(p, u_plus, rhs) {
-                        return Step::Fail(SolverStatus::NumericalError);
+                        return Step::Fail(QpFailure::NumericalError);
                     }
                     break;
                 }
@@ -768,7 +768,7 @@ impl ActiveSetQp {
                     self.drop_bound(drop - self.n)
                 };
                 if !ok {
-                    return Step::Fail(SolverStatus::NumericalError);
+                    return Step::Fail(QpFailure::NumericalError);
                 }
             }
         }
@@ -803,7 +803,7 @@ impl ActiveSetQp {
         let jump = self.b.iter().zip(qp.b.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         self.b.copy_from_slice(qp.b.as_slice());
         if bad_h {
-            return (QpStatus::Failed(SolverStatus::NumericalError), 0);
+            return (QpStatus::Failed(QpFailure::NumericalError), 0);
         }
         let mut iters = 0u32;
         self.updates = 0;
@@ -827,7 +827,7 @@ impl ActiveSetQp {
             Step::Fail(s) => QpStatus::Failed(s),
         };
         let finite = self.z.iter().all(|v| v.is_finite());
-        let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(SolverStatus::NumericalError) } else { status };
+        let status = if status == QpStatus::Solved && !finite { QpStatus::Failed(QpFailure::NumericalError) } else { status };
         // the solution in SI, and the working set for the next hot start (q ≤ n by
         // push_general; a solved set has at most n constraints in all, a failed one is not
         // kept); the multipliers are formed only when asked (`duals`)
