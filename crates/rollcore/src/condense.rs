@@ -26,7 +26,8 @@
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
-use crate::model::{DiscreteModel, NU};
+use crate::error::Result;
+use crate::model::{continuous_model, initial_state, DiscreteModel, NU};
 use crate::params::{Actuators, MpcTuning, RiConstraint, VehicleParams, G};
 
 /// Width of a row of [A | B_T | e | x₀] in `CondensedQp::update`: six states, four torques,
@@ -423,6 +424,16 @@ impl CondensedQp {
             .map(|(j, zj)| 0.5 * self.h_diag[j] * zj * zj + self.g[j] * zj)
             .sum()
     }
+}
+
+/// A condensed QP at a valid operating point: it fixes clarabel's sparsity pattern (the values
+/// are replaced every step).
+pub fn pattern_qp(veh: &VehicleParams, tune: &MpcTuning) -> Result<CondensedQp> {
+    let mut qp = CondensedQp::new(tune);
+    let model = continuous_model(veh, 20.0, 0.0, 0.0, 0.0)?.discretise(tune.ts)?;
+    let x0 = initial_state(veh, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    qp.update(veh, tune, &model, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+    Ok(qp)
 }
 
 #[cfg(test)]

@@ -6,11 +6,14 @@ use std::time::Instant;
 
 use crate::condense::CondensedQp;
 use crate::error::{finite_input, input_in, Result, RollError};
-use crate::model::{continuous_model, initial_state, slip_limits, torque_yaw_arms, NU};
+use crate::model::{initial_state, slip_limits, torque_yaw_arms, NU};
+pub use crate::model::{couple_lateral_roll, lateral_roll_coupling};
 use crate::friction::{lateral_accel_from_sensor, FrictionEstimator};
 use crate::tyre::{AxleTyres, TyreModel};
 use crate::params::{MpcTuning, RiOutput, SolverKind, VehicleParams};
 use crate::qp::{QpFailure, QpStatus, Solvers};
+// the QP the solvers are built from lives with the QP (no cycle between mpc and qp)
+pub use crate::condense::pattern_qp;
 
 /// Measured/estimated quantities of one controller sample (SI; steer is the front road-wheel
 /// angle; torques per wheel fl, fr, rl, rr).
@@ -405,16 +408,6 @@ impl RolloverMpc {
     }
 }
 
-/// A condensed QP at a valid operating point: it fixes clarabel's sparsity pattern (the values
-/// are replaced every step).
-pub fn pattern_qp(veh: &VehicleParams, tune: &MpcTuning) -> Result<CondensedQp> {
-    let mut qp = CondensedQp::new(tune);
-    let model = continuous_model(veh, 20.0, 0.0, 0.0, 0.0)?.discretise(tune.ts)?;
-    let x0 = initial_state(veh, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    qp.update(veh, tune, &model, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
-    Ok(qp)
-}
-
 /// The model state x₀ of a step: the measured operating point, the slip angles clamped only when
 /// `friction_limit` > 0 (`lim` = `slip_limits(veh, friction_limit)`).
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
@@ -454,24 +447,6 @@ pub fn step_model(
         model.y0 = 0.0;
     }
     Ok(())
-}
-
-/// The sprung mass's roll moves the C.G. sideways: m·(v̇ + u·r) = ΣF_y + m_s·h_R·φ̈ (row v of E
-/// gains −m_s·h_R/m in the φ̈ column), and with (v̇ + u·r) eliminated from the roll equation the
-/// roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m). The paper's App. B leaves the coupling out;
-/// identification from logs (docs/theory.md §11) and the validation matrix need it.
-pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut crate::model::ContinuousModel) {
-    (cm.e[(1, 4)], cm.e[(4, 4)]) = lateral_roll_coupling(p);
-}
-
-/// E's entries (1, 4) and (4, 4) with the coupling of `couple_lateral_roll`.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
-pub fn lateral_roll_coupling(p: &VehicleParams) -> (f64, f64) {
-    let h_r = p.h_r();
-    (
-        -p.m_s * h_r / p.m,
-        p.i_xx + p.m_s * h_r * h_r * (1.0 - p.m_s / p.m),
-    )
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero
@@ -583,6 +558,7 @@ pub fn condensed_qp(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::continuous_model;
 
     /// The coupled model satisfies the two equations it comes from, uneliminated: the lateral
     /// m·(v̇ + u·r) = ΣF_y + m_s·h_R·φ̈ and the roll (I_xx + m_s·h_R²)·φ̈ + b_φ·φ̇ =

@@ -466,6 +466,24 @@ impl DiscreteModel {
     }
 }
 
+/// The sprung mass's roll moves the C.G. sideways: m·(v̇ + u·r) = ΣF_y + m_s·h_R·φ̈ (row v of E
+/// gains −m_s·h_R/m in the φ̈ column), and with (v̇ + u·r) eliminated from the roll equation the
+/// roll sees the inertia I_xx + m_s·h_R²·(1 − m_s/m). The paper's App. B leaves the coupling out;
+/// identification from logs (docs/theory.md §11) and the validation matrix need it.
+pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut ContinuousModel) {
+    (cm.e[(1, 4)], cm.e[(4, 4)]) = lateral_roll_coupling(p);
+}
+
+/// E's entries (1, 4) and (4, 4) with the coupling of `couple_lateral_roll`.
+#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
+pub fn lateral_roll_coupling(p: &VehicleParams) -> (f64, f64) {
+    let h_r = p.h_r();
+    (
+        -p.m_s * h_r / p.m,
+        p.i_xx + p.m_s * h_r * h_r * (1.0 - p.m_s / p.m),
+    )
+}
+
 /// The discrete prediction model at an operating point (docs/theory.md §10 `prediction_model`).
 pub fn prediction_model(
     p: &VehicleParams,
@@ -623,7 +641,7 @@ mod tests {
         for coupled in [false, true] {
             let mut cm = continuous_model(&p, 18.0, -0.4, 0.3, 0.05).unwrap();
             if coupled {
-                crate::mpc::couple_lateral_roll(&p, &mut cm);
+                couple_lateral_roll(&p, &mut cm);
             }
             let (ac, bc) = cm.explicit().unwrap();
             let lu = cm.e.lu();
@@ -665,7 +683,7 @@ mod tests {
             for coupled in [false, true] {
                 let mut cm = continuous_model_with(&p, u0, v0, r0, steer, &tyres, rate).unwrap();
                 if coupled {
-                    crate::mpc::couple_lateral_roll(&p, &mut cm);
+                    couple_lateral_roll(&p, &mut cm);
                 }
                 let want = cm.discretise(0.02).unwrap();
                 let couple = coupled.then(|| (cm.e[(1, 4)], cm.e[(4, 4)]));

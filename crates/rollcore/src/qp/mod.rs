@@ -117,7 +117,7 @@ pub struct Solvers {
 }
 
 impl Solvers {
-    /// `qp` fixes the shapes (and clarabel's sparsity pattern: see `mpc::pattern_qp`).
+    /// `qp` fixes the shapes (and clarabel's sparsity pattern: see `condense::pattern_qp`).
     pub fn new(tune: &crate::params::MpcTuning, qp: &CondensedQp) -> crate::error::Result<Self> {
         Ok(Self {
             active: active_set::ActiveSetQp::new(qp, tune.max_iter),
@@ -156,7 +156,7 @@ pub struct QpRunner {
 
 impl QpRunner {
     pub fn new(veh: &crate::params::VehicleParams, tune: &crate::params::MpcTuning) -> crate::error::Result<Self> {
-        let qp = crate::mpc::pattern_qp(veh, tune)?;
+        let qp = crate::condense::pattern_qp(veh, tune)?;
         Ok(Self { solvers: Solvers::new(tune, &qp)? })
     }
 
