@@ -152,17 +152,17 @@ def test_without_a_base_every_missing_key_is_named_at_once(tmp_path):
     assert "'h_cg'" not in msg
 
 
-def test_bad_bases_are_named(tmp_path):
+@pytest.mark.parametrize("text, other, error, match", [
+    ('base = "no_such_car"', None, ValueError, "base 'no_such_car' is neither a file nor a library vehicle"),
+    ('base = "b.toml"', 'base = "a.toml"\n', ValueError, "cycle of bases"),
+    ("base = 3", None, TypeError, "base must be a library name or a path"),
+])
+def test_bad_bases_are_named(tmp_path, text, other, error, match):
     f = tmp_path / "a.toml"
-    f.write_text('base = "no_such_car"\n[vehicle]\nh_cg = 0.7\n')
-    with pytest.raises(ValueError, match="base 'no_such_car' is neither a file nor a library vehicle"):
-        VehicleParams.from_toml(f)
-    f.write_text('base = "b.toml"\n[vehicle]\nh_cg = 0.7\n')
-    (tmp_path / "b.toml").write_text('base = "a.toml"\n')
-    with pytest.raises(ValueError, match="cycle of bases"):
-        VehicleParams.from_toml(f)
-    f.write_text('base = 3\n[vehicle]\nh_cg = 0.7\n')
-    with pytest.raises(TypeError, match="base must be a library name or a path"):
+    f.write_text(text + "\n[vehicle]\nh_cg = 0.7\n")
+    if other is not None:
+        (tmp_path / "b.toml").write_text(other)
+    with pytest.raises(error, match=match):
         VehicleParams.from_toml(f)
 
 

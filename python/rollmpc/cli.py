@@ -155,6 +155,13 @@ def _write_provenance(out: Path, args, extra: dict | None = None, name: str = "r
     (out / name).write_text(json.dumps(doc, indent=1, default=str))
 
 
+def _done(args, figures: dict, lines: list[str], out: Path) -> int:
+    """A command's end: its figures (JSON with --json) or lines, run.json beside its outputs."""
+    _emit(args, figures, lines)
+    _write_provenance(out, args)
+    return 0
+
+
 def _emit(args, figures: dict, lines: list[str]) -> None:
     if args.json:
         print(json.dumps(_clean(figures) if "runs" not in figures else figures, default=float))
@@ -229,11 +236,9 @@ def cmd_sism(args) -> int:
     plot_sism(res, out / "sism.png")
     kf = res.key_figures()
     (out / "sism.json").write_text(json.dumps(_clean(kf), indent=1))
-    _emit(args, kf, [f"SWA_0.3g left {kf['swa_03g_left_deg']:.2f} deg, right {kf['swa_03g_right_deg']:.2f} deg, "
+    return _done(args, kf, [f"SWA_0.3g left {kf['swa_03g_left_deg']:.2f} deg, right {kf['swa_03g_right_deg']:.2f} deg, "
                      f"average {kf['swa_03g_deg']:.2f} deg (paper 26.76 / 26.51); fishhook amplitude "
-                     f"{kf['swa_fishhook_deg']:.1f} deg", f"wrote {out}"])
-    _write_provenance(out, args)
-    return 0
+                     f"{kf['swa_fishhook_deg']:.1f} deg", f"wrote {out}"], out)
 
 
 def _run_line(kf: dict) -> str:
@@ -261,10 +266,8 @@ def cmd_fishhook(args) -> int:
     stem = f"fishhook_{args.speed_mph:g}mph_{args.direction}_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
     kf["swa_fishhook_deg"] = 6.5 * swa / DEG
-    _emit(args, kf, [f"fishhook {args.speed_mph:g} mph {args.direction}, controller {'on' if args.controller else 'off'}: "
-                     + _run_line(kf), f"wrote {out / stem}.csv/.png"])
-    _write_provenance(out, args)
-    return 0
+    return _done(args, kf, [f"fishhook {args.speed_mph:g} mph {args.direction}, controller {'on' if args.controller else 'off'}: "
+                     + _run_line(kf), f"wrote {out / stem}.csv/.png"], out)
 
 
 def cmd_nhtsa(args) -> int:
@@ -302,10 +305,7 @@ def cmd_nhtsa(args) -> int:
         lines.append(f"  {r['speed_mph']:4g} mph {r['direction']:>5}: two-inch lift {'YES' if r['two_inch_lift'] else 'no '}"
                      f"  rolled over {'YES' if r['rolled_over'] else 'no '}  peak |RI| {r['peak_abs_ri_true']:.3f}"
                      f"  peak roll {r['peak_abs_roll_deg']:5.1f} deg")
-    lines.append(f"wrote {out}")
-    _emit(args, res, lines)
-    _write_provenance(out, args)
-    return 0
+    return _done(args, res, lines + [f"wrote {out}"], out)
 
 
 def cmd_dlc(args) -> int:
@@ -315,10 +315,8 @@ def cmd_dlc(args) -> int:
                                        sensors=_sensors(args), params=params, **_slip(args))
     stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
-    _emit(args, kf, [f"double lane change {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: "
-                     + _run_line(kf) + f", cone hits {run.cone_hits}", f"wrote {out / stem}.csv/.png"])
-    _write_provenance(out, args)
-    return 0
+    return _done(args, kf, [f"double lane change {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: "
+                     + _run_line(kf) + f", cone hits {run.cone_hits}", f"wrote {out / stem}.csv/.png"], out)
 
 
 def cmd_flick(args) -> int:
@@ -328,10 +326,8 @@ def cmd_flick(args) -> int:
                    params=params, **_slip(args))
     stem = f"flick_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(run, out, stem)
-    _emit(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
-                     f"wrote {out / stem}.csv/.png"])
-    _write_provenance(out, args)
-    return 0
+    return _done(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
+                     f"wrote {out / stem}.csv/.png"], out)
 
 
 def cmd_montecarlo(args) -> int:
@@ -382,10 +378,7 @@ def cmd_montecarlo(args) -> int:
         f"run {r['run']}: RI {r['peak_abs_ri_on']:.3f} lift {'yes' if r['two_inch_lift_on'] else 'no'} "
         f"(mass x{r['mass_scale']:.2f}, h_cg {r['h_cg']:.3f} m, mu {r['friction']:.2f}, C_alpha x{r['stiffness_scale']:.2f}, "
         f"I_xx x{r['i_xx_scale']:.2f})" for r in res["worst_controlled"]))
-    lines.append(f"wrote {out}")
-    _emit(args, res, lines)
-    _write_provenance(out, args)
-    return 0
+    return _done(args, res, lines + [f"wrote {out}"], out)
 
 
 def cmd_validate(args) -> int:
@@ -459,10 +452,7 @@ def cmd_validate(args) -> int:
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
     lines += [f"  failed: {f}" for f in res["failed"]]
-    lines.append(f"wrote {out / 'validation.md'}")
-    _emit(args, res, lines)
-    _write_provenance(out, args)
-    return 0
+    return _done(args, res, lines + [f"wrote {out / 'validation.md'}"], out)
 
 
 def _log_path(path: str, what: str) -> Path:

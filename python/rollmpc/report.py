@@ -238,10 +238,13 @@ def plot_runs(runs: list, path) -> None:
             ax2.plot(r.t, r.a_y, ls="--", label=f"a_y [m/s²], {_tag(r)}", **_style(r))
         ax2.set_ylabel("a_y [m/s²] (dashed)", fontsize=8)
 
-    def roll(ax):
+    def solid_dashed(ax, solid, solid_label, dashed, dashed_label):
         for r in runs:
-            ax.plot(r.t, r.roll * RAD_TO_DEG, label=f"true, {_tag(r)}", **_style(r))
-            ax.plot(r.t, r.roll_est * RAD_TO_DEG, ls="--", label=f"estimate, {_tag(r)}", **_style(r))
+            ax.plot(r.t, solid(r), label=f"{solid_label}, {_tag(r)}", **_style(r))
+            ax.plot(r.t, dashed(r), ls="--", label=f"{dashed_label}, {_tag(r)}", **_style(r))
+
+    def roll(ax):
+        solid_dashed(ax, lambda r: r.roll * RAD_TO_DEG, "true", lambda r: r.roll_est * RAD_TO_DEG, "estimate")
 
     def ri(ax):
         for r in runs:
@@ -260,9 +263,8 @@ def plot_runs(runs: list, path) -> None:
                 ax.plot(r.t, r.adjustment[:, i], label=w, lw=1.0)
 
     def yaw(ax):
-        for r in runs:
-            ax.plot(r.t, r.yaw_rate * RAD_TO_DEG, label=f"yaw rate [deg/s], {_tag(r)}", **_style(r))
-            ax.plot(r.t, r.sideslip * RAD_TO_DEG, ls="--", label=f"sideslip [deg], {_tag(r)}", **_style(r))
+        solid_dashed(ax, lambda r: r.yaw_rate * RAD_TO_DEG, "yaw rate [deg/s]",
+                     lambda r: r.sideslip * RAD_TO_DEG, "sideslip [deg]")
 
     def blend(ax):
         # eq. 4's blend: 0 trusts the kinematics (eq. 1), 1 the roll dynamics (eq. 3)
@@ -360,11 +362,14 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
     def peak(r, name, scale=1.0):
         return float(np.nanmax(np.abs(getattr(r, name)))) * scale
 
+    def peak_ay(off, on):
+        return f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"
+
     if "fishhook" in by:
         off, on = by["fishhook"]
         rows += [
             ("Fig. 5 (fishhook steer, a_y)", "same steer off and on; a_y lower with the controller",
-             f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
+             peak_ay(off, on)),
             ("Fig. 6–7 (roll)", "off: rolls over (roll to 80°); on: roll about 6°; estimate on CarSim's",
              f"off: {'rolls over' if off.rolled_over else 'stays up'} (peak {peak(off, 'roll', RAD_TO_DEG):.0f}°); on: "
              f"{peak(on, 'roll', RAD_TO_DEG):.1f}°; estimate RMS {_f(on.key_figures()['roll_est_rms_deg'])}°"),
@@ -378,7 +383,7 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
         kf_off, kf_on = off.key_figures(), on.key_figures()
         rows += [
             ("Fig. 12 (DLC steer, a_y)", "similar steer; a_y peaks slightly lower with the controller",
-             f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
+             peak_ay(off, on)),
             ("Fig. 13 (yaw rate, sideslip)", "sideslip about 13° off, smaller on",
              f"sideslip off {kf_off['peak_abs_sideslip_deg']:.1f}°, on {kf_on['peak_abs_sideslip_deg']:.1f}°"
              + (" (more with the controller: not reproduced)" if kf_on["peak_abs_sideslip_deg"] > kf_off["peak_abs_sideslip_deg"] else "")),
@@ -400,7 +405,7 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
         off, on = by["flick"]
         rows += [
             ("Fig. 18 (flick steer, a_y)", "a_y peaks slightly lower with the controller",
-             f"peak a_y off {peak(off, 'a_y'):.1f}, on {peak(on, 'a_y'):.1f} m/s²"),
+             peak_ay(off, on)),
             ("Fig. 19 (yaw rate, sideslip)", "yaw rate slightly reduced (t ≈ 3.5 s)",
              f"peak yaw rate off {peak(off, 'yaw_rate', RAD_TO_DEG):.1f}, on {peak(on, 'yaw_rate', RAD_TO_DEG):.1f} °/s"),
             ("Fig. 20 (roll)", "roll slightly less with the controller; estimate agrees",
