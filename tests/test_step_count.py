@@ -8,6 +8,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
@@ -41,3 +42,16 @@ def test_step_instructions_p99_does_not_regress(binary, name):
     # a large drop is news too: the docs' figures would be stale
     assert s["step"]["p99"] >= 0.80 * P99[name], s["step"]
     assert abs(s["step"]["p50"] - P50[name]) <= 0.10 * P50[name], s["step"]
+
+
+# the estimator's update, gate closed (the cached transition) and open, p50 (docs/performance.md)
+ESTIMATOR_P50 = {"closed": 1_361, "open": 13_254}
+
+
+def test_estimator_instructions_do_not_regress(binary):
+    counts = step_count.estimator_counts(binary)
+    for gate, ref in ESTIMATOR_P50.items():
+        c = counts[gate]
+        assert len(c) == 2000, gate
+        p50 = float(np.percentile(c, 50))
+        assert 0.8 * ref <= p50 <= 1.10 * ref, (gate, p50, ref)
