@@ -101,8 +101,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     good_gps = gps
     t_last_imu = 0.0
     # the extension's calls in this loop take every argument by position: pyo3 matches keyword
-    # names as strings, which cost 5-8 µs a call after the plant's steps on the slow VM
-    #; road_bank 0.0 and brake_torque None are the
+    # names as strings, which costs about as much as the binding's conversions (`python
+    # benches/python_step.py --call-forms`); road_bank 0.0 and brake_torque None are the
     # defaults, strict=False the control loop's mode
     est.update(1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"], meas["yaw_rate"], gps["u"], gps["v"],
                gps["u_dot"], gps["v_dot"], 0.0, False)
