@@ -27,8 +27,8 @@ description, active servo unit, 2002–2009): here 10 ms dead time (valve switch
 pump's start) and a 30 ms lag, which reach 95 % in 100 ms, and a rate of at most 20 kN·m/s per
 wheel (full front brake torque of 2 kN·m in 0.1 s).
 
-Wheel-slip control (:class:`SlipControl`, an option of :func:`rollmpc.simulate`, off by
-default): the ABS of the hydraulic unit and the traction control of a motor's inverter, which
+Wheel-slip control (:class:`SlipControl`, on by default in :func:`rollmpc.simulate` and
+``rollmpc validate``; ``slip_control=None`` and ``--no-slip-control`` give the bare plants): the ABS of the hydraulic unit and the traction control of a motor's inverter, which
 every car with brake-based ESC has and neither plant models. A wheel whose longitudinal slip
 κ = (ω·R_e − v_x)/|v_x| passes ``kappa_max`` in the direction of its torque has that torque
 released (to zero within ``release_s``) and reapplied (within ``reapply_s``) once the slip is
