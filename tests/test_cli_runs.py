@@ -219,3 +219,9 @@ def test_no_slip_control_runs_the_bare_plant_and_says_so(tmp_path):
         (setups[flag],) = doc["runs"].values()
     assert setups["--slip-control"]["slip_control"]["kappa_max"] == 0.12
     assert setups["--no-slip-control"]["slip_control"] is None
+
+
+def test_version_prints_and_exits_0():
+    import rollmpc
+    r = run_cli("--version", timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == f"rollmpc {rollmpc.__version__}", (r.stdout, r.stderr)

@@ -619,6 +619,8 @@ def cmd_demo(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="rollmpc", description="Predictive roll-over prevention (Jalali et al. 2018): "
                                              "the paper's simulations and experiments")
+    from . import __version__
+    p.add_argument("--version", action="version", version=f"rollmpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(sp, hcg_help, sensor_axis=False):

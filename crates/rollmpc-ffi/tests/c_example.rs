@@ -1,5 +1,6 @@
 //! examples/c/example.c, compiled with the system C compiler against the header and the
-//! library cargo just built, runs and prints what the Rust core computes.
+//! library cargo just built (the flags from the rollmpc.pc the build wrote beside it), runs and
+//! prints what the Rust core computes.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -24,15 +25,24 @@ fn run_example() -> HashMap<String, String> {
     assert!(built.success(), "building librollmpc failed");
     let lib_dir = target.join("debug");
     assert!(lib_dir.join("librollmpc.so").exists(), "no librollmpc.so in {}", lib_dir.display());
+    // the build wrote rollmpc.pc beside the libraries: the flags come from pkg-config, as a
+    // user's build takes them (docs/integration.md)
+    assert!(lib_dir.join("rollmpc.pc").exists(), "no rollmpc.pc in {}", lib_dir.display());
+    let flags = Command::new("pkg-config")
+        .args(["--cflags", "--libs", "rollmpc"])
+        .env("PKG_CONFIG_PATH", &lib_dir)
+        .output()
+        .expect("pkg-config runs");
+    assert!(flags.status.success(), "pkg-config: {}", String::from_utf8_lossy(&flags.stderr));
+    let flags = String::from_utf8(flags.stdout).unwrap();
+    let flags: Vec<&str> = flags.split_whitespace().collect();
+    assert!(flags.contains(&"-lrollmpc"), "{flags:?}");
     let exe = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("rollmpc_c_example");
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let status = Command::new(&cc)
-        .args(["-std=c99", "-D_POSIX_C_SOURCE=199309L", "-Wall", "-Wextra", "-Werror", "-O2", "-I"])
-        .arg(crate_dir.join("include"))
+        .args(["-std=c99", "-D_POSIX_C_SOURCE=199309L", "-Wall", "-Wextra", "-Werror", "-O2"])
         .arg(root.join("examples/c/example.c"))
-        .arg("-L")
-        .arg(&lib_dir)
-        .arg("-lrollmpc")
+        .args(&flags)
         .arg(format!("-Wl,-rpath,{}", lib_dir.display()))
         .arg("-o")
         .arg(&exe)
