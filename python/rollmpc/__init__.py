@@ -27,7 +27,7 @@ from .sensors import SensorParams
 # the closed loop; the module stays importable as rollmpc.simulate's own path
 from .simulate import simulate  # noqa: E402
 
-__version__ = "0.1.0"
+from ._core import __version__  # the workspace Cargo.toml's version, the one place it is set
 
 __all__ = [
     "EstimatorTuning",

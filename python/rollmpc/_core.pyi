@@ -4,6 +4,8 @@ from typing import Any, Sequence
 import numpy as np
 import numpy.typing as npt
 
+__version__: str  # the workspace Cargo.toml's version
+
 Arr = npt.NDArray[np.float64]
 
 GRAVITY: float

@@ -869,6 +869,8 @@ fn fmu_files(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>, estimator: &
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // the one version of the package, the crates and the FMU: the workspace's (Cargo.toml)
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("ParameterError", py.get_type::<ParameterError>())?;
     m.add("InputError", py.get_type::<InputError>())?;
     m.add("SolverSetupError", py.get_type::<SolverSetupError>())?;
