@@ -166,7 +166,7 @@ def test_bad_bases_are_named(tmp_path, text, other, error, match):
         VehicleParams.from_toml(f)
 
 
-def test_to_toml_writes_the_difference_from_a_base(tmp_path):
+def test_to_toml_writes_the_difference_from_a_base(tmp_path, monkeypatch):
     veh = files.load_all(vehicles.path("commonroad_bmw_320i"))["vehicle"]
     mine = dataclasses.replace(veh, h_cg=veh.h_cg + 0.05, k_phi=5.0e4)
     f = tmp_path / "mine.toml"
@@ -182,3 +182,10 @@ def test_to_toml_writes_the_difference_from_a_base(tmp_path):
     pp2 = dataclasses.replace(pp, tyre=dataclasses.replace(pp.tyre, mu_y=1.0))
     pp2.to_toml(f, base="paper_equinox")
     assert "[plant.tyre]\nmu_y = 1.0" in f.read_text() and PlantParams.from_toml(f) == pp2
+    # a base by path, the file written into another folder: read back, it finds its base
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()
+    g = tmp_path / "sub" / "taller.toml"
+    dataclasses.replace(pp2, h_cg=0.8).to_toml(g, base=f.name)   # relative to here, not to sub/
+    assert 'base = "../mine.toml"' in g.read_text()
+    assert PlantParams.from_toml(g) == dataclasses.replace(pp2, h_cg=0.8)

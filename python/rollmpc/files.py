@@ -231,8 +231,14 @@ def write(path, base=None, **tables) -> None:
         _check_finite(f"[{name}]", d)
         doc[name] = d
     if base is not None:
-        bdoc = read(base_path(base))
-        doc = {"base": os.fspath(base), **{k: _diff(v, bdoc.get(k, {})) for k, v in doc.items()}}
+        bpath = base_path(base)
+        bdoc = read(bpath)
+        # a library name as it is; a path as seen from the written file's folder, where reading
+        # the file back resolves it
+        from . import vehicles
+        name = os.fspath(base) if os.fspath(base) in vehicles.names() else \
+            os.path.relpath(os.path.abspath(bpath), os.path.dirname(os.path.abspath(os.fspath(path))))
+        doc = {"base": name, **{k: _diff(v, bdoc.get(k, {})) for k, v in doc.items()}}
     with open(os.fspath(path), "wb") as fh:
         tomli_w.dump(doc, fh)
 
