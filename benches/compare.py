@@ -291,7 +291,7 @@ def pct(x, q):
     return float(np.percentile(np.asarray(x) * 1e6, q))
 
 
-def solver_table() -> str:
+def solver_table() -> tuple[str, str]:
     """The QPs the MPC built on the recorded traces (``RolloverMpc.last_qp``, exactly) solved by
     rollmpc's active set (hot, as in the MPC, and cold), its dense interior point, clarabel, and
     DAQP (hot: one ``daqp.Model`` updated step by step, which keeps its working set; cold:
@@ -359,7 +359,6 @@ def solver_table() -> str:
     for key, r in rec.items():
         doc.append(f"| {key} | {np.median(r['solve']) / base:.2f} | {pct(r['solve'], 99) / base99:.2f} | "
                    f"{np.mean(r['iters']):.1f} | {r['failed']} | {r['dmove']:.2g} |")
-    solver_table.doc = "\n".join(doc)
     lines = [f"The {n_points} QPs the MPC built on the recorded traces, one run (`python benches/compare.py`):", "",
              "| QP solver | solve p50 µs | solve p99 µs | p50 / active set (hot) | Python call p50 µs | mean iterations | failed | max Δ first move vs clarabel N·m |",
              "|---|---|---|---|---|---|---|---|"]
@@ -367,7 +366,8 @@ def solver_table() -> str:
         lines.append(f"| {key} | {pct(r['solve'], 50):.2f} | {pct(r['solve'], 99):.2f} | {np.median(r['solve']) / base:.2f} | "
                      f"{pct(r['call'], 50):.1f} | {np.mean(r['iters']):.1f} | {r['failed']} | {r['dmove']:.2g} |")
     lines.append("")
-    return "\n".join(lines)
+    # the printed table, and its ratios-only form for --markdown
+    return "\n".join(lines), "\n".join(doc)
 
 
 def main():
@@ -375,7 +375,7 @@ def main():
     ap.add_argument("--markdown", help="write the table as markdown to this file")
     ap.add_argument("--solvers-only", action="store_true", help="only the table of QP solvers on the same QPs")
     args = ap.parse_args()
-    table = solver_table()
+    table, table_doc = solver_table()
     print(table)
     if args.solvers_only:
         return
@@ -456,7 +456,7 @@ def main():
             a = agree.get(key.removeprefix("QP solve: "))
             extra = f"{a[0]} | {a[1]} | {a[2]:.2g} | {a[3]:.2g}" if a else " | | | "
             doc.append(f"| {key} | {np.median(t) / base:.2f} | {pct(t, 99) / base99:.2f} | {extra} |")
-        Path(args.markdown).write_text("\n".join(doc) + "\n\n" + solver_table.doc + "\n")
+        Path(args.markdown).write_text("\n".join(doc) + "\n\n" + table_doc + "\n")
 
 
 if __name__ == "__main__":
