@@ -143,7 +143,7 @@ def recorded_qps(path: pathlib.Path) -> int:
     store = {}
     k = 0
     for trace in ("fishhook_50mph", "dlc_55kmh"):
-        veh, tune, pts = load(trace)
+        veh, tune, pts = load(trace, reference=False)  # the recorded tuning, as the bench replays it
         mpc = rollmpc.RolloverMpc(veh, tune)
         for pt in pts:
             mpc.step(*pt[:6], pt[6:10])
