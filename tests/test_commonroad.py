@@ -95,3 +95,47 @@ def test_controller_model_from_published_numbers(van):
     # the tyre's slope at static load: |p_ky1|·F_z per tyre in this MF version (γ = 0)
     fzf = p.m_s * G * p.b / (p.a + p.b) + p.m_uf * G
     assert vp.c_alpha_f == pytest.approx(abs(p.tire.p_ky1) * fzf, rel=1e-3)
+
+
+def test_the_paper_car_rebuilt_in_the_multibody_equations():
+    """Vehicle 4: Table 1 in CommonRoad's equations. Its controller model is the spec sheet; its
+    springs in series with the tyres give k_φ 1.44e5 N·m/rad and its dampers b_φ 4.51e3
+    N·m·s/rad (split 0.55/0.45); each axle's tyre slope at static load is C_α of the spec sheet
+    (1e-9 relative; the published formula's slope is p_ky1·F_z)."""
+    from rollmpc.params import VehicleParams
+    car = CommonRoadVehicle(4)
+    vp = VehicleParams.paper_equinox()
+    assert car.name == "commonroad_paper_equinox" and car.prediction_params() == vp
+    p = car.published()
+    assert (p.m, p.m_s, p.I_z, p.I_Phi_s, p.a, p.b, p.h_s) == (vp.m, vp.m_s, vp.i_z, vp.i_xx, vp.l_f, vp.l_r, vp.h_cg)
+    assert 0.5 * (p.h_raf + p.h_rar) == vp.h_roll_axis
+
+    def in_series(k_s, track):
+        susp, tyre = k_s * track ** 2 / 2 - 0.0, p.K_zt * track ** 2 / 2
+        return 1.0 / (1.0 / susp + 1.0 / tyre)
+    k_f, k_r = in_series(p.K_sf, p.T_f), in_series(p.K_sr, p.T_r)
+    assert k_f + k_r == pytest.approx(vp.k_phi, rel=1e-9) and k_f / (k_f + k_r) == pytest.approx(vp.chi_front, rel=1e-9)
+    assert p.K_sdf * p.T_f ** 2 / 2 + p.K_sdr * p.T_r ** 2 / 2 == pytest.approx(vp.b_phi, rel=1e-9)
+    fzf = p.m_s * G * p.b / (p.a + p.b) + p.m_uf * G
+    fzr = p.m_s * G * p.a / (p.a + p.b) + p.m_ur * G
+    assert abs(p.tire.p_ky1) * fzf == pytest.approx(vp.c_alpha_f, rel=1e-9)
+    assert abs(p.tire_rear.p_ky1) * fzr == pytest.approx(vp.c_alpha_r, rel=1e-9)
+
+
+def test_the_paper_car_understeers_with_its_rear_tyre():
+    """The rear tyre reaches the rear wheels (the published model passes one tyre to all four):
+    a steady small steer at 20 m/s gives the yaw-rate gain of the linear bicycle with the spec
+    sheet's understeer, r/δ = u/(L + K·u²), K = m·(L_r/C_αf − L_f/C_αr)/L (0.74 m at 20 m/s;
+    neutral steer would read 27 % higher). Within 8 % (the model's compliances and roll steer)."""
+    from rollmpc.params import VehicleParams
+    vp = VehicleParams.paper_equinox()
+    pl = CommonRoadVehicle(4).build(20.0, 0.002)
+    hw = math.radians(10.0)
+    pl.set_inputs(hw)
+    for _ in range(2000):
+        pl.step()
+    tr = pl.truth()
+    length = vp.l_f + vp.l_r
+    k = vp.m * (vp.l_r / vp.c_alpha_f - vp.l_f / vp.c_alpha_r) / length
+    want = tr["u"] / (length + k * tr["u"] ** 2)
+    assert tr["yaw_rate"] / tr["delta"] == pytest.approx(want, rel=0.08)

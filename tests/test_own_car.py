@@ -170,3 +170,58 @@ def test_paper_tuning_keeps_its_gain():
     tune = EstimatorTuning.paper_simulation()
     t, err, eta = _steady_turn_with_gyro(tune, veh, ("stuck", 10 * DEG))
     assert np.all(eta == tune.eta2)
+
+
+def _load_transfer_fit(spec, model):
+    """λ of the load-transfer output from a sweep and a step log (rt, true roll and RI of the
+    log) with the model's k_φ, b_φ, h_R, l_s, and the RMS error of eq. 16, the suspension's share
+    and the blend against the true RI over the logs' linear range."""
+    from rollmpc import identify as idf
+    ys, es, ss = [], [], []
+    for i, (kind, d) in enumerate((("sweep", 1), ("step", 1))):
+        r, _ = idf.record(kind, spec, "rt", i, direction=d)
+        m = np.abs(r.a_y) <= idf.AY_LIMIT
+        hr, ks = model.h_r, 2.0 / (model.m_s * 9.81 * model.l_s)
+        ys.append(r.ri_true[m])
+        es.append(2 * hr / model.l_s * (r.a_y[m] / 9.81 + r.roll[m]))
+        ss.append(ks * (model.k_phi * r.roll[m] + model.b_phi * r.roll_rate[m]))
+    y, e, s = (np.concatenate(x) for x in (ys, es, ss))
+    lam = float((e - s) @ (y - s) / ((e - s) @ (e - s)))
+    rms = [float(np.sqrt(np.mean((y - z) ** 2))) for z in (e, s, lam * e + (1 - lam) * s)]
+    return lam, rms
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["ours", "multibody"])
+def test_the_true_ri_is_the_load_transfer_not_eq16(which):
+    """Physics: on our plant and on the paper's car rebuilt as a multibody model (spec sheet's
+    numbers), the true RI of identification logs is λ·(eq. 16) + (1 − λ)·(the suspension's share)
+    with one λ (roll centres and unsprung masses: 0.1–0.3), to 0.02 RMS and at least 4× nearer
+    than eq. 16, which leads the true RI in every transient (docs/theory.md "Roll-over index")."""
+    spec = va.plant_spec("equinox") if which == "ours" else CommonRoadVehicle(4)
+    lam, (eq16, springs, blend) = _load_transfer_fit(spec, VehicleParams.paper_equinox())
+    assert 0.1 < lam < 0.3, lam
+    assert blend < 0.02 and blend * 4 < eq16 and blend <= springs, (eq16, springs, blend)
+
+
+@pytest.mark.slow
+def test_the_paper_car_in_a_multibody_model_holds_with_its_fitted_model():
+    """The issue's prediction case: the paper's car rebuilt in CommonRoad's equations, 50 mph
+    fishhook, default controller. With the spec sheet (Table 1) one wheel stays lifted over a
+    second; with the model fitted from the car's own logs (its λ among the fitted fields, the
+    load-transfer output) no wheel lifts 0.1 s and the yaw rate keeps within 25 % of the
+    uncontrolled car's."""
+    spec = CommonRoadVehicle(4)
+    swa = va.swa_03g("commonroad_paper_equinox", spec)
+    fit = va.fitted_model("commonroad_paper_equinox", spec)
+    assert 0.05 < fit.fitted["ri_direct_share"] < 0.4, fit.fitted
+    rows = {}
+    for name, ctl, model in (("off", "off", None), ("spec", "default", spec.prediction_params()),
+                             ("fitted", "default", fit.vehicle)):
+        rows[name] = va.run_cell(va.Cell(plant="commonroad_paper_equinox", maneuver="fishhook", speed_mph=50.0,
+                                         controller=ctl, swa_rad=swa, spec=spec, model=model))
+    assert rows["off"]["two_inch_lift"]
+    assert rows["spec"]["lifted_wheel_s"] > 1.0, rows["spec"]
+    f = rows["fitted"]
+    assert not f["two_inch_lift"] and not f["spin"] and f["lifted_wheel_s"] < 0.1, f
+    assert f["peak_abs_yaw_rate"] > 0.75 * rows["off"]["peak_abs_yaw_rate"], f

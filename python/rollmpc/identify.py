@@ -339,6 +339,34 @@ def steady_roll_gain(logs):
     return gain, float(1.96 * math.sqrt(cov[0, 0]) / gain)
 
 
+def _direct_share(with_ri, p: dict, base: VehicleParams, changes: dict, imu):
+    """λ of ``RiOutput::LoadTransfer`` (``VehicleParams.ri_direct_share``) from the true RI of
+    the logs, every sample of the fit window (the transients are what sets it apart from eq. 16):
+    RI = λ·e + (1 − λ)·s with e = eq. 16, (2·h_R/l_s)·a_y,meas/g, and s the suspension's share
+    2·(k_φ·φ + b_φ·φ̇)/(m_s·g·l_s), the fitted k_φ, b_φ, h_R, l_s; φ̇ the gyro's, φ the log's roll
+    where it has one, else the fitted model's simulation of the log. A regression through the
+    origin in (e − s, RI − s). (λ, its 95 % half-interval), or None without a log with RI."""
+    if not with_ri:
+        return None
+    k, b = changes.get("k_phi", base.k_phi), changes.get("b_phi", base.b_phi)
+    hr = base.h_cg - changes.get("h_roll_axis", base.h_roll_axis)
+    l_s = changes.get("l_s", base.l_s)
+    xs, ys = [], []
+    for lg in with_ri:
+        phi = lg.roll if lg.roll is not None else simulate_log(p, base, lg, imu)[:, 4]
+        e = 2 * hr * lg.a_y / (G * l_s)
+        s = 2 * (k * phi + b * lg.roll_rate) / (base.m_s * G * l_s)
+        xs.append(e - s)
+        ys.append(lg.ri - s)
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    if not float(x @ x) > 0:
+        return None
+    lam = float(x @ y / (x @ x))
+    r = y - lam * x
+    se = math.sqrt(float(r @ r) / max(len(x) - 1, 1) / float(x @ x))
+    return lam, 1.96 * se
+
+
 def _values(base: VehicleParams) -> dict:
     return {"c_alpha_f": base.c_alpha_f, "c_alpha_r": base.c_alpha_r, "k_phi": base.k_phi, "b_phi": base.b_phi,
             "h_r": base.h_r, "i_xx": base.i_xx, "relax": RELAX0}
@@ -494,6 +522,12 @@ def identify(logs, base: VehicleParams | None = None, imu=None, use_roll: bool =
             held.append("l_s")
     else:
         held.append("l_s")
+    lam = _direct_share(with_ri, fitted_p, base, changes, imu)
+    if lam is not None and 0.0 <= lam[0] <= 1.0 and lam[1] <= MAX_REL_CI * max(lam[0], 0.1):
+        changes["ri_direct_share"] = fitted["ri_direct_share"] = lam[0]
+        ci["ri_direct_share"] = [lam[0] - lam[1], lam[0] + lam[1]]
+    else:
+        held.append("ri_direct_share")
     vehicle = dataclasses.replace(base, **changes)
     rms = {}
     for lg, mm in zip(logs, meas):

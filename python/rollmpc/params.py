@@ -27,7 +27,11 @@ class VehicleParams(TomlMixin):
     chi_front [-]: the front axle's share of the lateral load transfer (about its share of the
     roll stiffness; 0.5 unless given), which the axle-wise RI bound uses (docs/theory.md,
     "Wheel lift per axle"); brake_max [N·m]: the largest hydraulic brake torque per wheel (the
-    brake layouts' authority). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
+    brake layouts' authority); ri_direct_share [-] in [0, 1]: the share λ of the lateral load
+    transfer that follows the lateral acceleration at once (roll centres, unsprung masses), which
+    ``MpcTuning.ri_output = "load_transfer"`` uses (1: eq. 16; fitted by
+    :func:`rollmpc.identify.identify` from logs with the true RI; docs/theory.md "Roll-over
+    index"). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
     """
 
     m: float
@@ -50,6 +54,7 @@ class VehicleParams(TomlMixin):
     t_min: float
     chi_front: float = 0.5
     brake_max: float = 3000.0
+    ri_direct_share: float = 1.0
 
     def __post_init__(self) -> None:
         _core.validate_vehicle(self)
@@ -96,7 +101,8 @@ class MpcTuning(TomlMixin):
     §11);
     ri_constraint: what eq. 20 bounds, "car" (default: the whole car's RI, the paper's) or
     "axle" (each axle's RI with the torques' longitudinal load transfer; docs/theory.md "Wheel
-    lift per axle" says why it is not the default); ri_output: "eq16" (default) or "suspension";
+    lift per axle" says why it is not the default); ri_output: "eq16" (default), "suspension" or
+    "load_transfer" (λ·eq. 16 + (1 − λ)·suspension, λ = ``VehicleParams.ri_direct_share``);
     actuators: the layout the torques act through, "in_wheel_awd_brakes" (default: the paper's four
     motors and the car's hydraulic brakes), "in_wheel_awd" (the motors only, the paper's), "brakes" (four hydraulic brakes: the driver's torque stays, the controller only takes
     torque off), "rear_tv" (a torque-vectoring rear axle and brakes), "front_motor" or

@@ -76,7 +76,8 @@ def commonroad_plants() -> dict:
 
 
 def all_plant_names() -> list[str]:
-    return list(our_plants()) + ["commonroad_ford_escort", "commonroad_bmw_320i", "commonroad_vw_vanagon"]
+    return list(our_plants()) + ["commonroad_ford_escort", "commonroad_bmw_320i", "commonroad_vw_vanagon",
+                                 "commonroad_paper_equinox"]
 
 
 def plant_spec(name: str):
@@ -92,7 +93,8 @@ def plant_spec(name: str):
 
 def controller_model(name: str):
     """The controller's VehicleParams for a plant: the nominal Equinox for every variant of ours
-    (the C.G. variants keep the nominal C.G. too), the published numbers for CommonRoad's."""
+    (the C.G. variants keep the nominal C.G. too), the published numbers for CommonRoad's (the
+    paper's car in its equations: the spec sheet, Table 1)."""
     spec = plant_spec(name)
     if isinstance(spec, PlantParams):
         return _equinox().prediction_params()
@@ -331,7 +333,8 @@ def _lab(r: dict) -> str:
 QUICK = {"plants": ["equinox", "commonroad_vw_vanagon"], "maneuvers": ["fishhook"],
          "speeds": {"equinox": [50.0], "commonroad_vw_vanagon": [35.0]}}
 FULL_SPEEDS = {"equinox": [47.5, 50.0], "commonroad_vw_vanagon": [30.0, 35.0],
-               "commonroad_bmw_320i": [45.0, 50.0], "commonroad_ford_escort": [45.0, 50.0]}
+               "commonroad_bmw_320i": [45.0, 50.0], "commonroad_ford_escort": [45.0, 50.0],
+               "commonroad_paper_equinox": [47.5, 50.0]}
 
 
 def default_speeds(plants) -> dict:

@@ -441,10 +441,17 @@ pub fn step_model(
     crate::model::discrete_model_into(
         veh, u, x0[1], x0[0], steer, &tyres, steer_rate, couple, tune.ts, model,
     )?;
-    if tune.ri_output == RiOutput::Suspension {
+    if tune.ri_output != RiOutput::Eq16 {
         let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
-        model.c = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
-        model.y0 = 0.0;
+        let springs = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
+        if tune.ri_output == RiOutput::Suspension {
+            model.c = springs;
+            model.y0 = 0.0;
+        } else {
+            let lam = veh.ri_direct_share;
+            model.c = model.c * lam + springs * (1.0 - lam);
+            model.y0 *= lam;
+        }
     }
     Ok(())
 }
@@ -599,6 +606,35 @@ mod tests {
         assert!((braking[0] - want_front).abs() < 1e-9 * want_front, "{braking:?}");
         assert!((braking[2] - want_rear).abs() < 1e-9 * want_rear, "{braking:?}");
         assert!(braking[2] < still[2] && braking[0] > still[0]);
+    }
+
+    /// The RI outputs against a direct evaluation at a state: eq. 16 as
+    /// (2·h_R/l_s)·(ΣF_y/(m·g) + φ), the suspension's share 2·(k_φ·φ + b_φ·φ̇)/(m_s·g·l_s), and
+    /// the load transfer λ·one + (1 − λ)·the other, for λ = 1 (eq. 16), 0.3 and 0 (1e-12).
+    #[test]
+    fn ri_outputs_are_eq16_the_springs_and_their_blend() {
+        let (u, d) = (22.0, 0.04);
+        let base = VehicleParams::paper_equinox();
+        let x0 = initial_state(&base, u, -0.2, 0.3, 0.06, 0.25, d);
+        let y = |veh: &VehicleParams, out: RiOutput| {
+            let tune = MpcTuning { ri_output: out, tyre_model: TyreModel::Linear, steer_preview: 0.0, ..MpcTuning::paper_simulation() };
+            let mut model = crate::model::DiscreteModel::zeros();
+            step_model(veh, &tune, (1.0, 1.0), u, d, &x0, 0.0, &mut model).unwrap();
+            (model.c * x0)[0] + model.y0
+        };
+        let g = crate::params::G;
+        let fy = base.c_alpha_f * d.cos() * x0[2] + base.c_alpha_r * x0[3];
+        let eq16 = 2.0 * base.h_r() / base.l_s * (fy / (base.m * g) + x0[5]);
+        let springs = 2.0 * (base.k_phi * x0[5] + base.b_phi * x0[4]) / (base.m_s * g * base.l_s);
+        assert!((y(&base, RiOutput::Eq16) - eq16).abs() < 1e-12, "eq16");
+        assert!((y(&base, RiOutput::Suspension) - springs).abs() < 1e-12, "suspension");
+        for lam in [1.0, 0.3, 0.0] {
+            let veh = VehicleParams { ri_direct_share: lam, ..base };
+            let want = lam * eq16 + (1.0 - lam) * springs;
+            assert!((y(&veh, RiOutput::LoadTransfer) - want).abs() < 1e-12, "load transfer at λ = {lam}");
+        }
+        assert!(VehicleParams { ri_direct_share: 1.2, ..base }.validate().is_err());
+        assert!(VehicleParams { ri_direct_share: f64::NAN, ..base }.validate().is_err());
     }
 
     fn input(u: f64, r: f64, roll: f64, steer: f64) -> MpcInput {

@@ -56,6 +56,12 @@ pub struct VehicleParams {
     /// the front's share of the roll stiffness. The axle-wise RI bound uses it
     /// (`RiConstraint::Axle`, docs/theory.md "Wheel lift per axle").
     pub chi_front: f64,
+    /// Share λ of the lateral load transfer that follows the lateral acceleration at once (roll
+    /// centres, unsprung masses) rather than through the suspension's springs and dampers [-],
+    /// in [0, 1]. `RiOutput::LoadTransfer` predicts RI as λ·(eq. 16) + (1 − λ)·(the suspension's
+    /// share), which agree in steady state; 1 is eq. 16. Fitted from logs with wheel-force
+    /// transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
+    pub ri_direct_share: f64,
 }
 
 impl VehicleParams {
@@ -95,6 +101,9 @@ impl VehicleParams {
             // reach 3–4 kN·m per front wheel at full pressure, more than a 6 kN wheel load can
             // carry (μ·F_z·R_e ≈ 2 kN·m); the friction bounds act first.
             brake_max: 3000.0,
+            // Not in the paper: eq. 16's own split (all of it through the lateral acceleration);
+            // a car's comes from its logs (our plant's fishhook logs give 0.15).
+            ri_direct_share: 1.0,
         }
     }
 
@@ -142,6 +151,7 @@ impl VehicleParams {
         check_param("t_min", p.t_min, p.t_min <= p.t_max, "must be <= t_max")?;
         check_param("chi_front", p.chi_front, p.chi_front > 0.0 && p.chi_front < 1.0, "must be in (0, 1)")?;
         check_param("brake_max", p.brake_max, p.brake_max > 0.0 && p.brake_max <= 1e5, "must be in (0, 1e5] N·m")?;
+        check_param("ri_direct_share", p.ri_direct_share, (0.0..=1.0).contains(&p.ri_direct_share), "must be in [0, 1]")?;
         Ok(())
     }
 }
@@ -284,6 +294,11 @@ pub enum RiOutput {
     /// the sprung mass's roll inertia term (the same in steady state), so that it follows the
     /// damper's share and the roll overshoot of a fast transient (docs/theory.md).
     Suspension,
+    /// The load transfer as the car carries it: λ·(eq. 16) + (1 − λ)·(the suspension's share),
+    /// λ = `VehicleParams::ri_direct_share` (the share that follows the lateral acceleration at
+    /// once). On a car whose roll centres sit above the ground eq. 16 leads the true RI in a
+    /// transient and the suspension's share lags it; the blend follows it (docs/theory.md).
+    LoadTransfer,
 }
 
 impl RiOutput {
@@ -291,6 +306,7 @@ impl RiOutput {
         match self {
             RiOutput::Eq16 => "eq16",
             RiOutput::Suspension => "suspension",
+            RiOutput::LoadTransfer => "load_transfer",
         }
     }
 
@@ -298,6 +314,7 @@ impl RiOutput {
         match s {
             "eq16" => Some(RiOutput::Eq16),
             "suspension" => Some(RiOutput::Suspension),
+            "load_transfer" => Some(RiOutput::LoadTransfer),
             _ => None,
         }
     }
@@ -417,7 +434,12 @@ impl MpcTuning {
             // The paper's. The axle-wise bound (an option) failed 5 cells of the validation
             // matrix against 2 (docs/theory.md "Wheel lift per axle").
             ri_constraint: RiConstraint::Car,
-            ri_output: RiOutput::Eq16,
+            // Not the paper's output (eq. 16) unless the vehicle says so: the load transfer with
+            // the car's own direct share λ (`VehicleParams::ri_direct_share`). Every preset
+            // vehicle has λ = 1, which is eq. 16 to the bit; a model fitted from logs with the
+            // true RI carries its car's λ, and with it every plant of the validation matrix
+            // lifts fewer wheels (docs/theory.md "Roll-over index").
+            ri_output: RiOutput::LoadTransfer,
             // Not the paper's (its controller uses the motors only): the car's hydraulic brakes as
             // well, through an ESC unit. The motors' ±1800 N·m cannot brake a heavily loaded outer
             // front wheel to its friction (≈ 3 kN·m); with the brakes every cell of the four main
@@ -442,6 +464,10 @@ impl MpcTuning {
     pub fn paper_double_lane_change() -> Self {
         Self {
             ri_max: 0.65,
+            // The paper's eq. 16 whatever the vehicle's λ: in the closed-loop lane change a
+            // fitted λ holds the RI 0.06 below RI_max by braking the car into a 6° slide
+            // (docs/theory.md "Roll-over index").
+            ri_output: RiOutput::Eq16,
             r1_eps: 0.2,
             r2_eps: 5.0,
             t_t: 7e-8,

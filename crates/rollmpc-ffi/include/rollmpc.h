@@ -66,6 +66,8 @@
 
 #define ROLLMPC_RI_OUTPUT_SUSPENSION 1
 
+#define ROLLMPC_RI_OUTPUT_LOAD_TRANSFER 2
+
 #define ROLLMPC_ACTUATORS_IN_WHEEL_AWD 0
 
 #define ROLLMPC_ACTUATORS_IN_WHEEL_AWD_BRAKES 1
@@ -107,6 +109,7 @@ typedef struct RollmpcVehicleParams {
   double t_min;
   double chi_front;
   double brake_max;
+  double ri_direct_share;
 } RollmpcVehicleParams;
 
 // MPC tuning (docs/theory.md §5, §6); fields as `rollmpc.MpcTuning`, the string choices as

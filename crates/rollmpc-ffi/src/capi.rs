@@ -69,6 +69,7 @@ pub const ROLLMPC_RI_CONSTRAINT_CAR: i32 = 0;
 pub const ROLLMPC_RI_CONSTRAINT_AXLE: i32 = 1;
 pub const ROLLMPC_RI_OUTPUT_EQ16: i32 = 0;
 pub const ROLLMPC_RI_OUTPUT_SUSPENSION: i32 = 1;
+pub const ROLLMPC_RI_OUTPUT_LOAD_TRANSFER: i32 = 2;
 pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD: i32 = 0;
 pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD_BRAKES: i32 = 1;
 pub const ROLLMPC_ACTUATORS_BRAKES: i32 = 2;
@@ -101,6 +102,7 @@ pub struct RollmpcVehicleParams {
     pub t_min: f64,
     pub chi_front: f64,
     pub brake_max: f64,
+    pub ri_direct_share: f64,
 }
 
 /// MPC tuning (docs/theory.md §5, §6); fields as `rollmpc.MpcTuning`, the string choices as
@@ -310,6 +312,7 @@ impl From<&RollmpcVehicleParams> for VehicleParams {
             t_min: c.t_min,
             chi_front: c.chi_front,
             brake_max: c.brake_max,
+            ri_direct_share: c.ri_direct_share,
         }
     }
 }
@@ -337,6 +340,7 @@ impl From<&VehicleParams> for RollmpcVehicleParams {
             t_min: p.t_min,
             chi_front: p.chi_front,
             brake_max: p.brake_max,
+            ri_direct_share: p.ri_direct_share,
         }
     }
 }
@@ -344,7 +348,7 @@ impl From<&VehicleParams> for RollmpcVehicleParams {
 const SOLVERS: [SolverKind; 3] = [SolverKind::Dense, SolverKind::Clarabel, SolverKind::ActiveSet];
 const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
 const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
-const RI_OUTPUTS: [RiOutput; 2] = [RiOutput::Eq16, RiOutput::Suspension];
+const RI_OUTPUTS: [RiOutput; 3] = [RiOutput::Eq16, RiOutput::Suspension, RiOutput::LoadTransfer];
 const ACTUATORS: [Actuators; 6] = [
     Actuators::InWheelAwd,
     Actuators::InWheelAwdBrakes,

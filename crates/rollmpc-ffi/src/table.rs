@@ -128,6 +128,7 @@ pub static REAL_PARAMS: &[RealParam] = &[
     real!(vehicle.t_min, "N.m", "most negative motor torque per wheel"),
     real!(vehicle.chi_front, "", "front axle's share of the lateral load transfer"),
     real!(vehicle.brake_max, "N.m", "largest hydraulic brake torque per wheel"),
+    real!(vehicle.ri_direct_share, "", "share of the load transfer that follows a_y at once"),
     real!(mpc.ts, "s", "controller sample time T_s"),
     real!(mpc.ri_max, "", "soft bound on |RI| (eq. 20)"),
     real!(mpc.r_t, "", "weight on (T - T_drv)^2 [1/(N.m)^2]"),
@@ -170,7 +171,7 @@ pub static STR_PARAMS: &[StrParam] = &[
     choice!(mpc.solver, SolverKind, ["dense", "clarabel", "active_set"], "QP solver"),
     choice!(mpc.tyre_model, TyreModel, ["linear", "brush"], "lateral tyre of the prediction model"),
     choice!(mpc.ri_constraint, RiConstraint, ["car", "axle"], "what eq. 20 bounds"),
-    choice!(mpc.ri_output, RiOutput, ["eq16", "suspension"], "the model's RI output"),
+    choice!(mpc.ri_output, RiOutput, ["eq16", "suspension", "load_transfer"], "the model's RI output"),
     choice!(mpc.actuators, Actuators, ["in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor"], "actuator layout"),
 ];
 
@@ -468,11 +469,11 @@ mod tests {
     fn every_field_has_one_parameter() {
         // the struct literals below fail to compile when a field is added: then add it here and
         // to the table
-        let VehicleParams { m: _, m_s: _, i_z: _, i_xx: _, k_phi: _, b_phi: _, l_f: _, l_r: _, w_f: _, w_r: _, h_cg: _, h_roll_axis: _, l_s: _, r_e: _, c_alpha_f: _, c_alpha_r: _, t_max: _, t_min: _, brake_max: _, chi_front: _ } = VehicleParams::paper_equinox();
+        let VehicleParams { m: _, m_s: _, i_z: _, i_xx: _, k_phi: _, b_phi: _, l_f: _, l_r: _, w_f: _, w_r: _, h_cg: _, h_roll_axis: _, l_s: _, r_e: _, c_alpha_f: _, c_alpha_r: _, t_max: _, t_min: _, brake_max: _, chi_front: _, ri_direct_share: _ } = VehicleParams::paper_equinox();
         let MpcTuning { ts: _, n_p: _, n_c: _, ri_max: _, r_t: _, r1_eps: _, r2_eps: _, t_t: _, t_eps: _, min_speed: _, slack_max: _, max_iter: _, friction_limit: _, tyre_model: _, mu: _, steer_preview: _, estimate_friction: _, friction_share_front: _, friction_share_rear: _, ri_output: _, actuators: _, roll_coupling: _, ri_constraint: _, solver: _ } = MpcTuning::paper_simulation();
         let EstimatorTuning { f1: _, f2: _, eta1: _, eta2: _, gamma_u: _, gamma_l: _, xi: _, n_a: _, imu_height: _, imu_x: _, min_speed: _ } = EstimatorTuning::paper_simulation();
         let n = REAL_PARAMS.len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
-        assert_eq!(n, 20 + 24 + 11);
+        assert_eq!(n, 21 + 24 + 11);
         let mut names: Vec<&str> = REAL_PARAMS.iter().map(|r| r.name).chain(INT_PARAMS.iter().map(|r| r.name)).chain(BOOL_PARAMS.iter().map(|r| r.name)).chain(STR_PARAMS.iter().map(|r| r.name)).collect();
         names.sort();
         names.dedup();
@@ -504,7 +505,7 @@ mod tests {
         let e = parse_resource(&bad).unwrap_err();
         assert!(e.contains("mpc.solver") && e.contains("clarabel"), "{e}");
         let short: String = text.lines().filter(|l| !l.starts_with("vehicle.m =")).map(|l| format!("{l}\n")).collect();
-        assert!(parse_resource(&short).unwrap_err().contains("of 55"));
+        assert!(parse_resource(&short).unwrap_err().contains("of 56"));
     }
 
     #[test]

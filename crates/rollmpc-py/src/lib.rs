@@ -114,6 +114,7 @@ fn vehicle_from(obj: &Bound<'_, PyAny>) -> PyResult<VehicleParams> {
         t_min: f64_field(obj, "t_min")?,
         chi_front: f64_field(obj, "chi_front")?,
         brake_max: f64_field(obj, "brake_max")?,
+        ri_direct_share: f64_field(obj, "ri_direct_share")?,
     };
     p.validate().py()?;
     Ok(p)
@@ -137,7 +138,7 @@ fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
         solver: choice_field(obj, "solver", SolverKind::parse, SOLVERS)?,
         tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
         ri_constraint: choice_field(obj, "ri_constraint", RiConstraint::parse, "\"car\" or \"axle\"")?,
-        ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\" or \"suspension\"")?,
+        ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\", \"suspension\" or \"load_transfer\"")?,
         actuators: choice_field(obj, "actuators", Actuators::parse, "\"in_wheel_awd\", \"in_wheel_awd_brakes\", \"brakes\", \"rear_tv\", \"front_motor\" or \"rear_motor\"")?,
         mu: f64_field(obj, "mu")?,
         steer_preview: f64_field(obj, "steer_preview")?,
@@ -249,6 +250,7 @@ fn vehicle_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'py, 
         ("t_min", p.t_min),
         ("chi_front", p.chi_front),
         ("brake_max", p.brake_max),
+        ("ri_direct_share", p.ri_direct_share),
     ] {
         d.set_item(k, v)?;
     }

@@ -4,8 +4,9 @@ The model is ``vehicle_dynamics_mb`` of the PyPI package ``commonroad-vehicle-mo
 Althoff et al., "CommonRoad: Vehicle Models", 2020): 29 states — sprung mass with roll and pitch,
 front and rear unsprung masses with their own roll and heave, four wheel spins, compliant
 roll-axis joints — with its own Magic Formula tyres (pure and combined slip, camber) and the
-published parameter sets of three vehicles (1: Ford Escort, 2: BMW 320i, 3: VW Vanagon). Its
-equations and tyres are called as published; this adapter only adds what a closed loop needs:
+published parameter sets of three vehicles (1: Ford Escort, 2: BMW 320i, 3: VW Vanagon), and as
+vehicle 4 the paper's car in its equations (``_paper_equinox``). Its equations and tyres are
+called as published; this adapter only adds what a closed loop needs:
 
 - **Axes**: the model's roll angle and its "left" wheels are mirrored against ISO 8855 (its
   "left" wheels carry the load in a left turn); the adapter maps them (``OURS_TO_MODEL``, roll =
@@ -45,7 +46,50 @@ FZ_MIN = 1e-6             # N: the load a lifted wheel's tyre functions see (the
 # u + T/2·r) and takes the load there: it is the right wheel in ISO 8855 axes. Our wheel i is its
 # wheel OURS_TO_MODEL[i] (our fl, fr, rl, rr = its RF, LF, RR, LR); the permutation is its own inverse.
 OURS_TO_MODEL = np.array([1, 0, 3, 2])
-VEHICLES = {1: "ford_escort", 2: "bmw_320i", 3: "vw_vanagon"}
+VEHICLES = {1: "ford_escort", 2: "bmw_320i", 3: "vw_vanagon", 4: "paper_equinox"}
+
+# The paper's car (Table 1 and docs/theory.md §2) rebuilt in CommonRoad's multibody equations: a
+# car built unlike the controller's model (unsprung masses with the in-wheel motors, tyre vertical
+# and lateral compliance, roll-axis joints, camber, the Magic Formula of the published set) whose
+# spec sheet is the model's. Numbers not in the paper, and why:
+PAPER_K_ZT = 2.6e5        # N/m per tyre: an SUV tyre's vertical rate (the Vanagon's 2.13e5 at 65 % of the load)
+PAPER_CHI_FRONT = 0.55    # front share of k_φ and b_φ, as the controller's model
+PAPER_UNSPRUNG_SCALE = (2270.0 - 2060.0) / (2 * 81.14428941630796)   # unsprung roll inertia, joints: by mass
+
+
+def _paper_equinox(template):
+    """CommonRoad's parameter object with the paper's car: m, m_s, I_z, I_xx, L_f, L_r, the tracks,
+    the sprung C.G. at 0.747 m and the roll axis 0.15 m above the ground, R_e; springs that give
+    k_φ = 1.44e5 N·m/rad in series with the tyres, dampers b_φ = 4.51e3 N·m·s/rad, both split
+    0.55/0.45; the Vanagon's tyre with the lateral slope per axle at static load set to the
+    cornering stiffnesses of docs/theory.md §2 (C_αf 1.51e5, C_αr 2.03e5 N/rad; the published
+    formula's slope is p_ky1·F_z), the rear axle's copy in ``tire_rear``. Other fields
+    (steering, brakes' split, camber coefficients, tyre compliance) as the Vanagon's."""
+    p = copy.deepcopy(template)
+    m, m_s, l_f, l_r, t_f, t_r = 2270.0, 2060.0, 1.600, 1.577, 1.586, 1.584
+    k_phi, b_phi, c_f, c_r = 1.44e5, 4.51e3, 1.505618e5, 2.028626e5
+    p.m, p.m_s, p.m_uf, p.m_ur = m, m_s, 0.5 * (m - m_s), 0.5 * (m - m_s)
+    p.a, p.b, p.T_f, p.T_r, p.R_w = l_f, l_r, t_f, t_r, 0.339
+    p.I_z, p.I_Phi_s, p.I_y_s = 4690.0, 900.0, 4690.0 * p.I_y_s / p.I_z
+    p.h_s, p.h_raf, p.h_rar = 0.747, 0.15, 0.15
+    p.h_cg = (m_s * p.h_s + (m - m_s) * p.R_w) / m
+    p.I_uf, p.I_ur = p.I_uf * PAPER_UNSPRUNG_SCALE, p.I_ur * PAPER_UNSPRUNG_SCALE
+    p.K_ras, p.K_rad = p.K_ras * m / template.m, p.K_rad * m / template.m
+    p.K_zt = PAPER_K_ZT
+    for axle, share, track in (("f", PAPER_CHI_FRONT, t_f), ("r", 1.0 - PAPER_CHI_FRONT, t_r)):
+        tyre = PAPER_K_ZT * track ** 2 / 2
+        susp = 1.0 / (1.0 / (share * k_phi) - 1.0 / tyre)
+        setattr(p, "K_s" + axle, 2 * susp / track ** 2)
+        setattr(p, "K_ts" + axle, 0.0)
+        setattr(p, "K_sd" + axle, 2 * share * b_phi / track ** 2)
+    fzf = 0.5 * (m_s * G * l_r / (l_f + l_r)) + p.m_uf * G / 2
+    fzr = 0.5 * (m_s * G * l_f / (l_f + l_r)) + p.m_ur * G / 2
+    p.tire = copy.deepcopy(template.tire)
+    p.tire_rear = copy.deepcopy(template.tire)
+    sign = math.copysign(1.0, template.tire.p_ky1)
+    p.tire.p_ky1 = sign * c_f / (2 * fzf)
+    p.tire_rear.p_ky1 = sign * c_r / (2 * fzr)
+    return p
 
 
 def _models():
@@ -58,7 +102,8 @@ def _models():
         raise ImportError("the CommonRoad plant needs the 'plants' extra: pip install 'rollmpc[plants]' "
                           "(package commonroad-vehicle-models)") from e
     params = {1: parameters_vehicle1.parameters_vehicle1, 2: parameters_vehicle2.parameters_vehicle2,
-              3: parameters_vehicle3.parameters_vehicle3}
+              3: parameters_vehicle3.parameters_vehicle3,
+              4: lambda: _paper_equinox(parameters_vehicle3.parameters_vehicle3())}
     return params, init_mb, tire_model, mb_module
 
 
@@ -66,7 +111,8 @@ def _models():
 class CommonRoadVehicle:
     """A published CommonRoad vehicle as a plant spec (see :mod:`rollmpc.plants`).
 
-    vehicle: 1 Ford Escort, 2 BMW 320i, 3 VW Vanagon (the one tall enough to lift a wheel);
+    vehicle: 1 Ford Escort, 2 BMW 320i, 3 VW Vanagon (the one tall enough to lift a wheel), 4 the
+    paper's Equinox rebuilt in the multibody equations (``_paper_equinox``);
     steering_ratio [-]: handwheel to road wheel (the model has no handwheel; 16, a passenger
     car's); t_min, t_max [N·m]: in-wheel motors fitted to the car, the paper's ±1800 N·m.
     """
@@ -112,15 +158,21 @@ class CommonRoadVehicle:
         - χ_f: the front axle's share of that roll stiffness (the lateral load transfer's split);
         - C_αf, C_αr: the slope of the model's own lateral tyre at static load, two per axle
           (a central difference of its formula at ±1e-4 rad).
+
+        Vehicle 4, the paper's car, has its spec sheet instead: ``VehicleParams.paper_equinox()``
+        (Table 1 and docs/theory.md §2, the controller a user of the paper would configure),
+        with this spec's motor limits.
         """
+        if self.vehicle == 4:
+            return VehicleParams.paper_equinox().replace(t_max=self.t_max, t_min=self.t_min)
         p = self.published()
         _, _, tm, _ = _models()
         fzf = 0.5 * (p.m_s * G * p.b / (p.a + p.b)) + p.m_uf * G / 2
         fzr = 0.5 * (p.m_s * G * p.a / (p.a + p.b)) + p.m_ur * G / 2
 
-        def stiffness(fz):
+        def stiffness(fz, tyre):
             h = 1e-4
-            return abs(tm.formula_lateral(h, 0.0, fz, p.tire)[0] - tm.formula_lateral(-h, 0.0, fz, p.tire)[0]) / (2 * h)
+            return abs(tm.formula_lateral(h, 0.0, fz, tyre)[0] - tm.formula_lateral(-h, 0.0, fz, tyre)[0]) / (2 * h)
 
         def roll_stiffness(k_s, k_ts, track):
             susp = k_s * track ** 2 / 2 - k_ts
@@ -133,7 +185,8 @@ class CommonRoadVehicle:
         return VehicleParams(
             m=p.m, m_s=p.m_s, i_z=p.I_z, i_xx=p.I_Phi_s, k_phi=k_phi, b_phi=b_phi, l_f=p.a, l_r=p.b,
             w_f=p.T_f, w_r=p.T_r, h_cg=p.h_s, h_roll_axis=0.5 * (p.h_raf + p.h_rar),
-            l_s=0.5 * (p.T_f + p.T_r), r_e=p.R_w, c_alpha_f=2 * stiffness(fzf), c_alpha_r=2 * stiffness(fzr),
+            l_s=0.5 * (p.T_f + p.T_r), r_e=p.R_w, c_alpha_f=2 * stiffness(fzf, p.tire),
+            c_alpha_r=2 * stiffness(fzr, getattr(p, "tire_rear", p.tire)),
             t_max=self.t_max, t_min=self.t_min, chi_front=k_front / k_phi)
 
     def build(self, speed: float, dt: float = 0.001) -> "CommonRoadPlant":
@@ -181,8 +234,15 @@ class CommonRoadPlant:
         fz = self._fz(s)
         # the published tyre functions see a lifted wheel's load as zero: no tyre force
         lat, lon, lat_c = tm.formula_lateral, tm.formula_longitudinal, tm.formula_lateral_comb
+        # the published model passes one tyre for all four wheels and calls the pure lateral
+        # formula once per wheel, LF, RF, LR, RR: a car with its own rear tyre (``tire_rear``)
+        # gets it on the third and fourth call
+        rear, calls = getattr(p, "tire_rear", None), [0]
 
         def lateral(alpha, gamma, f_z, tp):
+            calls[0] += 1
+            if rear is not None and calls[0] > 2:
+                tp = rear
             return lat(alpha, gamma, max(f_z, FZ_MIN), tp)
 
         def longitudinal(kappa, gamma, f_z, tp):

@@ -36,6 +36,11 @@ SOURCES = {
         "BMW 320i, CommonRoad parameter set 2 (parameters_vehicle2); derived as commonroad_ford_escort."),
     "commonroad_vw_vanagon": (
         "VW Vanagon, CommonRoad parameter set 3 (parameters_vehicle3); derived as commonroad_ford_escort."),
+    "commonroad_paper_equinox": (
+        "The paper's Equinox (Table 1, C.G. 0.747 m) rebuilt in CommonRoad's multibody equations: unsprung\n"
+        "masses, tyre compliance, roll-axis joints, the Magic Formula with the cornering stiffnesses of\n"
+        "docs/theory.md §2 (rollmpc.plants.commonroad._paper_equinox). [vehicle]: the spec sheet,\n"
+        "VehicleParams.paper_equinox()."),
 }
 
 
