@@ -1,8 +1,6 @@
-//! rollcore — the pure-Rust core of rollmpc: predictive roll-over prevention after
-//! Jalali et al. (2018), "Model predictive control of vehicle roll-over with experimental
-//! verification", Control Engineering Practice 77, 95–108.
+#![doc = include_str!("../README.md")]
 //!
-//! Conventions (docs/theory.md §1): ISO 8855 axes, SI units, wheel order fl, fr, rl, rr.
+//! ## For contributors
 //!
 //! Every function `RolloverMpc::step` runs carries
 //! `#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]`: the linker then

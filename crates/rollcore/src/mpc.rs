@@ -90,7 +90,7 @@ pub struct MpcOutput {
     /// set's working-set changes after its start (the set a hot or guessed start solves
     /// first is not counted).
     pub iterations: u32,
-    /// Wall time of the whole step: model, discretisation, condensing and solve [s].
+    /// Wall time of the whole step: model, discretisation, condensing and solve \[s\].
     pub solve_time_s: f64,
 }
 
@@ -530,7 +530,7 @@ pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f
 }
 
 /// The condensed QP at an operating point (docs/theory.md §10 `condensed_qp`); the model is evaluated at
-/// u, v = x0[1], r = x0[0] and the given steer.
+/// u, v = `x0[1]`, r = `x0[0]` and the given steer.
 #[allow(clippy::too_many_arguments)]
 pub fn condensed_qp(
     veh: &VehicleParams,

@@ -13,9 +13,9 @@ pub const G: f64 = 9.81;
 /// Vehicle parameters of the prediction model (docs/theory.md §2, §10). All SI.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleParams {
-    /// Total mass m [kg].
+    /// Total mass m \[kg\].
     pub m: f64,
-    /// Sprung mass m_s [kg].
+    /// Sprung mass m_s \[kg\].
     pub m_s: f64,
     /// Yaw moment of inertia I_z [kg·m²].
     pub i_z: f64,
@@ -25,21 +25,21 @@ pub struct VehicleParams {
     pub k_phi: f64,
     /// Roll damping b_φ [N·m·s/rad].
     pub b_phi: f64,
-    /// C.G. to front axle L_f [m].
+    /// C.G. to front axle L_f \[m\].
     pub l_f: f64,
-    /// C.G. to rear axle L_r [m].
+    /// C.G. to rear axle L_r \[m\].
     pub l_r: f64,
-    /// Front track w_f [m].
+    /// Front track w_f \[m\].
     pub w_f: f64,
-    /// Rear track w_r [m].
+    /// Rear track w_r \[m\].
     pub w_r: f64,
-    /// C.G. height above ground [m].
+    /// C.G. height above ground \[m\].
     pub h_cg: f64,
-    /// Roll-axis height above ground below the C.G. [m]; h_R = h_cg − h_roll_axis.
+    /// Roll-axis height above ground below the C.G. \[m\]; h_R = h_cg − h_roll_axis.
     pub h_roll_axis: f64,
-    /// Spring spacing l_s used by the RI approximation (eq. 16) [m].
+    /// Spring spacing l_s used by the RI approximation (eq. 16) \[m\].
     pub l_s: f64,
-    /// Effective wheel radius R_e [m].
+    /// Effective wheel radius R_e \[m\].
     pub r_e: f64,
     /// Front axle cornering stiffness C_αf [N/rad].
     pub c_alpha_f: f64,
@@ -107,12 +107,12 @@ impl VehicleParams {
         }
     }
 
-    /// Height of the sprung-mass C.G. above the roll axis, h_R [m].
+    /// Height of the sprung-mass C.G. above the roll axis, h_R \[m\].
     pub fn h_r(&self) -> f64 {
         self.h_cg - self.h_roll_axis
     }
 
-    /// Wheelbase L_f + L_r [m].
+    /// Wheelbase L_f + L_r \[m\].
     pub fn wheelbase(&self) -> f64 {
         self.l_f + self.l_r
     }
@@ -323,11 +323,11 @@ impl RiOutput {
 /// Controller tuning (docs/theory.md §6, Table 2) plus the practicalities of docs/theory.md §5.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcTuning {
-    /// Controller sample time T_s [s].
+    /// Controller sample time T_s \[s\].
     pub ts: f64,
-    /// Prediction horizon N_p [steps].
+    /// Prediction horizon N_p \[steps\].
     pub n_p: usize,
-    /// Control window N_c [steps]; moves after it repeat the last one (eq. 19).
+    /// Control window N_c \[steps\]; moves after it repeat the last one (eq. 19).
     pub n_c: usize,
     /// Soft bound on |RI| (eq. 20) [-].
     pub ri_max: f64,
@@ -360,7 +360,7 @@ pub struct MpcTuning {
     pub tyre_model: TyreModel,
     /// Road peak friction μ of the brush tyre [-] (dry asphalt about 1.0); unused by `Linear`.
     pub mu: f64,
-    /// Preview of the driver's steer [s]: the steer rate of the last sample continued over the
+    /// Preview of the driver's steer \[s\]: the steer rate of the last sample continued over the
     /// horizon, fading with this time constant (0: off — the paper's constant δ).
     pub steer_preview: f64,
     /// Estimate the axles' peak friction online from the measured lateral acceleration
