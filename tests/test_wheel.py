@@ -56,3 +56,29 @@ def test_the_wheel_runs_without_rust(venv, tmp_path):
     assert r.returncode == 0, r.stderr
     ri, where = r.stdout.split()
     assert abs(float(ri) - 0.608) < 0.0015 and str(venv) in where
+
+
+def test_the_sdist_holds_the_whole_build(tmp_path):
+    """`maturin sdist` packs what a build from source needs and nothing of a local build: the
+    three crates with their sources and build scripts, the workspace's Cargo.toml and Cargo.lock
+    (the workspace resolves from them offline), the C header, pyproject, the Python package with
+    its stubs, py.typed and vehicle files, README and LICENSE; no target/ or out/."""
+    import tarfile
+    subprocess.run(["maturin", "sdist", "-o", str(tmp_path)], cwd=ROOT, check=True, capture_output=True, text=True)
+    (sdist,) = tmp_path.glob("rollmpc-*.tar.gz")
+    with tarfile.open(sdist) as tar:
+        names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+        tar.extractall(tmp_path / "x", filter="data")
+    want = {"Cargo.toml", "Cargo.lock", "pyproject.toml", "README.md", "LICENSE",
+            "crates/rollcore/src/lib.rs", "crates/rollcore/README.md", "crates/rollmpc-ffi/build.rs",
+            "crates/rollmpc-ffi/include/rollmpc.h", "crates/rollmpc-py/build.rs", "crates/rollmpc-py/src/lib.rs",
+            "python/rollmpc/_core.pyi", "python/rollmpc/py.typed", "python/rollmpc/cli.py"}
+    want |= {f"python/rollmpc/vehicles/{p.name}" for p in (ROOT / "python/rollmpc/vehicles").glob("*.toml")}
+    assert want <= names, sorted(want - names)
+    assert not any(n.startswith(("target/", "out/")) or n.endswith(".so") for n in names)
+    (top,) = (tmp_path / "x").iterdir()
+    r = subprocess.run(["cargo", "metadata", "--locked", "--offline", "--format-version", "1"], cwd=top,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    members = {p["name"] for p in json.loads(r.stdout)["packages"] if p["source"] is None}
+    assert members == {"rollcore", "rollmpc-ffi", "rollmpc-py"}
