@@ -96,3 +96,20 @@ def test_errors_are_the_documented_classes(veh):
         veh.replace(m=-1.0)
     with pytest.raises(rollmpc.InputError):
         rollmpc.prediction_model(veh, 0.0, 0.0, 0.0, 0.0, 0.02)
+
+
+def test_vehicle_params_are_the_rust_schema():
+    """One schema: the dataclass's fields are rollcore's VehicleParams::FIELDS (the C struct, the
+    FMU's vehicle.* parameters and the bindings' conversion come from that list), in order; the
+    generic conversion reads every field (a bad value of the last one is named) and the preset
+    comes back whole."""
+    from rollmpc import _core
+    from rollmpc.params import VehicleParams
+    schema = _core.vehicle_fields()
+    assert [f.name for f in dataclasses.fields(VehicleParams)] == [name for name, _, _ in schema]
+    assert all(desc for _, _, desc in schema)
+    assert VehicleParams(**_core.vehicle_preset("paper_equinox")) == VehicleParams.paper_equinox()
+    with pytest.raises(ValueError, match="ri_direct_share"):
+        VehicleParams.paper_equinox().replace(ri_direct_share=1.5)
+    with pytest.raises(TypeError, match="ri_direct_share"):
+        VehicleParams.paper_equinox().replace(ri_direct_share="half")

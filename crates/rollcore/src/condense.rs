@@ -62,7 +62,7 @@ pub fn block_of(k: usize, n_c: usize) -> usize {
     k.min(n_c - 1)
 }
 
-/// out\[k\] += Σ_j Φ[k, j]·x\[j\] for a column-major Φ of `n_p` rows (`out`: n_p long, one column
+/// out[k] += Σ_j Φ[k, j]·x[j] for a column-major Φ of `n_p` rows (`out`: n_p long, one column
 /// per entry of x), each row's sum taken in column order, as a pass down each column would: the
 /// same operations in the same order, so the same bits. Four rows at a time are summed in
 /// registers; the pass down each column loaded and stored every entry of `out` once per column
@@ -308,7 +308,7 @@ impl CondensedQp {
     /// the dot products this replaced). Φ is written where it is not structurally zero (the
     /// zeros, the slack columns and the steps before a move, stay from `new`): the Markov
     /// parameters are move 0's columns, move i < N_c−1 repeats them i steps later, the held
-    /// last move sums them. y_free\[k\] = c_{k+1}·x₀ + offset comes from the next step's out.
+    /// last move sums them. y_free[k] = c_{k+1}·x₀ + offset comes from the next step's out.
     #[inline(always)]
     fn horizon(&mut self, rows: &[[f64; ROW]; 6], c: [f64; 6], y0: f64, combine: impl Fn(&[f64; 6], &[[f64; ROW]; 6]) -> [f64; ROW]) {
         let (n_p, n_c) = (self.n_p, self.n_c);

@@ -23,7 +23,7 @@ use crate::params::{VehicleParams, G};
 /// noise; roll-over needs far more speed.
 pub const MIN_SPEED: f64 = 3.0;
 /// Time constant of the filtered derivatives of the roll and yaw rates that compensate the
-/// accelerometer's lever arms \[s\]: 30 ms passes a fishhook's roll acceleration (1–2 Hz) and
+/// accelerometer's lever arms [s]: 30 ms passes a fishhook's roll acceleration (1–2 Hz) and
 /// keeps the differentiated gyro noise (0.1°/s at 100 Hz: 14°/s² raw) below 1°/s².
 pub const LEVER_ARM_TAU: f64 = 0.03;
 /// The observer's fast gain η₂ [1/s] (the paper's simulation tuning, Table 2): what the gate
@@ -43,13 +43,13 @@ pub const ETA2_FAST: f64 = 38.5;
 /// stuck gyro is caught sooner, by its signal (`STUCK_SAMPLES`). docs/theory.md, "Roll estimate
 /// on a car unlike its model".
 pub const GATE_TAU: f64 = 0.5;
-/// \[rad\] 0.7°.
+/// [rad] 0.7°.
 pub const GATE_LO: f64 = 0.7 * std::f64::consts::PI / 180.0;
-/// \[rad\] 1.5°.
+/// [rad] 1.5°.
 pub const GATE_HI: f64 = 1.5 * std::f64::consts::PI / 180.0;
-/// \[rad\] 3°.
+/// [rad] 3°.
 pub const GATE_EXCESS_LO: f64 = 3.0 * std::f64::consts::PI / 180.0;
-/// \[rad\] 6°.
+/// [rad] 6°.
 pub const GATE_EXCESS_HI: f64 = 6.0 * std::f64::consts::PI / 180.0;
 /// A roll rate that repeats bit for bit this many samples while the lateral acceleration moves by
 /// more than `STUCK_A_Y` is a stuck gyro (a real one's noise and the roll the a_y change brings
@@ -82,12 +82,12 @@ pub struct EstimatorTuning {
     pub gamma_l: f64,
     /// Transition rate ξ of Γ₂ with the variance of |a_y| [s⁴/m²].
     pub xi: f64,
-    /// Window of the moving variance of |a_y| \[samples\].
+    /// Window of the moving variance of |a_y| [samples].
     pub n_a: usize,
-    /// Accelerometer height above the roll axis \[m\] (0: on the axis). The accelerometer then
+    /// Accelerometer height above the roll axis [m] (0: on the axis). The accelerometer then
     /// reads −h·φ̈ more; it is added back from a filtered derivative of the measured roll rate.
     pub imu_height: f64,
-    /// Accelerometer distance ahead of the C.G. \[m\]: it reads x·ṙ more, removed the same way
+    /// Accelerometer distance ahead of the C.G. [m]: it reads x·ṙ more, removed the same way
     /// from the derivative of the measured yaw rate.
     pub imu_x: f64,
     /// Below this forward speed eq. 1 (which needs r·u and v̇) is not trusted: Γ₂ = 1 (eq. 3
@@ -152,7 +152,7 @@ impl EstimatorTuning {
 /// One sample of the estimator's inputs (SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorInput {
-    /// Time since the previous sample \[s\].
+    /// Time since the previous sample [s].
     pub dt: f64,
     /// Measured roll rate φ̇_m [rad/s].
     pub roll_rate: f64,
@@ -168,7 +168,7 @@ pub struct EstimatorInput {
     pub u_dot: f64,
     /// dv/dt [m/s²].
     pub v_dot: f64,
-    /// Road bank angle φ_r \[rad\] (0 unless known).
+    /// Road bank angle φ_r [rad] (0 unless known).
     pub road_bank: f64,
 }
 
@@ -215,7 +215,7 @@ pub struct RollEstimator {
     tune: EstimatorTuning,
     /// m_s·h_R / k_φ: eq. 3 with the roll-corrected a_y eliminated (see `update`).
     k_s2: f64,
-    /// b_φ / k_φ \[s\] and (I_xx + m_s·h_R²) / k_φ [s²]: the roll model's rate and inertia terms.
+    /// b_φ / k_φ [s] and (I_xx + m_s·h_R²) / k_φ [s²]: the roll model's rate and inertia terms.
     k_b: f64,
     k_i: f64,
     window: Vec<f64>,
@@ -239,9 +239,9 @@ pub struct RollEstimator {
     pub n_updates: u64,
     /// Signals replaced on the last `update_tolerant` (bits `DEGRADED_*`; 0: healthy).
     pub degraded: u8,
-    /// Time the estimate has been degraded without a break \[s\].
+    /// Time the estimate has been degraded without a break [s].
     pub degraded_time: f64,
-    /// The gate's low-passed φ̄_s − φ̄̂ \[rad\] and the observer gain η₂ it gave last [1/s].
+    /// The gate's low-passed φ̄_s − φ̄̂ [rad] and the observer gain η₂ it gave last [1/s].
     pub gate: f64,
     pub eta2_now: f64,
     /// The last roll rate, how many samples it has repeated and the a_y when it began.
@@ -341,12 +341,12 @@ impl RollEstimator {
         self.a_y_compensated = 0.0;
     }
 
-    /// Filter states [φ̄_s, φ̂, φ̄̂] \[rad\] (zeros before the first sample).
+    /// Filter states [φ̄_s, φ̂, φ̄̂] [rad] (zeros before the first sample).
     pub fn states(&self) -> [f64; 3] {
         self.x.map(|x| [x[0], x[1], x[2]]).unwrap_or([0.0; 3])
     }
 
-    /// The current roll estimate φ̂ \[rad\].
+    /// The current roll estimate φ̂ [rad].
     pub fn roll(&self) -> f64 {
         self.states()[1]
     }
@@ -400,7 +400,7 @@ impl RollEstimator {
     /// flagged in `degraded` (bits `DEGRADED_*`): without GPS velocities or yaw rate the blend
     /// uses eq. 3 alone (Γ₂ = 1); without a_y the stationary value is held; without roll rate the
     /// observer integrates zero; a bad dt is replaced by the last good one. `degraded_time`
-    /// counts how long the estimate has been degraded without a break \[s\].
+    /// counts how long the estimate has been degraded without a break [s].
     pub fn update_tolerant(&mut self, inp: &EstimatorInput) -> f64 {
         let ok = |v: f64, lim: f64| v.is_finite() && v.abs() <= lim;
         let mut flags = 0u8;
@@ -449,7 +449,7 @@ impl RollEstimator {
         n >= STUCK_SAMPLES && (a_y - a0).abs() > STUCK_A_Y
     }
 
-    /// One sample; returns φ̂ \[rad\]. Non-finite inputs or dt ≤ 0 are an error and leave the
+    /// One sample; returns φ̂ [rad]. Non-finite inputs or dt ≤ 0 are an error and leave the
     /// estimator exactly as it was.
     pub fn update(&mut self, inp: &EstimatorInput) -> Result<f64> {
         let dt = finite_input("dt", inp.dt)?;

@@ -24,12 +24,12 @@
 use crate::params::{VehicleParams, G};
 use crate::tyre::static_axle_loads;
 
-/// Time constant of the estimate \[s\]: slower than the tyres' relaxation (≈ 25 ms at 50 mph),
+/// Time constant of the estimate [s]: slower than the tyres' relaxation (≈ 25 ms at 50 mph),
 /// faster than a fishhook's first steer (≈ 0.25 s).
 pub const TAU: f64 = 0.1;
 /// Force ratio F/(C_α·α) below which an axle is past its linear range enough to tell μ.
 pub const RHO_INFORMATIVE: f64 = 0.8;
-/// Smallest slip angle that is read \[rad\] (1°): below, the ratio is the sensors' noise.
+/// Smallest slip angle that is read [rad] (1°): below, the ratio is the sensors' noise.
 pub const MIN_SLIP: f64 = 0.0175;
 /// Largest slip-angle rate at which an axle is read [rad/s] (6°/s): faster, the force still lags
 /// the kinematic slip by the tyre's relaxation and would read as too little friction.
@@ -47,8 +47,8 @@ pub struct FrictionEstimator {
     prev_slip: (f64, f64),
 }
 
-/// μ that puts the brush curve of an axle (stiffness `c` [N/rad], load `fz` \[N\]) through the
-/// force `f` \[N\] at slip `alpha` \[rad\]; None where the pair says nothing about μ.
+/// μ that puts the brush curve of an axle (stiffness `c` [N/rad], load `fz` [N]) through the
+/// force `f` [N] at slip `alpha` [rad]; None where the pair says nothing about μ.
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn mu_from_force(c: f64, fz: f64, alpha: f64, f: f64) -> Option<f64> {
     if alpha.abs() < MIN_SLIP || f * alpha <= 0.0 || !(fz > 0.0) {
@@ -77,9 +77,9 @@ impl FrictionEstimator {
         self.prev_yaw_rate = None;
     }
 
-    /// One sample `dt` \[s\] after the previous one: yaw rate [rad/s], lateral acceleration of the
-    /// vehicle (without gravity) [m/s²], steer \[rad\], the motors' yaw moment [N·m] and the axles'
-    /// kinematic slip angles \[rad\].
+    /// One sample `dt` [s] after the previous one: yaw rate [rad/s], lateral acceleration of the
+    /// vehicle (without gravity) [m/s²], steer [rad], the motors' yaw moment [N·m] and the axles'
+    /// kinematic slip angles [rad].
     #[allow(clippy::too_many_arguments)]
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn update(&mut self, p: &VehicleParams, dt: f64, yaw_rate: f64, a_y: f64, steer: f64, m_z: f64, af: f64, ar: f64) {

@@ -1,4 +1,7 @@
 #![doc = include_str!("../README.md")]
+// Units are written in brackets after a quantity, [kg], [m], [s] (and the header cbindgen writes
+// keeps them so): rustdoc would read them as links to items that do not exist.
+#![allow(rustdoc::broken_intra_doc_links)]
 //!
 //! ## For contributors
 //!
@@ -18,7 +21,7 @@ pub mod friction;
 pub use error::{Result, RollError};
 pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel};
 pub use tyre::{AxleTyres, TyreModel};
-pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
+pub use params::{Actuators, MpcTuning, RealField, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
 pub mod condense;
 pub mod estimator;
 pub mod mpc;

@@ -90,7 +90,7 @@ pub struct MpcOutput {
     /// set's working-set changes after its start (the set a hot or guessed start solves
     /// first is not counted).
     pub iterations: u32,
-    /// Wall time of the whole step: model, discretisation, condensing and solve \[s\].
+    /// Wall time of the whole step: model, discretisation, condensing and solve [s].
     pub solve_time_s: f64,
 }
 

@@ -10,12 +10,50 @@ pub use crate::tyre::TyreModel;
 /// Gravitational acceleration used throughout (paper nomenclature: 9.81 m/s²).
 pub const G: f64 = 9.81;
 
-/// Vehicle parameters of the prediction model (docs/theory.md §2, §10). All SI.
+/// One real field of a parameter set, for the paths that take every field alike (the Python
+/// bindings, the FMU's variable table): its name (the field, the TOML key, the Python attribute,
+/// the C struct's member), unit (FMI's ASCII spelling, "" when dimensionless), a one-line
+/// description, and access.
+#[derive(Clone, Copy)]
+pub struct RealField<T: 'static> {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub description: &'static str,
+    pub get: fn(&T) -> f64,
+    pub set: fn(&mut T, f64),
+}
+
+/// `T::FIELDS` from one list, in the struct's order; the pattern after it stops compiling when
+/// a field of the struct is missing from the list (a test keeps the order, `fields_in_order`).
+macro_rules! real_fields {
+    ($ty:ident { $($f:ident: $unit:literal, $desc:literal;)* }) => {
+        impl $ty {
+            /// Every field, in the struct's order: name, unit, one-line description, access.
+            pub const FIELDS: &'static [RealField<$ty>] = &[$(RealField {
+                name: stringify!($f),
+                unit: $unit,
+                description: $desc,
+                get: |p: &$ty| p.$f,
+                set: |p: &mut $ty, x: f64| p.$f = x,
+            }),*];
+            /// Each field's byte offset, in `FIELDS`' order (the order test reads them).
+            #[cfg(test)]
+            const OFFSETS: &'static [usize] = &[$(core::mem::offset_of!($ty, $f)),*];
+        }
+        const _: fn($ty) = |p: $ty| {
+            let $ty { $($f: _),* } = p;
+        };
+    };
+}
+
+/// Vehicle parameters of the prediction model (docs/theory.md §2, §10). All SI. `#[repr(C)]`:
+/// the C API passes this struct itself (`RollmpcVehicleParams` in `rollmpc.h`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct VehicleParams {
-    /// Total mass m \[kg\].
+    /// Total mass m [kg].
     pub m: f64,
-    /// Sprung mass m_s \[kg\].
+    /// Sprung mass m_s [kg].
     pub m_s: f64,
     /// Yaw moment of inertia I_z [kg·m²].
     pub i_z: f64,
@@ -25,21 +63,21 @@ pub struct VehicleParams {
     pub k_phi: f64,
     /// Roll damping b_φ [N·m·s/rad].
     pub b_phi: f64,
-    /// C.G. to front axle L_f \[m\].
+    /// C.G. to front axle L_f [m].
     pub l_f: f64,
-    /// C.G. to rear axle L_r \[m\].
+    /// C.G. to rear axle L_r [m].
     pub l_r: f64,
-    /// Front track w_f \[m\].
+    /// Front track w_f [m].
     pub w_f: f64,
-    /// Rear track w_r \[m\].
+    /// Rear track w_r [m].
     pub w_r: f64,
-    /// C.G. height above ground \[m\].
+    /// C.G. height above ground [m].
     pub h_cg: f64,
-    /// Roll-axis height above ground below the C.G. \[m\]; h_R = h_cg − h_roll_axis.
+    /// Roll-axis height above ground below the C.G. [m]; h_R = h_cg − h_roll_axis.
     pub h_roll_axis: f64,
-    /// Spring spacing l_s used by the RI approximation (eq. 16) \[m\].
+    /// Spring spacing l_s used by the RI approximation (eq. 16) [m].
     pub l_s: f64,
-    /// Effective wheel radius R_e \[m\].
+    /// Effective wheel radius R_e [m].
     pub r_e: f64,
     /// Front axle cornering stiffness C_αf [N/rad].
     pub c_alpha_f: f64,
@@ -49,13 +87,13 @@ pub struct VehicleParams {
     pub t_max: f64,
     /// Minimum (most negative) motor torque per wheel [N·m].
     pub t_min: f64,
-    /// Largest hydraulic brake torque per wheel [N·m] (> 0): the authority of the brake layouts
-    /// (`Actuators::Brakes`, `Actuators::RearTv`).
-    pub brake_max: f64,
     /// Front axle's share χ_f of the lateral load transfer [-] (the rear carries 1 − χ_f): about
     /// the front's share of the roll stiffness. The axle-wise RI bound uses it
     /// (`RiConstraint::Axle`, docs/theory.md "Wheel lift per axle").
     pub chi_front: f64,
+    /// Largest hydraulic brake torque per wheel [N·m] (> 0): the authority of the brake layouts
+    /// (`Actuators::Brakes`, `Actuators::RearTv`).
+    pub brake_max: f64,
     /// Share λ of the lateral load transfer that follows the lateral acceleration at once (roll
     /// centres, unsprung masses) rather than through the suspension's springs and dampers [-],
     /// in [0, 1]. `RiOutput::LoadTransfer` predicts RI as λ·(eq. 16) + (1 − λ)·(the suspension's
@@ -63,6 +101,30 @@ pub struct VehicleParams {
     /// transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
     pub ri_direct_share: f64,
 }
+
+real_fields!(VehicleParams {
+    m: "kg", "total mass";
+    m_s: "kg", "sprung mass";
+    i_z: "kg.m2", "yaw moment of inertia";
+    i_xx: "kg.m2", "sprung-mass roll inertia about its C.G.";
+    k_phi: "N.m/rad", "roll stiffness";
+    b_phi: "N.m.s/rad", "roll damping";
+    l_f: "m", "C.G. to front axle";
+    l_r: "m", "C.G. to rear axle";
+    w_f: "m", "front track";
+    w_r: "m", "rear track";
+    h_cg: "m", "C.G. height above ground";
+    h_roll_axis: "m", "roll-axis height below the C.G.";
+    l_s: "m", "spring spacing of the RI approximation (eq. 16)";
+    r_e: "m", "effective wheel radius";
+    c_alpha_f: "N/rad", "front axle cornering stiffness";
+    c_alpha_r: "N/rad", "rear axle cornering stiffness";
+    t_max: "N.m", "largest motor torque per wheel";
+    t_min: "N.m", "most negative motor torque per wheel";
+    chi_front: "", "front axle's share of the lateral load transfer";
+    brake_max: "N.m", "largest hydraulic brake torque per wheel";
+    ri_direct_share: "", "share of the load transfer that follows a_y at once";
+});
 
 impl VehicleParams {
     /// 2010 Chevrolet Equinox EV of the paper's simulations (Table 1, C.G. raised to 0.747 m).
@@ -107,12 +169,12 @@ impl VehicleParams {
         }
     }
 
-    /// Height of the sprung-mass C.G. above the roll axis, h_R \[m\].
+    /// Height of the sprung-mass C.G. above the roll axis, h_R [m].
     pub fn h_r(&self) -> f64 {
         self.h_cg - self.h_roll_axis
     }
 
-    /// Wheelbase L_f + L_r \[m\].
+    /// Wheelbase L_f + L_r [m].
     pub fn wheelbase(&self) -> f64 {
         self.l_f + self.l_r
     }
@@ -323,11 +385,11 @@ impl RiOutput {
 /// Controller tuning (docs/theory.md §6, Table 2) plus the practicalities of docs/theory.md §5.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcTuning {
-    /// Controller sample time T_s \[s\].
+    /// Controller sample time T_s [s].
     pub ts: f64,
-    /// Prediction horizon N_p \[steps\].
+    /// Prediction horizon N_p [steps].
     pub n_p: usize,
-    /// Control window N_c \[steps\]; moves after it repeat the last one (eq. 19).
+    /// Control window N_c [steps]; moves after it repeat the last one (eq. 19).
     pub n_c: usize,
     /// Soft bound on |RI| (eq. 20) [-].
     pub ri_max: f64,
@@ -360,7 +422,7 @@ pub struct MpcTuning {
     pub tyre_model: TyreModel,
     /// Road peak friction μ of the brush tyre [-] (dry asphalt about 1.0); unused by `Linear`.
     pub mu: f64,
-    /// Preview of the driver's steer \[s\]: the steer rate of the last sample continued over the
+    /// Preview of the driver's steer [s]: the steer rate of the last sample continued over the
     /// horizon, fading with this time constant (0: off — the paper's constant δ).
     pub steer_preview: f64,
     /// Estimate the axles' peak friction online from the measured lateral acceleration
@@ -532,6 +594,22 @@ impl MpcTuning {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `FIELDS` lists the struct's fields in its own order, each once (the C struct and the
+    /// Python dataclass are written in that order; their tests compare with `FIELDS`).
+    #[test]
+    fn fields_in_order() {
+        let want: Vec<usize> = (0..VehicleParams::FIELDS.len()).map(|i| 8 * i).collect();
+        assert_eq!(VehicleParams::OFFSETS, &want[..]);
+        assert_eq!(std::mem::size_of::<VehicleParams>(), 8 * VehicleParams::FIELDS.len());
+        let mut p = VehicleParams::paper_equinox();
+        for (i, f) in VehicleParams::FIELDS.iter().enumerate() {
+            (f.set)(&mut p, i as f64 + 0.5);
+        }
+        for (i, f) in VehicleParams::FIELDS.iter().enumerate() {
+            assert_eq!((f.get)(&p), i as f64 + 0.5, "{}", f.name);
+        }
+    }
     use crate::error::RollError;
 
     #[test]

@@ -49,7 +49,7 @@ pub struct AxleTyres {
     /// Slope of the front and rear axle force in α [N/rad].
     pub c_f: f64,
     pub c_r: f64,
-    /// Offset of the affine line at α = 0 \[N\].
+    /// Offset of the affine line at α = 0 [N].
     pub d_f: f64,
     pub d_r: f64,
 }
@@ -60,7 +60,7 @@ impl AxleTyres {
         Self { c_f: p.c_alpha_f, c_r: p.c_alpha_r, d_f: 0.0, d_r: 0.0 }
     }
 
-    /// The brush tyres linearised at the axle slip angles (af0, ar0) \[rad\] for the axles' peak
+    /// The brush tyres linearised at the axle slip angles (af0, ar0) [rad] for the axles' peak
     /// friction `mu` = (front, rear) [-]; static axle loads.
     #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn brush(p: &VehicleParams, mu: (f64, f64), af0: f64, ar0: f64) -> Self {
@@ -71,14 +71,14 @@ impl AxleTyres {
     }
 }
 
-/// Static axle loads (front, rear) \[N\].
+/// Static axle loads (front, rear) [N].
 pub fn static_axle_loads(p: &VehicleParams) -> (f64, f64) {
     let l = p.wheelbase();
     (p.m * G * p.l_r / l, p.m * G * p.l_f / l)
 }
 
-/// Brush tyre force \[N\] and slope [N/rad] at slip angle `alpha` \[rad\], for cornering stiffness
-/// `c` [N/rad] and peak force `f_max` = μ·F_z \[N\].
+/// Brush tyre force [N] and slope [N/rad] at slip angle `alpha` [rad], for cornering stiffness
+/// `c` [N/rad] and peak force `f_max` = μ·F_z [N].
 #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn brush(c: f64, f_max: f64, alpha: f64) -> (f64, f64) {
     if !(f_max > 0.0) {

@@ -86,29 +86,57 @@ typedef struct RollmpcEstimator RollmpcEstimator;
 // The MPC (opaque).
 typedef struct RollmpcMpc RollmpcMpc;
 
-// Vehicle parameters of the prediction model, SI (docs/theory.md §2, §10); fields as
-// `rollmpc.VehicleParams`.
+// Vehicle parameters of the prediction model (docs/theory.md §2, §10). All SI. `#[repr(C)]`:
+// the C API passes this struct itself (`RollmpcVehicleParams` in `rollmpc.h`).
 typedef struct RollmpcVehicleParams {
+  // Total mass m [kg].
   double m;
+  // Sprung mass m_s [kg].
   double m_s;
+  // Yaw moment of inertia I_z [kg·m²].
   double i_z;
+  // Sprung-mass roll inertia about its own C.G., I_xx [kg·m²].
   double i_xx;
+  // Roll stiffness k_φ [N·m/rad].
   double k_phi;
+  // Roll damping b_φ [N·m·s/rad].
   double b_phi;
+  // C.G. to front axle L_f [m].
   double l_f;
+  // C.G. to rear axle L_r [m].
   double l_r;
+  // Front track w_f [m].
   double w_f;
+  // Rear track w_r [m].
   double w_r;
+  // C.G. height above ground [m].
   double h_cg;
+  // Roll-axis height above ground below the C.G. [m]; h_R = h_cg − h_roll_axis.
   double h_roll_axis;
+  // Spring spacing l_s used by the RI approximation (eq. 16) [m].
   double l_s;
+  // Effective wheel radius R_e [m].
   double r_e;
+  // Front axle cornering stiffness C_αf [N/rad].
   double c_alpha_f;
+  // Rear axle cornering stiffness C_αr [N/rad].
   double c_alpha_r;
+  // Maximum motor torque per wheel [N·m].
   double t_max;
+  // Minimum (most negative) motor torque per wheel [N·m].
   double t_min;
+  // Front axle's share χ_f of the lateral load transfer [-] (the rear carries 1 − χ_f): about
+  // the front's share of the roll stiffness. The axle-wise RI bound uses it
+  // (`RiConstraint::Axle`, docs/theory.md "Wheel lift per axle").
   double chi_front;
+  // Largest hydraulic brake torque per wheel [N·m] (> 0): the authority of the brake layouts
+  // (`Actuators::Brakes`, `Actuators::RearTv`).
   double brake_max;
+  // Share λ of the lateral load transfer that follows the lateral acceleration at once (roll
+  // centres, unsprung masses) rather than through the suspension's springs and dampers [-],
+  // in [0, 1]. `RiOutput::LoadTransfer` predicts RI as λ·(eq. 16) + (1 − λ)·(the suspension's
+  // share), which agree in steady state; 1 is eq. 16. Fitted from logs with wheel-force
+  // transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
   double ri_direct_share;
 } RollmpcVehicleParams;
 

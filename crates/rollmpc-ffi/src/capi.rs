@@ -77,33 +77,10 @@ pub const ROLLMPC_ACTUATORS_REAR_TV: i32 = 3;
 pub const ROLLMPC_ACTUATORS_FRONT_MOTOR: i32 = 4;
 pub const ROLLMPC_ACTUATORS_REAR_MOTOR: i32 = 5;
 
-/// Vehicle parameters of the prediction model, SI (docs/theory.md §2, §10); fields as
-/// `rollmpc.VehicleParams`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct RollmpcVehicleParams {
-    pub m: f64,
-    pub m_s: f64,
-    pub i_z: f64,
-    pub i_xx: f64,
-    pub k_phi: f64,
-    pub b_phi: f64,
-    pub l_f: f64,
-    pub l_r: f64,
-    pub w_f: f64,
-    pub w_r: f64,
-    pub h_cg: f64,
-    pub h_roll_axis: f64,
-    pub l_s: f64,
-    pub r_e: f64,
-    pub c_alpha_f: f64,
-    pub c_alpha_r: f64,
-    pub t_max: f64,
-    pub t_min: f64,
-    pub chi_front: f64,
-    pub brake_max: f64,
-    pub ri_direct_share: f64,
-}
+/// Vehicle parameters of the prediction model: rollcore's `VehicleParams` itself (`#[repr(C)]`,
+/// every field an f64 in its order; `RollmpcVehicleParams` in the header, cbindgen.toml renames
+/// it), so the C struct has no mirror to keep in step.
+pub use rollcore::VehicleParams as RollmpcVehicleParams;
 
 /// MPC tuning (docs/theory.md §5, §6); fields as `rollmpc.MpcTuning`, the string choices as
 /// `ROLLMPC_SOLVER_*`, `ROLLMPC_TYRE_*`, `ROLLMPC_RI_*`, `ROLLMPC_ACTUATORS_*` codes and the
@@ -289,62 +266,6 @@ fn flag(field: &'static str, v: i32) -> Result<bool, Fail> {
     }
 }
 
-impl From<&RollmpcVehicleParams> for VehicleParams {
-    fn from(c: &RollmpcVehicleParams) -> Self {
-        VehicleParams {
-            m: c.m,
-            m_s: c.m_s,
-            i_z: c.i_z,
-            i_xx: c.i_xx,
-            k_phi: c.k_phi,
-            b_phi: c.b_phi,
-            l_f: c.l_f,
-            l_r: c.l_r,
-            w_f: c.w_f,
-            w_r: c.w_r,
-            h_cg: c.h_cg,
-            h_roll_axis: c.h_roll_axis,
-            l_s: c.l_s,
-            r_e: c.r_e,
-            c_alpha_f: c.c_alpha_f,
-            c_alpha_r: c.c_alpha_r,
-            t_max: c.t_max,
-            t_min: c.t_min,
-            chi_front: c.chi_front,
-            brake_max: c.brake_max,
-            ri_direct_share: c.ri_direct_share,
-        }
-    }
-}
-
-impl From<&VehicleParams> for RollmpcVehicleParams {
-    fn from(p: &VehicleParams) -> Self {
-        RollmpcVehicleParams {
-            m: p.m,
-            m_s: p.m_s,
-            i_z: p.i_z,
-            i_xx: p.i_xx,
-            k_phi: p.k_phi,
-            b_phi: p.b_phi,
-            l_f: p.l_f,
-            l_r: p.l_r,
-            w_f: p.w_f,
-            w_r: p.w_r,
-            h_cg: p.h_cg,
-            h_roll_axis: p.h_roll_axis,
-            l_s: p.l_s,
-            r_e: p.r_e,
-            c_alpha_f: p.c_alpha_f,
-            c_alpha_r: p.c_alpha_r,
-            t_max: p.t_max,
-            t_min: p.t_min,
-            chi_front: p.chi_front,
-            brake_max: p.brake_max,
-            ri_direct_share: p.ri_direct_share,
-        }
-    }
-}
-
 const SOLVERS: [SolverKind; 3] = [SolverKind::Dense, SolverKind::Clarabel, SolverKind::ActiveSet];
 const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
 const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
@@ -485,9 +406,9 @@ pub extern "C" fn rollmpc_status_name(status: i32) -> *const c_char {
 /// # Safety
 /// `out` must be NULL or point to writable memory for one struct.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_vehicle_params_paper_equinox(out: *mut RollmpcVehicleParams) -> i32 {
+pub unsafe extern "C" fn rollmpc_vehicle_params_paper_equinox(out: *mut VehicleParams) -> i32 {
     guard(|| {
-        *w(out, "out")? = (&VehicleParams::paper_equinox()).into();
+        *w(out, "out")? = VehicleParams::paper_equinox();
         Ok(())
     })
 }
@@ -533,11 +454,11 @@ pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(which: i32, out: *mut Ro
 /// # Safety
 /// Pointers must be NULL or valid for the struct they name.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_new(vehicle: *const RollmpcVehicleParams, tuning: *const RollmpcMpcTuning, out: *mut *mut RollmpcMpc) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_new(vehicle: *const VehicleParams, tuning: *const RollmpcMpcTuning, out: *mut *mut RollmpcMpc) -> i32 {
     guard(|| {
         let out = w(out, "out")?;
         *out = std::ptr::null_mut();
-        let veh = VehicleParams::from(r(vehicle, "vehicle")?);
+        let veh = *r(vehicle, "vehicle")?;
         let tune = mpc_tuning(r(tuning, "tuning")?)?;
         let inner = RolloverMpc::new(veh, tune)?;
         *out = Box::into_raw(Box::new(RollmpcMpc { inner }));
@@ -650,11 +571,11 @@ pub unsafe extern "C" fn rollmpc_mpc_free(mpc: *mut RollmpcMpc) {
 /// # Safety
 /// Pointers must be NULL or valid for the struct they name.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const RollmpcVehicleParams, tuning: *const RollmpcEstimatorTuning, out: *mut *mut RollmpcEstimator) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const VehicleParams, tuning: *const RollmpcEstimatorTuning, out: *mut *mut RollmpcEstimator) -> i32 {
     guard(|| {
         let out = w(out, "out")?;
         *out = std::ptr::null_mut();
-        let veh = VehicleParams::from(r(vehicle, "vehicle")?);
+        let veh = *r(vehicle, "vehicle")?;
         let tune = estimator_tuning(r(tuning, "tuning")?);
         let inner = RollEstimator::new(&veh, tune)?;
         *out = Box::into_raw(Box::new(RollmpcEstimator { inner }));
@@ -750,7 +671,7 @@ mod tests {
     #[test]
     fn presets_round_trip_through_the_c_structs() {
         let (v, t, e) = defaults();
-        assert_eq!(VehicleParams::from(&v), VehicleParams::paper_equinox());
+        assert_eq!(v, VehicleParams::paper_equinox());
         assert_eq!(mpc_tuning(&t).ok().unwrap(), MpcTuning::paper_simulation());
         assert_eq!(estimator_tuning(&e), EstimatorTuning::paper_simulation());
     }

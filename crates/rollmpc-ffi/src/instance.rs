@@ -81,7 +81,7 @@ impl Instance {
             Var::Input(i) => INPUTS[i].0,
             Var::RealOutput(i) => REAL_OUTPUTS[i].0,
             Var::IntOutput(i) => INT_OUTPUTS[i].0,
-            Var::RealParam(i) => REAL_PARAMS[i].name,
+            Var::RealParam(i) => real_params()[i].name,
             Var::IntParam(i) => INT_PARAMS[i].name,
             Var::BoolParam(i) => BOOL_PARAMS[i].name,
             Var::StrParam(i) => STR_PARAMS[i].name,
@@ -96,7 +96,7 @@ impl Instance {
         match Self::var(vr)? {
             Var::Input(i) => Ok(self.inputs[i]),
             Var::RealOutput(i) => Ok(self.real_out[i]),
-            Var::RealParam(i) => Ok((REAL_PARAMS[i].get)(&self.params)),
+            Var::RealParam(i) => Ok(real_params()[i].get(&self.params)),
             v => Err(Self::wrong_type(v, "Real")),
         }
     }
@@ -111,9 +111,9 @@ impl Instance {
             Var::Input(i) => self.inputs[i] = x,
             Var::RealParam(i) => {
                 if !x.is_finite() {
-                    return Err(format!("parameter {} = {x}: must be finite", REAL_PARAMS[i].name));
+                    return Err(format!("parameter {} = {x}: must be finite", real_params()[i].name));
                 }
-                (REAL_PARAMS[i].set)(&mut self.params, x)
+                real_params()[i].set(&mut self.params, x)
             }
             v => return Err(Self::wrong_type(v, "Real")),
         }
@@ -288,7 +288,7 @@ mod tests {
         VR_INPUT + INPUTS.iter().position(|r| r.0 == name).unwrap() as u32
     }
     fn vr_param(name: &str) -> u32 {
-        VR_REAL_PARAM + REAL_PARAMS.iter().position(|r| r.name == name).unwrap() as u32
+        VR_REAL_PARAM + real_params().iter().position(|r| r.name == name).unwrap() as u32
     }
 
     fn running() -> Instance {

@@ -32,8 +32,31 @@ pub struct RealParam {
     pub name: &'static str,
     pub unit: &'static str,
     pub description: &'static str,
-    pub get: fn(&Params) -> f64,
-    pub set: fn(&mut Params, f64),
+    access: RealAccess,
+}
+
+/// Where a Real parameter lives: a field of `VehicleParams` by its schema
+/// (`VehicleParams::FIELDS`, one list for every interface), or a field the table names itself.
+#[derive(Clone, Copy)]
+enum RealAccess {
+    Vehicle(&'static rollcore::RealField<VehicleParams>),
+    Own(fn(&Params) -> f64, fn(&mut Params, f64)),
+}
+
+impl RealParam {
+    pub fn get(&self, p: &Params) -> f64 {
+        match self.access {
+            RealAccess::Vehicle(f) => (f.get)(&p.vehicle),
+            RealAccess::Own(get, _) => get(p),
+        }
+    }
+
+    pub fn set(&self, p: &mut Params, x: f64) {
+        match self.access {
+            RealAccess::Vehicle(f) => (f.set)(&mut p.vehicle, x),
+            RealAccess::Own(_, set) => set(p, x),
+        }
+    }
 }
 
 /// An Integer parameter (counts): set refuses negative values, validation checks the rest.
@@ -67,8 +90,7 @@ macro_rules! real {
             name: concat!(stringify!($g), ".", stringify!($f)),
             unit: $unit,
             description: $desc,
-            get: |p: &Params| p.$g.$f,
-            set: |p: &mut Params, x: f64| p.$g.$f = x,
+            access: RealAccess::Own(|p: &Params| p.$g.$f, |p: &mut Params, x: f64| p.$g.$f = x),
         }
     };
 }
@@ -107,28 +129,8 @@ macro_rules! choice {
     };
 }
 
-pub static REAL_PARAMS: &[RealParam] = &[
-    real!(vehicle.m, "kg", "total mass"),
-    real!(vehicle.m_s, "kg", "sprung mass"),
-    real!(vehicle.i_z, "kg.m2", "yaw moment of inertia"),
-    real!(vehicle.i_xx, "kg.m2", "sprung-mass roll inertia about its C.G."),
-    real!(vehicle.k_phi, "N.m/rad", "roll stiffness"),
-    real!(vehicle.b_phi, "N.m.s/rad", "roll damping"),
-    real!(vehicle.l_f, "m", "C.G. to front axle"),
-    real!(vehicle.l_r, "m", "C.G. to rear axle"),
-    real!(vehicle.w_f, "m", "front track"),
-    real!(vehicle.w_r, "m", "rear track"),
-    real!(vehicle.h_cg, "m", "C.G. height above ground"),
-    real!(vehicle.h_roll_axis, "m", "roll-axis height below the C.G."),
-    real!(vehicle.l_s, "m", "spring spacing of the RI approximation (eq. 16)"),
-    real!(vehicle.r_e, "m", "effective wheel radius"),
-    real!(vehicle.c_alpha_f, "N/rad", "front axle cornering stiffness"),
-    real!(vehicle.c_alpha_r, "N/rad", "rear axle cornering stiffness"),
-    real!(vehicle.t_max, "N.m", "largest motor torque per wheel"),
-    real!(vehicle.t_min, "N.m", "most negative motor torque per wheel"),
-    real!(vehicle.chi_front, "", "front axle's share of the lateral load transfer"),
-    real!(vehicle.brake_max, "N.m", "largest hydraulic brake torque per wheel"),
-    real!(vehicle.ri_direct_share, "", "share of the load transfer that follows a_y at once"),
+/// The MPC's and the estimator's Real parameters; `real_params` puts the vehicle's before them.
+static OWN_REAL_PARAMS: &[RealParam] = &[
     real!(mpc.ts, "s", "controller sample time T_s"),
     real!(mpc.ri_max, "", "soft bound on |RI| (eq. 20)"),
     real!(mpc.r_t, "", "weight on (T - T_drv)^2 [1/(N.m)^2]"),
@@ -154,6 +156,24 @@ pub static REAL_PARAMS: &[RealParam] = &[
     real!(estimator.imu_x, "m", "accelerometer distance ahead of the C.G."),
     real!(estimator.min_speed, "m/s", "below this speed the estimator uses eq. 3 alone"),
 ];
+
+/// Every Real parameter: `vehicle.<field>` for each field of `VehicleParams::FIELDS` (in its
+/// order), then the MPC's and the estimator's.
+pub fn real_params() -> &'static [RealParam] {
+    static ALL: std::sync::OnceLock<Vec<RealParam>> = std::sync::OnceLock::new();
+    ALL.get_or_init(|| {
+        VehicleParams::FIELDS
+            .iter()
+            .map(|f| RealParam {
+                name: Box::leak(format!("vehicle.{}", f.name).into_boxed_str()),
+                unit: f.unit,
+                description: f.description,
+                access: RealAccess::Vehicle(f),
+            })
+            .chain(OWN_REAL_PARAMS.iter().map(|r| RealParam { name: r.name, unit: r.unit, description: r.description, access: r.access }))
+            .collect()
+    })
+}
 
 pub static INT_PARAMS: &[IntParam] = &[
     int!(mpc.n_p, "prediction horizon [steps]"),
@@ -262,7 +282,7 @@ impl Var {
             .map(Var::Input)
             .or_else(|| within(VR_REAL_OUTPUT, REAL_OUTPUTS.len()).map(Var::RealOutput))
             .or_else(|| within(VR_INT_OUTPUT, INT_OUTPUTS.len()).map(Var::IntOutput))
-            .or_else(|| within(VR_REAL_PARAM, REAL_PARAMS.len()).map(Var::RealParam))
+            .or_else(|| within(VR_REAL_PARAM, real_params().len()).map(Var::RealParam))
             .or_else(|| within(VR_INT_PARAM, INT_PARAMS.len()).map(Var::IntParam))
             .or_else(|| within(VR_BOOL_PARAM, BOOL_PARAMS.len()).map(Var::BoolParam))
             .or_else(|| within(VR_STR_PARAM, STR_PARAMS.len()).map(Var::StrParam))
@@ -300,8 +320,8 @@ fn real_text(x: f64) -> String {
 /// The resource file: `guid = ...` then one `name = value` line per parameter.
 pub fn resource_text(p: &Params, guid: &str) -> String {
     let mut s = format!("# rollmpc FMU start values (written by rollmpc fmu; read at fmi2Instantiate)\nguid = {guid}\n");
-    for r in REAL_PARAMS {
-        s += &format!("{} = {}\n", r.name, real_text((r.get)(p)));
+    for r in real_params() {
+        s += &format!("{} = {}\n", r.name, real_text(r.get(p)));
     }
     for r in INT_PARAMS {
         s += &format!("{} = {}\n", r.name, (r.get)(p));
@@ -335,8 +355,8 @@ pub fn parse_resource(text: &str) -> Result<(String, Params), String> {
             guid = Some(v.to_string());
             continue;
         }
-        if let Some(r) = REAL_PARAMS.iter().find(|r| r.name == k) {
-            (r.set)(&mut p, v.parse::<f64>().map_err(|_| bad("not a real number"))?);
+        if let Some(r) = real_params().iter().find(|r| r.name == k) {
+            r.set(&mut p, v.parse::<f64>().map_err(|_| bad("not a real number"))?);
         } else if let Some(r) = INT_PARAMS.iter().find(|r| r.name == k) {
             (r.set)(&mut p, v.parse::<u32>().map_err(|_| bad("not a count"))?);
         } else if let Some(r) = BOOL_PARAMS.iter().find(|r| r.name == k) {
@@ -350,7 +370,7 @@ pub fn parse_resource(text: &str) -> Result<(String, Params), String> {
             return Err(format!("line {}: {k} given twice", i + 1));
         }
     }
-    let n = REAL_PARAMS.len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
+    let n = real_params().len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
     if seen.len() != n {
         return Err(format!("{} of {n} parameters given", seen.len()));
     }
@@ -440,8 +460,8 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
         outputs.push(k);
     }
     let par = " causality=\"parameter\" variability=\"fixed\" initial=\"exact\"";
-    for (i, r) in REAL_PARAMS.iter().enumerate() {
-        var(&mut x, r.name, VR_REAL_PARAM + i as u32, par, r.description, &format!("<Real{} start=\"{}\"/>", unit(r.unit), real_text((r.get)(p))));
+    for (i, r) in real_params().iter().enumerate() {
+        var(&mut x, r.name, VR_REAL_PARAM + i as u32, par, r.description, &format!("<Real{} start=\"{}\"/>", unit(r.unit), real_text(r.get(p))));
     }
     for (i, r) in INT_PARAMS.iter().enumerate() {
         var(&mut x, r.name, VR_INT_PARAM + i as u32, par, r.description, &format!("<Integer start=\"{}\"/>", (r.get)(p)));
@@ -467,14 +487,13 @@ mod tests {
 
     #[test]
     fn every_field_has_one_parameter() {
-        // the struct literals below fail to compile when a field is added: then add it here and
-        // to the table
-        let VehicleParams { m: _, m_s: _, i_z: _, i_xx: _, k_phi: _, b_phi: _, l_f: _, l_r: _, w_f: _, w_r: _, h_cg: _, h_roll_axis: _, l_s: _, r_e: _, c_alpha_f: _, c_alpha_r: _, t_max: _, t_min: _, brake_max: _, chi_front: _, ri_direct_share: _ } = VehicleParams::paper_equinox();
+        // the struct patterns below fail to compile when a field is added: then add it here and
+        // to the table (the vehicle's fields come from its schema, VehicleParams::FIELDS)
         let MpcTuning { ts: _, n_p: _, n_c: _, ri_max: _, r_t: _, r1_eps: _, r2_eps: _, t_t: _, t_eps: _, min_speed: _, slack_max: _, max_iter: _, friction_limit: _, tyre_model: _, mu: _, steer_preview: _, estimate_friction: _, friction_share_front: _, friction_share_rear: _, ri_output: _, actuators: _, roll_coupling: _, ri_constraint: _, solver: _ } = MpcTuning::paper_simulation();
         let EstimatorTuning { f1: _, f2: _, eta1: _, eta2: _, gamma_u: _, gamma_l: _, xi: _, n_a: _, imu_height: _, imu_x: _, min_speed: _ } = EstimatorTuning::paper_simulation();
-        let n = REAL_PARAMS.len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
-        assert_eq!(n, 21 + 24 + 11);
-        let mut names: Vec<&str> = REAL_PARAMS.iter().map(|r| r.name).chain(INT_PARAMS.iter().map(|r| r.name)).chain(BOOL_PARAMS.iter().map(|r| r.name)).chain(STR_PARAMS.iter().map(|r| r.name)).collect();
+        let n = real_params().len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
+        assert_eq!(n, VehicleParams::FIELDS.len() + 24 + 11);
+        let mut names: Vec<&str> = real_params().iter().map(|r| r.name).chain(INT_PARAMS.iter().map(|r| r.name)).chain(BOOL_PARAMS.iter().map(|r| r.name)).chain(STR_PARAMS.iter().map(|r| r.name)).collect();
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
@@ -511,7 +530,7 @@ mod tests {
     #[test]
     fn value_references_are_unique_and_resolve() {
         let mut all = Vec::new();
-        for (base, n) in [(VR_INPUT, INPUTS.len()), (VR_REAL_OUTPUT, REAL_OUTPUTS.len()), (VR_INT_OUTPUT, INT_OUTPUTS.len()), (VR_REAL_PARAM, REAL_PARAMS.len()), (VR_INT_PARAM, INT_PARAMS.len()), (VR_BOOL_PARAM, BOOL_PARAMS.len()), (VR_STR_PARAM, STR_PARAMS.len())] {
+        for (base, n) in [(VR_INPUT, INPUTS.len()), (VR_REAL_OUTPUT, REAL_OUTPUTS.len()), (VR_INT_OUTPUT, INT_OUTPUTS.len()), (VR_REAL_PARAM, real_params().len()), (VR_INT_PARAM, INT_PARAMS.len()), (VR_BOOL_PARAM, BOOL_PARAMS.len()), (VR_STR_PARAM, STR_PARAMS.len())] {
             for i in 0..n {
                 all.push(base + i as u32);
                 assert!(Var::from_vr(base + i as u32).is_some());

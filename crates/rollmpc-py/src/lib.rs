@@ -93,29 +93,12 @@ fn repr(v: &Bound<'_, PyAny>) -> String {
 }
 
 fn vehicle_from(obj: &Bound<'_, PyAny>) -> PyResult<VehicleParams> {
-    let p = VehicleParams {
-        m: f64_field(obj, "m")?,
-        m_s: f64_field(obj, "m_s")?,
-        i_z: f64_field(obj, "i_z")?,
-        i_xx: f64_field(obj, "i_xx")?,
-        k_phi: f64_field(obj, "k_phi")?,
-        b_phi: f64_field(obj, "b_phi")?,
-        l_f: f64_field(obj, "l_f")?,
-        l_r: f64_field(obj, "l_r")?,
-        w_f: f64_field(obj, "w_f")?,
-        w_r: f64_field(obj, "w_r")?,
-        h_cg: f64_field(obj, "h_cg")?,
-        h_roll_axis: f64_field(obj, "h_roll_axis")?,
-        l_s: f64_field(obj, "l_s")?,
-        r_e: f64_field(obj, "r_e")?,
-        c_alpha_f: f64_field(obj, "c_alpha_f")?,
-        c_alpha_r: f64_field(obj, "c_alpha_r")?,
-        t_max: f64_field(obj, "t_max")?,
-        t_min: f64_field(obj, "t_min")?,
-        chi_front: f64_field(obj, "chi_front")?,
-        brake_max: f64_field(obj, "brake_max")?,
-        ri_direct_share: f64_field(obj, "ri_direct_share")?,
-    };
+    // every field by the schema (VehicleParams::FIELDS), each read and set; the preset only
+    // gives the struct its shape
+    let mut p = VehicleParams::paper_equinox();
+    for f in VehicleParams::FIELDS {
+        (f.set)(&mut p, f64_field(obj, f.name)?);
+    }
     p.validate().py()?;
     Ok(p)
 }
@@ -229,30 +212,8 @@ fn array_entries<const N: usize>(a: &Bound<'_, PyArray1<f64>>, name: &'static st
 
 fn vehicle_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (k, v) in [
-        ("m", p.m),
-        ("m_s", p.m_s),
-        ("i_z", p.i_z),
-        ("i_xx", p.i_xx),
-        ("k_phi", p.k_phi),
-        ("b_phi", p.b_phi),
-        ("l_f", p.l_f),
-        ("l_r", p.l_r),
-        ("w_f", p.w_f),
-        ("w_r", p.w_r),
-        ("h_cg", p.h_cg),
-        ("h_roll_axis", p.h_roll_axis),
-        ("l_s", p.l_s),
-        ("r_e", p.r_e),
-        ("c_alpha_f", p.c_alpha_f),
-        ("c_alpha_r", p.c_alpha_r),
-        ("t_max", p.t_max),
-        ("t_min", p.t_min),
-        ("chi_front", p.chi_front),
-        ("brake_max", p.brake_max),
-        ("ri_direct_share", p.ri_direct_share),
-    ] {
-        d.set_item(k, v)?;
+    for f in VehicleParams::FIELDS {
+        d.set_item(f.name, (f.get)(p))?;
     }
     Ok(d)
 }
@@ -297,6 +258,12 @@ fn vehicle_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDic
         "paper_equinox" => vehicle_dict(py, &VehicleParams::paper_equinox()),
         _ => Err(PyValueError::new_err(format!("unknown vehicle preset {name:?}"))),
     }
+}
+
+/// The vehicle's schema, `VehicleParams::FIELDS`: (name, unit, description) per field, in order.
+#[pyfunction]
+fn vehicle_fields() -> Vec<(&'static str, &'static str, &'static str)> {
+    VehicleParams::FIELDS.iter().map(|f| (f.name, f.unit, f.description)).collect()
 }
 
 /// Preset MPC tuning by name ("paper_simulation", "paper_double_lane_change", "paper_flick").
@@ -878,6 +845,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolverSetupError", py.get_type::<SolverSetupError>())?;
     m.add("GRAVITY", rollcore::G)?;
     m.add_function(wrap_pyfunction!(vehicle_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_fields, m)?)?;
     m.add_function(wrap_pyfunction!(mpc_tuning_preset, m)?)?;
     m.add_function(wrap_pyfunction!(validate_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(validate_mpc_tuning, m)?)?;

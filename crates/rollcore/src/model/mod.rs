@@ -78,7 +78,7 @@ pub fn initial_state(
     Vector6::new(r0, v0, af, ar, roll_rate, roll)
 }
 
-/// Slip-angle limits ±μ·F_z,axle/C_α of the axles at static load \[rad\]: the end of the linear
+/// Slip-angle limits ±μ·F_z,axle/C_α of the axles at static load [rad]: the end of the linear
 /// tyre range for friction coefficient `mu`.
 pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
     let l = p.wheelbase();

@@ -161,7 +161,7 @@ impl QpRunner {
     }
 
     /// Solves `qp` (which must come from an MPC of the same tuning) with `kind`: (status,
-    /// iterations, wall time \[s\], SI solution).
+    /// iterations, wall time [s], SI solution).
     pub fn solve(&mut self, qp: &CondensedQp, kind: crate::params::SolverKind) -> (QpStatus, u32, f64, &[f64]) {
         let solver = self.solvers.get(kind);
         let t0 = std::time::Instant::now();

@@ -66,7 +66,7 @@ mod start;
 /// rows, kN·m and the slack's own unit for the bounds).
 const FEAS_TOL: f64 = 1e-10;
 /// The hot start is tried when no soft row's bound b moved by more than this since the last
-/// solve \[RI\]. Only the speed depends on it (both starts end at the one minimiser): on the
+/// solve [RI]. Only the speed depends on it (both starts end at the one minimiser): on the
 /// recorded traces at T_s = 20 ms the largest move of b in a step is 0.02 at the median and
 /// 0.17 at p99 (the hot start succeeds on nearly every step there), on independent random
 /// states 2.5 at the median and 0.7 at p5 (the old working set fails 85 % of the time there).
@@ -75,7 +75,7 @@ const FEAS_TOL: f64 = 1e-10;
 /// states took 21 % more instructions.
 const HOT_START_JUMP: f64 = 1.0;
 /// A cold start guesses its working set (`guess`) when the clipped minimiser violates a soft row
-/// by more than this \[RI\]. callgrind per step on the 10 000 random states (`--replay active_set
+/// by more than this [RI]. callgrind per step on the 10 000 random states (`--replay active_set
 /// --random`, `--dump-after`): 0.1, 0.15, 0.2, 0.25, 0.3, 0.5 gave 271.7, 273.7, 275.4, 277.1,
 /// 280.8, 286.8 M in all and 43.3, 43.4, 43.9, 44.3, 44.5, 46.1 k at p99, but below 0.2 more
 /// steps with few changes paid for a guess they did not need (p50 26.4 k at 0.1 and 0.15,
