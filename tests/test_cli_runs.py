@@ -167,7 +167,7 @@ def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
     assert p.returncode == 0, p.stderr
     res = _json.loads(p.stdout)
     cells = res["cells"]
-    assert {c["controller"] for c in cells} == {"off", "linear", "brush", "default"}
+    assert {c["controller"] for c in cells} == {"off", "linear", "brush", "rsc", "default"}
     assert {c["sensors"] for c in cells if c["controller"] == "default"} == {"rt", "consumer"}
     assert res["estimate_misses"] == [] and all(c["estimate_within_target"] for c in cells if c["controller"] != "off")
     for c in cells:
@@ -194,6 +194,11 @@ def test_validate_quick_passes_and_writes_the_matrix(tmp_path):
                                (c["peak_abs_roll_deg"], row["peak roll °"]), (c["peak_abs_sideslip_deg"], row["peak β °"]),
                                (c["exit_speed_mph"], row["exit mph"]), (c["est_rms_deg"], rms), (c["est_max_deg"], mx)):
             assert close(value, printed), (c["plant"], c["controller"], c["sensors"], value, printed)
+    # beside what cars ship: on the Vanagon the production-style baseline (tuned on our plant)
+    # lets a wheel lift where the default lifts none, at a higher peak RI
+    van = {c["controller"]: c for c in cells if c["plant"] == "commonroad_vw_vanagon" and c["sensors"] == "rt"}
+    assert van["rsc"]["lifted_wheel_s"] > 0.5 and van["default"]["lifted_wheel_s"] == 0.0, van
+    assert van["default"]["peak_abs_ri_true"] < van["rsc"]["peak_abs_ri_true"] - 0.1
     # and its summary: the default passes every quick cell with both sensor sets
     assert res["fails_by_controller"]["default"] == 0 and res["fails_by_controller"]["default [consumer]"] == 0
     assert res["summary"]["default"]["two_inch_lifts"] == 0 and res["summary"]["default"]["spins"] == 0

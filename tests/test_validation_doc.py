@@ -16,7 +16,7 @@ README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 
 def test_the_summary_is_the_cells():
     rows, summ = cell_rows(), summary_table()
-    assert len(rows) == 15 * 6 * 6  # 15 plants × 3 maneuvers × 2 speeds × (off + 5 controllers)
+    assert len(rows) == 15 * 6 * 7  # 15 plants × 3 maneuvers × 2 speeds × (off + 6 controllers)
     for lab, s in summ.items():
         mine = [r for r in rows if r["controller"] == lab]
         assert len(mine) == int(s["cells"]), lab

@@ -41,7 +41,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
              sensor_params: SensorParams | None = None, seed: int = 0, dt: float = 0.001,
              use_estimate: bool = True, progress=None, controller_model=None, faults=(), plant=None,
              brake_dynamics: BrakeDynamics | None = None,
-             slip_control: SlipControl | None = DEFAULT_SLIP_CONTROL) -> RunResult:
+             slip_control: SlipControl | None = DEFAULT_SLIP_CONTROL, rsc=None) -> RunResult:
     """Run ``maneuver`` (an object with ``speed``, ``duration`` and ``inputs(t, dt, truth)``).
 
     The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
@@ -57,6 +57,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     torque through the car's wheel-slip control ``slip_control`` (ABS / traction control on its
     slip, :class:`rollmpc.actuators.SlipControl`; default ``SlipControl()``, as every current car
     has; None: none, the bare plant; a plant whose ``truth()`` has no ``kappa`` runs without it).
+    ``rsc`` (a :class:`rollmpc.rsc.RscParams`) runs the production-style roll stability control
+    in the MPC's place when ``controller`` is True: the same estimator, sensors and brake path
+    (the ``"brakes"`` layout: the driver's torque on the motors, the controller's on the brakes).
     """
     if plant is not None and plant_params is not None:
         raise ValueError("give plant or plant_params, not both")
@@ -70,7 +73,11 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     plant = pp.build(maneuver.speed, dt)
     sensors = Sensors(sp, seed)
     est = _core.RollEstimator(veh, est_tune)
-    mpc = _core.RolloverMpc(veh, tune) if controller else None
+    from .rsc import Rsc, RscParams
+    if rsc is not None and not isinstance(rsc, RscParams):
+        raise TypeError(f"rsc must be an RscParams or None, got {type(rsc).__name__}")
+    baseline = Rsc(rsc) if controller and rsc is not None else None
+    mpc = _core.RolloverMpc(veh, tune) if controller and baseline is None else None
     # a solver that fails: the interior points with one iteration (the active set's hot start
     # may finish without a step), clarabel as their fallback capped alike
     mpc_fail = _core.RolloverMpc(veh, tune.replace(max_iter=1, solver="dense")) if controller and any(
@@ -85,7 +92,9 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         "x", "y", "psi", "slack", "est_degraded", "gamma2", "eta2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
         "yaw_rate_meas", "roll_rate_meas")}
     four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake")}
-    layout = tune.actuators if controller else "in_wheel_awd"
+    layout = ("brakes" if baseline is not None else tune.actuators) if controller else "in_wheel_awd"
+    rsc_every = max(1, int(round(rsc.period / dt))) if baseline is not None else 0
+    drive_scale = 1.0
     if controller:
         check_realisable(layout, pp)
     brakes = BrakeActuator(brake_dynamics or BrakeDynamics(), dt)
@@ -152,6 +161,12 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             mpc_iter.append(out.iterations)
             mpc_status.append(out.status)
             adj = out.torque_adjustment
+        if baseline is not None:
+            if k % rsc_every == 0:
+                adj, drive_scale = baseline.step(est.roll if use_estimate else truth["roll"], meas["roll_rate"],
+                                                 meas["a_y"], rsc_every * dt)
+            # the engine's (the motors') torque cut while the baseline brakes
+            drv = drv * drive_scale
         motor_min = limits_now[0][0] if limits_now is not None else [pp.t_min] * 4
         motor_max = limits_now[0][1] if limits_now is not None else [pp.t_max] * 4
         # the adjustment was solved for the driver's torque at the last MPC step: the driver's
@@ -203,6 +218,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
                "estimator": _fields(est_tune), "sensors": _fields(sp), "seed": seed, "dt_s": dt,
                "use_estimate": use_estimate, "faults": [_fields(f) for f in faults],
                "brake_dynamics": _fields(brake_dynamics or BrakeDynamics()),
+               "rsc": _fields(rsc) if baseline is not None else None,
                "slip_control": _fields(slip_control) if slip is not None else None},
     )
 

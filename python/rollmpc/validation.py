@@ -1,4 +1,4 @@
-"""The validation matrix: plants × maneuvers × speeds × controller {off, "linear", "brush", "default"}.
+"""The validation matrix: plants × maneuvers × speeds × controller {off, "linear", "brush", "rsc", "default"}.
 
 Plants: our Equinox, variants of it whose controller model stays the nominal one (a user never
 knows their car exactly), and the CommonRoad multibody vehicles (``rollmpc.plants.commonroad``).
@@ -28,6 +28,7 @@ from .actuators import LAYOUTS
 from .params import EstimatorTuning, MpcTuning
 from .plant_params import PlantParams
 from .pool import pool_map
+from .rsc import RscParams
 from .simulate import DEFAULT_SLIP_CONTROL, simulate
 from .experiments import sensing
 from .tyre import TyreParams
@@ -40,8 +41,10 @@ RI_MAX = 0.80   # the simulation tuning's (Table 2)
 # off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
 # defaults (the paper's tyre, the steer preview, the friction bounds, motors and brakes:
-# docs/theory.md §11); "default/<layout>" the default on another actuator layout (--layouts).
-CONTROLLERS = ("off", "linear", "brush", "default")
+# docs/theory.md §11); "rsc": the production-style roll stability control (rollmpc.rsc, brakes
+# and a torque cut, tuned once on our plant); "default/<layout>" the default on another actuator
+# layout (--layouts).
+CONTROLLERS = ("off", "linear", "brush", "rsc", "default")
 MANEUVERS = ("fishhook", "j_turn", "sine_with_dwell")
 
 
@@ -131,6 +134,9 @@ def tuning(controller: str) -> MpcTuning | None:
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
     base = MpcTuning.paper_simulation()
+    if controller == "rsc":
+        # the baseline in the MPC's place (run_cell); the tuning carries RI_max for the reports
+        return base
     if controller == "linear":
         return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0,
                             ri_constraint="car", actuators="in_wheel_awd", roll_coupling=False)
@@ -166,7 +172,8 @@ def run_cell(cell: Cell) -> dict:
     try:
         r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
                      controller=tune is not None, mpc_tuning=tune, controller_model=model,
-                     slip_control=cell.slip_control, **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
+                     slip_control=cell.slip_control, rsc=RscParams() if cell.controller == "rsc" else None,
+                     **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
     except (ValueError, FloatingPointError, OverflowError) as e:
         return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "sensors": cell.sensors,
                 "model": cell.model_name,
