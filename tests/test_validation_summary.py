@@ -41,7 +41,7 @@ def test_the_axes_label_their_cells():
     cs = va.cells(["p"], ["fishhook"], {"p": [40.0]}, {"p": 0.1}, sensors=("rt", "consumer"), fitted={"p": "model"})
     names = [(c.controller, c.sensors, c.model_name) for c in cs]
     assert names == [("off", "rt", "derived"), ("linear", "rt", "derived"), ("brush", "rt", "derived"),
-                     ("default", "rt", "derived"), ("default", "consumer", "derived"), ("default", "rt", "fitted")]
+                     ("rsc", "rt", "derived"), ("default", "rt", "derived"), ("default", "consumer", "derived"), ("default", "rt", "fitted")]
     assert cs[-1].model == "model"
     rows = [dict(_cell("off", 1.0), sensors="rt", model="derived", est_rms_deg=9.0, est_max_deg=20.0),
             dict(_cell("default", 0.8), sensors="rt", model="derived", est_rms_deg=0.2, est_max_deg=0.6),

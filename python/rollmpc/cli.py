@@ -572,7 +572,7 @@ def cmd_demo(args) -> int:
     params = _params(args)
     out = _out_dir(args.out, "out/demo")
     t0 = time.perf_counter()
-    bar = _progress("demo", 7, False)
+    bar = _progress("demo", 10, False)
     step = (lambda: bar.update(1)) if bar is not None else (lambda: None)
     sres = ex.sism(seed=args.seed, params=params)
     step()
@@ -586,25 +586,38 @@ def cmd_demo(args) -> int:
     step(); step()
     fl = [ex.flick(controller=c, seed=args.seed, sensors=sens, params=params, **_slip(args)) for c in (False, True)]
     step(); step()
+    # beside what cars ship: the production-style roll stability control on the same runs
+    from .rsc import RscParams
+    rsc = [ex.fishhook(50.0, 6.5 * sres.swa, 1, True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(),
+                       **_slip(args)),
+           ex.double_lane_change(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **_slip(args)),
+           ex.flick(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **_slip(args))]
+    step(); step(); step()
+    baselines = {}
     for name, runs, hcg in (("fishhook 50 mph", fh, ex.SIM_HCG), ("double lane change 55 km/h", dl, ex.EXP_HCG),
                             ("flick 45 km/h", fl, ex.EXP_HCG)):
         if "plant" in params:
             hcg = getattr(params["plant"], "h_cg", None) or params["plant"].prediction_params().h_cg
         pairs[f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"] = runs
+        baselines[f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"] = rsc[len(pairs) - 1]
     if bar is not None:
         bar.close()
-    path = write_report(out, sres, pairs, time.perf_counter() - t0)
+    path = write_report(out, sres, pairs, time.perf_counter() - t0, baselines)
     figures = {name: {("on" if r.controller else "off"): _clean(r.key_figures()) for r in runs}
                for name, runs in pairs.items()}
+    for name, r in baselines.items():
+        figures[name]["rsc"] = _clean(r.key_figures())
     figures["sism"] = _clean(sres.key_figures())
     (out / "demo.json").write_text(json.dumps(figures, indent=1))
     for name, runs in pairs.items():
         for r in runs:
             _SETUPS[f"{name}, controller {'on' if r.controller else 'off'}"] = r.setup
+        _SETUPS[f"{name}, rsc"] = baselines[name].setup
     lines = [f"SWA_0.3g {sres.swa / DEG:.2f} deg (paper 26.6), fishhook amplitude {6.5 * sres.swa / DEG:.1f} deg"]
     for name, (off, on) in pairs.items():
         a, b = off.key_figures(), on.key_figures()
-        lines.append(f"{name}: peak |RI| off {a['peak_abs_ri_true']:.3f} / on {b['peak_abs_ri_true']:.3f}; "
+        lines.append(f"{name}: peak |RI| off {a['peak_abs_ri_true']:.3f} / on {b['peak_abs_ri_true']:.3f} "
+                     f"(rsc {baselines[name].key_figures()['peak_abs_ri_true']:.3f}); "
                      f"rolled over off {'yes' if a['rolled_over'] else 'no'} / on {'yes' if b['rolled_over'] else 'no'}; "
                      f"peak roll off {a['peak_abs_roll_deg']:.1f} / on {b['peak_abs_roll_deg']:.1f} deg")
     lines.append(f"report: {path}")

@@ -418,9 +418,10 @@ def paper_vs_here(sism_res, pairs: dict) -> list[str]:
     return out
 
 
-def write_report(out, sism_res, pairs: dict, seconds: float):
+def write_report(out, sism_res, pairs: dict, seconds: float, baselines: dict | None = None):
     """Markdown report: the paper against this run figure by figure, then the figures and a
-    table of the key figures, controller off beside on."""
+    table of the key figures, controller off beside on and, where ``baselines`` (name → run)
+    has the maneuver, beside the production-style roll stability control (``rsc``)."""
     from pathlib import Path
 
     out = Path(out)
@@ -440,12 +441,20 @@ def write_report(out, sism_res, pairs: dict, seconds: float):
         on.to_csv(out / f"{stem}_on.csv")
         plot_mpc_time(on, out / f"{stem}_mpc_time.png")
         a, b = off.key_figures(), on.key_figures()
-        lines += [f"## {name}", "", "| figure | controller off | controller on |", "|---|---|---|"]
+        base = (baselines or {}).get(name)
+        c = base.key_figures() if base is not None else None
+        if base is not None:
+            base.to_csv(out / f"{stem}_rsc.csv")
+            lines += [f"## {name}", "", "| figure | controller off | controller on | rsc (production-style) |",
+                      "|---|---|---|---|"]
+        else:
+            lines += [f"## {name}", "", "| figure | controller off | controller on |", "|---|---|---|"]
         for k in keys:
             if k not in a:
                 continue
             fmt = "{:d}" if k == "cone_hits" else "{:.3f}"
-            lines.append(f"| {k} | {_f(a[k], fmt)} | {_f(b[k], fmt)} |")
+            third = "" if c is None else f" {_f(c[k], fmt) if not k.startswith('mpc_') and k != 'peak_abs_ri_predicted' else '-'} |"
+            lines.append(f"| {k} | {_f(a[k], fmt)} | {_f(b[k], fmt)} |{third}")
         lines += ["", f"![{name}]({stem}.png)", ""]
         if on.course is not None:
             lines += [f"![{name}, path]({stem}_path.png)", ""]

@@ -401,7 +401,7 @@ def markdown(res: dict, command: str) -> str:
              f"Overall (the default controller): **{'pass' if res['pass'] else 'FAIL'}**"
              + (f" — failed: {', '.join(res['failed'])}" if res["failed"] else ""), "",
              "Failed cells per controller: " + ", ".join(f"{c} {n}" for c, n in res["fails_by_controller"].items())
-             + f" (of {sum(1 for r in res['cells'] if r['controller'] == 'default' and r.get('sensors', SENSORS) == SENSORS)} each).", "",
+             + f" (of {sum(1 for r in res['cells'] if r['controller'] == 'default' and r.get('sensors', SENSORS) == SENSORS and r.get('model', 'derived') == 'derived')} each).", "",
              "Roll estimate, controller on, estimator in the loop (targets: "
              + ", ".join(f"`{k}` ≤ {a:g}° RMS and ≤ {b:g}° max" for k, (a, b) in ESTIMATE_TARGETS.items()) + "): "
              + (f"{len(res.get('estimate_misses', []))} cells outside — " + "; ".join(res["estimate_misses"])
