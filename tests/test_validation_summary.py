@@ -52,3 +52,22 @@ def test_the_axes_label_their_cells():
     assert s["default [consumer]"]["estimate_misses"] == 1 and s["default [consumer]"]["est_rms_worst_deg"] == 0.9
     assert s["default [fitted]"]["estimate_misses"] == 1 and s["default"]["estimate_misses"] == 0
     assert s["default"]["est_max_worst_cell"] == "p fishhook 40 mph"
+
+
+def test_the_matrix_pictures_are_drawn(tmp_path):
+    """plot_matrix draws the grid and the scatter from a matrix's cells (hand-made, two plants of
+    different speeds, rsc beside the default), and validation.md embeds both."""
+    from rollmpc.report import plot_matrix
+    rows = []
+    for plant, speeds in (("p", (40.0, 45.0)), ("q", (30.0, 35.0))):
+        for mph in speeds:
+            for c, ri in (("off", 1.0), ("linear", 0.8), ("rsc", 0.85), ("default", 0.7)):
+                rows.append(dict(_cell(c, ri, plant=plant, mph=mph, two_inch=c == "off", lifted=0.1 if c == "rsc" else 0.0),
+                                 sensors="rt", model="derived", yaw_rate_loss=0.0 if c == "off" else 0.3))
+    files = plot_matrix({"cells": rows, "sensors": ["rt"]}, tmp_path)
+    assert [f.name for f in files] == ["validation_grid.png", "validation_scatter.png"]
+    assert all(f.stat().st_size > 5000 for f in files)
+    from validation_doc import DOC
+    text = DOC.read_text()
+    assert "(validation_grid.png)" in text and "(validation_scatter.png)" in text
+    assert all((DOC.parent / f.name).stat().st_size > 5000 for f in files)

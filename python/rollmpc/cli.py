@@ -449,6 +449,8 @@ def cmd_validate(args) -> int:
                + (f" --models {args.models}" if args.models else "")
                + ("" if args.slip_control else " --no-slip-control"))
     (out / "validation.md").write_text(va.markdown(res, command))
+    from .report import plot_matrix
+    plot_matrix(res, out)
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
     lines += [f"  failed: {f}" for f in res["failed"]]
@@ -685,7 +687,7 @@ def build_parser() -> argparse.ArgumentParser:
     mcp.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
     mcp.add_argument("--dask-scheduler", default=None, help="run on this Dask scheduler (pip install 'rollmpc[dask]')")
     mcp.set_defaults(func=cmd_montecarlo)
-    va = sub.add_parser("validate", help="plants x maneuvers x controller {off, linear, brush}: docs/validation.md")
+    va = sub.add_parser("validate", help="plants x maneuvers x controller {off, linear, brush, rsc, default}: docs/validation.md and its pictures")
     common(va, "unused (each plant has its own)", sensor_axis=True)
     va.add_argument("--quick", action="store_true", help="the CI subset (two plants, the fishhook)")
     va.add_argument("--plants", default=None, help="comma-separated plant names (default: all)")

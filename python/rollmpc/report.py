@@ -479,3 +479,71 @@ def plot_montecarlo(rows: list, path) -> None:
     ax.set_title(f"50 mph fishhook, {len(rows)} uncertain plants")
     ax.legend()
     _save(fig, path)
+
+
+def plot_matrix(res: dict, folder) -> list:
+    """The validation matrix at a glance (``rollmpc validate`` writes both beside
+    validation.md): ``validation_grid.png``, per controller (`rt`, derived models; the fitted
+    models' default too) a grid of plants × (maneuver, speed) coloured by peak true RI, the
+    cells with a wheel lifted ringed and a two-inch lift crossed; ``validation_scatter.png``, the
+    peak RI against the yaw-rate loss where the uncontrolled car lifts a wheel, the default MPC
+    and `rsc` side by side. Returns the files written."""
+    from pathlib import Path
+    plt = _pyplot()
+    folder = Path(folder)
+    rows = [r for r in res["cells"] if "error" not in r and r.get("sensors", "rt") == res.get("sensors", ["rt"])[0]]
+    key = lambda r: (r["plant"], r["maneuver"], r["speed_mph"])  # noqa: E731
+    plants = list(dict.fromkeys(r["plant"] for r in rows))
+    # the columns: each maneuver at each plant's lower and higher speed (the plants' speeds differ)
+    speeds = {p: sorted({r["speed_mph"] for r in rows if r["plant"] == p}) for p in plants}
+    cols = list(dict.fromkeys((r["maneuver"], speeds[r["plant"]].index(r["speed_mph"])) for r in rows))
+    groups = [(c, "derived") for c in dict.fromkeys(r["controller"] for r in rows) if c != "off"]
+    if any(r.get("model") == "fitted" for r in rows):
+        groups.append(("default", "fitted"))
+    groups = [("off", "derived")] + groups
+    fig, axes = plt.subplots(1, len(groups), figsize=(2.6 + 1.3 * len(groups), 0.3 * len(plants) + 2.2), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (ctl, model) in zip(axes, groups):
+        grid = np.full((len(plants), len(cols)), np.nan)
+        cell = {key(r): r for r in rows if r["controller"] == ctl and r.get("model", "derived") == model}
+        for i, p in enumerate(plants):
+            for j, (m, s) in enumerate(cols):
+                r = cell.get((p, m, speeds[p][s])) if s < len(speeds[p]) else None
+                if r is None:
+                    continue
+                grid[i, j] = r["peak_abs_ri_true"]
+                if r["two_inch_lift"]:
+                    ax.plot(j, i, "kx", ms=5, mew=1.2)
+                elif r["lifted_wheel_s"] > 0:
+                    ax.plot(j, i, "o", mfc="none", mec="k", ms=6, mew=0.9)
+        im = ax.imshow(grid, vmin=0.4, vmax=1.0, cmap="viridis", aspect="auto")
+        ax.set_title(ctl if model == "derived" else f"{ctl} [fitted]", fontsize=8)
+        ax.set_xticks(range(len(cols)))
+        ax.set_xticklabels([f"{m.replace('_', ' ')} {('lower', 'higher')[s] if s < 2 else s}" for m, s in cols],
+                           rotation=90, fontsize=6)
+        ax.set_yticks(range(len(plants)))
+        ax.set_yticklabels(plants, fontsize=6)
+    fig.colorbar(im, ax=axes.tolist(), shrink=0.8, label="peak true |RI| (o: a wheel lifted, x: two inches)")
+    grid_path = folder / "validation_grid.png"
+    fig.savefig(grid_path, dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    off = {key(r): r for r in rows if r["controller"] == "off"}
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for ctl, model, mk in (("default", "derived", "o"), ("rsc", "derived", "s"), ("default", "fitted", "^")):
+        pts = [(r["yaw_rate_loss"] * 100, r["peak_abs_ri_true"]) for r in rows
+               if r["controller"] == ctl and r.get("model", "derived") == model
+               and off.get(key(r), {}).get("lifted_wheel_s", 0) > 0]
+        if pts:
+            x, y = np.array(pts).T
+            ax.scatter(x, y, marker=mk, s=14, alpha=0.7, label=ctl if model == "derived" else f"{ctl} [fitted]")
+    ax.axhline(RI_MAX_MATRIX, color="k", lw=0.7, ls="--")
+    ax.set_xlabel("yaw-rate loss against the uncontrolled car [%]")
+    ax.set_ylabel("peak true |RI|")
+    ax.set_title("where the uncontrolled car lifts a wheel", fontsize=9)
+    ax.legend(fontsize=8)
+    scatter_path = folder / "validation_scatter.png"
+    _save(fig, scatter_path)
+    return [grid_path, scatter_path]
+
+
+RI_MAX_MATRIX = 0.80   # the simulation tuning's RI_max, the matrix's (rollmpc.validation.RI_MAX)

@@ -414,7 +414,8 @@ def markdown(res: dict, command: str) -> str:
         lines.append(f"| {c} | {m['cells']} | {m['failed']} | {m['spins']} | {m['two_inch_lifts']} | {m['wheel_lifted']} | "
                      f"{m['peak_sideslip_deg']:.1f} | {m['ri_above_ri_max_0.10']} | {above} | "
                      f"{m['est_rms_worst_deg']:.2f} ({m['est_rms_worst_cell']}) | {m['est_max_worst_deg']:.2f} ({m['est_max_worst_cell']}) |")
-    lines.append("")
+    lines += ["", "![peak true RI per cell and controller](validation_grid.png)", "",
+              "![peak true RI against yaw-rate loss where the uncontrolled car lifts a wheel](validation_scatter.png)", ""]
     if res.get("fitted_models"):
         fields = list(dict.fromkeys(k for f in res["fitted_models"].values() for k in f["fields"]))
         lines += ["Fitted controller models (`default [fitted]`: each plant's own test logs — "
