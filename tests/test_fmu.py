@@ -133,6 +133,7 @@ def _closed_loop(fmu_path, speed_mph=50.0, duration=4.0, dt=0.001, h=0.01):
         roll = est.update(h, imu["roll_rate"], imu["a_y"], imu["yaw_rate"], gps["u"], gps["v"], gps["u_dot"],
                           gps["v_dot"], strict=False)
         assert slave.get("roll_estimate") == roll
+        assert slave.get("v_hat") == est.v_hat        # the lateral-velocity observer, bit for bit
         if j % ts_every == 0:
             out = mpc.step(gps["u"], gps["v"], imu["yaw_rate"], roll, imu["roll_rate"], steer, drv, strict=False)
             torque = out.torque

@@ -324,6 +324,14 @@ int32_t rollmpc_estimator_update(struct RollmpcEstimator *est,
                                  int32_t strict,
                                  double *roll);
 
+// `*v_hat` = the lateral velocity observed between the GPS/INS samples [m/s] (the IMU's
+// v̇ = a_y − r·u − g·sin φ̂ bridging the GPS's samples and latency, docs/theory.md "Roll estimate
+// on a car unlike its model"): the MPC's `v` where the GPS/INS velocity is late (a 10 Hz GNSS).
+//
+// # Safety
+// `est` from `rollmpc_estimator_new`; `v_hat` NULL or valid.
+int32_t rollmpc_estimator_v_hat(const struct RollmpcEstimator *est, double *v_hat);
+
 // Bits of the signals the last update replaced: 1 dt, 2 GPS, 4 yaw rate, 8 a_y, 16 roll rate,
 // 32 low speed (0: healthy).
 //

@@ -611,6 +611,20 @@ pub unsafe extern "C" fn rollmpc_estimator_update(est: *mut RollmpcEstimator, in
     })
 }
 
+/// `*v_hat` = the lateral velocity observed between the GPS/INS samples [m/s] (the IMU's
+/// v̇ = a_y − r·u − g·sin φ̂ bridging the GPS's samples and latency, docs/theory.md "Roll estimate
+/// on a car unlike its model"): the MPC's `v` where the GPS/INS velocity is late (a 10 Hz GNSS).
+///
+/// # Safety
+/// `est` from `rollmpc_estimator_new`; `v_hat` NULL or valid.
+#[no_mangle]
+pub unsafe extern "C" fn rollmpc_estimator_v_hat(est: *const RollmpcEstimator, v_hat: *mut f64) -> i32 {
+    guard(|| {
+        *w(v_hat, "v_hat")? = r(est, "est")?.inner.v_hat();
+        Ok(())
+    })
+}
+
 /// Bits of the signals the last update replaced: 1 dt, 2 GPS, 4 yaw rate, 8 a_y, 16 roll rate,
 /// 32 low speed (0: healthy).
 ///
@@ -665,6 +679,28 @@ mod tests {
             assert_eq!(rollmpc_mpc_tuning_paper(0, t.as_mut_ptr()), ROLLMPC_OK);
             assert_eq!(rollmpc_estimator_tuning_paper(0, e.as_mut_ptr()), ROLLMPC_OK);
             (v.assume_init(), t.assume_init(), e.assume_init())
+        }
+    }
+
+    /// v̂ through the C API: a steady turn with the GPS/INS's v = 0.5 m/s (a_y = r·u, no roll)
+    /// brings the lateral-velocity observer to it (within 0.01 m/s after 5 s at K_V 2 1/s); a
+    /// NULL pointer is an error code, not a crash.
+    #[test]
+    fn the_lateral_velocity_observer_is_read_through_the_c_api() {
+        let (v, _, e) = defaults();
+        let mut est = std::ptr::null_mut();
+        unsafe {
+            assert_eq!(rollmpc_estimator_new(&v, &e, &mut est), ROLLMPC_OK);
+            let inp = RollmpcEstimatorInput { dt: 0.01, roll_rate: 0.0, a_y: 0.1 * 20.0, yaw_rate: 0.1, u: 20.0, v: 0.5, u_dot: 0.0, v_dot: 0.0, road_bank: 0.0 };
+            let mut roll = 0.0;
+            for _ in 0..500 {
+                assert_eq!(rollmpc_estimator_update(est, &inp, 1, &mut roll), ROLLMPC_OK);
+            }
+            let mut v_hat = f64::NAN;
+            assert_eq!(rollmpc_estimator_v_hat(est, &mut v_hat), ROLLMPC_OK);
+            assert!((v_hat - 0.5).abs() < 0.01, "v_hat {v_hat}");
+            assert_ne!(rollmpc_estimator_v_hat(est, std::ptr::null_mut()), ROLLMPC_OK);
+            rollmpc_estimator_free(est);
         }
     }
 

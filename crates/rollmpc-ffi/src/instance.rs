@@ -27,7 +27,7 @@ pub struct Instance {
     start: Params,
     pub params: Params,
     inputs: [f64; 12],
-    real_out: [f64; 13],
+    real_out: [f64; 14],
     int_out: [i32; 3],
     est: Option<RollEstimator>,
     mpc: Option<RolloverMpc>,
@@ -44,7 +44,7 @@ impl Instance {
             start,
             params: start,
             inputs: [0.0; 12],
-            real_out: [0.0; 13],
+            real_out: [0.0; 14],
             int_out: [ROLLMPC_STATUS_INACTIVE, 0, 0],
             est: None,
             mpc: None,
@@ -247,6 +247,7 @@ impl Instance {
             road_bank: 0.0,
         });
         self.real_out[OUT_ROLL] = roll;
+        self.real_out[OUT_V_HAT] = est.v_hat();
         let ts = self.params.mpc.ts;
         if t >= self.next_sample as f64 * ts - 0.5 * h {
             // a sample per call at most: with h > ts the controller runs once per step

@@ -236,6 +236,7 @@ pub static REAL_OUTPUTS: &[(&str, &str, &str, &str)] = &[
     ("ri_predicted_peak", "", "discrete", "largest |RI| predicted over the horizon"),
     ("slack", "", "discrete", "slack of the RI bound, first move"),
     ("solve_time_s", "s", "discrete", "wall time of the last MPC step"),
+    ("v_hat", "m/s", "continuous", "lateral velocity observed between the GPS/INS samples (v-hat)"),
 ];
 pub const OUT_TORQUE: usize = 0;
 pub const OUT_ADJUSTMENT: usize = 4;
@@ -244,6 +245,7 @@ pub const OUT_RI: usize = 9;
 pub const OUT_RI_PEAK: usize = 10;
 pub const OUT_SLACK: usize = 11;
 pub const OUT_SOLVE_TIME: usize = 12;
+pub const OUT_V_HAT: usize = 13;
 
 /// Integer outputs, value references 200.. in this order.
 pub static INT_OUTPUTS: &[(&str, &str)] = &[
