@@ -1,5 +1,7 @@
 """rollmpc.validation.summary: the per-controller counts at the top of docs/validation.md, on
 hand-made cells whose answers are known."""
+import pytest
+
 from rollmpc import validation as va
 
 
@@ -71,3 +73,27 @@ def test_the_matrix_pictures_are_drawn(tmp_path):
     text = DOC.read_text()
     assert "(validation_grid.png)" in text and "(validation_scatter.png)" in text
     assert all((DOC.parent / f.name).stat().st_size > 5000 for f in files)
+
+
+@pytest.mark.slow
+def test_the_matrix_on_a_dask_cluster_is_the_local_matrix():
+    """validate --dask-scheduler: the same rows from a local Dask cluster as from the local run
+    (the Vanagon's 35 mph fishhook, every controller)."""
+    distributed = pytest.importorskip("distributed")
+    args = (["commonroad_vw_vanagon"], ["fishhook"], {"commonroad_vw_vanagon": [35.0]})
+    local = va.run(*args, workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        remote = va.run(*args, dask_scheduler=cluster.scheduler_address)
+    assert remote["cells"] == local["cells"] and remote["summary"] == local["summary"]
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
+    import subprocess
+    import sys
+    import time
+    t0 = time.time()
+    p = subprocess.run([sys.executable, "-m", "rollmpc", "validate", "--quick", "--dask-scheduler", "tcp://127.0.0.1:9",
+                        "--out", str(tmp_path / "v")], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "--dask-scheduler" in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert time.time() - t0 < 60 and not any((tmp_path / "v").glob("*"))

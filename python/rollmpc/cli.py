@@ -419,6 +419,13 @@ def cmd_validate(args) -> int:
             SensorParams.preset(s_)
         except ValueError as e:
             raise UserError(f"--sensors: {e}") from None
+    if args.dask_scheduler:
+        # the scheduler answers before anything runs or is written
+        from .pool import dask_client
+        try:
+            dask_client(args.dask_scheduler).close()
+        except (OSError, ImportError) as e:
+            raise UserError(f"--dask-scheduler: {e}") from None
     out = _out_dir(args.out, "out/validate")
     models = args.models.split(",") if args.models else ["derived"]
     for m_ in models:
@@ -431,7 +438,12 @@ def cmd_validate(args) -> int:
     try:
         res = va.run(plants, mans, speeds, workers=args.workers,
                      progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts,
-                     sensors=tuple(sensor_axis), models=tuple(models), **_slip(args))
+                     sensors=tuple(sensor_axis), models=tuple(models), dask_scheduler=args.dask_scheduler,
+                     **_slip(args))
+    except OSError as e:
+        if bar is not None:
+            bar.close()
+        raise UserError(f"--dask-scheduler: {e}") from None
     except Interrupted as e:
         if bar is not None:
             bar.close()
@@ -699,6 +711,8 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--models", default=None, metavar="MODEL[,MODEL...]",
                     help="controller models: derived (published numbers; the nominal for our variants), fitted (each "
                          "plant's own test logs through identify, for the default controller); default: derived")
+    va.add_argument("--dask-scheduler", default=None,
+                    help="run the cells on this Dask scheduler (pip install 'rollmpc[dask]'; refused after 10 s without an answer)")
     slip_flag(va)
     va.set_defaults(func=cmd_validate)
     tl = sub.add_parser("testlog", help="record an identification test (sism, sweep, step) on the plant with "

@@ -89,3 +89,33 @@ def pool_map(fn, jobs: list, workers: int = 1, progress=None) -> list:
     finally:
         if main:
             signal.signal(signal.SIGTERM, old)
+
+
+DASK_TIMEOUT = 10.0   # s: how long a Dask scheduler may take to answer before the run is refused
+
+
+def dask_client(scheduler: str):
+    """A connected Dask client of ``scheduler``; OSError naming it where it does not answer
+    within DASK_TIMEOUT (ImportError naming the extra without distributed)."""
+    try:
+        from distributed import Client
+    except ImportError as e:
+        raise ImportError("a Dask scheduler needs the 'dask' extra: pip install 'rollmpc[dask]'") from e
+    try:
+        return Client(scheduler, timeout=DASK_TIMEOUT)
+    except (OSError, TimeoutError) as e:
+        raise OSError(f"Dask scheduler {scheduler!r} did not answer within {DASK_TIMEOUT:g} s ({e})") from None
+
+
+def dask_map(fn, jobs: list, scheduler: str, progress=None) -> list:
+    """fn over jobs on the Dask scheduler at ``scheduler`` (``pip install 'rollmpc[dask]'``),
+    results in job order, progress() after each. A scheduler that does not answer within
+    DASK_TIMEOUT: OSError naming it (nothing has run)."""
+    client = dask_client(scheduler)
+    from distributed import as_completed
+    with client:
+        futures = client.map(fn, jobs, pure=False)
+        if progress is not None:
+            for _ in as_completed(futures):
+                progress()
+        return client.gather(futures)

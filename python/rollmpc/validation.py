@@ -291,23 +291,30 @@ def verdicts(rows: list[dict]) -> list[dict]:
 
 
 def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None,
-        layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), models=("derived",)) -> dict:
+        layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), models=("derived",),
+        dask_scheduler: str | None = None) -> dict:
     """The matrix: SWA per plant, then every cell (on the local pool when workers > 1).
     ``custom``: plants not in the registry, name → (plant spec, controller's VehicleParams);
     ``slip_control``: every cell's actuator path with this wheel-slip control (default: a car's ABS /
     traction control; None: none, the bare plants); ``sensors``: the sensors axis (presets), the
     first for every controller, the others for the default controller(s); ``models``: with
-    "fitted", each plant's controller from its own test logs too (:func:`fitted_model`)."""
+    "fitted", each plant's controller from its own test logs too (:func:`fitted_model`);
+    ``dask_scheduler``: the fits and the cells on that Dask scheduler instead of the local pool
+    (the same rows: every cell is deterministic)."""
+    from .pool import dask_map
+
+    def mapped(fn, jobs, prog=None):
+        return dask_map(fn, jobs, dask_scheduler, prog) if dask_scheduler else pool_map(fn, jobs, workers, prog)
     custom = custom or {}
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
     fits = {}
     if "fitted" in models:
         jobs = [(p, *custom.get(p, (None, None))) for p in plants]
-        for name, vehicle, info in pool_map(_fit_job, jobs, workers):
+        for name, vehicle, info in mapped(_fit_job, jobs):
             fits[name] = (vehicle, info)
     todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control, tuple(sensors),
                  {p: v for p, (v, _) in fits.items()})
-    rows = pool_map(run_cell, todo, workers, progress)
+    rows = mapped(run_cell, todo, progress)
     rows = verdicts(rows)
     graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows, "summary": summary(rows),
