@@ -63,7 +63,8 @@ def test_validate_and_montecarlo_run_a_file_car(tmp_path):
     r = run("validate", "--vehicle", p, "--maneuvers", "fishhook", "--json", "--out", tmp_path / "v")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    assert {c["plant"] for c in d["cells"]} == {"file_heavy"} and len(d["cells"]) == 8
+    # 2 speeds × (off, linear, brush, rsc, default)
+    assert {c["plant"] for c in d["cells"]} == {"file_heavy"} and len(d["cells"]) == 10
     r = run("montecarlo", "--vehicle", p, "--runs", 1, "--workers", 1, "--out", tmp_path / "m")
     assert r.returncode == 0, r.stderr
     assert f"uncertain plant around {p}" in r.stdout
