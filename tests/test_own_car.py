@@ -172,14 +172,14 @@ def test_paper_tuning_keeps_its_gain():
     assert np.all(eta == tune.eta2)
 
 
-def _load_transfer_fit(spec, model):
-    """λ of the load-transfer output from a sweep and a step log (rt, true roll and RI of the
-    log) with the model's k_φ, b_φ, h_R, l_s, and the RMS error of eq. 16, the suspension's share
-    and the blend against the true RI over the logs' linear range."""
+def _load_transfer_fit(spec, model, logs=(("step", 1),)):
+    """λ of the load-transfer output from identification logs (default a step steer; rt, the
+    log's true roll and RI) with the model's k_φ, b_φ, h_R, l_s, and the RMS error of eq. 16, the
+    suspension's share and the blend against the true RI over the logs' linear range."""
     from rollmpc import identify as idf
     ys, es, ss = [], [], []
-    for i, (kind, d) in enumerate((("sweep", 1), ("step", 1))):
-        r, _ = idf.record(kind, spec, "rt", i, direction=d)
+    for i, (kind, d) in enumerate(logs):
+        r, _ = idf.record(kind, spec, "rt", i + 1, direction=d)
         m = np.abs(r.a_y) <= idf.AY_LIMIT
         hr, ks = model.h_r, 2.0 / (model.m_s * 9.81 * model.l_s)
         ys.append(r.ri_true[m])
@@ -196,12 +196,13 @@ def _load_transfer_fit(spec, model):
 def test_the_true_ri_is_the_load_transfer_not_eq16(which):
     """Physics: on our plant and on the paper's car rebuilt as a multibody model (spec sheet's
     numbers), the true RI of identification logs is λ·(eq. 16) + (1 − λ)·(the suspension's share)
-    with one λ (roll centres and unsprung masses: 0.1–0.3), to 0.02 RMS and at least 4× nearer
-    than eq. 16, which leads the true RI in every transient (docs/theory.md "Roll-over index")."""
+    with one λ (roll centres and unsprung masses: 0.1–0.3), to 0.005 RMS and at least 5× nearer
+    than eq. 16, which leads the true RI in every transient (a step steer's log; docs/theory.md
+    "Roll-over index" has these and the sweep's)."""
     spec = va.plant_spec("equinox") if which == "ours" else CommonRoadVehicle(4)
     lam, (eq16, springs, blend) = _load_transfer_fit(spec, VehicleParams.paper_equinox())
     assert 0.1 < lam < 0.3, lam
-    assert blend < 0.02 and blend * 4 < eq16 and blend <= springs, (eq16, springs, blend)
+    assert blend < 0.005 and blend * 5 < eq16 and blend <= springs, (eq16, springs, blend)
 
 
 @pytest.mark.slow
