@@ -61,6 +61,11 @@ def test_cornering_and_roll_stiffness_are_recovered(fits, name):
         lo, hi = res.ci95[field]
         assert lo < res.fitted[field] < hi
     assert res.vehicle.h_r == pytest.approx(truth.h_r, rel=0.15)
+    # the load transfer's direct share from the logs' true RI (our plant's: 0.15 with its own
+    # model, 0.21-0.26 with the matrix's four-log fits, docs/theory.md "Roll-over index")
+    assert 0.1 < res.fitted["ri_direct_share"] < 0.35, res.fitted
+    lo, hi = res.ci95["ri_direct_share"]
+    assert lo < res.fitted["ri_direct_share"] < hi
 
 
 @pytest.mark.slow

@@ -209,16 +209,20 @@ def test_the_true_ri_is_the_load_transfer_not_eq16(which):
 def test_the_paper_car_in_a_multibody_model_holds_with_its_fitted_model():
     """The issue's prediction case: the paper's car rebuilt in CommonRoad's equations, 50 mph
     fishhook, default controller. With the spec sheet (Table 1) one wheel stays lifted over a
-    second; with the model fitted from the car's own logs (its λ among the fitted fields, the
-    load-transfer output) no wheel lifts 0.1 s and the yaw rate keeps within 25 % of the
+    second; with the model fitted from the car's own logs (as docs/validation.md's table prints
+    it: the matrix's own identification; the tutorial's test runs that workflow on the Vanagon;
+    its λ among the fields, so the output is the car's load transfer) no wheel lifts 0.1 s, the
+    peak RI is the matrix row's within 0.02, and the yaw rate keeps within 25 % of the
     uncontrolled car's."""
+    from validation_doc import cell_rows, fitted_fields
     spec = CommonRoadVehicle(4)
     swa = va.swa_03g("commonroad_paper_equinox", spec)
-    fit = va.fitted_model("commonroad_paper_equinox", spec)
-    assert 0.05 < fit.fitted["ri_direct_share"] < 0.4, fit.fitted
+    fields = fitted_fields("commonroad_paper_equinox")
+    assert 0.05 < fields["ri_direct_share"] < 0.4, fields
+    fitted = spec.prediction_params().replace(**fields)
     rows = {}
     for name, ctl, model in (("off", "off", None), ("spec", "default", spec.prediction_params()),
-                             ("fitted", "default", fit.vehicle)):
+                             ("fitted", "default", fitted)):
         rows[name] = va.run_cell(va.Cell(plant="commonroad_paper_equinox", maneuver="fishhook", speed_mph=50.0,
                                          controller=ctl, swa_rad=swa, spec=spec, model=model))
     assert rows["off"]["two_inch_lift"]
@@ -226,3 +230,6 @@ def test_the_paper_car_in_a_multibody_model_holds_with_its_fitted_model():
     f = rows["fitted"]
     assert not f["two_inch_lift"] and not f["spin"] and f["lifted_wheel_s"] < 0.1, f
     assert f["peak_abs_yaw_rate"] > 0.75 * rows["off"]["peak_abs_yaw_rate"], f
+    doc = next(r for r in cell_rows() if r["plant"] == "commonroad_paper_equinox" and r["maneuver"] == "fishhook"
+               and r["mph"] == "50" and r["controller"] == "default [fitted]")
+    assert abs(f["peak_abs_ri_true"] - float(doc["peak RI"])) < 0.02, (f, doc)

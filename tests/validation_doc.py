@@ -48,3 +48,16 @@ def close(value: float, printed: str) -> bool:
     printed = printed.strip().rstrip("%").strip()
     decimals = len(printed.split(".")[1]) if "." in printed else 0
     return abs(value - float(printed)) <= 0.5 * 10.0**-decimals + 1e-9
+
+
+def fitted_fields(plant: str, text: str | None = None) -> dict[str, float]:
+    """The fitted model of ``plant`` as the matrix's table prints it (derived → fitted, 4
+    significant digits): field → fitted value, the held fields left out."""
+    lines = (text or DOC.read_text()).splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("| plant | c_alpha_f"))
+    head = _cells(lines[i])
+    for ln in lines[i + 2:]:
+        row = dict(zip(head, _cells(ln)))
+        if row.get("plant") == plant:
+            return {k: float(v.split("→")[1]) for k, v in row.items() if "→" in v}
+    raise KeyError(plant)
