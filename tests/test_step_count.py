@@ -15,9 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
 import step_count  # noqa: E402
 
 # p99 of the whole step's instructions, as `python benches/step_count.py` prints them
-P99 = {"recorded traces": 33_023, "random states": 43_698}
+P99 = {"recorded traces": 33_024, "random states": 43_700}
 # every stage is counted: the stages' sum is the step (tools/step_instructions.py's totals)
-P50 = {"recorded traces": 19_687, "random states": 25_657}
+P50 = {"recorded traces": 19_688, "random states": 25_659}
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("cargo")]
 

@@ -441,18 +441,17 @@ pub fn step_model(
     crate::model::discrete_model_into(
         veh, u, x0[1], x0[0], steer, &tyres, steer_rate, couple, tune.ts, model,
     )?;
-    if tune.ri_output != RiOutput::Eq16 {
-        let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
-        let springs = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
-        if tune.ri_output == RiOutput::Suspension {
-            model.c = springs;
-            model.y0 = 0.0;
-        } else {
-            let lam = veh.ri_direct_share;
-            model.c = model.c * lam + springs * (1.0 - lam);
-            model.y0 *= lam;
-        }
-    }
+    // eq. 16 blended with the suspension's share by the direct share λ: the suspension output
+    // is λ = 0 (its row to the bit: 0·x + y = y)
+    let lam = match tune.ri_output {
+        RiOutput::Eq16 => return Ok(()),
+        RiOutput::Suspension => 0.0,
+        RiOutput::LoadTransfer => veh.ri_direct_share,
+    };
+    let k = 2.0 / (veh.m_s * crate::params::G * veh.l_s);
+    let springs = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
+    model.c = model.c * lam + springs * (1.0 - lam);
+    model.y0 *= lam;
     Ok(())
 }
 
