@@ -66,7 +66,7 @@ def test_the_matrix_pictures_are_drawn(tmp_path):
             for c, ri in (("off", 1.0), ("linear", 0.8), ("rsc", 0.85), ("default", 0.7)):
                 rows.append(dict(_cell(c, ri, plant=plant, mph=mph, two_inch=c == "off", lifted=0.1 if c == "rsc" else 0.0),
                                  sensors="rt", model="derived", yaw_rate_loss=0.0 if c == "off" else 0.3))
-    files = plot_matrix({"cells": rows, "sensors": ["rt"]}, tmp_path)
+    files = plot_matrix({"cells": rows, "sensors": ["rt"]}, tmp_path, va.RI_MAX)
     assert [f.name for f in files] == ["validation_grid.png", "validation_scatter.png"]
     assert all(f.stat().st_size > 5000 for f in files)
     from validation_doc import DOC

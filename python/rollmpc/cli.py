@@ -441,6 +441,9 @@ def cmd_validate(args) -> int:
                      sensors=tuple(sensor_axis), models=tuple(models), dask_scheduler=args.dask_scheduler,
                      **_slip(args))
     except OSError as e:
+        # a scheduler lost after the check above; any other OSError is not the scheduler's
+        if not args.dask_scheduler:
+            raise
         if bar is not None:
             bar.close()
         raise UserError(f"--dask-scheduler: {e}") from None
@@ -462,7 +465,7 @@ def cmd_validate(args) -> int:
                + ("" if args.slip_control else " --no-slip-control"))
     (out / "validation.md").write_text(va.markdown(res, command))
     from .report import plot_matrix
-    plot_matrix(res, out)
+    plot_matrix(res, out, va.RI_MAX)
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
     lines += [f"  failed: {f}" for f in res["failed"]]
@@ -608,12 +611,12 @@ def cmd_demo(args) -> int:
            ex.flick(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **_slip(args))]
     step(); step(); step()
     baselines = {}
-    for name, runs, hcg in (("fishhook 50 mph", fh, ex.SIM_HCG), ("double lane change 55 km/h", dl, ex.EXP_HCG),
-                            ("flick 45 km/h", fl, ex.EXP_HCG)):
+    for (name, runs, hcg), base in zip((("fishhook 50 mph", fh, ex.SIM_HCG), ("double lane change 55 km/h", dl, ex.EXP_HCG),
+                                        ("flick 45 km/h", fl, ex.EXP_HCG)), rsc):
         if "plant" in params:
             hcg = getattr(params["plant"], "h_cg", None) or params["plant"].prediction_params().h_cg
-        pairs[f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"] = runs
-        baselines[f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"] = rsc[len(pairs) - 1]
+        key = f"{name} (C.G. {hcg:.3f} m, RI_max {runs[1].ri_max:.2f})"
+        pairs[key], baselines[key] = runs, base
     if bar is not None:
         bar.close()
     path = write_report(out, sres, pairs, time.perf_counter() - t0, baselines)

@@ -17,7 +17,7 @@ import numpy as np
 from . import experiments as ex
 from .monte_defaults import FISHHOOK_AMPLITUDE
 from .plant_params import PlantParams
-from .pool import pool_map
+from .pool import dask_map, pool_map
 from .sensors import SensorParams
 
 NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
@@ -98,14 +98,7 @@ def run(runs: int, seed: int = 0, workers: int = 1, dask_scheduler: str | None =
     (default the paper's Equinox); ``model``: the controller's VehicleParams (default derived
     from the nominal plant)."""
     jobs = [(seed, i, amplitude, nominal, model) for i in range(runs)]
-    if dask_scheduler:
-        from distributed import Client
-
-        with Client(dask_scheduler) as client:
-            futures = client.map(run_one, jobs, pure=False)
-            rows = client.gather(futures)
-    else:
-        rows = pool_map(run_one, jobs, workers, progress)
+    rows = dask_map(run_one, jobs, dask_scheduler, progress) if dask_scheduler else pool_map(run_one, jobs, workers, progress)
     return sorted(rows, key=lambda r: r["run"])
 
 

@@ -481,13 +481,13 @@ def plot_montecarlo(rows: list, path) -> None:
     _save(fig, path)
 
 
-def plot_matrix(res: dict, folder) -> list:
+def plot_matrix(res: dict, folder, ri_max: float) -> list:
     """The validation matrix at a glance (``rollmpc validate`` writes both beside
     validation.md): ``validation_grid.png``, per controller (`rt`, derived models; the fitted
     models' default too) a grid of plants × (maneuver, speed) coloured by peak true RI, the
     cells with a wheel lifted ringed and a two-inch lift crossed; ``validation_scatter.png``, the
     peak RI against the yaw-rate loss where the uncontrolled car lifts a wheel, the default MPC
-    and `rsc` side by side. Returns the files written."""
+    and `rsc` side by side, the matrix's ``ri_max`` marked. Returns the files written."""
     from pathlib import Path
     plt = _pyplot()
     folder = Path(folder)
@@ -536,7 +536,7 @@ def plot_matrix(res: dict, folder) -> list:
         if pts:
             x, y = np.array(pts).T
             ax.scatter(x, y, marker=mk, s=14, alpha=0.7, label=ctl if model == "derived" else f"{ctl} [fitted]")
-    ax.axhline(RI_MAX_MATRIX, color="k", lw=0.7, ls="--")
+    ax.axhline(ri_max, color="k", lw=0.7, ls="--")
     ax.set_xlabel("yaw-rate loss against the uncontrolled car [%]")
     ax.set_ylabel("peak true |RI|")
     ax.set_title("where the uncontrolled car lifts a wheel", fontsize=9)
@@ -545,5 +545,3 @@ def plot_matrix(res: dict, folder) -> list:
     _save(fig, scatter_path)
     return [grid_path, scatter_path]
 
-
-RI_MAX_MATRIX = 0.80   # the simulation tuning's RI_max, the matrix's (rollmpc.validation.RI_MAX)
