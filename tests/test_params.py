@@ -98,18 +98,39 @@ def test_errors_are_the_documented_classes(veh):
         rollmpc.prediction_model(veh, 0.0, 0.0, 0.0, 0.0, 0.02)
 
 
-def test_vehicle_params_are_the_rust_schema():
-    """One schema: the dataclass's fields are rollcore's VehicleParams::FIELDS (the C struct, the
-    FMU's vehicle.* parameters and the bindings' conversion come from that list), in order; the
-    generic conversion reads every field (a bad value of the last one is named) and the preset
-    comes back whole."""
+def test_parameter_sets_are_the_rust_schema():
+    """One schema: each dataclass's fields are rollcore's T::FIELDS (the C structs, the FMU's
+    parameters and the bindings' conversion come from that list), in order and of its kind; the
+    tunings are made from it (Table 2 required, the options defaulting to the preset); the generic
+    conversion reads every field (a bad value of the last one is named) and the presets come back
+    whole."""
     from rollmpc import _core
-    from rollmpc.params import VehicleParams
-    schema = _core.vehicle_fields()
-    assert [f.name for f in dataclasses.fields(VehicleParams)] == [name for name, _, _ in schema]
-    assert all(desc for _, _, desc in schema)
+    from rollmpc.params import EstimatorTuning, MpcTuning, VehicleParams
+    types = {"real": float, "int": int, "bool": bool}
+    for which, cls in (("vehicle", VehicleParams), ("mpc", MpcTuning), ("estimator", EstimatorTuning)):
+        schema = _core.fields(which)
+        assert [f.name for f in dataclasses.fields(cls)] == [name for name, *_ in schema], which
+        for f, (name, kind, unit, group, desc) in zip(dataclasses.fields(cls), schema):
+            assert desc and group, name
+            assert f.type in (types[kind] if isinstance(kind, str) else str, types.get(kind, str).__name__), name
+            assert f.name in (cls.__doc__ or ""), name
     assert VehicleParams(**_core.vehicle_preset("paper_equinox")) == VehicleParams.paper_equinox()
     with pytest.raises(ValueError, match="ri_direct_share"):
         VehicleParams.paper_equinox().replace(ri_direct_share=1.5)
     with pytest.raises(TypeError, match="ri_direct_share"):
         VehicleParams.paper_equinox().replace(ri_direct_share="half")
+    # Table 2 is required, an option defaults to the simulation preset
+    t2 = {name: getattr(MpcTuning.paper_simulation(), name) for name, _, _, group, _ in _core.fields("mpc") if group == "table2"}
+    assert MpcTuning(**t2) == MpcTuning.paper_simulation()
+    with pytest.raises(TypeError):
+        MpcTuning(**{k: v for k, v in t2.items() if k != "ri_max"})
+    kinds = {name: kind for name, kind, *_ in _core.fields("mpc")}
+    assert kinds["actuators"][:2] == ("in_wheel_awd", "in_wheel_awd_brakes") and kinds["n_p"] == "int"
+    with pytest.raises(ValueError, match="max_iter = -1"):
+        MpcTuning.paper_simulation().replace(max_iter=-1)
+    with pytest.raises(ValueError, match='actuators = "wings".*"rear_motor"'):
+        MpcTuning.paper_simulation().replace(actuators="wings")
+    with pytest.raises(TypeError, match="roll_coupling must be a bool"):
+        MpcTuning.paper_simulation().replace(roll_coupling="yes")
+    with pytest.raises(ValueError):
+        _core.fields("tyre")

@@ -14,7 +14,27 @@ from . import _core
 from .files import TomlMixin
 from .units import G
 
-_SIM = _core.mpc_tuning_preset("paper_simulation")
+_TYPES = {"real": float, "int": int, "bool": bool}
+
+
+def _from_schema(which: str, preset: dict, required: tuple[str, ...]):
+    """The frozen dataclass of a parameter set's schema, ``_core.fields(which)`` (one list in
+    ``crates/rollcore``: name, kind, unit, group, description per field, in the Rust struct's
+    order): a field per entry, typed by its kind (a choice is a str); the groups in ``required``
+    have no default, the others default to ``preset``. The docstring gains the list of fields. A
+    new field of the Rust struct is thus a new field here, with nothing written in Python."""
+    def make(cls):
+        annotations, lines = {}, []
+        for name, kind, unit, group, desc in _core.fields(which):
+            annotations[name] = _TYPES[kind] if isinstance(kind, str) else str
+            if group not in required:
+                setattr(cls, name, field(default=preset[name]))
+            choices = "" if isinstance(kind, str) else ": " + ", ".join(repr(c) for c in kind)
+            lines.append(f"    {name} [{unit or '-'}], {group}: {desc}{choices}")
+        cls.__annotations__ = annotations
+        cls.__doc__ = f"{cls.__doc__.rstrip()}\n\n    Fields (group: {', '.join(dict.fromkeys(g for *_, g, _ in _core.fields(which)))}):\n" + "\n".join(lines) + "\n"
+        return dataclass(frozen=True)(cls)
+    return make
 
 
 @dataclass(frozen=True)
@@ -74,7 +94,7 @@ class VehicleParams(TomlMixin):
         return self.h_cg - self.h_roll_axis
 
 
-@dataclass(frozen=True)
+@_from_schema("mpc", _core.mpc_tuning_preset("paper_simulation"), required=("table2",))
 class MpcTuning(TomlMixin):
     """MPC tuning (Table 2) and the practicalities of docs/theory.md §5.
 
@@ -111,31 +131,6 @@ class MpcTuning(TomlMixin):
     (an option; False, the default, is the paper's App. B as printed).
     """
 
-    ts: float
-    n_p: int
-    n_c: int
-    ri_max: float
-    r_t: float
-    r1_eps: float
-    r2_eps: float
-    t_t: float
-    t_eps: float
-    min_speed: float = field(default=_SIM["min_speed"])
-    slack_max: float = field(default=_SIM["slack_max"])
-    max_iter: int = field(default=_SIM["max_iter"])
-    friction_limit: float = field(default=_SIM["friction_limit"])
-    solver: str = field(default=_SIM["solver"])
-    tyre_model: str = field(default=_SIM["tyre_model"])
-    mu: float = field(default=_SIM["mu"])
-    steer_preview: float = field(default=_SIM["steer_preview"])
-    estimate_friction: bool = field(default=_SIM["estimate_friction"])
-    friction_share_front: float = field(default=_SIM["friction_share_front"])
-    friction_share_rear: float = field(default=_SIM["friction_share_rear"])
-    ri_constraint: str = field(default=_SIM["ri_constraint"])
-    ri_output: str = field(default=_SIM["ri_output"])
-    actuators: str = field(default=_SIM["actuators"])
-    roll_coupling: bool = field(default=_SIM["roll_coupling"])
-
     def __post_init__(self) -> None:
         _core.validate_mpc_tuning(self)
 
@@ -163,7 +158,7 @@ class MpcTuning(TomlMixin):
 ETA2_MIN = 0.3
 
 
-@dataclass(frozen=True)
+@_from_schema("estimator", _core.estimator_tuning_preset("paper_simulation"), required=("table2", "blend"))
 class EstimatorTuning(TomlMixin):
     """Roll-angle estimator tuning (Table 2) and the adaptive-blend constants (docs/theory.md §3).
 
@@ -175,18 +170,6 @@ class EstimatorTuning(TomlMixin):
     "low_speed" in ``degraded``.
     The chosen blend constants and their reasons are in ``crates/rollcore/src/estimator.rs``.
     """
-
-    f1: float
-    f2: float
-    eta1: float
-    eta2: float
-    gamma_u: float
-    gamma_l: float
-    xi: float
-    n_a: int
-    imu_height: float = 0.0
-    imu_x: float = 0.0
-    min_speed: float = 3.0
 
     def __post_init__(self) -> None:
         _core.validate_estimator_tuning(self)

@@ -66,7 +66,9 @@ pub const STUCK_A_Y: f64 = 0.5;
 pub const K_V: f64 = 2.0;
 
 /// Estimator gains (Table 2) and the adaptive-blend constants the paper leaves open.
+/// `#[repr(C)]`: the C API passes this struct itself (`RollmpcEstimatorTuning` in `rollmpc.h`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct EstimatorTuning {
     /// Filter coefficient f₁ [1/s].
     pub f1: f64,
@@ -94,6 +96,20 @@ pub struct EstimatorTuning {
     /// alone) and the estimate reports itself degraded (`DEGRADED_LOW_SPEED`) [m/s].
     pub min_speed: f64,
 }
+
+crate::schema::fields!(EstimatorTuning {
+    f1: "table2", "1/s", "filter coefficient f1";
+    f2: "table2", "1/s", "filter coefficient f2";
+    eta1: "table2", "1/s", "observer gain eta1";
+    eta2: "table2", "1/s", "observer gain eta2";
+    gamma_u: "blend", "", "upper bound of the roll-dynamics weight";
+    gamma_l: "blend", "", "lower bound of the roll-dynamics weight";
+    xi: "blend", "", "transition rate of the weight with the variance of |a_y| [s4/m2]";
+    n_a: "blend", "", "window of the moving variance of |a_y| [samples]";
+    imu_height: "mounting", "m", "accelerometer height above the roll axis";
+    imu_x: "mounting", "m", "accelerometer distance ahead of the C.G.";
+    min_speed: "limits", "m/s", "below this speed the estimator uses eq. 3 alone";
+});
 
 impl EstimatorTuning {
     /// Not in the paper, shared by both presets. Γ₂ between Γ_l = 0.05 (quiet driving: eq. 1,

@@ -13,6 +13,7 @@
 //! touches.
 
 pub mod error;
+pub mod schema;
 pub mod model;
 pub mod params;
 pub mod tyre;
@@ -21,7 +22,8 @@ pub mod friction;
 pub use error::{Result, RollError};
 pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel};
 pub use tyre::{AxleTyres, TyreModel};
-pub use params::{Actuators, MpcTuning, RealField, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
+pub use schema::{Field, FieldValue, Kind, Value};
+pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};
 pub mod condense;
 pub mod estimator;
 pub mod mpc;

@@ -5,46 +5,11 @@
 //! reason next to it.
 
 use crate::error::{check_param, Result};
+use crate::schema::{choices, fields};
 pub use crate::tyre::TyreModel;
 
 /// Gravitational acceleration used throughout (paper nomenclature: 9.81 m/s²).
 pub const G: f64 = 9.81;
-
-/// One real field of a parameter set, for the paths that take every field alike (the Python
-/// bindings, the FMU's variable table): its name (the field, the TOML key, the Python attribute,
-/// the C struct's member), unit (FMI's ASCII spelling, "" when dimensionless), a one-line
-/// description, and access.
-#[derive(Clone, Copy)]
-pub struct RealField<T: 'static> {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub description: &'static str,
-    pub get: fn(&T) -> f64,
-    pub set: fn(&mut T, f64),
-}
-
-/// `T::FIELDS` from one list, in the struct's order; the pattern after it stops compiling when
-/// a field of the struct is missing from the list (a test keeps the order, `fields_in_order`).
-macro_rules! real_fields {
-    ($ty:ident { $($f:ident: $unit:literal, $desc:literal;)* }) => {
-        impl $ty {
-            /// Every field, in the struct's order: name, unit, one-line description, access.
-            pub const FIELDS: &'static [RealField<$ty>] = &[$(RealField {
-                name: stringify!($f),
-                unit: $unit,
-                description: $desc,
-                get: |p: &$ty| p.$f,
-                set: |p: &mut $ty, x: f64| p.$f = x,
-            }),*];
-            /// Each field's byte offset, in `FIELDS`' order (the order test reads them).
-            #[cfg(test)]
-            const OFFSETS: &'static [usize] = &[$(core::mem::offset_of!($ty, $f)),*];
-        }
-        const _: fn($ty) = |p: $ty| {
-            let $ty { $($f: _),* } = p;
-        };
-    };
-}
 
 /// Vehicle parameters of the prediction model (docs/theory.md §2, §10). All SI. `#[repr(C)]`:
 /// the C API passes this struct itself (`RollmpcVehicleParams` in `rollmpc.h`).
@@ -102,28 +67,28 @@ pub struct VehicleParams {
     pub ri_direct_share: f64,
 }
 
-real_fields!(VehicleParams {
-    m: "kg", "total mass";
-    m_s: "kg", "sprung mass";
-    i_z: "kg.m2", "yaw moment of inertia";
-    i_xx: "kg.m2", "sprung-mass roll inertia about its C.G.";
-    k_phi: "N.m/rad", "roll stiffness";
-    b_phi: "N.m.s/rad", "roll damping";
-    l_f: "m", "C.G. to front axle";
-    l_r: "m", "C.G. to rear axle";
-    w_f: "m", "front track";
-    w_r: "m", "rear track";
-    h_cg: "m", "C.G. height above ground";
-    h_roll_axis: "m", "roll-axis height below the C.G.";
-    l_s: "m", "spring spacing of the RI approximation (eq. 16)";
-    r_e: "m", "effective wheel radius";
-    c_alpha_f: "N/rad", "front axle cornering stiffness";
-    c_alpha_r: "N/rad", "rear axle cornering stiffness";
-    t_max: "N.m", "largest motor torque per wheel";
-    t_min: "N.m", "most negative motor torque per wheel";
-    chi_front: "", "front axle's share of the lateral load transfer";
-    brake_max: "N.m", "largest hydraulic brake torque per wheel";
-    ri_direct_share: "", "share of the load transfer that follows a_y at once";
+fields!(VehicleParams {
+    m: "table1", "kg", "total mass";
+    m_s: "table1", "kg", "sprung mass";
+    i_z: "table1", "kg.m2", "yaw moment of inertia";
+    i_xx: "model", "kg.m2", "sprung-mass roll inertia about its C.G.";
+    k_phi: "table1", "N.m/rad", "roll stiffness";
+    b_phi: "table1", "N.m.s/rad", "roll damping";
+    l_f: "table1", "m", "C.G. to front axle";
+    l_r: "table1", "m", "C.G. to rear axle";
+    w_f: "table1", "m", "front track";
+    w_r: "table1", "m", "rear track";
+    h_cg: "table1", "m", "C.G. height above ground";
+    h_roll_axis: "model", "m", "roll-axis height below the C.G.";
+    l_s: "model", "m", "spring spacing of the RI approximation (eq. 16)";
+    r_e: "table1", "m", "effective wheel radius";
+    c_alpha_f: "model", "N/rad", "front axle cornering stiffness";
+    c_alpha_r: "model", "N/rad", "rear axle cornering stiffness";
+    t_max: "table1", "N.m", "largest motor torque per wheel";
+    t_min: "table1", "N.m", "most negative motor torque per wheel";
+    chi_front: "model", "", "front axle's share of the lateral load transfer";
+    brake_max: "actuators", "N.m", "largest hydraulic brake torque per wheel";
+    ri_direct_share: "model", "", "share of the load transfer that follows a_y at once";
 });
 
 impl VehicleParams {
@@ -220,6 +185,7 @@ impl VehicleParams {
 
 /// Which QP solver the MPC uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
 pub enum SolverKind {
     /// The dense interior-point solver of `qp::dense`, with clarabel as its fallback.
     Dense,
@@ -230,27 +196,15 @@ pub enum SolverKind {
     ActiveSet,
 }
 
-impl SolverKind {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            SolverKind::Dense => "dense",
-            SolverKind::Clarabel => "clarabel",
-            SolverKind::ActiveSet => "active_set",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "dense" => Some(SolverKind::Dense),
-            "clarabel" => Some(SolverKind::Clarabel),
-            "active_set" => Some(SolverKind::ActiveSet),
-            _ => None,
-        }
-    }
-}
+choices!(SolverKind {
+    Dense = "dense",
+    Clarabel = "clarabel",
+    ActiveSet = "active_set",
+});
 
 /// What the soft RI bound of eq. 20 constrains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
 pub enum RiConstraint {
     /// The paper's eq. 20 as printed: the whole car's RI (eq. 15), |y_k| ≤ RI_max.
     Car,
@@ -260,37 +214,26 @@ pub enum RiConstraint {
     Axle,
 }
 
-impl RiConstraint {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            RiConstraint::Car => "car",
-            RiConstraint::Axle => "axle",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "car" => Some(RiConstraint::Car),
-            "axle" => Some(RiConstraint::Axle),
-            _ => None,
-        }
-    }
-}
+choices!(RiConstraint {
+    Car = "car",
+    Axle = "axle",
+});
 
 /// What the controller's torques act through (its actuator layout).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
 pub enum Actuators {
     /// The paper's four in-wheel motors: each wheel's torque within the motor limits.
     InWheelAwd,
+    /// The paper's four in-wheel motors and the car's hydraulic brakes: each wheel from
+    /// t_min − brake_max to t_max.
+    InWheelAwdBrakes,
     /// Four hydraulic brakes and no controllable motor: the driver's torque stays, the
     /// controller can only take torque off, down to `brake_max` below it.
     Brakes,
     /// A torque-vectoring rear axle (a motor per rear wheel) and brakes: the rear wheels as in
     /// `InWheelAwd` (and braked down to `brake_max` more), the front wheels as in `Brakes`.
     RearTv,
-    /// The paper's four in-wheel motors and the car's hydraulic brakes: each wheel from
-    /// t_min − brake_max to t_max.
-    InWheelAwdBrakes,
     /// One motor on the front axle through an open differential, and brakes: the motor gives
     /// both front wheels the same torque, in [t_min, t_max] each (an axle motor of twice the
     /// in-wheel motor's range), and each wheel's brake takes up to brake_max off its own wheel.
@@ -302,30 +245,16 @@ pub enum Actuators {
     RearMotor,
 }
 
+choices!(Actuators {
+    InWheelAwd = "in_wheel_awd",
+    InWheelAwdBrakes = "in_wheel_awd_brakes",
+    Brakes = "brakes",
+    RearTv = "rear_tv",
+    FrontMotor = "front_motor",
+    RearMotor = "rear_motor",
+});
+
 impl Actuators {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Actuators::InWheelAwd => "in_wheel_awd",
-            Actuators::Brakes => "brakes",
-            Actuators::RearTv => "rear_tv",
-            Actuators::InWheelAwdBrakes => "in_wheel_awd_brakes",
-            Actuators::FrontMotor => "front_motor",
-            Actuators::RearMotor => "rear_motor",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "in_wheel_awd" => Some(Actuators::InWheelAwd),
-            "brakes" => Some(Actuators::Brakes),
-            "rear_tv" => Some(Actuators::RearTv),
-            "in_wheel_awd_brakes" => Some(Actuators::InWheelAwdBrakes),
-            "front_motor" => Some(Actuators::FrontMotor),
-            "rear_motor" => Some(Actuators::RearMotor),
-            _ => None,
-        }
-    }
-
     /// Whether wheel w (fl, fr, rl, rr) has a controllable motor.
     pub fn has_motor(&self, w: usize) -> bool {
         match self {
@@ -349,6 +278,7 @@ impl Actuators {
 
 /// The prediction model's roll-over index (the output y of eq. 17).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
 pub enum RiOutput {
     /// Eq. 16 as printed: from the lateral force and the roll angle (Rajamani's approximation).
     Eq16,
@@ -363,28 +293,21 @@ pub enum RiOutput {
     LoadTransfer,
 }
 
-impl RiOutput {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            RiOutput::Eq16 => "eq16",
-            RiOutput::Suspension => "suspension",
-            RiOutput::LoadTransfer => "load_transfer",
-        }
-    }
+choices!(RiOutput {
+    Eq16 = "eq16",
+    Suspension = "suspension",
+    LoadTransfer = "load_transfer",
+});
 
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "eq16" => Some(RiOutput::Eq16),
-            "suspension" => Some(RiOutput::Suspension),
-            "load_transfer" => Some(RiOutput::LoadTransfer),
-            _ => None,
-        }
-    }
-}
-
-/// Controller tuning (docs/theory.md §6, Table 2) plus the practicalities of docs/theory.md §5.
+/// Controller tuning (docs/theory.md §6, Table 2) plus the practicalities of docs/theory.md §5,
+/// in groups (`FIELDS`' `group`): the paper's Table 2, then the options of the prediction model,
+/// the RI bound, the actuators and the QP solver. `#[repr(C)]`: the C API passes this struct
+/// itself (`RollmpcMpcTuning` in `rollmpc.h`; the choices are `#[repr(i32)]` codes, checked
+/// before they are read).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct MpcTuning {
+    // table2: The paper's Table 2.
     /// Controller sample time T_s [s].
     pub ts: f64,
     /// Prediction horizon N_p [steps].
@@ -403,18 +326,9 @@ pub struct MpcTuning {
     pub t_t: f64,
     /// Weight on (ε − ε_prev)² [-].
     pub t_eps: f64,
+    // model: The prediction model.
     /// Below this longitudinal speed the model is not valid and the controller is inactive [m/s].
     pub min_speed: f64,
-    /// Finite upper bound on the slack (docs/theory.md §5: keep every bound finite) [-].
-    pub slack_max: f64,
-    /// Iteration cap of the QP solver (the interior points' iterations, the active set's dual
-    /// steps after its hot start).
-    pub max_iter: u32,
-    /// Optional clamp of the model's initial slip angles to ±friction_limit·F_z,axle/C_α, the end
-    /// of the linear tyre range [-]; 0 turns it off (the default). It was the earlier answer to
-    /// the linear tyre's over-prediction and is kept only for comparisons: it under-predicts the
-    /// force (a brush tyre peaks at three times that slip), see docs/theory.md.
-    pub friction_limit: f64,
     /// Lateral tyre of the prediction model: `Linear` (default, the paper's eq. 12) or `Brush`
     /// (an axle brush tyre linearised at the current slip). The validation matrix chose the
     /// linear one: the brush under-predicts the RI where the road gives more than μ·F_z
@@ -422,12 +336,31 @@ pub struct MpcTuning {
     pub tyre_model: TyreModel,
     /// Road peak friction μ of the brush tyre [-] (dry asphalt about 1.0); unused by `Linear`.
     pub mu: f64,
-    /// Preview of the driver's steer [s]: the steer rate of the last sample continued over the
-    /// horizon, fading with this time constant (0: off — the paper's constant δ).
-    pub steer_preview: f64,
+    /// Optional clamp of the model's initial slip angles to ±friction_limit·F_z,axle/C_α, the end
+    /// of the linear tyre range [-]; 0 turns it off (the default). It was the earlier answer to
+    /// the linear tyre's over-prediction and is kept only for comparisons: it under-predicts the
+    /// force (a brush tyre peaks at three times that slip), see docs/theory.md.
+    pub friction_limit: f64,
     /// Estimate the axles' peak friction online from the measured lateral acceleration
     /// (`crate::friction`), starting from `mu`; false keeps `mu`.
     pub estimate_friction: bool,
+    /// Preview of the driver's steer [s]: the steer rate of the last sample continued over the
+    /// horizon, fading with this time constant (0: off — the paper's constant δ).
+    pub steer_preview: f64,
+    /// The model's RI output: eq. 16 or the suspension's load transfer.
+    pub ri_output: RiOutput,
+    /// The lateral and roll equations coupled as in a car (`mpc::couple_lateral_roll`); false
+    /// (default): the paper's App. B as printed.
+    pub roll_coupling: bool,
+    // constraint: The RI bound of eq. 20.
+    /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
+    pub ri_constraint: RiConstraint,
+    /// Finite upper bound on the slack (docs/theory.md §5: keep every bound finite) [-].
+    pub slack_max: f64,
+    // actuators: What the torques act through.
+    /// The actuator layout the torques act through (default: the paper's in-wheel motors and the
+    /// car's hydraulic brakes).
+    pub actuators: Actuators,
     /// Share κ of each front wheel's friction μ·F_z the torques may use [-]: a wheel's torque
     /// stays within κ·μ·F_z·R_e of zero (or of the driver's own request), F_z from the static
     /// load shifted by the model's current RI, so a lifted wheel gets nothing; 0 turns the cap
@@ -437,20 +370,41 @@ pub struct MpcTuning {
     /// The same for the rear wheels. Rear 0.5 keeps √(1 − κ²) = 87 % of the rear tyres' lateral
     /// grip (friction circle): a rear axle that loses it spins the car.
     pub friction_share_rear: f64,
-    /// The model's RI output: eq. 16 or the suspension's load transfer.
-    pub ri_output: RiOutput,
-    /// The actuator layout the torques act through (default: the paper's in-wheel motors and the
-    /// car's hydraulic brakes).
-    pub actuators: Actuators,
-    /// The lateral and roll equations coupled as in a car (`mpc::couple_lateral_roll`); false
-    /// (default): the paper's App. B as printed.
-    pub roll_coupling: bool,
-    /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
-    pub ri_constraint: RiConstraint,
+    // solver: The QP solver.
     /// QP solver: "active_set" (default; the dense interior point, then clarabel, re-solve a step
     /// it does not finish), "dense" (clarabel re-solves a step it does not finish) or "clarabel".
     pub solver: SolverKind,
+    /// Iteration cap of the QP solver (the interior points' iterations, the active set's dual
+    /// steps after its hot start).
+    pub max_iter: u32,
 }
+
+fields!(MpcTuning {
+    ts: "table2", "s", "controller sample time T_s";
+    n_p: "table2", "", "prediction horizon N_p [steps]";
+    n_c: "table2", "", "control window N_c [steps]";
+    ri_max: "table2", "", "soft bound on |RI| (eq. 20)";
+    r_t: "table2", "", "weight on (T - T_drv)^2 [1/(N.m)^2]";
+    r1_eps: "table2", "", "linear slack weight";
+    r2_eps: "table2", "", "quadratic slack weight";
+    t_t: "table2", "", "weight on (T - T_prev)^2 [1/(N.m)^2]";
+    t_eps: "table2", "", "weight on (eps - eps_prev)^2";
+    min_speed: "model", "m/s", "below this speed the controller is inactive";
+    tyre_model: "model", "", "lateral tyre of the prediction model";
+    mu: "model", "", "road peak friction of the brush tyre model";
+    friction_limit: "model", "", "optional slip-angle clamp (0: off)";
+    estimate_friction: "model", "", "estimate the peak friction online from a_y";
+    steer_preview: "model", "s", "fading time of the driver's steer preview (0: off)";
+    ri_output: "model", "", "the model's RI output";
+    roll_coupling: "model", "", "couple the lateral and roll equations in the model";
+    ri_constraint: "constraint", "", "what eq. 20 bounds";
+    slack_max: "constraint", "", "upper bound on the slack";
+    actuators: "actuators", "", "actuator layout";
+    friction_share_front: "actuators", "", "share of a front wheel's friction the torques may use (0: no cap)";
+    friction_share_rear: "actuators", "", "share of a rear wheel's friction the torques may use (0: no cap)";
+    solver: "solver", "", "QP solver";
+    max_iter: "solver", "", "iteration cap of the QP solver";
+});
 
 impl MpcTuning {
     fn paper_common() -> Self {
@@ -594,22 +548,43 @@ impl MpcTuning {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::schema::{Kind, Value};
 
-    /// `FIELDS` lists the struct's fields in its own order, each once (the C struct and the
-    /// Python dataclass are written in that order; their tests compare with `FIELDS`).
+    /// `FIELDS` lists each struct's fields in its own order, each once, and reads and sets
+    /// them (the C struct and the Python dataclasses are written in that order).
+    fn in_struct_order<T: Copy>(fields: &[crate::schema::Field<T>], p: T, size: usize) {
+        let offsets: Vec<usize> = fields.iter().map(|f| f.offset).collect();
+        assert!(offsets.windows(2).all(|w| w[0] < w[1]), "{offsets:?}");
+        assert!(offsets.last().unwrap() < &size);
+        let mut q = p;
+        for (i, f) in fields.iter().enumerate() {
+            let v = match f.kind {
+                Kind::Real => Value::Real(i as f64 + 0.5),
+                Kind::Int => Value::Int(i as i64 + 2),
+                Kind::Bool => Value::Bool(!matches!(f.get(&p), Value::Bool(true))),
+                Kind::Choice(names) => Value::Choice(names[names.len() - 1]),
+            };
+            f.set(&mut q, v).unwrap();
+            assert_eq!(f.get(&q), v, "{}", f.name);
+            assert!(f.set(&mut q, Value::Choice("none of them")).is_err(), "{}", f.name);
+        }
+    }
+
     #[test]
     fn fields_in_order() {
         let want: Vec<usize> = (0..VehicleParams::FIELDS.len()).map(|i| 8 * i).collect();
-        assert_eq!(VehicleParams::OFFSETS, &want[..]);
+        assert_eq!(VehicleParams::FIELDS.iter().map(|f| f.offset).collect::<Vec<_>>(), want);
         assert_eq!(std::mem::size_of::<VehicleParams>(), 8 * VehicleParams::FIELDS.len());
-        let mut p = VehicleParams::paper_equinox();
-        for (i, f) in VehicleParams::FIELDS.iter().enumerate() {
-            (f.set)(&mut p, i as f64 + 0.5);
-        }
-        for (i, f) in VehicleParams::FIELDS.iter().enumerate() {
-            assert_eq!((f.get)(&p), i as f64 + 0.5, "{}", f.name);
-        }
+        assert!(VehicleParams::FIELDS.iter().all(|f| f.kind == Kind::Real));
+        in_struct_order(VehicleParams::FIELDS, VehicleParams::paper_equinox(), std::mem::size_of::<VehicleParams>());
+        in_struct_order(MpcTuning::FIELDS, MpcTuning::paper_simulation(), std::mem::size_of::<MpcTuning>());
+        let e = crate::estimator::EstimatorTuning::paper_simulation();
+        in_struct_order(crate::estimator::EstimatorTuning::FIELDS, e, std::mem::size_of_val(&e));
+        assert_eq!(MpcTuning::field("actuators").unwrap().kind, Kind::Choice(Actuators::NAMES));
+        assert_eq!(Actuators::parse("rear_tv"), Some(Actuators::RearTv));
+        assert_eq!(Actuators::RearTv.as_str(), "rear_tv");
     }
+
     use crate::error::RollError;
 
     #[test]

@@ -19,6 +19,7 @@ use crate::params::{VehicleParams, G};
 
 /// Which lateral tyre the prediction model uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
 pub enum TyreModel {
     /// The paper's eq. 12, F = C_α·α, as printed.
     Linear,
@@ -26,22 +27,10 @@ pub enum TyreModel {
     Brush,
 }
 
-impl TyreModel {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            TyreModel::Linear => "linear",
-            TyreModel::Brush => "brush",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "linear" => Some(TyreModel::Linear),
-            "brush" => Some(TyreModel::Brush),
-            _ => None,
-        }
-    }
-}
+crate::schema::choices!(TyreModel {
+    Linear = "linear",
+    Brush = "brush",
+});
 
 /// The affine axle forces F_i ≈ c_i·α_i + d_i the model uses, per axle (front, rear).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -6,10 +6,7 @@ use std::cell::RefCell;
 use std::ffi::{c_char, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use rollcore::{
-    Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, RollEstimator,
-    RolloverMpc, SolverKind, TyreModel, VehicleParams,
-};
+use rollcore::{EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RollError, RollEstimator, RolloverMpc, VehicleParams};
 
 use rollcore::{MpcOutput, MpcStatus};
 
@@ -60,76 +57,19 @@ pub fn ri_summary(out: &MpcOutput) -> (f64, f64) {
     (first, out.ri_predicted.iter().fold(0.0f64, |a, x| a.max(x.abs())))
 }
 
-pub const ROLLMPC_SOLVER_DENSE: i32 = 0;
-pub const ROLLMPC_SOLVER_CLARABEL: i32 = 1;
-pub const ROLLMPC_SOLVER_ACTIVE_SET: i32 = 2;
-pub const ROLLMPC_TYRE_LINEAR: i32 = 0;
-pub const ROLLMPC_TYRE_BRUSH: i32 = 1;
-pub const ROLLMPC_RI_CONSTRAINT_CAR: i32 = 0;
-pub const ROLLMPC_RI_CONSTRAINT_AXLE: i32 = 1;
-pub const ROLLMPC_RI_OUTPUT_EQ16: i32 = 0;
-pub const ROLLMPC_RI_OUTPUT_SUSPENSION: i32 = 1;
-pub const ROLLMPC_RI_OUTPUT_LOAD_TRANSFER: i32 = 2;
-pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD: i32 = 0;
-pub const ROLLMPC_ACTUATORS_IN_WHEEL_AWD_BRAKES: i32 = 1;
-pub const ROLLMPC_ACTUATORS_BRAKES: i32 = 2;
-pub const ROLLMPC_ACTUATORS_REAR_TV: i32 = 3;
-pub const ROLLMPC_ACTUATORS_FRONT_MOTOR: i32 = 4;
-pub const ROLLMPC_ACTUATORS_REAR_MOTOR: i32 = 5;
 
 /// Vehicle parameters of the prediction model: rollcore's `VehicleParams` itself (`#[repr(C)]`,
 /// every field an f64 in its order; `RollmpcVehicleParams` in the header, cbindgen.toml renames
 /// it), so the C struct has no mirror to keep in step.
 pub use rollcore::VehicleParams as RollmpcVehicleParams;
 
-/// MPC tuning (docs/theory.md §5, §6); fields as `rollmpc.MpcTuning`, the string choices as
-/// `ROLLMPC_SOLVER_*`, `ROLLMPC_TYRE_*`, `ROLLMPC_RI_*`, `ROLLMPC_ACTUATORS_*` codes and the
-/// booleans as 0/1.
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct RollmpcMpcTuning {
-    pub ts: f64,
-    pub n_p: u32,
-    pub n_c: u32,
-    pub ri_max: f64,
-    pub r_t: f64,
-    pub r1_eps: f64,
-    pub r2_eps: f64,
-    pub t_t: f64,
-    pub t_eps: f64,
-    pub min_speed: f64,
-    pub slack_max: f64,
-    pub max_iter: u32,
-    pub friction_limit: f64,
-    pub tyre_model: i32,
-    pub mu: f64,
-    pub steer_preview: f64,
-    pub estimate_friction: i32,
-    pub friction_share_front: f64,
-    pub friction_share_rear: f64,
-    pub ri_output: i32,
-    pub actuators: i32,
-    pub roll_coupling: i32,
-    pub ri_constraint: i32,
-    pub solver: i32,
-}
-
-/// Estimator tuning (docs/theory.md §3, §6); fields as `rollmpc.EstimatorTuning`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct RollmpcEstimatorTuning {
-    pub f1: f64,
-    pub f2: f64,
-    pub eta1: f64,
-    pub eta2: f64,
-    pub gamma_u: f64,
-    pub gamma_l: f64,
-    pub xi: f64,
-    pub n_a: u32,
-    pub imu_height: f64,
-    pub imu_x: f64,
-    pub min_speed: f64,
-}
+/// MPC tuning and estimator tuning: rollcore's structs themselves (`#[repr(C)]`, in their
+/// schema's order; `RollmpcMpcTuning`, `RollmpcEstimatorTuning` in the header), the choices as
+/// `ROLLMPC_SOLVER_*`, `ROLLMPC_TYRE_*`, `ROLLMPC_RI_*`, `ROLLMPC_ACTUATORS_*` codes (int32_t,
+/// the index of the choice's name in `rollmpc.MpcTuning`'s list) and the booleans as C `bool`.
+/// A caller's codes and booleans are checked (`rollcore::schema::check_raw`) before the struct
+/// is read: a value outside them is `ROLLMPC_ERR_INVALID_PARAMETER` naming the field.
+pub use rollcore::{EstimatorTuning as RollmpcEstimatorTuning, MpcTuning as RollmpcMpcTuning};
 
 /// One estimator sample (SI): dt [s], rates [rad/s], accelerations [m/s²], speeds [m/s],
 /// road bank [rad].
@@ -248,16 +188,6 @@ unsafe fn w<'a, T>(p: *mut T, name: &str) -> Result<&'a mut T, Fail> {
     p.as_mut().ok_or_else(|| null(name))
 }
 
-fn choice<T>(field: &'static str, code: i32, table: &[T]) -> Result<T, Fail>
-where
-    T: Copy,
-{
-    usize::try_from(code)
-        .ok()
-        .and_then(|i| table.get(i).copied())
-        .ok_or_else(|| Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter {field} = {code}: must be 0..={}", table.len() - 1)))
-}
-
 fn flag(field: &'static str, v: i32) -> Result<bool, Fail> {
     match v {
         0 => Ok(false),
@@ -266,111 +196,16 @@ fn flag(field: &'static str, v: i32) -> Result<bool, Fail> {
     }
 }
 
-const SOLVERS: [SolverKind; 3] = [SolverKind::Dense, SolverKind::Clarabel, SolverKind::ActiveSet];
-const TYRES: [TyreModel; 2] = [TyreModel::Linear, TyreModel::Brush];
-const RI_CONSTRAINTS: [RiConstraint; 2] = [RiConstraint::Car, RiConstraint::Axle];
-const RI_OUTPUTS: [RiOutput; 3] = [RiOutput::Eq16, RiOutput::Suspension, RiOutput::LoadTransfer];
-const ACTUATORS: [Actuators; 6] = [
-    Actuators::InWheelAwd,
-    Actuators::InWheelAwdBrakes,
-    Actuators::Brakes,
-    Actuators::RearTv,
-    Actuators::FrontMotor,
-    Actuators::RearMotor,
-];
-
-fn code_in<T: PartialEq>(table: &[T], v: &T) -> i32 {
-    table.iter().position(|x| x == v).map(|i| i as i32).unwrap_or(-1)
-}
-
-fn mpc_tuning(c: &RollmpcMpcTuning) -> Result<MpcTuning, Fail> {
-    Ok(MpcTuning {
-        ts: c.ts,
-        n_p: c.n_p as usize,
-        n_c: c.n_c as usize,
-        ri_max: c.ri_max,
-        r_t: c.r_t,
-        r1_eps: c.r1_eps,
-        r2_eps: c.r2_eps,
-        t_t: c.t_t,
-        t_eps: c.t_eps,
-        min_speed: c.min_speed,
-        slack_max: c.slack_max,
-        max_iter: c.max_iter,
-        friction_limit: c.friction_limit,
-        tyre_model: choice("tyre_model", c.tyre_model, &TYRES)?,
-        mu: c.mu,
-        steer_preview: c.steer_preview,
-        estimate_friction: flag("estimate_friction", c.estimate_friction)?,
-        friction_share_front: c.friction_share_front,
-        friction_share_rear: c.friction_share_rear,
-        ri_output: choice("ri_output", c.ri_output, &RI_OUTPUTS)?,
-        actuators: choice("actuators", c.actuators, &ACTUATORS)?,
-        roll_coupling: flag("roll_coupling", c.roll_coupling)?,
-        ri_constraint: choice("ri_constraint", c.ri_constraint, &RI_CONSTRAINTS)?,
-        solver: choice("solver", c.solver, &SOLVERS)?,
-    })
-}
-
-fn c_mpc_tuning(t: &MpcTuning) -> RollmpcMpcTuning {
-    RollmpcMpcTuning {
-        ts: t.ts,
-        n_p: t.n_p as u32,
-        n_c: t.n_c as u32,
-        ri_max: t.ri_max,
-        r_t: t.r_t,
-        r1_eps: t.r1_eps,
-        r2_eps: t.r2_eps,
-        t_t: t.t_t,
-        t_eps: t.t_eps,
-        min_speed: t.min_speed,
-        slack_max: t.slack_max,
-        max_iter: t.max_iter,
-        friction_limit: t.friction_limit,
-        tyre_model: code_in(&TYRES, &t.tyre_model),
-        mu: t.mu,
-        steer_preview: t.steer_preview,
-        estimate_friction: t.estimate_friction as i32,
-        friction_share_front: t.friction_share_front,
-        friction_share_rear: t.friction_share_rear,
-        ri_output: code_in(&RI_OUTPUTS, &t.ri_output),
-        actuators: code_in(&ACTUATORS, &t.actuators),
-        roll_coupling: t.roll_coupling as i32,
-        ri_constraint: code_in(&RI_CONSTRAINTS, &t.ri_constraint),
-        solver: code_in(&SOLVERS, &t.solver),
+/// A caller's parameter set, its Bool and Choice fields checked before it is read.
+///
+/// # Safety
+/// `p` is NULL or points at a readable `T`.
+unsafe fn checked<T: Copy>(p: *const T, fields: &[rollcore::Field<T>], name: &str) -> Result<T, Fail> {
+    if p.is_null() {
+        return Err(null(name));
     }
-}
-
-fn estimator_tuning(c: &RollmpcEstimatorTuning) -> EstimatorTuning {
-    EstimatorTuning {
-        f1: c.f1,
-        f2: c.f2,
-        eta1: c.eta1,
-        eta2: c.eta2,
-        gamma_u: c.gamma_u,
-        gamma_l: c.gamma_l,
-        xi: c.xi,
-        n_a: c.n_a as usize,
-        imu_height: c.imu_height,
-        imu_x: c.imu_x,
-        min_speed: c.min_speed,
-    }
-}
-
-fn c_estimator_tuning(t: &EstimatorTuning) -> RollmpcEstimatorTuning {
-    RollmpcEstimatorTuning {
-        f1: t.f1,
-        f2: t.f2,
-        eta1: t.eta1,
-        eta2: t.eta2,
-        gamma_u: t.gamma_u,
-        gamma_l: t.gamma_l,
-        xi: t.xi,
-        n_a: t.n_a as u32,
-        imu_height: t.imu_height,
-        imu_x: t.imu_x,
-        min_speed: t.min_speed,
-    }
+    rollcore::schema::check_raw(p, fields)?;
+    Ok(p.read())
 }
 
 /// The library's version, e.g. "0.1.0" (static string).
@@ -418,7 +253,7 @@ pub unsafe extern "C" fn rollmpc_vehicle_params_paper_equinox(out: *mut VehicleP
 /// # Safety
 /// `out` must be NULL or point to writable memory for one struct.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut RollmpcMpcTuning) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut MpcTuning) -> i32 {
     guard(|| {
         let t = match which {
             0 => MpcTuning::paper_simulation(),
@@ -426,7 +261,7 @@ pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut RollmpcM
             2 => MpcTuning::paper_flick(),
             _ => return Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter which = {which}: must be 0, 1 or 2"))),
         };
-        *w(out, "out")? = c_mpc_tuning(&t);
+        *w(out, "out")? = t;
         Ok(())
     })
 }
@@ -436,14 +271,14 @@ pub unsafe extern "C" fn rollmpc_mpc_tuning_paper(which: i32, out: *mut RollmpcM
 /// # Safety
 /// `out` must be NULL or point to writable memory for one struct.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(which: i32, out: *mut RollmpcEstimatorTuning) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(which: i32, out: *mut EstimatorTuning) -> i32 {
     guard(|| {
         let t = match which {
             0 => EstimatorTuning::paper_simulation(),
             1 => EstimatorTuning::paper_experiment(),
             _ => return Err(Fail(ROLLMPC_ERR_INVALID_PARAMETER, format!("invalid parameter which = {which}: must be 0 or 1"))),
         };
-        *w(out, "out")? = c_estimator_tuning(&t);
+        *w(out, "out")? = t;
         Ok(())
     })
 }
@@ -454,12 +289,12 @@ pub unsafe extern "C" fn rollmpc_estimator_tuning_paper(which: i32, out: *mut Ro
 /// # Safety
 /// Pointers must be NULL or valid for the struct they name.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_mpc_new(vehicle: *const VehicleParams, tuning: *const RollmpcMpcTuning, out: *mut *mut RollmpcMpc) -> i32 {
+pub unsafe extern "C" fn rollmpc_mpc_new(vehicle: *const VehicleParams, tuning: *const MpcTuning, out: *mut *mut RollmpcMpc) -> i32 {
     guard(|| {
         let out = w(out, "out")?;
         *out = std::ptr::null_mut();
         let veh = *r(vehicle, "vehicle")?;
-        let tune = mpc_tuning(r(tuning, "tuning")?)?;
+        let tune = checked(tuning, MpcTuning::FIELDS, "tuning")?;
         let inner = RolloverMpc::new(veh, tune)?;
         *out = Box::into_raw(Box::new(RollmpcMpc { inner }));
         Ok(())
@@ -571,12 +406,12 @@ pub unsafe extern "C" fn rollmpc_mpc_free(mpc: *mut RollmpcMpc) {
 /// # Safety
 /// Pointers must be NULL or valid for the struct they name.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const VehicleParams, tuning: *const RollmpcEstimatorTuning, out: *mut *mut RollmpcEstimator) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const VehicleParams, tuning: *const EstimatorTuning, out: *mut *mut RollmpcEstimator) -> i32 {
     guard(|| {
         let out = w(out, "out")?;
         *out = std::ptr::null_mut();
         let veh = *r(vehicle, "vehicle")?;
-        let tune = estimator_tuning(r(tuning, "tuning")?);
+        let tune = checked(tuning, EstimatorTuning::FIELDS, "tuning")?;
         let inner = RollEstimator::new(&veh, tune)?;
         *out = Box::into_raw(Box::new(RollmpcEstimator { inner }));
         Ok(())
@@ -669,6 +504,7 @@ pub fn last_error() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rollcore::Actuators;
 
     fn defaults() -> (RollmpcVehicleParams, RollmpcMpcTuning, RollmpcEstimatorTuning) {
         let mut v = std::mem::MaybeUninit::uninit();
@@ -708,8 +544,8 @@ mod tests {
     fn presets_round_trip_through_the_c_structs() {
         let (v, t, e) = defaults();
         assert_eq!(v, VehicleParams::paper_equinox());
-        assert_eq!(mpc_tuning(&t).ok().unwrap(), MpcTuning::paper_simulation());
-        assert_eq!(estimator_tuning(&e), EstimatorTuning::paper_simulation());
+        assert_eq!(t, MpcTuning::paper_simulation());
+        assert_eq!(e, EstimatorTuning::paper_simulation());
     }
 
     #[test]
@@ -724,10 +560,18 @@ mod tests {
             assert!(last_error().contains("h_cg"), "{}", last_error());
             assert!(h.is_null());
             v.h_cg = 0.747;
-            t.actuators = 9;
-            assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
+            // a C caller's code outside the choices (written as the bytes a C compiler stores)
+            let mut bytes = t;
+            let at = MpcTuning::field("actuators").unwrap().offset;
+            std::ptr::from_mut(&mut bytes).cast::<u8>().add(at).cast::<i32>().write_unaligned(9);
+            assert_eq!(rollmpc_mpc_new(&v, std::ptr::from_ref(&bytes).cast(), &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
             assert!(last_error().contains("actuators = 9"), "{}", last_error());
-            t.actuators = ROLLMPC_ACTUATORS_BRAKES;
+            let at = MpcTuning::field("roll_coupling").unwrap().offset;
+            let mut bytes = t;
+            std::ptr::from_mut(&mut bytes).cast::<u8>().add(at).write(2);
+            assert_eq!(rollmpc_mpc_new(&v, std::ptr::from_ref(&bytes).cast(), &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
+            assert!(last_error().contains("roll_coupling = 2"), "{}", last_error());
+            t.actuators = Actuators::Brakes;
             assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_OK);
             assert_eq!(last_error(), "");
             let mut inp = RollmpcMpcInput { u: 20.0, v: 0.0, yaw_rate: 0.3, roll: 0.05, roll_rate: 0.1, steer: 0.05, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: 0.0, has_lateral_accel: 0 };

@@ -7,7 +7,7 @@
 //! path (`update_tolerant`, `step_tolerant`) and the `status` output says `degraded`.
 
 use rollcore::estimator::DEGRADED_LOW_SPEED;
-use rollcore::{EstimatorInput, MpcInput, RollEstimator, RolloverMpc};
+use rollcore::{EstimatorInput, MpcInput, RollEstimator, RolloverMpc, Value};
 
 use crate::capi::{ri_summary, status_code, ROLLMPC_STATUS_DEGRADED, ROLLMPC_STATUS_INACTIVE};
 use crate::table::*;
@@ -82,9 +82,9 @@ impl Instance {
             Var::RealOutput(i) => REAL_OUTPUTS[i].0,
             Var::IntOutput(i) => INT_OUTPUTS[i].0,
             Var::RealParam(i) => real_params()[i].name,
-            Var::IntParam(i) => INT_PARAMS[i].name,
-            Var::BoolParam(i) => BOOL_PARAMS[i].name,
-            Var::StrParam(i) => STR_PARAMS[i].name,
+            Var::IntParam(i) => int_params()[i].name,
+            Var::BoolParam(i) => bool_params()[i].name,
+            Var::StrParam(i) => str_params()[i].name,
         }
     }
 
@@ -96,7 +96,7 @@ impl Instance {
         match Self::var(vr)? {
             Var::Input(i) => Ok(self.inputs[i]),
             Var::RealOutput(i) => Ok(self.real_out[i]),
-            Var::RealParam(i) => Ok(real_params()[i].get(&self.params)),
+            Var::RealParam(i) => Ok(real_params()[i].real(&self.params)),
             v => Err(Self::wrong_type(v, "Real")),
         }
     }
@@ -113,7 +113,7 @@ impl Instance {
                 if !x.is_finite() {
                     return Err(format!("parameter {} = {x}: must be finite", real_params()[i].name));
                 }
-                real_params()[i].set(&mut self.params, x)
+                real_params()[i].set(&mut self.params, Value::Real(x))?
             }
             v => return Err(Self::wrong_type(v, "Real")),
         }
@@ -123,7 +123,7 @@ impl Instance {
     pub fn get_integer(&self, vr: u32) -> Result<i32, String> {
         match Self::var(vr)? {
             Var::IntOutput(i) => Ok(self.int_out[i]),
-            Var::IntParam(i) => Ok((INT_PARAMS[i].get)(&self.params) as i32),
+            Var::IntParam(i) => Ok(int_params()[i].int(&self.params) as i32),
             v => Err(Self::wrong_type(v, "Integer")),
         }
     }
@@ -133,9 +133,8 @@ impl Instance {
         self.settable(var)?;
         match var {
             Var::IntParam(i) => {
-                let n = u32::try_from(x).map_err(|_| format!("parameter {} = {x}: must be >= 0", INT_PARAMS[i].name))?;
-                (INT_PARAMS[i].set)(&mut self.params, n);
-                Ok(())
+                let n = u32::try_from(x).map_err(|_| format!("parameter {} = {x}: must be >= 0", int_params()[i].name))?;
+                int_params()[i].set(&mut self.params, Value::Int(n as i64))
             }
             v => Err(Self::wrong_type(v, "Integer")),
         }
@@ -143,7 +142,7 @@ impl Instance {
 
     pub fn get_boolean(&self, vr: u32) -> Result<bool, String> {
         match Self::var(vr)? {
-            Var::BoolParam(i) => Ok((BOOL_PARAMS[i].get)(&self.params)),
+            Var::BoolParam(i) => Ok(bool_params()[i].boolean(&self.params)),
             v => Err(Self::wrong_type(v, "Boolean")),
         }
     }
@@ -153,8 +152,7 @@ impl Instance {
         self.settable(var)?;
         match var {
             Var::BoolParam(i) => {
-                (BOOL_PARAMS[i].set)(&mut self.params, x);
-                Ok(())
+                bool_params()[i].set(&mut self.params, Value::Bool(x))
             }
             v => Err(Self::wrong_type(v, "Boolean")),
         }
@@ -162,7 +160,7 @@ impl Instance {
 
     pub fn get_string(&self, vr: u32) -> Result<&'static str, String> {
         match Self::var(vr)? {
-            Var::StrParam(i) => Ok((STR_PARAMS[i].get)(&self.params)),
+            Var::StrParam(i) => Ok(str_params()[i].choice(&self.params)),
             v => Err(Self::wrong_type(v, "String")),
         }
     }
@@ -172,8 +170,7 @@ impl Instance {
         self.settable(var)?;
         match var {
             Var::StrParam(i) => {
-                let r = &STR_PARAMS[i];
-                (r.set)(&mut self.params, s).ok_or_else(|| format!("parameter {} = {s:?}: must be one of {}", r.name, r.choices.join(", ")))
+                str_params()[i].set(&mut self.params, Value::Choice(s))
             }
             v => Err(Self::wrong_type(v, "String")),
         }
@@ -328,7 +325,9 @@ mod tests {
         g.set_real(vr_param("estimator.min_speed"), -3.0).unwrap();
         g.enter_initialization().unwrap();
         assert!(g.exit_initialization().unwrap_err().contains("estimator.min_speed"));
-        assert!(g.set_string(VR_STR_PARAM, "simplex").unwrap_err().contains("mpc.solver"));
+        let solver = VR_STR_PARAM + str_params().iter().position(|r| r.name == "mpc.solver").unwrap() as u32;
+        let e = g.set_string(solver, "simplex").unwrap_err();
+        assert!(e.contains("mpc.solver = \"simplex\"") && e.contains("active_set"), "{e}");
         assert!(g.set_integer(VR_INT_PARAM, -1).unwrap_err().contains("mpc.n_p"));
         assert!(g.set_real(VR_REAL_OUTPUT, 1.0).unwrap_err().contains("output"));
         assert!(g.get_integer(VR_INPUT).unwrap_err().contains("not a Integer") || g.get_integer(VR_INPUT).is_err());

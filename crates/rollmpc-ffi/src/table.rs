@@ -6,7 +6,7 @@
 //! start values from `resources/rollmpc_parameters.txt`; `modelDescription.xml` and that file are
 //! both written from this table (`model_description`, `resource_text`), so they cannot disagree.
 
-use rollcore::{Actuators, EstimatorTuning, MpcTuning, RiConstraint, RiOutput, SolverKind, TyreModel, VehicleParams};
+use rollcore::{EstimatorTuning, Field, Kind, MpcTuning, Value, VehicleParams};
 
 /// Everything an FMU instance is parameterised by.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,173 +27,106 @@ impl Default for Params {
     }
 }
 
-/// A Real parameter: name, unit (a key of `UNITS`, "" for none), description, access.
-pub struct RealParam {
+/// Which parameter set a parameter belongs to, and its field there (`T::FIELDS`, the schema
+/// every interface reads).
+#[derive(Clone, Copy)]
+enum Of {
+    Vehicle(&'static Field<VehicleParams>),
+    Mpc(&'static Field<MpcTuning>),
+    Estimator(&'static Field<EstimatorTuning>),
+}
+
+/// A parameter of the FMU: `vehicle.<field>`, `mpc.<field>` or `estimator.<field>`, of the
+/// field's kind (Real, Integer, Boolean, String naming one of its choices).
+pub struct Param {
     pub name: &'static str,
     pub unit: &'static str,
     pub description: &'static str,
-    access: RealAccess,
+    pub kind: Kind,
+    of: Of,
 }
 
-/// Where a Real parameter lives: a field of `VehicleParams` by its schema
-/// (`VehicleParams::FIELDS`, one list for every interface), or a field the table names itself.
-#[derive(Clone, Copy)]
-enum RealAccess {
-    Vehicle(&'static rollcore::RealField<VehicleParams>),
-    Own(fn(&Params) -> f64, fn(&mut Params, f64)),
-}
-
-impl RealParam {
-    pub fn get(&self, p: &Params) -> f64 {
-        match self.access {
-            RealAccess::Vehicle(f) => (f.get)(&p.vehicle),
-            RealAccess::Own(get, _) => get(p),
+impl Param {
+    pub fn get(&self, p: &Params) -> Value<'static> {
+        match self.of {
+            Of::Vehicle(f) => f.get(&p.vehicle),
+            Of::Mpc(f) => f.get(&p.mpc),
+            Of::Estimator(f) => f.get(&p.estimator),
         }
     }
 
-    pub fn set(&self, p: &mut Params, x: f64) {
-        match self.access {
-            RealAccess::Vehicle(f) => (f.set)(&mut p.vehicle, x),
-            RealAccess::Own(_, set) => set(p, x),
+    /// Sets the parameter; a value of another kind, a negative count or an unknown choice is an
+    /// error naming it and, for a choice, the choices (ranges are checked with the whole set).
+    pub fn set(&self, p: &mut Params, v: Value<'_>) -> Result<(), String> {
+        let r = match self.of {
+            Of::Vehicle(f) => f.set(&mut p.vehicle, v),
+            Of::Mpc(f) => f.set(&mut p.mpc, v),
+            Of::Estimator(f) => f.set(&mut p.estimator, v),
+        };
+        r.map_err(|e| match (self.kind, v) {
+            (Kind::Choice(names), Value::Choice(c)) => format!("parameter {} = {c:?}: must be one of {}", self.name, names.join(", ")),
+            _ => format!("parameter {}: {e}", self.name),
+        })
+    }
+
+    pub fn real(&self, p: &Params) -> f64 {
+        match self.get(p) {
+            Value::Real(x) => x,
+            _ => f64::NAN,
+        }
+    }
+
+    pub fn int(&self, p: &Params) -> i64 {
+        match self.get(p) {
+            Value::Int(i) => i,
+            _ => 0,
+        }
+    }
+
+    pub fn boolean(&self, p: &Params) -> bool {
+        matches!(self.get(p), Value::Bool(true))
+    }
+
+    pub fn choice(&self, p: &Params) -> &'static str {
+        match self.get(p) {
+            Value::Choice(c) => c,
+            _ => "",
         }
     }
 }
 
-/// An Integer parameter (counts): set refuses negative values, validation checks the rest.
-pub struct IntParam {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub get: fn(&Params) -> i64,
-    pub set: fn(&mut Params, u32),
-}
-
-pub struct BoolParam {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub get: fn(&Params) -> bool,
-    pub set: fn(&mut Params, bool),
-}
-
-/// A String parameter naming one of a few choices (the Python API's strings).
-pub struct StrParam {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub choices: &'static [&'static str],
-    pub get: fn(&Params) -> &'static str,
-    /// None: not one of `choices`.
-    pub set: fn(&mut Params, &str) -> Option<()>,
-}
-
-macro_rules! real {
-    ($g:ident . $f:ident, $unit:expr, $desc:expr) => {
-        RealParam {
-            name: concat!(stringify!($g), ".", stringify!($f)),
-            unit: $unit,
-            description: $desc,
-            access: RealAccess::Own(|p: &Params| p.$g.$f, |p: &mut Params, x: f64| p.$g.$f = x),
-        }
-    };
-}
-
-macro_rules! int {
-    ($g:ident . $f:ident, $desc:expr) => {
-        IntParam {
-            name: concat!(stringify!($g), ".", stringify!($f)),
-            description: $desc,
-            get: |p: &Params| p.$g.$f as i64,
-            set: |p: &mut Params, x: u32| p.$g.$f = x as _,
-        }
-    };
-}
-
-macro_rules! boolean {
-    ($g:ident . $f:ident, $desc:expr) => {
-        BoolParam {
-            name: concat!(stringify!($g), ".", stringify!($f)),
-            description: $desc,
-            get: |p: &Params| p.$g.$f,
-            set: |p: &mut Params, x: bool| p.$g.$f = x,
-        }
-    };
-}
-
-macro_rules! choice {
-    ($g:ident . $f:ident, $ty:ident, [$($c:expr),+], $desc:expr) => {
-        StrParam {
-            name: concat!(stringify!($g), ".", stringify!($f)),
-            description: $desc,
-            choices: &[$($c),+],
-            get: |p: &Params| p.$g.$f.as_str(),
-            set: |p: &mut Params, s: &str| $ty::parse(s).map(|v| p.$g.$f = v),
-        }
-    };
-}
-
-/// The MPC's and the estimator's Real parameters; `real_params` puts the vehicle's before them.
-static OWN_REAL_PARAMS: &[RealParam] = &[
-    real!(mpc.ts, "s", "controller sample time T_s"),
-    real!(mpc.ri_max, "", "soft bound on |RI| (eq. 20)"),
-    real!(mpc.r_t, "", "weight on (T - T_drv)^2 [1/(N.m)^2]"),
-    real!(mpc.r1_eps, "", "linear slack weight"),
-    real!(mpc.r2_eps, "", "quadratic slack weight"),
-    real!(mpc.t_t, "", "weight on (T - T_prev)^2 [1/(N.m)^2]"),
-    real!(mpc.t_eps, "", "weight on (eps - eps_prev)^2"),
-    real!(mpc.min_speed, "m/s", "below this speed the controller is inactive"),
-    real!(mpc.slack_max, "", "upper bound on the slack"),
-    real!(mpc.friction_limit, "", "optional slip-angle clamp (0: off)"),
-    real!(mpc.mu, "", "road peak friction of the brush tyre model"),
-    real!(mpc.steer_preview, "s", "fading time of the driver's steer preview (0: off)"),
-    real!(mpc.friction_share_front, "", "share of a front wheel's friction the torques may use (0: no cap)"),
-    real!(mpc.friction_share_rear, "", "share of a rear wheel's friction the torques may use (0: no cap)"),
-    real!(estimator.f1, "1/s", "filter coefficient f1"),
-    real!(estimator.f2, "1/s", "filter coefficient f2"),
-    real!(estimator.eta1, "1/s", "observer gain eta1"),
-    real!(estimator.eta2, "1/s", "observer gain eta2"),
-    real!(estimator.gamma_u, "", "upper bound of the roll-dynamics weight"),
-    real!(estimator.gamma_l, "", "lower bound of the roll-dynamics weight"),
-    real!(estimator.xi, "", "transition rate of the weight with the variance of |a_y| [s4/m2]"),
-    real!(estimator.imu_height, "m", "accelerometer height above the roll axis"),
-    real!(estimator.imu_x, "m", "accelerometer distance ahead of the C.G."),
-    real!(estimator.min_speed, "m/s", "below this speed the estimator uses eq. 3 alone"),
-];
-
-/// Every Real parameter: `vehicle.<field>` for each field of `VehicleParams::FIELDS` (in its
-/// order), then the MPC's and the estimator's.
-pub fn real_params() -> &'static [RealParam] {
-    static ALL: std::sync::OnceLock<Vec<RealParam>> = std::sync::OnceLock::new();
+/// Every parameter, in the schemas' order (the vehicle's, the MPC's, the estimator's).
+fn params() -> &'static [Param] {
+    static ALL: std::sync::OnceLock<Vec<Param>> = std::sync::OnceLock::new();
     ALL.get_or_init(|| {
-        VehicleParams::FIELDS
-            .iter()
-            .map(|f| RealParam {
-                name: Box::leak(format!("vehicle.{}", f.name).into_boxed_str()),
-                unit: f.unit,
-                description: f.description,
-                access: RealAccess::Vehicle(f),
-            })
-            .chain(OWN_REAL_PARAMS.iter().map(|r| RealParam { name: r.name, unit: r.unit, description: r.description, access: r.access }))
-            .collect()
+        fn param<T>(set: &str, f: &'static Field<T>, of: Of) -> Param {
+            Param { name: Box::leak(format!("{set}.{}", f.name).into_boxed_str()), unit: f.unit, description: f.description, kind: f.kind, of }
+        }
+        let v = VehicleParams::FIELDS.iter().map(|f| param("vehicle", f, Of::Vehicle(f)));
+        let m = MpcTuning::FIELDS.iter().map(|f| param("mpc", f, Of::Mpc(f)));
+        let e = EstimatorTuning::FIELDS.iter().map(|f| param("estimator", f, Of::Estimator(f)));
+        v.chain(m).chain(e).collect()
     })
 }
 
-pub static INT_PARAMS: &[IntParam] = &[
-    int!(mpc.n_p, "prediction horizon [steps]"),
-    int!(mpc.n_c, "control window [steps]"),
-    int!(mpc.max_iter, "iteration cap of the QP solver"),
-    int!(estimator.n_a, "window of the moving variance of |a_y| [samples]"),
-];
+/// The parameters of one FMI type, in `params()`' order (their value references count from
+/// `VR_*_PARAM` in this order).
+fn of_kind(which: fn(Kind) -> bool) -> Vec<&'static Param> {
+    params().iter().filter(|p| which(p.kind)).collect()
+}
 
-pub static BOOL_PARAMS: &[BoolParam] = &[
-    boolean!(mpc.estimate_friction, "estimate the peak friction online from a_y"),
-    boolean!(mpc.roll_coupling, "couple the lateral and roll equations in the model"),
-];
-
-pub static STR_PARAMS: &[StrParam] = &[
-    choice!(mpc.solver, SolverKind, ["dense", "clarabel", "active_set"], "QP solver"),
-    choice!(mpc.tyre_model, TyreModel, ["linear", "brush"], "lateral tyre of the prediction model"),
-    choice!(mpc.ri_constraint, RiConstraint, ["car", "axle"], "what eq. 20 bounds"),
-    choice!(mpc.ri_output, RiOutput, ["eq16", "suspension", "load_transfer"], "the model's RI output"),
-    choice!(mpc.actuators, Actuators, ["in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor"], "actuator layout"),
-];
+macro_rules! kind_list {
+    ($name:ident, $pat:pat) => {
+        pub fn $name() -> &'static [&'static Param] {
+            static L: std::sync::OnceLock<Vec<&'static Param>> = std::sync::OnceLock::new();
+            L.get_or_init(|| of_kind(|k| matches!(k, $pat)))
+        }
+    };
+}
+kind_list!(real_params, Kind::Real);
+kind_list!(int_params, Kind::Int);
+kind_list!(bool_params, Kind::Bool);
+kind_list!(str_params, Kind::Choice(_));
 
 /// Real inputs, value references 0..12 in this order.
 pub static INPUTS: &[(&str, &str, &str)] = &[
@@ -285,9 +218,9 @@ impl Var {
             .or_else(|| within(VR_REAL_OUTPUT, REAL_OUTPUTS.len()).map(Var::RealOutput))
             .or_else(|| within(VR_INT_OUTPUT, INT_OUTPUTS.len()).map(Var::IntOutput))
             .or_else(|| within(VR_REAL_PARAM, real_params().len()).map(Var::RealParam))
-            .or_else(|| within(VR_INT_PARAM, INT_PARAMS.len()).map(Var::IntParam))
-            .or_else(|| within(VR_BOOL_PARAM, BOOL_PARAMS.len()).map(Var::BoolParam))
-            .or_else(|| within(VR_STR_PARAM, STR_PARAMS.len()).map(Var::StrParam))
+            .or_else(|| within(VR_INT_PARAM, int_params().len()).map(Var::IntParam))
+            .or_else(|| within(VR_BOOL_PARAM, bool_params().len()).map(Var::BoolParam))
+            .or_else(|| within(VR_STR_PARAM, str_params().len()).map(Var::StrParam))
     }
 }
 
@@ -323,16 +256,16 @@ fn real_text(x: f64) -> String {
 pub fn resource_text(p: &Params, guid: &str) -> String {
     let mut s = format!("# rollmpc FMU start values (written by rollmpc fmu; read at fmi2Instantiate)\nguid = {guid}\n");
     for r in real_params() {
-        s += &format!("{} = {}\n", r.name, real_text(r.get(p)));
+        s += &format!("{} = {}\n", r.name, real_text(r.real(p)));
     }
-    for r in INT_PARAMS {
-        s += &format!("{} = {}\n", r.name, (r.get)(p));
+    for r in int_params() {
+        s += &format!("{} = {}\n", r.name, r.int(p));
     }
-    for r in BOOL_PARAMS {
-        s += &format!("{} = {}\n", r.name, (r.get)(p));
+    for r in bool_params() {
+        s += &format!("{} = {}\n", r.name, r.boolean(p));
     }
-    for r in STR_PARAMS {
-        s += &format!("{} = {}\n", r.name, (r.get)(p));
+    for r in str_params() {
+        s += &format!("{} = {}\n", r.name, r.choice(p));
     }
     s
 }
@@ -357,22 +290,19 @@ pub fn parse_resource(text: &str) -> Result<(String, Params), String> {
             guid = Some(v.to_string());
             continue;
         }
-        if let Some(r) = real_params().iter().find(|r| r.name == k) {
-            r.set(&mut p, v.parse::<f64>().map_err(|_| bad("not a real number"))?);
-        } else if let Some(r) = INT_PARAMS.iter().find(|r| r.name == k) {
-            (r.set)(&mut p, v.parse::<u32>().map_err(|_| bad("not a count"))?);
-        } else if let Some(r) = BOOL_PARAMS.iter().find(|r| r.name == k) {
-            (r.set)(&mut p, v.parse::<bool>().map_err(|_| bad("not true or false"))?);
-        } else if let Some(r) = STR_PARAMS.iter().find(|r| r.name == k) {
-            (r.set)(&mut p, v).ok_or_else(|| bad(&format!("must be one of {:?}", r.choices)))?;
-        } else {
-            return Err(format!("line {}: unknown parameter {k:?}", i + 1));
-        }
+        let r = params().iter().find(|r| r.name == k).ok_or_else(|| format!("line {}: unknown parameter {k:?}", i + 1))?;
+        let value = match r.kind {
+            Kind::Real => Value::Real(v.parse::<f64>().map_err(|_| bad("not a real number"))?),
+            Kind::Int => Value::Int(v.parse::<u32>().map_err(|_| bad("not a count"))? as i64),
+            Kind::Bool => Value::Bool(v.parse::<bool>().map_err(|_| bad("not true or false"))?),
+            Kind::Choice(_) => Value::Choice(v),
+        };
+        r.set(&mut p, value).map_err(|e| format!("line {}: {e}", i + 1))?;
         if !seen.insert(k.to_string()) {
             return Err(format!("line {}: {k} given twice", i + 1));
         }
     }
-    let n = real_params().len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
+    let n = params().len();
     if seen.len() != n {
         return Err(format!("{} of {n} parameters given", seen.len()));
     }
@@ -463,17 +393,21 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
     }
     let par = " causality=\"parameter\" variability=\"fixed\" initial=\"exact\"";
     for (i, r) in real_params().iter().enumerate() {
-        var(&mut x, r.name, VR_REAL_PARAM + i as u32, par, r.description, &format!("<Real{} start=\"{}\"/>", unit(r.unit), real_text(r.get(p))));
+        var(&mut x, r.name, VR_REAL_PARAM + i as u32, par, r.description, &format!("<Real{} start=\"{}\"/>", unit(r.unit), real_text(r.real(p))));
     }
-    for (i, r) in INT_PARAMS.iter().enumerate() {
-        var(&mut x, r.name, VR_INT_PARAM + i as u32, par, r.description, &format!("<Integer start=\"{}\"/>", (r.get)(p)));
+    for (i, r) in int_params().iter().enumerate() {
+        var(&mut x, r.name, VR_INT_PARAM + i as u32, par, r.description, &format!("<Integer start=\"{}\"/>", r.int(p)));
     }
-    for (i, r) in BOOL_PARAMS.iter().enumerate() {
-        var(&mut x, r.name, VR_BOOL_PARAM + i as u32, par, r.description, &format!("<Boolean start=\"{}\"/>", (r.get)(p)));
+    for (i, r) in bool_params().iter().enumerate() {
+        var(&mut x, r.name, VR_BOOL_PARAM + i as u32, par, r.description, &format!("<Boolean start=\"{}\"/>", r.boolean(p)));
     }
-    for (i, r) in STR_PARAMS.iter().enumerate() {
-        let desc = format!("{} (one of: {})", r.description, r.choices.join(", "));
-        var(&mut x, r.name, VR_STR_PARAM + i as u32, par, &desc, &format!("<String start=\"{}\"/>", (r.get)(p)));
+    for (i, r) in str_params().iter().enumerate() {
+        let choices = match r.kind {
+            Kind::Choice(names) => names.join(", "),
+            _ => String::new(),
+        };
+        let desc = format!("{} (one of: {choices})", r.description);
+        var(&mut x, r.name, VR_STR_PARAM + i as u32, par, &desc, &format!("<String start=\"{}\"/>", r.choice(p)));
     }
     x += "  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n";
     for k in outputs {
@@ -486,19 +420,19 @@ pub fn model_description(p: &Params, guid: &str, version: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rollcore::Actuators;
 
     #[test]
     fn every_field_has_one_parameter() {
-        // the struct patterns below fail to compile when a field is added: then add it here and
-        // to the table (the vehicle's fields come from its schema, VehicleParams::FIELDS)
-        let MpcTuning { ts: _, n_p: _, n_c: _, ri_max: _, r_t: _, r1_eps: _, r2_eps: _, t_t: _, t_eps: _, min_speed: _, slack_max: _, max_iter: _, friction_limit: _, tyre_model: _, mu: _, steer_preview: _, estimate_friction: _, friction_share_front: _, friction_share_rear: _, ri_output: _, actuators: _, roll_coupling: _, ri_constraint: _, solver: _ } = MpcTuning::paper_simulation();
-        let EstimatorTuning { f1: _, f2: _, eta1: _, eta2: _, gamma_u: _, gamma_l: _, xi: _, n_a: _, imu_height: _, imu_x: _, min_speed: _ } = EstimatorTuning::paper_simulation();
-        let n = real_params().len() + INT_PARAMS.len() + BOOL_PARAMS.len() + STR_PARAMS.len();
-        assert_eq!(n, VehicleParams::FIELDS.len() + 24 + 11);
-        let mut names: Vec<&str> = real_params().iter().map(|r| r.name).chain(INT_PARAMS.iter().map(|r| r.name)).chain(BOOL_PARAMS.iter().map(|r| r.name)).chain(STR_PARAMS.iter().map(|r| r.name)).collect();
+        let n = real_params().len() + int_params().len() + bool_params().len() + str_params().len();
+        assert_eq!(n, VehicleParams::FIELDS.len() + MpcTuning::FIELDS.len() + EstimatorTuning::FIELDS.len());
+        let mut names: Vec<&str> = params().iter().map(|r| r.name).collect();
         names.sort();
         names.dedup();
         assert_eq!(names.len(), n);
+        assert_eq!(str_params().len(), 5);
+        assert_eq!(int_params().len(), 4);
+        assert_eq!(bool_params().len(), 2);
     }
 
     #[test]
@@ -532,7 +466,7 @@ mod tests {
     #[test]
     fn value_references_are_unique_and_resolve() {
         let mut all = Vec::new();
-        for (base, n) in [(VR_INPUT, INPUTS.len()), (VR_REAL_OUTPUT, REAL_OUTPUTS.len()), (VR_INT_OUTPUT, INT_OUTPUTS.len()), (VR_REAL_PARAM, real_params().len()), (VR_INT_PARAM, INT_PARAMS.len()), (VR_BOOL_PARAM, BOOL_PARAMS.len()), (VR_STR_PARAM, STR_PARAMS.len())] {
+        for (base, n) in [(VR_INPUT, INPUTS.len()), (VR_REAL_OUTPUT, REAL_OUTPUTS.len()), (VR_INT_OUTPUT, INT_OUTPUTS.len()), (VR_REAL_PARAM, real_params().len()), (VR_INT_PARAM, int_params().len()), (VR_BOOL_PARAM, bool_params().len()), (VR_STR_PARAM, str_params().len())] {
             for i in 0..n {
                 all.push(base + i as u32);
                 assert!(Var::from_vr(base + i as u32).is_some());

@@ -10,7 +10,7 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rollcore::{Actuators, EstimatorInput, EstimatorTuning, MpcInput, MpcTuning, RiConstraint, RiOutput, RollError, SolverKind, TyreModel, VehicleParams};
+use rollcore::{EstimatorInput, EstimatorTuning, Field, Kind, MpcInput, MpcTuning, RollError, SolverKind, Value, VehicleParams};
 
 create_exception!(_core, ParameterError, PyValueError, "A vehicle or tuning parameter is out of range.");
 create_exception!(_core, InputError, PyValueError, "A run-time input (state, torque, time step) is not usable.");
@@ -65,17 +65,84 @@ fn str_field(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
         .map_err(|_| PyTypeError::new_err(format!("field {name} must be a str, got {}", repr(&v))))
 }
 
-/// A str field naming one of a few choices, parsed by `parse`; `allowed` lists them for the error.
-fn choice_field<T>(obj: &Bound<'_, PyAny>, name: &'static str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
-    choice(name, &str_field(obj, name)?, parse, allowed)
-}
-
 /// `value` as one of a few choices, or the ParameterError naming the field and the choices.
-fn choice<T>(name: &str, value: &str, parse: fn(&str) -> Option<T>, allowed: &str) -> PyResult<T> {
-    parse(value).ok_or_else(|| ParameterError::new_err(format!("invalid parameter {name} = {value:?}: must be {allowed}")))
+fn choice<T>(name: &str, value: &str, parse: fn(&str) -> Option<T>, names: &[&str]) -> PyResult<T> {
+    parse(value).ok_or_else(|| ParameterError::new_err(format!("invalid parameter {name} = {value:?}: must be {}", one_of(names))))
 }
 
-const SOLVERS: &str = "\"active_set\", \"dense\" or \"clarabel\"";
+/// `"a", "b" or "c"`.
+fn one_of(names: &[&str]) -> String {
+    let q: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
+    match q.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
+}
+
+/// A parameter set from a Python object with an attribute per field of its schema
+/// (`T::FIELDS`), each converted by its kind; `base` only gives the struct its shape (every field
+/// is set). A value of the wrong type is a TypeError naming the field, an unknown choice a
+/// ParameterError listing the choices.
+fn from_py<T: Copy>(obj: &Bound<'_, PyAny>, fields: &'static [Field<T>], base: T) -> PyResult<T> {
+    let mut p = base;
+    for f in fields {
+        let v = match f.kind {
+            Kind::Real => Value::Real(f64_field(obj, f.name)?),
+            Kind::Int => Value::Int(int_field::<i64>(obj, f.name)?),
+            Kind::Bool => {
+                let v = field(obj, f.name)?;
+                Value::Bool(v.extract::<bool>().map_err(|_| PyTypeError::new_err(format!("field {} must be a bool, got {}", f.name, repr(&v))))?)
+            }
+            Kind::Choice(names) => {
+                let s = str_field(obj, f.name)?;
+                if !names.contains(&s.as_str()) {
+                    return Err(ParameterError::new_err(format!("invalid parameter {} = {s:?}: must be {}", f.name, one_of(names))));
+                }
+                f.set(&mut p, Value::Choice(&s)).py()?;
+                continue;
+            }
+        };
+        if let Value::Int(i) = v {
+            if i < 0 {
+                return Err(ParameterError::new_err(format!("invalid parameter {} = {i}: out of range", f.name)));
+            }
+        }
+        f.set(&mut p, v).py()?;
+    }
+    Ok(p)
+}
+
+/// A parameter set as a dict, one entry per field of its schema.
+fn to_dict<'py, T>(py: Python<'py>, fields: &'static [Field<T>], p: &T) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for f in fields {
+        match f.get(p) {
+            Value::Real(x) => d.set_item(f.name, x)?,
+            Value::Int(i) => d.set_item(f.name, i)?,
+            Value::Bool(b) => d.set_item(f.name, b)?,
+            Value::Choice(c) => d.set_item(f.name, c)?,
+        }
+    }
+    Ok(d)
+}
+
+/// A schema as (name, kind, unit, group, description) per field, in order; kind is "real",
+/// "int", "bool" or the tuple of the choices.
+fn schema<'py, T>(py: Python<'py>, fields: &'static [Field<T>]) -> PyResult<Vec<Bound<'py, pyo3::types::PyTuple>>> {
+    fields
+        .iter()
+        .map(|f| {
+            let kind = match f.kind {
+                Kind::Real => "real".into_pyobject(py)?.into_any(),
+                Kind::Int => "int".into_pyobject(py)?.into_any(),
+                Kind::Bool => "bool".into_pyobject(py)?.into_any(),
+                Kind::Choice(names) => pyo3::types::PyTuple::new(py, names)?.into_any(),
+            };
+            pyo3::types::PyTuple::new(py, [f.name.into_pyobject(py)?.into_any(), kind, f.unit.into_pyobject(py)?.into_any(), f.group.into_pyobject(py)?.into_any(), f.description.into_pyobject(py)?.into_any()])
+        })
+        .collect()
+}
 
 fn int_field<T: TryFrom<i64>>(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<T> {
     let v = field(obj, name)?;
@@ -93,69 +160,19 @@ fn repr(v: &Bound<'_, PyAny>) -> String {
 }
 
 fn vehicle_from(obj: &Bound<'_, PyAny>) -> PyResult<VehicleParams> {
-    // every field by the schema (VehicleParams::FIELDS), each read and set; the preset only
-    // gives the struct its shape
-    let mut p = VehicleParams::paper_equinox();
-    for f in VehicleParams::FIELDS {
-        (f.set)(&mut p, f64_field(obj, f.name)?);
-    }
+    let p = from_py(obj, VehicleParams::FIELDS, VehicleParams::paper_equinox())?;
     p.validate().py()?;
     Ok(p)
 }
 
 fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
-    let t = MpcTuning {
-        ts: f64_field(obj, "ts")?,
-        n_p: int_field(obj, "n_p")?,
-        n_c: int_field(obj, "n_c")?,
-        ri_max: f64_field(obj, "ri_max")?,
-        r_t: f64_field(obj, "r_t")?,
-        r1_eps: f64_field(obj, "r1_eps")?,
-        r2_eps: f64_field(obj, "r2_eps")?,
-        t_t: f64_field(obj, "t_t")?,
-        t_eps: f64_field(obj, "t_eps")?,
-        min_speed: f64_field(obj, "min_speed")?,
-        slack_max: f64_field(obj, "slack_max")?,
-        max_iter: int_field(obj, "max_iter")?,
-        friction_limit: f64_field(obj, "friction_limit")?,
-        solver: choice_field(obj, "solver", SolverKind::parse, SOLVERS)?,
-        tyre_model: choice_field(obj, "tyre_model", TyreModel::parse, "\"linear\" or \"brush\"")?,
-        ri_constraint: choice_field(obj, "ri_constraint", RiConstraint::parse, "\"car\" or \"axle\"")?,
-        ri_output: choice_field(obj, "ri_output", RiOutput::parse, "\"eq16\", \"suspension\" or \"load_transfer\"")?,
-        actuators: choice_field(obj, "actuators", Actuators::parse, "\"in_wheel_awd\", \"in_wheel_awd_brakes\", \"brakes\", \"rear_tv\", \"front_motor\" or \"rear_motor\"")?,
-        mu: f64_field(obj, "mu")?,
-        steer_preview: f64_field(obj, "steer_preview")?,
-        friction_share_front: f64_field(obj, "friction_share_front")?,
-        friction_share_rear: f64_field(obj, "friction_share_rear")?,
-        estimate_friction: {
-            let v = field(obj, "estimate_friction")?;
-            v.extract::<bool>()
-                .map_err(|_| PyTypeError::new_err(format!("field estimate_friction must be a bool, got {}", repr(&v))))?
-        },
-        roll_coupling: {
-            let v = field(obj, "roll_coupling")?;
-            v.extract::<bool>()
-                .map_err(|_| PyTypeError::new_err(format!("field roll_coupling must be a bool, got {}", repr(&v))))?
-        },
-    };
+    let t = from_py(obj, MpcTuning::FIELDS, MpcTuning::paper_simulation())?;
     t.validate().py()?;
     Ok(t)
 }
 
 fn estimator_tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<EstimatorTuning> {
-    let t = EstimatorTuning {
-        f1: f64_field(obj, "f1")?,
-        f2: f64_field(obj, "f2")?,
-        eta1: f64_field(obj, "eta1")?,
-        eta2: f64_field(obj, "eta2")?,
-        gamma_u: f64_field(obj, "gamma_u")?,
-        gamma_l: f64_field(obj, "gamma_l")?,
-        xi: f64_field(obj, "xi")?,
-        n_a: int_field(obj, "n_a")?,
-        imu_height: f64_field(obj, "imu_height")?,
-        imu_x: f64_field(obj, "imu_x")?,
-        min_speed: f64_field(obj, "min_speed")?,
-    };
+    let t = from_py(obj, EstimatorTuning::FIELDS, EstimatorTuning::paper_simulation())?;
     t.validate().py()?;
     Ok(t)
 }
@@ -211,44 +228,11 @@ fn array_entries<const N: usize>(a: &Bound<'_, PyArray1<f64>>, name: &'static st
 }
 
 fn vehicle_dict<'py>(py: Python<'py>, p: &VehicleParams) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    for f in VehicleParams::FIELDS {
-        d.set_item(f.name, (f.get)(p))?;
-    }
-    Ok(d)
+    to_dict(py, VehicleParams::FIELDS, p)
 }
 
 fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    for (k, v) in [
-        ("ts", t.ts),
-        ("ri_max", t.ri_max),
-        ("r_t", t.r_t),
-        ("r1_eps", t.r1_eps),
-        ("r2_eps", t.r2_eps),
-        ("t_t", t.t_t),
-        ("t_eps", t.t_eps),
-        ("min_speed", t.min_speed),
-        ("slack_max", t.slack_max),
-        ("friction_limit", t.friction_limit),
-        ("mu", t.mu),
-        ("steer_preview", t.steer_preview),
-        ("friction_share_front", t.friction_share_front),
-        ("friction_share_rear", t.friction_share_rear),
-    ] {
-        d.set_item(k, v)?;
-    }
-    d.set_item("n_p", t.n_p)?;
-    d.set_item("n_c", t.n_c)?;
-    d.set_item("max_iter", t.max_iter)?;
-    d.set_item("solver", t.solver.as_str())?;
-    d.set_item("tyre_model", t.tyre_model.as_str())?;
-    d.set_item("ri_constraint", t.ri_constraint.as_str())?;
-    d.set_item("ri_output", t.ri_output.as_str())?;
-    d.set_item("actuators", t.actuators.as_str())?;
-    d.set_item("estimate_friction", t.estimate_friction)?;
-    d.set_item("roll_coupling", t.roll_coupling)?;
-    Ok(d)
+    to_dict(py, MpcTuning::FIELDS, t)
 }
 
 /// Preset vehicle parameters by name, as a dict of SI values ("paper_equinox").
@@ -260,10 +244,16 @@ fn vehicle_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDic
     }
 }
 
-/// The vehicle's schema, `VehicleParams::FIELDS`: (name, unit, description) per field, in order.
+/// The schema of "vehicle" (`VehicleParams::FIELDS`), "mpc" (`MpcTuning::FIELDS`) or "estimator"
+/// (`EstimatorTuning::FIELDS`): (name, kind, unit, group, description) per field, in order.
 #[pyfunction]
-fn vehicle_fields() -> Vec<(&'static str, &'static str, &'static str)> {
-    VehicleParams::FIELDS.iter().map(|f| (f.name, f.unit, f.description)).collect()
+fn fields<'py>(py: Python<'py>, which: &str) -> PyResult<Vec<Bound<'py, pyo3::types::PyTuple>>> {
+    match which {
+        "vehicle" => schema(py, VehicleParams::FIELDS),
+        "mpc" => schema(py, MpcTuning::FIELDS),
+        "estimator" => schema(py, EstimatorTuning::FIELDS),
+        _ => Err(PyValueError::new_err(format!("unknown parameter set {which:?}: must be \"vehicle\", \"mpc\" or \"estimator\""))),
+    }
 }
 
 /// Preset MPC tuning by name ("paper_simulation", "paper_double_lane_change", "paper_flick").
@@ -286,12 +276,7 @@ fn estimator_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'
         "paper_experiment" => EstimatorTuning::paper_experiment(),
         _ => return Err(PyValueError::new_err(format!("unknown estimator tuning preset {name:?}"))),
     };
-    let d = PyDict::new(py);
-    for (k, v) in [("f1", t.f1), ("f2", t.f2), ("eta1", t.eta1), ("eta2", t.eta2), ("gamma_u", t.gamma_u), ("gamma_l", t.gamma_l), ("xi", t.xi), ("imu_height", t.imu_height), ("imu_x", t.imu_x), ("min_speed", t.min_speed)] {
-        d.set_item(k, v)?;
-    }
-    d.set_item("n_a", t.n_a)?;
-    Ok(d)
+    to_dict(py, EstimatorTuning::FIELDS, &t)
 }
 
 #[pyfunction]
@@ -685,7 +670,7 @@ impl PyQpRunner {
     /// Solves `mpc`'s last QP with `solver` ("active_set", "dense", "clarabel"): (status, iterations,
     /// seconds, z). The active set is hot from this runner's previous call.
     fn solve<'py>(&mut self, py: Python<'py>, mpc: PyRef<'_, PyRolloverMpc>, solver: &str) -> PyResult<(&'static str, u32, f64, Vec1<'py>)> {
-        let kind = choice("solver", solver, SolverKind::parse, SOLVERS)?;
+        let kind = choice("solver", solver, SolverKind::parse, SolverKind::NAMES)?;
         let t = mpc.inner.tuning();
         if (t.n_p, t.n_c) != (self.n_p, self.n_c) {
             return Err(ParameterError::new_err("mpc: its tuning's n_p, n_c differ from this runner's"));
@@ -845,7 +830,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolverSetupError", py.get_type::<SolverSetupError>())?;
     m.add("GRAVITY", rollcore::G)?;
     m.add_function(wrap_pyfunction!(vehicle_preset, m)?)?;
-    m.add_function(wrap_pyfunction!(vehicle_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(fields, m)?)?;
     m.add_function(wrap_pyfunction!(mpc_tuning_preset, m)?)?;
     m.add_function(wrap_pyfunction!(validate_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(validate_mpc_tuning, m)?)?;
