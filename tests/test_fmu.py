@@ -283,3 +283,10 @@ def test_docs_list_every_variable():
     from rollmpc.fmu import variable_table
     doc = (Path(__file__).resolve().parents[1] / "docs" / "integration.md").read_text()
     assert variable_table() in doc, "docs/integration.md: regenerate the variable table (see its Variables section)"
+    # the parameters the doc states by rule: one per schema field, typed by its kind
+    from rollmpc import _core
+    rows = [r.split(" | ") for r in variable_table(parameters=True).splitlines() if "| parameter |" in r]
+    types = {"real": "Real", "int": "Integer", "bool": "Boolean"}
+    want = {f"`{which}.{name}`": types.get(kind, "String") if isinstance(kind, str) else "String"
+            for which in ("vehicle", "mpc", "estimator") for name, kind, *_ in _core.fields(which)}
+    assert {r[0].lstrip("| "): r[3] for r in rows} == want

@@ -66,14 +66,18 @@ def write_fmu(path, description: str, resource: str) -> Path:
     return path
 
 
-def variable_table() -> str:
-    """The FMU's variables as the Markdown table of docs/integration.md (a test keeps the doc
-    current): name, causality, variability, type, unit, start (the paper's presets), description."""
+def variable_table(parameters: bool = False) -> str:
+    """The FMU's variables as a Markdown table: name, causality, variability, type, unit, start
+    (the paper's presets), description. Without ``parameters`` the inputs and outputs only, the
+    table of docs/integration.md (a test keeps the doc current); the parameters are one per field
+    of the three schemas (``_core.fields``), so the doc states the rule and this lists them."""
     import xml.etree.ElementTree as ET
     _, description, _ = model_files()
     rows = ["| name | causality | variability | type | unit | start | description |",
             "|---|---|---|---|---|---|---|"]
     for sv in ET.fromstring(description).find("ModelVariables"):
+        if sv.get("causality") == "parameter" and not parameters:
+            continue
         typed = sv[0]
         rows.append(f"| `{sv.get('name')}` | {sv.get('causality')} | {sv.get('variability')} | {typed.tag} | "
                     f"{typed.get('unit', '')} | {typed.get('start', '')} | {sv.get('description')} |")

@@ -460,7 +460,8 @@ mod tests {
         let e = parse_resource(&bad).unwrap_err();
         assert!(e.contains("mpc.solver") && e.contains("clarabel"), "{e}");
         let short: String = text.lines().filter(|l| !l.starts_with("vehicle.m =")).map(|l| format!("{l}\n")).collect();
-        assert!(parse_resource(&short).unwrap_err().contains("of 56"));
+        let e = parse_resource(&short).unwrap_err();
+        assert!(e.contains(&format!("{} of {} parameters", params().len() - 1, params().len())), "{e}");
     }
 
     #[test]
