@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from rollmpc.maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick
+from rollmpc.params import EXP_HCG, SIM_HCG
 from rollmpc.plant_params import PlantParams
 from rollmpc.simulate import simulate
 
@@ -41,10 +42,10 @@ if __name__ == "__main__":
     t_end = time.time() + 60 * a.minutes
     runs = nan_runs = 0
     statuses = {}
-    simulate(random_maneuver(rng), PlantParams.paper_equinox(rng.uniform(0.647, 0.747)))   # warm-up
+    simulate(random_maneuver(rng), PlantParams.paper_equinox(rng.uniform(EXP_HCG, SIM_HCG)))   # warm-up
     rss0 = rss_mb()
     while time.time() < t_end:
-        r = simulate(random_maneuver(rng), PlantParams.paper_equinox(rng.uniform(0.647, 0.747)),
+        r = simulate(random_maneuver(rng), PlantParams.paper_equinox(rng.uniform(EXP_HCG, SIM_HCG)),
                      seed=int(rng.integers(1 << 30)))
         runs += 1
         nan_runs += int(not np.all(np.isfinite(r.torque_cmd)))

@@ -682,12 +682,12 @@ def build_parser() -> argparse.ArgumentParser:
     slip_flag(d)
     d.set_defaults(func=cmd_demo)
     s = sub.add_parser("sism", help="slowly increasing steer at 50 mph: SWA at 0.3 g")
-    common(s, "sprung-mass C.G. height [m] (default 0.747)")
+    common(s, f"sprung-mass C.G. height [m] (default {ex.SIM_HCG})")
     s.set_defaults(func=cmd_sism)
     for name, func, helptext in (("fishhook", cmd_fishhook, "one NHTSA fishhook"),
                                  ("nhtsa", cmd_nhtsa, "the NHTSA sweep: 35-50 mph, both directions")):
         f = sub.add_parser(name, help=helptext)
-        common(f, "sprung-mass C.G. height [m] (default 0.747)")
+        common(f, f"sprung-mass C.G. height [m] (default {ex.SIM_HCG})")
         if name == "fishhook":
             f.add_argument("--speed-mph", type=_speed_mph, default=50.0, help="entry speed [mph]")
             f.add_argument("--direction", choices=("left", "right"), default="left", help="first steer direction")
@@ -697,7 +697,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="fishhook amplitude [deg], 1 to 720 (default 6.5 x SISM)")
         f.set_defaults(func=func)
     mcp = sub.add_parser("montecarlo", help="the 50 mph fishhook over an uncertain plant, controller off and on")
-    common(mcp, "unused (drawn per run around 0.747 m)")
+    common(mcp, f"unused (drawn per run around {ex.SIM_HCG} m)")
     mcp.add_argument("--runs", type=_runs, default=100, help="number of plant draws, 1 to 100000")
     mcp.add_argument("--workers", type=_workers, default=MAX_WORKERS, help="local worker processes, 1 to the CPU count")
     mcp.add_argument("--dask-scheduler", default=None, help="run on this Dask scheduler (pip install 'rollmpc[dask]')")
@@ -761,7 +761,7 @@ def build_parser() -> argparse.ArgumentParser:
     fm.set_defaults(func=cmd_fmu, sensors=None, h_cg=None)
     for name, func, speed in (("dlc", cmd_dlc, 55.0), ("flick", cmd_flick, 45.0)):
         f = sub.add_parser(name, help=f"the paper's {'double lane change' if name == 'dlc' else 'flick'} experiment")
-        common(f, "sprung-mass C.G. height [m] (default 0.647)")
+        common(f, f"sprung-mass C.G. height [m] (default {ex.EXP_HCG})")
         f.add_argument("--speed-kmh", type=_speed_kmh, default=speed, help="entry speed [km/h]")
         f.add_argument("--controller", action=argparse.BooleanOptionalAction, default=True, help="MPC on/off")
         slip_flag(f)

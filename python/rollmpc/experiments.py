@@ -5,14 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick, Sism, sism_swa_at
-from .params import EstimatorTuning, MpcTuning
+from .params import EXP_HCG, SIM_HCG, EstimatorTuning, MpcTuning  # noqa: F401 (SIM_HCG, EXP_HCG: ex.* names)
 from .plant_params import PlantParams
 from .report import RunResult
 from .sensors import SensorParams
 from .simulate import simulate
 
-SIM_HCG = 0.747   # m, the paper's simulations (C.G. raised 10 cm)
-EXP_HCG = 0.647   # m, the paper's experiments
 
 
 @dataclass

@@ -16,13 +16,14 @@ import numpy as np
 
 from . import experiments as ex
 from .monte_defaults import FISHHOOK_AMPLITUDE
+from .params import SIM_HCG
 from .plant_params import PlantParams
 from .pool import dask_map, pool_map
 from .sensors import SensorParams
 
 NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
 NOMINAL_MU = 1.0                        # the calibrated tyre's friction level, "dry asphalt"
-NOMINAL_HCG = 0.747                     # m, the Equinox's (the draws' C.G. heights are around it)
+NOMINAL_HCG = SIM_HCG                   # m, the Equinox's (the draws' C.G. heights are around it)
 
 
 @dataclass(frozen=True)

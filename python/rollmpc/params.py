@@ -14,6 +14,11 @@ from . import _core
 from .files import TomlMixin
 from .units import G
 
+# The paper's C.G. heights (Table 1: simulations, C.G. raised 10 cm; experiments) [m], from the
+# presets in crates/rollcore.
+SIM_HCG: float = _core.vehicle_preset("paper_equinox")["h_cg"]
+EXP_HCG: float = _core.vehicle_preset("paper_equinox_experiment")["h_cg"]
+
 _TYPES = {"real": float, "int": int, "bool": bool}
 
 
@@ -84,8 +89,13 @@ class VehicleParams(TomlMixin):
         """2010 Chevrolet Equinox EV of the paper, C.G. raised to 0.747 m (simulation)."""
         return cls(**_core.vehicle_preset("paper_equinox"))
 
+    @classmethod
+    def paper_equinox_experiment(cls) -> "VehicleParams":
+        """The same car with Table 1's C.G. height of the experiments, 0.647 m."""
+        return cls(**_core.vehicle_preset("paper_equinox_experiment"))
+
     def replace(self, **changes: float) -> "VehicleParams":
-        """A copy with some fields changed, e.g. ``.replace(h_cg=0.647)`` (experiment)."""
+        """A copy with some fields changed, e.g. ``.replace(h_cg=0.7)``."""
         return dataclasses.replace(self, **changes)
 
     @property

@@ -10,41 +10,46 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from .params import VehicleParams
+from . import _core
+from .params import SIM_HCG, VehicleParams
 from .tyre import TyreParams, cornering_stiffness
 from .files import TomlMixin
 
 from .units import G as GRAVITY
 
 
+# the paper's car as the model's preset has it: the plant's defaults share its numbers
+_EQ = _core.vehicle_preset("paper_equinox")
+
+
 @dataclass(frozen=True)
 class PlantParams(TomlMixin):
     """Physical vehicle, all SI. Geometry in ISO 8855 axes; wheel order fl, fr, rl, rr."""
 
-    # --- paper Table 1 ---------------------------------------------------------------------
-    m: float = 2270.0            # total mass [kg]
-    m_s: float = 2060.0          # sprung mass [kg]
-    i_z: float = 4690.0          # yaw inertia [kg·m²]
-    k_phi: float = 1.44e5        # roll stiffness, both axles [N·m/rad]
-    b_phi: float = 4.51e3        # roll damping [N·m·s/rad]
-    l_f: float = 1.600           # C.G. to front axle [m]
-    l_r: float = 1.577           # C.G. to rear axle [m]
-    w_f: float = 1.586           # front track [m]
-    w_r: float = 1.584           # rear track [m]
-    h_cg: float = 0.747          # sprung-mass C.G. height [m] (CarSim's "CG height" is the sprung
-    #                              mass's; 0.747 simulation, 0.647 experiment)
-    r_e: float = 0.339           # effective wheel radius [m]
-    t_max: float = 1800.0        # motor torque limits per wheel [N·m]
-    t_min: float = -1800.0
+    # --- paper Table 1 (the numbers: VehicleParams.paper_equinox, crates/rollcore) --------------
+    m: float = _EQ["m"]                 # total mass [kg]
+    m_s: float = _EQ["m_s"]             # sprung mass [kg]
+    i_z: float = _EQ["i_z"]             # yaw inertia [kg·m²]
+    k_phi: float = _EQ["k_phi"]         # roll stiffness, both axles [N·m/rad]
+    b_phi: float = _EQ["b_phi"]         # roll damping [N·m·s/rad]
+    l_f: float = _EQ["l_f"]             # C.G. to front axle [m]
+    l_r: float = _EQ["l_r"]             # C.G. to rear axle [m]
+    w_f: float = _EQ["w_f"]             # front track [m]
+    w_r: float = _EQ["w_r"]             # rear track [m]
+    h_cg: float = _EQ["h_cg"]           # sprung-mass C.G. height [m] (CarSim's "CG height" is the sprung
+    #                                     mass's; 0.747 simulation, 0.647 experiment)
+    r_e: float = _EQ["r_e"]             # effective wheel radius [m]
+    t_max: float = _EQ["t_max"]         # motor torque limits per wheel [N·m]
+    t_min: float = _EQ["t_min"]
     # --- not in the paper, inside docs/theory.md §2's ranges -------------------------------------------
-    i_xx: float = 900.0          # sprung roll inertia about its C.G. [kg·m²]: radius of gyration 0.66 m
-    h_roll_axis: float = 0.15    # roll-axis height at the C.G. [m]: SUV roll centres 0.1–0.35 m;
-    #                              the low end gives a 5.2°/g roll gradient, typical of an SUV
+    i_xx: float = _EQ["i_xx"]           # sprung roll inertia about its C.G. [kg·m²]: radius of gyration 0.66 m
+    h_roll_axis: float = _EQ["h_roll_axis"]  # roll-axis height at the C.G. [m]: SUV roll centres 0.1–0.35 m;
+    #                                     the low end gives a 5.2°/g roll gradient, typical of an SUV
     h_unsprung: float = 0.339    # unsprung C.G. height [m]: the wheel centres
     i_unsprung: float = 100.0    # roll inertia of the unsprung frame about its C.G. [kg·m²]:
     #                              210 kg at about ±0.7 m
-    chi_front: float = 0.55      # front share of the lateral load transfer: front-biased roll
-    #                              stiffness, as on most SUVs (understeer)
+    chi_front: float = _EQ["chi_front"]  # front share of the lateral load transfer: front-biased roll
+    #                                     stiffness, as on most SUVs (understeer)
     steering_ratio: float = 16.5  # handwheel / road wheel [-], docs/theory.md §2: 14–20; puts SWA_0.3g at 26.6°
     wheel_inertia: float = 1.8   # spin inertia per wheel incl. in-wheel motor rotor [kg·m²]
     motor_tau: float = 0.010     # motor torque lag [s] ("short": electric motors respond in ms)
@@ -96,7 +101,7 @@ class PlantParams(TomlMixin):
             raise ValueError(f"PlantParams.b_phi must be >= 0, got {self.b_phi!r}")
 
     @classmethod
-    def paper_equinox(cls, h_cg: float = 0.747) -> "PlantParams":
+    def paper_equinox(cls, h_cg: float = SIM_HCG) -> "PlantParams":
         """The paper's Equinox; h_cg 0.747 m (simulation, C.G. raised) or 0.647 m (experiment)."""
         return cls(h_cg=h_cg)
 

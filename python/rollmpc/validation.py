@@ -49,7 +49,7 @@ MANEUVERS = ("fishhook", "j_turn", "sine_with_dwell")
 
 
 def _equinox(**kw) -> PlantParams:
-    return PlantParams.paper_equinox(0.747).replace(**kw)
+    return PlantParams.paper_equinox().replace(**kw)
 
 
 def our_plants() -> dict:

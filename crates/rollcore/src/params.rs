@@ -92,6 +92,11 @@ fields!(VehicleParams {
 });
 
 impl VehicleParams {
+    /// The same car as in the paper's experiments: Table 1's C.G. height there, 0.647 m.
+    pub fn paper_equinox_experiment() -> Self {
+        Self { h_cg: 0.647, ..Self::paper_equinox() }
+    }
+
     /// 2010 Chevrolet Equinox EV of the paper's simulations (Table 1, C.G. raised to 0.747 m).
     pub fn paper_equinox() -> Self {
         Self {
@@ -590,6 +595,7 @@ mod tests {
     #[test]
     fn presets_are_valid() {
         VehicleParams::paper_equinox().validate().unwrap();
+        VehicleParams::paper_equinox_experiment().validate().unwrap();
         MpcTuning::paper_simulation().validate().unwrap();
         MpcTuning::paper_double_lane_change().validate().unwrap();
         MpcTuning::paper_flick().validate().unwrap();

@@ -559,7 +559,7 @@ mod tests {
             assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_ERR_INVALID_PARAMETER);
             assert!(last_error().contains("h_cg"), "{}", last_error());
             assert!(h.is_null());
-            v.h_cg = 0.747;
+            v.h_cg = VehicleParams::paper_equinox().h_cg;
             // a C caller's code outside the choices (written as the bytes a C compiler stores)
             let mut bytes = t;
             let at = MpcTuning::field("actuators").unwrap().offset;

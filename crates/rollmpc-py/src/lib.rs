@@ -235,11 +235,13 @@ fn tuning_dict<'py>(py: Python<'py>, t: &MpcTuning) -> PyResult<Bound<'py, PyDic
     to_dict(py, MpcTuning::FIELDS, t)
 }
 
-/// Preset vehicle parameters by name, as a dict of SI values ("paper_equinox").
+/// Preset vehicle parameters by name, as a dict of SI values ("paper_equinox",
+/// "paper_equinox_experiment").
 #[pyfunction]
 fn vehicle_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
     match name {
         "paper_equinox" => vehicle_dict(py, &VehicleParams::paper_equinox()),
+        "paper_equinox_experiment" => vehicle_dict(py, &VehicleParams::paper_equinox_experiment()),
         _ => Err(PyValueError::new_err(format!("unknown vehicle preset {name:?}"))),
     }
 }

@@ -53,8 +53,9 @@ VEHICLES = {1: "ford_escort", 2: "bmw_320i", 3: "vw_vanagon", 4: "paper_equinox"
 # and lateral compliance, roll-axis joints, camber, the Magic Formula of the published set) whose
 # spec sheet is the model's. Numbers not in the paper, and why:
 PAPER_K_ZT = 2.6e5        # N/m per tyre: an SUV tyre's vertical rate (the Vanagon's 2.13e5 at 65 % of the load)
-PAPER_CHI_FRONT = 0.55    # front share of k_φ and b_φ, as the controller's model
-PAPER_UNSPRUNG_SCALE = (2270.0 - 2060.0) / (2 * 81.14428941630796)   # unsprung roll inertia, joints: by mass
+_PAPER = VehicleParams.paper_equinox()   # Table 1 and the model's other numbers, once (crates/rollcore)
+PAPER_CHI_FRONT = _PAPER.chi_front        # front share of k_φ and b_φ, as the controller's model
+PAPER_UNSPRUNG_SCALE = (_PAPER.m - _PAPER.m_s) / (2 * 81.14428941630796)   # unsprung roll inertia, joints: by mass
 
 
 def _paper_equinox(template):
@@ -66,12 +67,13 @@ def _paper_equinox(template):
     formula's slope is p_ky1·F_z), the rear axle's copy in ``tire_rear``. Other fields
     (steering, brakes' split, camber coefficients, tyre compliance) as the Vanagon's."""
     p = copy.deepcopy(template)
-    m, m_s, l_f, l_r, t_f, t_r = 2270.0, 2060.0, 1.600, 1.577, 1.586, 1.584
-    k_phi, b_phi, c_f, c_r = 1.44e5, 4.51e3, 1.505618e5, 2.028626e5
+    q = _PAPER
+    m, m_s, l_f, l_r, t_f, t_r = q.m, q.m_s, q.l_f, q.l_r, q.w_f, q.w_r
+    k_phi, b_phi, c_f, c_r = q.k_phi, q.b_phi, q.c_alpha_f, q.c_alpha_r
     p.m, p.m_s, p.m_uf, p.m_ur = m, m_s, 0.5 * (m - m_s), 0.5 * (m - m_s)
-    p.a, p.b, p.T_f, p.T_r, p.R_w = l_f, l_r, t_f, t_r, 0.339
-    p.I_z, p.I_Phi_s, p.I_y_s = 4690.0, 900.0, 4690.0 * p.I_y_s / p.I_z
-    p.h_s, p.h_raf, p.h_rar = 0.747, 0.15, 0.15
+    p.a, p.b, p.T_f, p.T_r, p.R_w = l_f, l_r, t_f, t_r, q.r_e
+    p.I_z, p.I_Phi_s, p.I_y_s = q.i_z, q.i_xx, q.i_z * p.I_y_s / p.I_z
+    p.h_s, p.h_raf, p.h_rar = q.h_cg, q.h_roll_axis, q.h_roll_axis
     p.h_cg = (m_s * p.h_s + (m - m_s) * p.R_w) / m
     p.I_uf, p.I_ur = p.I_uf * PAPER_UNSPRUNG_SCALE, p.I_ur * PAPER_UNSPRUNG_SCALE
     p.K_ras, p.K_rad = p.K_ras * m / template.m, p.K_rad * m / template.m

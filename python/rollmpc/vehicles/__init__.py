@@ -72,10 +72,11 @@ def contents(name: str) -> str:
     import tomli_w
 
     from ..files import to_dict
+    from ..params import EXP_HCG, SIM_HCG
     from ..plant_params import PlantParams
     tables = {}
     if name.startswith("paper_equinox"):
-        plant = PlantParams.paper_equinox(0.647 if name.endswith("experiment") else 0.747)
+        plant = PlantParams.paper_equinox(EXP_HCG if name.endswith("experiment") else SIM_HCG)
         tables = {"vehicle": plant.prediction_params(), "plant": plant}
     else:
         tables = {"vehicle": library_plant(name).prediction_params()}
