@@ -123,7 +123,7 @@ def per_call(cmd: list[str], fn: str) -> np.ndarray:
 def estimator_counts(binary: pathlib.Path) -> dict[str, np.ndarray]:
     """Instructions per estimator update, gate closed (the cached transition) and open (the
     observer discretised afresh), 2 000 updates each (the bench's `--estimator`)."""
-    return {k: per_call([str(binary), "--estimator"], f"mpc_step::est_{k}") for k in ("closed", "open")}
+    return {k: per_call([str(binary), "--estimator"], f"mpc_step::estimator::est_{k}") for k in ("closed", "open")}
 
 
 def summary(counts: np.ndarray) -> dict:

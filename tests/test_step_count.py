@@ -15,9 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
 import step_count  # noqa: E402
 
 # p99 of the whole step's instructions, as `python benches/step_count.py` prints them
-P99 = {"recorded traces": 33_024, "random states": 43_700}
+P99 = {"recorded traces": 33_016, "random states": 43_716}
 # every stage is counted: the stages' sum is the step (tools/step_instructions.py's totals)
-P50 = {"recorded traces": 19_688, "random states": 25_659}
+P50 = {"recorded traces": 19_680, "random states": 25_675}
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("cargo")]
 
@@ -45,7 +45,7 @@ def test_step_instructions_p99_does_not_regress(binary, name):
 
 
 # the estimator's update, gate closed (the cached transition) and open, p50 (docs/performance.md)
-ESTIMATOR_P50 = {"closed": 1_361, "open": 13_247}
+ESTIMATOR_P50 = {"closed": 1_361, "open": 13_254}
 
 
 def test_estimator_instructions_do_not_regress(binary):

@@ -203,9 +203,8 @@ pub(crate) fn core_loss(tr: &Trace) {
             Some((usize::from_str_radix(a, 16).ok()?, usize::from_str_radix(b, 16).ok()?))
         })
         .collect();
-    // the step's own code: on Linux its functions sit together in `.text.rollcore_step` (13
-    // pages around `RolloverMpc::step`); ±32 KiB of it covers them, and
-    // is read only where it lies inside the binary's code
+    // the step's own code around `RolloverMpc::step`: ±32 KiB of it, read only where it lies
+    // inside the binary's code
     let step_at = RolloverMpc::step as for<'a> fn(&'a mut RolloverMpc, &MpcInput) -> rollcore::Result<&'a rollcore::MpcOutput> as usize;
     let own: Vec<(usize, usize)> = [((step_at & !4095) - 32768, (step_at & !4095) + 32768)]
         .into_iter()

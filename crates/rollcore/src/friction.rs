@@ -49,7 +49,6 @@ pub struct FrictionEstimator {
 
 /// μ that puts the brush curve of an axle (stiffness `c` [N/rad], load `fz` [N]) through the
 /// force `f` [N] at slip `alpha` [rad]; None where the pair says nothing about μ.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn mu_from_force(c: f64, fz: f64, alpha: f64, f: f64) -> Option<f64> {
     if alpha.abs() < MIN_SLIP || f * alpha <= 0.0 || !(fz > 0.0) {
         return None;
@@ -81,7 +80,6 @@ impl FrictionEstimator {
     /// vehicle (without gravity) [m/s²], steer [rad], the motors' yaw moment [N·m] and the axles'
     /// kinematic slip angles [rad].
     #[allow(clippy::too_many_arguments)]
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn update(&mut self, p: &VehicleParams, dt: f64, yaw_rate: f64, a_y: f64, steer: f64, m_z: f64, af: f64, ar: f64) {
         let prev = self.prev_yaw_rate.replace(yaw_rate);
         let (af_prev, ar_prev) = std::mem::replace(&mut self.prev_slip, (af, ar));
@@ -108,7 +106,6 @@ impl FrictionEstimator {
 
 /// The accelerometer's a_y (which carries g·sin φ, docs/theory.md §3) less gravity: the vehicle's lateral
 /// acceleration [m/s²].
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn lateral_accel_from_sensor(a_y_sensor: f64, roll: f64) -> f64 {
     (a_y_sensor - G * roll.sin()) / roll.cos().max(0.5)
 }

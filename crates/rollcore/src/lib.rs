@@ -6,7 +6,6 @@
 //! ## For contributors
 //!
 //! Every function `RolloverMpc::step` runs carries
-//! `#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]`: the linker then
 //! keeps them together (the step's own code on 13 pages, instead of among the other crates'
 //! functions), and a call after other work pays fewer page walks. A new
 //! function on that path gets the attribute too; `tools/code_lines.py` shows the pages a step

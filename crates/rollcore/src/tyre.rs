@@ -51,7 +51,6 @@ impl AxleTyres {
 
     /// The brush tyres linearised at the axle slip angles (af0, ar0) [rad] for the axles' peak
     /// friction `mu` = (front, rear) [-]; static axle loads.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn brush(p: &VehicleParams, mu: (f64, f64), af0: f64, ar0: f64) -> Self {
         let (fzf, fzr) = static_axle_loads(p);
         let (ff, sf) = brush(p.c_alpha_f, mu.0 * fzf, af0);
@@ -68,7 +67,6 @@ pub fn static_axle_loads(p: &VehicleParams) -> (f64, f64) {
 
 /// Brush tyre force [N] and slope [N/rad] at slip angle `alpha` [rad], for cornering stiffness
 /// `c` [N/rad] and peak force `f_max` = μ·F_z [N].
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn brush(c: f64, f_max: f64, alpha: f64) -> (f64, f64) {
     if !(f_max > 0.0) {
         return (0.0, 0.0);

@@ -11,7 +11,6 @@ pub(super) type M6 = [f64; 36];
 /// time, as the wheel is built for the x86-64 baseline) the VEX-encoded kernel: the same products
 /// and sums in the same order, so the same bits, in 350 instructions a call instead of 450.
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub(super) fn mul6(x: &M6, y: &M6, out: &mut M6) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
@@ -49,7 +48,6 @@ pub(super) fn mul6_portable(x: &M6, y: &M6, out: &mut M6) {
 /// which a core may change its power license first).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub(super) unsafe fn mul6_avx(x: &M6, y: &M6, out: &mut M6) {
     use std::arch::x86_64::*;
     let (xp, op) = (x.as_ptr(), out.as_mut_ptr());

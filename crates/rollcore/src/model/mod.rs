@@ -56,7 +56,6 @@ fn check_operating_point(u0: f64, v0: f64, r0: f64, steer: f64) -> Result<()> {
 
 /// Slip angles of the model's initial state (docs/theory.md §4): α_f0 = δ − atan((v₀ + L_f·r₀)/u₀),
 /// α_r0 = −atan((v₀ − L_r·r₀)/u₀).
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn initial_slip_angles(p: &VehicleParams, u0: f64, v0: f64, r0: f64, steer: f64) -> (f64, f64) {
     let af = steer - ((v0 + p.l_f * r0) / u0).atan();
     let ar = -((v0 - p.l_r * r0) / u0).atan();
@@ -64,7 +63,6 @@ pub fn initial_slip_angles(p: &VehicleParams, u0: f64, v0: f64, r0: f64, steer: 
 }
 
 /// The model state x₀ = [r, v, α_f, α_r, φ̇, φ] built from measured/estimated quantities.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn initial_state(
     p: &VehicleParams,
     u0: f64,
@@ -89,7 +87,6 @@ pub fn slip_limits(p: &VehicleParams, mu: f64) -> (f64, f64) {
 
 /// Yaw moment per unit wheel torque [N·m per N·m], fl, fr, rl, rr: the longitudinal tyre forces
 /// F_x = T/R_e at their wheels (eq. 10), the fronts turned by the steer δ. Row 1 of B.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn torque_yaw_arms(p: &VehicleParams, steer: f64) -> [f64; 4] {
     let (s, c) = steer.sin_cos();
     [
@@ -165,7 +162,6 @@ impl SparseE {
     /// E⁻¹ applied in place to A, B and d (forward substitution in E's order: φ̇ needs φ, r is
     /// alone, v needs φ̇, the slip angles need r and v); false, with nothing changed, when e00
     /// or e44 is zero or not finite (E singular or broken).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn solve_in_place(&self, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) -> bool {
         let (e00, e44) = (self.e00, self.e44);
         if !(e00 != 0.0 && e44 != 0.0 && e00.is_finite() && e44.is_finite()) {
@@ -187,7 +183,6 @@ impl SparseE {
 /// given storage, E returned by its structural entries (the MPC step writes A, B, d where the
 /// discrete model keeps Φ, Γ, e and maps them in place: `discrete_model_into`).
 #[allow(clippy::too_many_arguments)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn continuous_parts(
     p: &VehicleParams,
     u0: f64,
@@ -262,7 +257,6 @@ fn continuous_parts(
 /// applied there). `couple` adjusts E as `mpc::couple_lateral_roll` does. The same numbers as
 /// `continuous_model_with(…)` → `discretise_into`, bit for bit (tested).
 #[allow(clippy::too_many_arguments)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn discrete_model_into(
     p: &VehicleParams,
     u0: f64,
@@ -287,7 +281,6 @@ pub fn discrete_model_into(
     zoh_checked(ts, out)
 }
 
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn check_ts(ts: f64) -> Result<()> {
     if !(ts.is_finite() && ts > 0.0) {
         return Err(RollError::InvalidInput {
@@ -301,7 +294,6 @@ fn check_ts(ts: f64) -> Result<()> {
 
 /// The ZOH of `out`'s continuous (E⁻¹A, E⁻¹B, E⁻¹d) over `ts`, in place, with the range and
 /// finiteness checks.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
     // e^‖M‖ must not overflow. At T_s = 20 ms, max|A_c·T_s| is about 2 at 2 m/s (the
     // controller's min_speed) and 13 at 0.3 m/s; beyond 100 the model is far outside its
@@ -331,7 +323,6 @@ fn zoh_checked(ts: f64, out: &mut DiscreteModel) -> Result<()> {
 /// 33 k-instruction step.) Out of line with one loop for the parts: inlined,
 /// each part's length unrolled its own copy (17 code lines more on the step's path).
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn all_finite(parts: [&[f64]; 3]) -> bool {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
     // (bits & EXP) + 2⁵² carries into the sign bit exactly when the exponent is all ones (inf,
@@ -347,7 +338,6 @@ fn all_finite(parts: [&[f64]; 3]) -> bool {
 /// max |v| over the parts (NaN ignored, as `f64::max` does; the finiteness check after the ZOH
 /// catches it). Out of line for the reason `all_finite` is.
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn abs_max(parts: [&[f64]; 2]) -> f64 {
     // four running maxima, one vector register: a maximum is exact and ignores NaN in any
     // order, so the lanes give one running maximum's value to the bit
@@ -475,7 +465,6 @@ pub fn couple_lateral_roll(p: &VehicleParams, cm: &mut ContinuousModel) {
 }
 
 /// E's entries (1, 4) and (4, 4) with the coupling of `couple_lateral_roll`.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn lateral_roll_coupling(p: &VehicleParams) -> (f64, f64) {
     let h_r = p.h_r();
     (

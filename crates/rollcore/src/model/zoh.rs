@@ -61,7 +61,6 @@ fn pow2(k: i32) -> f64 {
 /// series of A)·F bit for bit: balancing changes only the norm, and with it how many squarings
 /// `zoh` needs.
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn balance(a: &M6, f: &mut [f64; 6], finv: &mut [f64; 6]) {
     let exponent = |x: f64| ((x.to_bits() >> 52) & 0x7ff) as i32;
     *f = [1.0; 6];
@@ -92,7 +91,6 @@ fn balance(a: &M6, f: &mut [f64; 6], finv: &mut [f64; 6]) {
 /// m_ij ← m_ij·(r_i·c_j) for a column-major 6×6 m: the ZOH's passes into and out of the
 /// balanced coordinates, one copy of the loop for all four.
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn scale6(m: &mut M6, r: &[f64; 6], c: &[f64; 6]) {
     for (col, cj) in m.chunks_exact_mut(6).zip(c) {
         for (x, ri) in col.iter_mut().zip(r) {
@@ -105,7 +103,6 @@ fn scale6(m: &mut M6, r: &[f64; 6], c: &[f64; 6]) {
 /// constant input d is one more column of B, so [B | d] is 6×6 and every product one `mul6`.
 /// The series runs on the balanced A' = F⁻¹AF and [B' | d'] = F⁻¹[B | d] (`balance`), and
 /// Φ = F·Φ'·F⁻¹, [Γ | e] = F·[Γ' | e'] (exact: F is powers of two).
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mut Vector6<f64>) {
     // A balanced and scaled where it is (its lines are the output's: no seventh buffer)
     let ah: &mut M6 = a
@@ -191,7 +188,6 @@ pub fn zoh_in_place(t: f64, a: &mut Matrix6<f64>, b: &mut Matrix6x5<f64>, d: &mu
 /// out += P_i = c_{4i}·I + c_{4i+1}·A + c_{4i+2}·A² + c_{4i+3}·A³ (c_k = 1/(k+1)!), the
 /// blocks of `zoh`'s Paterson–Stockmeyer nest: one copy of the loop for its four uses.
 #[inline(never)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn ps_block(i: usize, a: &M6, a2: &M6, a3: &M6, out: &mut M6) {
     let c = |k: usize| INV_FACT[k + 1];
     let (c0, c1, c2, c3) = (c(4 * i), c(4 * i + 1), c(4 * i + 2), c(4 * i + 3));

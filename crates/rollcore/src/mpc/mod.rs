@@ -130,7 +130,6 @@ pub const MAX_ROLL_RATE: f64 = 20.0; // rad/s
 pub const MAX_TORQUE: f64 = 1e5; // N·m
 pub const MAX_ACCEL: f64 = 100.0; // m/s²
 
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub(crate) fn check_torques(field: &'static str, t: &[f64; 4]) -> Result<()> {
     for &x in t {
         input_in(field, x, -MAX_TORQUE, MAX_TORQUE)?;
@@ -248,7 +247,6 @@ impl RolloverMpc {
     /// or outside the admissible ranges) give status `Degraded`: the last valid adjustment is held
     /// for at most `HOLD_STEPS` samples, then the adjustment is zero; a non-finite driver torque
     /// is replaced by zero. The applied torque is always finite and within the motor limits.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn step_tolerant(&mut self, inp: &MpcInput) -> &MpcOutput {
         match self.step(inp) {
             Ok(_) => {
@@ -287,7 +285,6 @@ impl RolloverMpc {
 
     /// One controller sample. Errors only for non-finite inputs or a positive brake torque;
     /// every solver outcome is a status, with the driver's torque when nothing is applied.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn step(&mut self, inp: &MpcInput) -> Result<&MpcOutput> {
         let t0 = Instant::now();
         input_in("u", inp.u, -MAX_SPEED, MAX_SPEED)?;

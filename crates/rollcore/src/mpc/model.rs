@@ -11,7 +11,6 @@ use crate::tyre::{AxleTyres, TyreModel};
 
 /// The model state x₀ of a step: the measured operating point, the slip angles clamped only when
 /// `friction_limit` > 0 (`lim` = `slip_limits(veh, friction_limit)`).
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: &MpcInput) -> nalgebra::Vector6<f64> {
     let mut x0 = initial_state(veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
     if tune.friction_limit > 0.0 {
@@ -26,7 +25,6 @@ pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: 
 /// moving at `steer_rate` [rad/s] over the horizon. Written into `model` (on the step's path
 /// the model is built where it stays: no copy of it on the way).
 #[allow(clippy::too_many_arguments)]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn step_model(
     veh: &VehicleParams,
     tune: &MpcTuning,
@@ -67,7 +65,6 @@ pub const MIN_FRICTION_CAP: f64 = 10.0;
 /// hard braking unloads the rear, whose cap must shrink with it): the axle loads so shifted,
 /// the left side unloaded by RI, the right loaded; an axle with share 0 is capped by the
 /// motors only.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn friction_caps(
     veh: &VehicleParams,
     tune: &MpcTuning,
@@ -107,7 +104,6 @@ pub(super) fn preview_decay(tune: &MpcTuning) -> f64 {
 /// The constant steer rate over the horizon [rad/s] that gives the same steer at its end as
 /// `rate` fading with the time constant τ: rate·τ·(1 − e^(−T/τ))/T, with `decay` =
 /// `preview_decay(tune)`.
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub(super) fn preview_rate(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
     let tau = tune.steer_preview;
     if !(tau > 0.0) || !rate.is_finite() {
@@ -121,7 +117,6 @@ pub(super) fn preview_rate(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
 
 /// The axle tyre lines of the tuning's tyre model at the model's initial slip angles, with
 /// the axles' peak friction `mu` (front, rear).
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f64, ar0: f64) -> AxleTyres {
     match tune.tyre_model {
         TyreModel::Linear => AxleTyres::linear(veh),

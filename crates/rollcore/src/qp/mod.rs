@@ -136,7 +136,6 @@ impl Solvers {
         }
     }
 
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn get(&mut self, kind: crate::params::SolverKind) -> &mut dyn QpSolver {
         use crate::params::SolverKind;
         match kind {

@@ -7,14 +7,12 @@ use super::*;
 impl ActiveSetQp {
     /// The Cholesky factor of M over the free variables, each entry of M formed where the
     /// factorisation needs it; false if M is singular.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn factor(&mut self) -> bool {
         self.factor_from(0)
     }
 
     /// Rows `from..q` of the factor, the rows above kept (after an append, the last row only:
     /// the same operations as a full factorisation, so the same bits).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn factor_from(&mut self, from: usize) -> bool {
         let (n, q) = (self.n, self.q);
         for i in from..q {
@@ -39,7 +37,6 @@ impl ActiveSetQp {
     }
 
     /// x = M⁻¹·x in place (x: q long) with the factor.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn chol_solve(&self, x: &mut [f64]) {
         let (n, q) = (self.n, self.q);
         for i in 0..q {
@@ -61,7 +58,6 @@ impl ActiveSetQp {
     /// The factor of M ± c·cᵀ from the factor of M, in O(q²) (the rotations of the textbook
     /// rank-one update), with c in `w` (overwritten), acting on rows and columns `k0..q` (c is
     /// zero above k0). False if a downdate's pivot falls below PIVOT_TOL: the caller refactors.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn rank_one(&mut self, k0: usize, downdate: bool) -> bool {
         let (n, q) = (self.n, self.q);
         let sign = if downdate { -1.0 } else { 1.0 };
@@ -91,7 +87,6 @@ impl ActiveSetQp {
 
     /// The factor after variable j's term h_j⁻¹·c·cᵀ (c_i = S_ij) left M (j fixed, `downdate`) or
     /// joined it (j freed); refactors where the downdate cannot.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn update_for_variable(&mut self, j: usize, downdate: bool) -> bool {
         let (n, q) = (self.n, self.q);
         let sq = self.hinv[j].sqrt();

@@ -168,7 +168,6 @@ pub struct ActiveSetQp {
 /// Prediction step k of soft-row pair p and its move block (pair p is at step p mod N_p; there
 /// are N_p or 2·N_p pairs, so no division is needed).
 #[inline]
-#[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
 fn pair_at(p: usize, n_p: usize, n_c: usize) -> (usize, usize) {
     let k = if p < n_p { p } else { p - n_p };
     (k, crate::condense::block_of(k, n_c))
@@ -274,7 +273,6 @@ impl ActiveSetQp {
 
     /// Bound constraint i as (variable, σ): σ = −1 upper, +1 lower.
     #[inline]
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn as_bound(&self, i: usize) -> Option<(usize, i8)> {
         let (ms, n) = (self.m_soft, self.n);
         if i >= ms && i < ms + n {
@@ -287,13 +285,11 @@ impl ActiveSetQp {
     }
 
     #[inline]
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn pair_at(&self, p: usize) -> (usize, usize) {
         pair_at(p, self.n_p, self.n_c)
     }
 
     /// Normal (≥ form, scaled) and right-hand side of general constraint i into `np`.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn general_normal(&mut self, phi: &[f64], i: usize) -> f64 {
         let (n, ms) = (self.n, self.m_soft);
         self.np[..n].fill(0.0);
@@ -324,7 +320,6 @@ impl ActiveSetQp {
 
     /// All slacks at z into `sv`: Φ·x in one pass over Φ's columns, then
     /// both rows of every pair from it, the bounds, the differential rows.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn slacks(&mut self, phi: &[f64]) {
         let (n, ms, n_p) = (self.n, self.m_soft, self.n_p);
         let z = &self.z;
@@ -376,7 +371,6 @@ impl ActiveSetQp {
     }
 
     /// The minimiser over W with its multipliers, from scratch (the factor done).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn eq_solve(&mut self) {
         // selects, not branches, on whether a variable is fixed (the pattern changes with W):
         // the right-hand side's term row_j·a_j·b_j is (row_j·g_j)·h_j⁻¹ for a free variable and
@@ -428,7 +422,6 @@ impl ActiveSetQp {
     }
 
     /// The step for constraint p (normal in `np`): zs, r_S (`rs`), r_B (`rb`); returns zsᵀ·n_p.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn direction(&mut self) -> f64 {
         let (n, q) = (self.n, self.q);
         for ((w, a), h) in self.w.iter_mut().zip(&self.np).zip(&self.hf) {
@@ -462,7 +455,6 @@ impl ActiveSetQp {
         ns
     }
 
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn run(&mut self, phi: &[f64], iters: &mut u32) -> Step {
         let m = self.m;
         // once W itself would have to give way, the bounds go one at a time for the rest of the
@@ -570,7 +562,6 @@ impl ActiveSetQp {
         }
     }
 
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub fn solve(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         let n = self.n;
         let (hd, g, lb, ub) = (qp.h_diag.as_slice(), qp.g.as_slice(), qp.lb.as_slice(), qp.ub.as_slice());
@@ -645,11 +636,9 @@ impl ActiveSetQp {
 }
 
 impl QpSolver for ActiveSetQp {
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn solve_qp(&mut self, qp: &CondensedQp) -> (QpStatus, u32) {
         self.solve(qp)
     }
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     fn x(&self) -> &[f64] {
         &self.x
     }

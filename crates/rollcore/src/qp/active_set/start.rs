@@ -6,7 +6,6 @@ use super::*;
 
 impl ActiveSetQp {
     /// The empty working set at the unconstrained minimiser.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn reset(&mut self) {
         for j in 0..self.n {
             self.z[j] = -self.g[j] * self.hinv[j];
@@ -20,7 +19,6 @@ impl ActiveSetQp {
     /// H is diagonal, so with no general row in W this is the minimiser over those bounds, each
     /// multiplier σ_j·(h_j·z_j + g_j) > 0: a dual-feasible start that saves the dual method one
     /// step per bound (7 % fewer instructions on the random states).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn cold_start(&mut self) {
         self.reset();
         // every variable written through selects (`fix` and `bound_id` as values): which are
@@ -52,7 +50,6 @@ impl ActiveSetQp {
     /// free) and those of its torques the clipped start holds at the bound on the side that
     /// raises the row's nᵀz (σ_j·n_j < 0); any other block its ε ≥ 0. Only the speed depends on
     /// it: `hot_start` makes any set a dual-feasible start.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn guess(&mut self, phi: &[f64]) -> Option<usize> {
         self.slacks(phi);
         let (n, ms, n_c) = (self.n, self.m_soft, self.n_c);
@@ -101,7 +98,6 @@ impl ActiveSetQp {
     /// false if it is dependent now or not dual feasible. In the first `absorb` rounds the bounds
     /// the minimiser violates join before any multiplier is looked at (a guess fixes only the
     /// torques it is sure of).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn hot_start(&mut self, phi: &[f64], len: usize, absorb: u32) -> bool {
         self.reset();
         let n = self.n;

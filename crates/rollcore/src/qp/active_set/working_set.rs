@@ -6,7 +6,6 @@ use super::*;
 
 impl ActiveSetQp {
     /// Normal of constraint i (any kind) into `np`; returns its right-hand side.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn normal(&mut self, phi: &[f64], i: usize) -> f64 {
         if let Some((j, sg)) = self.as_bound(i) {
             self.np.fill(0.0);
@@ -21,7 +20,6 @@ impl ActiveSetQp {
         }
     }
 
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn add(&mut self, i: usize, u: f64, rhs: f64) -> bool {
         let factored = if let Some((j, sg)) = self.as_bound(i) {
             self.fix(j, sg);
@@ -40,7 +38,6 @@ impl ActiveSetQp {
     /// Appends general constraint i (its normal in `np`, right-hand side `rhs`) to S with
     /// multiplier u; false if S is full (more general rows than variables: dependent, which
     /// DEP_TOL missed numerically).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn push_general(&mut self, i: usize, rhs: f64, u: f64) -> bool {
         let (n, q) = (self.n, self.q);
         if q >= n {
@@ -55,14 +52,12 @@ impl ActiveSetQp {
     }
 
     /// Fixes variable j at its bound σ (+1 lower, −1 upper).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn fix(&mut self, j: usize, sg: i8) {
         self.hf[j] = 0.0;
         self.sgn[j] = f64::from(sg);
     }
 
     /// Frees variable j (its bound out of the working set, the multiplier zero).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn free(&mut self, j: usize) {
         self.hf[j] = self.hinv[j];
         self.sgn[j] = 0.0;
@@ -70,14 +65,12 @@ impl ActiveSetQp {
     }
 
     /// The constraint index of the bound that fixes variable j (`as_bound`'s inverse).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn bound_id(&self, j: usize) -> usize {
         bound_row(self.m_soft, self.n, j, self.sgn[j])
     }
 
     /// Row k out of S. The factor's rows below k move up by one without their column k, which
     /// the trailing block then takes back as a rank-one update (that column as c).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn drop_general(&mut self, k: usize) -> bool {
         let (n, q) = (self.n, self.q);
         self.is_active[self.s_ids[k]] = false;
@@ -99,7 +92,6 @@ impl ActiveSetQp {
 
     /// Variable j's bound σ into W (`fix`, and its constraint active); the factor left to the
     /// caller (`release`'s inverse).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn hold(&mut self, j: usize, sg: i8) {
         self.fix(j, sg);
         let i = self.bound_id(j);
@@ -108,14 +100,12 @@ impl ActiveSetQp {
 
     /// Variable j's bound out of W (`free`, and its constraint no longer active); the factor
     /// left to the caller.
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn release(&mut self, j: usize) {
         let i = self.bound_id(j);
         self.is_active[i] = false;
         self.free(j);
     }
 
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn drop_bound(&mut self, j: usize) -> bool {
         self.release(j);
         self.updates += 1;
@@ -133,7 +123,6 @@ impl ActiveSetQp {
     /// working set to the next and the method still ends. Otherwise W, z and the multipliers
     /// are restored and the caller takes its dual step. Not tried with fewer than two bounds
     /// violated (one is the dual step's own case).
-    #[cfg_attr(target_os = "linux", link_section = ".text.rollcore_step")]
     pub(super) fn fix_violated_bounds(&mut self) -> Bulk {
         let (n, q) = (self.n, self.q);
         // V: the bounds violated, read from the slacks (`slacks`: hi − z, then z − lo); a
