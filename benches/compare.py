@@ -23,7 +23,7 @@ import scipy.sparse as sp
 from scipy.linalg import expm
 
 import rollmpc
-from rollmpc.plant_params import PlantParams
+from rollmpc.plants.ours.params import PlantParams
 
 G = 9.81
 DATA = Path(__file__).parent / "data"

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from rollmpc.fmu import build_fmu
-from rollmpc.maneuvers import MPH, Fishhook
-from rollmpc.plant_params import PlantParams
-from rollmpc.sensors import SensorParams, Sensors
+from rollmpc.studies.maneuvers import MPH, Fishhook
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.sensors import SensorParams, Sensors
 
 ROOT = Path(__file__).resolve().parents[1]
 INPUTS = ["u", "v", "yaw_rate", "roll_rate", "a_y", "u_dot", "v_dot", "steer",

@@ -4,8 +4,8 @@ import math
 import statistics
 import time
 
-from rollmpc.plant import Plant
-from rollmpc.plant_params import PlantParams
+from rollmpc.plants.ours.plant import Plant
+from rollmpc.plants.ours.params import PlantParams
 
 
 def run_once() -> float:

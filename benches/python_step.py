@@ -26,8 +26,8 @@ import numpy as np
 
 import rollmpc
 from compare import load
-from rollmpc.experiments import double_lane_change
-from rollmpc.maneuvers import MPH, Fishhook
+from rollmpc.studies.experiments import double_lane_change
+from rollmpc.studies.maneuvers import MPH, Fishhook
 
 SOLVERS = ("active_set", "dense", "clarabel")
 

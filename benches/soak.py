@@ -9,10 +9,10 @@ import time
 
 import numpy as np
 
-from rollmpc.maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick
+from rollmpc.studies.maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick
 from rollmpc.params import EXP_HCG, SIM_HCG
-from rollmpc.plant_params import PlantParams
-from rollmpc.simulate import simulate
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.simulate import simulate
 
 
 def rss_mb() -> float:

@@ -1,11 +1,11 @@
-"""Actuator layouts (rollmpc.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
+"""Actuator layouts (rollmpc.loop.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
 the split sends each torque where it can go, the hydraulic brakes lag as specified, and the brake
 layouts hold the 50 mph fishhook on our plant."""
 import numpy as np
 import pytest
 
 import rollmpc
-from rollmpc.actuators import BrakeActuator, BrakeDynamics, split
+from rollmpc.loop.actuators import BrakeActuator, BrakeDynamics, split
 from figures import FISHHOOK_AMPLITUDE
 
 VEH = rollmpc.VehicleParams.paper_equinox()
@@ -87,8 +87,8 @@ def test_the_axle_motors_hold_the_50_mph_fishhook(layout):
     """One motor per axle through an open differential, with the brakes' dynamics, on our plant:
     no two-inch lift, true RI ≤ 0.85, no spin; the axle's two motor torques are one at every step and the wheel
     torques differ by no more than brake_max."""
-    from rollmpc import experiments as ex
-    from rollmpc.actuators import DIFFERENTIAL
+    from rollmpc.studies import experiments as ex
+    from rollmpc.loop.actuators import DIFFERENTIAL
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
     r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, mpc_tuning=tune)
     kf = r.key_figures()
@@ -111,7 +111,7 @@ def test_the_motor_rate_limit_binds():
         plant.set_inputs(0.0, (1800.0, 0.0, 0.0, 0.0))
         for _ in range(100):
             plant.step()
-        out[rate] = plant.s[rollmpc.plant.ITM]
+        out[rate] = plant.s[rollmpc.plants.ours.plant.ITM]
     assert abs(out[5000.0] - 500.0) <= 5.0, out
     assert out[None] >= 1790.0, out
     with pytest.raises(ValueError, match="motor_rate"):
@@ -141,7 +141,7 @@ def test_the_brakes_lag_as_specified():
 def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
     """Issue 18's targets on our plant, with the brakes' dynamics: no two-inch lift, true RI ≤ 0.85,
     no spin (sideslip ≤ 10°); the drive torque is the driver's (no controllable motor at the front)."""
-    from rollmpc import experiments as ex
+    from rollmpc.studies import experiments as ex
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
     r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, mpc_tuning=tune)
     kf = r.key_figures()
@@ -182,8 +182,8 @@ def test_a_rate_limited_motor_still_holds_ri_max(layout):
     ramping at 5 kN·m/s (1800 N·m in 0.36 s, slower than any traction motor) raises the peak true
     RI (measured 0.608 → 0.718 with the default layout; front_motor 0.699 → 0.691) but the MPC
     still holds it below RI_max without a lift: the next step sees the torque the motor reached."""
-    from rollmpc.maneuvers import MPH, Fishhook
-    from rollmpc import validation as V
+    from rollmpc.studies.maneuvers import MPH, Fishhook
+    from rollmpc.studies import validation as V
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
     peak = {}
     for rate in (1.0e6, 5.0e3):
@@ -197,9 +197,9 @@ def test_a_rate_limited_motor_still_holds_ri_max(layout):
     assert peak[1.0e6] <= peak[5.0e3] + 0.01 and peak[5.0e3] <= 0.80, peak
 
 
-# --- wheel-slip control (rollmpc.actuators.SlipControl) -------------------------------------
+# --- wheel-slip control (rollmpc.loop.actuators.SlipControl) -------------------------------------
 
-from rollmpc.actuators import SlipControl, SlipModulator  # noqa: E402
+from rollmpc.loop.actuators import SlipControl, SlipModulator  # noqa: E402
 
 
 @pytest.mark.parametrize("field,value", [("kappa_max", 0.0), ("release_s", -0.01), ("reapply_s", float("nan")),
@@ -271,7 +271,7 @@ def test_the_paper_controller_spins_the_bare_plant_and_not_the_car_with_slip_con
     the same controller keeps the sideslip small (docs/theory.md §11, "Wheel-slip control in the
     actuator path")."""
     from dataclasses import replace
-    from rollmpc import validation as va
+    from rollmpc.studies import validation as va
     cell = va.Cell("equinox", "fishhook", 50.0, "linear", va.swa_03g("equinox"))
     bare = va.run_cell(replace(cell, slip_control=None))
     car = va.run_cell(cell)

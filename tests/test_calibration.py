@@ -3,9 +3,9 @@ the experiment's drifting car, eq. 16 against the true RI."""
 import numpy as np
 import pytest
 
-from rollmpc.maneuvers import DEG, MPH, Fishhook, Sism, sism_swa_at
-from rollmpc.plant_params import PlantParams
-from rollmpc.simulate import simulate
+from rollmpc.studies.maneuvers import DEG, MPH, Fishhook, Sism, sism_swa_at
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.simulate import simulate
 
 # one worker for the module (its module-scoped fixtures computed once under pytest -n)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("calibration")]

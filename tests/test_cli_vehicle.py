@@ -71,7 +71,7 @@ def test_validate_and_montecarlo_run_a_file_car(tmp_path):
 
 
 def test_montecarlo_draws_around_the_nominal():
-    from rollmpc import montecarlo as mc
+    from rollmpc.studies import montecarlo as mc
     heavy = PlantParams.paper_equinox().replace(m=2400.0, m_s=2190.0, h_cg=0.8)
     d = mc.draw(0, 3)
     assert d.plant().h_cg == d.h_cg                     # the default: exactly as before

@@ -6,10 +6,10 @@ import pytest
 
 pytest.importorskip("vehiclemodels")
 
-from rollmpc.maneuvers import MPH, Fishhook  # noqa: E402
+from rollmpc.studies.maneuvers import MPH, Fishhook  # noqa: E402
 from rollmpc.plants import PlantLike, PlantSpec  # noqa: E402
 from rollmpc.plants.commonroad import CommonRoadVehicle  # noqa: E402
-from rollmpc.simulate import simulate  # noqa: E402
+from rollmpc.loop.simulate import simulate  # noqa: E402
 
 G = 9.81
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rollmpc import experiments as ex
+from rollmpc.studies import experiments as ex
 from figures import FISHHOOK_AMPLITUDE
 
 # one worker for the module (its module-scoped fixtures computed once under pytest -n)
@@ -14,7 +14,7 @@ AMPLITUDE = FISHHOOK_AMPLITUDE   # 6.5 x the plant's SWA_0.3g (tests/figures.py,
 
 def yaw_moment(run):
     """M_Fx of eq. 10 of the torque adjustments [N·m], per sample."""
-    from rollmpc.plant_params import PlantParams
+    from rollmpc.plants.ours.params import PlantParams
     p = PlantParams.paper_equinox()
     d = run.delta
     c, s = np.cos(d), np.sin(d)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import rollmpc
-from rollmpc.faults import campaign
+from rollmpc.loop.faults import campaign
 from figures import FISHHOOK_AMPLITUDE
 
 # one worker for the module (its module-scoped fixtures computed once under pytest -n)
@@ -80,10 +80,10 @@ def test_tolerant_estimator_replaces_signals(veh):
 
 def test_a_dead_motor_stays_dead_beside_another_fault():
     """Two faults at once: the sensor fault must not give the dead motor its torque back."""
-    from rollmpc.faults import fault_set
-    from rollmpc.maneuvers import MPH, Fishhook
-    from rollmpc.plant_params import PlantParams
-    from rollmpc.simulate import simulate
+    from rollmpc.loop.faults import fault_set
+    from rollmpc.studies.maneuvers import MPH, Fishhook
+    from rollmpc.plants.ours.params import PlantParams
+    from rollmpc.loop.simulate import simulate
     fs = fault_set(1.0)
     dead = next(f for f in fs if f.kind == "motor_dead")
     r = simulate(Fishhook(amplitude=FISHHOOK_AMPLITUDE, speed=50 * MPH), PlantParams.paper_equinox(), faults=[dead, fs[0]])

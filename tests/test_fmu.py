@@ -13,9 +13,9 @@ import pytest
 import rollmpc
 from rollmpc import EstimatorTuning, MpcTuning, VehicleParams
 from rollmpc.fmu import build_fmu, model_files
-from rollmpc.maneuvers import Fishhook
-from rollmpc.plant_params import PlantParams
-from rollmpc.sensors import SensorParams, Sensors
+from rollmpc.studies.maneuvers import Fishhook
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.sensors import SensorParams, Sensors
 from cli_helpers import run_cli
 
 fmpy = pytest.importorskip("fmpy")
@@ -111,7 +111,7 @@ def _closed_loop(fmu_path, speed_mph=50.0, duration=4.0, dt=0.001, h=0.01):
     inputs. Returns (max |torque difference| over the run, peak true RI, statuses)."""
     pp = PlantParams.paper_equinox()
     veh = pp.prediction_params()
-    man = Fishhook(speed=speed_mph * rollmpc.maneuvers.MPH)
+    man = Fishhook(speed=speed_mph * rollmpc.studies.maneuvers.MPH)
     plant = pp.build(man.speed, dt)
     sensors = Sensors(SensorParams.perfect(), 0)
     slave = Slave(fmu_path, params={f"vehicle.{f}": getattr(veh, f) for f in veh.__dataclass_fields__})

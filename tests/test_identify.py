@@ -1,4 +1,4 @@
-"""Identification of the prediction model from test logs (rollmpc.identify, rollmpc testlog /
+"""Identification of the prediction model from test logs (rollmpc.studies.identify, rollmpc testlog /
 identify): recovery on our plant with realistic sensors, held parameters, the fitted file in the
 loop, bad logs."""
 import json
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from rollmpc import PlantParams, SensorParams, VehicleParams, simulate
-from rollmpc import identify as idf
-from rollmpc.maneuvers import SineSweep, Sism
+from rollmpc.studies import identify as idf
+from rollmpc.studies.maneuvers import SineSweep, Sism
 from cli_helpers import run_cli  # noqa: E402
 from figures import FISHHOOK_AMPLITUDE
 
@@ -114,7 +114,7 @@ def test_held_fields_stay_at_the_base(fits, tmp_path):
 def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):
     """Issue 16: the MPC configured from the fitted file: 50 mph fishhook, no two-inch lift,
     true RI ≤ 0.80 (the same targets as with the derived parameters)."""
-    from rollmpc import experiments as ex
+    from rollmpc.studies import experiments as ex
     truth, base, res = fits["equinox"]
     r = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, 1, True, controller_model=res.vehicle)
     kf = r.key_figures()

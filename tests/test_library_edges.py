@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import rollmpc
-from rollmpc import experiments as ex
-from rollmpc.maneuvers import Fishhook, JTurn, SineWithDwell
+from rollmpc.studies import experiments as ex
+from rollmpc.studies.maneuvers import Fishhook, JTurn, SineWithDwell
 
 
 def test_ri_max_above_one_is_an_error():
@@ -67,7 +67,7 @@ def test_chi_front_must_be_a_share():
 def test_the_lane_changes_reference_path_hits_no_cone():
     # the cone hits of the closed loop are the driver's tracking, not the course: the path the
     # driver aims at keeps the body inside every lane
-    from rollmpc.maneuvers import KMH, DoubleLaneChange
+    from rollmpc.studies.maneuvers import KMH, DoubleLaneChange
     pp = rollmpc.PlantParams.paper_equinox(0.647)
     m = DoubleLaneChange(speed=55 * KMH, steering_ratio=pp.steering_ratio, wheelbase=pp.wheelbase)
     x = np.linspace(0.0, 140.0, 4000)

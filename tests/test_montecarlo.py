@@ -3,7 +3,7 @@
 import pytest
 
 from cli_helpers import run_cli
-from rollmpc import montecarlo as mc
+from rollmpc.studies import montecarlo as mc
 
 pytestmark = pytest.mark.slow
 

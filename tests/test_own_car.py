@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 import rollmpc
-from rollmpc.maneuvers import DEG, MPH, Fishhook
+from rollmpc.studies.maneuvers import DEG, MPH, Fishhook
 from rollmpc.params import EstimatorTuning, VehicleParams
-from rollmpc.sensors import SensorParams
-from rollmpc import validation as va
-from rollmpc.simulate import simulate
+from rollmpc.loop.sensors import SensorParams
+from rollmpc.studies import validation as va
+from rollmpc.loop.simulate import simulate
 
 pytest.importorskip("vehiclemodels")
 from rollmpc.plants.commonroad import CommonRoadVehicle  # noqa: E402
@@ -176,7 +176,7 @@ def _load_transfer_fit(spec, model, logs=(("step", 1),)):
     """λ of the load-transfer output from identification logs (default a step steer; rt, the
     log's true roll and RI) with the model's k_φ, b_φ, h_R, l_s, and the RMS error of eq. 16, the
     suspension's share and the blend against the true RI over the logs' linear range."""
-    from rollmpc import identify as idf
+    from rollmpc.studies import identify as idf
     ys, es, ss = [], [], []
     for i, (kind, d) in enumerate(logs):
         r, _ = idf.record(kind, spec, "rt", i + 1, direction=d)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import rollmpc
-from rollmpc.maneuvers import DEG, MPH, Fishhook, SpeedHold
-from rollmpc.plant import IFY, IPHI, ITH, Plant
-from rollmpc.plant_params import PlantParams
-from rollmpc.simulate import eq16, simulate
+from rollmpc.studies.maneuvers import DEG, MPH, Fishhook, SpeedHold
+from rollmpc.plants.ours.plant import IFY, IPHI, ITH, Plant
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.simulate import eq16, simulate
 
 G = 9.81
 
@@ -77,7 +77,7 @@ def test_eq16_holds_beyond_the_linear_range(pp):
     0.6 g, where the tyres and the roll are no longer linear, eq. 16 from the plant's own roll
     and lateral acceleration must still read the true RI within 0.03 (the paper's Fig. 15
     shows eq. 16 on the measured RI to a few hundredths)."""
-    from rollmpc.maneuvers import Sism
+    from rollmpc.studies.maneuvers import Sism
     veh = pp.prediction_params()
     r = simulate(Sism(direction=1), pp, controller=False, dt=0.002)
     k = int(np.argmin(np.abs(r.a_y - 0.6 * G)))

@@ -172,8 +172,8 @@ def test_continuous_model_and_initial_state(u, v, r, roll, rr, steer):
 @settings(max_examples=100, deadline=None)
 @given(anyf, st.one_of(junk, st.lists(anyf, min_size=4, max_size=4)), st.one_of(junk, st.lists(anyf, min_size=4, max_size=4)))
 def test_plant_inputs(handwheel, torque, brake):
-    from rollmpc.plant import Plant
-    from rollmpc.plant_params import PlantParams
+    from rollmpc.plants.ours.plant import Plant
+    from rollmpc.plants.ours.params import PlantParams
     pl = Plant(PlantParams.paper_equinox(), 20.0)
     try:
         pl.set_inputs(handwheel, torque, brake)
@@ -187,8 +187,8 @@ def test_plant_inputs(handwheel, torque, brake):
 @settings(max_examples=60, deadline=None)
 @given(anyf, anyf)
 def test_plant_construction(speed, dt):
-    from rollmpc.plant import Plant
-    from rollmpc.plant_params import PlantParams
+    from rollmpc.plants.ours.plant import Plant
+    from rollmpc.plants.ours.params import PlantParams
     valid = (not isinstance(speed, bool) and isinstance(speed, (int, float)) and math.isfinite(speed)
              and 0.0 <= speed <= 200 / 3.6 and isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 0.01)
     try:

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from rollmpc import EstimatorTuning, MpcTuning, PlantParams, SensorParams, VehicleParams, files, simulate
-from rollmpc.maneuvers import Fishhook
-from rollmpc.report import UNITS, RunResult
+from rollmpc.studies.maneuvers import Fishhook
+from rollmpc.loop.result import UNITS, RunResult
 from cli_helpers import run_cli  # noqa: E402
 
 TIMING = {"mpc_step_us_median", "mpc_step_us_max"}

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rollmpc import experiments as ex
+from rollmpc.studies import experiments as ex
 
 from figures import SWA_03G_DEG
 

@@ -1,11 +1,11 @@
-"""The production-style roll stability control (rollmpc.rsc), the baseline of the matrix: its
+"""The production-style roll stability control (rollmpc.loop.rsc), the baseline of the matrix: its
 law against hand-worked cases, its bad input, and the tuning criterion on our plant."""
 import math
 
 import numpy as np
 import pytest
 
-from rollmpc.rsc import Rsc, RscParams
+from rollmpc.loop.rsc import Rsc, RscParams
 from rollmpc.units import DEG_TO_RAD, G
 
 
@@ -54,8 +54,8 @@ def test_bad_parameters_are_named(field, value, error):
 
 
 def test_simulate_refuses_something_else_as_rsc():
-    from rollmpc.maneuvers import Fishhook
-    from rollmpc.simulate import simulate
+    from rollmpc.studies.maneuvers import Fishhook
+    from rollmpc.loop.simulate import simulate
     with pytest.raises(TypeError, match="rsc"):
         simulate(Fishhook(amplitude=1.0, speed=20.0), rsc={"kp": 1.0})
 
@@ -65,7 +65,7 @@ def test_tuned_once_on_our_plant_it_holds_the_fishhook_near_ri_max():
     """The tuning criterion (the paper's: RI held at RI_max 0.8 in the 50 mph fishhook): our
     plant, which rolls over uncontrolled, stays on its wheels with the baseline, peak true RI
     within 0.05 of 0.8, its brakes only (the motors carry the driver's torque, cut while it acts)."""
-    from rollmpc import experiments as ex
+    from rollmpc.studies import experiments as ex
     from figures import FISHHOOK_AMPLITUDE
     off = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, controller=False)
     on = ex.fishhook(50.0, FISHHOOK_AMPLITUDE, rsc=RscParams())

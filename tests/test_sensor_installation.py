@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import rollmpc
-from rollmpc.sensors import DEG, SensorParams, Sensors
+from rollmpc.loop.sensors import DEG, SensorParams, Sensors
 
 G = 9.81
 

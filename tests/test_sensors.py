@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from rollmpc.sensors import DEG, SensorParams, Sensors
+from rollmpc.loop.sensors import DEG, SensorParams, Sensors
 
 TRUTH = dict(a_x=0.5, a_y=4.0, yaw_rate=0.3, roll=0.05, roll_rate=0.1, u=20.0, v=-0.4, u_dot=0.2, v_dot=0.1)
 

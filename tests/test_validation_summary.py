@@ -1,8 +1,8 @@
-"""rollmpc.validation.summary: the per-controller counts at the top of docs/validation.md, on
+"""rollmpc.studies.validation.summary: the per-controller counts at the top of docs/validation.md, on
 hand-made cells whose answers are known."""
 import pytest
 
-from rollmpc import validation as va
+from rollmpc.studies import validation as va
 
 
 def _cell(controller, ri, *, off_lifts=True, spin=False, two_inch=False, lifted=0.0, beta=2.0, plant="p", mph=40.0):

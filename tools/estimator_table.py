@@ -8,12 +8,12 @@ gate). Prints a markdown table of RMS / max error [deg] and the peak true RI.
 """
 import numpy as np
 
-from rollmpc import validation as va
-from rollmpc.experiments import sensing
-from rollmpc.maneuvers import DEG
+from rollmpc.studies import validation as va
+from rollmpc.studies.experiments import sensing
+from rollmpc.studies.maneuvers import DEG
 from rollmpc.params import EstimatorTuning
 from rollmpc.pool import pool_map
-from rollmpc.simulate import simulate
+from rollmpc.loop.simulate import simulate
 
 CASES = (("equinox", 50.0), ("commonroad_vw_vanagon", 32.0), ("commonroad_bmw_320i", 50.0),
          ("commonroad_ford_escort", 50.0))

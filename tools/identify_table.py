@@ -14,8 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from test_identify import PLANTS, RT_MOUNT, start_from  # noqa: E402
 
 from rollmpc import SensorParams, simulate  # noqa: E402
-from rollmpc import identify as idf  # noqa: E402
-from rollmpc.maneuvers import SineSweep, Sism  # noqa: E402
+from rollmpc.studies import identify as idf  # noqa: E402
+from rollmpc.studies.maneuvers import SineSweep, Sism  # noqa: E402
 
 FIELDS = ("c_alpha_f", "c_alpha_r", "k_phi", "b_phi", "i_xx", "h_roll_axis", "l_s")
 
@@ -50,7 +50,7 @@ def equivalent_table():
     roll and the true RI (wheel loads) in the steps' steady turns — and the derived model's."""
     import numpy as np
 
-    from rollmpc import validation as va
+    from rollmpc.studies import validation as va
     from rollmpc.pool import pool_map
 
     def gains(v):
@@ -81,9 +81,9 @@ def _own_car_row(name):
     import numpy as np
 
     from rollmpc import SensorParams, simulate
-    from rollmpc import identify as idf
-    from rollmpc import validation as va
-    from rollmpc.maneuvers import StepSteer
+    from rollmpc.studies import identify as idf
+    from rollmpc.studies import validation as va
+    from rollmpc.studies.maneuvers import StepSteer
     warnings.simplefilter("ignore")
     spec = va.plant_spec(name)
     fit = va.fitted_model(name)

@@ -8,7 +8,7 @@ the RI output, …) are made by this.
 
 `--set FIELD=VALUE` replaces a field of the default's MpcTuning (numbers, booleans and names as
 in a vehicle file's [mpc] table); `--slip FIELD=VALUE` a field of every cell's wheel-slip control
-(`rollmpc.actuators.SlipControl`: kappa_max, release_s, reapply_s). The paper's controller
+(`rollmpc.loop.actuators.SlipControl`: kappa_max, release_s, reapply_s). The paper's controller
 (`linear`) runs beside it with the same slip control, as the matrix's reference. Prints the
 summary row of each (the columns of docs/validation.md's summary), then the cells where the
 variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
@@ -20,8 +20,8 @@ import dataclasses
 import json
 import sys
 
-from rollmpc import validation as va
-from rollmpc.actuators import SlipControl
+from rollmpc.studies import validation as va
+from rollmpc.loop.actuators import SlipControl
 from rollmpc.params import MpcTuning
 
 

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rollmpc import experiments as ex
-from rollmpc.maneuvers import DEG
-from rollmpc.plant_params import PlantParams
+from rollmpc.studies import experiments as ex
+from rollmpc.studies.maneuvers import DEG
+from rollmpc.plants.ours.params import PlantParams
 
 HERE = Path(__file__).resolve().parent.parent / "benches" / "data"
 COLS = "u,v,yaw_rate,roll,roll_rate,steer,drv_fl,drv_fr,drv_rl,drv_rr"

@@ -1,13 +1,13 @@
 """Runs the fault campaign and writes docs/robustness.md. Run: python tools/robustness.py"""
 from pathlib import Path
 
-from rollmpc.faults import campaign
+from rollmpc.loop.faults import campaign
 
 DOC = Path(__file__).parent.parent / "docs" / "robustness.md"
 
 HEAD = """# Robustness: faults in the closed loop
 
-Every fault of `rollmpc.faults.fault_set` on the controlled 50 mph fishhook (paper simulation,
+Every fault of `rollmpc.loop.faults.fault_set` on the controlled 50 mph fishhook (paper simulation,
 C.G. 0.747 m; faults from t = 1.0 s, the counter-steer) and on the controlled 55 km/h double lane
 change (experiment, C.G. 0.647 m; faults from t = 6.8 s, the second lane change), `rt` sensors, beside the
 healthy run. Written by `python tools/robustness.py` (seed 0); asserted by

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import experiments as ex
-from .pool import Interrupted
-from .maneuvers import DEG
+from rollmpc.studies import experiments as ex
+from rollmpc.pool import Interrupted
+from rollmpc.studies.maneuvers import DEG
 
 MAX_KMH = 200.0
 
@@ -64,7 +64,7 @@ _imu_x = _bounded(float, -3.0, 3.0, "imu-x", " m")
 
 
 def _library() -> list[str]:
-    from .vehicles import names
+    from rollmpc.vehicles import names
     return names()
 
 
@@ -144,7 +144,7 @@ def _write_provenance(out: Path, args, extra: dict | None = None, name: str = "r
     opts = {k: v for k, v in vars(args).items() if k != "func"}
     vehicle_file = None
     if getattr(args, "vehicle", None):
-        from .vehicles import resolve
+        from rollmpc.vehicles import resolve
         path = resolve(args.vehicle)
         vehicle_file = {"path": str(path), "text": path.read_text()}
     # the command as typed (``rollmpc ...`` and ``python -m rollmpc ...`` are the same program)
@@ -179,7 +179,7 @@ def _params(args, simulates: bool = True) -> dict:
     silent substitute."""
     if not getattr(args, "vehicle", None):
         return {}
-    from . import files, vehicles
+    from rollmpc import files, vehicles
     try:
         tables = files.load_all(vehicles.resolve(args.vehicle))
     except (ValueError, TypeError) as e:
@@ -202,8 +202,8 @@ def _params(args, simulates: bool = True) -> dict:
     if getattr(args, "h_cg", None) is not None and "plant" in tables:
         raise UserError(f"--h-cg and the [plant] table of --vehicle {args.vehicle} both set the C.G.: give one")
     if "plant" in tables:
-        from .actuators import check_realisable
-        from .params import MpcTuning
+        from rollmpc.loop.actuators import check_realisable
+        from rollmpc.params import MpcTuning
         layout = (tables.get("mpc") or MpcTuning.paper_simulation()).actuators
         try:
             check_realisable(layout, tables["plant"])
@@ -232,7 +232,7 @@ def cmd_sism(args) -> int:
     res.left.to_csv(out / "sism_left.csv")
     res.right.to_csv(out / "sism_right.csv")
     _SETUPS.update(sism_left=res.left.setup, sism_right=res.right.setup)
-    from .report import plot_sism
+    from rollmpc.report import plot_sism
     plot_sism(res, out / "sism.png")
     kf = res.key_figures()
     (out / "sism.json").write_text(json.dumps(_clean(kf), indent=1))
@@ -333,8 +333,8 @@ def cmd_flick(args) -> int:
 def cmd_montecarlo(args) -> int:
     import csv
 
-    from . import montecarlo as mc
-    from .plant_params import PlantParams
+    from rollmpc.studies import montecarlo as mc
+    from rollmpc.plants.ours.params import PlantParams
     params = _params(args)
     if "plant" in params and not isinstance(params["plant"], PlantParams):
         raise UserError(f"--vehicle {args.vehicle}: montecarlo draws around this package's plant (a [plant] table); "
@@ -364,7 +364,7 @@ def cmd_montecarlo(args) -> int:
     if bar is not None:
         bar.close()
     write_csv(rows)
-    from .report import plot_montecarlo
+    from rollmpc.report import plot_montecarlo
     plot_montecarlo(rows, out / "montecarlo.png")
     res = mc.summary(rows)
     (out / "montecarlo.json").write_text(json.dumps(res, indent=1, default=float))
@@ -382,7 +382,7 @@ def cmd_montecarlo(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from . import validation as va
+    from rollmpc.studies import validation as va
     params = _params(args)
     known_p, known_m = va.all_plant_names(), list(va.MANEUVERS)
     custom = {}
@@ -407,12 +407,12 @@ def cmd_validate(args) -> int:
     for m_ in mans:
         if m_ not in known_m:
             raise UserError(f"--maneuvers: unknown maneuver {m_!r}; known: {', '.join(known_m)}")
-    from .actuators import LAYOUTS
+    from rollmpc.loop.actuators import LAYOUTS
     layouts = args.layouts.split(",") if args.layouts else []
     for lay in layouts:
         if lay not in LAYOUTS:
             raise UserError(f"--layouts: unknown layout {lay!r}; known: {', '.join(LAYOUTS)}")
-    from .sensors import SensorParams
+    from rollmpc.loop.sensors import SensorParams
     sensor_axis = args.sensors.split(",") if args.sensors else [va.SENSORS]
     for s_ in sensor_axis:
         try:
@@ -421,7 +421,7 @@ def cmd_validate(args) -> int:
             raise UserError(f"--sensors: {e}") from None
     if args.dask_scheduler:
         # the scheduler answers before anything runs or is written
-        from .pool import dask_client
+        from rollmpc.pool import dask_client
         try:
             dask_client(args.dask_scheduler).close()
         except (OSError, ImportError) as e:
@@ -464,7 +464,7 @@ def cmd_validate(args) -> int:
                + (f" --models {args.models}" if args.models else "")
                + ("" if args.slip_control else " --no-slip-control"))
     (out / "validation.md").write_text(va.markdown(res, command))
-    from .report import plot_matrix
+    from rollmpc.report import plot_matrix
     plot_matrix(res, out, va.RI_MAX)
     (out / "validation.json").write_text(json.dumps(res, indent=1, default=float))
     lines = [f"validation matrix: {len(res['cells'])} cells, {'pass' if res['pass'] else 'FAIL'}"]
@@ -482,10 +482,10 @@ def _log_path(path: str, what: str) -> Path:
 
 
 def cmd_testlog(args) -> int:
-    from . import identify as idf
-    from .maneuvers import MPH
-    from .plant_params import PlantParams
-    from .sensors import SensorParams
+    from rollmpc.studies import identify as idf
+    from rollmpc.studies.maneuvers import MPH
+    from rollmpc.plants.ours.params import PlantParams
+    from rollmpc.loop.sensors import SensorParams
     params = _params(args)
     out = _log_path(args.out, "--out")
     plant = params.get("plant") or PlantParams.paper_equinox()
@@ -513,9 +513,9 @@ def cmd_testlog(args) -> int:
 
 
 def cmd_identify(args) -> int:
-    from . import files, vehicles
-    from . import identify as idf
-    from .params import VehicleParams
+    from rollmpc import files, vehicles
+    from rollmpc.studies import identify as idf
+    from rollmpc.params import VehicleParams
     out = _log_path(args.out, "--out")
     base, imu = VehicleParams.paper_equinox(), None
     if args.base:
@@ -566,7 +566,7 @@ def cmd_identify(args) -> int:
 
 
 def cmd_fmu(args) -> int:
-    from . import fmu
+    from rollmpc import fmu
     tables = _params(args, simulates=False)
     if "plant" in tables and "vehicle" not in tables:
         tables["vehicle"] = tables["plant"].prediction_params()
@@ -585,7 +585,7 @@ def cmd_fmu(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .report import write_report
+    from rollmpc.report import write_report
     params = _params(args)
     out = _out_dir(args.out, "out/demo")
     t0 = time.perf_counter()
@@ -604,7 +604,7 @@ def cmd_demo(args) -> int:
     fl = [ex.flick(controller=c, seed=args.seed, sensors=sens, params=params, **_slip(args)) for c in (False, True)]
     step(); step()
     # beside what cars ship: the production-style roll stability control on the same runs
-    from .rsc import RscParams
+    from rollmpc.loop.rsc import RscParams
     rsc = [ex.fishhook(50.0, 6.5 * sres.swa, 1, True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(),
                        **_slip(args)),
            ex.double_lane_change(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **_slip(args)),
@@ -649,7 +649,7 @@ def cmd_demo(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="rollmpc", description="Predictive roll-over prevention (Jalali et al. 2018): "
                                              "the paper's simulations and experiments")
-    from . import __version__
+    from rollmpc import __version__
     p.add_argument("--version", action="version", version=f"rollmpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -675,7 +675,7 @@ def build_parser() -> argparse.ArgumentParser:
     def slip_flag(sp):
         sp.add_argument("--slip-control", action=argparse.BooleanOptionalAction, default=True,
                         help="the car's wheel-slip control (ABS / traction control) in the actuator path "
-                             "(rollmpc.actuators.SlipControl; default on; --no-slip-control: the bare plant)")
+                             "(rollmpc.loop.actuators.SlipControl; default on; --no-slip-control: the bare plant)")
 
     d = sub.add_parser("demo", help="fishhook 50 mph, double lane change and flick, controller off and on; a report")
     common(d, "unused (the demo uses the paper's C.G. heights)")

@@ -36,9 +36,9 @@ TABLES = ("vehicle", "mpc", "estimator", "plant", "sensors")
 
 
 def _classes() -> dict:
-    from .params import EstimatorTuning, MpcTuning, VehicleParams
-    from .plant_params import PlantParams
-    from .sensors import SensorParams
+    from rollmpc.params import EstimatorTuning, MpcTuning, VehicleParams
+    from rollmpc.plants.ours.params import PlantParams
+    from rollmpc.loop.sensors import SensorParams
     return {"vehicle": VehicleParams, "mpc": MpcTuning, "estimator": EstimatorTuning,
             "plant": PlantParams, "sensors": SensorParams}
 
@@ -116,7 +116,7 @@ def _merge(base: dict, over: dict) -> dict:
 def base_path(base, relative_to=None) -> str:
     """A base's file: a library name (:mod:`rollmpc.vehicles`) or a path (relative to the folder
     ``relative_to``, the naming file's)."""
-    from . import vehicles
+    from rollmpc import vehicles
     b = os.fspath(base)
     if b in vehicles.names():
         return os.fspath(vehicles.path(b))
@@ -235,7 +235,7 @@ def write(path, base=None, **tables) -> None:
         bdoc = read(bpath)
         # a library name as it is; a path as seen from the written file's folder, where reading
         # the file back resolves it
-        from . import vehicles
+        from rollmpc import vehicles
         name = os.fspath(base) if os.fspath(base) in vehicles.names() else \
             os.path.relpath(os.path.abspath(bpath), os.path.dirname(os.path.abspath(os.fspath(path))))
         doc = {"base": name, **{k: _diff(v, bdoc.get(k, {})) for k, v in doc.items()}}

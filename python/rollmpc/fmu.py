@@ -15,8 +15,8 @@ import sys
 import zipfile
 from pathlib import Path
 
-from . import _core
-from .params import EstimatorTuning, MpcTuning, VehicleParams
+from rollmpc import _core
+from rollmpc.params import EstimatorTuning, MpcTuning, VehicleParams
 
 #: FMI 2.0's platform folder for the binary this extension carries.
 PLATFORM = "linux64"

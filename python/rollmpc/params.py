@@ -10,9 +10,9 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from . import _core
-from .files import TomlMixin
-from .units import G
+from rollmpc import _core
+from rollmpc.files import TomlMixin
+from rollmpc.units import G
 
 # The paper's C.G. heights (Table 1: simulations, C.G. raised 10 cm; experiments) [m], from the
 # presets in crates/rollcore.
@@ -55,7 +55,7 @@ class VehicleParams(TomlMixin):
     brake layouts' authority); ri_direct_share [-] in [0, 1]: the share λ of the lateral load
     transfer that follows the lateral acceleration at once (roll centres, unsprung masses), which
     ``MpcTuning.ri_output = "load_transfer"`` uses (1: eq. 16; fitted by
-    :func:`rollmpc.identify.identify` from logs with the true RI; docs/theory.md "Roll-over
+    :func:`rollmpc.studies.identify.identify` from logs with the true RI; docs/theory.md "Roll-over
     index"). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
     """
 
@@ -137,7 +137,7 @@ class MpcTuning(TomlMixin):
     motors and the car's hydraulic brakes), "in_wheel_awd" (the motors only, the paper's), "brakes" (four hydraulic brakes: the driver's torque stays, the controller only takes
     torque off), "rear_tv" (a torque-vectoring rear axle and brakes), "front_motor" or
     "rear_motor" (one motor on that axle through an open differential, and brakes); see
-    :mod:`rollmpc.actuators`; roll_coupling: the lateral and roll equations coupled as in a car
+    :mod:`rollmpc.loop.actuators`; roll_coupling: the lateral and roll equations coupled as in a car
     (an option; False, the default, is the paper's App. B as printed).
     """
 

@@ -2,9 +2,9 @@
 
 A *plant spec* (``PlantSpec``) is the parameter object of a vehicle: it names the controller's
 model derived from it and builds the running plant. A *plant* (``PlantLike``) is what
-:func:`rollmpc.simulate.simulate` steps. Two implement it:
+:func:`rollmpc.loop.simulate.simulate` steps. Two implement it:
 
-- our plant, :class:`rollmpc.plant.Plant` built from :class:`rollmpc.plant_params.PlantParams`;
+- our plant, :class:`rollmpc.plants.ours.plant.Plant` built from :class:`rollmpc.plants.ours.params.PlantParams`;
 - the CommonRoad multibody model, :class:`rollmpc.plants.commonroad.CommonRoadPlant` built from
   :class:`rollmpc.plants.commonroad.CommonRoadVehicle` (``pip install 'rollmpc[plants]'``).
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from ..params import VehicleParams
+from rollmpc.params import VehicleParams
 
 
 @runtime_checkable

@@ -35,9 +35,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import VehicleParams
+from rollmpc.params import VehicleParams
 
-from ..units import G, TWO_INCH
+from rollmpc.units import G, TWO_INCH
 STEER_TAU = 0.02          # s, steering servo time constant
 STEER_RATE_MAX = 20.0     # rad/s at the road wheel
 NS = 29
@@ -342,7 +342,7 @@ class CommonRoadPlant:
         total = load.sum()
         # all four wheels unloaded (airborne): ±1 toward the body's roll, not eq. 15's 0/0
         ri = (load[1] + load[3] - load[0] - load[2]) / total if total > 0 else math.copysign(1.0, -s[6])
-        # the model's v is its sprung mass C.G.'s; ours (and every sensor's mounting, rollmpc.sensors)
+        # the model's v is its sprung mass C.G.'s; ours (and every sensor's mounting, rollmpc.loop.sensors)
         # is the point of the roll axis below it, h_R lower: v + h_R·φ̇, a_y + h_R·φ̈ in our axes
         roll_rate, roll_accel = -s[7], -f[7]
         u, v, r = s[3], s[10] + self._h_r * roll_rate, s[5]

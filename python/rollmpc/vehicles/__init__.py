@@ -71,9 +71,9 @@ def contents(name: str) -> str:
     """The text :func:`write_library` writes for ``name``."""
     import tomli_w
 
-    from ..files import to_dict
-    from ..params import EXP_HCG, SIM_HCG
-    from ..plant_params import PlantParams
+    from rollmpc.files import to_dict
+    from rollmpc.params import EXP_HCG, SIM_HCG
+    from rollmpc.plants.ours.params import PlantParams
     tables = {}
     if name.startswith("paper_equinox"):
         plant = PlantParams.paper_equinox(EXP_HCG if name.endswith("experiment") else SIM_HCG)
@@ -93,7 +93,7 @@ def library_plant(name_or_path):
     s = os.fspath(name_or_path)
     if s not in SOURCES or not s.startswith("commonroad_"):
         return None
-    from ..plants.commonroad import VEHICLES, CommonRoadVehicle
+    from rollmpc.plants.commonroad import VEHICLES, CommonRoadVehicle
     number = {v: k for k, v in VEHICLES.items()}[s[len("commonroad_"):]]
     spec = CommonRoadVehicle(number)
     spec.published()     # the plants extra is installed (ImportError naming it otherwise)

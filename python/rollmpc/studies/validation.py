@@ -11,7 +11,7 @@ controller-off runs, sensor-independent for the car, and the paper's controllers
 first). Every cell reports the roll estimate's RMS and max error against the truth. A
 controller-model axis (``models=("derived", "fitted")``) runs the default controller again with the
 model each plant's own test logs give (:func:`fitted_model`: SISM, sweep and step steers left and
-right, ``rt`` sensors, :func:`rollmpc.identify.identify` from the derived model as the spec sheet).
+right, ``rt`` sensors, :func:`rollmpc.studies.identify.identify` from the derived model as the spec sheet).
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
 uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
@@ -23,25 +23,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .maneuvers import DEG, MPH, Fishhook, JTurn, Sism, SineWithDwell, sism_swa_at
-from .actuators import LAYOUTS
-from .params import EstimatorTuning, MpcTuning
-from .plant_params import PlantParams
-from .pool import pool_map
-from .rsc import RscParams
-from .simulate import DEFAULT_SLIP_CONTROL, simulate
-from .experiments import sensing
-from .tyre import TyreParams
+from rollmpc.studies.maneuvers import DEG, MPH, Fishhook, JTurn, Sism, SineWithDwell, sism_swa_at
+from rollmpc.loop.actuators import LAYOUTS
+from rollmpc.params import EstimatorTuning, MpcTuning
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.pool import pool_map
+from rollmpc.loop.rsc import RscParams
+from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
+from rollmpc.studies.experiments import sensing
+from rollmpc.plants.ours.tyre import TyreParams
 
 SPIN_DEG = 10.0
-SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.sensors) unless a sensors axis is given
+SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.loop.sensors) unless a sensors axis is given
 # the roll estimate's targets, controller on, estimator in the loop [deg]: (RMS, max) per preset
 ESTIMATE_TARGETS = {"rt": (0.5, 1.5), "consumer": (0.8, 2.5)}
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
 # off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
 # defaults (the paper's tyre, the steer preview, the friction bounds, motors and brakes:
-# docs/theory.md §11); "rsc": the production-style roll stability control (rollmpc.rsc, brakes
+# docs/theory.md §11); "rsc": the production-style roll stability control (rollmpc.loop.rsc, brakes
 # and a torque cut, tuned once on our plant); "default/<layout>" the default on another actuator
 # layout (--layouts).
 CONTROLLERS = ("off", "linear", "brush", "rsc", "default")
@@ -74,7 +74,7 @@ def our_plants() -> dict:
 
 
 def commonroad_plants() -> dict:
-    from .plants.commonroad import CommonRoadVehicle, VEHICLES
+    from rollmpc.plants.commonroad import CommonRoadVehicle, VEHICLES
     return {f"commonroad_{VEHICLES[v]}": CommonRoadVehicle(v) for v in sorted(VEHICLES)}
 
 
@@ -123,7 +123,7 @@ def maneuver(kind: str, swa: float, speed_mph: float, direction: int = 1):
 
 def tuning(controller: str) -> MpcTuning | None:
     """The MpcTuning of a controller name; "default/<layout>" is the default controller on another
-    actuator layout (rollmpc.actuators)."""
+    actuator layout (rollmpc.loop.actuators)."""
     if controller == "off":
         return None
     if "/" in controller:
@@ -156,9 +156,9 @@ class Cell:
     # controller's model travel with the cell to the worker
     spec: object = None
     model: object = None
-    # the actuator path's wheel-slip control (rollmpc.actuators.SlipControl), None: none
+    # the actuator path's wheel-slip control (rollmpc.loop.actuators.SlipControl), None: none
     slip_control: object = DEFAULT_SLIP_CONTROL
-    # the sensor preset (rollmpc.sensors.SensorParams.preset)
+    # the sensor preset (rollmpc.loop.sensors.SensorParams.preset)
     sensors: str = SENSORS
     # which controller model: "derived" (published numbers / the nominal) or "fitted" (from the
     # plant's own test logs; then ``model`` carries it)
@@ -230,15 +230,15 @@ FIT_LOGS = (("sism", 1), ("sweep", 1), ("step", 1), ("step", -1))
 def fitted_model(name: str, spec=None, seed: int = 0, base=None):
     """The controller model a user gets for plant ``name`` (or ``spec``) from its own test logs
     (``FIT_LOGS`` at 50 mph, `rt` sensors, amplitudes from its SISM at 0.25 g), fitted by
-    :func:`rollmpc.identify.identify` from the derived model (:func:`controller_model`; the
+    :func:`rollmpc.studies.identify.identify` from the derived model (:func:`controller_model`; the
     nominal Equinox for our variants; ``base`` for a plant not in the registry) as the spec sheet.
     Returns the Identification."""
     import tempfile
     import warnings
     from pathlib import Path
 
-    from . import identify as idf
-    from .sensors import SensorParams
+    from rollmpc.studies import identify as idf
+    from rollmpc.loop.sensors import SensorParams
     if base is None:
         base = controller_model(name) if name in all_plant_names() else spec.prediction_params()
     spec = spec or plant_spec(name)
@@ -301,7 +301,7 @@ def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom
     "fitted", each plant's controller from its own test logs too (:func:`fitted_model`);
     ``dask_scheduler``: the fits and the cells on that Dask scheduler instead of the local pool
     (the same rows: every cell is deterministic)."""
-    from .pool import dask_map
+    from rollmpc.pool import dask_map
 
     def mapped(fn, jobs, prog=None):
         return dask_map(fn, jobs, dask_scheduler, prog) if dask_scheduler else pool_map(fn, jobs, workers, prog)

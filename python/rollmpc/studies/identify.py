@@ -25,7 +25,7 @@ residuals are correlated in time, so they are optimistic). A parameter whose int
 than ``MAX_REL_CI`` of its value, or that sits at a bound, is not determined by the logs: it is held
 at the base value, listed under ``held``, and the rest refitted — never returned as if fitted.
 
-The log: the CSV :meth:`rollmpc.report.RunResult.to_csv` writes (the measured columns
+The log: the CSV :meth:`rollmpc.loop.result.RunResult.to_csv` writes (the measured columns
 ``*_meas_*`` are used where present), or a user's own with at least the columns of
 :data:`LOG_COLUMNS` (SI, the unit in the name): ``t_s, u_mps, v_mps, yaw_rate_radps,
 roll_rate_radps, a_y_meas_mps2, delta_rad`` (road-wheel steer); optional ``ri_true`` (for l_s) and
@@ -53,9 +53,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import VehicleParams
+from rollmpc.params import VehicleParams
 
-from .units import G
+from rollmpc.units import G
 AY_LIMIT = 0.4 * G        # m/s²: the linear range of the tyres the model assumes
 MAX_REL_CI = 0.25         # an interval wider than ±25 % of the value: not determined
 # Which parameter to hold when the logs leave a direction undetermined, among those in it: the one
@@ -207,10 +207,10 @@ def _car(car: dict) -> str:
 
 def log_amplitude(plant, speed: float, a_y_target: float = AY_TEST, direction: int = 1) -> float:
     """The handwheel angle [rad] at which ``plant`` reaches |a_y| = ``a_y_target`` [m/s²] in its
-    own SISM at ``speed`` [m/s] (the straight-line fit of SWA_0.3g, :func:`rollmpc.maneuvers.sism_swa_at`,
+    own SISM at ``speed`` [m/s] (the straight-line fit of SWA_0.3g, :func:`rollmpc.studies.maneuvers.sism_swa_at`,
     read at that level). A car the SISM cannot take to 0.375 g at that speed: ValueError."""
-    from .maneuvers import Sism, sism_swa_at
-    from .simulate import simulate
+    from rollmpc.studies.maneuvers import Sism, sism_swa_at
+    from rollmpc.loop.simulate import simulate
     if not (0.05 * G <= a_y_target <= AY_LIMIT):
         raise ValueError(f"a_y_target must be in [{0.05 * G:.2f}, {AY_LIMIT:.2f}] m/s² (the linear range), got {a_y_target!r}")
     r = simulate(Sism(speed=speed, direction=direction), plant=plant, controller=False, dt=0.002)
@@ -224,10 +224,10 @@ def record(kind: str, plant=None, sensors=None, seed: int = 0, speed: float | No
     "sism", "sweep" (0.2 → 2 Hz) or "step". The sweep's and the step's handwheel amplitude
     [rad] is ``amplitude`` or, by default, :func:`log_amplitude` at ``a_y_target``. Returns the
     RunResult (``.to_csv`` writes the log) and the amplitude used (None for the SISM)."""
-    from .maneuvers import MPH, SineSweep, Sism, StepSteer
-    from .plant_params import PlantParams
-    from .sensors import SensorParams
-    from .simulate import simulate
+    from rollmpc.studies.maneuvers import MPH, SineSweep, Sism, StepSteer
+    from rollmpc.plants.ours.params import PlantParams
+    from rollmpc.loop.sensors import SensorParams
+    from rollmpc.loop.simulate import simulate
     plant = plant or PlantParams.paper_equinox()
     sp = SensorParams.preset(sensors) if isinstance(sensors, str) else (sensors or SensorParams.rt())
     speed = 50.0 * MPH if speed is None else speed
@@ -542,9 +542,9 @@ def write_report(result: Identification, folder, imu=(0.0, 0.0)) -> None:
     """Measured against fitted per signal and log (PNG), and the parameter table (report.md)."""
     from pathlib import Path
 
-    from .report import _pyplot, _save
+    from rollmpc.report import pyplot, save_figure
     folder = Path(folder)
-    plt = _pyplot()
+    plt = pyplot()
     p = result.model_values()
     labels = {"yaw_rate": "yaw rate [rad/s]", "v": "v [m/s]", "roll_rate": "roll rate [rad/s]", "a_y": "a_y meas [m/s²]"}
     lines = ["# Identification", "", "| parameter | fitted | 95 % interval |", "|---|---|---|"]
@@ -563,7 +563,7 @@ def write_report(result: Identification, folder, imu=(0.0, 0.0)) -> None:
             ax.legend(fontsize=7)
         axes[0].set_title(lg.name)
         axes[-1].set_xlabel("t [s]")
-        _save(fig, folder / f"log{i}.png")
+        save_figure(fig, folder / f"log{i}.png")
         rms = ", ".join(f"{s} {v:.3g}" for s, v in result.rms[lg.name].items())
         lines += [f"## {lg.name}", "", f"RMS error: {rms}", "", f"![{lg.name}](log{i}.png)", ""]
     (folder / "report.md").write_text("\n".join(lines) + "\n")

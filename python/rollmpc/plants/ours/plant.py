@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plant_params import GRAVITY, PlantParams
-from .tyre import forces as tyre_forces
+from rollmpc.plants.ours.params import GRAVITY, PlantParams
+from rollmpc.plants.ours.tyre import forces as tyre_forces
 
 G = GRAVITY
 NS = 26

@@ -14,12 +14,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import experiments as ex
-from .monte_defaults import FISHHOOK_AMPLITUDE
-from .params import SIM_HCG
-from .plant_params import PlantParams
-from .pool import dask_map, pool_map
-from .sensors import SensorParams
+from rollmpc.studies import experiments as ex
+from rollmpc.studies.monte_defaults import FISHHOOK_AMPLITUDE
+from rollmpc.params import SIM_HCG
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.pool import dask_map, pool_map
+from rollmpc.loop.sensors import SensorParams
 
 NOMINAL_AMPLITUDE = FISHHOOK_AMPLITUDE
 NOMINAL_MU = 1.0                        # the calibrated tyre's friction level, "dry asphalt"

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .units import DEG_TO_RAD as DEG
+from rollmpc.units import DEG_TO_RAD as DEG
 NAN = float("nan")
 
 
@@ -105,10 +105,10 @@ def campaign(seed: int = 0) -> list[dict]:
     degraded, what the MPC reported."""
     import numpy as np
 
-    from . import experiments as ex
-    from .monte_defaults import FISHHOOK_AMPLITUDE
-    from .params import MpcTuning
-    from .plant_params import PlantParams
+    from rollmpc.studies import experiments as ex
+    from rollmpc.studies.monte_defaults import FISHHOOK_AMPLITUDE
+    from rollmpc.params import MpcTuning
+    from rollmpc.plants.ours.params import PlantParams
 
     cases = {
         "fishhook 50 mph": (lambda fs: ex.fishhook(50.0, FISHHOOK_AMPLITUDE, seed=seed, faults=fs),

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .units import G, KMH, MPH
-from .units import DEG_TO_RAD as DEG   # kept: `from rollmpc.maneuvers import DEG` (degrees → rad)
+from rollmpc.units import G, KMH, MPH
+from rollmpc.units import DEG_TO_RAD as DEG   # kept: `from rollmpc.studies.maneuvers import DEG` (degrees → rad)
 
 
 class SpeedHold:

@@ -23,10 +23,10 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from .files import TomlMixin
+from rollmpc.files import TomlMixin
 
-from .units import G
-from .units import DEG_TO_RAD as DEG
+from rollmpc.units import G
+from rollmpc.units import DEG_TO_RAD as DEG
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The closed loop of paper Fig. 3: sensors → estimator at the IMU rate → MPC every T_s (with the
 estimated roll angle) → torque adjustments added to the driver's request → plant.
 
-``simulate`` runs one maneuver and returns a :class:`~rollmpc.report.RunResult`.
+``simulate`` runs one maneuver and returns a :class:`~rollmpc.loop.result.RunResult`.
 """
 from __future__ import annotations
 
@@ -10,13 +10,13 @@ import time
 
 import numpy as np
 
-from . import _core
-from .params import EstimatorTuning, MpcTuning
-from .plants import PlantSpec
-from .plant_params import PlantParams
-from .report import RunResult
-from .actuators import BrakeActuator, BrakeDynamics, SlipControl, SlipModulator, check_realisable, split
-from .sensors import SensorParams, Sensors
+from rollmpc import _core
+from rollmpc.params import EstimatorTuning, MpcTuning
+from rollmpc.plants import PlantSpec
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.result import RunResult
+from rollmpc.loop.actuators import BrakeActuator, BrakeDynamics, SlipControl, SlipModulator, check_realisable, split
+from rollmpc.loop.sensors import SensorParams, Sensors
 
 # the actuator path's default: a car's ABS / traction control (docs/theory.md §11)
 DEFAULT_SLIP_CONTROL = SlipControl()
@@ -27,7 +27,7 @@ DEFAULT_SLIP_CONTROL = SlipControl()
 # lifted the Ford Escort two inches (docs/theory.md, "Roll estimate on a car unlike its model")
 LATE_VELOCITY = 0.02   # s
 
-from .units import G
+from rollmpc.units import G
 
 
 def eq16(veh, roll: float, a_y: float) -> float:
@@ -47,17 +47,17 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     The controller's model comes from the plant by ``PlantParams.prediction_params()`` unless
     ``controller_model`` (a VehicleParams) is given, e.g. the nominal model of an uncertain plant. With
     ``use_estimate`` False the MPC is fed the true roll angle (for comparisons). ``progress`` is
-    called with the fraction done, now and then. ``faults`` (see :mod:`rollmpc.faults`) are
+    called with the fraction done, now and then. ``faults`` (see :mod:`rollmpc.loop.faults`) are
     applied in their time windows; the estimator and the MPC always run in their tolerant
     (never-raising) mode. ``plant`` is a plant spec (:mod:`rollmpc.plants`): our
     :class:`PlantParams` or the CommonRoad adapter's ``CommonRoadVehicle``; it replaces
     ``plant_params``. The controller's torques reach the plant through its actuator layout
-    (``mpc_tuning.actuators``, :mod:`rollmpc.actuators`): motors through the plant's motor lag,
+    (``mpc_tuning.actuators``, :mod:`rollmpc.loop.actuators`): motors through the plant's motor lag,
     brakes through ``brake_dynamics`` (default: a production ESC hydraulic unit), and each wheel's
     torque through the car's wheel-slip control ``slip_control`` (ABS / traction control on its
-    slip, :class:`rollmpc.actuators.SlipControl`; default ``SlipControl()``, as every current car
+    slip, :class:`rollmpc.loop.actuators.SlipControl`; default ``SlipControl()``, as every current car
     has; None: none, the bare plant; a plant whose ``truth()`` has no ``kappa`` runs without it).
-    ``rsc`` (a :class:`rollmpc.rsc.RscParams`) runs the production-style roll stability control
+    ``rsc`` (a :class:`rollmpc.loop.rsc.RscParams`) runs the production-style roll stability control
     in the MPC's place when ``controller`` is True: the same estimator, sensors and brake path
     (the ``"brakes"`` layout: the driver's torque on the motors, the controller's on the brakes).
     """
@@ -73,7 +73,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     plant = pp.build(maneuver.speed, dt)
     sensors = Sensors(sp, seed)
     est = _core.RollEstimator(veh, est_tune)
-    from .rsc import Rsc, RscParams
+    from rollmpc.loop.rsc import Rsc, RscParams
     if rsc is not None and not isinstance(rsc, RscParams):
         raise TypeError(f"rsc must be an RscParams or None, got {type(rsc).__name__}")
     baseline = Rsc(rsc) if controller and rsc is not None else None
@@ -149,7 +149,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
                 t_last_imu = t
         if mpc is not None and k % mpc_every == 0 and not any(f.skip_mpc(t) for f in faults):
             roll_in = est.roll if use_estimate else truth["roll"]
-            # GPS lost: the last good velocities (documented in rollmpc.faults)
+            # GPS lost: the last good velocities (documented in rollmpc.loop.faults)
             step_in = (good_gps["u"], est.v_hat if late_velocity else good_gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
                        hw / pp.steering_ratio)
             ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc

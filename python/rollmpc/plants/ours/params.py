@@ -10,12 +10,12 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from . import _core
-from .params import SIM_HCG, VehicleParams
-from .tyre import TyreParams, cornering_stiffness
-from .files import TomlMixin
+from rollmpc import _core
+from rollmpc.params import SIM_HCG, VehicleParams
+from rollmpc.plants.ours.tyre import TyreParams, cornering_stiffness
+from rollmpc.files import TomlMixin
 
-from .units import G as GRAVITY
+from rollmpc.units import G as GRAVITY
 
 
 # the paper's car as the model's preset has it: the plant's defaults share its numbers
@@ -118,8 +118,8 @@ class PlantParams(TomlMixin):
         return "equinox"
 
     def build(self, speed: float, dt: float = 0.001):
-        """Our plant (rollmpc.plant.Plant) at ``speed`` [m/s] with step ``dt`` [s]."""
-        from .plant import Plant
+        """Our plant (rollmpc.plants.ours.plant.Plant) at ``speed`` [m/s] with step ``dt`` [s]."""
+        from rollmpc.plants.ours.plant import Plant
         return Plant(self, speed, dt)
 
     # --- derived quantities ----------------------------------------------------------------

@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .units import DEG_TO_RAD, G
+from rollmpc.units import DEG_TO_RAD, G
 
 
 @dataclass(frozen=True)

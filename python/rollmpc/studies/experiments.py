@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick, Sism, sism_swa_at
-from .params import EXP_HCG, SIM_HCG, EstimatorTuning, MpcTuning  # noqa: F401 (SIM_HCG, EXP_HCG: ex.* names)
-from .plant_params import PlantParams
-from .report import RunResult
-from .sensors import SensorParams
-from .simulate import simulate
+from rollmpc.studies.maneuvers import DEG, KMH, MPH, DoubleLaneChange, Fishhook, Flick, Sism, sism_swa_at
+from rollmpc.params import EXP_HCG, SIM_HCG, EstimatorTuning, MpcTuning  # noqa: F401 (SIM_HCG, EXP_HCG: ex.* names)
+from rollmpc.plants.ours.params import PlantParams
+from rollmpc.loop.result import RunResult
+from rollmpc.loop.sensors import SensorParams
+from rollmpc.loop.simulate import simulate
 
 
 
@@ -44,7 +44,7 @@ def sensing(sensors, estimator: EstimatorTuning, vehicle=None) -> dict:
     sp = sensors if isinstance(sensors, SensorParams) else SensorParams.preset(sensors)
     if sp.name == "perfect":
         return {"sensor_params": sp, "estimator_tuning": estimator}
-    from .params import VehicleParams
+    from rollmpc.params import VehicleParams
     return {"sensor_params": sp, "estimator_tuning": estimator.for_sensors(vehicle or VehicleParams.paper_equinox(), sp)}
 
 
