@@ -72,7 +72,7 @@ def test_the_sdist_holds_the_whole_build(tmp_path):
     want = {"Cargo.toml", "Cargo.lock", "pyproject.toml", "README.md", "LICENSE",
             "crates/rollcore/src/lib.rs", "crates/rollcore/README.md", "crates/rollmpc-ffi/build.rs",
             "crates/rollmpc-ffi/include/rollmpc.h", "crates/rollmpc-py/build.rs", "crates/rollmpc-py/src/lib.rs",
-            "python/rollmpc/_core.pyi", "python/rollmpc/py.typed", "python/rollmpc/cli.py"}
+            "python/rollmpc/_core.pyi", "python/rollmpc/py.typed", "python/rollmpc/cli/__init__.py"}
     want |= {f"python/rollmpc/vehicles/{p.name}" for p in (ROOT / "python/rollmpc/vehicles").glob("*.toml")}
     assert want <= names, sorted(want - names)
     assert not any(n.startswith(("target/", "out/")) or n.endswith(".so") for n in names)

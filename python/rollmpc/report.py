@@ -2,14 +2,11 @@
 demo's report and the matrix's pictures."""
 from __future__ import annotations
 
-import csv
 import math
-from dataclasses import dataclass, fields
 
 import numpy as np
 
-from rollmpc.units import G, MPH, TWO_INCH
-from rollmpc.units import RAD_TO_DEG
+from rollmpc.units import G, RAD_TO_DEG
 
 
 def pyplot():

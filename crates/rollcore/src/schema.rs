@@ -51,31 +51,24 @@ impl FieldValue for f64 {
     }
 }
 
-impl FieldValue for usize {
-    const KIND: Kind = Kind::Int;
-    fn value(self) -> Value<'static> {
-        Value::Int(self as i64)
-    }
-    fn from_value(v: Value<'_>) -> Option<Self> {
-        match v {
-            Value::Int(i) => usize::try_from(i).ok(),
-            _ => None,
+/// The counts: an `Int`, never negative, within the type's range.
+macro_rules! count_value {
+    ($($t:ty),*) => {$(
+        impl FieldValue for $t {
+            const KIND: Kind = Kind::Int;
+            fn value(self) -> Value<'static> {
+                Value::Int(self as i64)
+            }
+            fn from_value(v: Value<'_>) -> Option<Self> {
+                match v {
+                    Value::Int(i) => <$t>::try_from(i).ok(),
+                    _ => None,
+                }
+            }
         }
-    }
+    )*};
 }
-
-impl FieldValue for u32 {
-    const KIND: Kind = Kind::Int;
-    fn value(self) -> Value<'static> {
-        Value::Int(self as i64)
-    }
-    fn from_value(v: Value<'_>) -> Option<Self> {
-        match v {
-            Value::Int(i) => u32::try_from(i).ok(),
-            _ => None,
-        }
-    }
-}
+count_value!(usize, u32);
 
 impl FieldValue for bool {
     const KIND: Kind = Kind::Bool;

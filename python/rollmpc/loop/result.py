@@ -8,7 +8,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from rollmpc.units import G, MPH, RAD_TO_DEG, TWO_INCH
+from rollmpc.units import MPH, RAD_TO_DEG, TWO_INCH
 
 
 # The unit of each time series in the CSV column names: s, m, rad, mps (m/s), radps (rad/s),
