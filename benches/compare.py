@@ -37,10 +37,10 @@ def load(name, reference=True):
     pts = np.loadtxt(path, delimiter=",", skiprows=2)
     veh = PlantParams.paper_equinox(float(kv["h_cg"])).prediction_params()
     # the paper's options, which the reference stacks here implement: no steer preview, the
-    # four motors only (rollmpc's QP is then the same to rounding: tests/test_compare.py)
+    # four motors only, eq. 16 (rollmpc's QP is then the same to rounding: tests/test_compare.py)
     tune = getattr(rollmpc.MpcTuning, kv["tuning"])()
     if reference:
-        tune = tune.replace(steer_preview=0.0, actuators="in_wheel_awd")
+        tune = tune.replace(steer_preview=0.0, actuators="in_wheel_awd", ri_output="eq16")
     return veh, tune, pts
 
 

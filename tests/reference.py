@@ -56,9 +56,18 @@ def discretise(Ac, Bc, ts):
     return E[:n, :n], E[:n, n:]
 
 
+def output_row(p, t, C):
+    """The tuning's RI output from eq. 16's row: λ·(eq. 16) + (1 − λ)·2(k_φ·φ + b_φ·φ̇)/(m_s·g·l_s),
+    λ = 1 (eq16), 0 (suspension) or the vehicle's direct share (load_transfer)."""
+    lam = {"eq16": 1.0, "suspension": 0.0, "load_transfer": p.ri_direct_share}[t.ri_output]
+    k = 2.0 / (p.m_s * G * p.l_s)
+    return lam * C + (1.0 - lam) * np.array([[0, 0, 0, 0, k * p.b_phi, k * p.k_phi]])
+
+
 def condensed(p, t, u, x0, delta, drv, prev, brake=np.zeros(4)):
     """Paper App. C in full (N_p moves), then reduced with u_k = u_{N_c} for k > N_c."""
     Ac, Bc, C = explicit_model(p, u, x0[1], x0[0], delta)
+    C = output_row(p, t, C)
     Ad, Bd = discretise(Ac, Bc, t.ts)
     n_p, n_c = t.n_p, t.n_c
     R = np.diag([t.r_t] * 4 + [t.r2_eps])

@@ -180,7 +180,7 @@ def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path
 def test_a_rate_limited_motor_still_holds_ri_max(layout):
     """Why the prediction leaves the motors' rate limit out: on our plant's 50 mph fishhook a motor
     ramping at 5 kN·m/s (1800 N·m in 0.36 s, slower than any traction motor) raises the peak true
-    RI (measured 0.608 → 0.718 with the default layout; front_motor 0.699 → 0.691) but the MPC
+    RI (measured 0.617 → 0.627 with the default layout; front_motor 0.697 → 0.689) but the MPC
     still holds it below RI_max without a lift: the next step sees the torque the motor reached."""
     from rollmpc.studies.maneuvers import MPH, Fishhook
     from rollmpc.studies import validation as V

@@ -54,7 +54,9 @@ def test_inactive_when_safe(veh, tune, seed):
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_adjustment_opposes_the_yaw_rate(veh, tune, sign):
-    """Left turn (sign +1: r > 0, RI > 0 by docs/theory.md §1) and its mirror, RI above RI_max."""
+    """Left turn (sign +1: r > 0, RI > 0 by docs/theory.md §1) and its mirror, RI above RI_max;
+    eq. 16 as the output (the paper's, whose row the torques reach within the horizon)."""
+    tune = tune.replace(ri_output="eq16")
     u, v, r, roll, steer = 22.0, -0.3 * sign, 0.45 * sign, 0.12 * sign, 0.12 * sign
     drv = np.full(4, 200.0)
     mpc = rollmpc.RolloverMpc(veh, tune)

@@ -208,8 +208,8 @@ def test_the_true_ri_is_the_load_transfer_not_eq16(which):
 @pytest.mark.slow
 def test_the_paper_car_in_a_multibody_model_holds_with_its_fitted_model():
     """The issue's prediction case: the paper's car rebuilt in CommonRoad's equations, 50 mph
-    fishhook, default controller. With the spec sheet (Table 1) one wheel stays lifted over a
-    second; with the model fitted from the car's own logs (as docs/validation.md's table prints
+    fishhook, default controller. With the spec sheet (Table 1) and eq. 16 one wheel stays lifted
+    over a second, with the spec sheet's own λ a quarter of one; with the model fitted from the car's own logs (as docs/validation.md's table prints
     it: the matrix's own identification; the tutorial's test runs that workflow on the Vanagon;
     its λ among the fields, so the output is the car's load transfer) no wheel lifts 0.1 s, the
     peak RI is the matrix row's within 0.02, and the yaw rate keeps within 25 % of the
@@ -222,14 +222,43 @@ def test_the_paper_car_in_a_multibody_model_holds_with_its_fitted_model():
     fitted = spec.prediction_params().replace(**fields)
     rows = {}
     for name, ctl, model in (("off", "off", None), ("spec", "default", spec.prediction_params()),
+                             ("spec eq16", "default", spec.prediction_params().replace(ri_direct_share=1.0)),
                              ("fitted", "default", fitted)):
         rows[name] = va.run_cell(va.Cell(plant="commonroad_paper_equinox", maneuver="fishhook", speed_mph=50.0,
                                          controller=ctl, swa_rad=swa, spec=spec, model=model))
     assert rows["off"]["two_inch_lift"]
-    assert rows["spec"]["lifted_wheel_s"] > 1.0, rows["spec"]
+    # eq. 16 (λ = 1) lets a wheel stay up over a second; the spec sheet's own geometry's λ
+    # (the default, 0.22) holds it to a quarter of one
+    assert rows["spec eq16"]["lifted_wheel_s"] > 1.0, rows["spec eq16"]
+    assert 0.0 < rows["spec"]["lifted_wheel_s"] < 0.3 and not rows["spec"]["two_inch_lift"], rows["spec"]
     f = rows["fitted"]
     assert not f["two_inch_lift"] and not f["spin"] and f["lifted_wheel_s"] < 0.1, f
     assert f["peak_abs_yaw_rate"] > 0.75 * rows["off"]["peak_abs_yaw_rate"], f
     doc = next(r for r in cell_rows() if r["plant"] == "commonroad_paper_equinox" and r["maneuver"] == "fishhook"
                and r["mph"] == "50" and r["controller"] == "default [fitted]")
     assert abs(f["peak_abs_ri_true"] - float(doc["peak RI"])) < 0.02, (f, doc)
+
+
+def test_derived_direct_share_is_the_geometry_and_near_the_fitted_one():
+    """λ from a model's own geometry (VehicleParams.derived_direct_share): the formula written
+    again here (1e-12), the paper's car 0.22, and within 0.05 of the λ the matrix's
+    identification fits from each plant's logs with the true RI (docs/validation.md's fitted
+    table) on all 15 plants; the derived models carry it."""
+    g = 9.81
+    v = VehicleParams.paper_equinox()
+    h_r = v.h_cg - v.h_roll_axis
+    direct = v.m_s * v.h_roll_axis + (v.m - v.m_s) * v.r_e
+    susp = v.m_s * h_r / (1.0 - v.m_s * g * h_r / v.k_phi)
+    assert v.derived_direct_share() == pytest.approx(direct / (direct + susp), abs=1e-12)
+    assert 0.21 < v.ri_direct_share == v.derived_direct_share() < 0.23
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "validation.md").read_text()
+    table = doc[doc.index("| plant | c_alpha_f"):].split("\n\n")[0].splitlines()[2:]
+    header = doc[doc.index("| plant | c_alpha_f"):].splitlines()[0].split(" | ")
+    col = header.index("ri_direct_share")
+    assert len(table) == 15
+    for row in table:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        fitted = float(cells[col].split("→")[1])
+        derived = va.plant_spec(cells[0]).prediction_params()
+        assert derived.ri_direct_share == pytest.approx(derived.derived_direct_share(), abs=1e-15)
+        assert abs(derived.ri_direct_share - fitted) <= 0.05, (cells[0], derived.ri_direct_share, fitted)

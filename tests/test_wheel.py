@@ -55,7 +55,7 @@ def test_the_wheel_runs_without_rust(venv, tmp_path):
     r = run(venv, "python", "-c", code, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     ri, where = r.stdout.split()
-    assert abs(float(ri) - 0.608) < 0.0015 and str(venv) in where
+    assert abs(float(ri) - 0.617) < 0.0015 and str(venv) in where
 
 
 def test_the_sdist_holds_the_whole_build(tmp_path):

@@ -12,7 +12,7 @@ C.G. 0.747 m; faults from t = 1.0 s, the counter-steer) and on the controlled 55
 change (experiment, C.G. 0.647 m; faults from t = 6.8 s, the second lane change), `rt` sensors, beside the
 healthy run. Written by `python tools/robustness.py` (seed 0); asserted by
 `tests/test_faults.py`. What the loop does with each fault is in the docstring of
-`python/rollmpc/faults.py`.
+`python/rollmpc/loop/faults.py`.
 
 "degraded" columns: how long the MPC reported status "degraded" (invalid inputs: last valid
 adjustment held 100 ms, then none) and how long the estimator ran with a replaced signal.

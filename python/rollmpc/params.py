@@ -54,9 +54,10 @@ class VehicleParams(TomlMixin):
     "Wheel lift per axle"); brake_max [N·m]: the largest hydraulic brake torque per wheel (the
     brake layouts' authority); ri_direct_share [-] in [0, 1]: the share λ of the lateral load
     transfer that follows the lateral acceleration at once (roll centres, unsprung masses), which
-    ``MpcTuning.ri_output = "load_transfer"`` uses (1: eq. 16; fitted by
-    :func:`rollmpc.studies.identify.identify` from logs with the true RI; docs/theory.md "Roll-over
-    index"). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
+    ``MpcTuning.ri_output = "load_transfer"`` uses (1, the default of a model built here
+    field by field: eq. 16; the presets and the plants' derived models carry their geometry's,
+    :meth:`derived_direct_share`; :func:`rollmpc.studies.identify.identify` fits it from logs with
+    the true RI; docs/theory.md "Roll-over index"). h_R = h_cg − h_roll_axis is the C.G. height above the roll axis.
     """
 
     m: float
@@ -97,6 +98,13 @@ class VehicleParams(TomlMixin):
     def replace(self, **changes: float) -> "VehicleParams":
         """A copy with some fields changed, e.g. ``.replace(h_cg=0.7)``."""
         return dataclasses.replace(self, **changes)
+
+    def derived_direct_share(self) -> float:
+        """The direct share λ of the lateral load transfer this model's geometry gives: the
+        sprung mass through the roll axis and the unsprung masses against the suspension's roll
+        moment (crates/rollcore, ``VehicleParams::derived_direct_share``; docs/theory.md
+        "Roll-over index"). What the derived models carry as ``ri_direct_share``."""
+        return _core.derived_direct_share(self)
 
     @property
     def h_r(self) -> float:

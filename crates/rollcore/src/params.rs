@@ -62,8 +62,9 @@ pub struct VehicleParams {
     /// Share λ of the lateral load transfer that follows the lateral acceleration at once (roll
     /// centres, unsprung masses) rather than through the suspension's springs and dampers [-],
     /// in [0, 1]. `RiOutput::LoadTransfer` predicts RI as λ·(eq. 16) + (1 − λ)·(the suspension's
-    /// share), which agree in steady state; 1 is eq. 16. Fitted from logs with wheel-force
-    /// transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
+    /// share), which agree in steady state; 1 is eq. 16. From the geometry
+    /// (`derived_direct_share`: the presets, the derived models) or fitted from logs with
+    /// wheel-force transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
     pub ri_direct_share: f64,
 }
 
@@ -99,7 +100,7 @@ impl VehicleParams {
 
     /// 2010 Chevrolet Equinox EV of the paper's simulations (Table 1, C.G. raised to 0.747 m).
     pub fn paper_equinox() -> Self {
-        Self {
+        let p = Self {
             m: 2270.0,
             m_s: 2060.0,
             i_z: 4690.0,
@@ -133,10 +134,13 @@ impl VehicleParams {
             // reach 3–4 kN·m per front wheel at full pressure, more than a 6 kN wheel load can
             // carry (μ·F_z·R_e ≈ 2 kN·m); the friction bounds act first.
             brake_max: 3000.0,
-            // Not in the paper: eq. 16's own split (all of it through the lateral acceleration);
-            // a car's comes from its logs (our plant's fishhook logs give 0.15).
+            // set below from the geometry above
             ri_direct_share: 1.0,
-        }
+        };
+        // Not in the paper (eq. 16 is λ = 1): the share of the load transfer that this car's
+        // roll axis and unsprung masses carry at once, 0.22 (a car's logs give it too: our
+        // plant's 0.23, `rollmpc identify`)
+        Self { ri_direct_share: p.derived_direct_share(), ..p }
     }
 
     /// Height of the sprung-mass C.G. above the roll axis, h_R [m].
@@ -147,6 +151,21 @@ impl VehicleParams {
     /// Wheelbase L_f + L_r [m].
     pub fn wheelbase(&self) -> f64 {
         self.l_f + self.l_r
+    }
+
+    /// The direct share λ of the steady lateral load transfer that this model's own geometry
+    /// gives (docs/theory.md "Roll-over index"): the part that follows a_y at once — the sprung
+    /// mass through the roll axis, m_s·h_ra, and the unsprung masses at the wheel centres,
+    /// (m − m_s)·R_e — against it plus the suspension's, m_s·h_R/(1 − m_s·g·h_R/k_φ) (the roll
+    /// moment of the steady roll angle): λ = direct/(direct + suspension), in [0, 1). The
+    /// paper's car 0.22; within 0.05 of the share fitted from the true RI on every plant of the
+    /// validation matrix (0.05–0.22 derived against 0.07–0.26 fitted).
+    pub fn derived_direct_share(&self) -> f64 {
+        let direct = self.m_s * self.h_roll_axis.max(0.0) + (self.m - self.m_s) * self.r_e;
+        let stiff = 1.0 - self.m_s * G * self.h_r() / self.k_phi;
+        let suspension = if stiff > 0.0 { self.m_s * self.h_r().max(0.0) / stiff } else { f64::INFINITY };
+        let lam = direct / (direct + suspension);
+        if lam.is_finite() { lam.clamp(0.0, 1.0) } else { 1.0 }
     }
 
     /// Checks every field; the error names the first field out of range.
@@ -456,10 +475,10 @@ impl MpcTuning {
             // matrix against 2 (docs/theory.md "Wheel lift per axle").
             ri_constraint: RiConstraint::Car,
             // Not the paper's output (eq. 16) unless the vehicle says so: the load transfer with
-            // the car's own direct share λ (`VehicleParams::ri_direct_share`). Every preset
-            // vehicle has λ = 1, which is eq. 16 to the bit; a model fitted from logs with the
-            // true RI carries its car's λ, and with it every plant of the validation matrix
-            // lifts fewer wheels (docs/theory.md "Roll-over index").
+            // the car's own direct share λ (`VehicleParams::ri_direct_share`): the presets and
+            // the derived models carry their geometry's (`derived_direct_share`), a model fitted
+            // from logs with the true RI its car's; λ = 1 is eq. 16 to the bit
+            // (docs/theory.md "Roll-over index").
             ri_output: RiOutput::LoadTransfer,
             // Not the paper's (its controller uses the motors only): the car's hydraulic brakes as
             // well, through an ESC unit. The motors' ±1800 N·m cannot brake a heavily loaded outer

@@ -227,8 +227,9 @@ typedef struct RollmpcVehicleParams {
   // Share λ of the lateral load transfer that follows the lateral acceleration at once (roll
   // centres, unsprung masses) rather than through the suspension's springs and dampers [-],
   // in [0, 1]. `RiOutput::LoadTransfer` predicts RI as λ·(eq. 16) + (1 − λ)·(the suspension's
-  // share), which agree in steady state; 1 is eq. 16. Fitted from logs with wheel-force
-  // transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
+  // share), which agree in steady state; 1 is eq. 16. From the geometry
+  // (`derived_direct_share`: the presets, the derived models) or fitted from logs with
+  // wheel-force transducers (`rollmpc identify`, docs/theory.md "Roll-over index").
   double ri_direct_share;
 } RollmpcVehicleParams;
 

@@ -30,6 +30,13 @@ fn vehicle_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDic
     }
 }
 
+/// The direct share λ of the load transfer that the vehicle's own geometry gives
+/// (`VehicleParams::derived_direct_share`, docs/theory.md "Roll-over index").
+#[pyfunction]
+fn derived_direct_share(vehicle: &Bound<'_, PyAny>) -> PyResult<f64> {
+    Ok(vehicle_from(vehicle)?.derived_direct_share())
+}
+
 /// The schema of "vehicle" (`VehicleParams::FIELDS`), "mpc" (`MpcTuning::FIELDS`) or "estimator"
 /// (`EstimatorTuning::FIELDS`): (name, kind, unit, group, description) per field, in order.
 #[pyfunction]
@@ -111,7 +118,7 @@ fn continuous_model<'py>(
 
 /// The model the MPC step uses (docs/theory.md): the tuning's tyre model linearised at the slip
 /// angles (alpha_f, alpha_r) [rad] with friction mu = (front, rear) (default: the tuning's mu),
-/// the steer moving at steer_rate [rad/s] over the horizon. Returns the discrete
+/// the steer moving at steer_rate [rad/s] over the horizon, the tuning's RI output. Returns the discrete
 /// (A_d, B_d, C, e_d, y0) of x_{k+1} = A_d·x_k + B_d·u_k + e_d, y_k = C·x_k + y0.
 #[pyfunction]
 #[pyo3(signature = (vehicle, tuning, u, v, yaw_rate, steer, alpha_f, alpha_r, steer_rate=0.0, mu=None))]
@@ -132,9 +139,10 @@ fn affine_prediction_model<'py>(
     let p = vehicle_from(vehicle)?;
     let t = tuning_from(tuning)?;
     let tyres = rollcore::mpc::model_tyres(&p, &t, mu.unwrap_or((t.mu, t.mu)), alpha_f, alpha_r);
-    let dm = rollcore::continuous_model_with(&p, u, v, yaw_rate, steer, &tyres, steer_rate)
+    let mut dm = rollcore::continuous_model_with(&p, u, v, yaw_rate, steer, &tyres, steer_rate)
         .and_then(|m| m.discretise(t.ts))
         .py()?;
+    rollcore::mpc::ri_output_row(&p, &t, &mut dm);
     Ok((mat(py, &dm.a), mat(py, &dm.b), mat(py, &dm.c), vec1(py, dm.e.as_slice()), dm.y0))
 }
 
@@ -233,6 +241,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GRAVITY", rollcore::G)?;
     m.add_function(wrap_pyfunction!(vehicle_preset, m)?)?;
     m.add_function(wrap_pyfunction!(fields, m)?)?;
+    m.add_function(wrap_pyfunction!(derived_direct_share, m)?)?;
     m.add_function(wrap_pyfunction!(mpc_tuning_preset, m)?)?;
     m.add_function(wrap_pyfunction!(validate_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(validate_mpc_tuning, m)?)?;

@@ -159,7 +159,9 @@ class CommonRoadVehicle:
         - l_s: the mean track (eq. 16's spring spacing "about the track");
         - χ_f: the front axle's share of that roll stiffness (the lateral load transfer's split);
         - C_αf, C_αr: the slope of the model's own lateral tyre at static load, two per axle
-          (a central difference of its formula at ±1e-4 rad).
+          (a central difference of its formula at ±1e-4 rad);
+        - ri_direct_share: the share λ of the load transfer this geometry gives
+          (:meth:`VehicleParams.derived_direct_share`).
 
         Vehicle 4, the paper's car, has its spec sheet instead: ``VehicleParams.paper_equinox()``
         (Table 1 and docs/theory.md §2, the controller a user of the paper would configure),
@@ -184,12 +186,13 @@ class CommonRoadVehicle:
         k_front, k_rear = roll_stiffness(p.K_sf, p.K_tsf, p.T_f), roll_stiffness(p.K_sr, p.K_tsr, p.T_r)
         k_phi = k_front + k_rear
         b_phi = p.K_sdf * p.T_f ** 2 / 2 + p.K_sdr * p.T_r ** 2 / 2
-        return VehicleParams(
+        v = VehicleParams(
             m=p.m, m_s=p.m_s, i_z=p.I_z, i_xx=p.I_Phi_s, k_phi=k_phi, b_phi=b_phi, l_f=p.a, l_r=p.b,
             w_f=p.T_f, w_r=p.T_r, h_cg=p.h_s, h_roll_axis=0.5 * (p.h_raf + p.h_rar),
             l_s=0.5 * (p.T_f + p.T_r), r_e=p.R_w, c_alpha_f=2 * stiffness(fzf, p.tire),
             c_alpha_r=2 * stiffness(fzr, getattr(p, "tire_rear", p.tire)),
             t_max=self.t_max, t_min=self.t_min, chi_front=k_front / k_phi)
+        return v.replace(ri_direct_share=v.derived_direct_share())
 
     def build(self, speed: float, dt: float = 0.001) -> "CommonRoadPlant":
         return CommonRoadPlant(self, speed, dt)

@@ -38,7 +38,7 @@ SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.loop.sensor
 # the roll estimate's targets, controller on, estimator in the loop [deg]: (RMS, max) per preset
 ESTIMATE_TARGETS = {"rt": (0.5, 1.5), "consumer": (0.8, 2.5)}
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
-# off; "linear": the paper's controller as printed (eq. 12, constant steer, motor limits only);
+# off; "linear": the paper's controller as printed (eq. 12, eq. 16, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
 # defaults (the paper's tyre, the steer preview, the friction bounds, motors and brakes:
 # docs/theory.md §11); "rsc": the production-style roll stability control (rollmpc.loop.rsc, brakes
@@ -139,7 +139,7 @@ def tuning(controller: str) -> MpcTuning | None:
         return base
     if controller == "linear":
         return base.replace(tyre_model="linear", steer_preview=0.0, friction_share_front=0.0, friction_share_rear=0.0,
-                            ri_constraint="car", actuators="in_wheel_awd", roll_coupling=False)
+                            ri_constraint="car", actuators="in_wheel_awd", roll_coupling=False, ri_output="eq16")
     if controller == "brush":
         return base.replace(tyre_model="brush")
     return base

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 mod model;
-pub use model::{condensed_qp, friction_caps, model_state, model_tyres, step_model, MAX_STEER_RATE, MIN_FRICTION_CAP};
+pub use model::{condensed_qp, friction_caps, model_state, model_tyres, ri_output_row, step_model, MAX_STEER_RATE, MIN_FRICTION_CAP};
 use model::{preview_decay, preview_rate};
 
 use crate::condense::CondensedQp;
@@ -429,7 +429,8 @@ mod tests {
 
     #[test]
     fn hard_left_turn_is_opposed_and_prediction_is_a_rollout() {
-        let veh = VehicleParams::paper_equinox();
+        // eq. 16 as the output (λ = 1): the rollout below is of C·x + y0 as printed
+        let veh = VehicleParams { ri_direct_share: 1.0, ..VehicleParams::paper_equinox() };
         // the brush tyre: the affine case of the rollout (the linear one has no offsets)
         let tune = MpcTuning { tyre_model: TyreModel::Brush, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
@@ -534,7 +535,8 @@ mod fallback_tests {
 
     #[test]
     fn the_active_set_falls_back_to_the_dense_solver_then_clarabel() {
-        let veh = VehicleParams::paper_equinox();
+        // eq. 16 as the output (λ = 1): on this turn its bound needs working-set changes
+        let veh = VehicleParams { ri_direct_share: 1.0, ..VehicleParams::paper_equinox() };
         let tune = MpcTuning { solver: SolverKind::ActiveSet, ..MpcTuning::paper_simulation() };
         let inp = hard_turn();
         let mut reference = RolloverMpc::new(veh, tune).unwrap();

@@ -40,10 +40,16 @@ pub fn step_model(
     crate::model::discrete_model_into(
         veh, u, x0[1], x0[0], steer, &tyres, steer_rate, couple, tune.ts, model,
     )?;
-    // eq. 16 blended with the suspension's share by the direct share λ: the suspension output
-    // is λ = 0 (its row to the bit: 0·x + y = y)
+    ri_output_row(veh, tune, model);
+    Ok(())
+}
+
+/// The tuning's RI output (`MpcTuning::ri_output`) in place of eq. 16's row of `model`: eq. 16
+/// blended with the suspension's share by the direct share λ, the suspension output λ = 0 (its
+/// row to the bit: 0·x + y = y), eq. 16 as it is.
+pub fn ri_output_row(veh: &VehicleParams, tune: &MpcTuning, model: &mut crate::model::DiscreteModel) {
     let lam = match tune.ri_output {
-        RiOutput::Eq16 => return Ok(()),
+        RiOutput::Eq16 => return,
         RiOutput::Suspension => 0.0,
         RiOutput::LoadTransfer => veh.ri_direct_share,
     };
@@ -51,7 +57,6 @@ pub fn step_model(
     let springs = nalgebra::RowVector6::new(0.0, 0.0, 0.0, 0.0, k * veh.b_phi, k * veh.k_phi);
     model.c = model.c * lam + springs * (1.0 - lam);
     model.y0 *= lam;
-    Ok(())
 }
 
 /// Smallest friction cap [N·m]: a lifted wheel's box keeps this width, since a box of zero

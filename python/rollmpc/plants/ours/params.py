@@ -176,13 +176,15 @@ class PlantParams(TomlMixin):
           l_s = w·h_R·(G_φ + 1/g) / (h/g + (m_s/m)·h_R·G_φ), h the whole-vehicle C.G. height.
           (With l_s = track eq. 16 would read about 15 % low and the controller would let the
           true RI overshoot RI_max.)
+        - ri_direct_share: the share λ of the load transfer the model's geometry gives
+          (:meth:`VehicleParams.derived_direct_share`).
         """
         sf, _, sr, _ = self.static_wheel_loads()
         g_phi = self.roll_gain()
         w = self.track
         l_s = w * self.h_r * (g_phi + 1.0 / GRAVITY) / (
             self.h_total / GRAVITY + (self.m_s / self.m) * self.h_r * g_phi)
-        return VehicleParams(
+        v = VehicleParams(
             m=self.m, m_s=self.m_s, i_z=self.i_z, i_xx=self.i_xx, k_phi=self.k_phi, b_phi=self.b_phi,
             l_f=self.l_f, l_r=self.l_r, w_f=self.w_f, w_r=self.w_r, h_cg=self.h_cg,
             h_roll_axis=self.h_roll_axis, l_s=l_s, r_e=self.r_e,
@@ -190,3 +192,4 @@ class PlantParams(TomlMixin):
             c_alpha_r=2.0 * cornering_stiffness(self.tyre_rear(), sr),
             t_max=self.t_max, t_min=self.t_min, chi_front=self.chi_front,
         )
+        return v.replace(ri_direct_share=v.derived_direct_share())
