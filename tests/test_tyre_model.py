@@ -11,8 +11,10 @@ G = 9.81
 
 @pytest.fixture
 def tune():
-    """The brush tyre option (the default tuning keeps the paper's linear tyre)."""
-    return rollmpc.MpcTuning.paper_simulation().replace(tyre_model="brush")
+    """The brush tyre option (the default tuning keeps the paper's linear tyre), with eq. 16 as the
+    output: the reference below builds eq. 16's row (the tuning's output row on top of it,
+    `mpc::ri_output_row`, is checked by test_mpc's rollout and test_qp's reference)."""
+    return rollmpc.MpcTuning.paper_simulation().replace(tyre_model="brush", ri_output="eq16")
 
 
 def brush(c, fmax, a):
