@@ -29,15 +29,15 @@ def _from_schema(which: str, preset: dict, required: tuple[str, ...]):
     have no default, the others default to ``preset``. The docstring gains the list of fields. A
     new field of the Rust struct is thus a new field here, with nothing written in Python."""
     def make(cls):
-        annotations, lines = {}, []
-        for name, kind, unit, group, desc in _core.fields(which):
+        annotations, lines, schema = {}, [], _core.fields(which)
+        for name, kind, unit, group, desc in schema:
             annotations[name] = _TYPES[kind] if isinstance(kind, str) else str
             if group not in required:
                 setattr(cls, name, field(default=preset[name]))
             choices = "" if isinstance(kind, str) else ": " + ", ".join(repr(c) for c in kind)
             lines.append(f"    {name} [{unit or '-'}], {group}: {desc}{choices}")
         cls.__annotations__ = annotations
-        cls.__doc__ = f"{cls.__doc__.rstrip()}\n\n    Fields (group: {', '.join(dict.fromkeys(g for *_, g, _ in _core.fields(which)))}):\n" + "\n".join(lines) + "\n"
+        cls.__doc__ = f"{cls.__doc__.rstrip()}\n\n    Fields (group: {', '.join(dict.fromkeys(g for *_, g, _ in schema))}):\n" + "\n".join(lines) + "\n"
         return dataclass(frozen=True)(cls)
     return make
 

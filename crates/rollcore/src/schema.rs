@@ -107,19 +107,6 @@ impl<T> Field<T> {
         (self.get_fn)(p)
     }
 
-    /// The field as an f64 (a count as its value, a bool as 0/1, a choice as its code).
-    pub fn get_f64(&self, p: &T) -> f64 {
-        match self.get(p) {
-            Value::Real(x) => x,
-            Value::Int(i) => i as f64,
-            Value::Bool(b) => b as u8 as f64,
-            Value::Choice(s) => match self.kind {
-                Kind::Choice(names) => names.iter().position(|n| *n == s).unwrap_or(0) as f64,
-                _ => f64::NAN,
-            },
-        }
-    }
-
     /// Sets the field; a value of another kind, a negative count or an unknown choice is an
     /// `InvalidParameter` naming the field (the range checks are `validate`'s).
     pub fn set(&self, p: &mut T, v: Value<'_>) -> Result<()> {
@@ -144,7 +131,7 @@ pub const fn kind_of<T, V: FieldValue>(_: fn(&T) -> V) -> Kind {
     V::KIND
 }
 
-/// `T::FIELDS` from one list, in the struct's order (`group: unit, description;` per field); the
+/// `T::FIELDS` from one list, in the struct's order (`name: group, unit, description;` per field); the
 /// pattern after it stops compiling when a field of the struct is missing from the list, and a
 /// test per struct keeps the order (`in_struct_order`).
 macro_rules! fields {

@@ -87,6 +87,7 @@ pub(crate) fn one_of(names: &[&str]) -> String {
 pub(crate) fn from_py<T: Copy>(obj: &Bound<'_, PyAny>, fields: &'static [Field<T>], base: T) -> PyResult<T> {
     let mut p = base;
     for f in fields {
+        let text; // a choice's name, which its Value borrows
         let v = match f.kind {
             Kind::Real => Value::Real(f64_field(obj, f.name)?),
             Kind::Int => Value::Int(int_field::<i64>(obj, f.name)?),
@@ -94,21 +95,16 @@ pub(crate) fn from_py<T: Copy>(obj: &Bound<'_, PyAny>, fields: &'static [Field<T
                 let v = field(obj, f.name)?;
                 Value::Bool(v.extract::<bool>().map_err(|_| PyTypeError::new_err(format!("field {} must be a bool, got {}", f.name, repr(&v))))?)
             }
-            Kind::Choice(names) => {
-                let s = str_field(obj, f.name)?;
-                if !names.contains(&s.as_str()) {
-                    return Err(ParameterError::new_err(format!("invalid parameter {} = {s:?}: must be {}", f.name, one_of(names))));
-                }
-                f.set(&mut p, Value::Choice(&s)).py()?;
-                continue;
+            Kind::Choice(_) => {
+                text = str_field(obj, f.name)?;
+                Value::Choice(&text)
             }
         };
-        if let Value::Int(i) = v {
-            if i < 0 {
-                return Err(ParameterError::new_err(format!("invalid parameter {} = {i}: out of range", f.name)));
-            }
-        }
-        f.set(&mut p, v).py()?;
+        // the schema's own check (a negative count, an unknown choice); a choice's message lists them
+        f.set(&mut p, v).map_err(|e| match (f.kind, v) {
+            (Kind::Choice(names), Value::Choice(c)) => ParameterError::new_err(format!("invalid parameter {} = {c:?}: must be {}", f.name, one_of(names))),
+            _ => CoreError(e).into(),
+        })?;
     }
     Ok(p)
 }
