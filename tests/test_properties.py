@@ -81,13 +81,20 @@ def test_prediction_model_valueerror_or_finite(u, v, r, steer, ts):
     assert np.all(np.isfinite(ad)) and np.all(np.isfinite(bd))
 
 
+def _replaced_or_refused(base, field, value):
+    """base with field = value, or None when the value is refused by an error that names the field."""
+    try:
+        return base.replace(**{field: value})
+    except (ValueError, TypeError) as e:
+        assert field in str(e)
+        return None
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.sampled_from([f.name for f in __import__("dataclasses").fields(rollmpc.VehicleParams)]), anyf)
 def test_vehicle_params_any_value(field, value):
-    try:
-        p = VEH.replace(**{field: value})
-    except (ValueError, TypeError) as e:
-        assert field in str(e)
+    p = _replaced_or_refused(VEH, field, value)
+    if p is None:
         return
     try:
         rollmpc.RolloverMpc(p, TUNE)   # a valid vehicle builds a controller …
@@ -129,23 +136,17 @@ def test_cli_bad_numbers_exit_2_with_one_line(value, cmd):
 @given(st.sampled_from([f.name for f in __import__("dataclasses").fields(rollmpc.MpcTuning)]),
        st.one_of(anyf, st.text(max_size=3), st.none()))
 def test_mpc_tuning_any_value(field, value):
-    try:
-        t = TUNE.replace(**{field: value})
-    except (ValueError, TypeError) as e:
-        assert field in str(e)
-        return
-    rollmpc.RolloverMpc(VEH, t)
+    t = _replaced_or_refused(TUNE, field, value)
+    if t is not None:
+        rollmpc.RolloverMpc(VEH, t)
 
 
 @settings(max_examples=150, deadline=None)
 @given(st.sampled_from([f.name for f in __import__("dataclasses").fields(rollmpc.EstimatorTuning)]),
        st.one_of(anyf, st.text(max_size=3), st.none()))
 def test_estimator_tuning_any_value(field, value):
-    base = rollmpc.EstimatorTuning.paper_simulation()
-    try:
-        t = base.replace(**{field: value})
-    except (ValueError, TypeError) as e:
-        assert field in str(e)
+    t = _replaced_or_refused(rollmpc.EstimatorTuning.paper_simulation(), field, value)
+    if t is None:
         return
     est = rollmpc.RollEstimator(VEH, t)
     assert math.isfinite(est.update(0.01, 0.0, 2.0, 0.1, 20.0, 0.0, 0.0, 0.0))

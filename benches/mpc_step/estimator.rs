@@ -12,9 +12,7 @@ pub(crate) fn est_input(k: u32) -> EstimatorInput {
         yaw_rate: 0.2,
         u: 20.0,
         v: 0.1,
-        u_dot: 0.0,
-        v_dot: 0.0,
-        road_bank: 0.0,
+        ..EstimatorInput::default()
     }
 }
 

@@ -4,6 +4,13 @@
 
 use super::*;
 
+/// What `f` returns and how long it took [s].
+fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let t0 = Instant::now();
+    let out = f();
+    (out, t0.elapsed().as_secs_f64())
+}
+
 /// Per-call timing of every stage over `passes` passes through a trace.
 pub(crate) fn stage_stats(tr: &Trace, passes: usize) {
     let (veh, tune) = (&tr.veh, &tr.tune);
@@ -29,43 +36,39 @@ pub(crate) fn stage_stats(tr: &Trace, passes: usize) {
         mpc_as.reset();
         active.forget();
         for p in &tr.points {
-            let t0 = Instant::now();
-            let x0 = model_state(veh, tune, lim, p);
-            let mut m = DiscreteModel::zeros();
-            step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
-            let t1 = Instant::now();
-            qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
-            qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
-            let t2 = Instant::now();
-            let info = black_box(solver.solve(&qp));
-            let t3 = Instant::now();
-            let (_, dit) = black_box(dense.solve(&qp));
-            let t3b = Instant::now();
-            let (_, ait) = black_box(active.solve(&qp));
-            let t3c = Instant::now();
-            black_box(mpc_as.step(p).unwrap());
-            let t3d = Instant::now();
-            t_active.push((t3c - t3b).as_secs_f64());
-            t_step_as.push((t3d - t3c).as_secs_f64());
-            if pass == 0 {
-                *hist_as.entry(ait).or_default() += 1;
+            let ((x0, m), s_model) = timed(|| {
+                let x0 = model_state(veh, tune, lim, p);
+                let mut m = DiscreteModel::zeros();
+                step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
+                (x0, m)
+            });
+            let ((), s_cond) = timed(|| {
+                qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
+                qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
+            });
+            let (info, s_solve) = timed(|| black_box(solver.solve(&qp)));
+            let ((_, dit), s_dense) = timed(|| black_box(dense.solve(&qp)));
+            let ((_, ait), s_active) = timed(|| black_box(active.solve(&qp)));
+            let (_, s_step_as) = timed(|| black_box(mpc_as.step(p).unwrap()));
+            let (_, s_step) = timed(|| black_box(mpc.step(p).unwrap()));
+            let (_, s_step_cl) = timed(|| black_box(mpc_cl.step(p).unwrap()));
+            for (series, s) in [
+                (&mut t_model, s_model),
+                (&mut t_cond, s_cond),
+                (&mut t_solve, s_solve),
+                (&mut t_dense, s_dense),
+                (&mut t_active, s_active),
+                (&mut t_step, s_step),
+                (&mut t_step_cl, s_step_cl),
+                (&mut t_step_as, s_step_as),
+            ] {
+                series.push(s);
             }
-            let t3b = Instant::now();
-            let out = mpc.step(p).unwrap();
-            let t4 = Instant::now();
-            black_box(mpc_cl.step(p).unwrap());
-            let t5 = Instant::now();
-            t_dense.push((t3b - t3).as_secs_f64());
-            t_step_cl.push((t5 - t4).as_secs_f64());
             if pass == 0 {
                 *hist.entry(info.iterations).or_default() += 1;
                 *hist_dense.entry(dit).or_default() += 1;
+                *hist_as.entry(ait).or_default() += 1;
             }
-            let _ = &out;
-            t_model.push((t1 - t0).as_secs_f64());
-            t_cond.push((t2 - t1).as_secs_f64());
-            t_solve.push((t3 - t2).as_secs_f64());
-            t_step.push((t4 - t3b).as_secs_f64());
         }
     }
     println!("{} ({} points x {passes} passes):", tr.name, tr.points.len());

@@ -2,6 +2,12 @@
 //! `rollmpc fmu` then writes an FMU from an installed wheel, without a compiler or network.
 //! The inner cargo has its own target directory (the outer one is locked by this build) under
 //! the workspace's target/, so it is incremental across builds.
+//!
+//! Why a nested build and not a dependency: a crate cannot depend on another crate's cdylib on
+//! stable cargo (artifact dependencies, `-Z bindeps`, are unstable: cargo's unstable-features
+//! reference), maturin puts one Rust library into a wheel, and the extension itself cannot serve
+//! as the FMU's binary (an abi3 extension leaves libpython's symbols to the loading process, so
+//! an FMI importer that is not Python could not load it).
 
 use std::env;
 use std::path::PathBuf;

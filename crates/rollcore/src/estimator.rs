@@ -165,8 +165,10 @@ impl EstimatorTuning {
     }
 }
 
-/// One sample of the estimator's inputs (SI).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One sample of the estimator's inputs (SI). `#[repr(C)]`: the C API passes it as it is
+/// (`RollmpcEstimatorInput`). `Default` is all zeros (level road, steady speed).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EstimatorInput {
     /// Time since the previous sample [s].
     pub dt: f64,

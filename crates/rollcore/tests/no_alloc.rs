@@ -49,9 +49,7 @@ fn estimator_update_allocates_nothing() {
             yaw_rate: 0.2,
             u: 20.0,
             v: 0.1,
-            u_dot: 0.0,
-            v_dot: 0.0,
-            road_bank: 0.0,
+            ..EstimatorInput::default()
         };
         acc += est.update(&inp).unwrap();
     }
@@ -84,10 +82,7 @@ fn gated_and_stuck_gyro_paths_allocate_nothing() {
             a_y: 6.0 + 2.0 * (t * 0.5).sin(),
             yaw_rate: 0.3,
             u: 20.0,
-            v: 0.0,
-            u_dot: 0.0,
-            v_dot: 0.0,
-            road_bank: 0.0,
+            ..EstimatorInput::default()
         };
         est.update_tolerant(&inp);
         opened |= k < 1000 && est.eta2_now > tune.eta2 && est.degraded == 0;

@@ -366,17 +366,26 @@ typedef struct RollmpcMpcOutput {
   double solve_time_s;
 } RollmpcMpcOutput;
 
-// One estimator sample (SI): dt [s], rates [rad/s], accelerations [m/s²], speeds [m/s],
-// road bank [rad].
+// One sample of the estimator's inputs (SI). `#[repr(C)]`: the C API passes it as it is
+// (`RollmpcEstimatorInput`). `Default` is all zeros (level road, steady speed).
 typedef struct RollmpcEstimatorInput {
+  // Time since the previous sample [s].
   double dt;
+  // Measured roll rate φ̇_m [rad/s].
   double roll_rate;
+  // Accelerometer lateral acceleration, including g·sin(φ + φ_r) [m/s²].
   double a_y;
+  // Yaw rate r [rad/s].
   double yaw_rate;
+  // Longitudinal velocity u [m/s].
   double u;
+  // Lateral velocity v [m/s].
   double v;
+  // du/dt [m/s²].
   double u_dot;
+  // dv/dt [m/s²].
   double v_dot;
+  // Road bank angle φ_r [rad] (0 unless known).
   double road_bank;
 } RollmpcEstimatorInput;
 

@@ -72,20 +72,8 @@ pub use rollcore::VehicleParams as RollmpcVehicleParams;
 pub use rollcore::{EstimatorTuning as RollmpcEstimatorTuning, MpcTuning as RollmpcMpcTuning};
 
 /// One estimator sample (SI): dt [s], rates [rad/s], accelerations [m/s²], speeds [m/s],
-/// road bank [rad].
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct RollmpcEstimatorInput {
-    pub dt: f64,
-    pub roll_rate: f64,
-    pub a_y: f64,
-    pub yaw_rate: f64,
-    pub u: f64,
-    pub v: f64,
-    pub u_dot: f64,
-    pub v_dot: f64,
-    pub road_bank: f64,
-}
+/// road bank [rad]; rollcore's own input struct (`#[repr(C)]`).
+pub use rollcore::EstimatorInput as RollmpcEstimatorInput;
 
 /// One MPC sample (SI), as `RolloverMpc.step`: wheel order fl, fr, rl, rr; brake_torque ≤ 0;
 /// `lateral_accel` (measured a_y) is used only when `has_lateral_accel` is 1.
@@ -425,23 +413,12 @@ pub unsafe extern "C" fn rollmpc_estimator_new(vehicle: *const VehicleParams, tu
 /// # Safety
 /// `est` from `rollmpc_estimator_new`; the others NULL or valid.
 #[no_mangle]
-pub unsafe extern "C" fn rollmpc_estimator_update(est: *mut RollmpcEstimator, input: *const RollmpcEstimatorInput, strict: i32, roll: *mut f64) -> i32 {
+pub unsafe extern "C" fn rollmpc_estimator_update(est: *mut RollmpcEstimator, input: *const EstimatorInput, strict: i32, roll: *mut f64) -> i32 {
     guard(|| {
         let e = w(est, "est")?;
         let i = r(input, "input")?;
         let roll = w(roll, "roll")?;
-        let inp = EstimatorInput {
-            dt: i.dt,
-            roll_rate: i.roll_rate,
-            a_y: i.a_y,
-            yaw_rate: i.yaw_rate,
-            u: i.u,
-            v: i.v,
-            u_dot: i.u_dot,
-            v_dot: i.v_dot,
-            road_bank: i.road_bank,
-        };
-        *roll = if strict != 0 { e.inner.update(&inp)? } else { e.inner.update_tolerant(&inp) };
+        *roll = if strict != 0 { e.inner.update(i)? } else { e.inner.update_tolerant(i) };
         Ok(())
     })
 }

@@ -167,6 +167,11 @@ pub(crate) fn tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<MpcTuning> {
     Ok(t)
 }
 
+/// The vehicle and the MPC tuning a constructor or a model function takes, both checked.
+pub(crate) fn vehicle_and_tuning(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<(VehicleParams, MpcTuning)> {
+    Ok((vehicle_from(vehicle)?, tuning_from(tuning)?))
+}
+
 pub(crate) fn estimator_tuning_from(obj: &Bound<'_, PyAny>) -> PyResult<EstimatorTuning> {
     let t = from_py(obj, EstimatorTuning::FIELDS, EstimatorTuning::paper_simulation())?;
     t.validate().py()?;

@@ -136,8 +136,7 @@ fn affine_prediction_model<'py>(
     steer_rate: f64,
     mu: Option<(f64, f64)>,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Vec1<'py>, f64)> {
-    let p = vehicle_from(vehicle)?;
-    let t = tuning_from(tuning)?;
+    let (p, t) = vehicle_and_tuning(vehicle, tuning)?;
     let tyres = rollcore::mpc::model_tyres(&p, &t, mu.unwrap_or((t.mu, t.mu)), alpha_f, alpha_r);
     let mut dm = rollcore::continuous_model_with(&p, u, v, yaw_rate, steer, &tyres, steer_rate)
         .and_then(|m| m.discretise(t.ts))
@@ -198,8 +197,7 @@ fn condensed_qp<'py>(
     previous_move: &Bound<'py, PyAny>,
     brake_torque: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<QpTuple<'py>> {
-    let p = vehicle_from(vehicle)?;
-    let t = tuning_from(tuning)?;
+    let (p, t) = vehicle_and_tuning(vehicle, tuning)?;
     let x0: [f64; 6] = vector(x0, "x0")?;
     let drv: [f64; 4] = vector(driver_torque, "driver_torque")?;
     let prev: [f64; 5] = vector(previous_move, "previous_move")?;

@@ -78,8 +78,7 @@ pub(crate) struct PyRolloverMpc {
 impl PyRolloverMpc {
     #[new]
     fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let p = vehicle_from(vehicle)?;
-        let t = tuning_from(tuning)?;
+        let (p, t) = vehicle_and_tuning(vehicle, tuning)?;
         let inner = rollcore::RolloverMpc::new(p, t).py()?;
         Ok(Self {
             inner,
@@ -219,8 +218,7 @@ pub(crate) struct PyQpRunner {
 impl PyQpRunner {
     #[new]
     fn new(vehicle: &Bound<'_, PyAny>, tuning: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let v = vehicle_from(vehicle)?;
-        let t = tuning_from(tuning)?;
+        let (v, t) = vehicle_and_tuning(vehicle, tuning)?;
         Ok(Self { inner: rollcore::qp::QpRunner::new(&v, &t).py()?, n_p: t.n_p, n_c: t.n_c })
     }
 

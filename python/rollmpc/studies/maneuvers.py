@@ -26,8 +26,19 @@ class SpeedHold:
         return min(max(self.kp * e + self.ki * self.integral, -self.limit), self.limit)
 
 
+class _SpeedHeld:
+    """A maneuver whose driver holds the entry speed (a dataclass's __post_init__ makes the hold)."""
+
+    def __post_init__(self):
+        self._hold = SpeedHold(self.speed)
+
+    def _drive(self, dt: float, truth: dict) -> float:
+        """Drive torque per wheel [N·m] that holds the speed."""
+        return self._hold.torque(dt, truth["u"]) / 4.0
+
+
 @dataclass
-class Sism:
+class Sism(_SpeedHeld):
     """Slowly increasing steer (docs/theory.md §8): hold the speed, then the handwheel rises at 13.5°/s
     from 0 to 270°. direction +1 steers left, −1 right."""
 
@@ -38,9 +49,6 @@ class Sism:
     t_start: float = 1.0
     name: str = "sism"
 
-    def __post_init__(self):
-        self._hold = SpeedHold(self.speed)
-
     @property
     def duration(self) -> float:
         return self.t_start + self.max_angle / self.rate
@@ -48,7 +56,7 @@ class Sism:
     def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
         """(handwheel [rad], drive torque per wheel [N·m])."""
         hw = self.direction * min(max(t - self.t_start, 0.0) * self.rate, self.max_angle)
-        return hw, self._hold.torque(dt, truth["u"]) / 4.0
+        return hw, self._drive(dt, truth)
 
 
 def check_direction(direction) -> int:
@@ -144,7 +152,7 @@ def _smoothstep(s: float) -> float:
 
 
 @dataclass
-class DoubleLaneChange:
+class DoubleLaneChange(_SpeedHeld):
     """ISO 3888-1 double lane change with a pure-pursuit driver (docs/theory.md §8).
 
     Sections 15, 30, 25, 25, 30 m; lane widths 1.1·W+0.25, 1.2·W+0.25, 1.3·W+0.25 m (W the
@@ -176,7 +184,7 @@ class DoubleLaneChange:
         self.x_sections = x                                  # section boundaries [m]
         self.lane_widths = (1.1 * w + 0.25, 1.2 * w + 0.25, 1.3 * w + 0.25)
         self._hw = 0.0
-        self._hold = SpeedHold(self.speed)
+        super().__post_init__()
 
     @property
     def duration(self) -> float:
@@ -219,7 +227,7 @@ class DoubleLaneChange:
         rate = (target - self._hw) / self.driver_lag
         rate = min(max(rate, -self.max_rate), self.max_rate)
         self._hw += rate * dt
-        return self._hw, self._hold.torque(dt, truth["u"]) / 4.0
+        return self._hw, self._drive(dt, truth)
 
     def cone_hits(self, x, y, psi, l_front: float = 1.6 + 0.95, l_rear: float = 1.577 + 1.05) -> int:
         """Number of (section, side) boundaries that a body corner crossed."""
@@ -249,7 +257,7 @@ class DoubleLaneChange:
 
 
 @dataclass
-class Flick:
+class Flick(_SpeedHeld):
     """Scandinavian flick (the paper's own test, docs/theory.md §8): from 45 km/h, steer right, then
     counter-steer left and hold, with a little drive torque to hold the speed.
     Profile (handwheel): at t_start steer to −first at `rate`, hold `pause`, steer to +second
@@ -264,9 +272,6 @@ class Flick:
     t_start: float = 1.0
     tail: float = 1.0
     name: str = "flick"
-
-    def __post_init__(self):
-        self._hold = SpeedHold(self.speed)
 
     @property
     def duration(self) -> float:
@@ -292,7 +297,7 @@ class Flick:
             hw = self.second - self.rate * (t - t4)
         else:
             hw = 0.0
-        return hw, self._hold.torque(dt, truth["u"]) / 4.0
+        return hw, self._drive(dt, truth)
 
 
 @dataclass
@@ -364,12 +369,12 @@ class SineWithDwell(_SteerChecks):
         return self.direction * self.amplitude * angle, 0.0
 
 
-class _HeldSpeedSteer(_SteerChecks):
+class _HeldSpeedSteer(_SteerChecks, _SpeedHeld):
     """The identification maneuvers' checks, and their speed held by the driver."""
 
     def __post_init__(self):
-        super().__post_init__()
-        self._hold = SpeedHold(self.speed)
+        _SteerChecks.__post_init__(self)
+        _SpeedHeld.__post_init__(self)
 
 
 @dataclass
@@ -399,7 +404,7 @@ class SineSweep(_HeldSpeedSteer):
         if 0.0 <= tau <= self.sweep_time:
             k = (self.f_end - self.f_start) / self.sweep_time
             hw = self.direction * self.amplitude * math.sin(2 * math.pi * (self.f_start * tau + 0.5 * k * tau * tau))
-        return hw, self._hold.torque(dt, truth["u"]) / 4.0
+        return hw, self._drive(dt, truth)
 
 
 @dataclass
@@ -423,4 +428,4 @@ class StepSteer(_HeldSpeedSteer):
 
     def inputs(self, t: float, dt: float, truth: dict) -> tuple[float, float]:
         hw = self.direction * min(max(t - self.t_start, 0.0) * self.rate, self.amplitude)
-        return hw, self._hold.torque(dt, truth["u"]) / 4.0
+        return hw, self._drive(dt, truth)
