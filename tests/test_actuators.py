@@ -228,6 +228,30 @@ def test_the_modulator_releases_past_the_slip_threshold_and_reapplies():
     assert b[0] == pytest.approx(-1500.0) and m[1] == pytest.approx(500.0)
 
 
+def test_a_front_wheel_braked_for_roll_may_slip_to_the_roll_target():
+    """roll_kappa_max: a front wheel the roll controller brakes keeps its brake up to that slip
+    and is released past it; a rear wheel braked for roll, and a front wheel braked but not for
+    roll, are released past kappa_max as before."""
+    sc, dt = SlipControl(kappa_max=0.12, roll_kappa_max=0.3, release_s=0.02, reapply_s=0.1), 0.001
+    brake, motor = np.full(4, -1000.0), np.zeros(4)
+    roll = np.array([True, False, True, True])
+    for kappa, kept in ((-0.2, [True, False, False, False]), (-0.35, [False, False, False, False])):
+        mod = SlipModulator(sc, dt)
+        for _ in range(30):
+            m, b = mod.step([kappa] * 4, motor, brake, roll)
+        assert [bool(x == -1000.0) for x in b] == kept, (kappa, b)
+        assert all(x == -1000.0 or abs(x) < 1e-9 for x in b)
+    # without the roll mask every wheel has kappa_max
+    mod = SlipModulator(sc, dt)
+    for _ in range(30):
+        m, b = mod.step([-0.2] * 4, motor, brake)
+    assert np.all(np.abs(b) < 1e-9)
+    with pytest.raises(ValueError, match="SlipControl.roll_kappa_max"):
+        SlipControl(roll_kappa_max=0.1)
+    with pytest.raises(ValueError, match="SlipControl.roll_kappa_max"):
+        SlipControl(roll_kappa_max="0.3")
+
+
 @pytest.mark.parametrize("plant_kind", ["ours", "commonroad"])
 def test_slip_control_keeps_a_hard_braked_wheel_from_locking(plant_kind):
     """Straight-line braking at 25 m/s with 2.5 kN·m on every wheel: without slip control the

@@ -211,20 +211,37 @@ def test_validate_unknown_plant_is_one_line_exit_2():
     assert "unknown plant 'tesla'" in p.stderr and len(p.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("args,says", [
+    (["--slip", "foo=1"], "unknown field 'foo'; known: kappa_max, release_s, reapply_s, roll_kappa_max"),
+    (["--slip", "roll_kappa_max=0.05"], "roll_kappa_max must be >= kappa_max (0.12), got 0.05"),
+    (["--slip", "kappa_max=abc"], "kappa_max must be a number, got 'abc'"),
+    (["--slip", "kappa_max"], "expected FIELD=VALUE, got 'kappa_max'"),
+    (["--no-slip-control", "--slip", "kappa_max=0.1"], "the slip control is off"),
+])
+def test_validate_bad_slip_setting_is_one_line_exit_2_and_writes_nothing(tmp_path, args, says):
+    out = tmp_path / "v"
+    p = run_cli("validate", "--quick", "--out", out, *args, timeout=None)
+    assert p.returncode == 2, p.stderr
+    assert says in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert not out.exists()
+
+
 @pytest.mark.slow
 def test_no_slip_control_runs_the_bare_plant_and_says_so(tmp_path):
     """--no-slip-control: the run's setup in run.json has no slip control; by default it has the
     car's (rollmpc.loop.actuators.SlipControl's settings)."""
     import json as _json
     setups = {}
-    for flag in ("--slip-control", "--no-slip-control"):
-        out = tmp_path / flag.strip("-")
+    for flag in ("--slip-control", "--no-slip-control", "--slip=roll_kappa_max=0.25"):
+        out = tmp_path / flag.strip("-").replace("=", "_")
         p = run_cli("flick", "--no-controller", flag, "--out", out, "--json", timeout=300)
         assert p.returncode == 0, p.stderr[-500:]
         doc = _json.loads((out / "run.json").read_text())
         (setups[flag],) = doc["runs"].values()
     assert setups["--slip-control"]["slip_control"]["kappa_max"] == 0.12
     assert setups["--no-slip-control"]["slip_control"] is None
+    changed = setups["--slip=roll_kappa_max=0.25"]["slip_control"]
+    assert changed["roll_kappa_max"] == 0.25 and changed["kappa_max"] == 0.12
 
 
 def test_version_prints_and_exits_0():

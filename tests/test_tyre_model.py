@@ -81,3 +81,30 @@ def test_bad_tyre_model_is_named():
         rollmpc.MpcTuning.paper_simulation().replace(tyre_model="magic")
     with pytest.raises(ValueError, match="friction_share_rear"):
         rollmpc.MpcTuning.paper_simulation().replace(friction_share_rear=1.5)
+
+
+@pytest.mark.slow
+def test_the_linear_tyre_is_where_the_horizon_over_predicts():
+    """docs/theory.md §11, "Where the over-prediction comes from" (`python tools/prediction_gap.py
+    equinox fishhook 50`): on our plant's 50 mph fishhook, while the default acts, its predicted
+    |RI| at the horizon's end is above what the car then does by a median of 0.35 with the linear
+    tyre (the first step only 0.07 above), and by 0.10 with the brush tyre; the steer preview
+    changes it by less than 0.03. On the Escort (50 mph fishhook) the linear tyre's last step is
+    0.23 above, the brush's 0.12 below (more grip than its μ). Bounds: the printed medians ± 0.03."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+    from prediction_gap import gaps
+    from rollmpc.studies import validation as va
+    base = va.tuning("default")
+    lin = gaps("equinox", "fishhook", 50.0, base)
+    brush = gaps("equinox", "fishhook", 50.0, base.replace(tyre_model="brush"))
+    still = gaps("equinox", "fishhook", 50.0, base.replace(steer_preview=0.0))
+    assert 0.32 < lin["last_median"] < 0.38 and 0.04 < lin["first_median"] < 0.10, lin
+    assert 0.07 < brush["last_median"] < 0.13, brush
+    assert abs(still["last_median"] - lin["last_median"]) < 0.03, still
+    pytest.importorskip("vehiclemodels")
+    esc_lin = gaps("commonroad_ford_escort", "fishhook", 50.0, base)
+    esc_brush = gaps("commonroad_ford_escort", "fishhook", 50.0, base.replace(tyre_model="brush"))
+    assert 0.20 < esc_lin["last_median"] < 0.26, esc_lin
+    assert -0.15 < esc_brush["last_median"] < -0.09, esc_brush

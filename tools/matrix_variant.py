@@ -4,12 +4,14 @@ the RI output, …) are made by this.
 
     python tools/matrix_variant.py --set steer_preview=0.05 [--set ri_output=suspension]
         [--slip kappa_max=0.08] [--no-slip-control] [--plants equinox,commonroad_ford_escort]
-        [--maneuvers fishhook] [--quick] [--workers 2] [--json F]
+        [--maneuvers fishhook] [--layouts brakes,rear_tv] [--rsc] [--quick] [--workers 2] [--json F]
 
 `--set FIELD=VALUE` replaces a field of the default's MpcTuning (numbers, booleans and names as
 in a vehicle file's [mpc] table); `--slip FIELD=VALUE` a field of every cell's wheel-slip control
 (`rollmpc.loop.actuators.SlipControl`: kappa_max, release_s, reapply_s). The paper's controller
-(`linear`) runs beside it with the same slip control, as the matrix's reference. Prints the
+(`linear`) runs beside it with the same slip control, as the matrix's reference; `--layouts`
+adds the variant on those actuator layouts (`default/<layout>`), `--rsc` the production-style
+baseline with the same slip control. Prints the
 summary row of each (the columns of docs/validation.md's summary), then the cells where the
 variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
 """
@@ -53,6 +55,8 @@ def main(argv=None) -> None:
     ap.add_argument("--no-slip-control", action="store_true")
     ap.add_argument("--plants")
     ap.add_argument("--maneuvers")
+    ap.add_argument("--layouts", default="")
+    ap.add_argument("--rsc", action="store_true")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json")
@@ -64,11 +68,16 @@ def main(argv=None) -> None:
     base_tuning = va.tuning
 
     def tuning(controller: str):
-        return variant if controller == "default" else base_tuning(controller)
+        if controller == "default":
+            return variant
+        if controller.startswith("default/"):
+            return variant.replace(actuators=controller.split("/", 1)[1])
+        return base_tuning(controller)
 
     # the workers fork from this process (rollmpc.pool), so they see the variant too
     va.tuning = tuning
-    va.CONTROLLERS = ("off", "linear", "default")
+    va.CONTROLLERS = ("off", "linear", "default") + (("rsc",) if args.rsc else ())
+    layouts = tuple(x for x in args.layouts.split(",") if x)
     slip_control = None if args.no_slip_control else SlipControl(**slip)
     if args.quick:
         plants, mans, speeds = va.QUICK["plants"], va.QUICK["maneuvers"], va.QUICK["speeds"]
@@ -76,20 +85,20 @@ def main(argv=None) -> None:
         plants = args.plants.split(",") if args.plants else va.all_plant_names()
         mans = args.maneuvers.split(",") if args.maneuvers else list(va.MANEUVERS)
         speeds = va.default_speeds(plants)
-    res = va.run(plants, mans, speeds, workers=args.workers, slip_control=slip_control)
+    res = va.run(plants, mans, speeds, workers=args.workers, slip_control=slip_control, layouts=layouts)
     label = ", ".join(f"{k}={v}" for k, v in {**changes, **{f"slip.{k}": v for k, v in slip.items()}}.items()) or "as is"
     print(f"default with {label}; slip control {'off' if slip_control is None else dataclasses.asdict(slip_control)}")
     print("| controller | cells | failed | spins | 2-inch lifts | a wheel lifted | largest peak β ° | "
           "RI > 0.90 where off lifts | > linear + 0.02 where linear holds |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for lab in ("linear", "default"):
+    for lab in res["summary"]:
         s = res["summary"][lab]
         above = "—" if s["above_linear_0.02"] is None else s["above_linear_0.02"]
         print(f"| {lab} | {s['cells']} | {s['failed']} | {s['spins']} | {s['two_inch_lifts']} | {s['wheel_lifted']} | "
               f"{s['peak_sideslip_deg']:.1f} | {s['ri_above_ri_max_0.10']} | {above} |")
     for r in res["cells"]:
-        if r["controller"] == "default" and (r.get("ri_minus_linear", 0) > 0.02 or r["lifted_wheel_s"] > 0):
-            print(f"  {r['plant']} {r['maneuver']} {r['speed_mph']:g} mph: peak RI {r['peak_abs_ri_true']:.3f} "
+        if r["controller"].startswith("default") and (r.get("ri_minus_linear", 0) > 0.02 or r["lifted_wheel_s"] > 0):
+            print(f"  {r['controller']} {r['plant']} {r['maneuver']} {r['speed_mph']:g} mph: peak RI {r['peak_abs_ri_true']:.3f} "
                   f"({r.get('ri_minus_linear', float('nan')):+.3f} against linear), lifted {r['lifted_wheel_s']:.2f} s")
     if args.json:
         with open(args.json, "w") as f:

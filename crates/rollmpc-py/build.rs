@@ -11,30 +11,19 @@
 
 use std::env;
 use std::path::PathBuf;
-use std::process::Command;
+
+include!("../rollmpc-ffi/release_lib.rs");
 
 fn main() {
     let manifest = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
     let root = manifest.join("../..").canonicalize().unwrap();
-    for dir in ["crates/rollcore/src", "crates/rollcore/Cargo.toml", "crates/rollmpc-ffi/src", "crates/rollmpc-ffi/Cargo.toml", "Cargo.lock"] {
+    for dir in ["crates/rollcore/src", "crates/rollcore/Cargo.toml", "crates/rollmpc-ffi/src", "crates/rollmpc-ffi/Cargo.toml", "crates/rollmpc-ffi/release_lib.rs", "Cargo.lock"] {
         println!("cargo:rerun-if-changed={}", root.join(dir).display());
     }
-    let target_dir = root.join("target").join("fmu-binary");
-    let cargo = env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(cargo)
-        .current_dir(&root)
-        .args(["build", "--release", "--locked", "-p", "rollmpc-ffi", "--lib"])
-        .arg("--target-dir")
-        .arg(&target_dir)
-        // the outer build's settings for itself, not for this library
-        .env_remove("CARGO_TARGET_DIR")
-        .env_remove("CARGO_BUILD_TARGET")
-        .env_remove("CARGO_ENCODED_RUSTFLAGS")
-        .env_remove("RUSTFLAGS")
-        .status()
-        .expect("cargo runs");
+    let (mut build, lib_dir) = release_lib_command(&root);
+    let status = build.status().expect("cargo runs");
     assert!(status.success(), "building the FMU binary (rollmpc-ffi) failed");
-    let lib = target_dir.join("release").join("librollmpc.so");
+    let lib = lib_dir.join("librollmpc.so");
     let out = PathBuf::from(env::var("OUT_DIR").unwrap()).join("rollmpc_fmu.so");
     std::fs::copy(&lib, &out).unwrap_or_else(|e| panic!("copy {}: {e}", lib.display()));
 }

@@ -19,7 +19,7 @@ pub mod tyre;
 pub mod friction;
 
 pub use error::{Result, RollError};
-pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel};
+pub use model::{continuous_model, continuous_model_with, prediction_model, ContinuousModel, DiscreteModel, OperatingPoint};
 pub use tyre::{AxleTyres, TyreModel};
 pub use schema::{Field, FieldValue, Kind, Value};
 pub use params::{Actuators, MpcTuning, RiConstraint, RiOutput, SolverKind, VehicleParams, G};

@@ -8,22 +8,17 @@ use std::process::Command;
 
 use rollcore::{MpcInput, MpcTuning, RolloverMpc, VehicleParams};
 
+include!("../release_lib.rs");
+
 fn run_example() -> HashMap<String, String> {
     let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let root = crate_dir.join("../..");
     // `cargo test` builds this crate as an rlib only: build the C library itself, in a target
-    // directory of its own (the test's is in use)
-    let target = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("c-lib");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let built = Command::new(cargo)
-        .current_dir(&root)
-        .args(["build", "--locked", "-p", "rollmpc-ffi", "--lib", "--target-dir"])
-        .arg(&target)
-        .env_remove("CARGO_TARGET_DIR")
-        .status()
-        .expect("cargo runs");
+    // directory of its own (the test's is in use), by the command the Python extension's build
+    // script builds the FMU's binary with: whichever runs first builds it, the other finds it fresh
+    let (mut build, lib_dir) = release_lib_command(&root);
+    let built = build.status().expect("cargo runs");
     assert!(built.success(), "building librollmpc failed");
-    let lib_dir = target.join("debug");
     assert!(lib_dir.join("librollmpc.so").exists(), "no librollmpc.so in {}", lib_dir.display());
     // the build wrote rollmpc.pc beside the libraries: the flags come from pkg-config, as a
     // user's build takes them (docs/integration.md)

@@ -138,7 +138,8 @@ fn affine_prediction_model<'py>(
 ) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Vec1<'py>, f64)> {
     let (p, t) = vehicle_and_tuning(vehicle, tuning)?;
     let tyres = rollcore::mpc::model_tyres(&p, &t, mu.unwrap_or((t.mu, t.mu)), alpha_f, alpha_r);
-    let mut dm = rollcore::continuous_model_with(&p, u, v, yaw_rate, steer, &tyres, steer_rate)
+    let op = rollcore::OperatingPoint { u, v, yaw_rate, steer, steer_rate };
+    let mut dm = rollcore::continuous_model_with(&p, &op, &tyres)
         .and_then(|m| m.discretise(t.ts))
         .py()?;
     rollcore::mpc::ri_output_row(&p, &t, &mut dm);

@@ -46,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--slip-control", action=argparse.BooleanOptionalAction, default=True,
                         help="the car's wheel-slip control (ABS / traction control) in the actuator path "
                              "(rollmpc.loop.actuators.SlipControl; default on; --no-slip-control: the bare plant)")
+        sp.add_argument("--slip", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a field of the wheel-slip control, repeatable: kappa_max, release_s, reapply_s, "
+                             "roll_kappa_max (the slip a front wheel braked for roll may reach)")
 
     d = sub.add_parser("demo", help="fishhook 50 mph, double lane change and flick, controller off and on; a report")
     common(d, "unused (the demo uses the paper's C.G. heights)")

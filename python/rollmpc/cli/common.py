@@ -257,8 +257,34 @@ def _run_line(kf: dict) -> str:
 
 
 def _slip(args) -> dict:
-    """simulate()'s slip_control for --no-slip-control (the bare plant); the default: the car's."""
-    return {} if args.slip_control else {"slip_control": None}
+    """simulate()'s slip_control: None for --no-slip-control (the bare plant), the --slip fields
+    changed from the default, or nothing (the car's)."""
+    items = getattr(args, "slip", None) or []
+    if not args.slip_control:
+        if items:
+            raise UserError("--slip: the slip control is off (--no-slip-control); give one or the other")
+        return {"slip_control": None}
+    if not items:
+        return {}
+    import dataclasses
+
+    from rollmpc.loop.actuators import SlipControl
+    known = [f.name for f in dataclasses.fields(SlipControl)]
+    changes = {}
+    for item in items:
+        name, eq, text = item.partition("=")
+        if not eq:
+            raise UserError(f"--slip: expected FIELD=VALUE, got {item!r}")
+        if name not in known:
+            raise UserError(f"--slip: unknown field {name!r}; known: {', '.join(known)}")
+        try:
+            changes[name] = float(text)
+        except ValueError:
+            raise UserError(f"--slip: {name} must be a number, got {text!r}") from None
+    try:
+        return {"slip_control": SlipControl(**changes)}
+    except ValueError as e:
+        raise UserError(f"--slip: {e}") from None
 
 
 __all__ = ['Provenance', 'MAX_KMH', 'MAX_WORKERS', 'UserError']

@@ -105,6 +105,7 @@ def cmd_validate(args) -> int:
             dask_client(args.dask_scheduler).close()
         except (OSError, ImportError) as e:
             raise UserError(f"--dask-scheduler: {e}") from None
+    slip_kw = _slip(args)
     out = _out_dir(args.out, "out/validate")
     models = args.models.split(",") if args.models else ["derived"]
     for m_ in models:
@@ -118,7 +119,7 @@ def cmd_validate(args) -> int:
         res = va.run(plants, mans, speeds, workers=args.workers,
                      progress=(lambda: bar.update(1)) if bar is not None else None, custom=custom, layouts=layouts,
                      sensors=tuple(sensor_axis), models=tuple(models), dask_scheduler=args.dask_scheduler,
-                     **_slip(args))
+                     **slip_kw)
     except OSError as e:
         # a scheduler lost after the check above; any other OSError is not the scheduler's
         if not args.dask_scheduler:
@@ -141,7 +142,8 @@ def cmd_validate(args) -> int:
                + (f" --layouts {args.layouts}" if args.layouts else "")
                + (f" --sensors {args.sensors}" if args.sensors else "")
                + (f" --models {args.models}" if args.models else "")
-               + ("" if args.slip_control else " --no-slip-control"))
+               + ("" if args.slip_control else " --no-slip-control")
+               + "".join(f" --slip {x}" for x in args.slip))
     (out / "validation.md").write_text(va.markdown(res, command))
     from rollmpc.report import plot_matrix
     plot_matrix(res, out, va.RI_MAX)

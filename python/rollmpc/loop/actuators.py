@@ -43,6 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: SlipControl.roll_kappa_max's default: the slip a front wheel braked for roll may reach
+ROLL_KAPPA_MAX = 0.3
 LAYOUTS = ("in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor")
 #: the wheels an open differential couples, per axle-motor layout
 DIFFERENTIAL = {"front_motor": (0, 1), "rear_motor": (2, 3)}
@@ -57,6 +59,18 @@ def has_motor(layout: str, wheel: int) -> bool:
     if layout in ("rear_tv", "rear_motor"):
         return wheel >= 2
     return layout == "front_motor" and wheel < 2
+
+
+def brakes_for_roll(layout: str) -> np.ndarray:
+    """Per wheel whether a roll intervention there is the hydraulic brake's: the wheel has no
+    motor of its own (an axle motor's differential gives both wheels one torque, so only the
+    brake makes one side differ). Those wheels get :class:`SlipControl`'s ``roll_kappa_max``
+    while the controller brakes them; an in-wheel motor's wheel keeps ``kappa_max``: its lever
+    is the motors' torque difference, which slip control leaves intact, and a looser slip there
+    only let the over-predicting controller take more of the driver's yaw rate (docs/theory.md
+    §11, "Wheel-slip control in the actuator path")."""
+    own = [has_motor(layout, w) and layout not in DIFFERENTIAL for w in range(4)]
+    return ~np.array(own)
 
 
 def check_realisable(layout: str, plant) -> None:
@@ -149,14 +163,24 @@ class BrakeActuator:
 @dataclass(frozen=True)
 class SlipControl:
     """Wheel-slip control in the actuator path (the module's docstring): slip threshold
-    ``kappa_max`` [-], release and reapply times ``release_s``, ``reapply_s`` [s]."""
+    ``kappa_max`` [-], release and reapply times ``release_s``, ``reapply_s`` [s]; and
+    ``roll_kappa_max`` [-] (≥ ``kappa_max``), the threshold of a front wheel the roll controller
+    brakes with its hydraulic brake (:func:`brakes_for_roll`): the stability layer of an ESC sets the slip target the ABS then tracks, and a
+    front wheel braked for roll may slip more, so that it sheds side force where the roll
+    moment comes from (a rear wheel keeps ``kappa_max``: its side force holds the car's yaw).
+    ``roll_kappa_max = kappa_max`` is the plain ABS. docs/theory.md §11, "Wheel-slip control in
+    the actuator path", gives the matrix that chose it."""
 
     kappa_max: float = 0.12
     release_s: float = 0.02
     reapply_s: float = 0.10
+    roll_kappa_max: float = ROLL_KAPPA_MAX
 
     def __post_init__(self):
-        _check_fields(self, positive=("kappa_max", "release_s", "reapply_s"))
+        _check_fields(self, positive=("kappa_max", "release_s", "reapply_s", "roll_kappa_max"))
+        if self.roll_kappa_max < self.kappa_max:
+            raise ValueError(f"SlipControl.roll_kappa_max must be >= kappa_max ({self.kappa_max!r}), "
+                             f"got {self.roll_kappa_max!r}")
 
 
 class SlipModulator:
@@ -166,15 +190,19 @@ class SlipModulator:
         self.sc, self.dt = sc, dt
         self.factor = np.ones(4)
 
-    def step(self, kappa, motor, brake) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, kappa, motor, brake, roll=None) -> tuple[np.ndarray, np.ndarray]:
         """(motor, brake) per wheel with each wheel's torque scaled by its factor: a braked
         wheel's brake (and a negative motor torque), a driven wheel's motor torque; ``kappa``
-        the wheels' slip now."""
+        the wheels' slip now; ``roll`` per wheel whether the roll controller brakes it
+        (:func:`rollmpc.simulate`: its adjustment negative, its hydraulic brake on, no motor of
+        its own, :func:`brakes_for_roll`): a braked front wheel of those has ``roll_kappa_max``."""
         sc = self.sc
         motor, brake = np.array(motor, dtype=float), np.array(brake, dtype=float)
         for w in range(4):
             total, k = motor[w] + brake[w], float(kappa[w])
-            over = (total < 0.0 and k < -sc.kappa_max) or (total > 0.0 and k > sc.kappa_max)
+            braked_for_roll = roll is not None and w < 2 and bool(roll[w])
+            limit = sc.roll_kappa_max if braked_for_roll else sc.kappa_max
+            over = (total < 0.0 and k < -limit) or (total > 0.0 and k > sc.kappa_max)
             if over:
                 self.factor[w] = max(self.factor[w] - self.dt / sc.release_s, 0.0)
             else:

@@ -15,7 +15,8 @@ from rollmpc.params import EstimatorTuning, MpcTuning
 from rollmpc.plants import PlantSpec
 from rollmpc.plants.ours.params import PlantParams
 from rollmpc.loop.result import RunResult
-from rollmpc.loop.actuators import BrakeActuator, BrakeDynamics, SlipControl, SlipModulator, check_realisable, split
+from rollmpc.loop.actuators import (BrakeActuator, BrakeDynamics, SlipControl, SlipModulator, brakes_for_roll,
+                                    check_realisable, split)
 from rollmpc.loop.sensors import SensorParams, Sensors
 
 # the actuator path's default: a car's ABS / traction control (docs/theory.md §11)
@@ -98,6 +99,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     if controller:
         check_realisable(layout, pp)
     brakes = BrakeActuator(brake_dynamics or BrakeDynamics(), dt)
+    roll_brakes = brakes_for_roll(layout)
     if slip_control is not None and not isinstance(slip_control, SlipControl):
         raise TypeError(f"slip_control must be a SlipControl or None, got {type(slip_control).__name__}")
     mpc_t, mpc_dt, mpc_iter, mpc_status, mpc_in = [], [], [], [], []
@@ -175,7 +177,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         motor_cmd, brake_cmd = split(layout, drv, cmd, motor_min, veh.brake_max)
         brake_now = brakes.step(brake_cmd)
         if slip is not None:
-            motor_cmd, brake_now = slip.step(truth["kappa"], motor_cmd, brake_now)
+            motor_cmd, brake_now = slip.step(truth["kappa"], motor_cmd, brake_now, (adj < 0.0) & (brake_now < 0.0) & roll_brakes)
         plant.set_inputs(hw, motor_cmd, brake_now)
         # record the state the inputs act on
         ch["t"][k], ch["handwheel"][k], ch["delta"][k] = t, hw, hw / pp.steering_ratio

@@ -5,7 +5,7 @@
 use nalgebra::{Matrix6, Matrix6x5, RowVector6, Vector6};
 
 use super::zoh::zoh_in_place;
-use super::{continuous_model, continuous_parts, ContinuousModel, DiscreteModel};
+use super::{continuous_model, continuous_parts, ContinuousModel, DiscreteModel, OperatingPoint};
 use crate::error::{Result, RollError};
 use crate::params::VehicleParams;
 use crate::tyre::AxleTyres;
@@ -14,22 +14,17 @@ use crate::tyre::AxleTyres;
 /// way (the MPC step's path: A, B, d are built in Φ's, Γ's and e's storage, E⁻¹ and the ZOH
 /// applied there). `couple` adjusts E as `mpc::couple_lateral_roll` does. The same numbers as
 /// `continuous_model_with(…)` → `discretise_into`, bit for bit (tested).
-#[allow(clippy::too_many_arguments)]
 pub fn discrete_model_into(
     p: &VehicleParams,
-    u0: f64,
-    v0: f64,
-    r0: f64,
-    steer: f64,
+    op: &OperatingPoint,
     tyres: &AxleTyres,
-    steer_rate: f64,
     couple: Option<(f64, f64)>,
     ts: f64,
     out: &mut DiscreteModel,
 ) -> Result<()> {
     check_ts(ts)?;
     let parts = (&mut out.a, &mut out.b, &mut out.c, &mut out.e, &mut out.y0);
-    let mut es = continuous_parts(p, u0, v0, r0, steer, tyres, steer_rate, parts)?;
+    let mut es = continuous_parts(p, op, tyres, parts)?;
     if let Some((e14, e44)) = couple {
         (es.e14, es.e44) = (e14, e44);
     }

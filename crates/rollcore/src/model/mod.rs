@@ -111,25 +111,30 @@ pub fn continuous_model(
     r0: f64,
     steer: f64,
 ) -> Result<ContinuousModel> {
-    continuous_model_with(p, u0, v0, r0, steer, &AxleTyres::linear(p), 0.0)
+    let op = OperatingPoint { u: u0, v: v0, yaw_rate: r0, steer, steer_rate: 0.0 };
+    continuous_model_with(p, &op, &AxleTyres::linear(p))
+}
+
+/// Where a model is linearised (SI): longitudinal velocity u₀ [m/s], lateral velocity v₀ [m/s],
+/// yaw rate r₀ [rad/s], front road-wheel steer δ [rad], and the steer's rate over the horizon
+/// [rad/s] (0: the steer held, as the paper's model).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OperatingPoint {
+    pub u: f64,
+    pub v: f64,
+    pub yaw_rate: f64,
+    pub steer: f64,
+    pub steer_rate: f64,
 }
 
 /// [`continuous_model`] with the axle forces F_i = c_i·α_i + d_i of `tyres` in place of C_αi·α_i
 /// (eq. 9–12): the slopes replace C_αf, C_αr in A and C, the offsets enter d and y₀; and with
-/// the driver's steer moving at `steer_rate` [rad/s] over the horizon instead of held (it adds
-/// directly to α̇_f, since α_f = δ − atan((v + L_f·r)/u)).
-pub fn continuous_model_with(
-    p: &VehicleParams,
-    u0: f64,
-    v0: f64,
-    r0: f64,
-    steer: f64,
-    tyres: &AxleTyres,
-    steer_rate: f64,
-) -> Result<ContinuousModel> {
+/// the driver's steer moving at the point's `steer_rate` over the horizon instead of held (it
+/// adds directly to α̇_f, since α_f = δ − atan((v + L_f·r)/u)).
+pub fn continuous_model_with(p: &VehicleParams, op: &OperatingPoint, tyres: &AxleTyres) -> Result<ContinuousModel> {
     let mut cm = ContinuousModel::zeros();
     let parts = (&mut cm.a, &mut cm.b, &mut cm.c, &mut cm.d, &mut cm.y0);
-    continuous_parts(p, u0, v0, r0, steer, tyres, steer_rate, parts)?.write(&mut cm.e);
+    continuous_parts(p, op, tyres, parts)?.write(&mut cm.e);
     Ok(cm)
 }
 
@@ -184,15 +189,10 @@ impl SparseE {
 /// The model's parts at an operating point: A, B, C, the offsets d and y₀ written into the
 /// given storage, E returned by its structural entries (the MPC step writes A, B, d where the
 /// discrete model keeps Φ, Γ, e and maps them in place: `discrete_model_into`).
-#[allow(clippy::too_many_arguments)]
 fn continuous_parts(
     p: &VehicleParams,
-    u0: f64,
-    v0: f64,
-    r0: f64,
-    steer: f64,
+    op: &OperatingPoint,
     tyres: &AxleTyres,
-    steer_rate: f64,
     (a, b, c_out, d_out, y0): (
         &mut Matrix6<f64>,
         &mut Matrix6x5<f64>,
@@ -201,6 +201,7 @@ fn continuous_parts(
         &mut f64,
     ),
 ) -> Result<SparseE> {
+    let OperatingPoint { u: u0, v: v0, yaw_rate: r0, steer, steer_rate } = *op;
     check_operating_point(u0, v0, r0, steer)?;
     finite_input("steer_rate", steer_rate)?;
     let (cf, cr) = (tyres.c_f, tyres.c_r);
@@ -502,26 +503,26 @@ mod tests {
             (35.0, 1.5, 0.1, 0.02, 0.0),
         ] {
             for coupled in [false, true] {
-                let mut cm = continuous_model_with(&p, u0, v0, r0, steer, &tyres, rate).unwrap();
+                let op = OperatingPoint { u: u0, v: v0, yaw_rate: r0, steer, steer_rate: rate };
+                let mut cm = continuous_model_with(&p, &op, &tyres).unwrap();
                 if coupled {
                     couple_lateral_roll(&p, &mut cm);
                 }
                 let want = cm.discretise(0.02).unwrap();
                 let couple = coupled.then(|| (cm.e[(1, 4)], cm.e[(4, 4)]));
                 let mut got = DiscreteModel::zeros();
-                discrete_model_into(&p, u0, v0, r0, steer, &tyres, rate, couple, 0.02, &mut got)
-                    .unwrap();
+                discrete_model_into(&p, &op, &tyres, couple, 0.02, &mut got).unwrap();
                 assert_eq!(got, want, "u {u0}, coupled {coupled}");
             }
         }
         // and its errors are the same
         let mut got = DiscreteModel::zeros();
         assert!(
-            discrete_model_into(&p, 0.001, 0.0, 0.0, 0.0, &tyres, 0.0, None, 0.02, &mut got)
+            discrete_model_into(&p, &OperatingPoint { u: 0.001, ..Default::default() }, &tyres, None, 0.02, &mut got)
                 .is_err()
         );
         assert!(
-            discrete_model_into(&p, 20.0, 0.0, 0.0, 0.0, &tyres, 0.0, None, -1.0, &mut got)
+            discrete_model_into(&p, &OperatingPoint { u: 20.0, ..Default::default() }, &tyres, None, -1.0, &mut got)
                 .is_err()
         );
     }

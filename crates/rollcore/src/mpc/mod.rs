@@ -454,7 +454,8 @@ mod tests {
         assert_eq!(mpc.last_state(), [raw[0], raw[1], raw[2], raw[3], raw[4], raw[5]]);
         let tyres = model_tyres(&veh, &tune, (tune.mu, tune.mu), raw[2], raw[3]);
         assert!(tyres.d_f.abs() > 1.0, "the brush tyre is affine at this slip: {tyres:?}");
-        let mut cm = crate::model::continuous_model_with(&veh, inp.u, inp.v, inp.yaw_rate, inp.steer, &tyres, 0.0).unwrap();
+        let op = crate::model::OperatingPoint { u: inp.u, v: inp.v, yaw_rate: inp.yaw_rate, steer: inp.steer, steer_rate: 0.0 };
+        let mut cm = crate::model::continuous_model_with(&veh, &op, &tyres).unwrap();
         if tune.roll_coupling {
             couple_lateral_roll(&veh, &mut cm);
         }

@@ -37,9 +37,8 @@ pub fn step_model(
 ) -> Result<()> {
     let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
     let couple = tune.roll_coupling.then(|| lateral_roll_coupling(veh));
-    crate::model::discrete_model_into(
-        veh, u, x0[1], x0[0], steer, &tyres, steer_rate, couple, tune.ts, model,
-    )?;
+    let op = crate::model::OperatingPoint { u, v: x0[1], yaw_rate: x0[0], steer, steer_rate };
+    crate::model::discrete_model_into(veh, &op, &tyres, couple, tune.ts, model)?;
     ri_output_row(veh, tune, model);
     Ok(())
 }

@@ -1,0 +1,86 @@
+"""How far the MPC's RI prediction is from what the car then does, over the horizon.
+
+    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default]
+
+Runs one cell of the validation matrix (rt sensors, the slip control, the controller's derived
+model), replays the recorded controller inputs through a fresh MPC of the same tuning (the step
+is deterministic, so it makes the same predictions), and for every step where the controller acts
+(an adjustment above 50 N·m) compares the predicted |RI| at each step j of the horizon with the
+plant's true |RI| at t + (j+1)·T_s. Prints the medians of predicted − true at the first and the
+last step of the horizon (p90 beside the last), and the largest horizon prediction against what
+came in its window. docs/theory.md §11 ("Where the over-prediction comes from") quotes it.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from rollmpc import _core
+from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
+from rollmpc.params import EstimatorTuning
+from rollmpc.studies import validation as va
+
+# the --set parser of the matrix variants (this folder)
+from matrix_variant import _value
+
+#: an adjustment [N·m] above which a step counts as the controller acting
+ACTING_NM = 50.0
+
+
+def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
+    """The figures printed by main(), as a dict (predicted − true, |RI|)."""
+    model = va.controller_model(plant)
+    r = simulate(va.maneuver(maneuver, va.swa_03g(plant), speed_mph), plant=va.plant_spec(plant), controller=True,
+                 mpc_tuning=tune, controller_model=model, slip_control=DEFAULT_SLIP_CONTROL,
+                 **va.sensing("rt", EstimatorTuning.paper_simulation(), model))
+    mpc = _core.RolloverMpc(model, tune)
+    ri = np.abs(r.ri_true)
+    rows = []
+    for t0, inp in zip(r.mpc_t, r.mpc_inputs):
+        out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
+        if np.max(np.abs(out.torque_adjustment)) <= ACTING_NM:
+            continue
+        pred = np.abs(np.asarray(out.ri_predicted))
+        true = np.interp(t0 + tune.ts * np.arange(1, len(pred) + 1), r.t, ri)
+        rows.append((t0, pred.max(), true.max(), pred[0] - true[0], pred[-1] - true[-1]))
+    a = np.array(rows).reshape(-1, 5)
+    k = int(np.argmax(a[:, 1])) if len(a) else 0
+    return {
+        "peak_true_ri": float(ri.max()), "acting_steps": len(a),
+        "first_median": float(np.median(a[:, 3])) if len(a) else float("nan"),
+        "last_median": float(np.median(a[:, 4])) if len(a) else float("nan"),
+        "last_p90": float(np.percentile(a[:, 4], 90)) if len(a) else float("nan"),
+        "largest_t": float(a[k, 0]) if len(a) else float("nan"),
+        "largest_pred": float(a[k, 1]) if len(a) else float("nan"),
+        "largest_true": float(a[k, 2]) if len(a) else float("nan"),
+    }
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("plant")
+    ap.add_argument("maneuver", choices=list(va.MANEUVERS))
+    ap.add_argument("speed_mph", type=float)
+    ap.add_argument("--controller", default="default")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    args = ap.parse_args(argv)
+    tune = va.tuning(args.controller)
+    if tune is None:
+        sys.exit("--controller: off has no prediction")
+    for item in args.set:
+        name, _, text = item.partition("=")
+        tune = tune.replace(**{name: _value(text)})
+    g = gaps(args.plant, args.maneuver, args.speed_mph, tune)
+    label = ", ".join(args.set) or "as is"
+    print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller} ({label}): peak true RI "
+          f"{g['peak_true_ri']:.3f}, {g['acting_steps']} acting steps")
+    print(f"  predicted - true |RI|: first step median {g['first_median']:+.3f}; last step median "
+          f"{g['last_median']:+.3f} (p90 {g['last_p90']:+.3f})")
+    print(f"  largest horizon prediction {g['largest_pred']:.3f} at t = {g['largest_t']:.2f} s; the car's largest "
+          f"in that window {g['largest_true']:.3f}")
+
+
+if __name__ == "__main__":
+    main()
