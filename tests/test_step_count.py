@@ -15,7 +15,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
 import step_count  # noqa: E402
 
 # p99 of the whole step's instructions, as `python benches/step_count.py` prints them
-P99 = {"recorded traces": 31_442, "random states": 48_807}
+P99 = {"recorded traces": 31_448, "random states": 48_813}
 # every stage is counted: the stages' sum is the step (tools/step_instructions.py's totals)
 P50 = {"recorded traces": 19_680, "random states": 27_811}
 
