@@ -302,3 +302,20 @@ def test_the_paper_controller_spins_the_bare_plant_and_not_the_car_with_slip_con
     assert bare["spin"] and bare["peak_abs_sideslip_deg"] > 10.0, bare
     assert not car["spin"] and car["peak_abs_sideslip_deg"] < 10.0, car
     assert not car["two_inch_lift"] and not car["rolled_over"], car
+
+
+@pytest.mark.slow
+def test_the_roll_slip_target_covers_a_brake_only_car():
+    """docs/theory.md §11, the roll intervention's slip target: the default controller on four
+    brakes (`default/brakes`) in the Escort's 45 mph J-turn lifts two inches with the ABS's slip
+    target on the wheel it brakes (roll_kappa_max = kappa_max = 0.12) and passes with the default
+    (0.3): no two-inch lift, no spin."""
+    pytest.importorskip("vehiclemodels")
+    from dataclasses import replace
+    from rollmpc.studies import validation as va
+    cell = va.Cell("commonroad_ford_escort", "j_turn", 45.0, "default/brakes", va.swa_03g("commonroad_ford_escort"))
+    abs_only = va.run_cell(replace(cell, slip_control=SlipControl(roll_kappa_max=0.12)))
+    roll_target = va.run_cell(cell)
+    assert abs_only["two_inch_lift"], abs_only
+    assert not roll_target["two_inch_lift"] and not roll_target["spin"] and not roll_target["rolled_over"], roll_target
+    assert roll_target["peak_abs_ri_true"] < abs_only["peak_abs_ri_true"]

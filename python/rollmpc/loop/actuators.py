@@ -33,8 +33,10 @@ every car with brake-based ESC has and neither plant models. A wheel whose longi
 κ = (ω·R_e − v_x)/|v_x| passes ``kappa_max`` in the direction of its torque has that torque
 released (to zero within ``release_s``) and reapplied (within ``reapply_s``) once the slip is
 back — the pressure cycling of an ABS, here on the plant's true slip one plant step late (a
-production unit estimates it from the wheel-speed sensors). docs/theory.md §11, "Wheel-slip
-control in the actuator path", gives what it changes in the validation matrix.
+production unit estimates it from the wheel-speed sensors). A front wheel the roll controller
+brakes with its hydraulic brake, on a wheel with no motor of its own (:func:`brakes_for_roll`),
+has the roll intervention's own threshold ``roll_kappa_max`` instead. docs/theory.md §11,
+"Wheel-slip control in the actuator path", gives what both change in the validation matrix.
 """
 from __future__ import annotations
 

@@ -80,6 +80,40 @@ class Fault:
         return self.kind == "qp_failure" and self.active(t)
 
 
+class Faults:
+    """The run's faults applied together, as the closed loop asks for them: each sample goes
+    through every fault in turn; the first active actuator fault sets the motors' limits."""
+
+    def __init__(self, faults=()):
+        self.faults = tuple(faults)
+        self._memory: dict = {}
+
+    def gps(self, t: float, gps: dict) -> dict:
+        for f in self.faults:
+            gps = f.apply_gps(t, gps)
+        return gps
+
+    def imu(self, t: float, sample: dict) -> dict | None:
+        """The IMU sample as delivered, or None (a dropout)."""
+        for f in self.faults:
+            sample = f.apply_imu(t, sample, self._memory) if sample is not None else None
+        return sample
+
+    def motor_limits(self, t: float, t_min: float, t_max: float):
+        """(plant limits, limits told to the controller) of the first active actuator fault, or None."""
+        return next((x for x in (f.motor_limits(t, t_min, t_max) for f in self.faults) if x is not None), None)
+
+    def skip_mpc(self, t: float) -> bool:
+        return any(f.skip_mpc(t) for f in self.faults)
+
+    def force_qp_failure(self, t: float) -> bool:
+        return any(f.force_qp_failure(t) for f in self.faults)
+
+    @property
+    def any_qp_failure(self) -> bool:
+        return any(f.kind == "qp_failure" for f in self.faults)
+
+
 def fault_set(t_critical: float) -> list[Fault]:
     """The faults of the robustness issue, timed to hit the maneuver's critical phase."""
     t = t_critical

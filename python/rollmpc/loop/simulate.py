@@ -17,6 +17,8 @@ from rollmpc.plants.ours.params import PlantParams
 from rollmpc.loop.result import RunResult
 from rollmpc.loop.actuators import (BrakeActuator, BrakeDynamics, SlipControl, SlipModulator, brakes_for_roll,
                                     check_realisable, split)
+from rollmpc.loop.faults import Faults
+from rollmpc.loop.record import Recorder, eq16  # noqa: F401  (eq16: this module's name for it)
 from rollmpc.loop.sensors import SensorParams, Sensors
 
 # the actuator path's default: a car's ABS / traction control (docs/theory.md §11)
@@ -27,15 +29,6 @@ DEFAULT_SLIP_CONTROL = SlipControl()
 # through v_hat — the raw one, 0.15 s late in a 1.3 Hz maneuver, set up a roll oscillation that
 # lifted the Ford Escort two inches (docs/theory.md, "Roll estimate on a car unlike its model")
 LATE_VELOCITY = 0.02   # s
-
-from rollmpc.units import G
-
-
-def eq16(veh, roll: float, a_y: float) -> float:
-    """RI approximation of eq. 16 from a roll angle [rad] and a roll-corrected a_y [m/s²]."""
-    k = 2.0 * veh.h_r / veh.l_s
-    return k * math.sin(roll) + k / G * a_y * math.cos(roll)
-
 
 def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool = True,
              mpc_tuning: MpcTuning | None = None, estimator_tuning: EstimatorTuning | None = None,
@@ -81,18 +74,13 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
     mpc = _core.RolloverMpc(veh, tune) if controller and baseline is None else None
     # a solver that fails: the interior points with one iteration (the active set's hot start
     # may finish without a step), clarabel as their fallback capped alike
-    mpc_fail = _core.RolloverMpc(veh, tune.replace(max_iter=1, solver="dense")) if controller and any(
-        f.kind == "qp_failure" for f in faults) else None
-    fault_memory: dict = {}
+    faulty = Faults(faults)
+    mpc_fail = _core.RolloverMpc(veh, tune.replace(max_iter=1, solver="dense")) if controller and faulty.any_qp_failure \
+        else None
     limits_now = None
     n = int(round(maneuver.duration / dt))
     mpc_every = max(1, int(round(tune.ts / dt)))
-    ch = {k: np.full(n, np.nan) for k in (
-        "t", "handwheel", "delta", "u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta",
-        "roll_est", "a_x", "a_y", "a_y_meas", "ri_true", "ri_eq16", "ri_predicted", "sideslip",
-        "x", "y", "psi", "slack", "est_degraded", "gamma2", "eta2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
-        "yaw_rate_meas", "roll_rate_meas")}
-    four = {k: np.full((n, 4), np.nan) for k in ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake")}
+    rec = Recorder(n)
     layout = ("brakes" if baseline is not None else tune.actuators) if controller else "in_wheel_awd"
     rsc_every = max(1, int(round(rsc.period / dt))) if baseline is not None else 0
     drive_scale = 1.0
@@ -125,36 +113,35 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         t = plant.t
         hw, drive = maneuver.inputs(t, dt, truth)
         drv = np.full(4, drive)
-        # the first active actuator fault sets the limits; none active: the healthy motors
-        lim = next((x for x in (f.motor_limits(t, pp.t_min, pp.t_max) for f in faults) if x is not None), None)
+        # the motors' limits: the first active actuator fault's, or the healthy motors'
+        lim = faulty.motor_limits(t, pp.t_min, pp.t_max)
         if lim != limits_now:
             plant_lim, told = lim if lim is not None else (([pp.t_min] * 4, [pp.t_max] * 4),) * 2
             plant.set_motor_limits(*plant_lim)
             if mpc is not None:
                 mpc.set_motor_limits(*told)
             limits_now = lim
+        # sensors at their own rates (rollmpc.loop.sensors), through the faults; the estimator
+        # at the IMU's rate
         sensors.observe(truth)
         if sensors.gps_due(t):
-            gps = sensors.gps(truth)
-            for f in faults:
-                gps = f.apply_gps(t, gps)
+            gps = faulty.gps(t, sensors.gps(truth))
             if all(math.isfinite(x) for x in gps.values()):
                 good_gps = gps
         if sensors.imu_due(t):
-            sample = sensors.imu(truth)
-            for f in faults:
-                sample = f.apply_imu(t, sample, fault_memory) if sample is not None else None
+            sample = faulty.imu(t, sensors.imu(truth))
             if sample is not None:
                 meas = sample
                 est.update(max(t - t_last_imu, 1e-6) if k else 1.0 / sp.imu_rate_hz, meas["roll_rate"], meas["a_y"],
                            meas["yaw_rate"], gps["u"], gps["v"], gps["u_dot"], gps["v_dot"], 0.0, False)
                 t_last_imu = t
-        if mpc is not None and k % mpc_every == 0 and not any(f.skip_mpc(t) for f in faults):
+        # the MPC every T_s, on the estimated roll (Fig. 3)
+        if mpc is not None and k % mpc_every == 0 and not faulty.skip_mpc(t):
             roll_in = est.roll if use_estimate else truth["roll"]
             # GPS lost: the last good velocities (documented in rollmpc.loop.faults)
             step_in = (good_gps["u"], est.v_hat if late_velocity else good_gps["v"], meas["yaw_rate"], roll_in, meas["roll_rate"],
                        hw / pp.steering_ratio)
-            ctl = mpc_fail if mpc_fail is not None and any(f.force_qp_failure(t) for f in faults) else mpc
+            ctl = mpc_fail if mpc_fail is not None and faulty.force_qp_failure(t) else mpc
             t0 = time.perf_counter()
             out = ctl.step(*step_in, drv, None, False, meas["a_y"] if tune.estimate_friction else None)
             mpc_in.append((*step_in, *drv))
@@ -169,6 +156,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
                                                  meas["a_y"], rsc_every * dt)
             # the engine's (the motors') torque cut while the baseline brakes
             drv = drv * drive_scale
+        # the driver's torque plus the adjustment, through the layout's motors and brakes and
+        # the car's slip control (rollmpc.loop.actuators)
         motor_min = limits_now[0][0] if limits_now is not None else [pp.t_min] * 4
         motor_max = limits_now[0][1] if limits_now is not None else [pp.t_max] * 4
         # the adjustment was solved for the driver's torque at the last MPC step: the driver's
@@ -179,26 +168,8 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
         if slip is not None:
             motor_cmd, brake_now = slip.step(truth["kappa"], motor_cmd, brake_now, (adj < 0.0) & (brake_now < 0.0) & roll_brakes)
         plant.set_inputs(hw, motor_cmd, brake_now)
-        # record the state the inputs act on
-        ch["t"][k], ch["handwheel"][k], ch["delta"][k] = t, hw, hw / pp.steering_ratio
-        for key in ("u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta", "a_x", "a_y", "sideslip", "x", "y", "psi"):
-            ch[key][k] = truth[key]
-        ch["roll_est"][k] = est.roll
-        ch["gamma2"][k] = est.gamma2
-        ch["eta2"][k] = est.eta2_now
-        ch["est_degraded"][k] = len(est.degraded) > 0
-        ch["a_y_meas"][k] = meas["a_y"]
-        ch["yaw_rate_meas"][k], ch["roll_rate_meas"][k] = meas["yaw_rate"], meas["roll_rate"]
-        ch["u_meas"][k], ch["v_meas"][k] = gps["u"], gps["v"]
-        ch["u_dot_meas"][k], ch["v_dot_meas"][k] = gps["u_dot"], gps["v_dot"]
-        ch["ri_true"][k] = truth["ri"]
-        ch["ri_eq16"][k] = eq16(veh, truth["roll"], truth["a_y"])
-        if out is not None:
-            ch["ri_predicted"][k] = out.ri_predicted[0]
-            ch["slack"][k] = out.slack
-        four["fz"][k], four["lift"][k] = truth["fz"], truth["lift"]
-        four["torque_cmd"][k], four["adjustment"][k], four["driver_torque"][k] = cmd, adj, drv
-        four["brake"][k] = brake_now
+        rec.step(k, t=t, hw=hw, steering_ratio=pp.steering_ratio, truth=truth, est=est, meas=meas, gps=gps, veh=veh,
+                 out=out, cmd=cmd, adj=adj, drv=drv, brake=brake_now)
         plant.step()
         truth = plant.truth()
         k_done = k + 1
@@ -206,11 +177,10 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             progress(k / n)
         if plant.finished:
             break
-    sl = slice(0, k_done)
     return RunResult(
         maneuver=getattr(maneuver, "name", type(maneuver).__name__), controller=controller,
         speed_entry=maneuver.speed, rolled_over=plant.rolled_over, ri_max=tune.ri_max if controller else float("nan"),
-        **{k: v[sl] for k, v in ch.items()}, **{k: v[sl] for k, v in four.items()},
+        **rec.arrays(k_done),
         mpc_t=np.array(mpc_t), mpc_step_s=np.array(mpc_dt), mpc_iterations=np.array(mpc_iter, dtype=int),
         mpc_status=np.array(mpc_status, dtype=object),
         mpc_inputs=np.array(mpc_in, dtype=float).reshape(-1, 10),
