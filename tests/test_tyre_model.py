@@ -90,7 +90,9 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     |RI| at the horizon's end is above what the car then does by a median of 0.35 with the linear
     tyre (the first step only 0.07 above), and by 0.10 with the brush tyre; the steer preview
     changes it by less than 0.03. On the Escort (50 mph fishhook) the linear tyre's last step is
-    0.23 above, the brush's 0.12 below (more grip than its μ). Bounds: the printed medians ± 0.03."""
+    0.23 above, the brush's 0.12 below (more grip than its μ). The model's RI output map at the
+    plant's true state is exact on our plant (±0.01) and 0.15 above the Escort's load transfer in
+    the brush run (> 0.10). Bounds: the printed medians ± 0.03."""
     import sys
     from pathlib import Path
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
@@ -101,6 +103,7 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     brush = gaps("equinox", "fishhook", 50.0, base.replace(tyre_model="brush"))
     still = gaps("equinox", "fishhook", 50.0, base.replace(steer_preview=0.0))
     assert 0.32 < lin["last_median"] < 0.38 and 0.04 < lin["first_median"] < 0.10, lin
+    assert abs(lin["output_map_median"]) < 0.01, lin
     assert 0.07 < brush["last_median"] < 0.13, brush
     assert abs(still["last_median"] - lin["last_median"]) < 0.03, still
     pytest.importorskip("vehiclemodels")
@@ -108,3 +111,4 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     esc_brush = gaps("commonroad_ford_escort", "fishhook", 50.0, base.replace(tyre_model="brush"))
     assert 0.20 < esc_lin["last_median"] < 0.26, esc_lin
     assert -0.15 < esc_brush["last_median"] < -0.09, esc_brush
+    assert esc_brush["output_map_median"] > 0.10, esc_brush

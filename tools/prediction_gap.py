@@ -7,8 +7,11 @@ model), replays the recorded controller inputs through a fresh MPC of the same t
 is deterministic, so it makes the same predictions), and for every step where the controller acts
 (an adjustment above 50 N·m) compares the predicted |RI| at each step j of the horizon with the
 plant's true |RI| at t + (j+1)·T_s. Prints the medians of predicted − true at the first and the
-last step of the horizon (p90 beside the last), and the largest horizon prediction against what
-came in its window. docs/theory.md §11 ("Where the over-prediction comes from") quotes it.
+last step of the horizon (p90 beside the last), the largest horizon prediction against what came
+in its window, and the model's RI output map applied to the plant's true state one step ahead
+((1 − λ)·k·(k_φ·φ + b_φ·φ̇) + λ·eq. 16, k = 2/(m_s·g·l_s)) less the true RI: what of the
+first step's gap the output map makes, whatever the prediction of the state. docs/theory.md §11
+("Where the over-prediction comes from") quotes it.
 """
 from __future__ import annotations
 
@@ -18,9 +21,11 @@ import sys
 import numpy as np
 
 from rollmpc import _core
+from rollmpc.loop.record import eq16
 from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
 from rollmpc.params import EstimatorTuning
 from rollmpc.studies import validation as va
+from rollmpc.units import G
 
 # the --set parser of the matrix variants (this folder)
 from matrix_variant import _value
@@ -37,6 +42,7 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
                  **va.sensing("rt", EstimatorTuning.paper_simulation(), model))
     mpc = _core.RolloverMpc(model, tune)
     ri = np.abs(r.ri_true)
+    lam, k = model.ri_direct_share, 2.0 / (model.m_s * G * model.l_s)
     rows = []
     for t0, inp in zip(r.mpc_t, r.mpc_inputs):
         out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
@@ -44,17 +50,22 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
             continue
         pred = np.abs(np.asarray(out.ri_predicted))
         true = np.interp(t0 + tune.ts * np.arange(1, len(pred) + 1), r.t, ri)
-        rows.append((t0, pred.max(), true.max(), pred[0] - true[0], pred[-1] - true[-1]))
-    a = np.array(rows).reshape(-1, 5)
-    k = int(np.argmax(a[:, 1])) if len(a) else 0
+        i = min(int(np.searchsorted(r.t, t0 + tune.ts)), len(r.t) - 1)
+        springs = k * (model.k_phi * r.roll[i] + model.b_phi * r.roll_rate[i])
+        mapped = (1.0 - lam) * springs + lam * eq16(model, r.roll[i], r.a_y[i])
+        rows.append((t0, pred.max(), true.max(), pred[0] - true[0], pred[-1] - true[-1],
+                     abs(mapped) - ri[i]))
+    a = np.array(rows).reshape(-1, 6)
+    k_max = int(np.argmax(a[:, 1])) if len(a) else 0
     return {
         "peak_true_ri": float(ri.max()), "acting_steps": len(a),
         "first_median": float(np.median(a[:, 3])) if len(a) else float("nan"),
         "last_median": float(np.median(a[:, 4])) if len(a) else float("nan"),
         "last_p90": float(np.percentile(a[:, 4], 90)) if len(a) else float("nan"),
-        "largest_t": float(a[k, 0]) if len(a) else float("nan"),
-        "largest_pred": float(a[k, 1]) if len(a) else float("nan"),
-        "largest_true": float(a[k, 2]) if len(a) else float("nan"),
+        "largest_t": float(a[k_max, 0]) if len(a) else float("nan"),
+        "largest_pred": float(a[k_max, 1]) if len(a) else float("nan"),
+        "largest_true": float(a[k_max, 2]) if len(a) else float("nan"),
+        "output_map_median": float(np.median(a[:, 5])) if len(a) else float("nan"),
     }
 
 
@@ -80,6 +91,8 @@ def main(argv=None) -> None:
           f"{g['last_median']:+.3f} (p90 {g['last_p90']:+.3f})")
     print(f"  largest horizon prediction {g['largest_pred']:.3f} at t = {g['largest_t']:.2f} s; the car's largest "
           f"in that window {g['largest_true']:.3f}")
+    print(f"  the model's RI output map at the true state one step ahead - true |RI|: median "
+          f"{g['output_map_median']:+.3f}")
 
 
 if __name__ == "__main__":
