@@ -226,6 +226,14 @@ def test_validate_bad_slip_setting_is_one_line_exit_2_and_writes_nothing(tmp_pat
     assert not out.exists()
 
 
+@pytest.mark.parametrize("cmd", ["demo", "fishhook", "nhtsa", "dlc", "flick"])
+def test_a_run_command_with_a_bad_slip_setting_writes_nothing(tmp_path, cmd):
+    out = tmp_path / "o"
+    p = run_cli(cmd, "--out", out, "--slip", "roll_kappa_max=0.05", timeout=None)
+    assert p.returncode == 2 and "roll_kappa_max must be >= kappa_max" in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
 @pytest.mark.slow
 def test_no_slip_control_runs_the_bare_plant_and_says_so(tmp_path):
     """--no-slip-control: the run's setup in run.json has no slip control; by default it has the

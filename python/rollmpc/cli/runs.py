@@ -28,11 +28,13 @@ def cmd_sism(args) -> int:
 
 def cmd_fishhook(args) -> int:
     params = _params(args)
+    # the slip control's settings checked before the output folder is made (a bad --slip writes nothing)
+    slip = _slip(args)
     out = _out_dir(args.out, "out/fishhook")
     swa = _swa(args, params)
     d = 1 if args.direction == "left" else -1
     run = ex.fishhook(args.speed_mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed,
-                      sensors=_sensors(args), params=params, **_slip(args))
+                      sensors=_sensors(args), params=params, **slip)
     stem = f"fishhook_{args.speed_mph:g}mph_{args.direction}_{'on' if args.controller else 'off'}"
     kf = _write_run(args, run, out, stem)
     kf["swa_fishhook_deg"] = 6.5 * swa / DEG
@@ -42,6 +44,8 @@ def cmd_fishhook(args) -> int:
 
 def cmd_nhtsa(args) -> int:
     params = _params(args)
+    # the slip control's settings checked before the output folder is made (a bad --slip writes nothing)
+    slip = _slip(args)
     out = _out_dir(args.out, "out/nhtsa")
     swa = _swa(args, params)
     speeds = (35.0, 40.0, 45.0, 47.5, 50.0)
@@ -53,7 +57,7 @@ def cmd_nhtsa(args) -> int:
         for mph in speeds:
             for direction, d in (("left", 1), ("right", -1)):
                 run = ex.fishhook(mph, 6.5 * swa, d, args.controller, args.h_cg or ex.SIM_HCG, args.seed,
-                                  sensors=_sensors(args), params=params, **_slip(args))
+                                  sensors=_sensors(args), params=params, **slip)
                 stem = f"fishhook_{mph:g}mph_{direction}_{'on' if args.controller else 'off'}"
                 kf = _clean(_write_run(args, run, out, stem))
                 kf.update(speed_mph=mph, direction=direction, controller=args.controller)
@@ -80,9 +84,11 @@ def cmd_nhtsa(args) -> int:
 
 def cmd_dlc(args) -> int:
     params = _params(args)
+    # the slip control's settings checked before the output folder is made (a bad --slip writes nothing)
+    slip = _slip(args)
     out = _out_dir(args.out, "out/dlc")
     run = ex.double_lane_change(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed,
-                                       sensors=_sensors(args), params=params, **_slip(args))
+                                       sensors=_sensors(args), params=params, **slip)
     stem = f"dlc_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(args, run, out, stem)
     return _done(args, kf, [f"double lane change {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: "
@@ -91,9 +97,11 @@ def cmd_dlc(args) -> int:
 
 def cmd_flick(args) -> int:
     params = _params(args)
+    # the slip control's settings checked before the output folder is made (a bad --slip writes nothing)
+    slip = _slip(args)
     out = _out_dir(args.out, "out/flick")
     run = ex.flick(args.speed_kmh, args.controller, args.h_cg or ex.EXP_HCG, args.seed, sensors=_sensors(args),
-                   params=params, **_slip(args))
+                   params=params, **slip)
     stem = f"flick_{args.speed_kmh:g}kmh_{'on' if args.controller else 'off'}"
     kf = _write_run(args, run, out, stem)
     return _done(args, kf, [f"flick {args.speed_kmh:g} km/h, controller {'on' if args.controller else 'off'}: " + _run_line(kf),
@@ -103,6 +111,8 @@ def cmd_flick(args) -> int:
 def cmd_demo(args) -> int:
     from rollmpc.report import write_report
     params = _params(args)
+    # the slip control's settings checked before the output folder is made (a bad --slip writes nothing)
+    slip = _slip(args)
     out = _out_dir(args.out, "out/demo")
     t0 = time.perf_counter()
     bar = _progress("demo", 10, False)
@@ -111,20 +121,20 @@ def cmd_demo(args) -> int:
     step()
     pairs = {}
     sens = _sensors(args)
-    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed, sensors=sens, params=params, **_slip(args))
+    fh = [ex.fishhook(50.0, 6.5 * sres.swa, 1, c, seed=args.seed, sensors=sens, params=params, **slip)
           for c in (False, True)]
     step(); step()
-    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=sens, params=params, **_slip(args))
+    dl = [ex.double_lane_change(controller=c, seed=args.seed, sensors=sens, params=params, **slip)
           for c in (False, True)]
     step(); step()
-    fl = [ex.flick(controller=c, seed=args.seed, sensors=sens, params=params, **_slip(args)) for c in (False, True)]
+    fl = [ex.flick(controller=c, seed=args.seed, sensors=sens, params=params, **slip) for c in (False, True)]
     step(); step()
     # beside what cars ship: the production-style roll stability control on the same runs
     from rollmpc.loop.rsc import RscParams
     rsc = [ex.fishhook(50.0, 6.5 * sres.swa, 1, True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(),
-                       **_slip(args)),
-           ex.double_lane_change(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **_slip(args)),
-           ex.flick(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **_slip(args))]
+                       **slip),
+           ex.double_lane_change(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **slip),
+           ex.flick(controller=True, seed=args.seed, sensors=sens, params=params, rsc=RscParams(), **slip)]
     step(); step(); step()
     baselines = {}
     for (name, runs, hcg), base in zip((("fishhook 50 mph", fh, ex.SIM_HCG), ("double lane change 55 km/h", dl, ex.EXP_HCG),
