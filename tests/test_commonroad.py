@@ -9,6 +9,7 @@ pytest.importorskip("vehiclemodels")
 from rollmpc.studies.maneuvers import MPH, Fishhook  # noqa: E402
 from rollmpc.plants import PlantLike, PlantSpec  # noqa: E402
 from rollmpc.plants.commonroad import CommonRoadVehicle  # noqa: E402
+from rollmpc.loop.record import eq16  # noqa: E402
 from rollmpc.loop.simulate import simulate  # noqa: E402
 
 G = 9.81
@@ -95,6 +96,45 @@ def test_controller_model_from_published_numbers(van):
     # the tyre's slope at static load: |p_ky1|·F_z per tyre in this MF version (γ = 0)
     fzf = p.m_s * G * p.b / (p.a + p.b) + p.m_uf * G
     assert vp.c_alpha_f == pytest.approx(abs(p.tire.p_ky1) * fzf, rel=1e-3)
+
+
+@pytest.mark.parametrize("vehicle", [1, 2, 3])
+def test_the_derived_spring_spacing_reads_the_cars_quasi_static_ri(vehicle):
+    """l_s of the derived model (VehicleParams.derived_spring_spacing: eq. 16 equated with the
+    whole car's moment balance) makes the model's RI output (λ·eq. 16 + (1 − λ)·2·(k_φ·φ +
+    b_φ·φ̇)/(m_s·g·l_s), docs/theory.md "Roll-over index") at the car's true roll, roll rate and
+    a_y read its true RI within 0.025 in a slow steer ramp (10°/s of handwheel at 50 mph, 2 ms steps) from RI 0.2 to
+    0.8 on all three published cars; the mean track, which l_s was before, reads 0.03 to 0.06
+    high there (the moment the suspension carries over m_s·g leaves out the unsprung masses')."""
+    spec = CommonRoadVehicle(vehicle)
+    model = spec.prediction_params()
+    p = spec.published()
+    h = (model.m_s * model.h_cg + (model.m - model.m_s) * p.R_w) / model.m
+    g_phi = model.m_s * model.h_r / (model.k_phi - model.m_s * G * model.h_r)
+    w = 0.5 * (p.T_f + p.T_r)
+    # the formula written again (docs/theory.md "Roll-over index")
+    assert model.l_s == pytest.approx(w * model.h_r * (g_phi + 1 / G) / (h / G + model.m_s / model.m * model.h_r * g_phi),
+                                      rel=1e-12)
+    assert 1.05 < model.l_s / w < 1.08
+    plant = spec.build(50 * MPH, 0.002)
+    def output(m, tr):
+        springs = 2 * (m.k_phi * tr["roll"] + m.b_phi * tr["roll_rate"]) / (m.m_s * G * m.l_s)
+        lam = m.ri_direct_share
+        return lam * eq16(m, tr["roll"], tr["a_y"]) + (1 - lam) * springs
+
+    derived, track = [], []
+    while plant.t < 8.0:
+        plant.set_inputs(math.radians(10.0) * plant.t)
+        plant.step()
+        tr = plant.truth()
+        if 0.2 <= tr["ri"] <= 0.8:
+            derived.append(output(model, tr) - tr["ri"])
+            track.append(output(model.replace(l_s=w), tr) - tr["ri"])
+        if tr["ri"] > 0.8:
+            break
+    assert len(derived) > 200
+    assert np.max(np.abs(derived)) < 0.025, np.max(np.abs(derived))
+    assert 0.03 < np.max(track) < 0.07, np.max(track)
 
 
 def test_the_paper_car_rebuilt_in_the_multibody_equations():

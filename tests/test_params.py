@@ -134,3 +134,14 @@ def test_parameter_sets_are_the_rust_schema():
         MpcTuning.paper_simulation().replace(roll_coupling="yes")
     with pytest.raises(ValueError):
         _core.fields("tyre")
+
+
+def test_derived_spring_spacing_is_the_presets_and_refuses_a_bad_height(veh):
+    """VehicleParams.derived_spring_spacing (rollcore): Table 1's car at its wheel centres gives
+    its preset l_s (7 digits); a height that is not a finite number >= 0 is named (TypeError
+    for a non-number)."""
+    assert veh.derived_spring_spacing() == pytest.approx(veh.l_s, abs=5e-7)
+    assert veh.derived_spring_spacing(veh.r_e) == veh.derived_spring_spacing()
+    for bad, err in ((float("nan"), ValueError), (-0.1, ValueError), ("0.3", TypeError), (True, TypeError)):
+        with pytest.raises(err, match="h_unsprung"):
+            veh.derived_spring_spacing(bad)

@@ -35,6 +35,43 @@ def test_summary_counts_each_target():
     assert lin["peak_sideslip_deg"] == 80.0
 
 
+def test_targets_up_to_the_lift_and_against_rsc():
+    """targets(): the figures where the uncontrolled car lifts, on hand-made traces whose answers
+    are known — the off car drives along y = 0 and first lifts at 1 s; a controlled run 0.3 m to
+    its side with half its yaw rate up to then (loss 50 %, deviation 0.3 m; what it does after
+    the lift does not count); and the comparison with rsc cell by cell."""
+    import numpy as np
+    t = np.arange(0.0, 2.0, 0.01)
+    off_r = np.where(t < 1.0, 0.4 * t, 0.8)          # peak 0.4 by the lift (0.8 after it)
+
+    def rows(mph, ri_default, loss_default, ri_rsc, loss_rsc):
+        out = []
+        for c, ri, peak, y, r in (("off", 1.0, 0.8, 0.0 * t, off_r),
+                                  ("default", ri_default, 0.8 * (1 - loss_default), 0.3 + 5.0 * (t > 1.0), 0.5 * off_r),
+                                  ("rsc", ri_rsc, 0.8 * (1 - loss_rsc), 0.0 * t, off_r)):
+            row = dict(_cell(c, ri, mph=mph), peak_abs_yaw_rate=peak, exit_speed_mph=30.0,
+                       first_lift_s=1.0 if c == "off" else None, _trace=(t, 20.0 * t, y, r))
+            out.append(row)
+        return out
+
+    # A: the default lower RI at less loss (better); B: lower RI at more loss (not better)
+    done = va.verdicts(rows(40.0, 0.75, 0.2, 0.85, 0.3) + rows(45.0, 0.70, 0.4, 0.85, 0.3))
+    assert all("_trace" not in r for r in done)
+    d = [r for r in done if r["controller"] == "default"]
+    assert d[0]["yaw_rate_loss_to_lift"] == pytest.approx(0.5, abs=1e-12)
+    assert d[0]["path_deviation_to_lift_m"] == pytest.approx(0.3, abs=1e-9)
+    assert d[0]["yaw_rate_loss"] == pytest.approx(0.2)
+    tg = va.targets(done)
+    assert tg["default"]["cells"] == 2 and tg["default"]["better_than_rsc"] == 1
+    assert tg["default"]["ri_median"] == pytest.approx(0.725) and tg["default"]["ri_within_0.10"] == 1
+    assert tg["default"]["not_better_than_rsc"] == ["p fishhook 45 mph (RI 0.70 vs 0.85, yaw-rate loss 40 vs 30 %)"]
+    assert "better_than_rsc" not in tg["rsc"] and tg["rsc"]["yaw_loss_to_lift_median"] == pytest.approx(0.0)
+    # a cell where the uncontrolled car does not lift has none of these figures
+    quiet = va.verdicts([dict(_cell("off", 0.6, off_lifts=False), first_lift_s=None, _trace=(t, t, t, t)),
+                         dict(_cell("default", 0.5), first_lift_s=None, _trace=(t, t, t, t))])
+    assert quiet[1]["yaw_rate_loss_to_lift"] is None and va.targets(quiet) == {}
+
+
 def test_the_axes_label_their_cells():
     """The sensors axis runs every controller with the first preset and the default again with
     each further one; the fitted-model axis the default once more, with the fitted model; the

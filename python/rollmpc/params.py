@@ -106,6 +106,19 @@ class VehicleParams(TomlMixin):
         "Roll-over index"). What the derived models carry as ``ri_direct_share``."""
         return _core.derived_direct_share(self)
 
+    def derived_spring_spacing(self, h_unsprung: float | None = None) -> float:
+        """The spring spacing l_s [m] at which eq. 16 reads this car's quasi-static true RI: eq. 16
+        equated with the whole car's moment balance over the mean track, the unsprung masses' C.G.
+        at ``h_unsprung`` [m] (default: the wheel centres, ``r_e``) (crates/rollcore,
+        ``VehicleParams::derived_spring_spacing``; docs/theory.md "Roll-over index"). What the
+        derived models carry as ``l_s``."""
+        h = self.r_e if h_unsprung is None else h_unsprung
+        if isinstance(h, bool) or not isinstance(h, (int, float)):
+            raise TypeError(f"h_unsprung must be a number [m], got {h_unsprung!r}")
+        if not math.isfinite(h) or h < 0:
+            raise ValueError(f"h_unsprung must be a finite number >= 0 [m], got {h_unsprung!r}")
+        return _core.derived_spring_spacing(self, float(h))
+
     @property
     def h_r(self) -> float:
         """C.G. height above the roll axis h_R [m]."""

@@ -168,6 +168,22 @@ impl VehicleParams {
         if lam.is_finite() { lam.clamp(0.0, 1.0) } else { 1.0 }
     }
 
+    /// The spring spacing l_s [m] at which eq. 16 (and the load-transfer output, which agrees
+    /// with it in steady state) reads a car's quasi-static true RI (docs/theory.md "Roll-over
+    /// index"): equating 2·h_R·(a_y/g + φ)/l_s with the whole car's moment balance over the mean
+    /// track w, 2/w·(h·a_y/g + (m_s/m)·h_R·φ), at the steady roll φ = G_φ·a_y,
+    /// G_φ = m_s·h_R/(k_φ − m_s·g·h_R), gives l_s = w·h_R·(G_φ + 1/g)/(h/g + (m_s/m)·h_R·G_φ),
+    /// h = (m_s·h_cg + (m − m_s)·h_unsprung)/m the whole car's C.G. height, `h_unsprung` [m] the
+    /// unsprung masses' (their wheel centres: R_e). The mean track (w) reads 6–7 % high on the
+    /// CommonRoad cars, whose unsprung masses and low roll axes the suspension's moment leaves out.
+    pub fn derived_spring_spacing(&self, h_unsprung: f64) -> f64 {
+        let w = 0.5 * (self.w_f + self.w_r);
+        let h_r = self.h_r();
+        let g_phi = self.m_s * h_r / (self.k_phi - self.m_s * G * h_r);
+        let h_total = (self.m_s * self.h_cg + (self.m - self.m_s) * h_unsprung) / self.m;
+        w * h_r * (g_phi + 1.0 / G) / (h_total / G + (self.m_s / self.m) * h_r * g_phi)
+    }
+
     /// Checks every field; the error names the first field out of range.
     pub fn validate(&self) -> Result<()> {
         let p = self;
@@ -573,6 +589,21 @@ impl MpcTuning {
 mod tests {
     use super::*;
     use crate::schema::{Kind, Value};
+
+    /// Table 1's car: the preset's l_s (1.361066 m, 86 % of the track) is the spacing its own
+    /// geometry gives with the unsprung masses at the wheel centres (to the preset's 7 digits);
+    /// at the wheel centres a car whose unsprung masses weigh nothing reads l_s from
+    /// 2·h_R·(G_φ + 1/g)/(h/g + h_R·G_φ) = the track exactly when h = h_R (roll axis on the
+    /// ground); a lower unsprung C.G. lowers h and so lengthens l_s.
+    #[test]
+    fn derived_spring_spacing_is_the_presets_and_the_track_at_the_limit() {
+        let p = VehicleParams::paper_equinox();
+        assert!((p.derived_spring_spacing(p.r_e) - p.l_s).abs() < 5e-7, "{}", p.derived_spring_spacing(p.r_e));
+        let bare = VehicleParams { m_s: p.m, h_roll_axis: 0.0, ..p };
+        let w = 0.5 * (p.w_f + p.w_r);
+        assert!((bare.derived_spring_spacing(p.r_e) - w).abs() < 1e-12);
+        assert!(p.derived_spring_spacing(0.2) > p.derived_spring_spacing(p.r_e));
+    }
 
     /// `FIELDS` lists each struct's fields in its own order, each once, and reads and sets
     /// them (the C struct and the Python dataclasses are written in that order).

@@ -37,6 +37,14 @@ fn derived_direct_share(vehicle: &Bound<'_, PyAny>) -> PyResult<f64> {
     Ok(vehicle_from(vehicle)?.derived_direct_share())
 }
 
+/// The spring spacing l_s [m] at which eq. 16 reads the car's quasi-static RI, its unsprung
+/// masses' C.G. at `h_unsprung` [m] (`VehicleParams::derived_spring_spacing`, docs/theory.md
+/// "Roll-over index").
+#[pyfunction]
+fn derived_spring_spacing(vehicle: &Bound<'_, PyAny>, h_unsprung: f64) -> PyResult<f64> {
+    Ok(vehicle_from(vehicle)?.derived_spring_spacing(h_unsprung))
+}
+
 /// The schema of "vehicle" (`VehicleParams::FIELDS`), "mpc" (`MpcTuning::FIELDS`) or "estimator"
 /// (`EstimatorTuning::FIELDS`): (name, kind, unit, group, description) per field, in order.
 #[pyfunction]
@@ -241,6 +249,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vehicle_preset, m)?)?;
     m.add_function(wrap_pyfunction!(fields, m)?)?;
     m.add_function(wrap_pyfunction!(derived_direct_share, m)?)?;
+    m.add_function(wrap_pyfunction!(derived_spring_spacing, m)?)?;
     m.add_function(wrap_pyfunction!(mpc_tuning_preset, m)?)?;
     m.add_function(wrap_pyfunction!(validate_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(validate_mpc_tuning, m)?)?;

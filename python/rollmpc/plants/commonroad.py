@@ -156,7 +156,10 @@ class CommonRoadVehicle:
         - k_φ: per axle, springs K_s·T²/2 plus the auxiliary roll stiffness −K_ts (the model's
           sign: negative values stiffen), in series with the tyres' vertical stiffness K_zt·T²/2;
           both axles summed. b_φ: the dampers, K_sd·T²/2 per axle;
-        - l_s: the mean track (eq. 16's spring spacing "about the track");
+        - l_s: the spacing at which eq. 16 reads the car's quasi-static RI
+          (:meth:`VehicleParams.derived_spring_spacing`, the unsprung masses at the wheel
+          centres R_w): 6–7 % above the mean track, which would read the load transfer that
+          much high (the suspension's moment over m_s leaves out the unsprung masses);
         - χ_f: the front axle's share of that roll stiffness (the lateral load transfer's split);
         - C_αf, C_αr: the slope of the model's own lateral tyre at static load, two per axle
           (a central difference of its formula at ±1e-4 rad);
@@ -192,6 +195,7 @@ class CommonRoadVehicle:
             l_s=0.5 * (p.T_f + p.T_r), r_e=p.R_w, c_alpha_f=2 * stiffness(fzf, p.tire),
             c_alpha_r=2 * stiffness(fzr, getattr(p, "tire_rear", p.tire)),
             t_max=self.t_max, t_min=self.t_min, chi_front=k_front / k_phi)
+        v = v.replace(l_s=v.derived_spring_spacing(p.R_w))
         return v.replace(ri_direct_share=v.derived_direct_share())
 
     def build(self, speed: float, dt: float = 0.001) -> "CommonRoadPlant":

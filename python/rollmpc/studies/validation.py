@@ -38,6 +38,7 @@ SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.loop.sensor
 # the roll estimate's targets, controller on, estimator in the loop [deg]: (RMS, max) per preset
 ESTIMATE_TARGETS = {"rt": (0.5, 1.5), "consumer": (0.8, 2.5)}
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
+TRACE_DT = 0.01   # s: the path and yaw rate each cell keeps for the comparison up to the lift
 # off; "linear": the paper's controller as printed (eq. 12, eq. 16, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
 # defaults (the paper's tyre, the steer preview, the friction bounds, motors and brakes:
@@ -183,6 +184,8 @@ def run_cell(cell: Cell) -> dict:
     beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
     facing_back = bool(len(r.u) and r.u[-1] < 0)
     est_err = (r.roll_est - r.roll) / DEG
+    first_lift = float(r.t[np.argmax(lifted)]) if lifted.any() else None
+    every = max(1, int(round(TRACE_DT / dt)))
     return {
         "plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "controller": cell.controller,
         "sensors": cell.sensors, "model": cell.model_name,
@@ -193,8 +196,32 @@ def run_cell(cell: Cell) -> dict:
         "rolled_over": bool(r.rolled_over), "peak_abs_roll_deg": float(np.nanmax(np.abs(r.roll)) / DEG),
         "peak_abs_sideslip_deg": beta, "spin": bool(beta > SPIN_DEG or facing_back),
         "peak_abs_yaw_rate": float(np.nanmax(np.abs(r.yaw_rate))),
-        "exit_speed_mph": float(r.u[-1] / MPH), "ended": r.ended,
+        "exit_speed_mph": float(r.u[-1] / MPH), "ended": r.ended, "first_lift_s": first_lift,
+        # the path and yaw rate every TRACE_DT for verdicts(), which compares a run with the
+        # uncontrolled one up to its lift and drops them (not in the tables or the JSON)
+        "_trace": (r.t[::every], r.x[::every], r.y[::every], r.yaw_rate[::every]),
     }
+
+
+def _up_to_lift(run: dict, off: dict) -> tuple[float, float]:
+    """The yaw-rate loss 1 − peak|r| / peak|r|_off and the largest distance [m] of the run's path
+    from the uncontrolled run's (its nearest point), both up to the moment the uncontrolled car
+    first lifts a wheel (> 1 mm): what the driver loses while the car would still have been on
+    four wheels. None where the uncontrolled car does not lift or a trace is missing."""
+    t_lift = off.get("first_lift_s")
+    if t_lift is None or "_trace" not in run or "_trace" not in off:
+        return None, None
+    t, x, y, r = (np.asarray(a) for a in run["_trace"])
+    to, xo, yo, ro = (np.asarray(a) for a in off["_trace"])
+    mine, theirs = t <= t_lift, to <= t_lift
+    if not (mine.any() and theirs.any()):
+        return None, None
+    loss = 1.0 - np.nanmax(np.abs(r[mine])) / np.nanmax(np.abs(ro[theirs]))
+    # nearest distance to the off path's polyline, sampled densely enough (TRACE_DT at ≤ 25 m/s:
+    # ≤ 0.25 m between points) that the point-to-point distance is within a few cm of it
+    px, py = x[mine][:, None], y[mine][:, None]
+    d = np.sqrt((px - xo[theirs][None, :]) ** 2 + (py - yo[theirs][None, :]) ** 2).min(axis=1)
+    return float(loss), float(np.nanmax(d))
 
 
 def controllers(layouts=()) -> tuple:
@@ -272,6 +299,8 @@ def verdicts(rows: list[dict]) -> list[dict]:
         o = off.get((r["plant"], r["maneuver"], r["speed_mph"]))
         r["yaw_rate_loss"] = (1.0 - r["peak_abs_yaw_rate"] / o["peak_abs_yaw_rate"]
                               if o and r.get("peak_abs_yaw_rate") and o.get("peak_abs_yaw_rate") else float("nan"))
+        if r["controller"] != "off":
+            r["yaw_rate_loss_to_lift"], r["path_deviation_to_lift_m"] = _up_to_lift(r, o) if o else (None, None)
         if r["controller"] == "off" or "error" in r:
             r["pass"] = None if r["controller"] == "off" else False
             continue
@@ -287,6 +316,8 @@ def verdicts(rows: list[dict]) -> list[dict]:
                                        else bool(r["est_rms_deg"] <= lim[0] and r["est_max_deg"] <= lim[1]))
         lin = lin_rows.get((r["plant"], r["maneuver"], r["speed_mph"]))
         r["ri_minus_linear"] = r["peak_abs_ri_true"] - lin["peak_abs_ri_true"] if lin and "error" not in lin else float("nan")
+    for r in rows:
+        r.pop("_trace", None)
     return rows
 
 
@@ -395,6 +426,54 @@ def summary(rows: list[dict]) -> dict:
     return out
 
 
+def _median(xs) -> float:
+    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    return float(np.median(xs)) if xs else float("nan")
+
+
+def targets(rows: list[dict]) -> dict:
+    """The intervention's figures where the uncontrolled car lifts a wheel, per controller
+    label (rows after :func:`verdicts`): cells, peak true RI median / min / max and the cells
+    within RI_max ± 0.10, yaw-rate loss median and largest (over the run) and median up to
+    the uncontrolled car's lift, path deviation up to it (median, largest) [m], exit speed
+    median [mph]; and for each label but ``rsc`` its comparison with ``rsc`` cell by cell:
+    "better" where it has a lower peak RI at no more yaw-rate loss or less yaw-rate loss at
+    no higher peak RI, and the cells where not."""
+    off = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "off"}
+    lifts = {k for k, o in off.items() if o.get("lifted_wheel_s", 0) > 0}
+    rsc = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if _lab(r) == "rsc" and "error" not in r}
+    out = {}
+    for lab in dict.fromkeys(_lab(r) for r in rows if r["controller"] != "off"):
+        mine = [r for r in rows if _lab(r) == lab and "error" not in r
+                and (r["plant"], r["maneuver"], r["speed_mph"]) in lifts]
+        if not mine:
+            continue
+        ri = [r["peak_abs_ri_true"] for r in mine]
+        m = {"cells": len(mine), "ri_median": _median(ri), "ri_min": min(ri), "ri_max": max(ri),
+             "ri_within_0.10": sum(1 for x in ri if abs(x - RI_MAX) <= 0.10),
+             "yaw_loss_median": _median([r["yaw_rate_loss"] for r in mine]),
+             "yaw_loss_max": max((r["yaw_rate_loss"] for r in mine if math.isfinite(r["yaw_rate_loss"])), default=float("nan")),
+             "yaw_loss_to_lift_median": _median([r.get("yaw_rate_loss_to_lift") for r in mine]),
+             "path_dev_median_m": _median([r.get("path_deviation_to_lift_m") for r in mine]),
+             "path_dev_max_m": max((r["path_deviation_to_lift_m"] for r in mine
+                                    if r.get("path_deviation_to_lift_m") is not None), default=float("nan")),
+             "exit_mph_median": _median([r["exit_speed_mph"] for r in mine])}
+        if lab != "rsc" and rsc:
+            better, worse = 0, []
+            for r in mine:
+                b = rsc.get((r["plant"], r["maneuver"], r["speed_mph"]))
+                if b is None:
+                    continue
+                ri_a, ri_b, l_a, l_b = r["peak_abs_ri_true"], b["peak_abs_ri_true"], r["yaw_rate_loss"], b["yaw_rate_loss"]
+                if (ri_a < ri_b and l_a <= l_b) or (l_a < l_b and ri_a <= ri_b):
+                    better += 1
+                else:
+                    worse.append(f"{_cell_name(r)} (RI {ri_a:.2f} vs {ri_b:.2f}, yaw-rate loss {100 * l_a:.0f} vs {100 * l_b:.0f} %)")
+            m["better_than_rsc"], m["not_better_than_rsc"] = better, worse
+        out[lab] = m
+    return out
+
+
 def _cell_name(r: dict) -> str:
     return f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph"
 
@@ -421,6 +500,26 @@ def markdown(res: dict, command: str) -> str:
         lines.append(f"| {c} | {m['cells']} | {m['failed']} | {m['spins']} | {m['two_inch_lifts']} | {m['wheel_lifted']} | "
                      f"{m['peak_sideslip_deg']:.1f} | {m['ri_above_ri_max_0.10']} | {above} | "
                      f"{m['est_rms_worst_deg']:.2f} ({m['est_rms_worst_cell']}) | {m['est_max_worst_deg']:.2f} ({m['est_max_worst_cell']}) |")
+    tg = targets(res["cells"])
+    if tg:
+        lines += ["", f"Where the uncontrolled car lifts a wheel (targets: peak true RI within RI_max ± 0.10 = "
+                  f"[{RI_MAX - 0.10:.2f}, {RI_MAX + 0.10:.2f}], median within 0.05 of {RI_MAX:.2f}; yaw-rate loss median "
+                  "≤ 25 %; better than `rsc` in ≥ 90 % of the cells: a lower peak RI at no more yaw-rate loss, or less "
+                  "yaw-rate loss at no higher RI). Yaw-rate loss: 1 − peak |r| / the uncontrolled run's, over the run, and "
+                  "up to the moment the uncontrolled car first lifts a wheel (> 1 mm); path deviation: the largest distance "
+                  "from the uncontrolled run's path up to that moment.", "",
+                  "| controller | cells | peak RI median (min–max) | within ± 0.10 | yaw-rate loss median (max) | "
+                  "yaw-rate loss to the lift | path deviation to the lift, median (max) m | exit mph median | better than rsc |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for lab, m in tg.items():
+            vs = (f"{m['better_than_rsc']}/{m['cells']}" if "better_than_rsc" in m else "—")
+            lines.append(f"| {lab} | {m['cells']} | {m['ri_median']:.3f} ({m['ri_min']:.2f}–{m['ri_max']:.2f}) | "
+                         f"{m['ri_within_0.10']} | {100 * m['yaw_loss_median']:.0f} % ({100 * m['yaw_loss_max']:.0f} %) | "
+                         f"{100 * m['yaw_loss_to_lift_median']:.0f} % | {m['path_dev_median_m']:.2f} ({m['path_dev_max_m']:.2f}) | "
+                         f"{m['exit_mph_median']:.1f} | {vs} |")
+        worse = tg.get("default", {}).get("not_better_than_rsc")
+        if worse:
+            lines += ["", "Where the default is not better than `rsc`: " + "; ".join(worse) + "."]
     lines += ["", "![peak true RI per cell and controller](validation_grid.png)", "",
               "![peak true RI against yaw-rate loss where the uncontrolled car lifts a wheel](validation_scatter.png)", ""]
     if res.get("fitted_models"):
@@ -436,22 +535,25 @@ def markdown(res: dict, command: str) -> str:
     plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
     for p in plants:
         lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
-                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | exit mph | ended | pass | RI − linear | estimate RMS / max ° |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | to the lift | path dev. m | exit mph | ended | pass | RI − linear | estimate RMS / max ° |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in res["cells"]:
             if r["plant"] != p:
                 continue
             if "error" in r:
-                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | error: {r['error']} ||||||||||")
+                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | error: {r['error']} ||||||||||||")
                 continue
             ps = "—" if r["pass"] is None else ("yes" if r["pass"] else "**no**")
             dl = r.get("ri_minus_linear", float("nan"))
             dl = f"{dl:+.3f}" if r["controller"] in ("brush", "default") and math.isfinite(dl) else ""
             loss = "" if not math.isfinite(r["yaw_rate_loss"]) else f"{100 * r['yaw_rate_loss']:.0f} %"
+            ll, pd = r.get("yaw_rate_loss_to_lift"), r.get("path_deviation_to_lift_m")
+            ll = f"{100 * ll:.0f} %" if ll is not None else ""
+            pd = f"{pd:.2f}" if pd is not None else ""
             est = (f"{r['est_rms_deg']:.2f} / {r['est_max_deg']:.2f}" + (" **miss**" if r.get("estimate_within_target") is False else "")
                    if math.isfinite(r.get("est_rms_deg", float("nan"))) else "")
             lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | {r['peak_abs_ri_true']:.3f} | "
                          f"{'yes' if r['two_inch_lift'] else 'no'} | {r['lifted_wheel_s']:.2f} | {r['peak_abs_roll_deg']:.1f} | "
-                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} | {est} |")
+                         f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {ll} | {pd} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} | {est} |")
         lines.append("")
     return "\n".join(lines) + "\n"

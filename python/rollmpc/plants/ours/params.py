@@ -171,25 +171,21 @@ class PlantParams(TomlMixin):
         - C_αf, C_αr: the plant's tyres at static load, two per axle.
         - h_roll_axis, i_xx and the Table 1 values: as in the plant.
         - l_s: eq. 16 with h_R is exact for the plant's steady cornering only with an effective
-          spring spacing. Equating eq. 16 with the quasi-static true RI of this plant,
-          2/w·(h·a_y/g + (m_s/m)·h_R·φ) with φ = G_φ·a_y, gives
-          l_s = w·h_R·(G_φ + 1/g) / (h/g + (m_s/m)·h_R·G_φ), h the whole-vehicle C.G. height.
-          (With l_s = track eq. 16 would read about 15 % low and the controller would let the
-          true RI overshoot RI_max.)
+          spring spacing: :meth:`VehicleParams.derived_spring_spacing` at this plant's unsprung
+          C.G. height (eq. 16 equated with the quasi-static true RI,
+          2/w·(h·a_y/g + (m_s/m)·h_R·φ) with φ = G_φ·a_y). (With l_s = track eq. 16 would read
+          about 15 % low and the controller would let the true RI overshoot RI_max.)
         - ri_direct_share: the share λ of the load transfer the model's geometry gives
           (:meth:`VehicleParams.derived_direct_share`).
         """
         sf, _, sr, _ = self.static_wheel_loads()
-        g_phi = self.roll_gain()
-        w = self.track
-        l_s = w * self.h_r * (g_phi + 1.0 / GRAVITY) / (
-            self.h_total / GRAVITY + (self.m_s / self.m) * self.h_r * g_phi)
         v = VehicleParams(
             m=self.m, m_s=self.m_s, i_z=self.i_z, i_xx=self.i_xx, k_phi=self.k_phi, b_phi=self.b_phi,
             l_f=self.l_f, l_r=self.l_r, w_f=self.w_f, w_r=self.w_r, h_cg=self.h_cg,
-            h_roll_axis=self.h_roll_axis, l_s=l_s, r_e=self.r_e,
+            h_roll_axis=self.h_roll_axis, l_s=self.track, r_e=self.r_e,
             c_alpha_f=2.0 * cornering_stiffness(self.tyre_front(), sf),
             c_alpha_r=2.0 * cornering_stiffness(self.tyre_rear(), sr),
             t_max=self.t_max, t_min=self.t_min, chi_front=self.chi_front,
         )
+        v = v.replace(l_s=v.derived_spring_spacing(self.h_unsprung))
         return v.replace(ri_direct_share=v.derived_direct_share())
