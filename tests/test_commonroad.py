@@ -179,3 +179,26 @@ def test_the_paper_car_understeers_with_its_rear_tyre():
     k = vp.m * (vp.l_r / vp.c_alpha_f - vp.l_f / vp.c_alpha_r) / length
     want = tr["u"] / (length + k * tr["u"] ** 2)
     assert tr["yaw_rate"] / tr["delta"] == pytest.approx(want, rel=0.08)
+
+
+@pytest.mark.slow
+def test_the_escorts_inner_rear_wheel_lifts_on_a_light_rear_axle():
+    """docs/theory.md §11, "The Escort's inner rear wheel" (`python tools/axle_loads.py
+    commonroad_ford_escort sine_with_dwell 45`): where the default lets its inner rear wheel lift
+    (1 mm) the whole car's RI is below 0.70 and the rear axle's own RI is 1; the rear carries its
+    share of the lateral transfer (within 0.05 of 1 − χ_f) on a rear axle emptied by the car's
+    deceleration (front share more than 0.10 above static at a_x below −2.5 m/s², of which the
+    quasi-static m·a_x·h/L gives 0.05–0.09), while the controller's torques sum to less than
+    0.5 kN·m and the brakes are off: the car's own cornering drag, not the controller's braking."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+    from axle_loads import axle_rows
+    static, rows = axle_rows("commonroad_ford_escort", "sine_with_dwell", 45.0, rows=1)
+    assert rows, "no wheel lifted"
+    w = rows[0]
+    assert abs(w["ri"]) < 0.70 and abs(w["ri_rear"]) > 0.99 and abs(w["ri_front"]) < 0.6, w
+    assert abs(w["rear_transfer_share"] - static["rear_transfer_share"]) < 0.05, (w, static)
+    assert w["front_share"] - static["front_share"] > 0.10 and w["a_x"] < -2.5, (w, static)
+    assert 0.05 < static["shift_per_ax"] * -w["a_x"] < 0.09, (w, static)
+    assert abs(w["torque_sum"]) < 500.0 and w["brake_sum"] == 0.0, w

@@ -89,10 +89,12 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     equinox fishhook 50`): on our plant's 50 mph fishhook, while the default acts, its predicted
     |RI| at the horizon's end is above what the car then does by a median of 0.35 with the linear
     tyre (the first step only 0.07 above), and by 0.10 with the brush tyre; the steer preview
-    changes it by less than 0.03. On the Escort (50 mph fishhook) the linear tyre's last step is
-    0.23 above, the brush's 0.12 below (more grip than its μ). The model's RI output map at the
-    plant's true state is exact on our plant (±0.01) and 0.15 above the Escort's load transfer in
-    the brush run (> 0.10). Bounds: the printed medians ± 0.03."""
+    changes it by less than 0.03. The model's own RI output map (rollcore's C·x₀ + y₀) at the
+    plant's true state is 0.07 above it with the linear tyre — the first step's gap: λ·eq. 16
+    reads the linear tyre's force at the true slip angles — and 0.015 with the brush. On the
+    Escort (50 mph fishhook) the linear tyre's last step is 0.19 above and its output map at the
+    true state within 0.02 of the car (the derived spring spacing); the brush's last step 0.25
+    below, and the car lifts a wheel (peak true RI 1.0). Bounds: the printed medians ± 0.03."""
     import sys
     from pathlib import Path
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
@@ -103,12 +105,11 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     brush = gaps("equinox", "fishhook", 50.0, base.replace(tyre_model="brush"))
     still = gaps("equinox", "fishhook", 50.0, base.replace(steer_preview=0.0))
     assert 0.32 < lin["last_median"] < 0.38 and 0.04 < lin["first_median"] < 0.10, lin
-    assert abs(lin["output_map_median"]) < 0.01, lin
-    assert 0.07 < brush["last_median"] < 0.13, brush
+    assert 0.04 < lin["output_map_median"] < 0.10, lin
+    assert 0.07 < brush["last_median"] < 0.13 and abs(brush["output_map_median"]) < 0.03, brush
     assert abs(still["last_median"] - lin["last_median"]) < 0.03, still
     pytest.importorskip("vehiclemodels")
     esc_lin = gaps("commonroad_ford_escort", "fishhook", 50.0, base)
     esc_brush = gaps("commonroad_ford_escort", "fishhook", 50.0, base.replace(tyre_model="brush"))
-    assert 0.20 < esc_lin["last_median"] < 0.26, esc_lin
-    assert -0.15 < esc_brush["last_median"] < -0.09, esc_brush
-    assert esc_brush["output_map_median"] > 0.10, esc_brush
+    assert 0.16 < esc_lin["last_median"] < 0.22 and abs(esc_lin["output_map_median"]) < 0.02, esc_lin
+    assert -0.28 < esc_brush["last_median"] < -0.22 and esc_brush["peak_true_ri"] > 0.99, esc_brush

@@ -43,3 +43,35 @@ def test_readme_quotes_the_matrix():
     assert n == int(summ["default"]["a wheel lifted"])
     assert all(int(summ[lab]["failed"]) == 0 for lab in ("default", "default [consumer]", "default [fitted]"))
     assert "**pass**" in DOC.read_text()
+
+
+def test_the_targets_table_is_the_cells():
+    """The table "Where the uncontrolled car lifts a wheel" says what the cell rows say: for each
+    controller its cells where the uncontrolled run lifted a wheel, their peak RI median and
+    range, the cells within RI_max ± 0.10, the yaw-rate loss medians (over the run, up to the
+    lift) as printed."""
+    import statistics
+    rows, text = cell_rows(), DOC.read_text()
+    lines = text.splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | cells | peak RI median"))
+    head = [c.strip() for c in lines[i].strip("|").split("|")]
+    lifts = {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
+    seen = 0
+    for ln in lines[i + 2:]:
+        if not ln.startswith("|"):
+            break
+        t = dict(zip(head, [c.strip() for c in ln.strip("|").split("|")]))
+        mine = [r for r in rows if r["controller"] == t["controller"] and (r["plant"], r["maneuver"], r["mph"]) in lifts]
+        assert len(mine) == int(t["cells"]), t
+        ri = [float(r["peak RI"]) for r in mine]
+        med, rng = t["peak RI median (min–max)"].split(" ", 1)
+        assert float(med) == pytest.approx(statistics.median(ri), abs=0.0011), t
+        lo, hi = (float(x) for x in rng.strip("()").split("–"))
+        assert lo == pytest.approx(min(ri), abs=0.0051) and hi == pytest.approx(max(ri), abs=0.0051), t
+        assert int(t["within ± 0.10"]) == sum(1 for x in ri if abs(x - 0.80) <= 0.10 + 5e-4), t
+        loss = [float(r["yaw-rate loss"].rstrip(" %")) for r in mine]
+        assert float(t["yaw-rate loss median (max)"].split(" %")[0]) == pytest.approx(statistics.median(loss), abs=1.0), t
+        to_lift = [float(r["to the lift"].rstrip(" %")) for r in mine]
+        assert float(t["yaw-rate loss to the lift"].rstrip(" %")) == pytest.approx(statistics.median(to_lift), abs=1.0), t
+        seen += 1
+    assert seen >= 4

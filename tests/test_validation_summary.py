@@ -66,6 +66,10 @@ def test_targets_up_to_the_lift_and_against_rsc():
     assert tg["default"]["ri_median"] == pytest.approx(0.725) and tg["default"]["ri_within_0.10"] == 1
     assert tg["default"]["not_better_than_rsc"] == ["p fishhook 45 mph (RI 0.70 vs 0.85, yaw-rate loss 40 vs 30 %)"]
     assert "better_than_rsc" not in tg["rsc"] and tg["rsc"]["yaw_loss_to_lift_median"] == pytest.approx(0.0)
+    # C: the same figures as B, but rsc lifts two inches there: a pass beats a failure
+    c = rows(50.0, 0.70, 0.4, 0.85, 0.3)
+    c[2].update(two_inch_lift=True)
+    assert va.targets(va.verdicts(c))["default"]["better_than_rsc"] == 1
     # a cell where the uncontrolled car does not lift has none of these figures
     quiet = va.verdicts([dict(_cell("off", 0.6, off_lifts=False), first_lift_s=None, _trace=(t, t, t, t)),
                          dict(_cell("default", 0.5), first_lift_s=None, _trace=(t, t, t, t))])

@@ -12,8 +12,8 @@ in a vehicle file's [mpc] table); `--slip FIELD=VALUE` a field of every cell's w
 (`linear`) runs beside it with the same slip control, as the matrix's reference; `--layouts`
 adds the variant on those actuator layouts (`default/<layout>`), `--rsc` the production-style
 baseline with the same slip control. Prints the
-summary row of each (the columns of docs/validation.md's summary), then the cells where the
-variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
+summary row of each (the columns of docs/validation.md's summary), its figures where the
+uncontrolled car lifts a wheel (`validation.targets`), then the cells where the variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
 """
 from __future__ import annotations
 
@@ -96,6 +96,13 @@ def main(argv=None) -> None:
         above = "—" if s["above_linear_0.02"] is None else s["above_linear_0.02"]
         print(f"| {lab} | {s['cells']} | {s['failed']} | {s['spins']} | {s['two_inch_lifts']} | {s['wheel_lifted']} | "
               f"{s['peak_sideslip_deg']:.1f} | {s['ri_above_ri_max_0.10']} | {above} |")
+    print("Where the uncontrolled car lifts a wheel (docs/validation.md's targets table):")
+    for lab, m in va.targets(res["cells"]).items():
+        vs = f", better than rsc {m['better_than_rsc']}/{m['cells']}" if "better_than_rsc" in m else ""
+        print(f"  {lab}: {m['cells']} cells, peak RI median {m['ri_median']:.3f} ({m['ri_min']:.2f}-{m['ri_max']:.2f}), "
+              f"within 0.10 of RI_max {m['ri_within_0.10']}, yaw-rate loss median {100 * m['yaw_loss_median']:.0f} % "
+              f"(to the lift {100 * m['yaw_loss_to_lift_median']:.0f} %), path deviation to the lift median "
+              f"{m['path_dev_median_m']:.2f} m{vs}")
     for r in res["cells"]:
         if r["controller"].startswith("default") and (r.get("ri_minus_linear", 0) > 0.02 or r["lifted_wheel_s"] > 0):
             print(f"  {r['controller']} {r['plant']} {r['maneuver']} {r['speed_mph']:g} mph: peak RI {r['peak_abs_ri_true']:.3f} "

@@ -9,8 +9,10 @@ is deterministic, so it makes the same predictions), and for every step where th
 plant's true |RI| at t + (j+1)·T_s. Prints the medians of predicted − true at the first and the
 last step of the horizon (p90 beside the last), the largest horizon prediction against what came
 in its window, and the model's RI output map applied to the plant's true state one step ahead
-((1 − λ)·k·(k_φ·φ + b_φ·φ̇) + λ·eq. 16, k = 2/(m_s·g·l_s)) less the true RI: what of the
-first step's gap the output map makes, whatever the prediction of the state. docs/theory.md §11
+(C·x₀ + y₀ of rollcore's prediction model, ``_core.affine_prediction_model``, at
+``_core.initial_state`` of the true u, v, r, φ, φ̇, δ: (1 − λ)·k·(k_φ·φ + b_φ·φ̇) + λ·eq. 16 with
+the model's own tyre forces, k = 2/(m_s·g·l_s)) less the true RI: what of the first step's gap
+the output map makes, whatever the prediction of the state. docs/theory.md §11
 ("Where the over-prediction comes from") quotes it.
 """
 from __future__ import annotations
@@ -21,11 +23,9 @@ import sys
 import numpy as np
 
 from rollmpc import _core
-from rollmpc.loop.record import eq16
 from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
 from rollmpc.params import EstimatorTuning
 from rollmpc.studies import validation as va
-from rollmpc.units import G
 
 # the --set parser of the matrix variants (this folder)
 from matrix_variant import _value
@@ -42,7 +42,6 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
                  **va.sensing("rt", EstimatorTuning.paper_simulation(), model))
     mpc = _core.RolloverMpc(model, tune)
     ri = np.abs(r.ri_true)
-    lam, k = model.ri_direct_share, 2.0 / (model.m_s * G * model.l_s)
     rows = []
     for t0, inp in zip(r.mpc_t, r.mpc_inputs):
         out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
@@ -51,8 +50,10 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
         pred = np.abs(np.asarray(out.ri_predicted))
         true = np.interp(t0 + tune.ts * np.arange(1, len(pred) + 1), r.t, ri)
         i = min(int(np.searchsorted(r.t, t0 + tune.ts)), len(r.t) - 1)
-        springs = k * (model.k_phi * r.roll[i] + model.b_phi * r.roll_rate[i])
-        mapped = (1.0 - lam) * springs + lam * eq16(model, r.roll[i], r.a_y[i])
+        u, v, yaw, steer = r.u[i], r.v[i], r.yaw_rate[i], r.delta[i]
+        x0 = _core.initial_state(model, u, v, yaw, r.roll[i], r.roll_rate[i], steer)
+        _, _, c, _, y0 = _core.affine_prediction_model(model, tune, u, v, yaw, steer, x0[2], x0[3])
+        mapped = float((c @ x0)[0]) + y0
         rows.append((t0, pred.max(), true.max(), pred[0] - true[0], pred[-1] - true[-1],
                      abs(mapped) - ri[i]))
     a = np.array(rows).reshape(-1, 6)

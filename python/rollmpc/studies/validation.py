@@ -438,7 +438,7 @@ def targets(rows: list[dict]) -> dict:
     the uncontrolled car's lift, path deviation up to it (median, largest) [m], exit speed
     median [mph]; and for each label but ``rsc`` its comparison with ``rsc`` cell by cell:
     "better" where it has a lower peak RI at no more yaw-rate loss or less yaw-rate loss at
-    no higher peak RI, and the cells where not."""
+    no higher peak RI, or passes a cell ``rsc`` fails; and the cells where not."""
     off = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if r["controller"] == "off"}
     lifts = {k for k, o in off.items() if o.get("lifted_wheel_s", 0) > 0}
     rsc = {(r["plant"], r["maneuver"], r["speed_mph"]): r for r in rows if _lab(r) == "rsc" and "error" not in r}
@@ -465,7 +465,9 @@ def targets(rows: list[dict]) -> dict:
                 if b is None:
                     continue
                 ri_a, ri_b, l_a, l_b = r["peak_abs_ri_true"], b["peak_abs_ri_true"], r["yaw_rate_loss"], b["yaw_rate_loss"]
-                if (ri_a < ri_b and l_a <= l_b) or (l_a < l_b and ri_a <= ri_b):
+                # a cell rsc fails (two-inch lift, roll-over, spin) and this one passes is won
+                # whatever the yaw rate: a failed run's loss is measured up to where it ended
+                if (r["pass"] and b["pass"] is False) or (ri_a < ri_b and l_a <= l_b) or (l_a < l_b and ri_a <= ri_b):
                     better += 1
                 else:
                     worse.append(f"{_cell_name(r)} (RI {ri_a:.2f} vs {ri_b:.2f}, yaw-rate loss {100 * l_a:.0f} vs {100 * l_b:.0f} %)")
@@ -505,7 +507,7 @@ def markdown(res: dict, command: str) -> str:
         lines += ["", f"Where the uncontrolled car lifts a wheel (targets: peak true RI within RI_max ± 0.10 = "
                   f"[{RI_MAX - 0.10:.2f}, {RI_MAX + 0.10:.2f}], median within 0.05 of {RI_MAX:.2f}; yaw-rate loss median "
                   "≤ 25 %; better than `rsc` in ≥ 90 % of the cells: a lower peak RI at no more yaw-rate loss, or less "
-                  "yaw-rate loss at no higher RI). Yaw-rate loss: 1 − peak |r| / the uncontrolled run's, over the run, and "
+                  "yaw-rate loss at no higher RI, or a pass where `rsc` fails). Yaw-rate loss: 1 − peak |r| / the uncontrolled run's, over the run, and "
                   "up to the moment the uncontrolled car first lifts a wheel (> 1 mm); path deviation: the largest distance "
                   "from the uncontrolled run's path up to that moment.", "",
                   "| controller | cells | peak RI median (min–max) | within ± 0.10 | yaw-rate loss median (max) | "

@@ -1,0 +1,79 @@
+"""Each axle's load and RI where a wheel of the controlled car first lifts (> 1 mm).
+
+    python tools/axle_loads.py commonroad_ford_escort sine_with_dwell 45 [--controller default]
+
+Runs one cell of the validation matrix (rt sensors, the slip control, the derived model) and
+prints, at the first lift and every 0.04 s after it (five rows): the whole car's RI (eq. 15),
+each axle's own RI ΔF_z,axle / F_z,axle, the front axle's share of the load (static beside it),
+the rear axle's share of the lateral load transfer (1 − χ_f beside it), the longitudinal
+acceleration a_x and the share of the load m·a_x·h/L moves quasi-statically (h the whole
+car's C.G. height), and the controller's and the
+brakes' torques. docs/theory.md §11 ("The Escort's inner rear wheel") quotes it.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
+from rollmpc.params import EstimatorTuning
+from rollmpc.studies import validation as va
+from rollmpc.units import G
+
+LIFT_M = 0.001   # a wheel counts as lifted above this [m] (the matrix's "a wheel lifted")
+
+
+def axle_rows(plant: str, maneuver: str, speed_mph: float, controller: str = "default", every_s: float = 0.04,
+              rows: int = 5) -> tuple[dict, list[dict]]:
+    """(the car's static figures, the rows at the first lift and after it); no rows if no wheel lifts."""
+    model = va.controller_model(plant)
+    tune = va.tuning(controller)
+    r = simulate(va.maneuver(maneuver, va.swa_03g(plant), speed_mph), plant=va.plant_spec(plant),
+                 controller=tune is not None, mpc_tuning=tune, controller_model=model,
+                 slip_control=DEFAULT_SLIP_CONTROL, **va.sensing("rt", EstimatorTuning.paper_simulation(), model))
+    wheelbase = model.l_f + model.l_r
+    h = (model.m_s * model.h_cg + (model.m - model.m_s) * model.r_e) / model.m   # the whole car's C.G.
+    static = {"front_share": model.l_r / wheelbase, "rear_transfer_share": 1.0 - model.chi_front,
+              "shift_per_ax": h / (wheelbase * G)}
+    lifted = np.flatnonzero(np.max(r.lift, axis=1) > LIFT_M)
+    if not len(lifted):
+        return static, []
+    dt = float(r.t[1] - r.t[0])
+    out = []
+    for i in lifted[0] + np.arange(rows) * int(round(every_s / dt)):
+        if i >= len(r.t):
+            break
+        fz = np.asarray(r.fz[i])
+        front, rear = fz[0] + fz[1], fz[2] + fz[3]
+        ri_r = (fz[3] - fz[2]) / rear
+        out.append({"t": float(r.t[i]), "ri": float(r.ri_true[i]), "ri_front": float((fz[1] - fz[0]) / front),
+                    "ri_rear": float(ri_r), "front_share": float(front / (front + rear)),
+                    "rear_transfer_share": float(ri_r * rear / (r.ri_true[i] * (front + rear))),
+                    "a_x": float(r.a_x[i]), "lift_mm": (1000 * np.asarray(r.lift[i])).round(1).tolist(),
+                    "torque_sum": float(np.sum(r.adjustment[i]) + np.sum(r.driver_torque[i])),
+                    "brake_sum": float(np.sum(r.brake[i]))})
+    return static, out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("plant")
+    ap.add_argument("maneuver", choices=list(va.MANEUVERS))
+    ap.add_argument("speed_mph", type=float)
+    ap.add_argument("--controller", default="default")
+    args = ap.parse_args(argv)
+    static, rows = axle_rows(args.plant, args.maneuver, args.speed_mph, args.controller)
+    print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller}: static front share "
+          f"{static['front_share']:.3f}, 1 - chi_f {static['rear_transfer_share']:.3f}")
+    if not rows:
+        print("  no wheel lifts")
+    for w in rows:
+        print(f"  t {w['t']:.3f} s: RI {w['ri']:+.3f}, front {w['ri_front']:+.3f}, rear {w['ri_rear']:+.3f}; front share "
+              f"{w['front_share']:.3f} (a_x {w['a_x']:+.2f} m/s2 moves {static['shift_per_ax'] * -w['a_x']:+.3f}); rear "
+              f"share of the transfer {w['rear_transfer_share']:.3f}; torques {w['torque_sum'] / 1000:+.2f} kN*m, brakes "
+              f"{w['brake_sum'] / 1000:+.2f} kN*m; lift {w['lift_mm']} mm")
+
+
+if __name__ == "__main__":
+    main()
