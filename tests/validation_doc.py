@@ -6,8 +6,8 @@ import re
 from pathlib import Path
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "validation.md"
-CELL_COLS = ["maneuver", "mph", "controller", "peak RI", "2-inch lift", "lifted s", "peak roll °", "peak β °",
-             "yaw-rate loss", "to the lift", "path dev. m", "exit mph", "ended", "pass", "RI − linear",
+CELL_COLS = ["maneuver", "mph", "controller", "peak RI", "RI_max − RI", "2-inch lift", "lifted s", "peak roll °",
+             "peak β °", "yaw-rate loss", "to the lift", "path dev. m", "exit mph", "ended", "pass", "RI − linear",
              "estimate RMS / max °"]
 
 

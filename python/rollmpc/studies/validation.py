@@ -537,13 +537,13 @@ def markdown(res: dict, command: str) -> str:
     plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
     for p in plants:
         lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
-                  "| maneuver | mph | controller | peak RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | to the lift | path dev. m | exit mph | ended | pass | RI − linear | estimate RMS / max ° |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| maneuver | mph | controller | peak RI | RI_max − RI | 2-inch lift | lifted s | peak roll ° | peak β ° | yaw-rate loss | to the lift | path dev. m | exit mph | ended | pass | RI − linear | estimate RMS / max ° |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in res["cells"]:
             if r["plant"] != p:
                 continue
             if "error" in r:
-                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | error: {r['error']} ||||||||||||")
+                lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | error: {r['error']} |||||||||||||")
                 continue
             ps = "—" if r["pass"] is None else ("yes" if r["pass"] else "**no**")
             dl = r.get("ri_minus_linear", float("nan"))
@@ -554,7 +554,8 @@ def markdown(res: dict, command: str) -> str:
             pd = f"{pd:.2f}" if pd is not None else ""
             est = (f"{r['est_rms_deg']:.2f} / {r['est_max_deg']:.2f}" + (" **miss**" if r.get("estimate_within_target") is False else "")
                    if math.isfinite(r.get("est_rms_deg", float("nan"))) else "")
-            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | {r['peak_abs_ri_true']:.3f} | "
+            margin = "" if r["controller"] == "off" else f"{RI_MAX - r['peak_abs_ri_true']:+.3f}"
+            lines.append(f"| {r['maneuver']} | {r['speed_mph']:g} | {_lab(r)} | {r['peak_abs_ri_true']:.3f} | {margin} | "
                          f"{'yes' if r['two_inch_lift'] else 'no'} | {r['lifted_wheel_s']:.2f} | {r['peak_abs_roll_deg']:.1f} | "
                          f"{r['peak_abs_sideslip_deg']:.1f} | {loss} | {ll} | {pd} | {r['exit_speed_mph']:.1f} | {r['ended'] or '—'} | {ps} | {dl} | {est} |")
         lines.append("")
