@@ -203,11 +203,12 @@ def run_cell(cell: Cell) -> dict:
     }
 
 
-def _up_to_lift(run: dict, off: dict) -> tuple[float, float]:
+def _up_to_lift(run: dict, off: dict) -> tuple[float | None, float | None]:
     """The yaw-rate loss 1 − peak|r| / peak|r|_off and the largest distance [m] of the run's path
-    from the uncontrolled run's (its nearest point), both up to the moment the uncontrolled car
-    first lifts a wheel (> 1 mm): what the driver loses while the car would still have been on
-    four wheels. None where the uncontrolled car does not lift or a trace is missing."""
+    from the uncontrolled run's (to its nearest point of those kept every TRACE_DT), both up to
+    the moment the uncontrolled car first lifts a wheel (> 1 mm): what the driver loses while the
+    car would still have been on four wheels. None where the uncontrolled car does not lift or a
+    trace is missing."""
     t_lift = off.get("first_lift_s")
     if t_lift is None or "_trace" not in run or "_trace" not in off:
         return None, None
@@ -217,8 +218,9 @@ def _up_to_lift(run: dict, off: dict) -> tuple[float, float]:
     if not (mine.any() and theirs.any()):
         return None, None
     loss = 1.0 - np.nanmax(np.abs(r[mine])) / np.nanmax(np.abs(ro[theirs]))
-    # nearest distance to the off path's polyline, sampled densely enough (TRACE_DT at ≤ 25 m/s:
-    # ≤ 0.25 m between points) that the point-to-point distance is within a few cm of it
+    # the distance to the nearest kept point of the off path: at most half their spacing (≤ 0.13 m
+    # at 25 m/s and TRACE_DT) above the distance to the path itself where the two nearly
+    # coincide, within 1 cm of it from a deviation of 1 m
     px, py = x[mine][:, None], y[mine][:, None]
     d = np.sqrt((px - xo[theirs][None, :]) ** 2 + (py - yo[theirs][None, :]) ** 2).min(axis=1)
     return float(loss), float(np.nanmax(d))
@@ -509,7 +511,8 @@ def markdown(res: dict, command: str) -> str:
                   "≤ 25 %; better than `rsc` in ≥ 90 % of the cells: a lower peak RI at no more yaw-rate loss, or less "
                   "yaw-rate loss at no higher RI, or a pass where `rsc` fails). Yaw-rate loss: 1 − peak |r| / the uncontrolled run's, over the run, and "
                   "up to the moment the uncontrolled car first lifts a wheel (> 1 mm); path deviation: the largest distance "
-                  "from the uncontrolled run's path up to that moment.", "",
+                  f"from the uncontrolled run's path (its points every {1000 * TRACE_DT:g} ms: up to 0.13 m high where the "
+                  "paths nearly coincide) up to that moment.", "",
                   "| controller | cells | peak RI median (min–max) | within ± 0.10 | yaw-rate loss median (max) | "
                   "yaw-rate loss to the lift | path deviation to the lift, median (max) m | exit mph median | better than rsc |",
                   "|---|---|---|---|---|---|---|---|---|"]
