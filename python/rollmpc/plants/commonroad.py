@@ -158,7 +158,7 @@ class CommonRoadVehicle:
           both axles summed. b_φ: the dampers, K_sd·T²/2 per axle;
         - l_s: the spacing at which eq. 16 reads the car's quasi-static RI
           (:meth:`VehicleParams.derived_spring_spacing`, the unsprung masses at the wheel
-          centres R_w): 6–7 % above the mean track, which would read the load transfer that
+          centres R_w): 5.6–7.2 % above the mean track, which would read the load transfer that
           much high (the suspension's moment over m_s leaves out the unsprung masses);
         - χ_f: the front axle's share of that roll stiffness (the lateral load transfer's split);
         - C_αf, C_αr: the slope of the model's own lateral tyre at static load, two per axle
