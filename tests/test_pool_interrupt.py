@@ -67,3 +67,26 @@ def test_a_killed_parent_takes_its_workers_along(tmp_path):
     os.kill(p.pid, signal.SIGKILL)
     p.communicate(timeout=30)
     assert gone_within(str(out), 3.0), processes_with(str(out))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc")
+def test_an_interrupted_matrix_keeps_its_finished_cells_as_json(tmp_path):
+    """validate stopped by Ctrl-C writes the cells finished so far to validation.json (each
+    cell's trace, which the verdicts need, left out: it is not JSON) and exits 130."""
+    import json
+    out = tmp_path / "v"
+    p = start_cli("validate", "--quick", "--workers", "2", "--out", out)
+    deadline = time.time() + 60
+    while len(processes_with(str(out))) < 3 and time.time() < deadline:
+        time.sleep(0.2)
+    time.sleep(6.0)     # the SWA runs, then a few cells
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 128 + signal.SIGINT, err
+    assert "Traceback" not in err, err
+    assert gone_within(str(out), 3.0), processes_with(str(out))
+    assert "kept in" in err, err
+    data = json.loads((out / "validation.json").read_text())
+    assert data["interrupted"] is True and data["cells"], data
+    assert all("_trace" not in c for c in data["cells"])

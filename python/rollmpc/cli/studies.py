@@ -130,7 +130,8 @@ def cmd_validate(args) -> int:
     except Interrupted as e:
         if bar is not None:
             bar.close()
-        (out / "validation.json").write_text(json.dumps({"cells": e.rows, "interrupted": True}, indent=1, default=float))
+        (out / "validation.json").write_text(json.dumps({"cells": va.without_traces(e.rows), "interrupted": True},
+                                                        indent=1, default=float))
         print(f"rollmpc: interrupted; workers stopped, {len(e.rows)} of {n} finished cells kept in "
               f"{out / 'validation.json'}", file=sys.stderr)
         return 128 + e.signum

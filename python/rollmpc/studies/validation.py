@@ -323,6 +323,13 @@ def verdicts(rows: list[dict]) -> list[dict]:
     return rows
 
 
+def without_traces(rows: list[dict]) -> list[dict]:
+    """The rows as the JSON keeps them: each cell's path and yaw rate (``_trace``, numpy arrays
+    that :func:`verdicts` reads and drops) left out — for rows saved without verdicts (an
+    interrupted matrix)."""
+    return [{k: v for k, v in r.items() if k != "_trace"} for r in rows]
+
+
 def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom: dict | None = None,
         layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), models=("derived",),
         dask_scheduler: str | None = None) -> dict:
