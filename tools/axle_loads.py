@@ -16,27 +16,20 @@ import argparse
 
 import numpy as np
 
-from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
-from rollmpc.params import EstimatorTuning
 from rollmpc.studies import validation as va
 from rollmpc.units import G
-
-LIFT_M = 0.001   # a wheel counts as lifted above this [m] (the matrix's "a wheel lifted")
 
 
 def axle_rows(plant: str, maneuver: str, speed_mph: float, controller: str = "default", every_s: float = 0.04,
               rows: int = 5) -> tuple[dict, list[dict]]:
     """(the car's static figures, the rows at the first lift and after it); no rows if no wheel lifts."""
     model = va.controller_model(plant)
-    tune = va.tuning(controller)
-    r = simulate(va.maneuver(maneuver, va.swa_03g(plant), speed_mph), plant=va.plant_spec(plant),
-                 controller=tune is not None, mpc_tuning=tune, controller_model=model,
-                 slip_control=DEFAULT_SLIP_CONTROL, **va.sensing("rt", EstimatorTuning.paper_simulation(), model))
+    r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, controller, va.swa_03g(plant)))
     wheelbase = model.l_f + model.l_r
     h = (model.m_s * model.h_cg + (model.m - model.m_s) * model.r_e) / model.m   # the whole car's C.G.
     static = {"front_share": model.l_r / wheelbase, "rear_transfer_share": 1.0 - model.chi_front,
               "shift_per_ax": h / (wheelbase * G)}
-    lifted = np.flatnonzero(np.max(r.lift, axis=1) > LIFT_M)
+    lifted = np.flatnonzero(np.max(r.lift, axis=1) > va.LIFT_M)
     if not len(lifted):
         return static, []
     dt = float(r.t[1] - r.t[0])

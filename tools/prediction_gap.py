@@ -23,8 +23,6 @@ import sys
 import numpy as np
 
 from rollmpc import _core
-from rollmpc.loop.simulate import DEFAULT_SLIP_CONTROL, simulate
-from rollmpc.params import EstimatorTuning
 from rollmpc.studies import validation as va
 
 # the --set parser of the matrix variants (this folder)
@@ -37,9 +35,7 @@ ACTING_NM = 50.0
 def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
     """The figures printed by main(), as a dict (predicted − true, |RI|)."""
     model = va.controller_model(plant)
-    r = simulate(va.maneuver(maneuver, va.swa_03g(plant), speed_mph), plant=va.plant_spec(plant), controller=True,
-                 mpc_tuning=tune, controller_model=model, slip_control=DEFAULT_SLIP_CONTROL,
-                 **va.sensing("rt", EstimatorTuning.paper_simulation(), model))
+    r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant)), tune)
     mpc = _core.RolloverMpc(model, tune)
     ri = np.abs(r.ri_true)
     rows = []

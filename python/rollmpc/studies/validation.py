@@ -39,6 +39,7 @@ SENSORS = "rt"   # every cell with the RT3000-class sensors (rollmpc.loop.sensor
 ESTIMATE_TARGETS = {"rt": (0.5, 1.5), "consumer": (0.8, 2.5)}
 RI_MAX = 0.80   # the simulation tuning's (Table 2)
 TRACE_DT = 0.01   # s: the path and yaw rate each cell keeps for the comparison up to the lift
+LIFT_M = 0.001    # m: a wheel higher than this counts as lifted ("a wheel lifted", the first lift)
 # off; "linear": the paper's controller as printed (eq. 12, eq. 16, constant steer, motor limits only);
 # "brush": the brush tyre with the default's preview and friction bounds; "default": MpcTuning's
 # defaults (the paper's tyre, the steer preview, the friction bounds, motors and brakes:
@@ -166,21 +167,28 @@ class Cell:
     model_name: str = "derived"
 
 
+def simulate_cell(cell: Cell, tune: MpcTuning | None = None):
+    """The closed-loop run of one cell (a SimResult): its maneuver at its SWA and speed, its plant,
+    controller (``tune`` in place of the controller's tuning, for the tools that vary it), sensors,
+    controller model and slip control."""
+    tune = tune or tuning(cell.controller)
+    model = cell.model or controller_model(cell.plant)
+    return simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
+                    controller=tune is not None, mpc_tuning=tune, controller_model=model,
+                    slip_control=cell.slip_control, rsc=RscParams() if cell.controller == "rsc" else None,
+                    **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
+
+
 def run_cell(cell: Cell) -> dict:
     """One cell's figures (a plant that goes non-finite is reported, not raised)."""
-    tune = tuning(cell.controller)
-    model = cell.model or controller_model(cell.plant)
     try:
-        r = simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
-                     controller=tune is not None, mpc_tuning=tune, controller_model=model,
-                     slip_control=cell.slip_control, rsc=RscParams() if cell.controller == "rsc" else None,
-                     **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
+        r = simulate_cell(cell)
     except (ValueError, FloatingPointError, OverflowError) as e:
         return {"plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "sensors": cell.sensors,
                 "model": cell.model_name,
                 "controller": cell.controller, "swa_rad": cell.swa_rad, "error": str(e), "ended": "error"}
     dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
-    lifted = np.max(r.lift, axis=1) > 0.001
+    lifted = np.max(r.lift, axis=1) > LIFT_M
     beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
     facing_back = bool(len(r.u) and r.u[-1] < 0)
     est_err = (r.roll_est - r.roll) / DEG
