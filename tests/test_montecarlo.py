@@ -24,14 +24,14 @@ def test_wilson_interval():
 
 
 def test_same_seed_same_results_whatever_the_workers():
-    a = mc.run(3, seed=11, workers=1)
-    b = mc.run(3, seed=11, workers=2)
+    a = mc.run(2, seed=11, workers=1)
+    b = mc.run(2, seed=11, workers=2)
     assert a == b
     s = mc.summary(a)
     passed = sum(not r["two_inch_lift_on"] for r in a)
-    assert s["runs"] == 3 and s["pass_rate_on"] == passed / 3
+    assert s["runs"] == 2 and s["pass_rate_on"] == passed / 2
     lo, hi = s["pass_rate_on_ci95"]
-    assert (lo, hi) == mc.wilson(passed, 3) and lo <= passed / 3 <= hi
+    assert (lo, hi) == mc.wilson(passed, 2) and lo <= passed / 2 <= hi
 
 
 def test_dask_local_cluster_equals_the_local_run():

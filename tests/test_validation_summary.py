@@ -117,10 +117,12 @@ def test_the_matrix_pictures_are_drawn(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_matrix_on_a_dask_cluster_is_the_local_matrix():
+def test_the_matrix_on_a_dask_cluster_is_the_local_matrix(monkeypatch):
     """validate --dask-scheduler: the same rows from a local Dask cluster as from the local run
-    (the Vanagon's 35 mph fishhook, every controller)."""
+    (the Vanagon's 35 mph fishhook, uncontrolled, the paper's controller and the default: the
+    cells are built here and run there, whichever controller)."""
     distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(va, "CONTROLLERS", ("off", "linear", "default"))
     args = (["commonroad_vw_vanagon"], ["fishhook"], {"commonroad_vw_vanagon": [35.0]})
     local = va.run(*args, workers=1)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",

@@ -22,6 +22,7 @@ import dataclasses
 import json
 import sys
 
+from rollmpc.cli.common import UserError, _slip
 from rollmpc.studies import validation as va
 from rollmpc.loop.actuators import SlipControl
 from rollmpc.params import MpcTuning
@@ -63,7 +64,12 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     fields = {f.name for f in dataclasses.fields(MpcTuning)}
     changes = _pairs(args.set, "--set", fields)
-    slip = _pairs(args.slip, "--slip", {f.name for f in dataclasses.fields(SlipControl)})
+    try:  # the CLI's own --slip parser: the same checks and messages as `rollmpc validate --slip`
+        slip_control = _slip(argparse.Namespace(slip=args.slip, slip_control=not args.no_slip_control))
+    except UserError as e:
+        sys.exit(str(e))
+    slip_control = slip_control.get("slip_control", SlipControl())
+    slip = dict(item.split("=", 1) for item in args.slip)
     variant = MpcTuning.paper_simulation().replace(**changes)  # validates the values
     base_tuning = va.tuning
 
@@ -78,7 +84,6 @@ def main(argv=None) -> None:
     va.tuning = tuning
     va.CONTROLLERS = ("off", "linear", "default") + (("rsc",) if args.rsc else ())
     layouts = tuple(x for x in args.layouts.split(",") if x)
-    slip_control = None if args.no_slip_control else SlipControl(**slip)
     if args.quick:
         plants, mans, speeds = va.QUICK["plants"], va.QUICK["maneuvers"], va.QUICK["speeds"]
     else:
