@@ -72,6 +72,7 @@ macro_rules! mpc_input {
             driver_torque: [p[6], p[7], p[8], p[9]],
             brake_torque: [0.0; 4],
             lateral_accel: None,
+            longitudinal_accel: None,
         }
     }};
 }

@@ -210,7 +210,7 @@ def test_simulate_positional_calls_match_the_signatures(veh, tune):
     positional call is the keyword call bit for bit. Fails if a parameter is inserted or moved."""
     step = list(inspect.signature(rollmpc.RolloverMpc.step).parameters)[1:]
     assert step == ["u", "v", "yaw_rate", "roll", "roll_rate", "steer", "driver_torque", "brake_torque",
-                    "strict", "lateral_accel"]
+                    "strict", "lateral_accel", "longitudinal_accel"]
     update = list(inspect.signature(rollmpc.RollEstimator.update).parameters)[1:]
     assert update == ["dt", "roll_rate", "a_y", "yaw_rate", "u", "v", "u_dot", "v_dot", "road_bank", "strict"]
     est_tune = rollmpc.EstimatorTuning.paper_simulation()
@@ -219,8 +219,8 @@ def test_simulate_positional_calls_match_the_signatures(veh, tune):
     drv = np.array([40.0, -12.0, 100.0, 7.0])
     for k in range(4):
         st = (20.0 + k, 0.3, 0.4 + 0.05 * k, 0.03, 0.1, 0.04)
-        a = kw_mpc.step(*st, drv, strict=False, lateral_accel=6.5)
-        b = pos_mpc.step(*st, drv, None, False, 6.5)
+        a = kw_mpc.step(*st, drv, strict=False, lateral_accel=6.5, longitudinal_accel=-2.0)
+        b = pos_mpc.step(*st, drv, None, False, 6.5, -2.0)
         assert a.status == b.status == "solved"
         np.testing.assert_array_equal(a.torque_adjustment, b.torque_adjustment)
         np.testing.assert_array_equal(a.ri_predicted, b.ri_predicted)
@@ -229,6 +229,23 @@ def test_simulate_positional_calls_match_the_signatures(veh, tune):
         pos_est.update(*meas, 0.0, False)
         assert kw_est.roll == pos_est.roll
     assert kw_mpc.friction_estimate == pos_mpc.friction_estimate
+
+
+def test_the_measured_longitudinal_accel_reaches_the_axle_rows(veh, tune):
+    """ri_constraint="axle_measured": braking (a_x < 0) unloads the rear axle, so the plan at a
+    high RI differs from the static split's; no a_x, a NaN or an absurd one is the static split
+    (the sample is skipped, never an error, strict or not); the whole-car bound ignores it."""
+    def plan(t, a_x, strict=True):
+        out = rollmpc.RolloverMpc(veh, t).step(22.0, -0.3, 0.45, 0.12, 0.0, 0.12, [0.0] * 4, None, strict, None, a_x)
+        assert out.status == "solved"
+        return out.torque
+    axle = tune.replace(ri_constraint="axle_measured")
+    still = plan(axle, None)
+    for a_x in (0.0, float("nan"), 1e9):
+        np.testing.assert_array_equal(plan(axle, a_x), still)
+        np.testing.assert_array_equal(plan(axle, a_x, strict=False), still)
+    assert np.max(np.abs(plan(axle, -6.0) - still)) > 1.0
+    np.testing.assert_array_equal(plan(tune, -6.0), plan(tune, None))
 
 
 def test_positive_brake_torque_raises(veh, tune):

@@ -61,7 +61,7 @@ int main(void) {
         RollmpcEstimatorInput e = {0.01, 0.0, 9.0 + 9.81 * 0.08, 0.41, 22.0, -0.5, 0.0, 0.0, 0.0};
         check(rollmpc_estimator_update(est, &e, 1, &roll), "rollmpc_estimator_update");
         if (k % 2 == 0) {
-            RollmpcMpcInput in = {22.0, -0.5, 0.41, roll, 0.0, 0.09, {0, 0, 0, 0}, {0, 0, 0, 0}, 0.0, 0};
+            RollmpcMpcInput in = {22.0, -0.5, 0.41, roll, 0.0, 0.09, {0, 0, 0, 0}, {0, 0, 0, 0}, 0.0, 0, 0.0, 0};
             check(rollmpc_mpc_step(mpc, &in, 1, &out), "rollmpc_mpc_step");
         }
     }
@@ -73,7 +73,7 @@ int main(void) {
     /* one fixed state, the same the Rust test feeds the core directly */
     RollmpcMpc *fresh = NULL;
     check(rollmpc_mpc_new(&veh, &tune, &fresh), "rollmpc_mpc_new");
-    RollmpcMpcInput fixed = {22.0, -0.4, 0.35, 0.07, 0.05, 0.06, {100, 100, 100, 100}, {0, 0, 0, 0}, 0.0, 0};
+    RollmpcMpcInput fixed = {22.0, -0.4, 0.35, 0.07, 0.05, 0.06, {100, 100, 100, 100}, {0, 0, 0, 0}, 0.0, 0, 0.0, 0};
     check(rollmpc_mpc_step(fresh, &fixed, 1, &out), "rollmpc_mpc_step");
     for (int w = 0; w < 4; w++) printf("fixed_torque_%d %.17g\n", w, out.torque[w]);
     printf("fixed_slack %.17g\n", out.slack);
@@ -93,7 +93,7 @@ int main(void) {
     enum { N = 2000 };
     static double dt[N];
     for (int k = 0; k < N; k++) {
-        RollmpcMpcInput in = {22.0, -0.4, 0.35 + 1e-4 * (k % 50), 0.07, 0.05, 0.06, {0, 0, 0, 0}, {0, 0, 0, 0}, 0.0, 0};
+        RollmpcMpcInput in = {22.0, -0.4, 0.35 + 1e-4 * (k % 50), 0.07, 0.05, 0.06, {0, 0, 0, 0}, {0, 0, 0, 0}, 0.0, 0, 0.0, 0};
         double t0 = now_s();
         rollmpc_mpc_step(mpc, &in, 0, &out);
         dt[k] = now_s() - t0;

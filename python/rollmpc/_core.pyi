@@ -80,6 +80,7 @@ class RolloverMpc:
         brake_torque: Sequence[float] | Arr | None = None,
         strict: bool = True,
         lateral_accel: float | None = None,
+        longitudinal_accel: float | None = None,
     ) -> MpcOutput:
         """One controller sample (SI). In a control loop pass every argument by position:
         keywords are matched by name as strings, 5-8 µs a call after other work on a slow VM

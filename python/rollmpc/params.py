@@ -150,9 +150,11 @@ class MpcTuning(TomlMixin):
     current RI) its torque may use, e.g. rear 0.5 leaves its tyres √(1 − κ²) = 87 % of their
     lateral grip (0: no cap on that axle; a car's wheel-slip control does this job, docs/theory.md
     §11);
-    ri_constraint: what eq. 20 bounds, "car" (default: the whole car's RI, the paper's) or
-    "axle" (each axle's RI with the torques' longitudinal load transfer; docs/theory.md "Wheel
-    lift per axle" says why it is not the default); ri_output: "eq16" (default), "suspension" or
+    ri_constraint: what eq. 20 bounds, "car" (default: the whole car's RI, the paper's),
+    "axle" (each axle's RI with the torques' longitudinal load transfer) or "axle_measured"
+    (each axle's RI with the load transfer of the measured a_x, ``step(...,
+    longitudinal_accel=...)``, which ``simulate`` passes; docs/theory.md "Wheel lift per axle"
+    says why neither is the default); ri_output: "eq16" (default), "suspension" or
     "load_transfer" (λ·eq. 16 + (1 − λ)·suspension, λ = ``VehicleParams.ri_direct_share``);
     actuators: the layout the torques act through, "in_wheel_awd_brakes" (default: the paper's four
     motors and the car's hydraulic brakes), "in_wheel_awd" (the motors only, the paper's), "brakes" (four hydraulic brakes: the driver's torque stays, the controller only takes

@@ -22,7 +22,10 @@
 //! `RiConstraint::Axle` two pairs per step, one per axle: axle a carries the share χ_a of the
 //! lateral load transfer y·m·g and the load F_a = m·g·L_other/L ∓ h·ΣT/(L·R_e) (the torques'
 //! longitudinal load transfer), and χ_a·m·g·|y| ≤ RI_max·F_a divided by χ_a·m·g gives
-//! B = RI_max·L_other/(L·χ_a), s = ±RI_max·h/(L·R_e·χ_a·m·g) (+ front, − rear).
+//! B = RI_max·L_other/(L·χ_a), s = ±RI_max·h/(L·R_e·χ_a·m·g) (+ front, − rear). With
+//! `RiConstraint::AxleMeasured` the same pairs with s = 0 and the load shifted by the measured
+//! longitudinal acceleration a_x instead (`CondensedQp::longitudinal_accel`, constant over the
+//! horizon): B = RI_max·(L_other/L ∓ h·a_x/(L·g))/χ_a (− front, + rear).
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
@@ -129,6 +132,9 @@ pub struct CondensedQp {
     /// `MpcTuning::friction_share_front`): each wheel's torque stays within
     /// [min(T_drv, −cap), max(T_drv, cap)] as well as the motor limits. None: motor limits only.
     pub friction_caps: Option<[f64; 4]>,
+    /// The measured longitudinal acceleration [m/s²] whose load transfer the
+    /// `RiConstraint::AxleMeasured` rows take (0: the static axle loads); unused otherwise.
+    pub longitudinal_accel: f64,
 }
 
 impl CondensedQp {
@@ -137,7 +143,7 @@ impl CondensedQp {
         let n = NU * n_c;
         let n_pairs = match tuning.ri_constraint {
             RiConstraint::Car => n_p,
-            RiConstraint::Axle => 2 * n_p,
+            RiConstraint::Axle | RiConstraint::AxleMeasured => 2 * n_p,
         };
         Self {
             n_p,
@@ -158,6 +164,7 @@ impl CondensedQp {
             diff_bound: 0.0,
             motor_limits: None,
             friction_caps: None,
+            longitudinal_accel: 0.0,
         }
     }
 
@@ -187,9 +194,15 @@ impl CondensedQp {
     }
 
     /// (s, B) of each pair kind: the car's RI, or the front's and the rear's axle RI.
-    fn pair_bounds(veh: &VehicleParams, tune: &MpcTuning) -> [(f64, f64); 2] {
+    fn pair_bounds(veh: &VehicleParams, tune: &MpcTuning, a_x: f64) -> [(f64, f64); 2] {
         match tune.ri_constraint {
             RiConstraint::Car => [(0.0, tune.ri_max); 2],
+            RiConstraint::AxleMeasured => {
+                let l = veh.wheelbase();
+                let (xf, xr) = (veh.chi_front, 1.0 - veh.chi_front);
+                let shift = veh.h_cg * a_x / (l * G);
+                [(0.0, tune.ri_max * (veh.l_r / l - shift) / xf), (0.0, tune.ri_max * (veh.l_f / l + shift) / xr)]
+            }
             RiConstraint::Axle => {
                 let l = veh.wheelbase();
                 let (xf, xr) = (veh.chi_front, 1.0 - veh.chi_front);
@@ -273,7 +286,7 @@ impl CondensedQp {
         self.fill_horizon(&rows, c, model.y0);
 
         // ±y_k + s·ΣT_k − ε_k ≤ B (C.13–C.15; the module's head for s and B).
-        let bounds = Self::pair_bounds(veh, tune);
+        let bounds = Self::pair_bounds(veh, tune, self.longitudinal_accel);
         let np2 = self.n_pairs;
         for p in 0..np2 {
             let k = self.pair_step(p);
@@ -561,6 +574,52 @@ mod tests {
                 let lhs = (az - qp.b[row]) * chi * mg;
                 let direct = chi * mg * sign * y[k] - tune.ri_max * load;
                 assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "pair {p}: {lhs} vs {direct}");
+            }
+        }
+    }
+
+    /// With the measured a_x each axle row, times χ_a·m·g, is that axle's lateral load transfer
+    /// less RI_max times its load shifted by m·a_x·h/L, whatever the torques; at a_x = 0 the
+    /// static split, and the torque-coupled rows (`Axle`) at zero torque equal it.
+    #[test]
+    fn measured_axle_rows_take_the_measured_transfer_not_the_torques() {
+        let veh = VehicleParams { chi_front: 0.62, ..VehicleParams::paper_equinox() };
+        let tune = MpcTuning { ri_constraint: RiConstraint::AxleMeasured, ..MpcTuning::paper_simulation() };
+        let m = continuous_model(&veh, 22.0, -0.4, 0.45, 0.1).unwrap().discretise(tune.ts).unwrap();
+        let x0 = initial_state(&veh, 22.0, -0.4, 0.45, 0.05, 0.2, 0.1);
+        let (l, mg) = (veh.wheelbase(), veh.m * G);
+        let mut z = vec![0.0; NU * tune.n_c];
+        for (j, zj) in z.iter_mut().enumerate() {
+            *zj = if j % NU < 4 { -800.0 + 150.0 * (j % 7) as f64 } else { 0.0 };
+        }
+        for a_x in [-6.0, 0.0, 2.5] {
+            let mut qp = CondensedQp::new(&tune);
+            qp.longitudinal_accel = a_x;
+            qp.update(&veh, &tune, &m, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+            assert_eq!(qp.n_pairs, 2 * tune.n_p);
+            assert!(qp.pair_s.iter().all(|s| *s == 0.0), "the torques must not enter the rows");
+            let mut y = vec![0.0; tune.n_p];
+            qp.predict_into(&z, &mut y);
+            for p in 0..qp.n_pairs {
+                let k = qp.pair_step(p);
+                let shift = veh.m * a_x * veh.h_cg / l;
+                let (chi, load) = if p < tune.n_p {
+                    (veh.chi_front, mg * veh.l_r / l - shift)
+                } else {
+                    (1.0 - veh.chi_front, mg * veh.l_f / l + shift)
+                };
+                for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
+                    let az: f64 = (0..z.len()).map(|j| qp.soft_row(row, j) * z[j]).sum();
+                    let lhs = (az - qp.b[row]) * chi * mg;
+                    let direct = chi * mg * sign * y[k] - tune.ri_max * load;
+                    assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "a_x {a_x}, pair {p}: {lhs} vs {direct}");
+                }
+            }
+            if a_x == 0.0 {
+                let torques = MpcTuning { ri_constraint: RiConstraint::Axle, ..tune };
+                let mut q2 = CondensedQp::new(&torques);
+                q2.update(&veh, &torques, &m, &x0, &[0.0; 4], &[0.0; 5], &[0.0; 4]);
+                assert_eq!(q2.b, qp.b);
             }
         }
     }

@@ -252,11 +252,18 @@ pub enum RiConstraint {
     /// load transfer of the wheel torques: |RI_f|, |RI_r| ≤ RI_max. A wheel lifts when its axle's
     /// RI reaches 1, which the whole car's RI does not see when braking unloads the rear.
     Axle,
+    /// Each axle's own RI as `Axle`, the axle loads shifted by the longitudinal load transfer of
+    /// the *measured* longitudinal acceleration (`MpcInput::longitudinal_accel`: the torques',
+    /// the tyres' cornering drag, the grade), held over the horizon; the torques do not enter
+    /// the rows, so the QP cannot buy rear-axle load with drive torque. Without a measured a_x:
+    /// the static axle loads.
+    AxleMeasured,
 }
 
 choices!(RiConstraint {
     Car = "car",
     Axle = "axle",
+    AxleMeasured = "axle_measured",
 });
 
 /// What the controller's torques act through (its actuator layout).

@@ -73,6 +73,7 @@ fn mpc_step_never_panics() {
                 driver_torque: [f(-5000.0, 5000.0), f(-5000.0, 5000.0), f(-5000.0, 5000.0), f(-5000.0, 5000.0)],
                 brake_torque: [f(-5000.0, 0.0), f(-5000.0, 0.0), f(-5000.0, 0.0), f(-5000.0, 0.0)],
                 lateral_accel: None,
+            longitudinal_accel: None,
             };
             let r = catch_unwind(AssertUnwindSafe(|| mpc.step(&inp).map(|o| o.clone())));
             let out = r.unwrap_or_else(|_| panic!("MPC step panicked on {inp:?}"));

@@ -110,6 +110,7 @@ fn mpc_step_allocations() {
         driver_torque: [100.0; 4],
         brake_torque: [0.0; 4],
         lateral_accel: None,
+            longitudinal_accel: None,
     };
     for kind in [SolverKind::Dense, SolverKind::ActiveSet] {
         let mut mpc = RolloverMpc::new(veh, MpcTuning { solver: kind, ..tune }).unwrap();

@@ -106,6 +106,12 @@ enum RollmpcRiConstraint
   // load transfer of the wheel torques: |RI_f|, |RI_r| ≤ RI_max. A wheel lifts when its axle's
   // RI reaches 1, which the whole car's RI does not see when braking unloads the rear.
   ROLLMPC_RI_CONSTRAINT_AXLE,
+  // Each axle's own RI as `Axle`, the axle loads shifted by the longitudinal load transfer of
+  // the *measured* longitudinal acceleration (`MpcInput::longitudinal_accel`: the torques',
+  // the tyres' cornering drag, the grade), held over the horizon; the torques do not enter
+  // the rows, so the QP cannot buy rear-axle load with drive torque. Without a measured a_x:
+  // the static axle loads.
+  ROLLMPC_RI_CONSTRAINT_AXLE_MEASURED,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -337,7 +343,9 @@ typedef struct RollmpcEstimatorTuning {
 } RollmpcEstimatorTuning;
 
 // One MPC sample (SI), as `RolloverMpc.step`: wheel order fl, fr, rl, rr; brake_torque ≤ 0;
-// `lateral_accel` (measured a_y) is used only when `has_lateral_accel` is 1.
+// `lateral_accel` (measured a_y) is used only when `has_lateral_accel` is 1,
+// `longitudinal_accel` (measured a_x, for `ROLLMPC_RI_CONSTRAINT_AXLE_MEASURED`) only when
+// `has_longitudinal_accel` is 1.
 typedef struct RollmpcMpcInput {
   double u;
   double v;
@@ -349,6 +357,8 @@ typedef struct RollmpcMpcInput {
   double brake_torque[4];
   double lateral_accel;
   int32_t has_lateral_accel;
+  double longitudinal_accel;
+  int32_t has_longitudinal_accel;
 } RollmpcMpcInput;
 
 // What one MPC sample did; the whole predicted RI via `rollmpc_mpc_ri_predicted`.

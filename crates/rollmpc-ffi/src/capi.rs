@@ -76,7 +76,9 @@ pub use rollcore::{EstimatorTuning as RollmpcEstimatorTuning, MpcTuning as Rollm
 pub use rollcore::EstimatorInput as RollmpcEstimatorInput;
 
 /// One MPC sample (SI), as `RolloverMpc.step`: wheel order fl, fr, rl, rr; brake_torque ≤ 0;
-/// `lateral_accel` (measured a_y) is used only when `has_lateral_accel` is 1.
+/// `lateral_accel` (measured a_y) is used only when `has_lateral_accel` is 1,
+/// `longitudinal_accel` (measured a_x, for `ROLLMPC_RI_CONSTRAINT_AXLE_MEASURED`) only when
+/// `has_longitudinal_accel` is 1.
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct RollmpcMpcInput {
@@ -90,6 +92,8 @@ pub struct RollmpcMpcInput {
     pub brake_torque: [f64; 4],
     pub lateral_accel: f64,
     pub has_lateral_accel: i32,
+    pub longitudinal_accel: f64,
+    pub has_longitudinal_accel: i32,
 }
 
 /// What one MPC sample did; the whole predicted RI via `rollmpc_mpc_ri_predicted`.
@@ -311,6 +315,11 @@ pub unsafe extern "C" fn rollmpc_mpc_step(mpc: *mut RollmpcMpc, input: *const Ro
             driver_torque: i.driver_torque,
             brake_torque: i.brake_torque,
             lateral_accel: if flag("has_lateral_accel", i.has_lateral_accel)? { Some(i.lateral_accel) } else { None },
+            longitudinal_accel: if flag("has_longitudinal_accel", i.has_longitudinal_accel)? {
+                Some(i.longitudinal_accel)
+            } else {
+                None
+            },
         };
         let res = if strict != 0 { m.inner.step(&inp)? } else { m.inner.step_tolerant(&inp) };
         let (ri_predicted_first, ri_predicted_peak) = ri_summary(res);
@@ -551,7 +560,7 @@ mod tests {
             t.actuators = Actuators::Brakes;
             assert_eq!(rollmpc_mpc_new(&v, &t, &mut h), ROLLMPC_OK);
             assert_eq!(last_error(), "");
-            let mut inp = RollmpcMpcInput { u: 20.0, v: 0.0, yaw_rate: 0.3, roll: 0.05, roll_rate: 0.1, steer: 0.05, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: 0.0, has_lateral_accel: 0 };
+            let mut inp = RollmpcMpcInput { u: 20.0, v: 0.0, yaw_rate: 0.3, roll: 0.05, roll_rate: 0.1, steer: 0.05, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: 0.0, has_lateral_accel: 0, longitudinal_accel: 0.0, has_longitudinal_accel: 0 };
             let mut out = std::mem::zeroed::<RollmpcMpcOutput>();
             assert_eq!(rollmpc_mpc_step(h, &inp, 1, &mut out), ROLLMPC_OK);
             assert_eq!(out.status, ROLLMPC_STATUS_SOLVED);

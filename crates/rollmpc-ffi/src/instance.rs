@@ -259,6 +259,8 @@ impl Instance {
                 driver_torque: [x[IN_DRIVER_TORQUE], x[IN_DRIVER_TORQUE + 1], x[IN_DRIVER_TORQUE + 2], x[IN_DRIVER_TORQUE + 3]],
                 brake_torque: [0.0; 4],
                 lateral_accel: if self.params.mpc.estimate_friction { Some(x[IN_A_Y]) } else { None },
+                // the FMU has no accelerometer a_x input: the INS's u̇ less the kinematic v·r
+                longitudinal_accel: Some(x[IN_U_DOT] - x[IN_V] * x[IN_YAW_RATE]),
             });
             for w in 0..4 {
                 self.real_out[OUT_TORQUE + w] = out.torque[w];

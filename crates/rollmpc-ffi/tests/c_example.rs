@@ -69,7 +69,7 @@ fn c_example_runs_and_agrees_with_the_core() {
     // the fixed state, bit for bit as the core gives it
     let mut mpc = RolloverMpc::new(VehicleParams::paper_equinox(), MpcTuning::paper_simulation()).unwrap();
     let out = mpc
-        .step(&MpcInput { u: 22.0, v: -0.4, yaw_rate: 0.35, roll: 0.07, roll_rate: 0.05, steer: 0.06, driver_torque: [100.0; 4], brake_torque: [0.0; 4], lateral_accel: None })
+        .step(&MpcInput { u: 22.0, v: -0.4, yaw_rate: 0.35, roll: 0.07, roll_rate: 0.05, steer: 0.06, driver_torque: [100.0; 4], brake_torque: [0.0; 4], lateral_accel: None, longitudinal_accel: None })
         .unwrap();
     for w in 0..4 {
         assert_eq!(kv[&format!("fixed_torque_{w}")].parse::<f64>().unwrap(), out.torque[w], "wheel {w}");

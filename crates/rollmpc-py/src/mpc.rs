@@ -95,10 +95,13 @@ impl PyRolloverMpc {
     /// none (arrays of the wrong length or type still raise: they are programming errors).
     /// lateral_accel: the accelerometer's a_y as measured (with g·sin φ) [m/s²]; when given,
     /// the brush tyre's peak friction is estimated online (see `friction_estimate`).
+    /// longitudinal_accel: the accelerometer's a_x as measured [m/s²]; with
+    /// ri_constraint="axle" the axle rows take the longitudinal load transfer the applied
+    /// torques do not explain from it (docs/theory.md §11, "Roll-over index").
     /// In a control loop pass every argument by position: keywords are matched by name as
     /// strings, which costs about as much as the binding's own conversions
     /// (`python benches/python_step.py --call-forms` compares the two in one run).
-    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true, lateral_accel=None))]
+    #[pyo3(signature = (u, v, yaw_rate, roll, roll_rate, steer, driver_torque, brake_torque=None, strict=true, lateral_accel=None, longitudinal_accel=None))]
     #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
@@ -113,6 +116,7 @@ impl PyRolloverMpc {
         brake_torque: Option<&Bound<'_, PyAny>>,
         strict: bool,
         lateral_accel: Option<f64>,
+        longitudinal_accel: Option<f64>,
     ) -> PyResult<PyMpcOutput> {
         let inp = MpcInput {
             u,
@@ -127,6 +131,7 @@ impl PyRolloverMpc {
                 _ => [0.0; 4],
             },
             lateral_accel,
+            longitudinal_accel,
         };
         let inner = &mut self.inner;
         // The GIL is released when the step is long: the interior point or clarabel as the first

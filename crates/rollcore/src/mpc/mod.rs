@@ -35,6 +35,11 @@ pub struct MpcInput {
     /// (`crate::friction`); None keeps the tuning's μ, and so does a non-finite value or one
     /// beyond ±`MAX_ACCEL` (that sample is skipped; the step does not fail for it).
     pub lateral_accel: Option<f64>,
+    /// The accelerometer's longitudinal acceleration as measured [m/s²]. The
+    /// `RiConstraint::AxleMeasured` rows take the longitudinal load transfer from it; None, a
+    /// non-finite value or one beyond ±`MAX_ACCEL`: the static axle loads (that sample only;
+    /// the step does not fail for it). The other constraints do not use it.
+    pub longitudinal_accel: Option<f64>,
 }
 
 /// What the step did.
@@ -340,6 +345,7 @@ impl RolloverMpc {
         let prev = self.prev.unwrap_or(drv_move);
         let applied: f64 = prev[..4].iter().sum();
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
+        self.qp.longitudinal_accel = inp.longitudinal_accel.filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL).unwrap_or(0.0);
         self.qp.update(&self.veh, &self.tune, model, &x0, &drv, &prev, &inp.brake_torque);
         // the first choice, then the dense interior point, then clarabel
         let chain: &[SolverKind] = match self.tune.solver {
@@ -424,6 +430,7 @@ mod tests {
             driver_torque: [100.0; 4],
             brake_torque: [0.0; 4],
             lateral_accel: None,
+            longitudinal_accel: None,
         }
     }
 
@@ -514,6 +521,7 @@ mod fallback_tests {
             driver_torque: [0.0; 4],
             brake_torque: [0.0; 4],
             lateral_accel: None,
+            longitudinal_accel: None,
         }
     }
 
@@ -573,11 +581,32 @@ mod tolerant_tests {
         let veh = VehicleParams::paper_equinox();
         let tune = MpcTuning { estimate_friction: true, tyre_model: TyreModel::Brush, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, tune).unwrap();
-        let mut inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: Some(f64::NAN) };
+        let mut inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: Some(f64::NAN), longitudinal_accel: None };
         assert_eq!(mpc.step(&inp).unwrap().status, MpcStatus::Solved);
         inp.lateral_accel = Some(1e9);
         assert_eq!(mpc.step(&inp).unwrap().status, MpcStatus::Solved);
         assert_eq!(mpc.friction_estimate(), (tune.mu, tune.mu));
+    }
+
+    /// The measured a_x reaches the axle rows: braking (a_x < 0) unloads the rear, so the plan
+    /// differs from the static split's; a broken sample is the static split, never an error.
+    #[test]
+    fn the_measured_longitudinal_accel_moves_the_axle_rows() {
+        let veh = VehicleParams::paper_equinox();
+        let tune = MpcTuning { ri_constraint: crate::params::RiConstraint::AxleMeasured, ..MpcTuning::paper_simulation() };
+        let plan = |a_x: Option<f64>| {
+            let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+            let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None, longitudinal_accel: a_x };
+            let out = mpc.step(&inp).unwrap();
+            assert_eq!(out.status, MpcStatus::Solved);
+            out.torque
+        };
+        let still = plan(None);
+        assert_eq!(plan(Some(0.0)), still);
+        assert_eq!(plan(Some(f64::NAN)), still);
+        assert_eq!(plan(Some(1e9)), still);
+        let braking = plan(Some(-6.0));
+        assert!(braking.iter().zip(&still).any(|(a, b)| (a - b).abs() > 1.0), "{braking:?} vs {still:?}");
     }
 
     #[test]
@@ -586,7 +615,7 @@ mod tolerant_tests {
         let motors_only = MpcTuning { actuators: crate::params::Actuators::InWheelAwd, ..MpcTuning::paper_simulation() };
         let mut mpc = RolloverMpc::new(veh, motors_only).unwrap();
         mpc.set_motor_limits([0.0, -1800.0, -1800.0, -1800.0], [0.0, 1800.0, 1800.0, 1800.0]).unwrap();
-        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None };
+        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.45, roll: 0.12, roll_rate: 0.0, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None, longitudinal_accel: None };
         let out = mpc.step(&inp).unwrap();
         assert_eq!(out.status, MpcStatus::Solved);
         assert_eq!(out.torque[0], 0.0);

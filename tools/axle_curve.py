@@ -1,0 +1,131 @@
+"""Each axle's lateral force curve as the car shows it in a SISM, and the brush curve through it.
+
+    python tools/axle_curve.py equinox commonroad_bmw_320i [--run] [--workers 2]
+
+Runs the slowly increasing steer (50 mph, 13.5°/s of handwheel, uncontrolled) on each plant and,
+up to the first lifted wheel, takes each axle's lateral force from the quasi-steady balance of the
+whole car (F_f + F_r = m·a_y, L_f·F_f − L_r·F_r = I_z·ṙ; the derived model's m, L_f, L_r, I_z)
+against its kinematic slip angle (α_f = δ − atan((v + L_f·r)/u), α_r = −atan((v − L_r·r)/u)).
+Through those points it fits the axle brush curve of the prediction model (docs/theory.md §11, "The
+brush tyre option": initial slope C, peak μ·F_z at the static axle load) by least squares, and
+prints it beside the derived model's C_α. `slip reached / α_sl` says how far up the curve the
+car went before a wheel lifted (α_sl = 3·μ·F_z/C, where the brush saturates): near 1 the peak is
+measured, well below it μ is an extrapolation.
+
+`--run` then runs the default controller with the brush tyre on that curve (the derived model with
+C_αf, C_αr replaced, MpcTuning.mu the mean of the two axles' μ) over the validation matrix's cells
+of those plants (three maneuvers, two speeds) and prints each cell's peak true RI, time with a wheel
+lifted and yaw-rate loss, and the targets' figures (`validation.targets`): how the controller
+does when its tyre is the car's. docs/theory.md §11 ("Where the over-prediction comes from")
+quotes it.
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from rollmpc.loop.simulate import simulate
+from rollmpc.studies import validation as va
+from rollmpc.studies.maneuvers import MPH, Sism
+
+G = 9.81
+
+
+def brush(c: float, f_max: float, alpha):
+    """The brush (Fiala) axle force [N] at slip angles alpha [rad] (rollcore's tyre.rs, vectorised)."""
+    a = np.asarray(alpha, dtype=float)
+    a_sl = 3.0 * f_max / c
+    x = np.minimum(np.abs(a), a_sl)
+    f = c * x * (1.0 - x / a_sl + x ** 2 / (3.0 * a_sl ** 2))
+    return np.sign(a) * np.where(np.abs(a) < a_sl, f, f_max)
+
+
+def fit_brush(alpha, force, f_z: float, c0: float) -> dict:
+    """(C [N/rad], μ [-]) of the brush curve through (alpha [rad], force [N]) at axle load f_z [N],
+    started from c0 and μ 1; the RMS residual over f_z; the largest |alpha| over α_sl."""
+    alpha, force = np.asarray(alpha, float), np.asarray(force, float)
+    fit = least_squares(lambda p: (brush(p[0] * c0, p[1] * f_z, alpha) - force) / f_z, [1.0, 1.0],
+                        bounds=([0.2, 0.2], [5.0, 3.0]))
+    c, mu = float(fit.x[0] * c0), float(fit.x[1])
+    return {"c": c, "mu": mu, "rms": float(np.sqrt(np.mean(fit.fun ** 2))),
+            "reach": float(np.max(np.abs(alpha)) / (3.0 * mu * f_z / c)), "peak_ratio": float(np.max(np.abs(force)) / f_z)}
+
+
+def axle_curves(plant: str, speed_mph: float = 50.0) -> dict:
+    """The SISM's axle points and their brush fits: {"front": fit, "rear": fit, "lift_t": s or None}."""
+    model = va.controller_model(plant)
+    r = simulate(Sism(speed=speed_mph * MPH), plant=va.plant_spec(plant), controller=False)
+    lifted = np.max(r.lift, axis=1) > va.LIFT_M
+    t_lift = float(r.t[np.argmax(lifted)]) if lifted.any() else None
+    keep = (r.t > 1.0) & (r.t < (t_lift if t_lift is not None else np.inf))
+    m, l_f, l_r, i_z = model.m, model.l_f, model.l_r, model.i_z
+    wb = l_f + l_r
+    r_dot = np.gradient(r.yaw_rate, r.t)
+    f_f = (m * r.a_y * l_r + i_z * r_dot) / wb
+    f_r = (m * r.a_y * l_f - i_z * r_dot) / wb
+    a_f = r.delta - np.arctan((r.v + l_f * r.yaw_rate) / r.u)
+    a_r = -np.arctan((r.v - l_r * r.yaw_rate) / r.u)
+    out = {"lift_t": t_lift, "c_derived": (model.c_alpha_f, model.c_alpha_r)}
+    for axle, f, a, f_z, c0 in (("front", f_f, a_f, m * G * l_r / wb, model.c_alpha_f),
+                                ("rear", f_r, a_r, m * G * l_f / wb, model.c_alpha_r)):
+        sel = keep & (np.abs(a) > 1e-3)
+        out[axle] = fit_brush(a[sel], f[sel], f_z, c0)
+    return out
+
+
+def _run(curves: dict, workers: int) -> None:
+    orig_model, orig_sim = va.controller_model, va.simulate_cell
+
+    def model(name):
+        return orig_model(name).replace(c_alpha_f=curves[name]["front"]["c"], c_alpha_r=curves[name]["rear"]["c"])
+
+    def sim(cell, tune=None):
+        tune = tune or va.tuning(cell.controller)
+        if tune is not None and cell.controller == "default":
+            mu = 0.5 * (curves[cell.plant]["front"]["mu"] + curves[cell.plant]["rear"]["mu"])
+            tune = tune.replace(tyre_model="brush", mu=mu)
+        return orig_sim(cell, tune)
+
+    # the workers fork from this process (rollmpc.pool): they see the replacements
+    va.controller_model, va.simulate_cell = model, sim
+    va.CONTROLLERS = ("off", "default")
+    plants = list(curves)
+    res = va.run(plants, list(va.MANEUVERS), va.default_speeds(plants), workers=workers)
+    print("| plant | maneuver | mph | peak true RI | wheel lifted s | two-inch lift | yaw-rate loss |")
+    print("|---|---|---|---|---|---|---|")
+    for c in res["cells"]:
+        if c["controller"] == "default":
+            loss = c.get("yaw_rate_loss")
+            print(f"| {c['plant']} | {c['maneuver']} | {c['speed_mph']:g} | {c['peak_abs_ri_true']:.3f} | "
+                  f"{c['lifted_wheel_s']:.2f} | {'yes' if c['two_inch_lift'] else 'no'} | "
+                  f"{'—' if loss is None else f'{100 * loss:.0f} %'} |")
+    for lab, m in va.targets(res["cells"]).items():
+        print(lab, "where off lifts:", {k: (round(v, 3) if isinstance(v, float) else v)
+                                         for k, v in m.items() if not isinstance(v, list)})
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("plants", nargs="+", choices=va.all_plant_names())
+    ap.add_argument("--run", action="store_true")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    print("| plant | axle | C_α derived kN/rad | C fitted kN/rad | μ fitted | peak F/F_z | slip reached / α_sl | "
+          "RMS / F_z | first lift s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    curves = {}
+    for p in args.plants:
+        cv = curves[p] = axle_curves(p)
+        for i, axle in enumerate(("front", "rear")):
+            f = cv[axle]
+            lift = "—" if cv["lift_t"] is None else f"{cv['lift_t']:.2f}"
+            print(f"| {p} | {axle} | {cv['c_derived'][i] / 1e3:.0f} | {f['c'] / 1e3:.0f} | {f['mu']:.3f} | "
+                  f"{f['peak_ratio']:.3f} | {f['reach']:.2f} | {f['rms']:.3f} | {lift} |")
+    if args.run:
+        _run(curves, args.workers)
+
+
+if __name__ == "__main__":
+    main()
