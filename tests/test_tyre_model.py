@@ -113,3 +113,46 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     esc_brush = gaps("commonroad_ford_escort", "fishhook", 50.0, base.replace(tyre_model="brush"))
     assert 0.16 < esc_lin["last_median"] < 0.22 and abs(esc_lin["output_map_median"]) < 0.02, esc_lin
     assert -0.28 < esc_brush["last_median"] < -0.22 and esc_brush["peak_true_ri"] > 0.99, esc_brush
+
+
+def test_the_brush_fit_recovers_a_curve_and_its_reach():
+    """tools/axle_curve.py's least squares: points of a brush curve give back its C and μ, and
+    the reach says how far up the curve the points went (the tool's own brush beside the
+    textbook polynomial above)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+    from axle_curve import brush as tool_brush, fit_brush
+    c, fz, mu = 1.7e5, 7.5e3, 0.93
+    alpha = np.linspace(-0.02, 0.09, 60)
+    force = np.array([brush(c, mu * fz, a) for a in alpha])
+    np.testing.assert_allclose(tool_brush(c, mu * fz, alpha), force, rtol=1e-12, atol=1e-9)
+    f = fit_brush(alpha, force, fz, 1.2e5)
+    assert f["c"] == pytest.approx(c, rel=1e-6) and f["mu"] == pytest.approx(mu, rel=1e-6) and f["rms"] < 1e-8
+    assert f["reach"] == pytest.approx(0.09 / (3 * mu * fz / c), rel=1e-6)
+
+
+@pytest.mark.slow
+def test_with_the_cars_own_tyre_curve_our_plant_is_held_at_ri_max():
+    """docs/theory.md §11, "With the car's own tyre curve" (`python tools/axle_curve.py equinox
+    commonroad_bmw_320i --run`): our plant's SISM takes its front axle past the brush curve's
+    saturation (reach > 1, μ 0.85–0.95 with the load transfer), the BMW lifts a wheel with its
+    axles at most 0.7 of the way there and their initial slope 30-45 % above the derived C_α; with
+    the brush on our plant's own curve the default holds the 50 mph fishhook at RI_max (0.75–0.85,
+    the linear tyre 0.62)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+    from axle_curve import axle_curves
+    from rollmpc.studies import validation as va
+    ours = axle_curves("equinox")
+    assert ours["lift_t"] is None and ours["front"]["reach"] > 1.0 and 0.85 < ours["front"]["mu"] < 0.95, ours
+    model = va.controller_model("equinox").replace(c_alpha_f=ours["front"]["c"], c_alpha_r=ours["rear"]["c"])
+    tune = va.tuning("default").replace(tyre_model="brush", mu=0.5 * (ours["front"]["mu"] + ours["rear"]["mu"]))
+    r = va.simulate_cell(va.Cell("equinox", "fishhook", 50.0, "default", va.swa_03g("equinox"), None, model), tune)
+    assert 0.75 < np.max(np.abs(r.ri_true)) < 0.85 and not r.two_inch_lift
+    pytest.importorskip("vehiclemodels")
+    bmw = axle_curves("commonroad_bmw_320i")
+    assert bmw["lift_t"] is not None
+    for i, axle in enumerate(("front", "rear")):
+        assert bmw[axle]["reach"] < 0.7 and 1.3 < bmw[axle]["c"] / bmw["c_derived"][i] < 1.45, bmw

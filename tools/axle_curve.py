@@ -1,6 +1,6 @@
 """Each axle's lateral force curve as the car shows it in a SISM, and the brush curve through it.
 
-    python tools/axle_curve.py equinox commonroad_bmw_320i [--run] [--workers 2]
+    python tools/axle_curve.py equinox commonroad_bmw_320i [--run [--derived] [--set FIELD=VALUE]] [--workers 2]
 
 Runs the slowly increasing steer (50 mph, 13.5°/s of handwheel, uncontrolled) on each plant and,
 up to the first lifted wheel, takes each axle's lateral force from the quasi-steady balance of the
@@ -16,19 +16,26 @@ measured, well below it μ is an extrapolation.
 C_αf, C_αr replaced, MpcTuning.mu the mean of the two axles' μ) over the validation matrix's cells
 of those plants (three maneuvers, two speeds) and prints each cell's peak true RI, time with a wheel
 lifted and yaw-rate loss, and the targets' figures (`validation.targets`): how the controller
-does when its tyre is the car's. docs/theory.md §11 ("Where the over-prediction comes from")
-quotes it.
+does when its tyre is the car's. `--derived` runs the same cells with the derived model as it is
+(the default's linear tyre: the baseline); `--set FIELD=VALUE` changes the default's MpcTuning
+further (e.g. `ri_constraint=axle_measured`). docs/theory.md §11 ("With the car's own tyre
+curve") quotes it.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from rollmpc.loop.simulate import simulate
+from rollmpc.params import MpcTuning
 from rollmpc.studies import validation as va
 from rollmpc.studies.maneuvers import MPH, Sism
+
+# the --set parser of the matrix variants (this folder)
+from matrix_variant import _pairs  # noqa: E402
 
 G = 9.81
 
@@ -75,17 +82,21 @@ def axle_curves(plant: str, speed_mph: float = 50.0) -> dict:
     return out
 
 
-def _run(curves: dict, workers: int) -> None:
+def _run(curves: dict, workers: int, derived: bool, changes: dict) -> None:
     orig_model, orig_sim = va.controller_model, va.simulate_cell
 
     def model(name):
+        if derived:
+            return orig_model(name)
         return orig_model(name).replace(c_alpha_f=curves[name]["front"]["c"], c_alpha_r=curves[name]["rear"]["c"])
 
     def sim(cell, tune=None):
         tune = tune or va.tuning(cell.controller)
         if tune is not None and cell.controller == "default":
-            mu = 0.5 * (curves[cell.plant]["front"]["mu"] + curves[cell.plant]["rear"]["mu"])
-            tune = tune.replace(tyre_model="brush", mu=mu)
+            if not derived:
+                mu = 0.5 * (curves[cell.plant]["front"]["mu"] + curves[cell.plant]["rear"]["mu"])
+                tune = tune.replace(tyre_model="brush", mu=mu)
+            tune = tune.replace(**changes)
         return orig_sim(cell, tune)
 
     # the workers fork from this process (rollmpc.pool): they see the replacements
@@ -110,8 +121,11 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("plants", nargs="+", choices=va.all_plant_names())
     ap.add_argument("--run", action="store_true")
+    ap.add_argument("--derived", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
+    changes = _pairs(args.set, "--set", {f.name for f in dataclasses.fields(MpcTuning)})
     print("| plant | axle | C_α derived kN/rad | C fitted kN/rad | μ fitted | peak F/F_z | slip reached / α_sl | "
           "RMS / F_z | first lift s |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -124,7 +138,9 @@ def main(argv=None) -> None:
             print(f"| {p} | {axle} | {cv['c_derived'][i] / 1e3:.0f} | {f['c'] / 1e3:.0f} | {f['mu']:.3f} | "
                   f"{f['peak_ratio']:.3f} | {f['reach']:.2f} | {f['rms']:.3f} | {lift} |")
     if args.run:
-        _run(curves, args.workers)
+        what = "the derived model as it is" if args.derived else "the brush tyre on each plant's curve"
+        print(f"\nThe default with {what}" + "".join(f", {k}={v}" for k, v in changes.items()) + ":")
+        _run(curves, args.workers, args.derived, changes)
 
 
 if __name__ == "__main__":
