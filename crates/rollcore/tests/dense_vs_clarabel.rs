@@ -40,10 +40,17 @@ fn violation(qp: &CondensedQp, z: &[f64]) -> f64 {
 
 #[allow(clippy::too_many_arguments)]
 fn check(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], prev: [f64; 5], brake: [f64; 4]) -> bool {
+    check_at(veh, tune, st, drv, prev, brake, 0.0)
+}
+
+/// `check` with the measured longitudinal acceleration a_x [m/s²] of the `AxleMeasured` rows.
+#[allow(clippy::too_many_arguments)]
+fn check_at(veh: &VehicleParams, tune: &MpcTuning, st: [f64; 6], drv: [f64; 4], prev: [f64; 5], brake: [f64; 4], a_x: f64) -> bool {
     let [u, v, r, roll, rr, d] = st;
     let m = continuous_model(veh, u, v, r, d).unwrap().discretise(tune.ts).unwrap();
     let x0 = initial_state(veh, u, v, r, roll, rr, d);
     let mut qp = CondensedQp::new(tune);
+    qp.longitudinal_accel = a_x;
     qp.update(veh, tune, &m, &x0, &drv, &prev, &brake);
     let mut cl = ClarabelQp::new(tune, &qp).unwrap();
     let mut de = DenseQp::new(&qp, 100);
@@ -134,6 +141,24 @@ fn axle_rows_match_clarabel() {
         let (st, _) = random_state(&mut rng);
         let t = rng.range(-1800.0, 1800.0);
         if check(&veh, &tune, st, [t; 4], [t, t, t, t, 0.0], [0.0; 4]) {
+            active += 1;
+        }
+    }
+    assert!(active > 100, "only {active} cases had an active RI constraint");
+}
+
+/// The axle rows with the measured a_x (no torque term, per-axle bounds that move with a_x):
+/// braking hard and accelerating, the three solvers against clarabel.
+#[test]
+fn measured_axle_rows_match_clarabel() {
+    let veh = VehicleParams { chi_front: 0.6, ..VehicleParams::paper_equinox() };
+    let tune = MpcTuning { ri_constraint: RiConstraint::AxleMeasured, ..MpcTuning::paper_simulation() };
+    let mut rng = Rng(0x3C6EF372FE94F82B);
+    let mut active = 0;
+    for _ in 0..300 {
+        let (st, drv) = random_state(&mut rng);
+        let a_x = rng.range(-8.0, 3.0);
+        if check_at(&veh, &tune, st, drv, [0.0; 5], [0.0; 4], a_x) {
             active += 1;
         }
     }
