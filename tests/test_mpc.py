@@ -5,7 +5,7 @@ import threading
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 import rollmpc
 
@@ -298,6 +298,11 @@ _f = lambda a, b: st.floats(a, b, allow_nan=False)  # noqa: E731
 @given(u=_f(4.0, 40.0), v=_f(-2.0, 2.0), r=_f(-0.8, 0.8), roll=_f(-0.15, 0.15), rr=_f(-0.8, 0.8),
        steer=_f(-0.15, 0.15), drv=st.lists(_f(-900.0, 900.0), min_size=4, max_size=4),
        brake=st.lists(_f(-1500.0, 0.0), min_size=4, max_size=4), lane_change=st.booleans())
+# a state where clarabel, the reference, stops at its reduced accuracy (its torques within 1e-4 N·m
+# of the default solver's, slack 1.2e-8): hypothesis found it
+@example(u=39.0, v=1.8939035454483868, r=0.4925122358754983, roll=0.0, rr=-0.19999999999999996,
+         steer=-0.14881645160342297, drv=[-1.0, 0.0, -800.4259183872957, 0.0],
+         brake=[-1.0, 0.0, -800.4259183872957, 0.0], lane_change=False)
 def test_dense_matches_clarabel_on_random_states(veh, u, v, r, roll, rr, steer, drv, brake, lane_change):
     """Issue 7's checks from Python over 2000 hypothesis states: the default solver itself solves
     (no clarabel fallback), objective within 1e-6 relative of clarabel's, first move within
@@ -305,12 +310,14 @@ def test_dense_matches_clarabel_on_random_states(veh, u, v, r, roll, rr, steer, 
     up to about 0.7 N·m off; hypothesis found 0.56 N·m at u = 34.8 m/s), constraint violation below 1e-7 (SI units, N·m and RI). The absolute floor of the
     objective check is clarabel's own gap tolerance, 1e-8: where nothing binds the optimum is
     about 0 and clarabel stops up to 1e-8 above it (hypothesis found one at 3.8e-9, the dense
-    solver's at 4.3e-10)."""
+    solver's at 4.3e-10). The reference may stop at its reduced accuracy ("almost_solved") on a
+    rare state, as in the Rust twin of this test (crates/rollcore/tests/dense_vs_clarabel.rs): its
+    answer is still held to the tolerances below."""
     t = rollmpc.MpcTuning.paper_double_lane_change() if lane_change else rollmpc.MpcTuning.paper_simulation()
     dense, clar = rollmpc.RolloverMpc(veh, t), rollmpc.RolloverMpc(veh, t.replace(solver="clarabel"))
     a = dense.step(u, v, r, roll, rr, steer, drv, brake)
     b = clar.step(u, v, r, roll, rr, steer, drv, brake)
-    assert a.status == "solved" and b.status == "solved"
+    assert a.status == "solved" and b.status in ("solved", "almost_solved")
     H, g, A, bb, lb, ub = dense.last_qp()
     za, zb = dense.last_solution()[0], clar.last_solution()[0]
     obj = lambda z: 0.5 * z @ H @ z + g @ z  # noqa: E731
