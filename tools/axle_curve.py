@@ -82,20 +82,27 @@ def axle_curves(plant: str, speed_mph: float = 50.0) -> dict:
     return out
 
 
+def curve_model(plant: str, curves: dict | None = None, base=None):
+    """The controller's model on the car's own curve: (``base`` or the derived VehicleParams with
+    C_αf, C_αr the fitted slopes, the MpcTuning changes of the brush on it: μ the two axles' mean).
+    ``curves``: :func:`axle_curves`'s result (run here when not given)."""
+    cv = curves or axle_curves(plant)
+    base = base or va.controller_model(plant)
+    return (base.replace(c_alpha_f=cv["front"]["c"], c_alpha_r=cv["rear"]["c"]),
+            {"tyre_model": "brush", "mu": 0.5 * (cv["front"]["mu"] + cv["rear"]["mu"])})
+
+
 def _run(curves: dict, workers: int, derived: bool, changes: dict) -> None:
     orig_model, orig_sim = va.controller_model, va.simulate_cell
 
     def model(name):
-        if derived:
-            return orig_model(name)
-        return orig_model(name).replace(c_alpha_f=curves[name]["front"]["c"], c_alpha_r=curves[name]["rear"]["c"])
+        return orig_model(name) if derived else curve_model(name, curves[name], orig_model(name))[0]
 
     def sim(cell, tune=None):
         tune = tune or va.tuning(cell.controller)
         if tune is not None and cell.controller == "default":
             if not derived:
-                mu = 0.5 * (curves[cell.plant]["front"]["mu"] + curves[cell.plant]["rear"]["mu"])
-                tune = tune.replace(tyre_model="brush", mu=mu)
+                tune = tune.replace(**curve_model(cell.plant, curves[cell.plant], orig_model(cell.plant))[1])
             tune = tune.replace(**changes)
         return orig_sim(cell, tune)
 

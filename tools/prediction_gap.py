@@ -1,6 +1,6 @@
 """How far the MPC's RI prediction is from what the car then does, over the horizon.
 
-    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default]
+    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default] [--curve]
 
 Runs one cell of the validation matrix (rt sensors, the slip control, the controller's derived
 model), replays the recorded controller inputs through a fresh MPC of the same tuning (the step
@@ -12,7 +12,8 @@ in its window, and the model's RI output map applied to the plant's true state o
 (C·x₀ + y₀ of rollcore's prediction model, ``_core.affine_prediction_model``, at
 ``_core.initial_state`` of the true u, v, r, φ, φ̇, δ: (1 − λ)·k·(k_φ·φ + b_φ·φ̇) + λ·eq. 16 with
 the model's own tyre forces, k = 2/(m_s·g·l_s)) less the true RI: what of the first step's gap
-the output map makes, whatever the prediction of the state. docs/theory.md §11
+the output map makes, whatever the prediction of the state. `--curve`: the controller's model on
+the car's own SISM curve (the brush tyre, `tools/axle_curve.py`), before any `--set`. docs/theory.md §11
 ("Where the over-prediction comes from") quotes it.
 """
 from __future__ import annotations
@@ -25,17 +26,19 @@ import numpy as np
 from rollmpc import _core
 from rollmpc.studies import validation as va
 
-# the --set parser of the matrix variants (this folder)
+# this folder's tools: the --set parser of the matrix variants, the car's own tyre curve
+from axle_curve import curve_model
 from matrix_variant import _value
 
 #: an adjustment [N·m] above which a step counts as the controller acting
 ACTING_NM = 50.0
 
 
-def gaps(plant: str, maneuver: str, speed_mph: float, tune) -> dict:
-    """The figures printed by main(), as a dict (predicted − true, |RI|)."""
-    model = va.controller_model(plant)
-    r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant)), tune)
+def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> dict:
+    """The figures printed by main(), as a dict (predicted − true, |RI|); ``model``: the
+    controller's VehicleParams (default: the plant's derived model)."""
+    model = model or va.controller_model(plant)
+    r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant), None, model), tune)
     mpc = _core.RolloverMpc(model, tune)
     ri = np.abs(r.ri_true)
     rows = []
@@ -73,15 +76,20 @@ def main(argv=None) -> None:
     ap.add_argument("speed_mph", type=float)
     ap.add_argument("--controller", default="default")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    ap.add_argument("--curve", action="store_true")
     args = ap.parse_args(argv)
     tune = va.tuning(args.controller)
     if tune is None:
         sys.exit("--controller: off has no prediction")
+    model = None
+    if args.curve:
+        model, brush = curve_model(args.plant)
+        tune = tune.replace(**brush)
     for item in args.set:
         name, _, text = item.partition("=")
         tune = tune.replace(**{name: _value(text)})
-    g = gaps(args.plant, args.maneuver, args.speed_mph, tune)
-    label = ", ".join(args.set) or "as is"
+    g = gaps(args.plant, args.maneuver, args.speed_mph, tune, model)
+    label = ", ".join((["the car's curve"] if args.curve else []) + args.set) or "as is"
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller} ({label}): peak true RI "
           f"{g['peak_true_ri']:.3f}, {g['acting_steps']} acting steps")
     print(f"  predicted - true |RI|: first step median {g['first_median']:+.3f}; last step median "

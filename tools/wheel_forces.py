@@ -26,7 +26,7 @@ from rollmpc.plants import commonroad as crm
 from rollmpc.studies import validation as va
 
 # this folder's tools
-from axle_curve import axle_curves
+from axle_curve import curve_model
 from matrix_variant import _pairs
 
 
@@ -79,9 +79,8 @@ def main(argv=None) -> None:
     changes = _pairs(args.set, "--set", {f.name for f in dataclasses.fields(MpcTuning)})
     model, tune = va.controller_model(args.plant), va.tuning("default")
     if args.curve:
-        cv = axle_curves(args.plant)
-        model = model.replace(c_alpha_f=cv["front"]["c"], c_alpha_r=cv["rear"]["c"])
-        tune = tune.replace(tyre_model="brush", mu=0.5 * (cv["front"]["mu"] + cv["rear"]["mu"]))
+        model, brush = curve_model(args.plant)
+        tune = tune.replace(**brush)
     tune = tune.replace(**changes)
     r, log = record(args.plant, args.maneuver, args.speed_mph, tune, model)
     lifted = np.flatnonzero(np.max(r.lift, axis=1) > va.LIFT_M)
