@@ -1,5 +1,8 @@
 """The brush tyre of the prediction model and the affine model built on it, against an
 independent numpy/scipy reference (docs/theory.md, "Tyre model of the prediction")."""
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -7,6 +10,8 @@ from scipy.linalg import expm
 import rollmpc
 
 G = 9.81
+# the tools whose printed figures docs/theory.md quotes (prediction_gap, axle_curve)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 
 
 @pytest.fixture
@@ -95,9 +100,6 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     Escort (50 mph fishhook) the linear tyre's last step is 0.19 above and its output map at the
     true state within 0.02 of the car (the derived spring spacing); the brush's last step 0.25
     below, and the car lifts a wheel (peak true RI 1.0). Bounds: the printed medians ± 0.03."""
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from prediction_gap import gaps
     from rollmpc.studies import validation as va
     base = va.tuning("default")
@@ -119,9 +121,6 @@ def test_the_brush_fit_recovers_a_curve_and_its_reach():
     """tools/axle_curve.py's least squares: points of a brush curve give back its C and μ, and
     the reach says how far up the curve the points went (the tool's own brush beside the
     textbook polynomial above)."""
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from axle_curve import brush as tool_brush, fit_brush
     c, fz, mu = 1.7e5, 7.5e3, 0.93
     alpha = np.linspace(-0.02, 0.09, 60)
@@ -140,9 +139,6 @@ def test_with_the_cars_own_tyre_curve_our_plant_is_held_at_ri_max():
     axles at most 0.7 of the way there and their initial slope 30-45 % above the derived C_α; with
     the brush on our plant's own curve the default holds the 50 mph fishhook at RI_max (0.75–0.85,
     the linear tyre 0.62)."""
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from axle_curve import axle_curves
     from rollmpc.studies import validation as va
     ours = axle_curves("equinox")

@@ -34,10 +34,10 @@ from rollmpc.params import MpcTuning
 from rollmpc.studies import validation as va
 from rollmpc.studies.maneuvers import MPH, Sism
 
+from rollmpc.units import G
+
 # the --set parser of the matrix variants (this folder)
 from matrix_variant import _pairs  # noqa: E402
-
-G = 9.81
 
 
 def brush(c: float, f_max: float, alpha):
@@ -90,6 +90,17 @@ def curve_model(plant: str, curves: dict | None = None, base=None):
     base = base or va.controller_model(plant)
     return (base.replace(c_alpha_f=cv["front"]["c"], c_alpha_r=cv["rear"]["c"]),
             {"tyre_model": "brush", "mu": 0.5 * (cv["front"]["mu"] + cv["rear"]["mu"])})
+
+
+def controller_for(plant: str, tune: MpcTuning, curve: bool, sets) -> tuple:
+    """The tools' `--curve` and `--set FIELD=VALUE`: (the controller's VehicleParams, None for
+    the derived model unless ``curve``; ``tune`` on the car's own curve if ``curve``, then with the
+    ``sets`` applied, checked against MpcTuning's fields)."""
+    model = None
+    if curve:
+        model, brush = curve_model(plant)
+        tune = tune.replace(**brush)
+    return model, tune.replace(**_pairs(sets, "--set", {f.name for f in dataclasses.fields(MpcTuning)}))
 
 
 def _run(curves: dict, workers: int, derived: bool, changes: dict) -> None:

@@ -16,18 +16,15 @@ docs/theory.md §11 ("The Escort's inner rear wheel", "With the car's own tyre c
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 
 import numpy as np
 
-from rollmpc.params import MpcTuning
 from rollmpc.studies import validation as va
 from rollmpc.units import G
 
-# this folder's tools: the car's own tyre curve, the --set parser of the matrix variants
-from axle_curve import curve_model
-from matrix_variant import _pairs
+# this folder's tools: the car's own tyre curve and the --set parser of the matrix variants
+from axle_curve import controller_for
 
 
 def axle_rows(plant: str, maneuver: str, speed_mph: float, controller: str = "default", every_s: float = 0.04,
@@ -75,11 +72,7 @@ def main(argv=None) -> None:
     if args.curve or args.set:
         if args.controller != "default":
             sys.exit("--curve, --set: the default controller's model and tuning only")
-        tune = va.tuning("default")
-        if args.curve:
-            model, brush = curve_model(args.plant)
-            tune = tune.replace(**brush)
-        tune = tune.replace(**_pairs(args.set, "--set", {f.name for f in dataclasses.fields(MpcTuning)}))
+        model, tune = controller_for(args.plant, va.tuning("default"), args.curve, args.set)
     static, rows = axle_rows(args.plant, args.maneuver, args.speed_mph, args.controller, tune=tune, model=model)
     label = ", ".join((["the car's curve"] if args.curve else []) + args.set)
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller}{f' ({label})' if label else ''}: static front share "

@@ -26,9 +26,8 @@ import numpy as np
 from rollmpc import _core
 from rollmpc.studies import validation as va
 
-# this folder's tools: the --set parser of the matrix variants, the car's own tyre curve
-from axle_curve import curve_model
-from matrix_variant import _value
+# this folder's tools: the car's own tyre curve and the --set parser of the matrix variants
+from axle_curve import controller_for
 
 #: an adjustment [N·m] above which a step counts as the controller acting
 ACTING_NM = 50.0
@@ -81,13 +80,7 @@ def main(argv=None) -> None:
     tune = va.tuning(args.controller)
     if tune is None:
         sys.exit("--controller: off has no prediction")
-    model = None
-    if args.curve:
-        model, brush = curve_model(args.plant)
-        tune = tune.replace(**brush)
-    for item in args.set:
-        name, _, text = item.partition("=")
-        tune = tune.replace(**{name: _value(text)})
+    model, tune = controller_for(args.plant, tune, args.curve, args.set)
     g = gaps(args.plant, args.maneuver, args.speed_mph, tune, model)
     label = ", ".join((["the car's curve"] if args.curve else []) + args.set) or "as is"
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller} ({label}): peak true RI "

@@ -15,7 +15,6 @@ m against the car's a_x. docs/theory.md §11 ("With the car's own tyre curve") q
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 
@@ -26,8 +25,7 @@ from rollmpc.plants import commonroad as crm
 from rollmpc.studies import validation as va
 
 # this folder's tools
-from axle_curve import curve_model
-from matrix_variant import _pairs
+from axle_curve import controller_for
 
 
 def record(plant: str, maneuver: str, speed_mph: float, tune: MpcTuning, model):
@@ -76,12 +74,8 @@ def main(argv=None) -> None:
     ap.add_argument("--curve", action="store_true")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     args = ap.parse_args(argv)
-    changes = _pairs(args.set, "--set", {f.name for f in dataclasses.fields(MpcTuning)})
-    model, tune = va.controller_model(args.plant), va.tuning("default")
-    if args.curve:
-        model, brush = curve_model(args.plant)
-        tune = tune.replace(**brush)
-    tune = tune.replace(**changes)
+    model, tune = controller_for(args.plant, va.tuning("default"), args.curve, args.set)
+    model = model or va.controller_model(args.plant)
     r, log = record(args.plant, args.maneuver, args.speed_mph, tune, model)
     lifted = np.flatnonzero(np.max(r.lift, axis=1) > va.LIFT_M)
     if not len(lifted):
@@ -90,7 +84,7 @@ def main(argv=None) -> None:
     m, r_e = model.m, model.r_e
     times = np.array([entry[0] for entry in log])
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"
-          + "".join(f", {k}={v}" for k, v in changes.items()) + f"): first lift t {t_lift:.3f} s; wheels fl, fr, rl, rr")
+          + "".join(f", {item}" for item in args.set) + f"): first lift t {t_lift:.3f} s; wheels fl, fr, rl, rr")
     for t in t_lift + np.arange(-0.1, 0.051, 0.05):
         j = int(np.argmin(np.abs(times - t)))
         tt, fx, fy, out = log[j]
