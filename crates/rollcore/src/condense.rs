@@ -539,6 +539,17 @@ mod tests {
         }
     }
 
+    /// Both rows of axle pair `p` at plan `z`, times χ_a·m·g (`chi_mg`), are ±(that axle's lateral
+    /// load transfer χ_a·m·g·y_k) less RI_max times its load (`allowed`), to 1e-9 relative.
+    fn assert_pair_is_axle_transfer(qp: &CondensedQp, z: &[f64], y_k: f64, p: usize, chi_mg: f64, allowed: f64) {
+        for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
+            let az: f64 = (0..z.len()).map(|j| qp.soft_row(row, j) * z[j]).sum();
+            let lhs = (az - qp.b[row]) * chi_mg;
+            let direct = chi_mg * sign * y_k - allowed;
+            assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "pair {p}, row {row}: {lhs} vs {direct}");
+        }
+    }
+
     /// Each axle row, times χ_a·m·g, is that axle's lateral load transfer less RI_max times its
     /// load, the load computed here directly from the static split and the torques' transfer.
     #[test]
@@ -569,12 +580,7 @@ mod tests {
             } else {
                 (1.0 - veh.chi_front, mg * veh.l_f / l + veh.h_cg * sum_t / (l * veh.r_e))
             };
-            for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
-                let az: f64 = (0..z.len()).map(|j| qp.soft_row(row, j) * z[j]).sum();
-                let lhs = (az - qp.b[row]) * chi * mg;
-                let direct = chi * mg * sign * y[k] - tune.ri_max * load;
-                assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "pair {p}: {lhs} vs {direct}");
-            }
+            assert_pair_is_axle_transfer(&qp, &z, y[k], p, chi * mg, tune.ri_max * load);
         }
     }
 
@@ -608,12 +614,7 @@ mod tests {
                 } else {
                     (1.0 - veh.chi_front, mg * veh.l_f / l + shift)
                 };
-                for (row, sign) in [(p, 1.0), (qp.n_pairs + p, -1.0)] {
-                    let az: f64 = (0..z.len()).map(|j| qp.soft_row(row, j) * z[j]).sum();
-                    let lhs = (az - qp.b[row]) * chi * mg;
-                    let direct = chi * mg * sign * y[k] - tune.ri_max * load;
-                    assert!((lhs - direct).abs() <= 1e-9 * direct.abs().max(1.0), "a_x {a_x}, pair {p}: {lhs} vs {direct}");
-                }
+                assert_pair_is_axle_transfer(&qp, &z, y[k], p, chi * mg, tune.ri_max * load);
             }
             if a_x == 0.0 {
                 let torques = MpcTuning { ri_constraint: RiConstraint::Axle, ..tune };

@@ -135,6 +135,12 @@ pub const MAX_ROLL_RATE: f64 = 20.0; // rad/s
 pub const MAX_TORQUE: f64 = 1e5; // N·m
 pub const MAX_ACCEL: f64 = 100.0; // m/s²
 
+/// An optional accelerometer sample the step can use: finite and within ±`MAX_ACCEL`, else
+/// None (the sample is skipped; it never fails the step).
+fn usable_accel(a: Option<f64>) -> Option<f64> {
+    a.filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL)
+}
+
 pub(crate) fn check_torques(field: &'static str, t: &[f64; 4]) -> Result<()> {
     for &x in t {
         input_in(field, x, -MAX_TORQUE, MAX_TORQUE)?;
@@ -327,7 +333,7 @@ impl RolloverMpc {
         self.x0 = x0;
         // an optional input for the friction estimate only: a broken sample is skipped, it never
         // fails the step
-        let a_ok = inp.lateral_accel.filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL);
+        let a_ok = usable_accel(inp.lateral_accel);
         if let (Some(a_sensor), true) = (a_ok, self.tune.estimate_friction) {
             // the torques that acted since the last sample: the last applied move
             let t = self.prev.unwrap_or(drv_move);
@@ -345,7 +351,7 @@ impl RolloverMpc {
         let prev = self.prev.unwrap_or(drv_move);
         let applied: f64 = prev[..4].iter().sum();
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
-        self.qp.longitudinal_accel = inp.longitudinal_accel.filter(|a| a.is_finite() && a.abs() <= MAX_ACCEL).unwrap_or(0.0);
+        self.qp.longitudinal_accel = usable_accel(inp.longitudinal_accel).unwrap_or(0.0);
         self.qp.update(&self.veh, &self.tune, model, &x0, &drv, &prev, &inp.brake_torque);
         // the first choice, then the dense interior point, then clarabel
         let chain: &[SolverKind] = match self.tune.solver {
