@@ -233,3 +233,21 @@ def test_bad_log_sets_are_one_line_naming_the_logs(tmp_path):
     for p in (r,):
         assert p.stderr.count("\n") == 1
     assert not out.exists()
+
+
+def test_the_fast_log_response_is_the_recursion():
+    """The fit's log response (doubling + FFT convolution) is x_{i+1} = A_d x_i + B_d u_i sample by
+    sample, to 1e-12 of the response's scale, for a lightly damped stable system and an input with
+    steps (a step steer's) and noise (a sweep's)."""
+    rng = np.random.default_rng(7)
+    q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    ad = q @ np.diag([0.999, 0.995, -0.9, 0.5, 0.2, 0.0]) @ q.T
+    bd = rng.normal(size=6)
+    u = np.concatenate([np.zeros(50), np.ones(3000), rng.normal(size=2000)])
+    x, xs = np.zeros(6), np.empty((len(u), 6))
+    for i, ui in enumerate(u):
+        xs[i] = x
+        x = ad @ x + bd * ui
+    fast = idf._zoh_response(ad, bd, u)
+    assert fast.shape == xs.shape and np.all(fast[0] == 0.0)
+    assert np.max(np.abs(fast - xs)) <= 1e-12 * np.max(np.abs(xs))

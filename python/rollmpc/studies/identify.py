@@ -284,13 +284,30 @@ def simulate_log(p: dict, base: VehicleParams, log: Log, imu=(0.0, 0.0)) -> np.n
     aug[:ns, :ns], aug[:ns, ns:] = a * dt, b * dt
     e = expm(aug)
     ad, bd = e[:ns, :ns], e[:ns, ns]
-    n = len(log.t)
-    x = np.zeros(ns)
-    xs = np.empty((n, ns))
-    for i, delta in enumerate(log.steer):
-        xs[i] = x
-        x = ad @ x + bd * delta
+    xs = _zoh_response(ad, bd, np.asarray(log.steer, dtype=float))
     return xs @ c.T + np.outer(log.steer, d[:, 0])
+
+
+def _zoh_response(ad: np.ndarray, bd: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The states x_i of x_{i+1} = ad·x_i + bd·u_i from x_0 = 0 (rows: samples), as the
+    convolution of u with the impulse response ad^j·bd. The response by doubling (ad^m times
+    its first m samples gives the next m), the convolution by FFT: the least-squares fit calls
+    this some 400 times per log, where the sample-by-sample recursion in Python took 8 ms a call
+    and this a tenth of it; the two agree to 1e-12 of the response's scale
+    (tests/test_identify.py::test_the_fast_log_response_is_the_recursion)."""
+    from scipy.signal import fftconvolve
+    n = len(u)
+    h = np.empty((n, len(bd)))
+    h[0] = bd
+    m, power = 1, ad
+    while m < n:
+        k = min(m, n - m)
+        h[m:m + k] = h[:k] @ power.T
+        power = power @ power
+        m += k
+    xs = np.zeros_like(h)
+    xs[1:] = fftconvolve(h, u[:, None], axes=0)[:n - 1]
+    return xs
 
 
 def _steady(a_y: np.ndarray, window_s: float = 1.0) -> np.ndarray:
