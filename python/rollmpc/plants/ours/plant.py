@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rollmpc.plants.ours.params import GRAVITY, PlantParams
-from rollmpc.plants.ours.tyre import forces as tyre_forces
+from rollmpc.plants.ours.tyre import forces_of
 
 G = GRAVITY
 NS = 26
@@ -92,6 +92,7 @@ class Plant:
         self.m_u = p.m_u
         self.pos = ((p.l_f, 0.5 * p.w_f), (p.l_f, -0.5 * p.w_f), (-p.l_r, 0.5 * p.w_r), (-p.l_r, -0.5 * p.w_r))
         self.tyres = (p.tyre_front(), p.tyre_front(), p.tyre_rear(), p.tyre_rear())
+        self._tyre_forces = tuple(forces_of(t) for t in self.tyres)
         self.static = p.static_wheel_loads()
 
     # --- physics ---------------------------------------------------------------------------
@@ -225,7 +226,7 @@ class Plant:
             alpha = -math.atan(vy / vref)
             omega = s[IW + i]
             kappa = (omega * p.r_e - vx) / vref
-            fx0, fy0 = tyre_forces(self.tyres[i], alpha, kappa, fz[i])
+            fx0, fy0 = self._tyre_forces[i](alpha, kappa, fz[i])
             targets.append((fx0, fy0, alpha, kappa))
             ds[IFX + i] = vref / p.relax_x * (fx0 - fx_s[i])
             ds[IFY + i] = vref / p.relax_y * (fy0 - fy_s[i])

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 
 @dataclass(frozen=True)
@@ -61,28 +62,46 @@ def cornering_stiffness(p: TyreParams, fz: float) -> float:
 def forces(p: TyreParams, alpha: float, kappa: float, fz: float) -> tuple[float, float]:
     """Steady-state (F_x, F_y) [N] in the wheel frame for slip angle alpha [rad], slip ratio
     kappa [-] and normal load fz [N], combined slip (MF 5.2 weighting functions)."""
-    if fz <= 0.0:
-        return 0.0, 0.0
-    dfz = (fz - p.fz0) / p.fz0
-    # longitudinal, pure
-    cx = p.p_cx1
-    dx = p.mu_x * (1.0 + p.p_dx2 * dfz) * fz
-    kx = fz * (p.p_kx1 + p.p_kx2 * dfz) * math.exp(p.p_kx3 * dfz)
-    bx = kx / (cx * dx)
+    return forces_of(p)(alpha, kappa, fz)
+
+
+@lru_cache(maxsize=256)
+def forces_of(p: TyreParams):
+    """`forces` for one tyre as a function of (alpha, kappa, fz): the coefficients' products
+    that do not depend on the slips or the load taken once, the same IEEE operations in the same
+    order after them (the plant calls this four times per derivative, and the attribute lookups
+    were a third of its cost)."""
+    fz0, mu_x, p_dx2, p_kx1, p_kx2, p_kx3 = p.fz0, p.mu_x, p.p_dx2, p.p_kx1, p.p_kx2, p.p_kx3
+    cx, cy = p.p_cx1, p.p_cy1
     ex = min(p.p_ex1, 1.0)
-    bxk = bx * kappa
-    fx0 = dx * math.sin(cx * math.atan(bxk - ex * (bxk - math.atan(bxk))))
-    # lateral, pure
-    cy = p.p_cy1
-    dy = p.lambda_mu_y * p.mu_y * (1.0 + p.p_dy2 * dfz) * fz
-    ky = cornering_stiffness(p, fz)
-    by = ky / (cy * dy)
-    ey = min(p.p_ey1 + p.p_ey2 * dfz, 1.0)
-    bya = by * alpha
-    fy0 = dy * math.sin(cy * math.atan(bya - ey * (bya - math.atan(bya))))
-    # combined slip: each force is weighted down by the other slip
-    bxa = p.r_bx1 * math.cos(math.atan(p.r_bx2 * kappa))
-    gxa = math.cos(p.r_cx1 * math.atan(bxa * alpha)) / math.cos(p.r_cx1 * math.atan(0.0))
-    byk = p.r_by1 * math.cos(math.atan(p.r_by2 * alpha))
-    gyk = math.cos(p.r_cy1 * math.atan(byk * kappa))
-    return fx0 * gxa, fy0 * gyk
+    lam_mu_y, p_dy2, p_ey1, p_ey2 = p.lambda_mu_y * p.mu_y, p.p_dy2, p.p_ey1, p.p_ey2
+    ky_scale, ky_load = p.lambda_ky * p.p_ky1 * p.fz0, p.p_ky2 * p.fz0
+    r_bx1, r_bx2, r_cx1, r_by1, r_by2, r_cy1 = p.r_bx1, p.r_bx2, p.r_cx1, p.r_by1, p.r_by2, p.r_cy1
+    gxa0 = math.cos(r_cx1 * math.atan(0.0))
+    atan, sin, cos, exp = math.atan, math.sin, math.cos, math.exp
+
+    def of(alpha: float, kappa: float, fz: float) -> tuple[float, float]:
+        if fz <= 0.0:
+            return 0.0, 0.0
+        dfz = (fz - fz0) / fz0
+        # longitudinal, pure
+        dx = mu_x * (1.0 + p_dx2 * dfz) * fz
+        kx = fz * (p_kx1 + p_kx2 * dfz) * exp(p_kx3 * dfz)
+        bx = kx / (cx * dx)
+        bxk = bx * kappa
+        fx0 = dx * sin(cx * atan(bxk - ex * (bxk - atan(bxk))))
+        # lateral, pure (K_yα as cornering_stiffness)
+        dy = lam_mu_y * (1.0 + p_dy2 * dfz) * fz
+        ky = ky_scale * sin(2.0 * atan(fz / ky_load))
+        by = ky / (cy * dy)
+        ey = min(p_ey1 + p_ey2 * dfz, 1.0)
+        bya = by * alpha
+        fy0 = dy * sin(cy * atan(bya - ey * (bya - atan(bya))))
+        # combined slip: each force is weighted down by the other slip
+        bxa = r_bx1 * cos(atan(r_bx2 * kappa))
+        gxa = cos(r_cx1 * atan(bxa * alpha)) / gxa0
+        byk = r_by1 * cos(atan(r_by2 * alpha))
+        gyk = cos(r_cy1 * atan(byk * kappa))
+        return fx0 * gxa, fy0 * gyk
+
+    return of
