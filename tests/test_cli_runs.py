@@ -64,27 +64,6 @@ def test_dlc_and_flick_json(tmp_path):
             assert isinstance(d["cone_hits"], int) and 0 <= d["cone_hits"] <= 40
 
 
-@pytest.mark.slow
-def test_demo_writes_a_report_quickly(tmp_path):
-    t0 = time.time()
-    r = run("demo", "--out", tmp_path / "demo")
-    assert r.returncode == 0, r.stderr
-    assert time.time() - t0 < 180
-    report = (tmp_path / "demo" / "report.md").read_text()
-    assert "| peak_abs_ri_true |" in report and "![" in report
-    assert "report:" in r.stdout
-    # the paper's figures one by one, each with the paper's claim and this run's figure
-    for fig in ("Fig. 4 ", "Fig. 5 ", "Fig. 6–7", "Fig. 8 ", "Fig. 9 ", "Fig. 12", "Fig. 13", "Fig. 14", "Fig. 15",
-                "Fig. 16", "Fig. 17", "Fig. 18", "Fig. 19", "Fig. 20", "Fig. 21"):
-        row = next(line for line in report.splitlines() if line.startswith(f"| {fig}"))
-        assert row.count("|") == 4, row          # three cells: no stray pipe inside a cell
-    assert (tmp_path / "demo" / "run1_path.png").stat().st_size > 5000
-    assert "cone_hits" in report and (tmp_path / "demo" / "demo.json").exists()
-    # the controller-off column does not claim a prediction
-    pred = next(line for line in report.splitlines() if line.startswith("| peak_abs_ri_predicted |"))
-    assert pred.split("|")[2].strip() == "-"
-
-
 def test_without_a_controller_nothing_is_called_predicted(tmp_path):
     r = run("fishhook", "--no-controller", "--speed-mph", 40, "--swa-deg", 150, "--out", tmp_path / "f")
     assert r.returncode == 0, r.stderr

@@ -1,12 +1,15 @@
 """Every figure README.md states in "What it reproduces", read from README.md itself and asserted
 against a run at the precision README prints it (half a unit of its last digit, plus the stated
 slack): a change that moves a figure fails here until the README moves with it. The runs are
-`rollmpc demo`'s (the SISM, then the fishhook at 6.5 × its SWA_0.3g, the lane change and the
-flick, controller off and on, `rt` sensors) and the same three maneuvers with `consumer`
-sensors. The uncontrolled NHTSA pattern is tests/test_calibration.py's."""
+`rollmpc demo`'s, run here once on the command line (the SISM, then the fishhook at 6.5 × its
+SWA_0.3g, the lane change and the flick, controller off and on, `rt` sensors: its demo.json),
+whose report this module checks too, and the same three maneuvers with `consumer` sensors. The
+uncontrolled NHTSA pattern is tests/test_calibration.py's."""
 from __future__ import annotations
 
+import json
 import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +17,7 @@ import pytest
 
 from rollmpc.studies import experiments as ex
 
+from cli_helpers import run_cli
 from figures import SWA_03G_DEG
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("readme_figures")]
@@ -37,22 +41,65 @@ def close(value: float, printed: str, slack: float = 0.0) -> bool:
     return abs(value - float(printed)) <= 0.5 * 10.0**-decimals + slack + 1e-12
 
 
+class Figures:
+    """A run's key figures as `RunResult.key_figures()` gives them (demo.json's are those)."""
+
+    def __init__(self, figures: dict):
+        self._figures = figures
+
+    def key_figures(self) -> dict:
+        return self._figures
+
+
 @pytest.fixture(scope="module")
-def runs():
-    sres = ex.sism()
-    amp = 6.5 * sres.swa
-    out = {"sism": sres, "amp": amp}
-    for sens in ("rt", "consumer"):
-        out[("fishhook", True, sens)] = ex.fishhook(50.0, amp, 1, True, sensors=sens)
-        out[("dlc", True, sens)] = ex.double_lane_change(controller=True, sensors=sens)
-        out[("flick", True, sens)] = ex.flick(controller=True, sensors=sens)
-    out[("dlc", False, "rt")] = ex.double_lane_change(controller=False)
-    out[("flick", False, "rt")] = ex.flick(controller=False)
+def demo(tmp_path_factory):
+    """`rollmpc demo` on the command line: (its CompletedProcess, its output folder, the wall time)."""
+    out = tmp_path_factory.mktemp("demo") / "demo"
+    t0 = time.time()
+    r = run_cli("demo", "--out", out)
+    return r, out, time.time() - t0
+
+
+@pytest.fixture(scope="module")
+def runs(demo):
+    r, out, _ = demo
+    assert r.returncode == 0, r.stderr
+    d = json.loads((out / "demo.json").read_text())
+    fishhook, dlc, flick = (next(v for k, v in d.items() if k.startswith(name))
+                            for name in ("fishhook 50 mph", "double lane change", "flick"))
+    sism = d["sism"]
+    out = {"sism": (np.radians(sism["swa_03g_left_deg"]), np.radians(sism["swa_03g_right_deg"]))}
+    amp = np.radians(sism["swa_fishhook_deg"])
+    for name, runs_of in (("fishhook", fishhook), ("dlc", dlc), ("flick", flick)):
+        for controller, key in ((True, "on"), (False, "off")):
+            out[(name, controller, "rt")] = Figures(runs_of[key])
+    out[("fishhook", True, "consumer")] = ex.fishhook(50.0, amp, 1, True, sensors="consumer")
+    out[("dlc", True, "consumer")] = ex.double_lane_change(controller=True, sensors="consumer")
+    out[("flick", True, "consumer")] = ex.flick(controller=True, sensors="consumer")
     return out
 
 
+def test_demo_writes_a_report_quickly(demo):
+    r, out, wall_s = demo
+    assert r.returncode == 0, r.stderr
+    assert wall_s < 180
+    report = (out / "report.md").read_text()
+    assert "| peak_abs_ri_true |" in report and "![" in report
+    assert "report:" in r.stdout
+    # the paper's figures one by one, each with the paper's claim and this run's figure
+    for fig in ("Fig. 4 ", "Fig. 5 ", "Fig. 6–7", "Fig. 8 ", "Fig. 9 ", "Fig. 12", "Fig. 13", "Fig. 14", "Fig. 15",
+                "Fig. 16", "Fig. 17", "Fig. 18", "Fig. 19", "Fig. 20", "Fig. 21"):
+        row = next(line for line in report.splitlines() if line.startswith(f"| {fig}"))
+        assert row.count("|") == 4, row          # three cells: no stray pipe inside a cell
+    assert (out / "run1_path.png").stat().st_size > 5000
+    assert "cone_hits" in report
+    # the controller-off column does not claim a prediction
+    pred = next(line for line in report.splitlines() if line.startswith("| peak_abs_ri_predicted |"))
+    assert pred.split("|")[2].strip() == "-"
+
+
 def test_sism(runs):
-    left, right = runs["sism"].swa_left, runs["sism"].swa_right
+    left, right = runs["sism"]
     (here,) = row("SWA_0.3g at 50 mph")
     assert here == f"{SWA_03G_DEG:.2f}"  # the other tests' fishhook amplitude (tests/figures.py)
     assert close(np.degrees(left), here) and close(np.degrees(right), here)
