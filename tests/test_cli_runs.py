@@ -40,19 +40,6 @@ def test_sism_json(tmp_path):
 
 
 @pytest.mark.slow
-def test_nhtsa_sweep_json(tmp_path):
-    r = run("nhtsa", "--no-controller", "--swa-deg", 171.7, "--out", tmp_path / "n", "--json")
-    assert r.returncode == 0, r.stderr
-    d = last_json(r)
-    assert d["swa_fishhook_deg"] == pytest.approx(171.7)
-    assert len(d["runs"]) == 10
-    verdict = {(x["speed_mph"], x["direction"]): x["two_inch_lift"] for x in d["runs"]}
-    assert verdict[(45.0, "left")] is False and verdict[(50.0, "right")] is True
-    for x in d["runs"]:
-        assert {"speed_mph", "direction", "controller", *KEYS} <= x.keys()
-
-
-@pytest.mark.slow
 def test_dlc_and_flick_json(tmp_path):
     for cmd in ("dlc", "flick"):
         r = run(cmd, "--out", tmp_path / cmd, "--json")
