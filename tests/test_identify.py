@@ -121,6 +121,34 @@ def test_the_fitted_model_in_the_loop_meets_the_fishhook_target(fits):
     assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.80, kf
 
 
+@pytest.mark.slow
+def test_the_tyre_curve_of_a_measured_sism_is_the_cars(fits):
+    """identify's tyre curve (rollmpc.studies.identify.tyre_curve) from the `rt` SISM log: each
+    axle's brush C within 3 % and μ within 0.02 of the fit through the car's own truth
+    (tools/axle_curve.py, the same SISM without sensors); the front axle measured past its
+    saturation (reach > 1), so μ is measured, not extrapolated. The sweep alone stays in the
+    linear range: no curve, and curve_model says why."""
+    import dataclasses
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+    from axle_curve import axle_curves
+    truth, base, res = fits["equinox"]
+    cv, ref = res.tyre_curve, axle_curves("equinox")
+    assert cv is not None and cv["logs"] == ["sism.csv"]
+    for axle in ("front", "rear"):
+        assert cv[axle]["c"] == pytest.approx(ref[axle]["c"], rel=0.03), (axle, cv[axle], ref[axle])
+        assert abs(cv[axle]["mu"] - ref[axle]["mu"]) <= 0.02, (axle, cv[axle], ref[axle])
+    assert cv["front"]["reach"] > 1.0
+    model, changes = res.curve_model()
+    assert (model.c_alpha_f, model.c_alpha_r) == (cv["front"]["c"], cv["rear"]["c"]) and model.k_phi == res.vehicle.k_phi
+    assert changes == {"tyre_model": "brush", "mu": 0.5 * (cv["front"]["mu"] + cv["rear"]["mu"])}
+    sweep = [lg for lg in res.logs if lg.name != "sism.csv"]
+    assert idf.tyre_curve(sweep, res.vehicle) is None
+    with pytest.raises(ValueError, match="beyond"):
+        dataclasses.replace(res, logs=sweep, tyre_curve=None).curve_model()
+
+
 run = run_cli
 
 
@@ -189,6 +217,9 @@ def test_testlog_then_identify_with_no_flags(tmp_path):
     truth = PlantParams.paper_equinox().prediction_params()
     for field in ("k_phi", "c_alpha_f", "c_alpha_r"):
         assert doc[field] == pytest.approx(getattr(truth, field), rel=0.10), (field, doc[field])
+    # the SISM went beyond the linear range: its tyre curve is in the JSON and the lines
+    cv = doc["tyre_curve"]
+    assert cv["logs"] == ["sism.csv"] and cv["front"]["reach"] > 1.0 and 0.85 < cv["front"]["mu"] < 0.95, cv
 
 
 def _tamper(src_log, dst_log, **plant):

@@ -118,10 +118,10 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
 
 
 def test_the_brush_fit_recovers_a_curve_and_its_reach():
-    """tools/axle_curve.py's least squares: points of a brush curve give back its C and μ, and
-    the reach says how far up the curve the points went (the tool's own brush beside the
-    textbook polynomial above)."""
-    from axle_curve import brush as tool_brush, fit_brush
+    """rollmpc.studies.tyre_curve's least squares (tools/axle_curve.py's, identify's): points of a
+    brush curve give back its C and μ, and the reach says how far up the curve the points went
+    (the module's vectorised brush beside the textbook polynomial above)."""
+    from rollmpc.studies.tyre_curve import brush as tool_brush, fit_brush
     c, fz, mu = 1.7e5, 7.5e3, 0.93
     alpha = np.linspace(-0.02, 0.09, 60)
     force = np.array([brush(c, mu * fz, a) for a in alpha])

@@ -7,7 +7,8 @@ up to the first lifted wheel, takes each axle's lateral force from the quasi-ste
 whole car (F_f + F_r = m·a_y, L_f·F_f − L_r·F_r = I_z·ṙ; the derived model's m, L_f, L_r, I_z)
 against its kinematic slip angle (α_f = δ − atan((v + L_f·r)/u), α_r = −atan((v − L_r·r)/u)).
 Through those points it fits the axle brush curve of the prediction model (docs/theory.md §11, "The
-brush tyre option": initial slope C, peak μ·F_z at the static axle load) by least squares, and
+brush tyre option": initial slope C, peak μ·F_z at the static axle load) by least squares
+(rollmpc.studies.tyre_curve, which `rollmpc identify` uses on measured logs), and
 prints it beside the derived model's C_α. `slip reached / α_sl` says how far up the curve the
 car went before a wheel lifted (α_sl = 3·μ·F_z/C, where the brush saturates): near 1 the peak is
 measured, well below it μ is an extrapolation.
@@ -27,69 +28,34 @@ import argparse
 import dataclasses
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from rollmpc.loop.simulate import simulate
 from rollmpc.params import MpcTuning
+from rollmpc.studies import tyre_curve as tc
 from rollmpc.studies import validation as va
 from rollmpc.studies.maneuvers import MPH, Sism
-
-from rollmpc.units import G
 
 # the --set parser of the matrix variants (this folder)
 from matrix_variant import _pairs  # noqa: E402
 
 
-def brush(c: float, f_max: float, alpha):
-    """The brush (Fiala) axle force [N] at slip angles alpha [rad] (rollcore's tyre.rs, vectorised)."""
-    a = np.asarray(alpha, dtype=float)
-    a_sl = 3.0 * f_max / c
-    x = np.minimum(np.abs(a), a_sl)
-    f = c * x * (1.0 - x / a_sl + x ** 2 / (3.0 * a_sl ** 2))
-    return np.sign(a) * np.where(np.abs(a) < a_sl, f, f_max)
-
-
-def fit_brush(alpha, force, f_z: float, c0: float) -> dict:
-    """(C [N/rad], μ [-]) of the brush curve through (alpha [rad], force [N]) at axle load f_z [N],
-    started from c0 and μ 1; the RMS residual over f_z; the largest |alpha| over α_sl."""
-    alpha, force = np.asarray(alpha, float), np.asarray(force, float)
-    fit = least_squares(lambda p: (brush(p[0] * c0, p[1] * f_z, alpha) - force) / f_z, [1.0, 1.0],
-                        bounds=([0.2, 0.2], [5.0, 3.0]))
-    c, mu = float(fit.x[0] * c0), float(fit.x[1])
-    return {"c": c, "mu": mu, "rms": float(np.sqrt(np.mean(fit.fun ** 2))),
-            "reach": float(np.max(np.abs(alpha)) / (3.0 * mu * f_z / c)), "peak_ratio": float(np.max(np.abs(force)) / f_z)}
-
-
 def axle_curves(plant: str, speed_mph: float = 50.0) -> dict:
-    """The SISM's axle points and their brush fits: {"front": fit, "rear": fit, "lift_t": s or None}."""
+    """The SISM's axle points (the car's truth, up to the first lifted wheel) and their brush
+    fits: {"front": fit, "rear": fit, "lift_t": s or None, "c_derived": (C_αf, C_αr)}."""
     model = va.controller_model(plant)
     r = simulate(Sism(speed=speed_mph * MPH), plant=va.plant_spec(plant), controller=False)
     lifted = np.max(r.lift, axis=1) > va.LIFT_M
     t_lift = float(r.t[np.argmax(lifted)]) if lifted.any() else None
     keep = (r.t > 1.0) & (r.t < (t_lift if t_lift is not None else np.inf))
-    m, l_f, l_r, i_z = model.m, model.l_f, model.l_r, model.i_z
-    wb = l_f + l_r
-    r_dot = np.gradient(r.yaw_rate, r.t)
-    f_f = (m * r.a_y * l_r + i_z * r_dot) / wb
-    f_r = (m * r.a_y * l_f - i_z * r_dot) / wb
-    a_f = r.delta - np.arctan((r.v + l_f * r.yaw_rate) / r.u)
-    a_r = -np.arctan((r.v - l_r * r.yaw_rate) / r.u)
-    out = {"lift_t": t_lift, "c_derived": (model.c_alpha_f, model.c_alpha_r)}
-    for axle, f, a, f_z, c0 in (("front", f_f, a_f, m * G * l_r / wb, model.c_alpha_f),
-                                ("rear", f_r, a_r, m * G * l_f / wb, model.c_alpha_r)):
-        sel = keep & (np.abs(a) > 1e-3)
-        out[axle] = fit_brush(a[sel], f[sel], f_z, c0)
-    return out
+    points = tc.axle_points(model, r.u, r.v, r.yaw_rate, np.gradient(r.yaw_rate, r.t), r.delta, r.a_y)
+    return {"lift_t": t_lift, "c_derived": (model.c_alpha_f, model.c_alpha_r), **tc.fit_axles(model, points, keep)}
 
 
 def curve_model(plant: str, curves: dict | None = None, base=None):
-    """The controller's model on the car's own curve: (``base`` or the derived VehicleParams with
-    C_αf, C_αr the fitted slopes, the MpcTuning changes of the brush on it: μ the two axles' mean).
-    ``curves``: :func:`axle_curves`'s result (run here when not given)."""
-    cv = curves or axle_curves(plant)
-    base = base or va.controller_model(plant)
-    return (base.replace(c_alpha_f=cv["front"]["c"], c_alpha_r=cv["rear"]["c"]),
-            {"tyre_model": "brush", "mu": 0.5 * (cv["front"]["mu"] + cv["rear"]["mu"])})
+    """The controller's model on the car's own curve (:func:`rollmpc.studies.tyre_curve.curve_model`
+    on ``base`` or the derived VehicleParams). ``curves``: :func:`axle_curves`'s result (run here
+    when not given)."""
+    return tc.curve_model(base or va.controller_model(plant), curves or axle_curves(plant))
 
 
 def controller_for(plant: str, tune: MpcTuning, curve: bool, sets) -> tuple:

@@ -98,6 +98,15 @@ def cmd_identify(args) -> int:
         lo, hi = res.ci95[k]
         lines.append(f"  {k:12s} {v:12.6g}   95 % [{lo:.6g}, {hi:.6g}]")
     lines.append(f"  held at the base value (the logs do not determine them): {', '.join(res.held) or 'none'}")
+    cv = res.tyre_curve
+    if cv is None:
+        lines.append("  tyre curve: none (no log goes beyond the linear range; a SISM taken further gives it)")
+    else:
+        lines.append(f"  tyre curve (brush, from {', '.join(cv['logs'])}; "
+                     f"{'peak measured' if cv['mu_measured'] else 'peak extrapolated: the test stayed below it'}):")
+        for axle in ("front", "rear"):
+            f = cv[axle]
+            lines.append(f"    {axle:5s} C {f['c']:10.6g} N/rad   mu {f['mu']:.3f}   slip reached / alpha_sl {f['reach']:.2f}")
     lines.append(f"wrote {out}")
     _emit(args, doc, lines)
     return 0

@@ -102,6 +102,9 @@ class Log:
     # distance ahead of the C.G.) [m] and the car it was recorded on (its setup's plant fields)
     imu: tuple | None = None
     car: dict | None = None
+    # the resampled columns over the whole log, the fit window not applied (t from 0): the tyre
+    # curve's points (tyre_curve) lie beyond the linear range the window keeps
+    whole: dict | None = None
 
 
 def read_log(path) -> Log:
@@ -152,7 +155,7 @@ def read_log(path) -> Log:
         raise ValueError(f"log {path}: no excitation (|a_y| never above {MIN_EXCITATION:.2f} m/s² in the fit window)")
     sl = slice(0, end)
     imu, car = _provenance(path)
-    return Log(name=os.path.basename(path), t=tr[sl] - tr[0], imu=imu, car=car,
+    return Log(name=os.path.basename(path), t=tr[sl] - tr[0], imu=imu, car=car, whole={"t": tr - tr[0], **res},
                **{q: (x[sl] if x is not None else None) for q, x in res.items()})
 
 
@@ -321,6 +324,49 @@ def _steady(a_y: np.ndarray, window_s: float = 1.0) -> np.ndarray:
     return (worst < QUASI_STATIC) & (np.abs(smooth) > 0.5)
 
 
+CURVE_REACH = 0.8   # a tyre curve fitted no further up than this (largest slip over α_sl): its μ extrapolated
+
+
+def tyre_curve(logs, vehicle: VehicleParams) -> dict | None:
+    """Each axle's brush curve (:mod:`rollmpc.studies.tyre_curve`) from the logs that go beyond the
+    linear range (|a| > AY_LIMIT somewhere: a SISM taken far enough), over their whole length up
+    to the peak lateral acceleration (beyond it the car no longer turns steadily) and, where the
+    log has the true RI, before a wheel lifts (|RI| ≥ 0.99). The car's lateral acceleration is
+    u·r + v̇ from the GPS/INS velocity and the gyro (the accelerometer's carries g·sin φ), ṙ the
+    derivative of the gyro's yaw rate, both smoothed over 0.2 s; ``vehicle``'s m, L_f, L_r, I_z
+    give the axle forces. {"front": fit, "rear": fit, "logs": names, "mu_measured": each axle's
+    reach ≥ CURVE_REACH}, or None when no log leaves the linear range."""
+    from rollmpc.studies import tyre_curve as tc
+    k = int(0.2 * RATE_HZ)
+    box = np.ones(k) / k
+    dt = 1.0 / RATE_HZ
+    parts, used = [], []
+    for lg in logs:
+        w = lg.whole
+        if w is None:
+            continue
+        v = np.convolve(w["v"], box, mode="same")
+        r = np.convolve(w["yaw_rate"], box, mode="same")
+        a = w["u"] * r + np.gradient(v, dt)
+        idx = np.arange(len(a))
+        inside = (idx > k) & (idx < len(a) - k)
+        if not np.any(inside & (np.abs(a) > AY_LIMIT)):
+            continue
+        peak = int(np.argmax(np.where(inside, np.abs(a), 0.0)))
+        keep = inside & (idx <= peak) & (np.abs(a) > MIN_EXCITATION)
+        if w.get("ri") is not None:
+            lifted = np.nonzero(np.abs(w["ri"]) >= 0.99)[0]
+            if len(lifted):
+                keep &= idx < lifted[0]
+        parts.append((tc.axle_points(vehicle, w["u"], v, r, np.gradient(r, dt), w["steer"], a), keep))
+        used.append(lg.name)
+    if not parts:
+        return None
+    points = {axle: tuple(np.concatenate([p[axle][j] for p, _ in parts]) for j in (0, 1)) for axle in tc.AXLES}
+    fits = tc.fit_axles(vehicle, points, np.concatenate([keep for _, keep in parts]))
+    return {**fits, "logs": used, "mu_measured": all(fits[a]["reach"] >= CURVE_REACH for a in tc.AXLES)}
+
+
 RELAX0 = 0.4   # m, the start of the relaxation length (a car tyre's is 0.3–0.6 m)
 
 
@@ -405,6 +451,19 @@ class Identification:
     nuisance: dict
     # the accelerometer's mounting the fit used (height above the roll axis, ahead of the C.G.) [m]
     imu: tuple = (0.0, 0.0)
+    # each axle's brush curve from the logs beyond the linear range (tyre_curve), or None
+    tyre_curve: dict | None = None
+
+    def curve_model(self):
+        """The controller on the car's own tyre curve: (the fitted vehicle with C_αf, C_αr the
+        curve's slopes, the MpcTuning changes ``tyre_model="brush"``, ``mu``), e.g.
+        ``simulate(..., controller_model=v, mpc_tuning=tune.replace(**changes))``. ValueError
+        when no log went beyond the linear range."""
+        from rollmpc.studies import tyre_curve as tc
+        if self.tyre_curve is None:
+            raise ValueError(f"tyre_curve: none of the logs ({', '.join(lg.name for lg in self.logs)}) goes beyond "
+                             f"|a_y| {AY_LIMIT:.2f} m/s² (a SISM taken into the tyres' nonlinear range gives it)")
+        return tc.curve_model(self.vehicle, self.tyre_curve)
 
     def model_values(self) -> dict:
         """Every model quantity of the fit (vehicle fields and the nuisance ones)."""
@@ -412,7 +471,8 @@ class Identification:
 
     def to_json(self) -> dict:
         return {**self.fitted, "ci95": self.ci95, "held": self.held, "rms": self.rms, "imu": list(self.imu),
-                "logs": [lg.name for lg in self.logs], "speed_spread": self.speed_spread, "nuisance": self.nuisance}
+                "logs": [lg.name for lg in self.logs], "speed_spread": self.speed_spread, "nuisance": self.nuisance,
+                "tyre_curve": self.tyre_curve}
 
 
 SIGNALS = ("yaw_rate", "v", "roll_rate", "a_y")
@@ -552,7 +612,7 @@ def identify(logs, base: VehicleParams | None = None, imu=None, use_roll: bool =
         rms[lg.name] = {s: float(np.sqrt(np.mean((sim[:, i] - mm[:, i]) ** 2))) for i, s in enumerate(signals)}
     spread = {lg.name: float((np.max(lg.u) - np.min(lg.u)) / np.mean(lg.u)) for lg in logs}
     return Identification(vehicle, fitted, ci, held, rms, logs, spread, {"relaxation_length_m": fitted_p["relax"]},
-                          tuple(imu))
+                          tuple(imu), tyre_curve(logs, vehicle))
 
 
 def write_report(result: Identification, folder, imu=(0.0, 0.0)) -> None:
@@ -569,6 +629,15 @@ def write_report(result: Identification, folder, imu=(0.0, 0.0)) -> None:
         lo, hi = result.ci95[k]
         lines.append(f"| {k} | {v:.6g} | {lo:.6g} – {hi:.6g} |")
     lines += ["", f"Held at the base value (not determined by the logs): {', '.join(result.held) or 'none'}.", ""]
+    cv = result.tyre_curve
+    if cv is not None:
+        lines += ["## Tyre curve", "", f"Each axle's brush curve from {', '.join(cv['logs'])} (beyond the linear range; "
+                  f"the peak {'measured' if cv['mu_measured'] else 'extrapolated: the test stayed below it'}); "
+                  "`Identification.curve_model()` puts it in the controller.", "",
+                  "| axle | C [N/rad] | μ | slip reached / α_sl | RMS / F_z |", "|---|---|---|---|---|"]
+        lines += [f"| {a} | {cv[a]['c']:.6g} | {cv[a]['mu']:.3f} | {cv[a]['reach']:.2f} | {cv[a]['rms']:.3f} |"
+                  for a in ("front", "rear")]
+        lines.append("")
     for i, lg in enumerate(result.logs):
         sim = simulate_log(p, result.vehicle, lg, imu)
         fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
