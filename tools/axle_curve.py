@@ -1,6 +1,6 @@
 """Each axle's lateral force curve as the car shows it in a SISM, and the brush curve through it.
 
-    python tools/axle_curve.py equinox commonroad_bmw_320i [--run [--derived] [--set FIELD=VALUE]] [--workers 2]
+    python tools/axle_curve.py equinox commonroad_bmw_320i [--measured] [--run [--derived] [--set FIELD=VALUE]] [--workers 2]
 
 Runs the slowly increasing steer (50 mph, 13.5°/s of handwheel, uncontrolled) on each plant and,
 up to the first lifted wheel, takes each axle's lateral force from the quasi-steady balance of the
@@ -11,7 +11,9 @@ brush tyre option": initial slope C, peak μ·F_z at the static axle load) by le
 (rollmpc.studies.tyre_curve, which `rollmpc identify` uses on measured logs), and
 prints it beside the derived model's C_α. `slip reached / α_sl` says how far up the curve the
 car went before a wheel lifted (α_sl = 3·μ·F_z/C, where the brush saturates): near 1 the peak is
-measured, well below it μ is an extrapolation.
+measured, well below it μ is an extrapolation. `--measured` takes the curves from what a test
+measures instead of the car's truth: `rollmpc testlog sism` (`rt` sensors) through
+`rollmpc.studies.identify.tyre_curve`, the way `rollmpc identify` reports them.
 
 `--run` then runs the default controller with the brush tyre on that curve (the derived model with
 C_αf, C_αr replaced, MpcTuning.mu the mean of the two axles' μ) over the validation matrix's cells
@@ -49,6 +51,23 @@ def axle_curves(plant: str, speed_mph: float = 50.0) -> dict:
     keep = (r.t > 1.0) & (r.t < (t_lift if t_lift is not None else np.inf))
     points = tc.axle_points(model, r.u, r.v, r.yaw_rate, np.gradient(r.yaw_rate, r.t), r.delta, r.a_y)
     return {"lift_t": t_lift, "c_derived": (model.c_alpha_f, model.c_alpha_r), **tc.fit_axles(model, points, keep)}
+
+
+def measured_curves(plant: str, speed_mph: float = 50.0, sensors: str = "rt", seed: int = 0) -> dict:
+    """The same curves from what a test would measure: `rollmpc testlog sism` on the plant
+    (``sensors``, the log written and read back as a user's) through
+    :func:`rollmpc.studies.identify.tyre_curve` with the derived model, beside the truth's lift."""
+    import tempfile
+    from pathlib import Path
+    from rollmpc.studies import identify as idf
+    model = va.controller_model(plant)
+    run, _ = idf.record("sism", va.plant_spec(plant), sensors, seed=seed, speed=speed_mph * MPH)
+    lifted = np.max(run.lift, axis=1) > va.LIFT_M
+    with tempfile.TemporaryDirectory() as d:
+        run.to_csv(Path(d) / "sism.csv")
+        cv = idf.tyre_curve([idf.read_log(Path(d) / "sism.csv")], model)
+    return {**cv, "lift_t": float(run.t[np.argmax(lifted)]) if lifted.any() else None,
+            "c_derived": (model.c_alpha_f, model.c_alpha_r)}
 
 
 def curve_model(plant: str, curves: dict | None = None, base=None):
@@ -106,6 +125,7 @@ def main(argv=None) -> None:
     ap.add_argument("plants", nargs="+", choices=va.all_plant_names())
     ap.add_argument("--run", action="store_true")
     ap.add_argument("--derived", action="store_true")
+    ap.add_argument("--measured", action="store_true")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
@@ -115,7 +135,7 @@ def main(argv=None) -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     curves = {}
     for p in args.plants:
-        cv = curves[p] = axle_curves(p)
+        cv = curves[p] = measured_curves(p) if args.measured else axle_curves(p)
         for i, axle in enumerate(("front", "rear")):
             f = cv[axle]
             lift = "—" if cv["lift_t"] is None else f"{cv['lift_t']:.2f}"
