@@ -97,6 +97,27 @@ def test_the_axes_label_their_cells():
     assert s["default"]["est_max_worst_cell"] == "p fishhook 40 mph"
 
 
+def test_the_curve_axis_runs_the_default_on_the_cars_curve(monkeypatch):
+    """The "curve" model: one more default cell per maneuver and speed, with the curve's vehicle
+    and the brush's tuning changes, which reach the controller's tuning (and only the default's);
+    an unknown model is a ValueError naming it and the choices."""
+    changes = {"tyre_model": "brush", "mu": 0.9}
+    cs = va.cells(["equinox"], ["fishhook"], {"equinox": [40.0]}, {"equinox": 0.1}, curve={"equinox": ("veh", changes)})
+    assert [(c.controller, c.model_name) for c in cs][-1] == ("default", "curve")
+    assert cs[-1].model == "veh" and dict(cs[-1].tune_changes) == changes
+    assert all(not c.tune_changes for c in cs[:-1])
+    seen = {}
+    monkeypatch.setattr(va, "simulate", lambda *a, **kw: seen.setdefault(kw["controller_model"], kw["mpc_tuning"]))
+    monkeypatch.setattr(va, "sensing", lambda *a: {})
+    model = va.controller_model("equinox").replace(c_alpha_f=1.3e5)
+    va.simulate_cell(va.Cell("equinox", "fishhook", 40.0, "default", 0.1, None, model, None, "rt", "curve",
+                             tuple(changes.items())))
+    assert seen[model].tyre_model == "brush" and seen[model].mu == 0.9
+    assert seen[model].ri_max == va.tuning("default").ri_max        # the rest is the default's
+    with pytest.raises(ValueError, match="unknown controller model 'spline'; known: derived, fitted, curve"):
+        va.run(["equinox"], ["fishhook"], {"equinox": [40.0]}, models=("derived", "spline"))
+
+
 def test_the_matrix_pictures_are_drawn(tmp_path):
     """plot_matrix draws the grid and the scatter from a matrix's cells (hand-made, two plants of
     different speeds, rsc beside the default), and validation.md embeds both."""

@@ -308,8 +308,7 @@ def plot_matrix(res: dict, folder, ri_max: float) -> list:
     speeds = {p: sorted({r["speed_mph"] for r in rows if r["plant"] == p}) for p in plants}
     cols = list(dict.fromkeys((r["maneuver"], speeds[r["plant"]].index(r["speed_mph"])) for r in rows))
     groups = [(c, "derived") for c in dict.fromkeys(r["controller"] for r in rows) if c != "off"]
-    if any(r.get("model") == "fitted" for r in rows):
-        groups.append(("default", "fitted"))
+    groups += [("default", m) for m in ("fitted", "curve") if any(r.get("model") == m for r in rows)]
     groups = [("off", "derived")] + groups
     fig, axes = plt.subplots(1, len(groups), figsize=(2.6 + 1.3 * len(groups), 0.3 * len(plants) + 2.2), sharey=True)
     axes = np.atleast_1d(axes)
@@ -327,7 +326,7 @@ def plot_matrix(res: dict, folder, ri_max: float) -> list:
                 elif r["lifted_wheel_s"] > 0:
                     ax.plot(j, i, "o", mfc="none", mec="k", ms=6, mew=0.9)
         im = ax.imshow(grid, vmin=0.4, vmax=1.0, cmap="viridis", aspect="auto")
-        ax.set_title(ctl if model == "derived" else f"{ctl} [fitted]", fontsize=8)
+        ax.set_title(ctl if model == "derived" else f"{ctl} [{model}]", fontsize=8)
         ax.set_xticks(range(len(cols)))
         ax.set_xticklabels([f"{m.replace('_', ' ')} {('lower', 'higher')[s] if s < 2 else s}" for m, s in cols],
                            rotation=90, fontsize=6)
@@ -339,13 +338,14 @@ def plot_matrix(res: dict, folder, ri_max: float) -> list:
     plt.close(fig)
     off = {key(r): r for r in rows if r["controller"] == "off"}
     fig, ax = plt.subplots(figsize=(6, 4))
-    for ctl, model, mk in (("default", "derived", "o"), ("rsc", "derived", "s"), ("default", "fitted", "^")):
+    for ctl, model, mk in (("default", "derived", "o"), ("rsc", "derived", "s"), ("default", "fitted", "^"),
+                           ("default", "curve", "v")):
         pts = [(r["yaw_rate_loss"] * 100, r["peak_abs_ri_true"]) for r in rows
                if r["controller"] == ctl and r.get("model", "derived") == model
                and off.get(key(r), {}).get("lifted_wheel_s", 0) > 0]
         if pts:
             x, y = np.array(pts).T
-            ax.scatter(x, y, marker=mk, s=14, alpha=0.7, label=ctl if model == "derived" else f"{ctl} [fitted]")
+            ax.scatter(x, y, marker=mk, s=14, alpha=0.7, label=ctl if model == "derived" else f"{ctl} [{model}]")
     ax.axhline(ri_max, color="k", lw=0.7, ls="--")
     ax.set_xlabel("yaw-rate loss against the uncontrolled car [%]")
     ax.set_ylabel("peak true |RI|")

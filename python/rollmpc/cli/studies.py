@@ -109,11 +109,12 @@ def cmd_validate(args) -> int:
     out = _out_dir(args.out, "out/validate")
     models = args.models.split(",") if args.models else ["derived"]
     for m_ in models:
-        if m_ not in ("derived", "fitted"):
-            raise UserError(f"--models: unknown controller model {m_!r}; known: derived, fitted")
+        if m_ not in va.MODELS:
+            raise UserError(f"--models: unknown controller model {m_!r}; known: {', '.join(va.MODELS)}")
     fitting = {p_: True for p_ in plants} if "fitted" in models else None
+    curving = {p_: (None, {}) for p_ in plants} if "curve" in models else None
     n = len(va.cells(plants, mans, speeds, {p_: 0.0 for p_ in plants}, None, layouts, sensors=tuple(sensor_axis),
-                     fitted=fitting))
+                     fitted=fitting, curve=curving))
     bar = _progress("validate", n, False)
     try:
         res = va.run(plants, mans, speeds, workers=args.workers,

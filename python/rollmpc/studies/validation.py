@@ -9,9 +9,11 @@ estimator told its mounting and error budget (``EstimatorTuning.for_sensors``); 
 (``sensors=("rt", "consumer")``) runs the default controller(s) again with each further preset (the
 controller-off runs, sensor-independent for the car, and the paper's controllers once, with the
 first). Every cell reports the roll estimate's RMS and max error against the truth. A
-controller-model axis (``models=("derived", "fitted")``) runs the default controller again with the
-model each plant's own test logs give (:func:`fitted_model`: SISM, sweep and step steers left and
-right, ``rt`` sensors, :func:`rollmpc.studies.identify.identify` from the derived model as the spec sheet).
+controller-model axis (``models=("derived", "fitted", "curve")``) runs the default controller again
+with the model each plant's own test logs give (:func:`fitted_model`: SISM, sweep and step steers
+left and right, ``rt`` sensors, :func:`rollmpc.studies.identify.identify` from the derived model as
+the spec sheet), and with "curve" on the tyre curve its SISM log shows (the brush tyre on each
+axle's measured curve, ``Identification.curve_model``; docs/theory.md §11).
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
 uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
@@ -47,6 +49,9 @@ LIFT_M = 0.001    # m: a wheel higher than this counts as lifted ("a wheel lifte
 # and a torque cut, tuned once on our plant); "default/<layout>" the default on another actuator
 # layout (--layouts).
 CONTROLLERS = ("off", "linear", "brush", "rsc", "default")
+# the controller-model axis: the derived model, the one fitted from the plant's test logs, that one
+# on its measured tyre curve (the module docstring)
+MODELS = ("derived", "fitted", "curve")
 MANEUVERS = ("fishhook", "j_turn", "sine_with_dwell")
 
 
@@ -162,9 +167,11 @@ class Cell:
     slip_control: object = DEFAULT_SLIP_CONTROL
     # the sensor preset (rollmpc.loop.sensors.SensorParams.preset)
     sensors: str = SENSORS
-    # which controller model: "derived" (published numbers / the nominal) or "fitted" (from the
-    # plant's own test logs; then ``model`` carries it)
+    # which controller model: "derived" (published numbers / the nominal), "fitted" (from the
+    # plant's own test logs; then ``model`` carries it) or "curve" (the fitted one on its measured
+    # tyre curve: ``tune_changes`` the MpcTuning fields of the brush on it)
     model_name: str = "derived"
+    tune_changes: tuple = ()
 
 
 def simulate_cell(cell: Cell, tune: MpcTuning | None = None):
@@ -172,6 +179,8 @@ def simulate_cell(cell: Cell, tune: MpcTuning | None = None):
     controller (``tune`` in place of the controller's tuning, for the tools that vary it), sensors,
     controller model and slip control."""
     tune = tune or tuning(cell.controller)
+    if tune is not None and cell.tune_changes:
+        tune = tune.replace(**dict(cell.tune_changes))
     model = cell.model or controller_model(cell.plant)
     return simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
                     controller=tune is not None, mpc_tuning=tune, controller_model=model,
@@ -241,10 +250,12 @@ def controllers(layouts=()) -> tuple:
 
 
 def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None,
-          layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), fitted: dict | None = None) -> list[Cell]:
+          layouts=(), slip_control=DEFAULT_SLIP_CONTROL, sensors=(SENSORS,), fitted: dict | None = None,
+          curve: dict | None = None) -> list[Cell]:
     """Every cell: each controller with the first sensor preset; the default controller (and its
     other layouts) again with each further preset; with ``fitted`` (plant → fitted VehicleParams)
-    the default controller with the first preset and that model."""
+    the default controller with the first preset and that model; with ``curve`` (plant →
+    (VehicleParams, MpcTuning changes), :meth:`Identification.curve_model`) once more on it."""
     custom = custom or {}
     out = []
     for p in plants:
@@ -257,6 +268,11 @@ def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None
                 if fitted and p in fitted:
                     spec = custom.get(p, (None, None))[0]
                     out.append(Cell(p, m, s, "default", swa[p], spec, fitted[p], slip_control, sensors[0], "fitted"))
+                if curve and p in curve:
+                    spec = custom.get(p, (None, None))[0]
+                    model, changes = curve[p]
+                    out.append(Cell(p, m, s, "default", swa[p], spec, model, slip_control, sensors[0], "curve",
+                                    tuple(sorted(changes.items()))))
     return out
 
 
@@ -295,7 +311,10 @@ def fitted_model(name: str, spec=None, seed: int = 0, base=None):
 def _fit_job(job):
     name, spec, base = job
     res = fitted_model(name, spec, base=base)
-    return name, res.vehicle, {"fitted": res.fitted, "held": res.held}
+    curve = res.curve_model() if res.tyre_curve is not None else None
+    return name, res.vehicle, {"fitted": res.fitted, "held": res.held, "curve": curve,
+                               "tyre_curve": {a: {k: res.tyre_curve[a][k] for k in ("c", "mu", "reach")}
+                                              for a in ("front", "rear")} if res.tyre_curve else None}
 
 
 def verdicts(rows: list[dict]) -> list[dict]:
@@ -346,29 +365,34 @@ def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom
     ``slip_control``: every cell's actuator path with this wheel-slip control (default: a car's ABS /
     traction control; None: none, the bare plants); ``sensors``: the sensors axis (presets), the
     first for every controller, the others for the default controller(s); ``models``: with
-    "fitted", each plant's controller from its own test logs too (:func:`fitted_model`);
+    "fitted", each plant's controller from its own test logs too (:func:`fitted_model`), with "curve"
+    on the tyre curve of its SISM log (a plant whose SISM stays linear gets no curve cells);
     ``dask_scheduler``: the fits and the cells on that Dask scheduler instead of the local pool
     (the same rows: every cell is deterministic)."""
     from rollmpc.pool import dask_map
 
     def mapped(fn, jobs, prog=None):
         return dask_map(fn, jobs, dask_scheduler, prog) if dask_scheduler else pool_map(fn, jobs, workers, prog)
+    unknown = [m for m in models if m not in MODELS]
+    if unknown:
+        raise ValueError(f"models: unknown controller model {unknown[0]!r}; known: {', '.join(MODELS)}")
     custom = custom or {}
     swa = {p: swa_03g(p, custom.get(p, (None,))[0]) for p in plants}
     fits = {}
-    if "fitted" in models:
+    if "fitted" in models or "curve" in models:
         jobs = [(p, *custom.get(p, (None, None))) for p in plants]
         for name, vehicle, info in mapped(_fit_job, jobs):
             fits[name] = (vehicle, info)
     todo = cells(plants, maneuvers, speeds, swa, custom, layouts, slip_control, tuple(sensors),
-                 {p: v for p, (v, _) in fits.items()})
+                 {p: v for p, (v, _) in fits.items()} if "fitted" in models else None,
+                 {p: info["curve"] for p, (_, info) in fits.items() if info["curve"]} if "curve" in models else None)
     rows = mapped(run_cell, todo, progress)
     rows = verdicts(rows)
     graded = [r for r in rows if r["controller"] == "default" or r["controller"].startswith("default/")]
     return {"swa_03g_deg": {p: swa[p] / DEG for p in plants}, "cells": rows, "summary": summary(rows),
             "sensors": list(sensors),
             "fitted_models": {p: {"fields": {k: [float(getattr(derived, k)), v] for k, v in info["fitted"].items()},
-                                  "held": info["held"]}
+                                  "held": info["held"], "tyre_curve": info["tyre_curve"]}
                               for p, (_, info) in fits.items()
                               for derived in [custom.get(p, (None, None))[1] or controller_model(p)]},
             "pass": bool(graded) and all(r["pass"] for r in graded),
@@ -383,7 +407,7 @@ def run(plants, maneuvers, speeds: dict, workers: int = 1, progress=None, custom
 
 def label(controller: str, sensors: str, model: str = "derived") -> str:
     """A controller's name in the tables: with its sensor preset where that is not the matrix's
-    first, and "fitted" where its model comes from the plant's test logs."""
+    first, and "fitted" / "curve" where its model comes from the plant's test logs (and its tyre curve)."""
     tags = ([] if sensors == SENSORS else [sensors]) + ([] if model == "derived" else [model])
     return controller + (f" [{', '.join(tags)}]" if tags else "")
 
@@ -552,6 +576,15 @@ def markdown(res: dict, command: str) -> str:
             cellv = [f"{f['fields'][k][0]:.4g} → {f['fields'][k][1]:.4g}" if k in f["fields"] else "—" for k in fields]
             lines.append(f"| {p} | " + " | ".join(cellv) + f" | {', '.join(f['held']) or '—'} |")
         lines.append("")
+        curves = {p: f["tyre_curve"] for p, f in res["fitted_models"].items() if f.get("tyre_curve")}
+        if curves and any(r.get("model") == "curve" for r in res["cells"]):
+            lines += ["Tyre curves (`default [curve]`: the fitted model with the brush tyre on each axle's curve from "
+                      "the SISM log, `Identification.curve_model`; reach below 0.8: μ extrapolated):", "",
+                      "| plant | front C [N/rad] | front μ | front reach | rear C [N/rad] | rear μ | rear reach |",
+                      "|---|---|---|---|---|---|---|"]
+            lines += [f"| {p} | " + " | ".join(f"{c[a]['c']:.4g} | {c[a]['mu']:.3f} | {c[a]['reach']:.2f}"
+                                               for a in ("front", "rear")) + " |" for p, c in curves.items()]
+            lines.append("")
     plants = list(dict.fromkeys(r["plant"] for r in res["cells"]))
     for p in plants:
         lines += [f"## {p} (SWA_0.3g {res['swa_03g_deg'][p]:.2f}°)", "",
