@@ -111,7 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "(default 0.25: in the tyres' linear range, below identify's 0.4 g window)")
     tl.set_defaults(func=cmd_testlog, h_cg=None)
     idp = sub.add_parser("identify", help="fit the prediction model's unknowns (cornering and roll stiffness, roll "
-                                          "damping, h_R, I_xx, l_s) to test logs")
+                                          "damping, h_R, I_xx, l_s) to test logs, and each axle's tyre curve "
+                                          "where a log (a SISM) leaves the linear range")
     idp.add_argument("logs", nargs="+", metavar="LOG.csv")
     idp.add_argument("--base", default=None, metavar="BASE.toml",
                      help="[vehicle]: start and everything not fitted (default the paper's Equinox); its [sensors] "
