@@ -1,6 +1,6 @@
 """How far the MPC's RI prediction is from what the car then does, over the horizon.
 
-    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default] [--curve]
+    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default] [--curve] [--states]
 
 Runs one cell of the validation matrix (rt sensors, the slip control, the controller's derived
 model), replays the recorded controller inputs through a fresh MPC of the same tuning (the step
@@ -13,7 +13,10 @@ in its window, and the model's RI output map applied to the plant's true state o
 ``_core.initial_state`` of the true u, v, r, φ, φ̇, δ: (1 − λ)·k·(k_φ·φ + b_φ·φ̇) + λ·eq. 16 with
 the model's own tyre forces, k = 2/(m_s·g·l_s)) less the true RI: what of the first step's gap
 the output map makes, whatever the prediction of the state. `--curve`: the controller's model on
-the car's own SISM curve (the brush tyre, `tools/axle_curve.py`), before any `--set`. docs/theory.md §11
+the car's own SISM curve (the brush tyre, `tools/axle_curve.py`), before any `--set`. `--states`:
+the frozen model rolled out from the car's true state with the torques the car then got
+(:func:`rollout_gaps`): the model's own error over the horizon in RI, roll and yaw rate, without
+the plan's. docs/theory.md §11
 ("Where the over-prediction comes from") quotes it.
 """
 from __future__ import annotations
@@ -68,6 +71,41 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> dict:
     }
 
 
+def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> dict:
+    """The model's own error over the horizon, without the plan: at each step where the controller
+    acts, the frozen affine model the MPC builds (``_core.affine_prediction_model`` at the car's
+    true state, the steer rate previewed as the step does) rolled out over the horizon with the
+    wheel torques the car then got (commanded motor torque plus hydraulic brake), the slack 0.
+    Medians at the horizon's end of predicted − true: |RI|, |roll| [°], |yaw rate| [rad/s], and
+    the MPC's own |RI| prediction beside it (with its planned torques)."""
+    model = model or va.controller_model(plant)
+    r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant), None, model), tune)
+    mpc = _core.RolloverMpc(model, tune)
+    wheel = r.torque_cmd + (r.brake if r.brake is not None else 0.0)
+    steer_rate = np.gradient(r.delta, r.t)
+    ri = np.abs(r.ri_true)
+    rows = []
+    for t0, inp in zip(r.mpc_t, r.mpc_inputs):
+        out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
+        if np.max(np.abs(out.torque_adjustment)) <= ACTING_NM:
+            continue
+        n = len(out.ri_predicted)
+        i = min(int(np.searchsorted(r.t, t0)), len(r.t) - 1)
+        x = _core.initial_state(model, r.u[i], r.v[i], r.yaw_rate[i], r.roll[i], r.roll_rate[i], r.delta[i])
+        a, b, c, e, y0 = _core.affine_prediction_model(model, tune, r.u[i], r.v[i], r.yaw_rate[i], r.delta[i], x[2],
+                                                       x[3], steer_rate[i] if tune.steer_preview > 0 else 0.0)
+        for k in range(n):
+            j = min(int(np.searchsorted(r.t, t0 + k * tune.ts)), len(r.t) - 1)
+            x = a @ x + b @ np.append(wheel[j], 0.0) + e
+        j = min(int(np.searchsorted(r.t, t0 + n * tune.ts)), len(r.t) - 1)
+        rows.append((abs(float((c @ x)[0]) + y0) - ri[j], np.degrees(abs(x[5]) - abs(r.roll[j])),
+                     abs(x[0]) - abs(r.yaw_rate[j]), abs(out.ri_predicted[-1]) - ri[j]))
+    a_ = np.array(rows).reshape(-1, 4)
+    med = np.median(a_, axis=0) if len(a_) else np.full(4, np.nan)
+    return {"steps": len(a_), "ri": float(med[0]), "roll_deg": float(med[1]), "yaw_rate": float(med[2]),
+            "mpc_ri": float(med[3])}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("plant")
@@ -76,6 +114,7 @@ def main(argv=None) -> None:
     ap.add_argument("--controller", default="default")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument("--curve", action="store_true")
+    ap.add_argument("--states", action="store_true")
     args = ap.parse_args(argv)
     tune = va.tuning(args.controller)
     if tune is None:
@@ -91,6 +130,12 @@ def main(argv=None) -> None:
           f"in that window {g['largest_true']:.3f}")
     print(f"  the model's RI output map at the true state one step ahead - true |RI|: median "
           f"{g['output_map_median']:+.3f}")
+    if args.states:
+        s = rollout_gaps(args.plant, args.maneuver, args.speed_mph, tune, model)
+        print(f"  the frozen model rolled out from the true state with the torques the car got, at the "
+              f"horizon's end, predicted - true (medians over {s['steps']} steps): |RI| {s['ri']:+.3f} (the MPC's "
+              f"own, with its plan: {s['mpc_ri']:+.3f}), |roll| {s['roll_deg']:+.2f} deg, |yaw rate| "
+              f"{s['yaw_rate']:+.3f} rad/s")
 
 
 if __name__ == "__main__":
