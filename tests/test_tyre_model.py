@@ -110,6 +110,13 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     assert 0.04 < lin["output_map_median"] < 0.10, lin
     assert 0.07 < brush["last_median"] < 0.13 and abs(brush["output_map_median"]) < 0.03, brush
     assert abs(still["last_median"] - lin["last_median"]) < 0.03, still
+    # the gap is the model's, not the plan's (`--states`): the frozen model rolled out from the
+    # true state with the torques the car got ends the horizon +0.29 in RI, +1.74° in roll,
+    # +0.13 rad/s in yaw rate above the car, within 0.07 of the MPC's own RI prediction
+    from prediction_gap import rollout_gaps
+    roll = rollout_gaps("equinox", "fishhook", 50.0, base)
+    assert 0.26 < roll["ri"] < 0.32 and 1.5 < roll["roll_deg"] < 2.0 and 0.10 < roll["yaw_rate"] < 0.16, roll
+    assert abs(roll["ri"] - roll["mpc_ri"]) < 0.07, roll
     pytest.importorskip("vehiclemodels")
     esc_lin = gaps("commonroad_ford_escort", "fishhook", 50.0, base)
     esc_brush = gaps("commonroad_ford_escort", "fishhook", 50.0, base.replace(tyre_model="brush"))
