@@ -76,8 +76,9 @@ def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) 
     acts, the frozen affine model the MPC builds (``_core.affine_prediction_model`` at the car's
     true state, the steer rate previewed as the step does) rolled out over the horizon with the
     wheel torques the car then got (commanded motor torque plus hydraulic brake), the slack 0.
-    Medians at the horizon's end of predicted − true: |RI|, |roll| [°], |yaw rate| [rad/s], and
-    the MPC's own |RI| prediction beside it (with its planned torques)."""
+    Medians at the horizon's end of predicted − true: |RI|, |roll| [°], |yaw rate| [rad/s], each
+    axle's |slip angle| [°] (the car's kinematic one, the model's state), and the MPC's own |RI|
+    prediction beside it (with its planned torques)."""
     model = model or va.controller_model(plant)
     r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant), None, model), tune)
     mpc = _core.RolloverMpc(model, tune)
@@ -98,12 +99,15 @@ def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) 
             j = min(int(np.searchsorted(r.t, t0 + k * tune.ts)), len(r.t) - 1)
             x = a @ x + b @ np.append(wheel[j], 0.0) + e
         j = min(int(np.searchsorted(r.t, t0 + n * tune.ts)), len(r.t) - 1)
+        a_f = r.delta[j] - np.arctan((r.v[j] + model.l_f * r.yaw_rate[j]) / r.u[j])
+        a_r = -np.arctan((r.v[j] - model.l_r * r.yaw_rate[j]) / r.u[j])
         rows.append((abs(float((c @ x)[0]) + y0) - ri[j], np.degrees(abs(x[5]) - abs(r.roll[j])),
-                     abs(x[0]) - abs(r.yaw_rate[j]), abs(out.ri_predicted[-1]) - ri[j]))
-    a_ = np.array(rows).reshape(-1, 4)
-    med = np.median(a_, axis=0) if len(a_) else np.full(4, np.nan)
+                     abs(x[0]) - abs(r.yaw_rate[j]), abs(out.ri_predicted[-1]) - ri[j],
+                     np.degrees(abs(x[2]) - abs(a_f)), np.degrees(abs(x[3]) - abs(a_r))))
+    a_ = np.array(rows).reshape(-1, 6)
+    med = np.median(a_, axis=0) if len(a_) else np.full(6, np.nan)
     return {"steps": len(a_), "ri": float(med[0]), "roll_deg": float(med[1]), "yaw_rate": float(med[2]),
-            "mpc_ri": float(med[3])}
+            "mpc_ri": float(med[3]), "alpha_f_deg": float(med[4]), "alpha_r_deg": float(med[5])}
 
 
 def main(argv=None) -> None:
@@ -135,7 +139,8 @@ def main(argv=None) -> None:
         print(f"  the frozen model rolled out from the true state with the torques the car got, at the "
               f"horizon's end, predicted - true (medians over {s['steps']} steps): |RI| {s['ri']:+.3f} (the MPC's "
               f"own, with its plan: {s['mpc_ri']:+.3f}), |roll| {s['roll_deg']:+.2f} deg, |yaw rate| "
-              f"{s['yaw_rate']:+.3f} rad/s")
+              f"{s['yaw_rate']:+.3f} rad/s, |slip angle| front {s['alpha_f_deg']:+.2f} deg, rear {s['alpha_r_deg']:+.2f} deg "
+              f"(the car's kinematic ones)")
 
 
 if __name__ == "__main__":
