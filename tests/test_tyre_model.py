@@ -100,10 +100,11 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     Escort (50 mph fishhook) the linear tyre's last step is 0.19 above and its output map at the
     true state within 0.02 of the car (the derived spring spacing); the brush's last step 0.25
     below, and the car lifts a wheel (peak true RI 1.0). Bounds: the printed medians ± 0.03."""
-    from prediction_gap import gaps
+    from prediction_gap import gaps, replay, rollout_gaps
     from rollmpc.studies import validation as va
     base = va.tuning("default")
-    lin = gaps("equinox", "fishhook", 50.0, base)
+    lin_run = replay("equinox", "fishhook", 50.0, base)
+    lin = gaps("equinox", "fishhook", 50.0, base, replayed=lin_run)
     brush = gaps("equinox", "fishhook", 50.0, base.replace(tyre_model="brush"))
     still = gaps("equinox", "fishhook", 50.0, base.replace(steer_preview=0.0))
     assert 0.32 < lin["last_median"] < 0.38 and 0.04 < lin["first_median"] < 0.10, lin
@@ -113,8 +114,7 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     # the gap is the model's, not the plan's (`--states`): the frozen model rolled out from the
     # true state with the torques the car got ends the horizon +0.29 in RI, +1.74° in roll,
     # +0.13 rad/s in yaw rate above the car, within 0.07 of the MPC's own RI prediction
-    from prediction_gap import rollout_gaps
-    roll = rollout_gaps("equinox", "fishhook", 50.0, base)
+    roll = rollout_gaps("equinox", "fishhook", 50.0, base, replayed=lin_run)
     assert 0.26 < roll["ri"] < 0.32 and 1.5 < roll["roll_deg"] < 2.0 and 0.10 < roll["yaw_rate"] < 0.16, roll
     assert abs(roll["ri"] - roll["mpc_ri"]) < 0.07, roll
     pytest.importorskip("vehiclemodels")

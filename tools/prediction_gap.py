@@ -36,18 +36,30 @@ from axle_curve import controller_for
 ACTING_NM = 50.0
 
 
-def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> dict:
-    """The figures printed by main(), as a dict (predicted − true, |RI|); ``model``: the
-    controller's VehicleParams (default: the plant's derived model)."""
+def replay(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> tuple:
+    """The cell run once with ``tune`` and ``model`` (the controller's VehicleParams; default the
+    plant's derived model), its controller inputs replayed through a fresh MPC: (model, the run,
+    [(t0, MpcOutput) of every step where the controller acts]). :func:`gaps` and
+    :func:`rollout_gaps` read the same replay."""
     model = model or va.controller_model(plant)
     r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant), None, model), tune)
     mpc = _core.RolloverMpc(model, tune)
-    ri = np.abs(r.ri_true)
-    rows = []
+    acting = []
     for t0, inp in zip(r.mpc_t, r.mpc_inputs):
         out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
-        if np.max(np.abs(out.torque_adjustment)) <= ACTING_NM:
-            continue
+        if np.max(np.abs(out.torque_adjustment)) > ACTING_NM:
+            acting.append((t0, out))
+    return model, r, acting
+
+
+def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed=None) -> dict:
+    """The figures printed by main(), as a dict (predicted − true, |RI|); ``model``: the
+    controller's VehicleParams (default: the plant's derived model); ``replayed``: :func:`replay`'s
+    result for these arguments, when the caller has it."""
+    model, r, acting = replayed or replay(plant, maneuver, speed_mph, tune, model)
+    ri = np.abs(r.ri_true)
+    rows = []
+    for t0, out in acting:
         pred = np.abs(np.asarray(out.ri_predicted))
         true = np.interp(t0 + tune.ts * np.arange(1, len(pred) + 1), r.t, ri)
         i = min(int(np.searchsorted(r.t, t0 + tune.ts)), len(r.t) - 1)
@@ -71,25 +83,20 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> dict:
     }
 
 
-def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> dict:
+def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed=None) -> dict:
     """The model's own error over the horizon, without the plan: at each step where the controller
     acts, the frozen affine model the MPC builds (``_core.affine_prediction_model`` at the car's
-    true state, the steer rate previewed as the step does) rolled out over the horizon with the
+    true state; the recorded steer's rate where the tuning previews it) rolled out over the horizon with the
     wheel torques the car then got (commanded motor torque plus hydraulic brake), the slack 0.
     Medians at the horizon's end of predicted − true: |RI|, |roll| [°], |yaw rate| [rad/s], each
     axle's |slip angle| [°] (the car's kinematic one, the model's state), and the MPC's own |RI|
-    prediction beside it (with its planned torques)."""
-    model = model or va.controller_model(plant)
-    r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant), None, model), tune)
-    mpc = _core.RolloverMpc(model, tune)
+    prediction beside it (with its planned torques). ``replayed``: as for :func:`gaps`."""
+    model, r, acting = replayed or replay(plant, maneuver, speed_mph, tune, model)
     wheel = r.torque_cmd + (r.brake if r.brake is not None else 0.0)
     steer_rate = np.gradient(r.delta, r.t)
     ri = np.abs(r.ri_true)
     rows = []
-    for t0, inp in zip(r.mpc_t, r.mpc_inputs):
-        out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
-        if np.max(np.abs(out.torque_adjustment)) <= ACTING_NM:
-            continue
+    for t0, out in acting:
         n = len(out.ri_predicted)
         i = min(int(np.searchsorted(r.t, t0)), len(r.t) - 1)
         x = _core.initial_state(model, r.u[i], r.v[i], r.yaw_rate[i], r.roll[i], r.roll_rate[i], r.delta[i])
@@ -124,7 +131,8 @@ def main(argv=None) -> None:
     if tune is None:
         sys.exit("--controller: off has no prediction")
     model, tune = controller_for(args.plant, tune, args.curve, args.set)
-    g = gaps(args.plant, args.maneuver, args.speed_mph, tune, model)
+    replayed = replay(args.plant, args.maneuver, args.speed_mph, tune, model)
+    g = gaps(args.plant, args.maneuver, args.speed_mph, tune, replayed=replayed)
     label = ", ".join((["the car's curve"] if args.curve else []) + args.set) or "as is"
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller} ({label}): peak true RI "
           f"{g['peak_true_ri']:.3f}, {g['acting_steps']} acting steps")
@@ -135,7 +143,7 @@ def main(argv=None) -> None:
     print(f"  the model's RI output map at the true state one step ahead - true |RI|: median "
           f"{g['output_map_median']:+.3f}")
     if args.states:
-        s = rollout_gaps(args.plant, args.maneuver, args.speed_mph, tune, model)
+        s = rollout_gaps(args.plant, args.maneuver, args.speed_mph, tune, replayed=replayed)
         print(f"  the frozen model rolled out from the true state with the torques the car got, at the "
               f"horizon's end, predicted - true (medians over {s['steps']} steps): |RI| {s['ri']:+.3f} (the MPC's "
               f"own, with its plan: {s['mpc_ri']:+.3f}), |roll| {s['roll_deg']:+.2f} deg, |yaw rate| "
