@@ -313,11 +313,19 @@ def _zoh_response(ad: np.ndarray, bd: np.ndarray, u: np.ndarray) -> np.ndarray:
     return xs
 
 
+SMOOTH_N = int(0.2 * RATE_HZ)   # samples of the 0.2 s moving average the derivatives of measured signals take
+
+
+def _smoothed(x: np.ndarray) -> np.ndarray:
+    """``x`` (a measured signal at RATE_HZ) through the 0.2 s moving average, same length: what its
+    derivative is taken of (the raw derivative is the sensor's noise)."""
+    return np.convolve(x, np.ones(SMOOTH_N) / SMOOTH_N, mode="same")
+
+
 def _steady(a_y: np.ndarray, window_s: float = 1.0) -> np.ndarray:
     """Samples where |da_y/dt| (of a_y smoothed over 0.2 s: the raw derivative is the sensor's
     noise) stayed below QUASI_STATIC over the last ``window_s``, with |a_y| above 0.5 m/s²."""
-    k = int(0.2 * RATE_HZ)
-    smooth = np.convolve(a_y, np.ones(k) / k, mode="same")
+    smooth = _smoothed(a_y)
     rate = np.abs(np.gradient(smooth, 1.0 / RATE_HZ))
     n = max(1, int(window_s * RATE_HZ))
     worst = np.array([rate[max(0, i - n):i + 1].max() for i in range(len(rate))])
@@ -337,16 +345,14 @@ def tyre_curve(logs, vehicle: VehicleParams) -> dict | None:
     give the axle forces. {"front": fit, "rear": fit, "logs": names, "mu_measured": each axle's
     reach ≥ CURVE_REACH}, or None when no log leaves the linear range."""
     from rollmpc.studies import tyre_curve as tc
-    k = int(0.2 * RATE_HZ)
-    box = np.ones(k) / k
+    k = SMOOTH_N
     dt = 1.0 / RATE_HZ
     parts, used = [], []
     for lg in logs:
         w = lg.whole
         if w is None:
             continue
-        v = np.convolve(w["v"], box, mode="same")
-        r = np.convolve(w["yaw_rate"], box, mode="same")
+        v, r = _smoothed(w["v"]), _smoothed(w["yaw_rate"])
         a = w["u"] * r + np.gradient(v, dt)
         idx = np.arange(len(a))
         inside = (idx > k) & (idx < len(a) - k)
@@ -379,9 +385,9 @@ def steady_roll_gain(logs):
     (a bias b then errs by b/(g·a): `rt`'s 0.01 m/s² 0.3 % at 3 m/s²). (gain, its relative 95 %
     half-interval), or None with less than 1 s of steady turning."""
     xs, ys = [], []
-    k = int(0.2 * RATE_HZ)
+    k = SMOOTH_N
     for lg in logs:
-        v = np.convolve(lg.v, np.ones(k) / k, mode="same")
+        v = _smoothed(lg.v)
         a = lg.u * lg.yaw_rate + np.gradient(v, 1.0 / RATE_HZ)
         # the steady samples of l_s's regression, less the smoothing's edges
         idx = np.arange(len(a))
