@@ -41,16 +41,6 @@ def close(value: float, printed: str, slack: float = 0.0) -> bool:
     return abs(value - float(printed)) <= 0.5 * 10.0**-decimals + slack + 1e-12
 
 
-class Figures:
-    """A run's key figures as `RunResult.key_figures()` gives them (demo.json's are those)."""
-
-    def __init__(self, figures: dict):
-        self._figures = figures
-
-    def key_figures(self) -> dict:
-        return self._figures
-
-
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     """`rollmpc demo` on the command line: (its CompletedProcess, its output folder, the wall time)."""
@@ -62,20 +52,22 @@ def demo(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def runs(demo):
+    """Each run's key figures (`RunResult.key_figures()`; demo.json's for the demo's runs) by
+    (maneuver, controller, sensors), and the SISM's SWA_0.3g left and right [deg]."""
     r, out, _ = demo
     assert r.returncode == 0, r.stderr
     d = json.loads((out / "demo.json").read_text())
     fishhook, dlc, flick = (next(v for k, v in d.items() if k.startswith(name))
                             for name in ("fishhook 50 mph", "double lane change", "flick"))
     sism = d["sism"]
-    out = {"sism": (np.radians(sism["swa_03g_left_deg"]), np.radians(sism["swa_03g_right_deg"]))}
+    out = {"sism": (sism["swa_03g_left_deg"], sism["swa_03g_right_deg"])}
     amp = np.radians(sism["swa_fishhook_deg"])
     for name, runs_of in (("fishhook", fishhook), ("dlc", dlc), ("flick", flick)):
         for controller, key in ((True, "on"), (False, "off")):
-            out[(name, controller, "rt")] = Figures(runs_of[key])
-    out[("fishhook", True, "consumer")] = ex.fishhook(50.0, amp, 1, True, sensors="consumer")
-    out[("dlc", True, "consumer")] = ex.double_lane_change(controller=True, sensors="consumer")
-    out[("flick", True, "consumer")] = ex.flick(controller=True, sensors="consumer")
+            out[(name, controller, "rt")] = runs_of[key]
+    out[("fishhook", True, "consumer")] = ex.fishhook(50.0, amp, 1, True, sensors="consumer").key_figures()
+    out[("dlc", True, "consumer")] = ex.double_lane_change(controller=True, sensors="consumer").key_figures()
+    out[("flick", True, "consumer")] = ex.flick(controller=True, sensors="consumer").key_figures()
     return out
 
 
@@ -102,11 +94,11 @@ def test_sism(runs):
     left, right = runs["sism"]
     (here,) = row("SWA_0.3g at 50 mph")
     assert here == f"{SWA_03G_DEG:.2f}"  # the other tests' fishhook amplitude (tests/figures.py)
-    assert close(np.degrees(left), here) and close(np.degrees(right), here)
+    assert close(left, here) and close(right, here)
 
 
 def test_controlled_fishhook(runs):
-    k = runs[("fishhook", True, "rt")].key_figures()
+    k = runs[("fishhook", True, "rt")]
     roll, ri, sideslip, exit_mph = row("controlled fishhook 50 mph")[-4:]
     assert close(k["peak_abs_roll_deg"], roll)
     assert close(k["peak_abs_ri_true"], ri)
@@ -119,14 +111,14 @@ def test_controlled_fishhook(runs):
 def test_lane_change_and_flick(runs, name, label):
     nums = row(label)
     off, on = nums[-2:]
-    assert close(runs[(name, False, "rt")].key_figures()["peak_abs_ri_true"], off)
-    assert close(runs[(name, True, "rt")].key_figures()["peak_abs_ri_true"], on)
+    assert close(runs[(name, False, "rt")]["peak_abs_ri_true"], off)
+    assert close(runs[(name, True, "rt")]["peak_abs_ri_true"], on)
 
 
 def test_roll_estimate(runs):
     rt_rms, rt_max, co_rms, co_max = row("roll estimate in the loop")[-4:]
     for sens, rms, mx in (("rt", rt_rms, rt_max), ("consumer", co_rms, co_max)):
-        ks = [runs[(m, True, sens)].key_figures() for m in ("fishhook", "dlc", "flick")]
+        ks = [runs[(m, True, sens)] for m in ("fishhook", "dlc", "flick")]
         worst_rms = max(k["roll_est_rms_deg"] for k in ks)
         worst_max = max(k["roll_est_max_err_deg"] for k in ks)
         # "≤": the worst of the three within the bound, and the bound not loose by more than its
@@ -140,5 +132,5 @@ def test_not_reproduced_sideslip(runs):
     flick = re.search(r"flick (\d+\.\d+)° → (\d+\.\d+)°", text).groups()
     dlc = re.search(r"DLC (\d+\.\d+)° → (\d+\.\d+)°", text).groups()
     for name, (off, on) in (("flick", flick), ("dlc", dlc)):
-        assert close(runs[(name, False, "rt")].key_figures()["peak_abs_sideslip_deg"], off)
-        assert close(runs[(name, True, "rt")].key_figures()["peak_abs_sideslip_deg"], on)
+        assert close(runs[(name, False, "rt")]["peak_abs_sideslip_deg"], off)
+        assert close(runs[(name, True, "rt")]["peak_abs_sideslip_deg"], on)
