@@ -265,11 +265,10 @@ def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None
                     for c in controllers(layouts):
                         if i == 0 or c == "default" or c.startswith("default/"):
                             out.append(Cell(p, m, s, c, swa[p], *custom.get(p, (None, None)), slip_control, sens))
+                spec = custom.get(p, (None, None))[0]
                 if fitted and p in fitted:
-                    spec = custom.get(p, (None, None))[0]
                     out.append(Cell(p, m, s, "default", swa[p], spec, fitted[p], slip_control, sensors[0], "fitted"))
                 if curve and p in curve:
-                    spec = custom.get(p, (None, None))[0]
                     model, changes = curve[p]
                     out.append(Cell(p, m, s, "default", swa[p], spec, model, slip_control, sensors[0], "curve",
                                     tuple(sorted(changes.items()))))
