@@ -120,6 +120,14 @@ def per_call(cmd: list[str], fn: str) -> np.ndarray:
         return np.array([c for trig, c in _dumps(tmp) if trig.startswith("--dump-after")], dtype=float)
 
 
+def step_totals(binary: pathlib.Path, random: bool) -> np.ndarray:
+    """Instructions of each whole step (no stage dumps): the same totals as `stage_counts`'
+    row sums at a third of the time (10 000 random states: 14 s against 43 s), for a check that
+    needs only the step."""
+    return per_call([str(binary), "--replay", "active_set", *(["--random"] if random else [])],
+                    "rollcore::mpc::RolloverMpc::step")
+
+
 def estimator_counts(binary: pathlib.Path) -> dict[str, np.ndarray]:
     """Instructions per estimator update, gate closed (the cached transition) and open (the
     observer discretised afresh), 2 000 updates each (the bench's `--estimator`)."""

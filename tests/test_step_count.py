@@ -31,12 +31,17 @@ def binary():
 
 @pytest.mark.parametrize("name", sorted(P99))
 def test_step_instructions_p99_does_not_regress(binary, name):
-    counts = step_count.stage_counts(binary, random=name == "random states")
-    s = step_count.summary(counts)
-    assert s["steps"] == (873 if name == "recorded traces" else 10_000)
-    # no stage is empty: a renamed function would silently move its cost to the next stage
-    for stage in step_count.STAGES:
-        assert s[stage]["p50"] > 500, (stage, s[stage])
+    if name == "recorded traces":
+        counts = step_count.stage_counts(binary, random=False)
+        s = step_count.summary(counts)
+        assert s["steps"] == 873
+        # no stage is empty: a renamed function would silently move its cost to the next stage
+        for stage in step_count.STAGES:
+            assert s[stage]["p50"] > 500, (stage, s[stage])
+    else:  # the whole step only (its stage dumps would triple the time; the stages are checked above)
+        steps = step_count.step_totals(binary, random=True)
+        assert len(steps) == 10_000
+        s = {"step": {"p50": float(np.percentile(steps, 50)), "p99": float(np.percentile(steps, 99))}}
     assert s["step"]["p99"] <= 1.10 * P99[name], (
         f"{name}: step p99 {s['step']['p99']:.0f} instructions, more than 10 % above {P99[name]}")
     # a large drop is news too: the docs' figures would be stale
