@@ -6,7 +6,7 @@ same way (docs/performance.md, "The step, counted").
 
 Instruction counts are the same on any x86-64 host for the same binary and inputs (valgrind's
 synthetic CPU decides the vector paths, not the host's), unlike a wall time on a shared VM. The
-bench binary (`cargo bench -p rollcore --bench mpc_step --no-run`, built here if needed) replays
+bench binary (`cargo bench -p rollcore --bench mpc_step --no-run --target-dir target/fmu-binary`, built here if needed) replays
 each set once through one controller (`--replay active_set [--random]`), and callgrind dumps its
 counter at each stage boundary of `RolloverMpc::step`:
 
@@ -60,11 +60,20 @@ def _stage(trigger: str) -> str | None:
     return None
 
 
+# the C library's release target directory (crates/rollmpc-ffi/release_lib.rs): the bench's
+# dependencies are built there already by `cargo test`'s C example, which saves CI ~20 s of 80
+BENCH_TARGET_DIR = ROOT / "target" / "fmu-binary"
+
+
 def bench_binary() -> pathlib.Path:
-    """The mpc_step bench's executable, built (incrementally) by cargo."""
+    """The mpc_step bench's executable, built (incrementally) by cargo, in BENCH_TARGET_DIR with
+    the environment the C library's build uses there (no outer target directory or flags)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("CARGO_TARGET_DIR", "CARGO_BUILD_TARGET", "CARGO_ENCODED_RUSTFLAGS", "RUSTFLAGS")}
     out = subprocess.run(
         ["cargo", "bench", "--locked", "-p", "rollcore", "--bench", "mpc_step", "--no-run",
-         "--message-format=json"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+         "--target-dir", str(BENCH_TARGET_DIR), "--message-format=json"],
+        cwd=ROOT, check=True, capture_output=True, text=True, env=env).stdout
     for line in out.splitlines():
         msg = json.loads(line)
         if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == "mpc_step":
