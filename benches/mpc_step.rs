@@ -132,7 +132,7 @@ fn report_points(stage: &str, mut t: Vec<f64>, points: usize) {
 fn point_qp(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), p: &MpcInput, qp: &mut CondensedQp) {
     let x0 = model_state(veh, tune, lim, p);
     let mut m = DiscreteModel::zeros();
-    step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
+    step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, 0.0, &mut m).unwrap();
     qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
     qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
 }

@@ -149,6 +149,11 @@ def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
     assert np.all(r.brake <= 0.0) and np.min(r.brake) < -200.0          # the brakes did the work
     front_adj = r.torque_cmd[:, :2] - r.driver_torque[:, :2]
     assert np.all(front_adj <= 1e-6)                                     # never more than the driver's torque
+    # what the wheels got is recorded beside the request: the motors' torque (at the front the
+    # driver's drive at most, never a motor brake) and the brakes' lagged, slip-controlled torque
+    assert np.all(r.motor[:, :2] >= -1e-9) and np.all(r.motor[:, :2] <= r.driver_torque[:, :2] + 1e-6)
+    assert np.max(np.abs(r.motor + r.brake - r.torque_cmd)) > 100.0     # the brakes' lag: not the request
+    assert {f"motor_{w}_Nm" for w in ("fl", "fr", "rl", "rr")} <= set(r.series())
 
 
 class _Coast:

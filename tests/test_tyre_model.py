@@ -81,6 +81,24 @@ def test_brush_force_saturates_where_the_linear_tyre_does_not(veh, tune):
     assert y_brush == pytest.approx(want, rel=1e-9)
 
 
+@pytest.mark.parametrize("a_x", [-6.0, 0.0, 2.5])
+def test_the_brush_ax_tyre_saturates_at_the_shifted_axle_loads(veh, tune, a_x):
+    """Past the sliding slip the brush_ax axle gives μ times its load with m·a_x·h/L moved from
+    the front to the rear (braking loads the front); "brush" ignores a_x (1e-9 relative)."""
+    a = np.radians(20.0)
+    ax = tune.replace(tyre_model="brush_ax")
+    *_, y = rollmpc.affine_prediction_model(veh, ax, 22.0, 0.0, 0.0, a, a, a, a_x=a_x)
+    *_, y_static = rollmpc.affine_prediction_model(veh, tune, 22.0, 0.0, 0.0, a, a, a, a_x=a_x)
+    L = veh.l_f + veh.l_r
+    hr = veh.h_cg - veh.h_roll_axis
+    shift = veh.m * a_x * veh.h_cg / L
+    f_front, f_rear = veh.m * G * veh.l_r / L - shift, veh.m * G * veh.l_f / L + shift
+    want = 2 * hr / (veh.m * veh.l_s * G) * tune.mu * (f_front * np.cos(a) + f_rear)
+    assert y == pytest.approx(want, rel=1e-9)
+    static = 2 * hr / (veh.m * veh.l_s * G) * tune.mu * veh.m * G * (veh.l_r / L * np.cos(a) + veh.l_f / L)
+    assert y_static == pytest.approx(static, rel=1e-9)
+
+
 def test_bad_tyre_model_is_named():
     with pytest.raises(ValueError, match="tyre_model"):
         rollmpc.MpcTuning.paper_simulation().replace(tyre_model="magic")
@@ -112,11 +130,12 @@ def test_the_linear_tyre_is_where_the_horizon_over_predicts():
     assert 0.07 < brush["last_median"] < 0.13 and abs(brush["output_map_median"]) < 0.03, brush
     assert abs(still["last_median"] - lin["last_median"]) < 0.03, still
     # the gap is the model's, not the plan's (`--states`): the frozen model rolled out from the
-    # true state with the torques the car got ends the horizon +0.29 in RI, +1.74° in roll,
-    # +0.13 rad/s in yaw rate above the car, within 0.07 of the MPC's own RI prediction
+    # true state with the torques the wheels got (motors plus brakes) ends the horizon +0.37 in
+    # RI, +1.94° in roll, +0.21 rad/s in yaw rate above the car, within 0.03 of the MPC's own
+    # RI prediction (+0.35)
     roll = rollout_gaps("equinox", "fishhook", 50.0, base, replayed=lin_run)
-    assert 0.26 < roll["ri"] < 0.32 and 1.5 < roll["roll_deg"] < 2.0 and 0.10 < roll["yaw_rate"] < 0.16, roll
-    assert abs(roll["ri"] - roll["mpc_ri"]) < 0.07, roll
+    assert 0.34 < roll["ri"] < 0.40 and 1.7 < roll["roll_deg"] < 2.2 and 0.18 < roll["yaw_rate"] < 0.24, roll
+    assert abs(roll["ri"] - roll["mpc_ri"]) < 0.03, roll
     pytest.importorskip("vehiclemodels")
     esc_lin = gaps("commonroad_ford_escort", "fishhook", 50.0, base)
     esc_brush = gaps("commonroad_ford_escort", "fishhook", 50.0, base.replace(tyre_model="brush"))

@@ -34,6 +34,8 @@ from axle_curve import controller_for
 
 #: an adjustment [N·m] above which a step counts as the controller acting
 ACTING_NM = 50.0
+#: rollcore's mpc::MAX_STEER_RATE [rad/s], the largest steer rate the preview continues
+MAX_STEER_RATE = 1.25
 
 
 def replay(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> tuple:
@@ -45,8 +47,11 @@ def replay(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> tup
     r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, "default", va.swa_03g(plant), None, model), tune)
     mpc = _core.RolloverMpc(model, tune)
     acting = []
+    # the measured a_x the loop passes for these options: the car's own here (the rt sensors')
+    pass_ax = tune.ri_constraint == "axle_measured" or tune.tyre_model == "brush_ax"
     for t0, inp in zip(r.mpc_t, r.mpc_inputs):
-        out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None)
+        a_x = float(np.interp(t0, r.t, r.a_x)) if pass_ax else None
+        out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None, a_x)
         if np.max(np.abs(out.torque_adjustment)) > ACTING_NM:
             acting.append((t0, out))
     return model, r, acting
@@ -83,17 +88,31 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed
     }
 
 
+def preview_rates(tune, steers) -> np.ndarray:
+    """The steer rate [rad/s] the MPC's model continues over the horizon at each of its steps, from
+    the steers [rad] it was given: the last sample's rate, limited to ±MAX_STEER_RATE and faded
+    with τ = ``steer_preview`` into the constant rate that ends the horizon at the same steer,
+    rate·τ·(1 − e^(−T/τ))/T, T = N_p·T_s (rollcore's ``mpc::preview_rate``); 0 without preview
+    and at the first step."""
+    tau, horizon = tune.steer_preview, tune.n_p * tune.ts
+    rates = np.zeros(len(steers))
+    if tau > 0 and len(steers) > 1:
+        raw = np.clip(np.diff(steers) / tune.ts, -MAX_STEER_RATE, MAX_STEER_RATE)
+        rates[1:] = raw * tau * (1.0 - np.exp(-horizon / tau)) / horizon
+    return rates
+
+
 def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed=None) -> dict:
     """The model's own error over the horizon, without the plan: at each step where the controller
     acts, the frozen affine model the MPC builds (``_core.affine_prediction_model`` at the car's
-    true state; the recorded steer's rate where the tuning previews it) rolled out over the horizon with the
-    wheel torques the car then got (commanded motor torque plus hydraulic brake), the slack 0.
+    true state, the steer preview the MPC's, :func:`preview_rates`) rolled out over the horizon with the
+    wheel torques the car then got (the motors' applied torque plus the hydraulic brake), the slack 0.
     Medians at the horizon's end of predicted − true: |RI|, |roll| [°], |yaw rate| [rad/s], each
     axle's |slip angle| [°] (the car's kinematic one, the model's state), and the MPC's own |RI|
     prediction beside it (with its planned torques). ``replayed``: as for :func:`gaps`."""
     model, r, acting = replayed or replay(plant, maneuver, speed_mph, tune, model)
-    wheel = r.torque_cmd + (r.brake if r.brake is not None else 0.0)
-    steer_rate = np.gradient(r.delta, r.t)
+    wheel = r.motor + r.brake   # what the wheels got (torque_cmd is the request: the brakes' share is in it)
+    steer_rate = dict(zip(r.mpc_t, preview_rates(tune, r.mpc_inputs[:, 5])))
     ri = np.abs(r.ri_true)
     rows = []
     for t0, out in acting:
@@ -101,7 +120,7 @@ def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, 
         i = min(int(np.searchsorted(r.t, t0)), len(r.t) - 1)
         x = _core.initial_state(model, r.u[i], r.v[i], r.yaw_rate[i], r.roll[i], r.roll_rate[i], r.delta[i])
         a, b, c, e, y0 = _core.affine_prediction_model(model, tune, r.u[i], r.v[i], r.yaw_rate[i], r.delta[i], x[2],
-                                                       x[3], steer_rate[i] if tune.steer_preview > 0 else 0.0)
+                                                       x[3], steer_rate[t0], a_x=float(r.a_x[i]))
         for k in range(n):
             j = min(int(np.searchsorted(r.t, t0 + k * tune.ts)), len(r.t) - 1)
             x = a @ x + b @ np.append(wheel[j], 0.0) + e

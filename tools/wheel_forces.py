@@ -1,7 +1,7 @@
 """Each wheel's commanded torque against the longitudinal force its tyre passes on, around the
 first lifted wheel of a CommonRoad car (a diagnostic).
 
-    python tools/wheel_forces.py commonroad_bmw_320i j_turn 50 [--curve] [--set FIELD=VALUE]
+    python tools/wheel_forces.py commonroad_bmw_320i j_turn 50 [--curve] [--set FIELD=VALUE] [--axles]
 
 Runs one cell of the validation matrix (the default controller, rt sensors, the slip control; with
 `--curve` the brush tyre on the car's own SISM curve, `tools/axle_curve.py`) and records the
@@ -10,7 +10,14 @@ published model's combined-slip tyre forces per wheel (vehiclemodels'
 every 50 ms from 0.1 s before the first lift, per wheel fl, fr, rl, rr: the commanded torque
 (the driver's plus the adjustment, motors and brakes) as a force at R_e, the tyre's longitudinal force [N], the share passed on, the wheel load,
 and the sum of the wheel forces along the body (the steered front's lateral forces included) over
-m against the car's a_x. docs/theory.md §11 ("With the car's own tyre curve") quotes it.
+m against the car's a_x. `--axles` prints instead, every 40 ms from 0.3 s before the first lift
+to 0.1 s after it, per axle: its kinematic slip angle (α_f = δ − atan((v + L_f·r)/u),
+α_r = −atan((v − L_r·r)/u), the model's), the lateral force the car's tyres give (the sum over
+the axle's two wheels, combined slip, along the wheel), the brush on the car's own SISM curve
+(`tools/axle_curve.py`) at the static axle load and at the axle's load at that instant, and that
+load against the static one, beside the car's a_x: how much of a gap between the car's axle and
+its quasi-static curve the axle's load explains. docs/theory.md §11 ("With the car's own tyre
+curve") quotes it.
 """
 from __future__ import annotations
 
@@ -66,6 +73,35 @@ def record(plant: str, maneuver: str, speed_mph: float, tune: MpcTuning, model):
     return r, log
 
 
+def print_axles(plant: str, r, log, t_lift: float, model) -> None:
+    """The `--axles` table (the module docstring)."""
+    from axle_curve import axle_curves
+    from rollmpc.studies import tyre_curve as tc
+    curves = axle_curves(plant)
+    static = tc.static_axle_loads(model)
+    times = np.array([entry[0] for entry in log])
+    print("| t s | a_x m/s2 | axle | alpha deg | car's F_y N | brush at static F_z | brush at the axle's F_z | "
+          "axle F_z / static |\n|---|---|---|---|---|---|---|---|")
+    for t in t_lift + np.arange(-0.3, 0.101, 0.04):
+        j = int(np.argmin(np.abs(times - t)))
+        tt, _, fy, out = log[j]
+        i = min(int(np.searchsorted(r.t, tt)), len(r.t) - 1)
+        u, v, yaw, d = out["u"], out["v"], out["yaw_rate"], out["delta"]
+        fz = np.asarray(out["fz"])   # fl, fr, rl, rr
+        alpha = {"front": d - math.atan((v + model.l_f * yaw) / u), "rear": -math.atan((v - model.l_r * yaw) / u)}
+        # the model's tyre order LF RF LR RR (its y axis mirrored, and so its slip angle: the
+        # force has our sign)
+        force = {"front": fy[0] + fy[1], "rear": fy[2] + fy[3]}
+        load = {"front": fz[0] + fz[1], "rear": fz[2] + fz[3]}
+        for axle, f_static in zip(("front", "rear"), static):
+            c = curves[axle]
+            a = alpha[axle]
+            b0 = math.copysign(float(tc.brush(c["c"], c["mu"] * f_static, abs(a))), a)
+            b1 = math.copysign(float(tc.brush(c["c"], c["mu"] * load[axle], abs(a))), a)
+            print(f"| {tt:.2f} | {r.a_x[i]:+.2f} | {axle} | {math.degrees(a):+.2f} | {force[axle]:+.0f} | {b0:+.0f} | "
+                  f"{b1:+.0f} | {load[axle] / f_static:.2f} |")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("plant", choices=[p for p in va.all_plant_names() if p.startswith("commonroad_")])
@@ -73,6 +109,7 @@ def main(argv=None) -> None:
     ap.add_argument("speed_mph", type=float)
     ap.add_argument("--curve", action="store_true")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    ap.add_argument("--axles", action="store_true", help="each axle's force against its curve (the docstring)")
     args = ap.parse_args(argv)
     model, tune = controller_for(args.plant, va.tuning("default"), args.curve, args.set)
     model = model or va.controller_model(args.plant)
@@ -81,6 +118,11 @@ def main(argv=None) -> None:
     if not len(lifted):
         sys.exit(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph: no wheel lifts")
     t_lift = float(r.t[lifted[0]])
+    if args.axles:
+        print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"
+              + "".join(f", {item}" for item in args.set) + f"): first lift t {t_lift:.3f} s")
+        print_axles(args.plant, r, log, t_lift, model)
+        return
     m, r_e = model.m, model.r_e
     times = np.array([entry[0] for entry in log])
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"

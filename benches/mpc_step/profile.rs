@@ -39,7 +39,7 @@ pub(crate) fn stage_stats(tr: &Trace, passes: usize) {
             let ((x0, m), s_model) = timed(|| {
                 let x0 = model_state(veh, tune, lim, p);
                 let mut m = DiscreteModel::zeros();
-                step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
+                step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, 0.0, &mut m).unwrap();
                 (x0, m)
             });
             let ((), s_cond) = timed(|| {

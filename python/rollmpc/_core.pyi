@@ -47,7 +47,7 @@ def condensed_qp(
 
 def affine_prediction_model(
     vehicle: Any, tuning: Any, u: float, v: float, yaw_rate: float, steer: float, alpha_f: float, alpha_r: float,
-    steer_rate: float = 0.0, mu: tuple[float, float] | None = None,
+    steer_rate: float = 0.0, mu: tuple[float, float] | None = None, a_x: float = 0.0,
 ) -> tuple[Arr, Arr, Arr, Arr, float]: ...
 
 class MpcOutput:

@@ -13,7 +13,10 @@
 //!
 //! Only numbers the controller already has enter it: the axle's cornering stiffness C (the
 //! slope at zero slip, as in eq. 12), its static load F_z from m, L_f, L_r, and the road's peak
-//! friction μ.
+//! friction μ. `BrushAx` takes F_z from the static load shifted by the longitudinal load transfer
+//! m·a_x·h/L (braking loads the front axle and unloads the rear; C stays, the peak μ·F_z moves):
+//! a car braked in a turn has a front axle that gives more than μ times its static load and a
+//! rear axle that gives less (docs/theory.md, "The brush tyre option").
 
 use crate::params::{VehicleParams, G};
 
@@ -25,11 +28,15 @@ pub enum TyreModel {
     Linear,
     /// An axle brush tyre linearised at the current slip angle (affine, see the module doc).
     Brush,
+    /// The brush tyre at the axle loads of the longitudinal load transfer (the measured a_x,
+    /// else the torques applied last step).
+    BrushAx,
 }
 
 crate::schema::choices!(TyreModel {
     Linear = "linear",
     Brush = "brush",
+    BrushAx = "brush_ax",
 });
 
 /// The affine axle forces F_i ≈ c_i·α_i + d_i the model uses, per axle (front, rear).
@@ -50,9 +57,10 @@ impl AxleTyres {
     }
 
     /// The brush tyres linearised at the axle slip angles (af0, ar0) [rad] for the axles' peak
-    /// friction `mu` = (front, rear) [-]; static axle loads.
-    pub fn brush(p: &VehicleParams, mu: (f64, f64), af0: f64, ar0: f64) -> Self {
-        let (fzf, fzr) = static_axle_loads(p);
+    /// friction `mu` = (front, rear) [-] at the axle loads `fz` = (front, rear) [N]
+    /// (`static_axle_loads`, `axle_loads`).
+    pub fn brush(p: &VehicleParams, mu: (f64, f64), fz: (f64, f64), af0: f64, ar0: f64) -> Self {
+        let (fzf, fzr) = fz;
         let (ff, sf) = brush(p.c_alpha_f, mu.0 * fzf, af0);
         let (fr, sr) = brush(p.c_alpha_r, mu.1 * fzr, ar0);
         Self { c_f: sf, c_r: sr, d_f: ff - sf * af0, d_r: fr - sr * ar0 }
@@ -63,6 +71,19 @@ impl AxleTyres {
 pub fn static_axle_loads(p: &VehicleParams) -> (f64, f64) {
     let l = p.wheelbase();
     (p.m * G * p.l_r / l, p.m * G * p.l_f / l)
+}
+
+/// Axle loads (front, rear) [N] at longitudinal acceleration `a_x` [m/s²]: the static loads,
+/// m·a_x·h/L moved from the front to the rear (h the whole car's C.G. height), each within
+/// [0, m·g]; a non-finite `a_x` counts as 0.
+pub fn axle_loads(p: &VehicleParams, a_x: f64) -> (f64, f64) {
+    let (fzf, fzr) = static_axle_loads(p);
+    if !a_x.is_finite() {
+        return (fzf, fzr);
+    }
+    let shift = p.m * a_x * p.h_cg / p.wheelbase();
+    let total = fzf + fzr;
+    ((fzf - shift).max(0.0).min(total), (fzr + shift).max(0.0).min(total))
 }
 
 /// Brush tyre force [N] and slope [N/rad] at slip angle `alpha` [rad], for cornering stiffness
@@ -109,11 +130,32 @@ mod tests {
     fn affine_line_touches_the_curve_at_the_operating_slip() {
         let p = VehicleParams::paper_equinox();
         for &(af, ar) in &[(0.0, 0.0), (0.05, 0.02), (-0.12, -0.06), (0.3, 0.2)] {
-            let t = AxleTyres::brush(&p, (1.0, 1.0), af, ar);
+            let t = AxleTyres::brush(&p, (1.0, 1.0), static_axle_loads(&p), af, ar);
             let (fzf, fzr) = static_axle_loads(&p);
             assert!((t.c_f * af + t.d_f - brush(p.c_alpha_f, fzf, af).0).abs() < 1e-9);
             assert!((t.c_r * ar + t.d_r - brush(p.c_alpha_r, fzr, ar).0).abs() < 1e-9);
         }
-        assert_eq!(AxleTyres::brush(&p, (1.0, 1.0), 0.0, 0.0), AxleTyres::linear(&p));
+        assert_eq!(AxleTyres::brush(&p, (1.0, 1.0), static_axle_loads(&p), 0.0, 0.0), AxleTyres::linear(&p));
+    }
+
+    /// Braking at a_x moves m·a_x·h/L of load to the front, the total kept (1e-9 relative);
+    /// a front axle so loaded gives more force at a large slip, the rear less.
+    #[test]
+    fn axle_loads_follow_the_longitudinal_load_transfer() {
+        let p = VehicleParams::paper_equinox();
+        let (f0, r0) = static_axle_loads(&p);
+        let (f, r) = axle_loads(&p, -5.0);
+        let shift = p.m * 5.0 * p.h_cg / p.wheelbase();
+        assert!((f - (f0 + shift)).abs() < 1e-9 * f0 && (r - (r0 - shift)).abs() < 1e-9 * r0);
+        assert!(((f + r) - (f0 + r0)).abs() < 1e-9 * (f0 + r0));
+        assert_eq!(axle_loads(&p, 0.0), (f0, r0));
+        assert_eq!(axle_loads(&p, f64::NAN), (f0, r0));
+        // no axle carries less than nothing or more than the car
+        assert_eq!(axle_loads(&p, -1e3), (f0 + r0, 0.0));
+        let (a, b) = (0.15, 0.10);
+        let braked = AxleTyres::brush(&p, (1.0, 1.0), (f, r), a, b);
+        let still = AxleTyres::brush(&p, (1.0, 1.0), (f0, r0), a, b);
+        assert!(braked.c_f * a + braked.d_f > still.c_f * a + still.d_f);
+        assert!(braked.c_r * b + braked.d_r < still.c_r * b + still.d_r);
     }
 }

@@ -57,7 +57,7 @@ fn agree(veh: &VehicleParams, tune: &MpcTuning, pts: &[MpcInput]) -> (usize, usi
     let mut m = DiscreteModel::zeros();
     for p in pts {
         let x0 = model_state(veh, tune, lim, p);
-        step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, &mut m).unwrap();
+        step_model(veh, tune, (tune.mu, tune.mu), p.u, p.steer, &x0, 0.0, 0.0, &mut m).unwrap();
         qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &m, &x0, 0.0);
         qp.update(veh, tune, &m, &x0, &p.driver_torque, &[0.0; 5], &p.brake_torque);
         let info = cl.solve(&qp);

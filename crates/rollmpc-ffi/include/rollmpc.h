@@ -59,6 +59,9 @@ enum RollmpcTyre
   ROLLMPC_TYRE_LINEAR,
   // An axle brush tyre linearised at the current slip angle (affine, see the module doc).
   ROLLMPC_TYRE_BRUSH,
+  // The brush tyre at the axle loads of the longitudinal load transfer (the measured a_x,
+  // else the torques applied last step).
+  ROLLMPC_TYRE_BRUSH_AX,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L

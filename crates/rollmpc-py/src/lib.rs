@@ -126,10 +126,11 @@ fn continuous_model<'py>(
 
 /// The model the MPC step uses (docs/theory.md): the tuning's tyre model linearised at the slip
 /// angles (alpha_f, alpha_r) [rad] with friction mu = (front, rear) (default: the tuning's mu),
-/// the steer moving at steer_rate [rad/s] over the horizon, the tuning's RI output. Returns the discrete
+/// the steer moving at steer_rate [rad/s] over the horizon, the tuning's RI output; the "brush_ax"
+/// tyre at the axle loads of longitudinal acceleration a_x [m/s²]. Returns the discrete
 /// (A_d, B_d, C, e_d, y0) of x_{k+1} = A_d·x_k + B_d·u_k + e_d, y_k = C·x_k + y0.
 #[pyfunction]
-#[pyo3(signature = (vehicle, tuning, u, v, yaw_rate, steer, alpha_f, alpha_r, steer_rate=0.0, mu=None))]
+#[pyo3(signature = (vehicle, tuning, u, v, yaw_rate, steer, alpha_f, alpha_r, steer_rate=0.0, mu=None, a_x=0.0))]
 #[allow(clippy::too_many_arguments)]
 fn affine_prediction_model<'py>(
     py: Python<'py>,
@@ -143,9 +144,10 @@ fn affine_prediction_model<'py>(
     alpha_r: f64,
     steer_rate: f64,
     mu: Option<(f64, f64)>,
+    a_x: f64,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr2<'py>, Vec1<'py>, f64)> {
     let (p, t) = vehicle_and_tuning(vehicle, tuning)?;
-    let tyres = rollcore::mpc::model_tyres(&p, &t, mu.unwrap_or((t.mu, t.mu)), alpha_f, alpha_r);
+    let tyres = rollcore::mpc::model_tyres(&p, &t, mu.unwrap_or((t.mu, t.mu)), alpha_f, alpha_r, a_x);
     let op = rollcore::OperatingPoint { u, v, yaw_rate, steer, steer_rate };
     let mut dm = rollcore::continuous_model_with(&p, &op, &tyres)
         .and_then(|m| m.discretise(t.ts))

@@ -15,7 +15,7 @@ SCALARS = (
     "x", "y", "psi", "slack", "est_degraded", "gamma2", "eta2", "u_meas", "v_meas", "u_dot_meas", "v_dot_meas",
     "yaw_rate_meas", "roll_rate_meas")
 #: channels with one value per wheel (fl, fr, rl, rr) a step
-PER_WHEEL = ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake")
+PER_WHEEL = ("fz", "lift", "torque_cmd", "adjustment", "driver_torque", "brake", "motor")
 #: the plant's truth recorded as it is
 _TRUTH = ("u", "v", "yaw_rate", "roll", "roll_rate", "phi", "theta", "a_x", "a_y", "sideslip", "x", "y", "psi")
 
@@ -33,7 +33,7 @@ class Recorder:
         self.ch = {k: np.full(n, np.nan) for k in SCALARS}
         self.four = {k: np.full((n, 4), np.nan) for k in PER_WHEEL}
 
-    def step(self, k, *, t, hw, steering_ratio, truth, est, meas, gps, veh, out, cmd, adj, drv, brake) -> None:
+    def step(self, k, *, t, hw, steering_ratio, truth, est, meas, gps, veh, out, cmd, adj, drv, brake, motor) -> None:
         ch, four = self.ch, self.four
         ch["t"][k], ch["handwheel"][k], ch["delta"][k] = t, hw, hw / steering_ratio
         for key in _TRUTH:
@@ -53,7 +53,7 @@ class Recorder:
             ch["slack"][k] = out.slack
         four["fz"][k], four["lift"][k] = truth["fz"], truth["lift"]
         four["torque_cmd"][k], four["adjustment"][k], four["driver_torque"][k] = cmd, adj, drv
-        four["brake"][k] = brake
+        four["brake"][k], four["motor"][k] = brake, motor
 
     def arrays(self, k_done: int) -> dict:
         """Every channel's first ``k_done`` steps, by name."""

@@ -20,6 +20,7 @@ UNITS = {
     "psi": "rad", "slack": "", "est_degraded": "", "gamma2": "", "eta2": "1ps", "fz": "N", "lift": "m", "torque_cmd": "Nm",
     "adjustment": "Nm", "driver_torque": "Nm", "u_meas": "mps", "v_meas": "mps", "u_dot_meas": "mps2",
     "v_dot_meas": "mps2", "yaw_rate_meas": "radps", "roll_rate_meas": "radps", "brake": "Nm",
+    "motor": "Nm",
 }
 
 
@@ -80,6 +81,9 @@ class RunResult:
     # u, v [m/s], u̇, v̇ [m/s²] from the GPS/INS; yaw and roll rate [rad/s] from the gyros
     # the hydraulic brake torque applied per wheel [N·m] (≤ 0; the brake layouts)
     brake: np.ndarray | None = None
+    # the motor torque applied per wheel [N·m] (after the layout's split and the slip control):
+    # with ``brake``, what the wheel got; ``torque_cmd`` is the request before both
+    motor: np.ndarray | None = None
     u_meas: np.ndarray | None = None
     v_meas: np.ndarray | None = None
     u_dot_meas: np.ndarray | None = None

@@ -144,7 +144,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             ctl = mpc_fail if mpc_fail is not None and faulty.force_qp_failure(t) else mpc
             t0 = time.perf_counter()
             out = ctl.step(*step_in, drv, None, False, meas["a_y"] if tune.estimate_friction else None,
-                           meas["a_x"] if tune.ri_constraint == "axle_measured" else None)
+                           meas["a_x"] if tune.ri_constraint == "axle_measured" or tune.tyre_model == "brush_ax" else None)
             mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)
@@ -170,7 +170,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             motor_cmd, brake_now = slip.step(truth["kappa"], motor_cmd, brake_now, (adj < 0.0) & (brake_now < 0.0) & roll_brakes)
         plant.set_inputs(hw, motor_cmd, brake_now)
         rec.step(k, t=t, hw=hw, steering_ratio=pp.steering_ratio, truth=truth, est=est, meas=meas, gps=gps, veh=veh,
-                 out=out, cmd=cmd, adj=adj, drv=drv, brake=brake_now)
+                 out=out, cmd=cmd, adj=adj, drv=drv, brake=brake_now, motor=motor_cmd)
         plant.step()
         truth = plant.truth()
         k_done = k + 1

@@ -346,12 +346,15 @@ impl RolloverMpc {
             Some(s0) => preview_rate(&self.tune, self.preview_decay, (inp.steer - s0) / self.tune.ts),
             None => 0.0,
         };
-        step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, &mut self.model)?;
-        let model = &self.model;
         let prev = self.prev.unwrap_or(drv_move);
         let applied: f64 = prev[..4].iter().sum();
+        let a_x = usable_accel(inp.longitudinal_accel);
+        // the brush_ax tyre's axle loads: the measured a_x, else the torques' (no drag, no grade)
+        let a_tyre = a_x.unwrap_or(applied / (self.veh.m * self.veh.r_e));
+        step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, a_tyre, &mut self.model)?;
+        let model = &self.model;
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
-        self.qp.longitudinal_accel = usable_accel(inp.longitudinal_accel).unwrap_or(0.0);
+        self.qp.longitudinal_accel = a_x.unwrap_or(0.0);
         self.qp.update(&self.veh, &self.tune, model, &x0, &drv, &prev, &inp.brake_torque);
         // the first choice, then the dense interior point, then clarabel
         let chain: &[SolverKind] = match self.tune.solver {
@@ -465,7 +468,7 @@ mod tests {
         // point with the held moves reproduces the prediction; no clamp by default.
         let raw = initial_state(&veh, inp.u, inp.v, inp.yaw_rate, inp.roll, inp.roll_rate, inp.steer);
         assert_eq!(mpc.last_state(), [raw[0], raw[1], raw[2], raw[3], raw[4], raw[5]]);
-        let tyres = model_tyres(&veh, &tune, (tune.mu, tune.mu), raw[2], raw[3]);
+        let tyres = model_tyres(&veh, &tune, (tune.mu, tune.mu), raw[2], raw[3], 0.0);
         assert!(tyres.d_f.abs() > 1.0, "the brush tyre is affine at this slip: {tyres:?}");
         let op = crate::model::OperatingPoint { u: inp.u, v: inp.v, yaw_rate: inp.yaw_rate, steer: inp.steer, steer_rate: 0.0 };
         let mut cm = crate::model::continuous_model_with(&veh, &op, &tyres).unwrap();
@@ -613,6 +616,29 @@ mod tolerant_tests {
         assert_eq!(plan(Some(1e9)), still);
         let braking = plan(Some(-6.0));
         assert!(braking.iter().zip(&still).any(|(a, b)| (a - b).abs() > 1.0), "{braking:?} vs {still:?}");
+    }
+
+    /// The brush_ax tyre takes its axle loads from the measured a_x (or, without one, from the
+    /// torques applied last step: none at the first step, the static loads); the brush tyre's
+    /// plan does not move with a_x.
+    #[test]
+    fn the_brush_ax_tyre_follows_the_measured_longitudinal_accel() {
+        let veh = VehicleParams::paper_equinox();
+        let plan = |tyre_model: TyreModel, a_x: Option<f64>| {
+            let tune = MpcTuning { tyre_model, ..MpcTuning::paper_simulation() };
+            let mut mpc = RolloverMpc::new(veh, tune).unwrap();
+            let inp = MpcInput { u: 22.0, v: -0.8, yaw_rate: 0.5, roll: 0.1, roll_rate: 0.1, steer: 0.12, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None, longitudinal_accel: a_x };
+            let out = mpc.step(&inp).unwrap();
+            assert_eq!(out.status, MpcStatus::Solved);
+            (out.torque, out.ri_predicted[tune.n_p - 1])
+        };
+        let brush = plan(TyreModel::Brush, None);
+        assert_eq!(plan(TyreModel::Brush, Some(-6.0)), brush);
+        assert_eq!(plan(TyreModel::BrushAx, None), brush);
+        assert_eq!(plan(TyreModel::BrushAx, Some(0.0)), brush);
+        assert_eq!(plan(TyreModel::BrushAx, Some(f64::NAN)), brush);
+        let braking = plan(TyreModel::BrushAx, Some(-6.0));
+        assert!((braking.1 - brush.1).abs() > 1e-3, "{braking:?} vs {brush:?}");
     }
 
     #[test]

@@ -21,8 +21,9 @@ pub fn model_state(veh: &VehicleParams, tune: &MpcTuning, lim: (f64, f64), inp: 
 }
 
 /// The discrete model of a step at forward speed `u` and steer `steer`, with v, r and the
-/// slip angles from x₀: the tuning's tyre at x₀'s slip angles with friction `mu`, the steer
-/// moving at `steer_rate` [rad/s] over the horizon. Written into `model` (on the step's path
+/// slip angles from x₀: the tuning's tyre at x₀'s slip angles with friction `mu` (and, for
+/// `BrushAx`, the axle loads at longitudinal acceleration `a_x` [m/s²]), the steer moving at
+/// `steer_rate` [rad/s] over the horizon. Written into `model` (on the step's path
 /// the model is built where it stays: no copy of it on the way).
 #[allow(clippy::too_many_arguments)]
 pub fn step_model(
@@ -33,9 +34,10 @@ pub fn step_model(
     steer: f64,
     x0: &nalgebra::Vector6<f64>,
     steer_rate: f64,
+    a_x: f64,
     model: &mut crate::model::DiscreteModel,
 ) -> Result<()> {
-    let tyres = model_tyres(veh, tune, mu, x0[2], x0[3]);
+    let tyres = model_tyres(veh, tune, mu, x0[2], x0[3], a_x);
     let couple = tune.roll_coupling.then(|| lateral_roll_coupling(veh));
     let op = crate::model::OperatingPoint { u, v: x0[1], yaw_rate: x0[0], steer, steer_rate };
     crate::model::discrete_model_into(veh, &op, &tyres, couple, tune.ts, model)?;
@@ -120,11 +122,13 @@ pub(super) fn preview_rate(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
 }
 
 /// The axle tyre lines of the tuning's tyre model at the model's initial slip angles, with
-/// the axles' peak friction `mu` (front, rear).
-pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f64, ar0: f64) -> AxleTyres {
+/// the axles' peak friction `mu` (front, rear); `BrushAx` at the axle loads of the longitudinal
+/// acceleration `a_x` [m/s²] (the others ignore it).
+pub fn model_tyres(veh: &VehicleParams, tune: &MpcTuning, mu: (f64, f64), af0: f64, ar0: f64, a_x: f64) -> AxleTyres {
     match tune.tyre_model {
         TyreModel::Linear => AxleTyres::linear(veh),
-        TyreModel::Brush => AxleTyres::brush(veh, mu, af0, ar0),
+        TyreModel::Brush => AxleTyres::brush(veh, mu, crate::tyre::static_axle_loads(veh), af0, ar0),
+        TyreModel::BrushAx => AxleTyres::brush(veh, mu, crate::tyre::axle_loads(veh, a_x), af0, ar0),
     }
 }
 
@@ -153,7 +157,7 @@ pub fn condensed_qp(
     }
     let x = nalgebra::Vector6::from_column_slice(x0);
     let mut model = crate::model::DiscreteModel::zeros();
-    step_model(veh, tune, (tune.mu, tune.mu), u, steer, &x, 0.0, &mut model)?;
+    step_model(veh, tune, (tune.mu, tune.mu), u, steer, &x, 0.0, 0.0, &mut model)?;
     let mut qp = CondensedQp::new(tune);
     let applied: f64 = prev[..4].iter().sum();
     qp.friction_caps = friction_caps(veh, tune, (tune.mu, tune.mu), &model, &x, applied);
@@ -195,7 +199,7 @@ mod tests {
         let tune = MpcTuning { friction_share_front: 1.0, friction_share_rear: 0.5, ..MpcTuning::paper_simulation() };
         let x0 = initial_state(&veh, 22.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let mut model = crate::model::DiscreteModel::zeros();
-        step_model(&veh, &tune, (1.0, 1.0), 22.0, 0.0, &x0, 0.0, &mut model).unwrap();
+        step_model(&veh, &tune, (1.0, 1.0), 22.0, 0.0, &x0, 0.0, 0.0, &mut model).unwrap();
         let still = friction_caps(&veh, &tune, (1.0, 1.0), &model, &x0, 0.0).unwrap();
         let braking = friction_caps(&veh, &tune, (1.0, 1.0), &model, &x0, -6000.0).unwrap();
         let (fzf, fzr) = crate::tyre::static_axle_loads(&veh);
@@ -218,7 +222,7 @@ mod tests {
         let y = |veh: &VehicleParams, out: RiOutput| {
             let tune = MpcTuning { ri_output: out, tyre_model: TyreModel::Linear, steer_preview: 0.0, ..MpcTuning::paper_simulation() };
             let mut model = crate::model::DiscreteModel::zeros();
-            step_model(veh, &tune, (1.0, 1.0), u, d, &x0, 0.0, &mut model).unwrap();
+            step_model(veh, &tune, (1.0, 1.0), u, d, &x0, 0.0, 0.0, &mut model).unwrap();
             (model.c * x0)[0] + model.y0
         };
         let g = crate::params::G;
