@@ -4,14 +4,18 @@ the RI output, …) are made by this.
 
     python tools/matrix_variant.py --set steer_preview=0.05 [--set ri_output=suspension]
         [--slip kappa_max=0.08] [--no-slip-control] [--plants equinox,commonroad_ford_escort]
-        [--maneuvers fishhook] [--layouts brakes,rear_tv] [--rsc] [--quick] [--workers 2] [--json F]
+        [--maneuvers fishhook] [--layouts brakes,rear_tv] [--rsc] [--models derived,curve] [--quick]
+        [--workers 2] [--json F]
 
 `--set FIELD=VALUE` replaces a field of the default's MpcTuning (numbers, booleans and names as
 in a vehicle file's [mpc] table); `--slip FIELD=VALUE` a field of every cell's wheel-slip control
 (`rollmpc.loop.actuators.SlipControl`: kappa_max, release_s, reapply_s). The paper's controller
 (`linear`) runs beside it with the same slip control, as the matrix's reference; `--layouts`
 adds the variant on those actuator layouts (`default/<layout>`), `--rsc` the production-style
-baseline with the same slip control. Prints the
+baseline with the same slip control; `--models` the matrix's controller-model axis
+(`rollmpc validate --models`), the `--set` changes applied on top of a `curve` cell's own (its
+brush on the measured curve), so that `--set tyre_model=brush_ax` runs those cells with that
+tyre on the same curve. Prints the
 summary row of each (the columns of docs/validation.md's summary), its figures where the
 uncontrolled car lifts a wheel (`validation.targets`), then the cells where the variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
 """
@@ -58,6 +62,7 @@ def main(argv=None) -> None:
     ap.add_argument("--maneuvers")
     ap.add_argument("--layouts", default="")
     ap.add_argument("--rsc", action="store_true")
+    ap.add_argument("--models", default="derived")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json")
@@ -80,8 +85,17 @@ def main(argv=None) -> None:
             return variant.replace(actuators=controller.split("/", 1)[1])
         return base_tuning(controller)
 
+    base_simulate = va.simulate_cell
+
+    def simulate_cell(cell, tune=None):
+        # a curve cell: its own changes (the brush on its curve), then the variant's on top
+        if tune is None and cell.model_name == "curve" and cell.controller == "default":
+            tune = variant.replace(**dict(cell.tune_changes)).replace(**changes)
+            cell = dataclasses.replace(cell, tune_changes=())
+        return base_simulate(cell, tune)
+
     # the workers fork from this process (rollmpc.pool), so they see the variant too
-    va.tuning = tuning
+    va.tuning, va.simulate_cell = tuning, simulate_cell
     va.CONTROLLERS = ("off", "linear", "default") + (("rsc",) if args.rsc else ())
     layouts = tuple(x for x in args.layouts.split(",") if x)
     if args.quick:
@@ -90,7 +104,11 @@ def main(argv=None) -> None:
         plants = args.plants.split(",") if args.plants else va.all_plant_names()
         mans = args.maneuvers.split(",") if args.maneuvers else list(va.MANEUVERS)
         speeds = va.default_speeds(plants)
-    res = va.run(plants, mans, speeds, workers=args.workers, slip_control=slip_control, layouts=layouts)
+    try:
+        res = va.run(plants, mans, speeds, workers=args.workers, slip_control=slip_control, layouts=layouts,
+                     models=tuple(args.models.split(",")))
+    except ValueError as e:
+        sys.exit(str(e))
     label = ", ".join(f"{k}={v}" for k, v in {**changes, **{f"slip.{k}": v for k, v in slip.items()}}.items()) or "as is"
     print(f"default with {label}; slip control {'off' if slip_control is None else dataclasses.asdict(slip_control)}")
     print("| controller | cells | failed | spins | 2-inch lifts | a wheel lifted | largest peak β ° | "

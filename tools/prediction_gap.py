@@ -1,6 +1,7 @@
 """How far the MPC's RI prediction is from what the car then does, over the horizon.
 
-    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default] [--curve] [--states]
+    python tools/prediction_gap.py equinox fishhook 50 [--set tyre_model=brush] [--controller default] [--curve]
+        [--fitted] [--states] [--steps T0,T1]
 
 Runs one cell of the validation matrix (rt sensors, the slip control, the controller's derived
 model), replays the recorded controller inputs through a fresh MPC of the same tuning (the step
@@ -16,7 +17,10 @@ the output map makes, whatever the prediction of the state. `--curve`: the contr
 the car's own SISM curve (the brush tyre, `tools/axle_curve.py`), before any `--set`. `--states`:
 the frozen model rolled out from the car's true state with the torques the car then got
 (:func:`rollout_gaps`): the model's own error over the horizon in RI, roll and yaw rate, without
-the plan's. docs/theory.md §11
+the plan's; `--steps T0,T1` prints that rollout at every acting step from T0 to T1 s beside the
+car and the MPC's own prediction, its adjustment and slack. `--fitted`: the controller's model
+from the car's own test logs (`validation.fitted_model`, as the matrix's `fitted` cells; with
+`--curve` on its SISM log's curve, the matrix's `curve` cells). docs/theory.md §11
 ("Where the over-prediction comes from") quotes it.
 """
 from __future__ import annotations
@@ -102,14 +106,16 @@ def preview_rates(tune, steers) -> np.ndarray:
     return rates
 
 
-def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed=None) -> dict:
-    """The model's own error over the horizon, without the plan: at each step where the controller
-    acts, the frozen affine model the MPC builds (``_core.affine_prediction_model`` at the car's
+def rollout_rows(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed=None) -> list[dict]:
+    """The model's own error over the horizon, without the plan, at each step where the controller
+    acts: the frozen affine model the MPC builds (``_core.affine_prediction_model`` at the car's
     true state, the steer preview the MPC's, :func:`preview_rates`) rolled out over the horizon with the
     wheel torques the car then got (the motors' applied torque plus the hydraulic brake), the slack 0.
-    Medians at the horizon's end of predicted − true: |RI|, |roll| [°], |yaw rate| [rad/s], each
-    axle's |slip angle| [°] (the car's kinematic one, the model's state), and the MPC's own |RI|
-    prediction beside it (with its planned torques). ``replayed``: as for :func:`gaps`."""
+    Per step, at the horizon's end: t0 [s], the car's |RI| now and then, the rollout's and the
+    MPC's own |RI| (with its planned torques), predicted − true |RI|, |roll| [°], |yaw rate|
+    [rad/s] and each axle's |slip angle| [°] (the car's kinematic one, the model's state), the
+    car's and the rollout's yaw rate [rad/s], the step's adjustment [N·m] and slack.
+    ``replayed``: as for :func:`gaps`."""
     model, r, acting = replayed or replay(plant, maneuver, speed_mph, tune, model)
     wheel = r.motor + r.brake   # what the wheels got (torque_cmd is the request: the brakes' share is in it)
     steer_rate = dict(zip(r.mpc_t, preview_rates(tune, r.mpc_inputs[:, 5])))
@@ -127,13 +133,26 @@ def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, 
         j = min(int(np.searchsorted(r.t, t0 + n * tune.ts)), len(r.t) - 1)
         a_f = r.delta[j] - np.arctan((r.v[j] + model.l_f * r.yaw_rate[j]) / r.u[j])
         a_r = -np.arctan((r.v[j] - model.l_r * r.yaw_rate[j]) / r.u[j])
-        rows.append((abs(float((c @ x)[0]) + y0) - ri[j], np.degrees(abs(x[5]) - abs(r.roll[j])),
-                     abs(x[0]) - abs(r.yaw_rate[j]), abs(out.ri_predicted[-1]) - ri[j],
-                     np.degrees(abs(x[2]) - abs(a_f)), np.degrees(abs(x[3]) - abs(a_r))))
-    a_ = np.array(rows).reshape(-1, 6)
-    med = np.median(a_, axis=0) if len(a_) else np.full(6, np.nan)
-    return {"steps": len(a_), "ri": float(med[0]), "roll_deg": float(med[1]), "yaw_rate": float(med[2]),
-            "mpc_ri": float(med[3]), "alpha_f_deg": float(med[4]), "alpha_r_deg": float(med[5])}
+        rolled = abs(float((c @ x)[0]) + y0)
+        rows.append({"t0": float(t0), "ri_now": float(ri[i]), "ri_then": float(ri[j]), "rollout_ri": rolled,
+                     "mpc_ri_end": float(abs(out.ri_predicted[-1])),
+                     "ri": rolled - ri[j], "roll_deg": float(np.degrees(abs(x[5]) - abs(r.roll[j]))),
+                     "yaw_rate": float(abs(x[0]) - abs(r.yaw_rate[j])), "mpc_ri": float(abs(out.ri_predicted[-1]) - ri[j]),
+                     "alpha_f_deg": float(np.degrees(abs(x[2]) - abs(a_f))),
+                     "alpha_r_deg": float(np.degrees(abs(x[3]) - abs(a_r))),
+                     "yaw_car": float(r.yaw_rate[j]), "yaw_model": float(x[0]),
+                     "adjustment": np.asarray(out.torque_adjustment, dtype=float), "slack": float(out.slack)})
+    return rows
+
+
+def rollout_gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed=None) -> dict:
+    """Medians over :func:`rollout_rows` at the horizon's end of predicted − true: |RI|, |roll|
+    [°], |yaw rate| [rad/s], each axle's |slip angle| [°], and the MPC's own |RI| prediction beside
+    it (with its planned torques)."""
+    rows = rollout_rows(plant, maneuver, speed_mph, tune, model, replayed)
+    keys = ("ri", "roll_deg", "yaw_rate", "mpc_ri", "alpha_f_deg", "alpha_r_deg")
+    med = {k: float(np.median([row[k] for row in rows])) if rows else float("nan") for k in keys}
+    return {"steps": len(rows), **med}
 
 
 def main(argv=None) -> None:
@@ -145,14 +164,22 @@ def main(argv=None) -> None:
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     ap.add_argument("--curve", action="store_true")
     ap.add_argument("--states", action="store_true")
+    ap.add_argument("--steps", metavar="T0,T1", help="the rollout of every acting step from T0 to T1 s")
+    ap.add_argument("--fitted", action="store_true", help="the model from the car's test logs (rollmpc identify)")
     args = ap.parse_args(argv)
     tune = va.tuning(args.controller)
     if tune is None:
         sys.exit("--controller: off has no prediction")
-    model, tune = controller_for(args.plant, tune, args.curve, args.set)
+    if args.fitted:
+        # the matrix's fitted and curve cells' models (validation.fitted_model: four test logs)
+        fit = va.fitted_model(args.plant)
+        model, changes = fit.curve_model() if args.curve else (fit.vehicle, {})
+        tune = controller_for(args.plant, tune.replace(**changes), False, args.set)[1]
+    else:
+        model, tune = controller_for(args.plant, tune, args.curve, args.set)
     replayed = replay(args.plant, args.maneuver, args.speed_mph, tune, model)
     g = gaps(args.plant, args.maneuver, args.speed_mph, tune, replayed=replayed)
-    label = ", ".join((["the car's curve"] if args.curve else []) + args.set) or "as is"
+    label = ", ".join((["fitted"] if args.fitted else []) + (["the car's curve"] if args.curve else []) + args.set) or "as is"
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller} ({label}): peak true RI "
           f"{g['peak_true_ri']:.3f}, {g['acting_steps']} acting steps")
     print(f"  predicted - true |RI|: first step median {g['first_median']:+.3f}; last step median "
@@ -168,6 +195,16 @@ def main(argv=None) -> None:
               f"own, with its plan: {s['mpc_ri']:+.3f}), |roll| {s['roll_deg']:+.2f} deg, |yaw rate| "
               f"{s['yaw_rate']:+.3f} rad/s, |slip angle| front {s['alpha_f_deg']:+.2f} deg, rear {s['alpha_r_deg']:+.2f} deg "
               f"(the car's kinematic ones)")
+
+    if args.steps:
+        t_from, t_to = (float(x) for x in args.steps.split(","))
+        print("| t0 s | car's RI now | car's RI at the horizon's end | rollout's | MPC's own | car's yaw rate | "
+              "rollout's | adjustment fl fr rl rr N·m | slack |\n|---|---|---|---|---|---|---|---|---|")
+        for row in rollout_rows(args.plant, args.maneuver, args.speed_mph, tune, replayed=replayed):
+            if t_from <= row["t0"] <= t_to:
+                print(f"| {row['t0']:.2f} | {row['ri_now']:.3f} | {row['ri_then']:.3f} | {row['rollout_ri']:.3f} | "
+                      f"{row['mpc_ri_end']:.3f} | {row['yaw_car']:+.3f} | {row['yaw_model']:+.3f} | "
+                      f"{' '.join(f'{a:+.0f}' for a in row['adjustment'])} | {row['slack']:.3f} |")
 
 
 if __name__ == "__main__":

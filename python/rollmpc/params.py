@@ -137,8 +137,11 @@ class MpcTuning(TomlMixin):
     re-solving any step it does not finish) or "clarabel".
 
     tyre_model: the prediction model's lateral tyre, "linear" (default, the paper's eq. 12 as
-    printed) or "brush" (an axle brush tyre linearised at the current slip angle; the
-    validation matrix, docs/validation.md, keeps it an option); mu [-]: the road's peak friction
+    printed), "brush" (an axle brush tyre linearised at the current slip angle; the
+    validation matrix, docs/validation.md, keeps it an option) or "brush_ax" (the brush at the
+    axle loads of the longitudinal load transfer of the measured a_x, ``step(...,
+    longitudinal_accel=...)``, which ``simulate`` passes for it; docs/theory.md "The brush tyre
+    option"); mu [-]: the road's peak friction
     the brush tyre and the torque bounds assume (1.0, dry asphalt);
     friction_limit [-]: optional clamp of the model's initial slip angles to
     ±friction_limit·F_z,axle/C_α (0, the default, turns it off; kept for comparisons only);

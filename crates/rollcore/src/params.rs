@@ -376,8 +376,9 @@ pub struct MpcTuning {
     // model: The prediction model.
     /// Below this longitudinal speed the model is not valid and the controller is inactive [m/s].
     pub min_speed: f64,
-    /// Lateral tyre of the prediction model: `Linear` (default, the paper's eq. 12) or `Brush`
-    /// (an axle brush tyre linearised at the current slip). The validation matrix chose the
+    /// Lateral tyre of the prediction model: `Linear` (default, the paper's eq. 12), `Brush`
+    /// (an axle brush tyre linearised at the current slip) or `BrushAx` (the brush at the axle
+    /// loads of the longitudinal load transfer, `tyre::axle_loads`). The validation matrix chose the
     /// linear one: the brush under-predicts the RI where the road gives more than μ·F_z
     /// (docs/theory.md, docs/validation.md).
     pub tyre_model: TyreModel,

@@ -268,8 +268,9 @@ typedef struct RollmpcMpcTuning {
   double t_eps;
   // Below this longitudinal speed the model is not valid and the controller is inactive [m/s].
   double min_speed;
-  // Lateral tyre of the prediction model: `Linear` (default, the paper's eq. 12) or `Brush`
-  // (an axle brush tyre linearised at the current slip). The validation matrix chose the
+  // Lateral tyre of the prediction model: `Linear` (default, the paper's eq. 12), `Brush`
+  // (an axle brush tyre linearised at the current slip) or `BrushAx` (the brush at the axle
+  // loads of the longitudinal load transfer, `tyre::axle_loads`). The validation matrix chose the
   // linear one: the brush under-predicts the RI where the road gives more than μ·F_z
   // (docs/theory.md, docs/validation.md).
   RollmpcTyre tyre_model;
