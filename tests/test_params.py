@@ -132,6 +132,8 @@ def test_parameter_sets_are_the_rust_schema():
         MpcTuning.paper_simulation().replace(actuators="wings")
     with pytest.raises(TypeError, match="roll_coupling must be a bool"):
         MpcTuning.paper_simulation().replace(roll_coupling="yes")
+    with pytest.raises(ValueError, match="disturbance_gain = 1.5"):
+        MpcTuning.paper_simulation().replace(disturbance_gain=1.5)
     with pytest.raises(ValueError):
         _core.fields("tyre")
 

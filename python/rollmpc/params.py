@@ -164,7 +164,10 @@ class MpcTuning(TomlMixin):
     torque off), "rear_tv" (a torque-vectoring rear axle and brakes), "front_motor" or
     "rear_motor" (one motor on that axle through an open differential, and brakes); see
     :mod:`rollmpc.loop.actuators`; roll_coupling: the lateral and roll equations coupled as in a car
-    (an option; False, the default, is the paper's App. B as printed).
+    (an option; False, the default, is the paper's App. B as printed); disturbance_gain [-]: β
+    of the disturbance estimate (offset-free MPC: the measured state less the model's one-step
+    prediction of it, averaged d ← (1 − β)·d + β·w and added to the model's offset over the
+    horizon; 0, the default, turns it off; docs/theory.md §11).
     """
 
     def __post_init__(self) -> None:

@@ -400,6 +400,10 @@ pub struct MpcTuning {
     /// The lateral and roll equations coupled as in a car (`mpc::couple_lateral_roll`); false
     /// (default): the paper's App. B as printed.
     pub roll_coupling: bool,
+    /// Gain β of the disturbance estimate (offset-free MPC): each step the mismatch between the
+    /// measured state and the model's one-step prediction of it is averaged, d ← (1 − β)·d + β·w,
+    /// and d added to the model's offset over the horizon; 0 (default) turns it off.
+    pub disturbance_gain: f64,
     // constraint: The RI bound of eq. 20.
     /// What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
     pub ri_constraint: RiConstraint,
@@ -445,6 +449,7 @@ fields!(MpcTuning {
     steer_preview: "model", "s", "fading time of the driver's steer preview (0: off)";
     ri_output: "model", "", "the model's RI output";
     roll_coupling: "model", "", "couple the lateral and roll equations in the model";
+    disturbance_gain: "model", "", "gain of the one-step model mismatch's disturbance estimate (0: off)";
     ri_constraint: "constraint", "", "what eq. 20 bounds";
     slack_max: "constraint", "", "upper bound on the slack";
     actuators: "actuators", "", "actuator layout";
@@ -512,6 +517,8 @@ impl MpcTuning {
             // The paper's (off): the coupling helps the validation matrix but costs the ISO lane
             // change (docs/theory.md §11 "Lateral–roll coupling").
             roll_coupling: false,
+            // Not in the paper, and off (docs/theory.md §11, "With the car's own tyre curve").
+            disturbance_gain: 0.0,
             // Not in the paper: the dual active set, hot-started (4–5 times
             // fewer instructions per step than the dense interior point, and exact on its
             // working set); the interior points remain its fallbacks.
@@ -582,6 +589,7 @@ impl MpcTuning {
         for (name, v) in [("friction_share_front", t.friction_share_front), ("friction_share_rear", t.friction_share_rear)] {
             check_param(name, v, (0.0..=1.0).contains(&v), "must be in [0, 1] (0: no cap)")?;
         }
+        check_param("disturbance_gain", t.disturbance_gain, (0.0..=1.0).contains(&t.disturbance_gain), "must be in [0, 1] (0: off)")?;
         check_param("steer_preview", t.steer_preview, (0.0..=10.0).contains(&t.steer_preview), "must be in [0, 10] s (0: off)")?;
         check_param(
             "max_iter",

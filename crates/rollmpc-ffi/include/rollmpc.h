@@ -292,6 +292,10 @@ typedef struct RollmpcMpcTuning {
   // The lateral and roll equations coupled as in a car (`mpc::couple_lateral_roll`); false
   // (default): the paper's App. B as printed.
   bool roll_coupling;
+  // Gain β of the disturbance estimate (offset-free MPC): each step the mismatch between the
+  // measured state and the model's one-step prediction of it is averaged, d ← (1 − β)·d + β·w,
+  // and d added to the model's offset over the horizon; 0 (default) turns it off.
+  double disturbance_gain;
   // What eq. 20 bounds: the whole car's RI (default, the paper's) or each axle's.
   RollmpcRiConstraint ri_constraint;
   // Finite upper bound on the slack (docs/theory.md §5: keep every bound finite) [-].

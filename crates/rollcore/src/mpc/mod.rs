@@ -125,6 +125,10 @@ pub struct RolloverMpc {
     prev_steer: Option<f64>,
     /// `preview_decay` of the tuning.
     preview_decay: f64,
+    /// The disturbance estimate d (`MpcTuning::disturbance_gain`) and the model's one-step
+    /// prediction of the next state (without d), which the next measured state is compared with.
+    dist: nalgebra::Vector6<f64>,
+    next_pred: Option<nalgebra::Vector6<f64>>,
     out: MpcOutput,
 }
 
@@ -174,6 +178,8 @@ impl RolloverMpc {
             friction: FrictionEstimator::new(tune.mu),
             prev_steer: None,
             preview_decay: preview_decay(&tune),
+            dist: nalgebra::Vector6::zeros(),
+            next_pred: None,
             out: MpcOutput {
                 torque_adjustment: [0.0; 4],
                 torque: [0.0; 4],
@@ -229,8 +235,8 @@ impl RolloverMpc {
         self.fallbacks
     }
 
-    /// Forgets the previous move u_p, any held adjustment, the friction estimate and the active
-    /// set's working set.
+    /// Forgets the previous move u_p, any held adjustment, the friction estimate, the
+    /// disturbance estimate and the active set's working set.
     pub fn reset(&mut self) {
         self.solvers.active.forget();
         self.friction.reset();
@@ -238,6 +244,8 @@ impl RolloverMpc {
         self.prev = None;
         self.held = [0.0; 4];
         self.held_steps = 0;
+        self.dist = nalgebra::Vector6::zeros();
+        self.next_pred = None;
     }
 
     /// Tells the controller the current motor limits per wheel [N·m] (e.g. a dead motor: 0, 0).
@@ -289,6 +297,7 @@ impl RolloverMpc {
                 out.status = MpcStatus::Degraded;
                 out.solve_time_s = t0.elapsed().as_secs_f64();
                 self.prev = None;
+                self.next_pred = None;
             }
         }
         &self.out
@@ -325,6 +334,7 @@ impl RolloverMpc {
             out.status = MpcStatus::Inactive;
             out.ri_predicted.fill(0.0);
             self.prev = Some(drv_move);
+            self.next_pred = None;
             out.solve_time_s = t0.elapsed().as_secs_f64();
             return Ok(&self.out);
         }
@@ -352,6 +362,17 @@ impl RolloverMpc {
         // the brush_ax tyre's axle loads: the measured a_x, else the torques' (no drag, no grade)
         let a_tyre = a_x.unwrap_or(applied / (self.veh.m * self.veh.r_e));
         step_model(&self.veh, &self.tune, self.friction.mu, inp.u, inp.steer, &x0, steer_rate, a_tyre, &mut self.model)?;
+        let beta = self.tune.disturbance_gain;
+        if beta > 0.0 {
+            // the mismatch of the last step's one-step prediction, averaged into the offset
+            if let Some(pred) = self.next_pred {
+                let w = x0 - pred;
+                if w.iter().all(|v| v.is_finite()) {
+                    self.dist = self.dist * (1.0 - beta) + w * beta;
+                }
+            }
+            self.model.e += self.dist;
+        }
         let model = &self.model;
         self.qp.friction_caps = friction_caps(&self.veh, &self.tune, self.friction.mu, model, &x0, applied);
         self.qp.longitudinal_accel = a_x.unwrap_or(0.0);
@@ -416,6 +437,13 @@ impl RolloverMpc {
             }
             self.qp.predict_into(&self.z_drv, &mut out.ri_predicted);
             self.prev = Some(drv_move);
+        }
+        if beta > 0.0 {
+            // the next state as this step's model (without the disturbance) predicts it with the
+            // move applied
+            let u = self.prev.unwrap_or(drv_move);
+            let u = nalgebra::Vector5::new(u[0], u[1], u[2], u[3], u[4]);
+            self.next_pred = Some(self.model.a * x0 + self.model.b * u + self.model.e - self.dist);
         }
         out.solve_time_s = t0.elapsed().as_secs_f64();
         Ok(&self.out)
@@ -639,6 +667,36 @@ mod tolerant_tests {
         assert_eq!(plan(TyreModel::BrushAx, Some(f64::NAN)), brush);
         let braking = plan(TyreModel::BrushAx, Some(-6.0));
         assert!((braking.1 - brush.1).abs() > 1e-3, "{braking:?} vs {brush:?}");
+    }
+
+    /// The disturbance estimate's bookkeeping: after a step the model's one-step prediction of
+    /// the next state is kept; the next step's measured state less it, times β, is the estimate
+    /// (1e-12), and the step's model offset carries it; β = 0 keeps neither.
+    #[test]
+    fn the_disturbance_estimate_averages_the_one_step_mismatch() {
+        let veh = VehicleParams::paper_equinox();
+        let inp = MpcInput { u: 22.0, v: -0.3, yaw_rate: 0.3, roll: 0.05, roll_rate: 0.0, steer: 0.05, driver_torque: [0.0; 4], brake_torque: [0.0; 4], lateral_accel: None, longitudinal_accel: None };
+        let off = MpcTuning::paper_simulation();
+        let on = MpcTuning { disturbance_gain: 0.3, ..off };
+        let mut plain = RolloverMpc::new(veh, off).unwrap();
+        let mut mpc = RolloverMpc::new(veh, on).unwrap();
+        plain.step(&inp).unwrap();
+        mpc.step(&inp).unwrap();
+        assert!(plain.next_pred.is_none() && mpc.dist == nalgebra::Vector6::zeros());
+        let pred = mpc.next_pred.unwrap();
+        // the car yaws and rolls faster than the model said
+        let next = MpcInput { yaw_rate: pred[0] + 0.02, roll_rate: pred[4] + 0.05, v: pred[1], roll: pred[5], ..inp };
+        plain.step(&next).unwrap();
+        mpc.step(&next).unwrap();
+        let want = (mpc.x0 - pred) * 0.3;
+        assert!((mpc.dist - want).abs().max() < 1e-12, "{:?} vs {want:?}", mpc.dist);
+        assert!((mpc.dist[0] - 0.006).abs() < 1e-12 && (mpc.dist[4] - 0.015).abs() < 1e-12);
+        assert!((mpc.model.e - plain.model.e - mpc.dist).abs().max() < 1e-12);
+        assert_eq!(plain.dist, nalgebra::Vector6::zeros());
+        // a faster car than modelled: a higher predicted RI
+        assert!(mpc.last_output().ri_predicted[off.n_p - 1] > plain.last_output().ri_predicted[off.n_p - 1]);
+        mpc.reset();
+        assert!(mpc.next_pred.is_none() && mpc.dist == nalgebra::Vector6::zeros());
     }
 
     #[test]
