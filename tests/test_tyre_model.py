@@ -178,3 +178,26 @@ def test_with_the_cars_own_tyre_curve_our_plant_is_held_at_ri_max():
     assert bmw["lift_t"] is not None
     for i, axle in enumerate(("front", "rear")):
         assert bmw[axle]["reach"] < 0.7 and 1.3 < bmw[axle]["c"] / bmw["c_derived"][i] < 1.45, bmw
+
+
+@pytest.mark.slow
+def test_the_disturbance_estimate_holds_the_paper_car_on_its_curve():
+    """docs/theory.md §11, "The disturbance estimate": on the paper's car in the multibody
+    equations with the brush on its own SISM curve the 50 mph fishhook's two-inch lift
+    (`python tools/axle_curve.py commonroad_paper_equinox --run`) goes with
+    `disturbance_gain = 0.3` (a wheel still up for a while, not two inches), and the MPC's own
+    horizon-end RI is within 0.05 of the car's in median, against 0.13 or more below it
+    without."""
+    pytest.importorskip("vehiclemodels")
+    from axle_curve import controller_for
+    from prediction_gap import gaps, replay
+    from rollmpc.studies import validation as va
+    model, tune = controller_for("commonroad_paper_equinox", va.tuning("default"), True, [])
+    rep = replay("commonroad_paper_equinox", "fishhook", 50.0, tune, model)
+    without = gaps("commonroad_paper_equinox", "fishhook", 50.0, tune, model, rep)
+    assert rep[1].two_inch_lift and without["last_median"] < -0.13, without
+    est = tune.replace(disturbance_gain=0.3)
+    rep = replay("commonroad_paper_equinox", "fishhook", 50.0, est, model)
+    with_ = gaps("commonroad_paper_equinox", "fishhook", 50.0, est, model, rep)
+    assert not rep[1].two_inch_lift, with_
+    assert abs(with_["last_median"]) < 0.05, with_
