@@ -4,7 +4,7 @@ the RI output, …) are made by this.
 
     python tools/matrix_variant.py --set steer_preview=0.05 [--set ri_output=suspension]
         [--slip kappa_max=0.08] [--no-slip-control] [--plants equinox,commonroad_ford_escort]
-        [--maneuvers fishhook] [--layouts brakes,rear_tv] [--rsc] [--models derived,curve] [--quick]
+        [--maneuvers fishhook] [--layouts brakes,rear_tv] [--rsc] [--models derived,curve] [--sensors rt,consumer] [--quick]
         [--workers 2] [--json F]
 
 `--set FIELD=VALUE` replaces a field of the default's MpcTuning (numbers, booleans and names as
@@ -15,7 +15,8 @@ adds the variant on those actuator layouts (`default/<layout>`), `--rsc` the pro
 baseline with the same slip control; `--models` the matrix's controller-model axis
 (`rollmpc validate --models`), the `--set` changes applied on top of a `curve` cell's own (its
 brush on the measured curve), so that `--set tyre_model=brush_ax` runs those cells with that
-tyre on the same curve. Prints the
+tyre on the same curve; `--sensors` the sensors axis (the first preset for every cell, the
+others for the default controller's cells again). Prints the
 summary row of each (the columns of docs/validation.md's summary), its figures where the
 uncontrolled car lifts a wheel (`validation.targets`), then the cells where the variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.
 """
@@ -63,6 +64,7 @@ def main(argv=None) -> None:
     ap.add_argument("--layouts", default="")
     ap.add_argument("--rsc", action="store_true")
     ap.add_argument("--models", default="derived")
+    ap.add_argument("--sensors", default="rt", help="the sensors axis (rollmpc validate --sensors); the first for every cell")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json")
@@ -106,7 +108,7 @@ def main(argv=None) -> None:
         speeds = va.default_speeds(plants)
     try:
         res = va.run(plants, mans, speeds, workers=args.workers, slip_control=slip_control, layouts=layouts,
-                     models=tuple(args.models.split(",")))
+                     models=tuple(args.models.split(",")), sensors=tuple(args.sensors.split(",")))
     except ValueError as e:
         sys.exit(str(e))
     label = ", ".join(f"{k}={v}" for k, v in {**changes, **{f"slip.{k}": v for k, v in slip.items()}}.items()) or "as is"
