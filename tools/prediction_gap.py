@@ -32,6 +32,7 @@ import numpy as np
 
 from rollmpc import _core
 from rollmpc.studies import validation as va
+from rollmpc.studies.tyre_curve import kinematic_slip
 
 # this folder's tools: the car's own tyre curve and the --set parser of the matrix variants
 from axle_curve import controller_for
@@ -131,8 +132,7 @@ def rollout_rows(plant: str, maneuver: str, speed_mph: float, tune, model=None, 
             j = min(int(np.searchsorted(r.t, t0 + k * tune.ts)), len(r.t) - 1)
             x = a @ x + b @ np.append(wheel[j], 0.0) + e
         j = min(int(np.searchsorted(r.t, t0 + n * tune.ts)), len(r.t) - 1)
-        a_f = r.delta[j] - np.arctan((r.v[j] + model.l_f * r.yaw_rate[j]) / r.u[j])
-        a_r = -np.arctan((r.v[j] - model.l_r * r.yaw_rate[j]) / r.u[j])
+        a_f, a_r = kinematic_slip(model, r.u[j], r.v[j], r.yaw_rate[j], r.delta[j])
         rolled = abs(float((c @ x)[0]) + y0)
         rows.append({"t0": float(t0), "ri_now": float(ri[i]), "ri_then": float(ri[j]), "rollout_ri": rolled,
                      "mpc_ri_end": float(abs(out.ri_predicted[-1])),

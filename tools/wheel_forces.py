@@ -88,7 +88,7 @@ def print_axles(plant: str, r, log, t_lift: float, model) -> None:
         i = min(int(np.searchsorted(r.t, tt)), len(r.t) - 1)
         u, v, yaw, d = out["u"], out["v"], out["yaw_rate"], out["delta"]
         fz = np.asarray(out["fz"])   # fl, fr, rl, rr
-        alpha = {"front": d - math.atan((v + model.l_f * yaw) / u), "rear": -math.atan((v - model.l_r * yaw) / u)}
+        alpha = dict(zip(("front", "rear"), (float(a) for a in tc.kinematic_slip(model, u, v, yaw, d))))
         # the model's tyre order LF RF LR RR (its y axis mirrored, and so its slip angle: the
         # force has our sign)
         force = {"front": fy[0] + fy[1], "rear": fy[2] + fy[3]}

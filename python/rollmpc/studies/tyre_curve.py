@@ -45,6 +45,13 @@ def fit_brush(alpha, force, f_z: float, c0: float) -> dict:
             "reach": float(np.max(np.abs(alpha)) / (3.0 * mu * f_z / c)), "peak_ratio": float(np.max(np.abs(force)) / f_z)}
 
 
+def kinematic_slip(model, u, v, yaw_rate, delta):
+    """Each axle's kinematic slip angle [rad], the prediction model's (α_f = δ − atan((v + L_f·r)/u),
+    α_r = −atan((v − L_r·r)/u)), from the car's u, v [m/s], yaw rate [rad/s] and road-wheel steer
+    [rad] (numbers or arrays) and the model's L_f, L_r: (α_f, α_r)."""
+    return delta - np.arctan((v + model.l_f * yaw_rate) / u), -np.arctan((v - model.l_r * yaw_rate) / u)
+
+
 def axle_points(model, u, v, yaw_rate, yaw_accel, delta, a_lat) -> dict:
     """Each axle's (slip angle [rad], lateral force [N]) per sample from the car's signals
     (arrays [m/s], [m/s], [rad/s], [rad/s²], road-wheel steer [rad], [m/s²]) and the model's m,
@@ -53,8 +60,7 @@ def axle_points(model, u, v, yaw_rate, yaw_accel, delta, a_lat) -> dict:
     wb = l_f + l_r
     f_f = (m * a_lat * l_r + i_z * yaw_accel) / wb
     f_r = (m * a_lat * l_f - i_z * yaw_accel) / wb
-    a_f = delta - np.arctan((v + l_f * yaw_rate) / u)
-    a_r = -np.arctan((v - l_r * yaw_rate) / u)
+    a_f, a_r = kinematic_slip(model, u, v, yaw_rate, delta)
     return {"front": (a_f, f_f), "rear": (a_r, f_r)}
 
 
