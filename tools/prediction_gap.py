@@ -53,9 +53,8 @@ def replay(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> tup
     mpc = _core.RolloverMpc(model, tune)
     acting = []
     # the measured a_x the loop passes for these options: the car's own here (the rt sensors')
-    pass_ax = tune.ri_constraint == "axle_measured" or tune.tyre_model == "brush_ax"
     for t0, inp in zip(r.mpc_t, r.mpc_inputs):
-        a_x = float(np.interp(t0, r.t, r.a_x)) if pass_ax else None
+        a_x = float(np.interp(t0, r.t, r.a_x)) if tune.uses_longitudinal_accel else None
         out = mpc.step(*inp[:6], list(inp[6:10]), None, False, None, a_x)
         if np.max(np.abs(out.torque_adjustment)) > ACTING_NM:
             acting.append((t0, out))

@@ -192,6 +192,13 @@ class MpcTuning(TomlMixin):
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
 
+    @property
+    def uses_longitudinal_accel(self) -> bool:
+        """Whether the step reads a measured a_x (``step(..., longitudinal_accel=...)``): the
+        axle-wise RI bound on it (``ri_constraint = "axle_measured"``) or the brush at its axle
+        loads (``tyre_model = "brush_ax"``)."""
+        return self.ri_constraint == "axle_measured" or self.tyre_model == "brush_ax"
+
 
 # the slowest observer gain for_sensors sets [1/s]: the estimate forgets a wrong start within ~3 s
 ETA2_MIN = 0.3

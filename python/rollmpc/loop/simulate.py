@@ -144,7 +144,7 @@ def simulate(maneuver, plant_params: PlantParams | None = None, controller: bool
             ctl = mpc_fail if mpc_fail is not None and faulty.force_qp_failure(t) else mpc
             t0 = time.perf_counter()
             out = ctl.step(*step_in, drv, None, False, meas["a_y"] if tune.estimate_friction else None,
-                           meas["a_x"] if tune.ri_constraint == "axle_measured" or tune.tyre_model == "brush_ax" else None)
+                           meas["a_x"] if tune.uses_longitudinal_accel else None)
             mpc_in.append((*step_in, *drv))
             mpc_dt.append(time.perf_counter() - t0)
             mpc_t.append(t)
