@@ -118,15 +118,15 @@ def main(argv=None) -> None:
     if not len(lifted):
         sys.exit(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph: no wheel lifts")
     t_lift = float(r.t[lifted[0]])
+    heading = (f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"
+               + "".join(f", {item}" for item in args.set) + f"): first lift t {t_lift:.3f} s")
     if args.axles:
-        print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"
-              + "".join(f", {item}" for item in args.set) + f"): first lift t {t_lift:.3f} s")
+        print(heading)
         print_axles(args.plant, r, log, t_lift, model)
         return
     m, r_e = model.m, model.r_e
     times = np.array([entry[0] for entry in log])
-    print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"
-          + "".join(f", {item}" for item in args.set) + f"): first lift t {t_lift:.3f} s; wheels fl, fr, rl, rr")
+    print(heading + "; wheels fl, fr, rl, rr")
     for t in t_lift + np.arange(-0.1, 0.051, 0.05):
         j = int(np.argmin(np.abs(times - t)))
         tt, fx, fy, out = log[j]
