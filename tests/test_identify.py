@@ -220,6 +220,23 @@ def test_testlog_then_identify_with_no_flags(tmp_path):
     # the SISM went beyond the linear range: its tyre curve is in the JSON and the lines
     cv = doc["tyre_curve"]
     assert cv["logs"] == ["sism.csv"] and cv["front"]["reach"] > 1.0 and 0.85 < cv["front"]["mu"] < 0.95, cv
+    # --curve writes the controller on that curve: [vehicle] with its slopes, [mpc] the default
+    # tuning with the brush on it and the disturbance estimate; read back as a vehicle file reads
+    from rollmpc import files
+    from rollmpc.params import MpcTuning
+    tuned = tmp_path / "tuned.toml"
+    r = run("identify", *logs, "--out", tuned, "--curve")
+    assert r.returncode == 0 and "disturbance_gain 0.5" in r.stdout, r.stderr
+    t = files.load_all(tuned)
+    assert (t["vehicle"].c_alpha_f, t["vehicle"].c_alpha_r) == pytest.approx((cv["front"]["c"], cv["rear"]["c"]))
+    assert t["vehicle"].k_phi == pytest.approx(doc["k_phi"])
+    assert t["mpc"] == MpcTuning.paper_simulation().replace(
+        tyre_model="brush", mu=t["mpc"].mu, disturbance_gain=idf.CURVE_DISTURBANCE_GAIN)
+    assert t["mpc"].mu == pytest.approx(0.5 * (cv["front"]["mu"] + cv["rear"]["mu"]))
+    # a log that stays in the linear range has no curve: one line, exit 2, nothing written
+    r = run("identify", logs[1], "--out", tmp_path / "none.toml", "--curve")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--curve" in r.stderr and "beyond" in r.stderr, r.stderr
+    assert not (tmp_path / "none.toml").exists()
 
 
 def _tamper(src_log, dst_log, **plant):

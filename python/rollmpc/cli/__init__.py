@@ -126,6 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     idp.add_argument("--imu-x", type=_imu_x, default=None,
                      help="accelerometer distance ahead of the C.G. [m]")
     idp.add_argument("--with-roll", action="store_true", help="also fit the logs' roll_rad (a measured roll angle)")
+    idp.add_argument("--curve", action="store_true",
+                     help="write the controller on the car's tyre curve (a SISM log beyond the linear range): "
+                          "[vehicle] with the curve's cornering stiffnesses and [mpc] (--base's, else the default) "
+                          "with the brush tyre on it and the disturbance estimate (docs/theory.md §11)")
     idp.set_defaults(func=cmd_identify)
     fm = sub.add_parser("fmu", help="the estimator and MPC as an FMI 2.0 co-simulation FMU (docs/integration.md)")
     fm.add_argument("--out", required=True, metavar="FILE.fmu", help="the FMU to write")

@@ -55,7 +55,7 @@ def cmd_identify(args) -> int:
     from rollmpc.studies import identify as idf
     from rollmpc.params import VehicleParams
     out = _log_path(args.out, "--out")
-    base, imu = VehicleParams.paper_equinox(), None
+    base, imu, base_mpc = VehicleParams.paper_equinox(), None, None
     if args.base:
         try:
             tables = files.load_all(vehicles.resolve(args.base))
@@ -64,6 +64,7 @@ def cmd_identify(args) -> int:
         if "vehicle" not in tables:
             raise UserError(f"--base {args.base}: no [vehicle] table (the base the fit starts from)")
         base = tables["vehicle"]
+        base_mpc = tables.get("mpc")  # the tuning --curve starts from
         if "sensors" in tables:
             imu = (tables["sensors"].imu_height, tables["sensors"].imu_x)
     # the mounting: the flags, else the logs' run.json (which a base [sensors] table must not
@@ -87,7 +88,14 @@ def cmd_identify(args) -> int:
         res = idf.identify(logs, base, imu=imu, use_roll=args.with_roll)
     except ValueError as e:
         raise UserError(str(e)) from None
-    files.write(out, vehicle=res.vehicle)
+    if args.curve:
+        try:
+            vehicle, tune = res.curve_tuning(base_mpc)
+        except ValueError as e:
+            raise UserError(f"--curve: {e}") from None
+        files.write(out, vehicle=vehicle, mpc=tune)
+    else:
+        files.write(out, vehicle=res.vehicle)
     if args.report:
         folder = _out_dir(args.report, "out/identify")
         idf.write_report(res, folder, imu)
@@ -107,6 +115,10 @@ def cmd_identify(args) -> int:
         for axle in ("front", "rear"):
             f = cv[axle]
             lines.append(f"    {axle:5s} C {f['c']:10.6g} N/rad   mu {f['mu']:.3f}   slip reached / alpha_sl {f['reach']:.2f}")
-    lines.append(f"wrote {out}")
+    if args.curve:
+        lines.append(f"wrote {out}: [vehicle] with the curve's C, [mpc] the brush on it (mu {tune.mu:.3f}) and the "
+                     f"disturbance estimate (disturbance_gain {tune.disturbance_gain:g})")
+    else:
+        lines.append(f"wrote {out}")
     _emit(args, doc, lines)
     return 0

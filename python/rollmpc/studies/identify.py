@@ -333,6 +333,10 @@ def _steady(a_y: np.ndarray, window_s: float = 1.0) -> np.ndarray:
 
 
 CURVE_REACH = 0.8   # a tyre curve fitted no further up than this (largest slip over α_sl): its μ extrapolated
+# the disturbance estimate's gain written beside the curve (curve_tuning): with it the brush on each
+# plant's measured curve holds every cell of the validation matrix with `rt` and `consumer` sensors,
+# without it 8 and 14 fail (docs/theory.md §11, "The disturbance estimate")
+CURVE_DISTURBANCE_GAIN = 0.5
 
 
 def tyre_curve(logs, vehicle: VehicleParams) -> dict | None:
@@ -470,6 +474,17 @@ class Identification:
             raise ValueError(f"tyre_curve: none of the logs ({', '.join(lg.name for lg in self.logs)}) goes beyond "
                              f"|a_y| {AY_LIMIT:.2f} m/s² (a SISM taken into the tyres' nonlinear range gives it)")
         return tc.curve_model(self.vehicle, self.tyre_curve)
+
+    def curve_tuning(self, base=None):
+        """The controller this car's logs recommend where they hold its tyre curve: (the curve's
+        vehicle, :meth:`curve_model`, and ``base`` — default ``MpcTuning.paper_simulation()`` —
+        with the brush on the curve and the disturbance estimate, ``disturbance_gain``
+        :data:`CURVE_DISTURBANCE_GAIN`); what ``rollmpc identify --curve`` writes. ValueError as
+        :meth:`curve_model`."""
+        from rollmpc.params import MpcTuning
+        vehicle, changes = self.curve_model()
+        base = base if base is not None else MpcTuning.paper_simulation()
+        return vehicle, base.replace(**changes, disturbance_gain=CURVE_DISTURBANCE_GAIN)
 
     def model_values(self) -> dict:
         """Every model quantity of the fit (vehicle fields and the nuisance ones)."""
