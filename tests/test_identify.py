@@ -143,6 +143,8 @@ def test_the_tyre_curve_of_a_measured_sism_is_the_cars(fits):
     model, changes = res.curve_model()
     assert (model.c_alpha_f, model.c_alpha_r) == (cv["front"]["c"], cv["rear"]["c"]) and model.k_phi == res.vehicle.k_phi
     assert changes == {"tyre_model": "brush", "mu": 0.5 * (cv["front"]["mu"] + cv["rear"]["mu"])}
+    # the matrix's curve model and identify --curve: the same with the disturbance estimate
+    assert res.curve_changes() == (model, {**changes, "disturbance_gain": idf.CURVE_DISTURBANCE_GAIN})
     sweep = [lg for lg in res.logs if lg.name != "sism.csv"]
     assert idf.tyre_curve(sweep, res.vehicle) is None
     with pytest.raises(ValueError, match="beyond"):

@@ -14,8 +14,9 @@ in a vehicle file's [mpc] table); `--slip FIELD=VALUE` a field of every cell's w
 adds the variant on those actuator layouts (`default/<layout>`), `--rsc` the production-style
 baseline with the same slip control; `--models` the matrix's controller-model axis
 (`rollmpc validate --models`), the `--set` changes applied on top of a `curve` cell's own (its
-brush on the measured curve), so that `--set tyre_model=brush_ax` runs those cells with that
-tyre on the same curve; `--sensors` the sensors axis (the first preset for every cell, the
+brush on the measured curve and the disturbance estimate), so that `--set tyre_model=brush_ax`
+runs those cells with that tyre on the same curve and `--set disturbance_gain=0` without the
+estimate; `--sensors` the sensors axis (the first preset for every cell, the
 others for the default controller's cells again). Prints the
 summary row of each (the columns of docs/validation.md's summary), its figures where the
 uncontrolled car lifts a wheel (`validation.targets`), then the cells where the variant's peak true RI differs from the paper's controller by more than 0.02 or a wheel lifted.

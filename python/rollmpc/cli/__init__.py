@@ -87,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--models", default=None, metavar="MODEL[,MODEL...]",
                     help="controller models: derived (published numbers; the nominal for our variants), fitted (each "
                          "plant's own test logs through identify, for the default controller), curve (the fitted "
-                         "model on the tyre curve its SISM log shows: the brush tyre); default: derived")
+                         "model on the tyre curve its SISM log shows: the brush tyre, with the disturbance estimate, as "
+                         "identify --curve writes it); default: derived")
     va.add_argument("--dask-scheduler", default=None,
                     help="run the cells on this Dask scheduler (pip install 'rollmpc[dask]'; refused after 10 s without an answer)")
     slip_flag(va)

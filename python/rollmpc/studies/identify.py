@@ -475,16 +475,20 @@ class Identification:
                              f"|a_y| {AY_LIMIT:.2f} m/s² (a SISM taken into the tyres' nonlinear range gives it)")
         return tc.curve_model(self.vehicle, self.tyre_curve)
 
-    def curve_tuning(self, base=None):
+    def curve_changes(self):
         """The controller this car's logs recommend where they hold its tyre curve: (the curve's
-        vehicle, :meth:`curve_model`, and ``base`` — default ``MpcTuning.paper_simulation()`` —
-        with the brush on the curve and the disturbance estimate, ``disturbance_gain``
-        :data:`CURVE_DISTURBANCE_GAIN`); what ``rollmpc identify --curve`` writes. ValueError as
-        :meth:`curve_model`."""
-        from rollmpc.params import MpcTuning
+        vehicle, :meth:`curve_model`, and the MpcTuning changes of the brush on the curve with the
+        disturbance estimate, ``disturbance_gain`` :data:`CURVE_DISTURBANCE_GAIN`): the matrix's
+        ``curve`` model (``rollmpc validate --models curve``). ValueError as :meth:`curve_model`."""
         vehicle, changes = self.curve_model()
-        base = base if base is not None else MpcTuning.paper_simulation()
-        return vehicle, base.replace(**changes, disturbance_gain=CURVE_DISTURBANCE_GAIN)
+        return vehicle, {**changes, "disturbance_gain": CURVE_DISTURBANCE_GAIN}
+
+    def curve_tuning(self, base=None):
+        """:meth:`curve_changes` applied to ``base`` (default ``MpcTuning.paper_simulation()``):
+        (vehicle, MpcTuning), what ``rollmpc identify --curve`` writes."""
+        from rollmpc.params import MpcTuning
+        vehicle, changes = self.curve_changes()
+        return vehicle, (base if base is not None else MpcTuning.paper_simulation()).replace(**changes)
 
     def model_values(self) -> dict:
         """Every model quantity of the fit (vehicle fields and the nuisance ones)."""

@@ -13,7 +13,8 @@ controller-model axis (``models=("derived", "fitted", "curve")``) runs the defau
 with the model each plant's own test logs give (:func:`fitted_model`: SISM, sweep and step steers
 left and right, ``rt`` sensors, :func:`rollmpc.studies.identify.identify` from the derived model as
 the spec sheet), and with "curve" on the tyre curve its SISM log shows (the brush tyre on each
-axle's measured curve, ``Identification.curve_model``; docs/theory.md §11).
+axle's measured curve with the disturbance estimate, ``Identification.curve_changes``: what
+``rollmpc identify --curve`` writes; docs/theory.md §11).
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
 uncontrolled car lifts a wheel, when the controlled one rolls over or lifts two inches.
@@ -255,7 +256,7 @@ def cells(plants, maneuvers, speeds: dict, swa: dict, custom: dict | None = None
     """Every cell: each controller with the first sensor preset; the default controller (and its
     other layouts) again with each further preset; with ``fitted`` (plant → fitted VehicleParams)
     the default controller with the first preset and that model; with ``curve`` (plant →
-    (VehicleParams, MpcTuning changes), :meth:`Identification.curve_model`) once more on it."""
+    (VehicleParams, MpcTuning changes), :meth:`Identification.curve_changes`) once more on it."""
     custom = custom or {}
     out = []
     for p in plants:
@@ -310,7 +311,7 @@ def fitted_model(name: str, spec=None, seed: int = 0, base=None):
 def _fit_job(job):
     name, spec, base = job
     res = fitted_model(name, spec, base=base)
-    curve = res.curve_model() if res.tyre_curve is not None else None
+    curve = res.curve_changes() if res.tyre_curve is not None else None
     return name, res.vehicle, {"fitted": res.fitted, "held": res.held, "curve": curve,
                                "tyre_curve": {a: {k: res.tyre_curve[a][k] for k in ("c", "mu", "reach")}
                                               for a in ("front", "rear")} if res.tyre_curve else None}
@@ -578,7 +579,8 @@ def markdown(res: dict, command: str) -> str:
         curves = {p: f["tyre_curve"] for p, f in res["fitted_models"].items() if f.get("tyre_curve")}
         if curves and any(r.get("model") == "curve" for r in res["cells"]):
             lines += ["Tyre curves (`default [curve]`: the fitted model with the brush tyre on each axle's curve from "
-                      "the SISM log, `Identification.curve_model`; reach below 0.8: μ extrapolated):", "",
+                      "the SISM log and the disturbance estimate, `Identification.curve_changes`; reach below 0.8: μ "
+                      "extrapolated):", "",
                       "| plant | front C [N/rad] | front μ | front reach | rear C [N/rad] | rear μ | rear reach |",
                       "|---|---|---|---|---|---|---|"]
             lines += [f"| {p} | " + " | ".join(f"{c[a]['c']:.4g} | {c[a]['mu']:.3f} | {c[a]['reach']:.2f}"
