@@ -11,9 +11,9 @@ from figures import FISHHOOK_AMPLITUDE
 VEH = rollmpc.VehicleParams.paper_equinox()
 
 
-def bounds(layout, drv):
+def bounds(layout, drv, **changes):
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout, friction_share_front=0.0,
-                                                         friction_share_rear=0.0)
+                                                         friction_share_rear=0.0, **changes)
     x0 = rollmpc.initial_state(VEH, 22.0, 0.0, 0.3, 0.05, 0.0, 0.05)
     H, g, A, b, lb, ub = rollmpc.condensed_qp(VEH, tune, 22.0, x0, 0.05, np.asarray(drv, float), np.zeros(5))
     return lb[:4], ub[:4]
@@ -24,9 +24,12 @@ def test_the_qp_bounds_follow_the_layout():
     lb, ub = bounds("in_wheel_awd", drv)
     np.testing.assert_allclose(lb, [-1800] * 4)
     np.testing.assert_allclose(ub, [1800] * 4)
-    # brakes: the driver's torque is the most a wheel gets; brake_max below it the least
+    # brakes: the driver's torque is the most a wheel gets; brake_max below it the least at the
+    # front; the rear wheels, with no motor, keep the driver's torque unless asked to brake
     lb, ub = bounds("brakes", drv)
     np.testing.assert_allclose(ub, drv)
+    np.testing.assert_allclose(lb, [300 - VEH.brake_max] * 2 + [300] * 2)
+    lb, ub = bounds("brakes", drv, brake_rear_without_motor=True)
     np.testing.assert_allclose(lb, np.asarray(drv) - VEH.brake_max)
     # rear torque vectoring: the front as brakes, the rear motors plus brakes
     lb, ub = bounds("rear_tv", drv)
@@ -79,6 +82,8 @@ def test_the_qp_holds_the_differential_rows():
     (the QP's differential rows: the Rust tests check all three solvers against each other on them)."""
     lb, ub = bounds("front_motor", [300.0] * 4)
     np.testing.assert_allclose(ub, [1800, 1800, 300, 300])
+    np.testing.assert_allclose(lb, [-1800 - VEH.brake_max] * 2 + [300] * 2)
+    lb, ub = bounds("front_motor", [300.0] * 4, brake_rear_without_motor=True)
     np.testing.assert_allclose(lb, [-1800 - VEH.brake_max] * 2 + [300 - VEH.brake_max] * 2)
 
 
@@ -147,6 +152,8 @@ def test_the_brake_layouts_hold_the_50_mph_fishhook(layout):
     kf = r.key_figures()
     assert not kf["two_inch_lift"] and kf["peak_abs_ri_true"] <= 0.85 and kf["peak_abs_sideslip_deg"] <= 10.0, kf
     assert np.all(r.brake <= 0.0) and np.min(r.brake) < -200.0          # the brakes did the work
+    if layout == "brakes":  # the rear wheels, without a motor, are not braked for roll
+        assert np.max(np.abs(r.torque_cmd[:, 2:] - r.driver_torque[:, 2:])) <= 1e-6 and np.all(r.brake[:, 2:] == 0.0)
     front_adj = r.torque_cmd[:, :2] - r.driver_torque[:, :2]
     assert np.all(front_adj <= 1e-6)                                     # never more than the driver's torque
     # what the wheels got is recorded beside the request: the motors' torque (at the front the
@@ -185,8 +192,9 @@ def test_a_layout_the_plant_cannot_realise_is_one_error_at_construction(tmp_path
 def test_a_rate_limited_motor_still_holds_ri_max(layout):
     """Why the prediction leaves the motors' rate limit out: on our plant's 50 mph fishhook a motor
     ramping at 5 kN·m/s (1800 N·m in 0.36 s, slower than any traction motor) raises the peak true
-    RI (measured 0.617 → 0.627 with the default layout; front_motor 0.697 → 0.689) but the MPC
-    still holds it below RI_max without a lift: the next step sees the torque the motor reached."""
+    RI by at most 0.05 (measured 0.617 → 0.627 with the default layout; front_motor 0.691 → 0.652)
+    and the MPC still holds it below RI_max without a lift: the next step sees the torque the
+    motor reached."""
     from rollmpc.studies.maneuvers import MPH, Fishhook
     from rollmpc.studies import validation as V
     tune = rollmpc.MpcTuning.paper_simulation().replace(actuators=layout)
@@ -199,7 +207,7 @@ def test_a_rate_limited_motor_still_holds_ri_max(layout):
                              **V.sensing(V.SENSORS, rollmpc.EstimatorTuning.paper_simulation(), model))
         assert not r.two_inch_lift
         peak[rate] = float(np.nanmax(np.abs(r.ri_true)))
-    assert peak[1.0e6] <= peak[5.0e3] + 0.01 and peak[5.0e3] <= 0.80, peak
+    assert abs(peak[5.0e3] - peak[1.0e6]) <= 0.05 and peak[5.0e3] <= 0.80, peak
 
 
 # --- wheel-slip control (rollmpc.loop.actuators.SlipControl) -------------------------------------
@@ -310,17 +318,23 @@ def test_the_paper_controller_spins_the_bare_plant_and_not_the_car_with_slip_con
 
 
 @pytest.mark.slow
-def test_the_roll_slip_target_covers_a_brake_only_car():
-    """docs/theory.md §11, the roll intervention's slip target: the default controller on four
-    brakes (`default/brakes`) in the Escort's 45 mph J-turn lifts two inches with the ABS's slip
-    target on the wheel it brakes (roll_kappa_max = kappa_max = 0.12) and passes with the default
-    (0.3): no two-inch lift, no spin."""
+def test_a_brake_only_car_brakes_its_front_for_roll():
+    """docs/theory.md §11, the brake-led layouts: the default controller on four brakes
+    (`default/brakes`) in the Escort's 45 mph J-turn brakes the front for roll, with the roll
+    intervention's slip target, and leaves the rear wheels to the driver: a wheel up 0.14 s at a
+    peak true RI of 0.76. With the ABS's slip target on the braked wheel (roll_kappa_max =
+    kappa_max = 0.12) a wheel stays up 1.54 s (RI 0.93); braking the rear wheels as well
+    (brake_rear_without_motor) 1.62 s (RI 0.82). None lifts two inches or spins."""
     pytest.importorskip("vehiclemodels")
     from dataclasses import replace
     from rollmpc.studies import validation as va
     cell = va.Cell("commonroad_ford_escort", "j_turn", 45.0, "default/brakes", va.swa_03g("commonroad_ford_escort"))
-    abs_only = va.run_cell(replace(cell, slip_control=SlipControl(roll_kappa_max=0.12)))
-    roll_target = va.run_cell(cell)
-    assert abs_only["two_inch_lift"], abs_only
-    assert not roll_target["two_inch_lift"] and not roll_target["spin"] and not roll_target["rolled_over"], roll_target
-    assert roll_target["peak_abs_ri_true"] < abs_only["peak_abs_ri_true"]
+    runs = {"default": va.run_cell(cell),
+            "abs_target": va.run_cell(replace(cell, slip_control=SlipControl(roll_kappa_max=0.12))),
+            "rear_brakes": va.run_cell(replace(cell, tune_changes=(("brake_rear_without_motor", True),)))}
+    for r in runs.values():
+        assert not r["two_inch_lift"] and not r["spin"] and not r["rolled_over"], r
+    mine = runs["default"]
+    assert mine["lifted_wheel_s"] <= 0.3 and mine["peak_abs_ri_true"] <= 0.80, mine
+    for name in ("abs_target", "rear_brakes"):
+        assert runs[name]["lifted_wheel_s"] >= 1.0 and runs[name]["peak_abs_ri_true"] >= mine["peak_abs_ri_true"] + 0.05, (name, runs[name])

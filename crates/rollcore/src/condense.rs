@@ -249,7 +249,10 @@ impl CondensedQp {
         // only be braked, down to brake_max below it; a motor wheel with brakes reaches further
         for w in 0..4 {
             if !tune.actuators.has_motor(w) {
-                (t_lo[w], t_hi[w]) = (driver[w] - veh.brake_max, driver[w]);
+                // a rear wheel with its brake alone is left out of the roll intervention unless
+                // asked for (`MpcTuning::brake_rear_without_motor`)
+                let reach = if w >= 2 && !tune.brake_rear_without_motor { 0.0 } else { veh.brake_max };
+                (t_lo[w], t_hi[w]) = (driver[w] - reach, driver[w]);
             } else if tune.actuators != Actuators::InWheelAwd {
                 t_lo[w] -= veh.brake_max;
             }

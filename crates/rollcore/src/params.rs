@@ -422,6 +422,13 @@ pub struct MpcTuning {
     /// The same for the rear wheels. Rear 0.5 keeps √(1 − κ²) = 87 % of the rear tyres' lateral
     /// grip (friction circle): a rear axle that loses it spins the car.
     pub friction_share_rear: f64,
+    /// Whether the MPC brakes a rear wheel that has no motor of its own (the `brakes` and
+    /// `front_motor` layouts); false (default): those wheels keep the driver's torque and the
+    /// roll intervention brakes the front, as production roll-stability systems brake the outer
+    /// front wheel. A braked rear wheel sheds the side force the rear axle needs, and its
+    /// deceleration unloads that axle further; the model sees neither (docs/theory.md §11,
+    /// "Actuator layouts and the brakes").
+    pub brake_rear_without_motor: bool,
     // solver: The QP solver.
     /// QP solver: "active_set" (default; the dense interior point, then clarabel, re-solve a step
     /// it does not finish), "dense" (clarabel re-solves a step it does not finish) or "clarabel".
@@ -455,6 +462,7 @@ fields!(MpcTuning {
     actuators: "actuators", "", "actuator layout";
     friction_share_front: "actuators", "", "share of a front wheel's friction the torques may use (0: no cap)";
     friction_share_rear: "actuators", "", "share of a rear wheel's friction the torques may use (0: no cap)";
+    brake_rear_without_motor: "actuators", "", "brake a rear wheel that has no motor (brakes, front_motor layouts)";
     solver: "solver", "", "QP solver";
     max_iter: "solver", "", "iteration cap of the QP solver";
 });
@@ -519,6 +527,10 @@ impl MpcTuning {
             roll_coupling: false,
             // Not in the paper, and off (docs/theory.md §11, "With the car's own tyre curve").
             disturbance_gain: 0.0,
+            // Not in the paper (whose car has a motor at every wheel): on the brake-led layouts
+            // braking a rear wheel without a motor lifted more wheels on every plant of the
+            // matrix (docs/theory.md §11, "Actuator layouts and the brakes").
+            brake_rear_without_motor: false,
             // Not in the paper: the dual active set, hot-started (4–5 times
             // fewer instructions per step than the dense interior point, and exact on its
             // working set); the interior points remain its fallbacks.
