@@ -432,7 +432,7 @@ mod tests {
         assert_eq!(names.len(), n);
         assert_eq!(str_params().len(), 5);
         assert_eq!(int_params().len(), 4);
-        assert_eq!(bool_params().len(), 2);
+        assert_eq!(bool_params().len(), 3);
     }
 
     #[test]
