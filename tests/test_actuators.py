@@ -29,12 +29,18 @@ def test_the_qp_bounds_follow_the_layout():
     lb, ub = bounds("brakes", drv)
     np.testing.assert_allclose(ub, drv)
     np.testing.assert_allclose(lb, [300 - VEH.brake_max] * 2 + [300] * 2)
-    lb, ub = bounds("brakes", drv, brake_rear_without_motor=True)
+    lb, ub = bounds("brakes", drv, rear_roll_braking=True)
     np.testing.assert_allclose(lb, np.asarray(drv) - VEH.brake_max)
-    # rear torque vectoring: the front as brakes, the rear motors plus brakes
+    # rear torque vectoring: the front as brakes, the rear motors driving (not below the
+    # driver's torque); with rear_roll_braking the rear motors plus brakes
     lb, ub = bounds("rear_tv", drv)
     np.testing.assert_allclose(ub, [300, 300, 1800, 1800])
+    np.testing.assert_allclose(lb, [300 - VEH.brake_max] * 2 + [300] * 2)
+    lb, ub = bounds("rear_tv", drv, rear_roll_braking=True)
     np.testing.assert_allclose(lb, [300 - VEH.brake_max] * 2 + [-1800 - VEH.brake_max] * 2)
+    # the in-wheel layouts brake at every wheel whatever it says
+    for flag in (False, True):
+        np.testing.assert_allclose(bounds("in_wheel_awd_brakes", drv, rear_roll_braking=flag)[0], [-1800 - VEH.brake_max] * 4)
 
 
 def test_an_unknown_layout_is_named():
@@ -83,7 +89,7 @@ def test_the_qp_holds_the_differential_rows():
     lb, ub = bounds("front_motor", [300.0] * 4)
     np.testing.assert_allclose(ub, [1800, 1800, 300, 300])
     np.testing.assert_allclose(lb, [-1800 - VEH.brake_max] * 2 + [300] * 2)
-    lb, ub = bounds("front_motor", [300.0] * 4, brake_rear_without_motor=True)
+    lb, ub = bounds("front_motor", [300.0] * 4, rear_roll_braking=True)
     np.testing.assert_allclose(lb, [-1800 - VEH.brake_max] * 2 + [300 - VEH.brake_max] * 2)
 
 
@@ -324,14 +330,14 @@ def test_a_brake_only_car_brakes_its_front_for_roll():
     intervention's slip target, and leaves the rear wheels to the driver: a wheel up 0.14 s at a
     peak true RI of 0.76. With the ABS's slip target on the braked wheel (roll_kappa_max =
     kappa_max = 0.12) a wheel stays up 1.54 s (RI 0.93); braking the rear wheels as well
-    (brake_rear_without_motor) 1.62 s (RI 0.82). None lifts two inches or spins."""
+    (rear_roll_braking) 1.62 s (RI 0.82). None lifts two inches or spins."""
     pytest.importorskip("vehiclemodels")
     from dataclasses import replace
     from rollmpc.studies import validation as va
     cell = va.Cell("commonroad_ford_escort", "j_turn", 45.0, "default/brakes", va.swa_03g("commonroad_ford_escort"))
     runs = {"default": va.run_cell(cell),
             "abs_target": va.run_cell(replace(cell, slip_control=SlipControl(roll_kappa_max=0.12))),
-            "rear_brakes": va.run_cell(replace(cell, tune_changes=(("brake_rear_without_motor", True),)))}
+            "rear_brakes": va.run_cell(replace(cell, tune_changes=(("rear_roll_braking", True),)))}
     for r in runs.values():
         assert not r["two_inch_lift"] and not r["spin"] and not r["rolled_over"], r
     mine = runs["default"]

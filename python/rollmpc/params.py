@@ -167,10 +167,11 @@ class MpcTuning(TomlMixin):
     (an option; False, the default, is the paper's App. B as printed); disturbance_gain [-]: β
     of the disturbance estimate (offset-free MPC: the measured state less the model's one-step
     prediction of it, averaged d ← (1 − β)·d + β·w and added to the model's offset over the
-    horizon; 0, the default, turns it off; docs/theory.md §11); brake_rear_without_motor: whether
-    the MPC brakes a rear wheel that has no motor (the "brakes" and "front_motor" layouts; False,
-    the default: those wheels keep the driver's torque and the intervention brakes the front, as
-    production roll-stability systems do; docs/theory.md §11, "Actuator layouts and the brakes").
+    horizon; 0, the default, turns it off; docs/theory.md §11); rear_roll_braking: on the brake-led layouts
+    ("brakes", "rear_tv", "front_motor", "rear_motor"), whether the MPC may take a rear wheel's
+    torque below the driver's (False, the default: a rear motor may still drive, the intervention
+    brakes the front, as production roll-stability systems do; the in-wheel layouts brake at every
+    wheel whatever it says; docs/theory.md §11, "Actuator layouts and the brakes").
     """
 
     def __post_init__(self) -> None:

@@ -249,12 +249,14 @@ impl CondensedQp {
         // only be braked, down to brake_max below it; a motor wheel with brakes reaches further
         for w in 0..4 {
             if !tune.actuators.has_motor(w) {
-                // a rear wheel with its brake alone is left out of the roll intervention unless
-                // asked for (`MpcTuning::brake_rear_without_motor`)
-                let reach = if w >= 2 && !tune.brake_rear_without_motor { 0.0 } else { veh.brake_max };
-                (t_lo[w], t_hi[w]) = (driver[w] - reach, driver[w]);
+                (t_lo[w], t_hi[w]) = (driver[w] - veh.brake_max, driver[w]);
             } else if tune.actuators != Actuators::InWheelAwd {
                 t_lo[w] -= veh.brake_max;
+            }
+            // a brake-led layout's rear wheels take no torque off for roll unless asked to
+            // (`MpcTuning::rear_roll_braking`): a rear motor may still drive
+            if w >= 2 && tune.actuators.brake_led() && !tune.rear_roll_braking {
+                t_lo[w] = t_lo[w].max(driver[w]);
             }
         }
         self.diff_bound = veh.brake_max;

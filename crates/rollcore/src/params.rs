@@ -302,6 +302,12 @@ choices!(Actuators {
 });
 
 impl Actuators {
+    /// The layouts without a motor at every wheel: `brakes`, `rear_tv`, `front_motor`,
+    /// `rear_motor` (their roll intervention is led by the brakes).
+    pub fn brake_led(&self) -> bool {
+        !matches!(self, Actuators::InWheelAwd | Actuators::InWheelAwdBrakes)
+    }
+
     /// Whether wheel w (fl, fr, rl, rr) has a controllable motor.
     pub fn has_motor(&self, w: usize) -> bool {
         match self {
@@ -422,13 +428,15 @@ pub struct MpcTuning {
     /// The same for the rear wheels. Rear 0.5 keeps √(1 − κ²) = 87 % of the rear tyres' lateral
     /// grip (friction circle): a rear axle that loses it spins the car.
     pub friction_share_rear: f64,
-    /// Whether the MPC brakes a rear wheel that has no motor of its own (the `brakes` and
-    /// `front_motor` layouts); false (default): those wheels keep the driver's torque and the
-    /// roll intervention brakes the front, as production roll-stability systems brake the outer
-    /// front wheel. A braked rear wheel sheds the side force the rear axle needs, and its
-    /// deceleration unloads that axle further; the model sees neither (docs/theory.md §11,
-    /// "Actuator layouts and the brakes").
-    pub brake_rear_without_motor: bool,
+    /// On the brake-led layouts (`brakes`, `rear_tv`, `front_motor`, `rear_motor`): whether the
+    /// MPC may take a rear wheel's torque below the driver's (its brake, or its motor braking);
+    /// false (default): the rear wheels keep at least the driver's torque (a rear motor may still
+    /// drive) and the roll intervention brakes the front, as production roll-stability systems
+    /// brake the outer front wheel. A braked rear wheel sheds the side force the rear axle needs,
+    /// and its deceleration unloads that axle further; the model sees neither (docs/theory.md
+    /// §11, "Actuator layouts and the brakes"). The in-wheel layouts brake at every wheel
+    /// whatever it says: without the rear's braking the default takes half the driver's yaw rate.
+    pub rear_roll_braking: bool,
     // solver: The QP solver.
     /// QP solver: "active_set" (default; the dense interior point, then clarabel, re-solve a step
     /// it does not finish), "dense" (clarabel re-solves a step it does not finish) or "clarabel".
@@ -462,7 +470,7 @@ fields!(MpcTuning {
     actuators: "actuators", "", "actuator layout";
     friction_share_front: "actuators", "", "share of a front wheel's friction the torques may use (0: no cap)";
     friction_share_rear: "actuators", "", "share of a rear wheel's friction the torques may use (0: no cap)";
-    brake_rear_without_motor: "actuators", "", "brake a rear wheel that has no motor (brakes, front_motor layouts)";
+    rear_roll_braking: "actuators", "", "brake-led layouts: take a rear wheel's torque below the driver's";
     solver: "solver", "", "QP solver";
     max_iter: "solver", "", "iteration cap of the QP solver";
 });
@@ -528,9 +536,9 @@ impl MpcTuning {
             // Not in the paper, and off (docs/theory.md §11, "With the car's own tyre curve").
             disturbance_gain: 0.0,
             // Not in the paper (whose car has a motor at every wheel): on the brake-led layouts
-            // braking a rear wheel without a motor lifted more wheels on every plant of the
-            // matrix (docs/theory.md §11, "Actuator layouts and the brakes").
-            brake_rear_without_motor: false,
+            // braking the rear wheels lifted more wheels on every plant of the matrix
+            // (docs/theory.md §11, "Actuator layouts and the brakes").
+            rear_roll_braking: false,
             // Not in the paper: the dual active set, hot-started (4–5 times
             // fewer instructions per step than the dense interior point, and exact on its
             // working set); the interior points remain its fallbacks.

@@ -312,13 +312,15 @@ typedef struct RollmpcMpcTuning {
   // The same for the rear wheels. Rear 0.5 keeps √(1 − κ²) = 87 % of the rear tyres' lateral
   // grip (friction circle): a rear axle that loses it spins the car.
   double friction_share_rear;
-  // Whether the MPC brakes a rear wheel that has no motor of its own (the `brakes` and
-  // `front_motor` layouts); false (default): those wheels keep the driver's torque and the
-  // roll intervention brakes the front, as production roll-stability systems brake the outer
-  // front wheel. A braked rear wheel sheds the side force the rear axle needs, and its
-  // deceleration unloads that axle further; the model sees neither (docs/theory.md §11,
-  // "Actuator layouts and the brakes").
-  bool brake_rear_without_motor;
+  // On the brake-led layouts (`brakes`, `rear_tv`, `front_motor`, `rear_motor`): whether the
+  // MPC may take a rear wheel's torque below the driver's (its brake, or its motor braking);
+  // false (default): the rear wheels keep at least the driver's torque (a rear motor may still
+  // drive) and the roll intervention brakes the front, as production roll-stability systems
+  // brake the outer front wheel. A braked rear wheel sheds the side force the rear axle needs,
+  // and its deceleration unloads that axle further; the model sees neither (docs/theory.md
+  // §11, "Actuator layouts and the brakes"). The in-wheel layouts brake at every wheel
+  // whatever it says: without the rear's braking the default takes half the driver's yaw rate.
+  bool rear_roll_braking;
   // QP solver: "active_set" (default; the dense interior point, then clarabel, re-solve a step
   // it does not finish), "dense" (clarabel re-solves a step it does not finish) or "clarabel".
   RollmpcSolver solver;
