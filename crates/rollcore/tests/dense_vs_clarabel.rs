@@ -168,13 +168,15 @@ fn measured_axle_rows_match_clarabel() {
 /// One motor per axle through an open differential: the rows |T_l − T_r| ≤ brake_max of every
 /// move block beside the box. All three solvers agree with each other and with clarabel, no
 /// solution breaks the rows (`violation` includes them), and on enough states a row binds — the
-/// yaw moment a roll intervention wants is often more than one brake's worth of difference.
+/// yaw moment a roll intervention wants is often more than one brake's worth of difference
+/// (the rear axle's rows with `rear_roll_braking`: without it the rear wheels keep at least the
+/// driver's torque, and their rows seldom bind).
 #[test]
 fn axle_motor_layouts_match_clarabel() {
     let veh = VehicleParams::paper_equinox();
     let mut rng = Rng(0x5851F42D4C957F2D);
     for actuators in [Actuators::FrontMotor, Actuators::RearMotor] {
-        let tune = MpcTuning { actuators, ..MpcTuning::paper_simulation() };
+        let tune = MpcTuning { actuators, rear_roll_braking: true, ..MpcTuning::paper_simulation() };
         let (mut binding, mut active) = (0, 0);
         for _ in 0..400 {
             let (st, drv) = random_state(&mut rng);
