@@ -344,3 +344,20 @@ def test_a_brake_only_car_brakes_its_front_for_roll():
     assert mine["lifted_wheel_s"] <= 0.3 and mine["peak_abs_ri_true"] <= 0.80, mine
     for name in ("abs_target", "rear_brakes"):
         assert runs[name]["lifted_wheel_s"] >= 1.0 and runs[name]["peak_abs_ri_true"] >= mine["peak_abs_ri_true"] + 0.05, (name, runs[name])
+
+
+@pytest.mark.slow
+def test_a_rear_torque_vectoring_car_takes_no_torque_off_its_rear_for_roll():
+    """docs/theory.md §11, the brake-led layouts: on `rear_tv` the Escort's 50 mph fishhook lifts
+    two inches when the MPC may brake the rear wheels (rear_roll_braking), and passes without a
+    two-inch lift or a spin when it does not (the default: the rear motors only drive, never below
+    the driver's torque)."""
+    pytest.importorskip("vehiclemodels")
+    from dataclasses import replace
+    from rollmpc.studies import validation as va
+    cell = va.Cell("commonroad_ford_escort", "fishhook", 50.0, "default/rear_tv", va.swa_03g("commonroad_ford_escort"))
+    mine = va.run_cell(cell)
+    braking = va.run_cell(replace(cell, tune_changes=(("rear_roll_braking", True),)))
+    assert braking["two_inch_lift"], braking
+    assert not mine["two_inch_lift"] and not mine["spin"] and not mine["rolled_over"], mine
+    assert mine["peak_abs_ri_true"] <= 0.90, mine
