@@ -39,8 +39,6 @@ from axle_curve import controller_for
 
 #: an adjustment [N·m] above which a step counts as the controller acting
 ACTING_NM = 50.0
-#: rollcore's mpc::MAX_STEER_RATE [rad/s], the largest steer rate the preview continues
-MAX_STEER_RATE = 1.25
 
 
 def replay(plant: str, maneuver: str, speed_mph: float, tune, model=None) -> tuple:
@@ -94,15 +92,12 @@ def gaps(plant: str, maneuver: str, speed_mph: float, tune, model=None, replayed
 
 def preview_rates(tune, steers) -> np.ndarray:
     """The steer rate [rad/s] the MPC's model continues over the horizon at each of its steps, from
-    the steers [rad] it was given: the last sample's rate, limited to ±MAX_STEER_RATE and faded
-    with τ = ``steer_preview`` into the constant rate that ends the horizon at the same steer,
-    rate·τ·(1 − e^(−T/τ))/T, T = N_p·T_s (rollcore's ``mpc::preview_rate``); 0 without preview
-    and at the first step."""
-    tau, horizon = tune.steer_preview, tune.n_p * tune.ts
+    the steers [rad] it was given: the last sample's rate through rollcore's preview
+    (``_core.preview_steer_rate``: limited, and faded with τ = ``steer_preview`` into the constant
+    rate that ends the horizon at the same steer); 0 without preview and at the first step."""
     rates = np.zeros(len(steers))
-    if tau > 0 and len(steers) > 1:
-        raw = np.clip(np.diff(steers) / tune.ts, -MAX_STEER_RATE, MAX_STEER_RATE)
-        rates[1:] = raw * tau * (1.0 - np.exp(-horizon / tau)) / horizon
+    if len(steers) > 1:
+        rates[1:] = [_core.preview_steer_rate(tune, x) for x in np.diff(steers) / tune.ts]
     return rates
 
 

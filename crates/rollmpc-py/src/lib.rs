@@ -156,6 +156,13 @@ fn affine_prediction_model<'py>(
     Ok((mat(py, &dm.a), mat(py, &dm.b), mat(py, &dm.c), vec1(py, dm.e.as_slice()), dm.y0))
 }
 
+/// The steer rate [rad/s] the MPC's model continues over the horizon for the driver's last steer
+/// rate [rad/s] (the tuning's steer_preview; docs/theory.md §11 "Preview of the driver's steer").
+#[pyfunction]
+fn preview_steer_rate(tuning: &Bound<'_, PyAny>, rate: f64) -> PyResult<f64> {
+    Ok(rollcore::mpc::preview_steer_rate(&tuning_from(tuning)?, rate))
+}
+
 /// Discrete prediction model (eq. 17, B.6) at (u, v, yaw_rate, steer) for sample time ts.
 /// Returns (A_d, B_d, C) with shapes (6,6), (6,5), (1,6).
 #[pyfunction]
@@ -258,6 +265,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(continuous_model, m)?)?;
     m.add_function(wrap_pyfunction!(prediction_model, m)?)?;
     m.add_function(wrap_pyfunction!(affine_prediction_model, m)?)?;
+    m.add_function(wrap_pyfunction!(preview_steer_rate, m)?)?;
     m.add_function(wrap_pyfunction!(initial_state, m)?)?;
     m.add_function(wrap_pyfunction!(condensed_qp, m)?)?;
     m.add_class::<PyMpcOutput>()?;

@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 mod model;
-pub use model::{condensed_qp, friction_caps, model_state, model_tyres, ri_output_row, step_model, MAX_STEER_RATE, MIN_FRICTION_CAP};
+pub use model::{condensed_qp, friction_caps, model_state, model_tyres, preview_steer_rate, ri_output_row, step_model, MAX_STEER_RATE, MIN_FRICTION_CAP};
 use model::{preview_decay, preview_rate};
 
 use crate::condense::CondensedQp;

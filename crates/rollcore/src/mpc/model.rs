@@ -121,6 +121,13 @@ pub(super) fn preview_rate(tune: &MpcTuning, decay: f64, rate: f64) -> f64 {
     rate * tau * decay / horizon
 }
 
+/// The steer rate [rad/s] the model continues over the horizon for the driver's last steer rate
+/// `rate` [rad/s] (the preview of `MpcTuning::steer_preview`: `rate` limited to ±MAX_STEER_RATE,
+/// faded into the constant rate that ends the horizon at the same steer; 0 without preview).
+pub fn preview_steer_rate(tune: &MpcTuning, rate: f64) -> f64 {
+    preview_rate(tune, preview_decay(tune), rate)
+}
+
 /// The axle tyre lines of the tuning's tyre model at the model's initial slip angles, with
 /// the axles' peak friction `mu` (front, rear); `BrushAx` at the axle loads of the longitudinal
 /// acceleration `a_x` [m/s²] (the others ignore it).
