@@ -161,4 +161,3 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
                         "--out", str(tmp_path / "v")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "--dask-scheduler" in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert time.time() - t0 < 60 and not any((tmp_path / "v").glob("*"))
-

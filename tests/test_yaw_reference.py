@@ -11,13 +11,12 @@ def test_the_yaw_rate_reference_is_the_uncontrolled_cars_swing():
     import sys
     from pathlib import Path
 
-    import numpy as np
-
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from yaw_reference import figures
     swa = va.swa_03g("equinox")
     off = va.simulate_cell(va.Cell("equinox", "fishhook", 50, "off", swa))
-    t_lift = float(off.t[np.argmax(np.max(off.lift, axis=1) > va.LIFT_M)])
+    t_lift = va.first_lift_s(off)
+    assert t_lift is not None
     on = va.simulate_cell(va.Cell("equinox", "fishhook", 50, "default", swa))
     f_off, f_on = figures(off, t_lift), figures(on, t_lift)
     assert f_off["at_s"] < t_lift and f_off["peak_yaw_rate"] > 3.0 * f_off["path_turn_there"], f_off

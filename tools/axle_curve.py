@@ -46,8 +46,7 @@ def axle_curves(plant: str, speed_mph: float = 50.0) -> dict:
     fits: {"front": fit, "rear": fit, "lift_t": s or None, "c_derived": (C_αf, C_αr)}."""
     model = va.controller_model(plant)
     r = simulate(Sism(speed=speed_mph * MPH), plant=va.plant_spec(plant), controller=False)
-    lifted = np.max(r.lift, axis=1) > va.LIFT_M
-    t_lift = float(r.t[np.argmax(lifted)]) if lifted.any() else None
+    t_lift = va.first_lift_s(r)
     keep = (r.t > 1.0) & (r.t < (t_lift if t_lift is not None else np.inf))
     points = tc.axle_points(model, r.u, r.v, r.yaw_rate, np.gradient(r.yaw_rate, r.t), r.delta, r.a_y)
     return {"lift_t": t_lift, "c_derived": (model.c_alpha_f, model.c_alpha_r), **tc.fit_axles(model, points, keep)}
@@ -62,11 +61,10 @@ def measured_curves(plant: str, speed_mph: float = 50.0, sensors: str = "rt", se
     from rollmpc.studies import identify as idf
     model = va.controller_model(plant)
     run, _ = idf.record("sism", va.plant_spec(plant), sensors, seed=seed, speed=speed_mph * MPH)
-    lifted = np.max(run.lift, axis=1) > va.LIFT_M
     with tempfile.TemporaryDirectory() as d:
         run.to_csv(Path(d) / "sism.csv")
         cv = idf.tyre_curve([idf.read_log(Path(d) / "sism.csv")], model)
-    return {**cv, "lift_t": float(run.t[np.argmax(lifted)]) if lifted.any() else None,
+    return {**cv, "lift_t": va.first_lift_s(run),
             "c_derived": (model.c_alpha_f, model.c_alpha_r)}
 
 

@@ -15,15 +15,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 
 import numpy as np
 
 from rollmpc.params import MpcTuning
 from rollmpc.studies import validation as va
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from matrix_variant import _pairs  # noqa: E402  the same FIELD=VALUE parsing and checks
+# the --set parser of the matrix variants (this folder): the same FIELD=VALUE parsing and checks
+from matrix_variant import _pairs  # noqa: E402
 
 
 def figures(r, t_lift: float | None) -> dict:
@@ -49,8 +48,7 @@ def main(argv=None) -> None:
         **_pairs(args.set, "--set", {f.name for f in dataclasses.fields(MpcTuning)}))
     swa = va.swa_03g(args.plant)
     off = va.simulate_cell(va.Cell(args.plant, args.maneuver, args.mph, "off", swa))
-    lifted = np.max(off.lift, axis=1) > va.LIFT_M
-    t_lift = float(off.t[np.argmax(lifted)]) if lifted.any() else None
+    t_lift = va.first_lift_s(off)
     on = va.simulate_cell(va.Cell(args.plant, args.maneuver, args.mph, "default", swa), tune)
     rows = {"off": figures(off, t_lift), "default": figures(on, t_lift)}
     print(f"{args.plant} {args.maneuver} {args.mph:g} mph; the uncontrolled car's first lift: "

@@ -94,8 +94,11 @@ def cmd_identify(args) -> int:
         except ValueError as e:
             raise UserError(f"--curve: {e}") from None
         files.write(out, vehicle=vehicle, mpc=tune)
+        wrote = (f"wrote {out}: [vehicle] with the curve's C, [mpc] the brush on it (mu {tune.mu:.3f}) and the "
+                 f"disturbance estimate (disturbance_gain {tune.disturbance_gain:g})")
     else:
         files.write(out, vehicle=res.vehicle)
+        wrote = f"wrote {out}"
     if args.report:
         folder = _out_dir(args.report, "out/identify")
         idf.write_report(res, folder, imu)
@@ -115,10 +118,6 @@ def cmd_identify(args) -> int:
         for axle in ("front", "rear"):
             f = cv[axle]
             lines.append(f"    {axle:5s} C {f['c']:10.6g} N/rad   mu {f['mu']:.3f}   slip reached / alpha_sl {f['reach']:.2f}")
-    if args.curve:
-        lines.append(f"wrote {out}: [vehicle] with the curve's C, [mpc] the brush on it (mu {tune.mu:.3f}) and the "
-                     f"disturbance estimate (disturbance_gain {tune.disturbance_gain:g})")
-    else:
-        lines.append(f"wrote {out}")
+    lines.append(wrote)
     _emit(args, doc, lines)
     return 0

@@ -189,6 +189,12 @@ def simulate_cell(cell: Cell, tune: MpcTuning | None = None):
                     **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
 
 
+def first_lift_s(run) -> float | None:
+    """The time [s] a run's wheel first rises above LIFT_M, None if none does."""
+    lifted = np.max(run.lift, axis=1) > LIFT_M
+    return float(run.t[np.argmax(lifted)]) if lifted.any() else None
+
+
 def run_cell(cell: Cell) -> dict:
     """One cell's figures (a plant that goes non-finite is reported, not raised)."""
     try:
@@ -202,7 +208,6 @@ def run_cell(cell: Cell) -> dict:
     beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
     facing_back = bool(len(r.u) and r.u[-1] < 0)
     est_err = (r.roll_est - r.roll) / DEG
-    first_lift = float(r.t[np.argmax(lifted)]) if lifted.any() else None
     every = max(1, int(round(TRACE_DT / dt)))
     return {
         "plant": cell.plant, "maneuver": cell.maneuver, "speed_mph": cell.speed_mph, "controller": cell.controller,
@@ -214,7 +219,7 @@ def run_cell(cell: Cell) -> dict:
         "rolled_over": bool(r.rolled_over), "peak_abs_roll_deg": float(np.nanmax(np.abs(r.roll)) / DEG),
         "peak_abs_sideslip_deg": beta, "spin": bool(beta > SPIN_DEG or facing_back),
         "peak_abs_yaw_rate": float(np.nanmax(np.abs(r.yaw_rate))),
-        "exit_speed_mph": float(r.u[-1] / MPH), "ended": r.ended, "first_lift_s": first_lift,
+        "exit_speed_mph": float(r.u[-1] / MPH), "ended": r.ended, "first_lift_s": first_lift_s(r),
         # the path and yaw rate every TRACE_DT for verdicts(), which compares a run with the
         # uncontrolled one up to its lift and drops them (not in the tables or the JSON)
         "_trace": (r.t[::every], r.x[::every], r.y[::every], r.yaw_rate[::every]),
