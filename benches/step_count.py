@@ -68,8 +68,9 @@ BENCH_TARGET_DIR = ROOT / "target" / "fmu-binary"
 def bench_binary() -> pathlib.Path:
     """The mpc_step bench's executable, built (incrementally) by cargo, in BENCH_TARGET_DIR with
     the environment the C library's build uses there (no outer target directory or flags)."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("CARGO_TARGET_DIR", "CARGO_BUILD_TARGET", "CARGO_ENCODED_RUSTFLAGS", "RUSTFLAGS")}
+    outer = {line.strip() for line in (ROOT / "crates/rollmpc-ffi/outer_cargo_env.txt").read_text().splitlines()
+             if line.strip() and not line.startswith("#")}
+    env = {k: v for k, v in os.environ.items() if k not in outer}
     out = subprocess.run(
         ["cargo", "bench", "--locked", "-p", "rollcore", "--bench", "mpc_step", "--no-run",
          "--target-dir", str(BENCH_TARGET_DIR), "--message-format=json"],

@@ -48,6 +48,22 @@ def test_an_unknown_layout_is_named():
         rollmpc.MpcTuning.paper_simulation().replace(actuators="front_diff")
 
 
+def test_the_split_and_the_qp_box_share_the_layouts():
+    # the actuator path reads the layouts from rollcore: a wheel the split gives a motor is one
+    # the QP may drive above the driver's torque, and an axle motor's wheels share one motor torque
+    from rollmpc import _core
+    from rollmpc.loop.actuators import DIFFERENTIAL, LAYOUTS, has_motor
+    assert set(LAYOUTS) == set(next(k for f, k, *_ in _core.fields("mpc") if f == "actuators"))
+    drv = [300.0] * 4
+    for layout in LAYOUTS:
+        motors, diff, brake_led = _core.actuator_layout(layout)
+        ub = bounds(layout, drv)[1]
+        assert [has_motor(layout, w) for w in range(4)] == list(motors) == [u > 300.0 for u in ub], layout
+        assert brake_led == (not all(motors)) and DIFFERENTIAL.get(layout) == diff, layout
+    with pytest.raises(ValueError, match="front_diff"):
+        _core.actuator_layout("front_diff")
+
+
 def test_the_split_sends_each_torque_where_it_can_go():
     drv = np.array([100.0, 100.0, 100.0, 100.0])
     cmd = np.array([-900.0, 100.0, -2500.0, 800.0])

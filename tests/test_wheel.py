@@ -71,7 +71,8 @@ def test_the_sdist_holds_the_whole_build(tmp_path):
         tar.extractall(tmp_path / "x", filter="data")
     want = {"Cargo.toml", "Cargo.lock", "pyproject.toml", "README.md", "LICENSE",
             "crates/rollcore/src/lib.rs", "crates/rollcore/README.md", "crates/rollmpc-ffi/build.rs",
-            "crates/rollmpc-ffi/include/rollmpc.h", "crates/rollmpc-py/build.rs", "crates/rollmpc-py/src/lib.rs",
+            "crates/rollmpc-ffi/include/rollmpc.h",
+            "crates/rollmpc-ffi/release_lib.rs", "crates/rollmpc-ffi/outer_cargo_env.txt", "crates/rollmpc-py/build.rs", "crates/rollmpc-py/src/lib.rs",
             "python/rollmpc/_core.pyi", "python/rollmpc/py.typed", "python/rollmpc/cli/__init__.py"}
     want |= {f"python/rollmpc/vehicles/{p.name}" for p in (ROOT / "python/rollmpc/vehicles").glob("*.toml")}
     assert want <= names, sorted(want - names)

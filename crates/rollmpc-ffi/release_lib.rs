@@ -5,7 +5,8 @@
 // first builds the library and the other finds it fresh. Included with `include!`.
 
 /// `cargo build --release -p rollmpc-ffi --lib` into `<root>/target/fmu-binary`, without the
-/// outer build's settings for itself (its target directory, target and flags); returns the
+/// outer build's settings for itself (outer_cargo_env.txt: its target directory, target and
+/// flags); returns the
 /// command and the folder the library lands in.
 fn release_lib_command(root: &std::path::Path) -> (std::process::Command, std::path::PathBuf) {
     let target_dir = root.join("target").join("fmu-binary");
@@ -14,10 +15,9 @@ fn release_lib_command(root: &std::path::Path) -> (std::process::Command, std::p
     cmd.current_dir(root)
         .args(["build", "--release", "--locked", "-p", "rollmpc-ffi", "--lib"])
         .arg("--target-dir")
-        .arg(&target_dir)
-        .env_remove("CARGO_TARGET_DIR")
-        .env_remove("CARGO_BUILD_TARGET")
-        .env_remove("CARGO_ENCODED_RUSTFLAGS")
-        .env_remove("RUSTFLAGS");
+        .arg(&target_dir);
+    for name in include_str!("outer_cargo_env.txt").lines().filter(|l| !l.is_empty() && !l.starts_with('#')) {
+        cmd.env_remove(name.trim());
+    }
     (cmd, target_dir.join("release"))
 }

@@ -17,7 +17,7 @@ include!("../rollmpc-ffi/release_lib.rs");
 fn main() {
     let manifest = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
     let root = manifest.join("../..").canonicalize().unwrap();
-    for dir in ["crates/rollcore/src", "crates/rollcore/Cargo.toml", "crates/rollmpc-ffi/src", "crates/rollmpc-ffi/Cargo.toml", "crates/rollmpc-ffi/release_lib.rs", "Cargo.lock"] {
+    for dir in ["crates/rollcore/src", "crates/rollcore/Cargo.toml", "crates/rollmpc-ffi/src", "crates/rollmpc-ffi/Cargo.toml", "crates/rollmpc-ffi/release_lib.rs", "crates/rollmpc-ffi/outer_cargo_env.txt", "Cargo.lock"] {
         println!("cargo:rerun-if-changed={}", root.join(dir).display());
     }
     let (mut build, lib_dir) = release_lib_command(&root);

@@ -57,6 +57,19 @@ fn fields<'py>(py: Python<'py>, which: &str) -> PyResult<Vec<Bound<'py, pyo3::ty
     }
 }
 
+/// What an actuator layout (`MpcTuning.actuators`, one of `rollcore::Actuators::NAMES`) commands:
+/// per wheel (fl, fr, rl, rr) whether it has a controllable motor, the wheels an open differential
+/// couples (or None), and whether its roll intervention is brake-led (no motor at every wheel).
+/// The Python actuator path (`rollmpc.loop.actuators`) reads the layouts from here, so that the
+/// QP's box and the torque split share one definition.
+#[pyfunction]
+fn actuator_layout(name: &str) -> PyResult<([bool; 4], Option<(usize, usize)>, bool)> {
+    let a = rollcore::Actuators::parse(name).ok_or_else(|| {
+        PyValueError::new_err(format!("actuators must be one of {}, got {name:?}", rollcore::Actuators::NAMES.join(", ")))
+    })?;
+    Ok(([0, 1, 2, 3].map(|w| a.has_motor(w)), a.differential().map(|[l, r]| (l, r)), a.brake_led()))
+}
+
 /// Preset MPC tuning by name ("paper_simulation", "paper_double_lane_change", "paper_flick").
 #[pyfunction]
 fn mpc_tuning_preset<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
@@ -266,6 +279,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(prediction_model, m)?)?;
     m.add_function(wrap_pyfunction!(affine_prediction_model, m)?)?;
     m.add_function(wrap_pyfunction!(preview_steer_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator_layout, m)?)?;
     m.add_function(wrap_pyfunction!(initial_state, m)?)?;
     m.add_function(wrap_pyfunction!(condensed_qp, m)?)?;
     m.add_class::<PyMpcOutput>()?;

@@ -45,22 +45,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rollmpc import _core
+
 #: SlipControl.roll_kappa_max's default: the slip a front wheel braked for roll may reach
 ROLL_KAPPA_MAX = 0.3
-LAYOUTS = ("in_wheel_awd", "in_wheel_awd_brakes", "brakes", "rear_tv", "front_motor", "rear_motor")
-#: the wheels an open differential couples, per axle-motor layout
-DIFFERENTIAL = {"front_motor": (0, 1), "rear_motor": (2, 3)}
+#: the layouts' names and what each commands, from rollcore (``Actuators``), whose QP box they shape:
+#: per wheel (fl, fr, rl, rr) whether it has a motor the controller commands, and the wheels an
+#: open differential couples
+_LAYOUT = {name: _core.actuator_layout(name) for name in
+           next(kind for field, kind, *_ in _core.fields("mpc") if field == "actuators")}
+LAYOUTS = tuple(_LAYOUT)
+DIFFERENTIAL = {name: diff for name, (_, diff, _) in _LAYOUT.items() if diff is not None}
 
 
 def has_motor(layout: str, wheel: int) -> bool:
     """Whether ``wheel`` (0..3: fl, fr, rl, rr) has a motor the controller commands."""
-    if layout not in LAYOUTS:
+    if layout not in _LAYOUT:
         raise ValueError(f"actuators must be one of {', '.join(LAYOUTS)}, got {layout!r}")
-    if layout in ("in_wheel_awd", "in_wheel_awd_brakes"):
-        return True
-    if layout in ("rear_tv", "rear_motor"):
-        return wheel >= 2
-    return layout == "front_motor" and wheel < 2
+    return _LAYOUT[layout][0][wheel]
 
 
 def brakes_for_roll(layout: str) -> np.ndarray:
