@@ -144,7 +144,8 @@ def test_the_tyre_curve_of_a_measured_sism_is_the_cars(fits):
     assert (model.c_alpha_f, model.c_alpha_r) == (cv["front"]["c"], cv["rear"]["c"]) and model.k_phi == res.vehicle.k_phi
     assert changes == {"tyre_model": "brush", "mu": 0.5 * (cv["front"]["mu"] + cv["rear"]["mu"])}
     # the matrix's curve model and identify --curve: the same with the disturbance estimate
-    assert res.curve_changes() == (model, {**changes, "disturbance_gain": idf.CURVE_DISTURBANCE_GAIN})
+    assert res.curve_changes() == (model, {**changes, "disturbance_gain": idf.CURVE_DISTURBANCE_GAIN,
+                                           "ri_constraint": "axle_measured"})
     sweep = [lg for lg in res.logs if lg.name != "sism.csv"]
     assert idf.tyre_curve(sweep, res.vehicle) is None
     with pytest.raises(ValueError, match="beyond"):
@@ -223,17 +224,18 @@ def test_testlog_then_identify_with_no_flags(tmp_path):
     cv = doc["tyre_curve"]
     assert cv["logs"] == ["sism.csv"] and cv["front"]["reach"] > 1.0 and 0.85 < cv["front"]["mu"] < 0.95, cv
     # --curve writes the controller on that curve: [vehicle] with its slopes, [mpc] the default
-    # tuning with the brush on it and the disturbance estimate; read back as a vehicle file reads
+    # tuning with the brush on it, the disturbance estimate and each axle's RI bound; read back as a
+    # vehicle file reads
     from rollmpc import files
     from rollmpc.params import MpcTuning
     tuned = tmp_path / "tuned.toml"
     r = run("identify", *logs, "--out", tuned, "--curve")
-    assert r.returncode == 0 and "disturbance_gain 0.5" in r.stdout, r.stderr
+    assert r.returncode == 0 and "disturbance_gain 0.5" in r.stdout and "ri_constraint axle_measured" in r.stdout, r.stderr
     t = files.load_all(tuned)
     assert (t["vehicle"].c_alpha_f, t["vehicle"].c_alpha_r) == pytest.approx((cv["front"]["c"], cv["rear"]["c"]))
     assert t["vehicle"].k_phi == pytest.approx(doc["k_phi"])
     assert t["mpc"] == MpcTuning.paper_simulation().replace(
-        tyre_model="brush", mu=t["mpc"].mu, disturbance_gain=idf.CURVE_DISTURBANCE_GAIN)
+        tyre_model="brush", mu=t["mpc"].mu, disturbance_gain=idf.CURVE_DISTURBANCE_GAIN, ri_constraint="axle_measured")
     assert t["mpc"].mu == pytest.approx(0.5 * (cv["front"]["mu"] + cv["rear"]["mu"]))
     # a log that stays in the linear range has no curve: one line, exit 2, nothing written
     r = run("identify", logs[1], "--out", tmp_path / "none.toml", "--curve")

@@ -95,7 +95,8 @@ def cmd_identify(args) -> int:
             raise UserError(f"--curve: {e}") from None
         files.write(out, vehicle=vehicle, mpc=tune)
         wrote = (f"wrote {out}: [vehicle] with the curve's C, [mpc] the brush on it (mu {tune.mu:.3f}) and the "
-                 f"disturbance estimate (disturbance_gain {tune.disturbance_gain:g})")
+                 f"disturbance estimate (disturbance_gain {tune.disturbance_gain:g}), each axle's RI bounded "
+                 f"(ri_constraint {tune.ri_constraint})")
     else:
         files.write(out, vehicle=res.vehicle)
         wrote = f"wrote {out}"

@@ -337,6 +337,11 @@ CURVE_REACH = 0.8   # a tyre curve fitted no further up than this (largest slip 
 # plant's measured curve holds every cell of the validation matrix with `rt` and `consumer` sensors,
 # without it 8 and 14 fail (docs/theory.md §11, "The disturbance estimate")
 CURVE_DISTURBANCE_GAIN = 0.5
+# and each axle's RI bounded with the measured a_x: on the curve the whole car's RI is predicted
+# right, and what still lifts a wheel is the axle the turn's braking empties; over the matrix it
+# cut the time a wheel is up from 18.1 s to 5.7 s (`rt`; `consumer` 20.1 to 8.0) at 5 points more
+# yaw-rate loss (docs/theory.md §11, "Each axle bounded, on the car's curve")
+CURVE_RI_CONSTRAINT = "axle_measured"
 
 
 def tyre_curve(logs, vehicle: VehicleParams) -> dict | None:
@@ -478,10 +483,12 @@ class Identification:
     def curve_changes(self):
         """The controller this car's logs recommend where they hold its tyre curve: (the curve's
         vehicle, :meth:`curve_model`, and the MpcTuning changes of the brush on the curve with the
-        disturbance estimate, ``disturbance_gain`` :data:`CURVE_DISTURBANCE_GAIN`): the matrix's
-        ``curve`` model (``rollmpc validate --models curve``). ValueError as :meth:`curve_model`."""
+        disturbance estimate, ``disturbance_gain`` :data:`CURVE_DISTURBANCE_GAIN`, and each axle's
+        RI bounded with the measured longitudinal acceleration, ``ri_constraint``
+        :data:`CURVE_RI_CONSTRAINT`): the matrix's ``curve`` model (``rollmpc validate --models
+        curve``). ValueError as :meth:`curve_model`."""
         vehicle, changes = self.curve_model()
-        return vehicle, {**changes, "disturbance_gain": CURVE_DISTURBANCE_GAIN}
+        return vehicle, {**changes, "disturbance_gain": CURVE_DISTURBANCE_GAIN, "ri_constraint": CURVE_RI_CONSTRAINT}
 
     def curve_tuning(self, base=None):
         """:meth:`curve_changes` applied to ``base`` (default ``MpcTuning.paper_simulation()``):

@@ -13,7 +13,8 @@ controller-model axis (``models=("derived", "fitted", "curve")``) runs the defau
 with the model each plant's own test logs give (:func:`fitted_model`: SISM, sweep and step steers
 left and right, ``rt`` sensors, :func:`rollmpc.studies.identify.identify` from the derived model as
 the spec sheet), and with "curve" on the tyre curve its SISM log shows (the brush tyre on each
-axle's measured curve with the disturbance estimate, ``Identification.curve_changes``: what
+axle's measured curve with the disturbance estimate and each axle's RI bounded with the measured
+a_x, ``Identification.curve_changes``: what
 ``rollmpc identify --curve`` writes; docs/theory.md §11).
 
 A cell fails when the car spins (peak sideslip > 10°, or it ends facing back), and, where the
@@ -584,7 +585,8 @@ def markdown(res: dict, command: str) -> str:
         curves = {p: f["tyre_curve"] for p, f in res["fitted_models"].items() if f.get("tyre_curve")}
         if curves and any(r.get("model") == "curve" for r in res["cells"]):
             lines += ["Tyre curves (`default [curve]`: the fitted model with the brush tyre on each axle's curve from "
-                      "the SISM log and the disturbance estimate, `Identification.curve_changes`; reach below 0.8: μ "
+                      "the SISM log, the disturbance estimate and each axle's RI bound, `Identification.curve_changes`; "
+                      "reach below 0.8: μ "
                       "extrapolated):", "",
                       "| plant | front C [N/rad] | front μ | front reach | rear C [N/rad] | rear μ | rear reach |",
                       "|---|---|---|---|---|---|---|"]
