@@ -201,3 +201,27 @@ def test_the_disturbance_estimate_holds_the_paper_car_on_its_curve():
     with_ = gaps("commonroad_paper_equinox", "fishhook", 50.0, est, model, rep)
     assert not rep[1].two_inch_lift, with_
     assert abs(with_["last_median"]) < 0.05, with_
+
+
+@pytest.mark.slow
+def test_each_axle_bounded_on_its_curve_keeps_the_escorts_rear_wheel_down():
+    """docs/theory.md §11, "Each axle bounded, on the car's curve": with the brush on the Escort's
+    own curve and the disturbance estimate, the whole car's bound holds its 45 mph J-turn near
+    RI_max while the turn's braking lifts its inner rear wheel for about 2 s; each axle's bound with
+    the measured a_x (what `rollmpc identify --curve` writes) keeps every wheel down, the whole car
+    lower (0.68 against 0.83)."""
+    pytest.importorskip("vehiclemodels")
+    from axle_curve import controller_for
+    from rollmpc.studies import validation as va
+    plant = "commonroad_ford_escort"
+    model, tune = controller_for(plant, va.tuning("default"), True, ["disturbance_gain=0.5"])
+    out = {}
+    for bound in ("car", "axle_measured"):
+        r = va.simulate_cell(va.Cell(plant, "j_turn", 45.0, "default", va.swa_03g(plant), None, model),
+                             tune.replace(ri_constraint=bound))
+        lifted_s = float((np.max(r.lift, axis=1) > va.LIFT_M).sum() * (r.t[1] - r.t[0]))
+        out[bound] = (float(np.max(np.abs(r.ri_true))), lifted_s, bool(r.two_inch_lift))
+    (ri_car, up_car, two_car), (ri_axle, up_axle, two_axle) = out["car"], out["axle_measured"]
+    assert not two_car and not two_axle, out
+    assert up_car > 1.0 and 0.75 < ri_car < 0.90, out
+    assert up_axle < 0.1 and 0.60 < ri_axle < ri_car - 0.1, out
