@@ -73,5 +73,10 @@ def test_the_targets_table_is_the_cells():
         assert float(t["yaw-rate loss median (max)"].split(" %")[0]) == pytest.approx(statistics.median(loss), abs=1.0), t
         to_lift = [float(r["to the lift"].rstrip(" %")) for r in mine]
         assert float(t["yaw-rate loss to the lift"].rstrip(" %")) == pytest.approx(statistics.median(to_lift), abs=1.0), t
+        why = next(v for k, v in t.items() if k.startswith("where not"))
+        if t["better than rsc"] != "—":
+            # every cell not won is one of the three reasons
+            won, n = (int(x) for x in t["better than rsc"].split("/"))
+            assert sum(int(x) for x in why.split(" (")[0].split(" / ")) == n - won, t
         seen += 1
     assert seen >= 4

@@ -65,6 +65,12 @@ def test_targets_up_to_the_lift_and_against_rsc():
     assert tg["default"]["cells"] == 2 and tg["default"]["better_than_rsc"] == 1
     assert tg["default"]["ri_median"] == pytest.approx(0.725) and tg["default"]["ri_within_0.10"] == 1
     assert tg["default"]["not_better_than_rsc"] == ["p fishhook 45 mph (RI 0.70 vs 0.85, yaw-rate loss 40 vs 30 %)"]
+    assert tg["default"]["not_better_why"] == {"lower_ri": 1, "less_loss": 0, "neither": 0, "neither_ri": 0.0,
+                                               "neither_loss": 0.0}
+    # D: neither figure better (a higher RI at more loss): counted as such, with its margins
+    why = va.targets(va.verdicts(rows(40.0, 0.88, 0.35, 0.85, 0.3)))["default"]["not_better_why"]
+    assert (why["lower_ri"], why["less_loss"], why["neither"]) == (0, 0, 1)
+    assert why["neither_ri"] == pytest.approx(0.03) and why["neither_loss"] == pytest.approx(0.05)
     assert "better_than_rsc" not in tg["rsc"] and tg["rsc"]["yaw_loss_to_lift_median"] == pytest.approx(0.0)
     # C: the same figures as B, but rsc lifts two inches there: a pass beats a failure
     c = rows(50.0, 0.70, 0.4, 0.85, 0.3)

@@ -124,7 +124,9 @@ def main(argv=None) -> None:
               f"{s['peak_sideslip_deg']:.1f} | {s['ri_above_ri_max_0.10']} | {above} |")
     print("Where the uncontrolled car lifts a wheel (docs/validation.md's targets table):")
     for lab, m in va.targets(res["cells"]).items():
-        vs = f", better than rsc {m['better_than_rsc']}/{m['cells']}" if "better_than_rsc" in m else ""
+        w = m.get("not_better_why")
+        vs = (f", better than rsc {m['better_than_rsc']}/{m['cells']} (not: {w['lower_ri']} lower RI at more loss, "
+              f"{w['less_loss']} less loss at higher RI, {w['neither']} neither)" if "better_than_rsc" in m else "")
         print(f"  {lab}: {m['cells']} cells, peak RI median {m['ri_median']:.3f} ({m['ri_min']:.2f}-{m['ri_max']:.2f}), "
               f"within 0.10 of RI_max {m['ri_within_0.10']}, yaw-rate loss median {100 * m['yaw_loss_median']:.0f} % "
               f"(to the lift {100 * m['yaw_loss_to_lift_median']:.0f} %), path deviation to the lift median "

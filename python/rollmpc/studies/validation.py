@@ -507,6 +507,9 @@ def targets(rows: list[dict]) -> dict:
              "exit_mph_median": _median([r["exit_speed_mph"] for r in mine])}
         if lab != "rsc" and rsc:
             better, worse = 0, []
+            # why a cell is not won: a lower RI bought with more yaw-rate loss, less loss at a
+            # higher RI, or neither figure better (with the largest margins of those)
+            why = {"lower_ri": 0, "less_loss": 0, "neither": 0, "neither_ri": 0.0, "neither_loss": 0.0}
             for r in mine:
                 b = rsc.get((r["plant"], r["maneuver"], r["speed_mph"]))
                 if b is None:
@@ -516,9 +519,17 @@ def targets(rows: list[dict]) -> dict:
                 # whatever the yaw rate: a failed run's loss is measured up to where it ended
                 if (r["pass"] and b["pass"] is False) or (ri_a < ri_b and l_a <= l_b) or (l_a < l_b and ri_a <= ri_b):
                     better += 1
+                    continue
+                worse.append(f"{_cell_name(r)} (RI {ri_a:.2f} vs {ri_b:.2f}, yaw-rate loss {100 * l_a:.0f} vs {100 * l_b:.0f} %)")
+                if ri_a < ri_b:
+                    why["lower_ri"] += 1
+                elif l_a < l_b:
+                    why["less_loss"] += 1
                 else:
-                    worse.append(f"{_cell_name(r)} (RI {ri_a:.2f} vs {ri_b:.2f}, yaw-rate loss {100 * l_a:.0f} vs {100 * l_b:.0f} %)")
-            m["better_than_rsc"], m["not_better_than_rsc"] = better, worse
+                    why["neither"] += 1
+                    why["neither_ri"] = max(why["neither_ri"], ri_a - ri_b)
+                    why["neither_loss"] = max(why["neither_loss"], l_a - l_b)
+            m["better_than_rsc"], m["not_better_than_rsc"], m["not_better_why"] = better, worse, why
         out[lab] = m
     return out
 
@@ -559,10 +570,15 @@ def markdown(res: dict, command: str) -> str:
                   f"from the uncontrolled run's path (its points every {1000 * TRACE_DT:g} ms: up to 0.13 m high where the "
                   "paths nearly coincide) up to that moment.", "",
                   "| controller | cells | peak RI median (min–max) | within ± 0.10 | yaw-rate loss median (max) | "
-                  "yaw-rate loss to the lift | path deviation to the lift, median (max) m | exit mph median | better than rsc |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "yaw-rate loss to the lift | path deviation to the lift, median (max) m | exit mph median | better than rsc | "
+                  "where not: lower RI at more loss / less loss at higher RI / neither (by at most) |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for lab, m in tg.items():
             vs = (f"{m['better_than_rsc']}/{m['cells']}" if "better_than_rsc" in m else "—")
+            w = m.get("not_better_why")
+            vs += (f" | {w['lower_ri']} / {w['less_loss']} / {w['neither']}"
+                   + (f" (RI +{w['neither_ri']:.3f}, {100 * w['neither_loss']:.0f} points)" if w["neither"] else "")
+                   if w else " | —")
             lines.append(f"| {lab} | {m['cells']} | {m['ri_median']:.3f} ({m['ri_min']:.2f}–{m['ri_max']:.2f}) | "
                          f"{m['ri_within_0.10']} | {100 * m['yaw_loss_median']:.0f} % ({100 * m['yaw_loss_max']:.0f} %) | "
                          f"{100 * m['yaw_loss_to_lift_median']:.0f} % | {m['path_dev_median_m']:.2f} ({m['path_dev_max_m']:.2f}) | "
