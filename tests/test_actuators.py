@@ -1,12 +1,18 @@
 """Actuator layouts (rollmpc.loop.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
 the split sends each torque where it can go, the hydraulic brakes lag as specified, and the brake
 layouts hold the 50 mph fishhook on our plant."""
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import rollmpc
 from rollmpc.loop.actuators import BrakeActuator, BrakeDynamics, split
 from figures import FISHHOOK_AMPLITUDE
+
+# the tools whose printed figures docs/theory.md quotes (brake_patterns)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 
 VEH = rollmpc.VehicleParams.paper_equinox()
 
@@ -377,3 +383,21 @@ def test_a_rear_torque_vectoring_car_takes_no_torque_off_its_rear_for_roll():
     assert braking["two_inch_lift"], braking
     assert not mine["two_inch_lift"] and not mine["spin"] and not mine["rolled_over"], mine
     assert mine["peak_abs_ri_true"] <= 0.90, mine
+
+
+@pytest.mark.slow
+def test_no_brake_pattern_holds_the_paper_cars_fishhook():
+    """docs/theory.md §11, "Actuator layouts and the brakes" (`python tools/brake_patterns.py
+    commonroad_paper_equinox fishhook 50`): braking at 3 kN·m from |a_y| > 2 m/s², open loop
+    through the car's brakes and slip control, lifts the rebuilt paper car two inches in its
+    50 mph fishhook whichever wheels brake (the outer front alone latest, all four soonest), while
+    the outer front alone holds the Escort's 45 mph fishhook with no two-inch lift."""
+    pytest.importorskip("vehiclemodels")
+    from brake_patterns import PATTERNS, run_pattern
+    runs = {p: run_pattern("commonroad_paper_equinox", "fishhook", 50.0, p) for p in PATTERNS}
+    assert all(o["two_inch_lift"] for o in runs.values()), runs
+    assert runs["all"]["first_lift_s"] < runs["outer_front"]["first_lift_s"], runs
+    escort = run_pattern("commonroad_ford_escort", "fishhook", 45.0, "outer_front")
+    assert not escort["two_inch_lift"] and escort["peak_ri"] < 1.0, escort
+    with pytest.raises(ValueError, match="unknown brake pattern 'rear'"):
+        run_pattern("commonroad_ford_escort", "fishhook", 45.0, "rear")
