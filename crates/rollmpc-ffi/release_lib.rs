@@ -6,8 +6,7 @@
 
 /// `cargo build --release -p rollmpc-ffi --lib` into `<root>/target/fmu-binary`, without the
 /// outer build's settings for itself (outer_cargo_env.txt: its target directory, target and
-/// flags); returns the
-/// command and the folder the library lands in.
+/// flags); returns the command and the folder the library lands in.
 fn release_lib_command(root: &std::path::Path) -> (std::process::Command, std::path::PathBuf) {
     let target_dir = root.join("target").join("fmu-binary");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
