@@ -219,8 +219,7 @@ def test_each_axle_bounded_on_its_curve_keeps_the_escorts_rear_wheel_down():
     for bound in ("car", "axle_measured"):
         r = va.simulate_cell(va.Cell(plant, "j_turn", 45.0, "default", va.swa_03g(plant), None, model),
                              tune.replace(ri_constraint=bound))
-        lifted_s = float((np.max(r.lift, axis=1) > va.LIFT_M).sum() * (r.t[1] - r.t[0]))
-        out[bound] = (float(np.max(np.abs(r.ri_true))), lifted_s, bool(r.two_inch_lift))
+        out[bound] = (float(np.max(np.abs(r.ri_true))), va.lifted_s(r), bool(r.two_inch_lift))
     (ri_car, up_car, two_car), (ri_axle, up_axle, two_axle) = out["car"], out["axle_measured"]
     assert not two_car and not two_axle, out
     assert up_car > 1.0 and 0.75 < ri_car < 0.90, out

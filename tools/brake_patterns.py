@@ -17,7 +17,6 @@ docs/theory.md §11 ("Actuator layouts and the brakes") quotes it; test
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 
@@ -51,22 +50,16 @@ def run_pattern(plant: str, maneuver: str, speed_mph: float, name: str) -> dict:
     """One cell run with the brake pattern ``name`` (a key of PATTERNS) as its controller."""
     if name not in PATTERNS:
         raise ValueError(f"unknown brake pattern {name!r}; known: {', '.join(PATTERNS)}")
-    model = va.controller_model(plant)
-    cell = va.Cell(plant, maneuver, speed_mph, "rsc", va.swa_03g(plant), None, model)
+    cell = va.Cell(plant, maneuver, speed_mph, "rsc", va.swa_03g(plant))
     wheels = PATTERNS[name]
     if wheels is not None:
         rsc_module.Rsc = _on_wheels(wheels)
     try:
-        r = va.simulate(va.maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=va.plant_spec(plant),
-                        controller=True, mpc_tuning=va.tuning("rsc"), controller_model=model,
-                        slip_control=cell.slip_control, rsc=pattern_params(name),
-                        **va.sensing(cell.sensors, va.EstimatorTuning.paper_simulation(), model))
+        r = va.simulate_cell(cell, rsc=pattern_params(name))
     finally:
         rsc_module.Rsc = Rsc
-    dt = float(r.t[1] - r.t[0])
     return {"pattern": name, "first_lift_s": va.first_lift_s(r), "two_inch_lift": bool(r.two_inch_lift),
-            "peak_ri": float(np.nanmax(np.abs(r.ri_true))),
-            "lifted_s": float((np.max(r.lift, axis=1) > va.LIFT_M).sum() * dt),
+            "peak_ri": float(np.nanmax(np.abs(r.ri_true))), "lifted_s": va.lifted_s(r),
             "exit_mph": float(r.u[-1] / MPH)}
 
 
@@ -83,7 +76,7 @@ def main(argv=None) -> None:
     print("|---|---|---|---|---|---|")
     for name in args.patterns.split(","):
         o = run_pattern(args.plant, args.maneuver, args.speed_mph, name)
-        lift = "—" if o["first_lift_s"] is None or math.isnan(o["first_lift_s"]) else f"{o['first_lift_s']:.2f}"
+        lift = "—" if o["first_lift_s"] is None else f"{o['first_lift_s']:.2f}"
         print(f"| {name} | {lift} | {'yes' if o['two_inch_lift'] else 'no'} | {o['peak_ri']:.3f} | "
               f"{o['lifted_s']:.2f} | {o['exit_mph']:.1f} |")
 

@@ -176,17 +176,18 @@ class Cell:
     tune_changes: tuple = ()
 
 
-def simulate_cell(cell: Cell, tune: MpcTuning | None = None):
+def simulate_cell(cell: Cell, tune: MpcTuning | None = None, rsc: RscParams | None = None):
     """The closed-loop run of one cell (a SimResult): its maneuver at its SWA and speed, its plant,
-    controller (``tune`` in place of the controller's tuning, for the tools that vary it), sensors,
-    controller model and slip control."""
+    controller (``tune`` in place of the controller's tuning, ``rsc`` in place of an ``"rsc"``
+    cell's baseline parameters, for the tools that vary them), sensors, controller model and slip
+    control."""
     tune = tune or tuning(cell.controller)
     if tune is not None and cell.tune_changes:
         tune = tune.replace(**dict(cell.tune_changes))
     model = cell.model or controller_model(cell.plant)
     return simulate(maneuver(cell.maneuver, cell.swa_rad, cell.speed_mph), plant=cell.spec or plant_spec(cell.plant),
                     controller=tune is not None, mpc_tuning=tune, controller_model=model,
-                    slip_control=cell.slip_control, rsc=RscParams() if cell.controller == "rsc" else None,
+                    slip_control=cell.slip_control, rsc=(rsc or RscParams()) if cell.controller == "rsc" else None,
                     **sensing(cell.sensors, EstimatorTuning.paper_simulation(), model))
 
 
@@ -194,6 +195,12 @@ def first_lift_s(run) -> float | None:
     """The time [s] a run's wheel first rises above LIFT_M, None if none does."""
     lifted = np.max(run.lift, axis=1) > LIFT_M
     return float(run.t[np.argmax(lifted)]) if lifted.any() else None
+
+
+def lifted_s(run) -> float:
+    """How long [s] some wheel of a run is above LIFT_M."""
+    dt = float(run.t[1] - run.t[0]) if len(run.t) > 1 else 0.001
+    return float((np.max(run.lift, axis=1) > LIFT_M).sum() * dt)
 
 
 def run_cell(cell: Cell) -> dict:
@@ -205,7 +212,6 @@ def run_cell(cell: Cell) -> dict:
                 "model": cell.model_name,
                 "controller": cell.controller, "swa_rad": cell.swa_rad, "error": str(e), "ended": "error"}
     dt = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.001
-    lifted = np.max(r.lift, axis=1) > LIFT_M
     beta = float(np.nanmax(np.abs(r.sideslip)) / DEG) if len(r.t) else float("nan")
     facing_back = bool(len(r.u) and r.u[-1] < 0)
     est_err = (r.roll_est - r.roll) / DEG
@@ -216,7 +222,7 @@ def run_cell(cell: Cell) -> dict:
         "est_rms_deg": float(np.sqrt(np.nanmean(est_err ** 2))) if len(r.t) else float("nan"),
         "est_max_deg": float(np.nanmax(np.abs(est_err))) if len(r.t) else float("nan"),
         "peak_abs_ri_true": float(np.nanmax(np.abs(r.ri_true))),
-        "two_inch_lift": bool(r.two_inch_lift), "lifted_wheel_s": float(lifted.sum() * dt),
+        "two_inch_lift": bool(r.two_inch_lift), "lifted_wheel_s": lifted_s(r),
         "rolled_over": bool(r.rolled_over), "peak_abs_roll_deg": float(np.nanmax(np.abs(r.roll)) / DEG),
         "peak_abs_sideslip_deg": beta, "spin": bool(beta > SPIN_DEG or facing_back),
         "peak_abs_yaw_rate": float(np.nanmax(np.abs(r.yaw_rate))),
