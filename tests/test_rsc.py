@@ -28,6 +28,23 @@ def test_it_brakes_the_outer_wheels_by_its_pd_law_within_its_build_rate():
     assert adj[0] < 0 and adj[2] < 0 and adj[1] == 0.0 and adj[3] == 0.0
 
 
+def test_the_inner_wheels_take_their_share_of_their_axles_request():
+    """inner_share: 0 brakes the outer wheels only; 1 with rear_share 1 brakes all four alike."""
+    roll, rate = RscParams().roll_on + 2.0 * DEG_TO_RAD, 0.1
+    for side in (1, -1):
+        c = Rsc(RscParams(rear_share=0.5, inner_share=0.4))
+        for _ in range(40):
+            adj, _ = c.step(side * roll, side * rate, side * 0.6 * G, 0.01)
+        outer_f, inner_f, outer_r, inner_r = (1, 0, 3, 2) if side > 0 else (0, 1, 2, 3)
+        assert adj[outer_f] == pytest.approx(-c.torque) and c.torque > 0
+        assert adj[inner_f] == pytest.approx(0.4 * adj[outer_f]) and adj[outer_r] == pytest.approx(0.5 * adj[outer_f])
+        assert adj[inner_r] == pytest.approx(0.4 * adj[outer_r])
+    c = Rsc(RscParams(rear_share=1.0, inner_share=1.0))
+    for _ in range(40):
+        adj, _ = c.step(roll, rate, 0.6 * G, 0.01)
+    assert np.all(adj == adj[1]) and adj[1] < 0
+
+
 def test_it_leaves_the_car_alone_below_its_thresholds_and_on_a_bad_signal():
     p = RscParams()
     c = Rsc(p)
@@ -46,7 +63,8 @@ def test_it_leaves_the_car_alone_below_its_thresholds_and_on_a_bad_signal():
 
 
 @pytest.mark.parametrize("field, value, error", [("kp", -1.0, ValueError), ("period", 0.0, ValueError),
-                                                 ("rear_share", 1.5, ValueError), ("lead", float("nan"), ValueError),
+                                                 ("rear_share", 1.5, ValueError), ("inner_share", 1.01, ValueError),
+                                                 ("inner_share", -0.1, ValueError), ("lead", float("nan"), ValueError),
                                                  ("torque_cut", 1, TypeError)])
 def test_bad_parameters_are_named(field, value, error):
     with pytest.raises(error, match=field):

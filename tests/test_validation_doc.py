@@ -80,3 +80,32 @@ def test_the_targets_table_is_the_cells():
             assert sum(int(x) for x in why.split(" (")[0].split(" / ")) == n - won, t
         seen += 1
     assert seen >= 4
+
+
+def test_the_table_for_each_witness_is_the_cells():
+    """The table "The same figures for each witness" says what the cell rows of each plant
+    family say (our plant's variants, the independent plants): cells, peak RI median, cells
+    within RI_max ± 0.10, yaw-rate loss median."""
+    import statistics
+    from rollmpc.studies.validation import plant_families
+    rows, lines = cell_rows(), DOC.read_text().splitlines()
+    fams = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | our plant's variants: cells"))
+    lifts = {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
+    seen = 0
+    for ln in lines[i + 2:]:
+        if not ln.startswith("|"):
+            break
+        c = [x.strip() for x in ln.strip("|").split("|")]
+        for k, ps in enumerate(fams.values()):
+            n, ri_txt, within, loss_txt, _ = c[1 + 5 * k: 6 + 5 * k]
+            mine = [r for r in rows if r["controller"] == c[0] and r["plant"] in ps
+                    and (r["plant"], r["maneuver"], r["mph"]) in lifts]
+            ri = [float(r["peak RI"]) for r in mine]
+            assert len(mine) == int(n), (c[0], k)
+            assert float(ri_txt.split()[0]) == pytest.approx(statistics.median(ri), abs=0.0011), (c[0], k)
+            assert int(within) == sum(1 for x in ri if abs(x - 0.80) <= 0.10 + 5e-4), (c[0], k)
+            loss = [float(r["yaw-rate loss"].rstrip(" %")) for r in mine]
+            assert float(loss_txt.rstrip(" %")) == pytest.approx(statistics.median(loss), abs=1.0), (c[0], k)
+        seen += 1
+    assert seen >= 4

@@ -35,6 +35,40 @@ def test_summary_counts_each_target():
     assert lin["peak_sideslip_deg"] == 80.0
 
 
+def _lifting_cell(mph, ri_default, loss_default, ri_rsc, loss_rsc, plant="p"):
+    """One cell where the uncontrolled car lifts, as hand-made traces: the off car drives along
+    y = 0 and first lifts at 1 s; the default runs 0.3 m to its side with half its yaw rate up to
+    then; rsc on the off car's path; the peak yaw rates give the losses asked for."""
+    import numpy as np
+    t = np.arange(0.0, 2.0, 0.01)
+    off_r = np.where(t < 1.0, 0.4 * t, 0.8)          # peak 0.4 by the lift (0.8 after it)
+    out = []
+    for c, ri, peak, y, r in (("off", 1.0, 0.8, 0.0 * t, off_r),
+                              ("default", ri_default, 0.8 * (1 - loss_default), 0.3 + 5.0 * (t > 1.0), 0.5 * off_r),
+                              ("rsc", ri_rsc, 0.8 * (1 - loss_rsc), 0.0 * t, off_r)):
+        out.append(dict(_cell(c, ri, mph=mph, plant=plant), peak_abs_yaw_rate=peak, exit_speed_mph=30.0,
+                        first_lift_s=1.0 if c == "off" else None, _trace=(t, 20.0 * t, y, r)))
+    return out
+
+
+def test_the_targets_for_each_witness():
+    """targets_by_family: our plant's variants and the independent plants apart, each with its
+    own comparison with rsc, and the markdown's table of them; one family alone adds no table."""
+    rows = va.verdicts(_lifting_cell(50.0, 0.60, 0.4, 0.80, 0.3, plant="equinox")
+                       + _lifting_cell(47.5, 0.62, 0.45, 0.78, 0.35, plant="equinox_mu0.8")
+                       + _lifting_cell(35.0, 0.78, 0.1, 0.90, 0.2, plant="commonroad_vw_vanagon"))
+    fam = va.targets_by_family(rows)
+    assert list(fam) == ["our plant's variants", "the independent plants"]
+    ours, theirs = fam["our plant's variants"]["default"], fam["the independent plants"]["default"]
+    assert ours["cells"] == 2 and ours["better_than_rsc"] == 0 and ours["ri_median"] == pytest.approx(0.61)
+    assert theirs["cells"] == 1 and theirs["better_than_rsc"] == 1 and theirs["yaw_loss_median"] == pytest.approx(0.1)
+    assert va.targets(rows)["default"]["better_than_rsc"] == 1
+    md = "\n".join(va._targets_by_family(rows))
+    assert "our plant's variants: equinox, equinox_mu0.8" in md and "the independent plants: commonroad_vw_vanagon" in md
+    assert "| default | 2 | 0.610 (0.60–0.62) | 0 | 42 % | 0/2 | 1 | 0.780 (0.78–0.78) | 1 | 10 % | 1/1 |" in md
+    assert va._targets_by_family([r for r in rows if r["plant"] == "equinox"]) == []
+
+
 def test_targets_up_to_the_lift_and_against_rsc():
     """targets(): the figures where the uncontrolled car lifts, on hand-made traces whose answers
     are known — the off car drives along y = 0 and first lifts at 1 s; a controlled run 0.3 m to
@@ -42,18 +76,7 @@ def test_targets_up_to_the_lift_and_against_rsc():
     the lift does not count); and the comparison with rsc cell by cell."""
     import numpy as np
     t = np.arange(0.0, 2.0, 0.01)
-    off_r = np.where(t < 1.0, 0.4 * t, 0.8)          # peak 0.4 by the lift (0.8 after it)
-
-    def rows(mph, ri_default, loss_default, ri_rsc, loss_rsc):
-        out = []
-        for c, ri, peak, y, r in (("off", 1.0, 0.8, 0.0 * t, off_r),
-                                  ("default", ri_default, 0.8 * (1 - loss_default), 0.3 + 5.0 * (t > 1.0), 0.5 * off_r),
-                                  ("rsc", ri_rsc, 0.8 * (1 - loss_rsc), 0.0 * t, off_r)):
-            row = dict(_cell(c, ri, mph=mph), peak_abs_yaw_rate=peak, exit_speed_mph=30.0,
-                       first_lift_s=1.0 if c == "off" else None, _trace=(t, 20.0 * t, y, r))
-            out.append(row)
-        return out
-
+    rows = _lifting_cell
     # A: the default lower RI at less loss (better); B: lower RI at more loss (not better)
     done = va.verdicts(rows(40.0, 0.75, 0.2, 0.85, 0.3) + rows(45.0, 0.70, 0.4, 0.85, 0.3))
     assert all("_trace" not in r for r in done)

@@ -1,7 +1,7 @@
 """Each axle's load and RI where a wheel of the controlled car first lifts (> 1 mm).
 
     python tools/axle_loads.py commonroad_ford_escort sine_with_dwell 45 [--controller default] [--curve]
-        [--set FIELD=VALUE]
+        [--set FIELD=VALUE] [--at SECONDS]
 
 Runs one cell of the validation matrix (rt sensors, the slip control, the derived model) and
 prints, at the first lift and every 0.04 s after it (five rows): the whole car's RI (eq. 15),
@@ -10,7 +10,8 @@ the rear axle's share of the lateral load transfer (1 − χ_f beside it), the l
 acceleration a_x and the share of the load m·a_x·h/L moves quasi-statically (h the whole
 car's C.G. height), the controller's and the brakes' torques, and the MPC's own RI (its first
 predicted step). `--curve`: the default on the car's own SISM curve (the brush tyre,
-`tools/axle_curve.py`); `--set FIELD=VALUE` changes the default's MpcTuning (after `--curve`).
+`tools/axle_curve.py`); `--set FIELD=VALUE` changes the default's MpcTuning (after `--curve`);
+`--at SECONDS`: the rows from that time instead of the first lift (a run where no wheel lifts).
 docs/theory.md §11 ("The Escort's inner rear wheel", "With the car's own tyre curve") quotes it.
 """
 from __future__ import annotations
@@ -28,22 +29,23 @@ from axle_curve import controller_for
 
 
 def axle_rows(plant: str, maneuver: str, speed_mph: float, controller: str = "default", every_s: float = 0.04,
-              rows: int = 5, tune=None, model=None) -> tuple[dict, list[dict]]:
-    """(the car's static figures, the rows at the first lift and after it); no rows if no wheel
-    lifts. ``tune``, ``model``: the controller's MpcTuning and VehicleParams in place of the
-    cell's (default: its tuning, the plant's derived model)."""
+              rows: int = 5, tune=None, model=None, at_s: float | None = None) -> tuple[dict, list[dict]]:
+    """(the car's static figures, the rows at the first lift and after it, or from ``at_s`` [s]
+    if given); no rows if no wheel lifts and no ``at_s``. ``tune``, ``model``: the controller's
+    MpcTuning and VehicleParams in place of the cell's (default: its tuning, the plant's derived
+    model)."""
     model = model or va.controller_model(plant)
     r = va.simulate_cell(va.Cell(plant, maneuver, speed_mph, controller, va.swa_03g(plant), None, model), tune)
     wheelbase = model.l_f + model.l_r
     h = (model.m_s * model.h_cg + (model.m - model.m_s) * model.r_e) / model.m   # the whole car's C.G.
     static = {"front_share": model.l_r / wheelbase, "rear_transfer_share": 1.0 - model.chi_front,
               "shift_per_ax": h / (wheelbase * G)}
-    lifted = np.flatnonzero(np.max(r.lift, axis=1) > va.LIFT_M)
-    if not len(lifted):
+    t_lift = va.first_lift_s(r) if at_s is None else at_s
+    if t_lift is None:
         return static, []
     dt = float(r.t[1] - r.t[0])
     out = []
-    for i in lifted[0] + np.arange(rows) * int(round(every_s / dt)):
+    for i in int(np.searchsorted(r.t, t_lift)) + np.arange(rows) * int(round(every_s / dt)):
         if i >= len(r.t):
             break
         fz = np.asarray(r.fz[i])
@@ -67,13 +69,15 @@ def main(argv=None) -> None:
     ap.add_argument("--controller", default="default")
     ap.add_argument("--curve", action="store_true")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    ap.add_argument("--at", type=float, default=None, metavar="SECONDS")
     args = ap.parse_args(argv)
     tune = model = None
     if args.curve or args.set:
         if args.controller != "default":
             sys.exit("--curve, --set: the default controller's model and tuning only")
         model, tune = controller_for(args.plant, va.tuning("default"), args.curve, args.set)
-    static, rows = axle_rows(args.plant, args.maneuver, args.speed_mph, args.controller, tune=tune, model=model)
+    static, rows = axle_rows(args.plant, args.maneuver, args.speed_mph, args.controller, tune=tune, model=model,
+                             at_s=args.at)
     label = ", ".join((["the car's curve"] if args.curve else []) + args.set)
     print(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph, {args.controller}{f' ({label})' if label else ''}: static front share "
           f"{static['front_share']:.3f}, 1 - chi_f {static['rear_transfer_share']:.3f}")

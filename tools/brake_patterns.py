@@ -7,9 +7,8 @@ from the moment the accelerometer's |a_y| passes A_Y_ON and the car rolls toward
 the driver's drive torque cut, through the car's own actuator path: the `"brakes"` layout, the ESC
 brake dynamics and the slip control (the braked wheels with the roll intervention's slip target).
 The patterns are the `rsc` baseline (`rollmpc.loop.rsc`) with its thresholds at zero and an
-unlimited build rate — `outer_front` (its rear share 0), `outer_both` (the outer rear as much) —
-and, for `all` four wheels and both `fronts`, the same request on the inner wheels too (the
-baseline's class replaced here for the run). Prints per pattern the first lift [s], whether a
+unlimited build rate, its `rear_share` and `inner_share` choosing the wheels: `outer_front`,
+`outer_both` (the outer rear as much), `all` four wheels, both `fronts`. Prints per pattern the first lift [s], whether a
 wheel rose two inches, the peak true RI, the time a wheel was up and the exit speed.
 docs/theory.md §11 ("Actuator layouts and the brakes") quotes it; test
 `tests/test_actuators.py::test_no_brake_pattern_holds_the_paper_cars_fishhook`.
@@ -20,30 +19,20 @@ import argparse
 
 import numpy as np
 
-import rollmpc.loop.rsc as rsc_module
-from rollmpc.loop.rsc import Rsc, RscParams
+from rollmpc.loop.rsc import RscParams
 from rollmpc.studies import validation as va
 from rollmpc.studies.maneuvers import MPH
 
 A_Y_ON = 2.0   # [m/s²] where every pattern starts braking
-PATTERNS = {"outer_front": None, "outer_both": None, "all": (0, 1, 2, 3), "fronts": (0, 1)}
+#: pattern → (RscParams.rear_share, RscParams.inner_share)
+PATTERNS = {"outer_front": (0.0, 0.0), "outer_both": (1.0, 0.0), "all": (1.0, 1.0), "fronts": (0.0, 1.0)}
 
 
 def pattern_params(name: str) -> RscParams:
     """The baseline as an open-loop pattern: full request wherever it is engaged."""
+    rear, inner = PATTERNS[name]
     return RscParams(roll_on=0.0, lead=0.0, a_y_on=A_Y_ON, kp=1e12, precharge=0.0, precharge_margin=0.0,
-                     build_rate=1e12, release_rate=1e12, rear_share=1.0 if name == "outer_both" else 0.0)
-
-
-def _on_wheels(wheels):
-    """The baseline's class with its outer front's request put on ``wheels`` instead."""
-    class OnWheels(Rsc):
-        def step(self, roll, roll_rate, a_y, dt):
-            adj, cut = super().step(roll, roll_rate, a_y, dt)
-            out = np.zeros(4)
-            out[list(wheels)] = -self.torque
-            return out, cut
-    return OnWheels
+                     build_rate=1e12, release_rate=1e12, rear_share=rear, inner_share=inner)
 
 
 def run_pattern(plant: str, maneuver: str, speed_mph: float, name: str) -> dict:
@@ -51,13 +40,7 @@ def run_pattern(plant: str, maneuver: str, speed_mph: float, name: str) -> dict:
     if name not in PATTERNS:
         raise ValueError(f"unknown brake pattern {name!r}; known: {', '.join(PATTERNS)}")
     cell = va.Cell(plant, maneuver, speed_mph, "rsc", va.swa_03g(plant))
-    wheels = PATTERNS[name]
-    if wheels is not None:
-        rsc_module.Rsc = _on_wheels(wheels)
-    try:
-        r = va.simulate_cell(cell, rsc=pattern_params(name))
-    finally:
-        rsc_module.Rsc = Rsc
+    r = va.simulate_cell(cell, rsc=pattern_params(name))
     return {"pattern": name, "first_lift_s": va.first_lift_s(r), "two_inch_lift": bool(r.two_inch_lift),
             "peak_ri": float(np.nanmax(np.abs(r.ri_true))), "lifted_s": va.lifted_s(r),
             "exit_mph": float(r.u[-1] / MPH)}

@@ -114,10 +114,9 @@ def main(argv=None) -> None:
     model, tune = controller_for(args.plant, va.tuning("default"), args.curve, args.set)
     model = model or va.controller_model(args.plant)
     r, log = record(args.plant, args.maneuver, args.speed_mph, tune, model)
-    lifted = np.flatnonzero(np.max(r.lift, axis=1) > va.LIFT_M)
-    if not len(lifted):
+    t_lift = va.first_lift_s(r)
+    if t_lift is None:
         sys.exit(f"{args.plant} {args.maneuver} {args.speed_mph:g} mph: no wheel lifts")
-    t_lift = float(r.t[lifted[0]])
     heading = (f"{args.plant} {args.maneuver} {args.speed_mph:g} mph ({'the car’s curve' if args.curve else 'derived model'}"
                + "".join(f", {item}" for item in args.set) + f"): first lift t {t_lift:.3f} s")
     if args.axles:

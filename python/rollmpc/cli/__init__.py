@@ -87,8 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--models", default=None, metavar="MODEL[,MODEL...]",
                     help="controller models: derived (published numbers; the nominal for our variants), fitted (each "
                          "plant's own test logs through identify, for the default controller), curve (the fitted "
-                         "model on the tyre curve its SISM log shows: the brush tyre, with the disturbance estimate, as "
-                         "identify --curve writes it); default: derived")
+                         "model on the tyre curve its SISM log shows: the brush tyre, with the disturbance estimate and "
+                         "each axle's RI bound, as identify --curve writes it); default: derived")
     va.add_argument("--dask-scheduler", default=None,
                     help="run the cells on this Dask scheduler (pip install 'rollmpc[dask]'; refused after 10 s without an answer)")
     slip_flag(va)
@@ -130,7 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     idp.add_argument("--curve", action="store_true",
                      help="write the controller on the car's tyre curve (a SISM log beyond the linear range): "
                           "[vehicle] with the curve's cornering stiffnesses and [mpc] (--base's, else the default) "
-                          "with the brush tyre on it and the disturbance estimate (docs/theory.md §11)")
+                          "with the brush tyre on it, the disturbance estimate and each axle's RI bound with the "
+                          "measured a_x (docs/theory.md §11)")
     idp.set_defaults(func=cmd_identify)
     fm = sub.add_parser("fmu", help="the estimator and MPC as an FMI 2.0 co-simulation FMU (docs/integration.md)")
     fm.add_argument("--out", required=True, metavar="FILE.fmu", help="the FMU to write")

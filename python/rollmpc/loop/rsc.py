@@ -33,7 +33,9 @@ class RscParams:
     on the predicted roll's excess; precharge [N·m] and precharge_margin [rad]: the brake torque
     held from roll_on − margin on (the calipers filled before the request); build_rate,
     release_rate [N·m/s]: the request's rate limits; rear_share [-]: the outer rear wheel's share
-    of the outer front's torque; torque_cut: the driver's drive torque cut while active;
+    of the outer front's torque; inner_share [-]: each inner wheel's share of its axle's outer
+    wheel's torque (0, the production pattern: the outer wheels only; 1 with rear_share 1: all
+    four alike, speed taken without a yaw moment); torque_cut: the driver's drive torque cut while active;
     period [s]: the ESC's cycle; brake_max [N·m]: the largest request per wheel.
     """
 
@@ -46,12 +48,14 @@ class RscParams:
     build_rate: float = 1.0e5
     release_rate: float = 1.0e5
     rear_share: float = 0.5
+    inner_share: float = 0.0
     torque_cut: bool = True
     period: float = 0.01
     brake_max: float = 3000.0
 
     def __post_init__(self):
-        for name in ("roll_on", "lead", "a_y_on", "kp", "precharge", "precharge_margin", "rear_share", "brake_max"):
+        for name in ("roll_on", "lead", "a_y_on", "kp", "precharge", "precharge_margin", "rear_share", "inner_share",
+                     "brake_max"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"RscParams.{name} must be a finite number >= 0, got {v!r}")
@@ -59,8 +63,9 @@ class RscParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"RscParams.{name} must be a finite number > 0, got {v!r}")
-        if self.rear_share > 1.0:
-            raise ValueError(f"RscParams.rear_share must be <= 1, got {self.rear_share!r}")
+        for name in ("rear_share", "inner_share"):
+            if getattr(self, name) > 1.0:
+                raise ValueError(f"RscParams.{name} must be <= 1, got {getattr(self, name)!r}")
         if not isinstance(self.torque_cut, bool):
             raise TypeError(f"RscParams.torque_cut must be a bool, got {self.torque_cut!r}")
 
@@ -99,4 +104,6 @@ class Rsc:
         front, rear = (1, 3) if self.side > 0 else (0, 2)
         adj[front] = -self.torque
         adj[rear] = -p.rear_share * self.torque
+        adj[1 - front] = p.inner_share * adj[front]
+        adj[5 - rear] = p.inner_share * adj[rear]
         return adj, (0.0 if (self.active and p.torque_cut and self.torque > p.precharge) else 1.0)

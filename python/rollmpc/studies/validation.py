@@ -540,6 +540,50 @@ def targets(rows: list[dict]) -> dict:
     return out
 
 
+def plant_families(plants) -> dict[str, list[str]]:
+    """The matrix's plants in two witnesses: our plant's variants (one model family, the one the
+    controller's model and ``rsc``'s tuning come from) and the independent plants (CommonRoad's
+    multibody cars), so that a median over the matrix, most of whose cells are our plant's, can
+    be read for each."""
+    ours = set(our_plants())
+    return {"our plant's variants": [p for p in plants if p in ours],
+            "the independent plants": [p for p in plants if p not in ours]}
+
+
+def targets_by_family(rows: list[dict]) -> dict[str, dict]:
+    """:func:`targets` over each of :func:`plant_families`' groups (those with rows)."""
+    fams = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))
+    return {f: targets([r for r in rows if r["plant"] in set(ps)]) for f, ps in fams.items() if ps}
+
+
+def _targets_by_family(rows: list[dict]) -> list[str]:
+    fam = {f: tg for f, tg in targets_by_family(rows).items() if tg}
+    if len(fam) < 2:
+        return []
+    names = {f: ", ".join(sorted({r["plant"] for r in rows} & set(ps)))
+             for f, ps in plant_families(list(dict.fromkeys(r["plant"] for r in rows))).items()}
+    counts = {f: max(m["cells"] for m in tg.values()) for f, tg in fam.items()}
+    lines = ["", "The same figures for each witness (" + "; ".join(f"{f}: {names[f]}" for f in fam) + "): of the "
+             f"{sum(counts.values())} cells where the uncontrolled car lifts a wheel, "
+             + " and ".join(f"{n} on {f}" for f, n in counts.items()) + ".", "",
+             "| controller | " + " | ".join(f"{f}: cells | peak RI median (min–max) | within ± 0.10 | yaw-rate loss median | "
+                                           "better than rsc" for f in fam) + " |",
+             "|---|" + "---|---|---|---|---|" * len(fam)]
+    labs = list(dict.fromkeys(lab for tg in fam.values() for lab in tg))
+    for lab in labs:
+        cells = []
+        for tg in fam.values():
+            m = tg.get(lab)
+            if m is None:
+                cells.append("— | — | — | — | —")
+                continue
+            vs = f"{m['better_than_rsc']}/{m['cells']}" if "better_than_rsc" in m else "—"
+            cells.append(f"{m['cells']} | {m['ri_median']:.3f} ({m['ri_min']:.2f}–{m['ri_max']:.2f}) | "
+                         f"{m['ri_within_0.10']} | {100 * m['yaw_loss_median']:.0f} % | {vs}")
+        lines.append(f"| {lab} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _cell_name(r: dict) -> str:
     return f"{r['plant']} {r['maneuver']} {r['speed_mph']:g} mph"
 
@@ -592,6 +636,7 @@ def markdown(res: dict, command: str) -> str:
         worse = tg.get("default", {}).get("not_better_than_rsc")
         if worse:
             lines += ["", "Where the default is not better than `rsc`: " + "; ".join(worse) + "."]
+        lines += _targets_by_family(res["cells"])
     lines += ["", "![peak true RI per cell and controller](validation_grid.png)", "",
               "![peak true RI against yaw-rate loss where the uncontrolled car lifts a wheel](validation_scatter.png)", ""]
     if res.get("fitted_models"):
