@@ -109,3 +109,28 @@ def test_the_table_for_each_witness_is_the_cells():
             assert float(loss_txt.rstrip(" %")) == pytest.approx(statistics.median(loss), abs=1.0), (c[0], k)
         seen += 1
     assert seen >= 4
+
+
+def test_readme_quotes_the_witnesses():
+    """README's sentence on the two witnesses quotes the default's row of the table "The same
+    figures for each witness" (medians to two places, losses in whole percent) and the cells
+    where rsc and the default let a wheel up on the independent plants."""
+    from rollmpc.studies.validation import plant_families
+    para = README[README.index("Split by witness"):]
+    m = re.search(r"a median\s+of (\d\.\d\d) at (\d+) % yaw-rate loss, on the four independent plants (\d\.\d\d) at (\d+) %,"
+                  r"\s+where `rsc` lets a\s+wheel up in all (\d+) cells the uncontrolled car lifts one \(the default in (\d+)\)", para)
+    assert m, para[:400]
+    lines = DOC.read_text().splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | our plant's variants: cells"))
+    row = next(ln for ln in lines[i:] if ln.startswith("| default | "))
+    c = [x.strip() for x in row.strip("|").split("|")]
+    assert float(m.group(1)) == pytest.approx(float(c[2].split()[0]), abs=0.0051)
+    assert int(m.group(2)) == int(c[4].rstrip(" %"))
+    assert float(m.group(3)) == pytest.approx(float(c[7].split()[0]), abs=0.0051)
+    assert int(m.group(4)) == int(c[9].rstrip(" %"))
+    rows = cell_rows()
+    ind = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))["the independent plants"]
+    lifts = {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
+    up = {lab: [float(r["lifted s"]) > 0 for r in rows if r["controller"] == lab and r["plant"] in ind
+                and (r["plant"], r["maneuver"], r["mph"]) in lifts] for lab in ("rsc", "default")}
+    assert int(m.group(5)) == len(up["rsc"]) == sum(up["rsc"]) and int(m.group(6)) == sum(up["default"])
