@@ -386,17 +386,37 @@ def test_a_rear_torque_vectoring_car_takes_no_torque_off_its_rear_for_roll():
 
 
 @pytest.mark.slow
+def test_a_held_brake_pattern_is_never_released():
+    """tools/brake_patterns --hold: from the first sample past a_y_on the request is the full
+    torque and stays there as the roll and the lateral acceleration turn the other way; without
+    --hold it follows the roll toward the turn."""
+    from brake_patterns import pattern_params
+    from rollmpc.loop.rsc import Rsc
+    held, free = Rsc(pattern_params("outer_front", 0.3, True)), Rsc(pattern_params("outer_front", 0.3, False))
+    for c in (held, free):
+        c.step(0.02, 0.1, 3.0, 0.01)
+        assert c.torque == pytest.approx(c.p.brake_max)
+        c.step(0.0, -0.1, 0.1, 0.01)                 # through the reversal, below a_y_on
+        c.step(-0.01, -0.1, -0.2, 0.01)
+    assert held.torque == pytest.approx(held.p.brake_max) and free.torque == 0.0
+
+
 def test_no_brake_pattern_holds_the_paper_cars_fishhook():
     """docs/theory.md §11, "Actuator layouts and the brakes" (`python tools/brake_patterns.py
     commonroad_paper_equinox fishhook 50`): braking at 3 kN·m from |a_y| > 2 m/s², open loop
     through the car's brakes and slip control, lifts the rebuilt paper car two inches in its
     50 mph fishhook whichever wheels brake (the outer front alone latest, all four soonest), while
-    the outer front alone holds the Escort's 45 mph fishhook with no two-inch lift."""
+    the outer front alone holds the Escort's 45 mph fishhook with no two-inch lift; braking from
+    |a_y| > 0.3 m/s² and never releasing lifts the paper car two inches too."""
     pytest.importorskip("vehiclemodels")
     from brake_patterns import PATTERNS, run_pattern
     runs = {p: run_pattern("commonroad_paper_equinox", "fishhook", 50.0, p) for p in PATTERNS}
     assert all(o["two_inch_lift"] for o in runs.values()), runs
     assert runs["all"]["first_lift_s"] < runs["outer_front"]["first_lift_s"], runs
+    # nor from the steer's first 20 ms, held to the end (`--a-y-on 0.3 --hold`)
+    held = {p: run_pattern("commonroad_paper_equinox", "fishhook", 50.0, p, a_y_on=0.3, hold=True)
+            for p in ("outer_front", "all")}
+    assert all(o["two_inch_lift"] for o in held.values()), held
     escort = run_pattern("commonroad_ford_escort", "fishhook", 45.0, "outer_front")
     assert not escort["two_inch_lift"] and escort["peak_ri"] < 1.0, escort
     with pytest.raises(ValueError, match="unknown brake pattern 'rear'"):
