@@ -385,7 +385,6 @@ def test_a_rear_torque_vectoring_car_takes_no_torque_off_its_rear_for_roll():
     assert mine["peak_abs_ri_true"] <= 0.90, mine
 
 
-@pytest.mark.slow
 def test_a_held_brake_pattern_is_never_released():
     """tools/brake_patterns --hold: from the first sample past a_y_on the request is the full
     torque and stays there as the roll and the lateral acceleration turn the other way; without
@@ -401,6 +400,7 @@ def test_a_held_brake_pattern_is_never_released():
     assert held.torque == pytest.approx(held.p.brake_max) and free.torque == 0.0
 
 
+@pytest.mark.slow
 def test_no_brake_pattern_holds_the_paper_cars_fishhook():
     """docs/theory.md §11, "Actuator layouts and the brakes" (`python tools/brake_patterns.py
     commonroad_paper_equinox fishhook 50`): braking at 3 kN·m from |a_y| > 2 m/s², open loop
