@@ -550,18 +550,22 @@ def plant_families(plants) -> dict[str, list[str]]:
             "the independent plants": [p for p in plants if p not in ours]}
 
 
+def _families_of(rows: list[dict]) -> dict[str, set]:
+    """:func:`plant_families` of the rows' plants, the groups with none left out."""
+    fams = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))
+    return {f: set(ps) for f, ps in fams.items() if ps}
+
+
 def targets_by_family(rows: list[dict]) -> dict[str, dict]:
     """:func:`targets` over each of :func:`plant_families`' groups (those with rows)."""
-    fams = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))
-    return {f: targets([r for r in rows if r["plant"] in set(ps)]) for f, ps in fams.items() if ps}
+    return {f: targets([r for r in rows if r["plant"] in ps]) for f, ps in _families_of(rows).items()}
 
 
 def _targets_by_family(rows: list[dict]) -> list[str]:
     fam = {f: tg for f, tg in targets_by_family(rows).items() if tg}
     if len(fam) < 2:
         return []
-    names = {f: ", ".join(sorted({r["plant"] for r in rows} & set(ps)))
-             for f, ps in plant_families(list(dict.fromkeys(r["plant"] for r in rows))).items()}
+    names = {f: ", ".join(sorted(ps)) for f, ps in _families_of(rows).items()}
     counts = {f: max(m["cells"] for m in tg.values()) for f, tg in fam.items()}
     lines = ["", "The same figures for each witness (" + "; ".join(f"{f}: {names[f]}" for f in fam) + "): of the "
              f"{sum(counts.values())} cells where the uncontrolled car lifts a wheel, "
