@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from validation_doc import DOC, cell_rows, summary_table
+from validation_doc import DOC, cell_rows, off_lifts, summary_table, witness_table
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 
@@ -55,7 +55,7 @@ def test_the_targets_table_is_the_cells():
     lines = text.splitlines()
     i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | cells | peak RI median"))
     head = [c.strip() for c in lines[i].strip("|").split("|")]
-    lifts = {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
+    lifts = off_lifts(rows)
     seen = 0
     for ln in lines[i + 2:]:
         if not ln.startswith("|"):
@@ -88,27 +88,22 @@ def test_the_table_for_each_witness_is_the_cells():
     within RI_max ± 0.10, yaw-rate loss median."""
     import statistics
     from rollmpc.studies.validation import plant_families
-    rows, lines = cell_rows(), DOC.read_text().splitlines()
+    rows = cell_rows()
     fams = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))
-    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | our plant's variants: cells"))
-    lifts = {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
-    seen = 0
-    for ln in lines[i + 2:]:
-        if not ln.startswith("|"):
-            break
-        c = [x.strip() for x in ln.strip("|").split("|")]
+    lifts = off_lifts(rows)
+    table = witness_table()
+    for lab, c in table.items():
         for k, ps in enumerate(fams.values()):
-            n, ri_txt, within, loss_txt, _ = c[1 + 5 * k: 6 + 5 * k]
-            mine = [r for r in rows if r["controller"] == c[0] and r["plant"] in ps
+            n, ri_txt, within, loss_txt, _ = c[5 * k: 5 + 5 * k]
+            mine = [r for r in rows if r["controller"] == lab and r["plant"] in ps
                     and (r["plant"], r["maneuver"], r["mph"]) in lifts]
             ri = [float(r["peak RI"]) for r in mine]
-            assert len(mine) == int(n), (c[0], k)
-            assert float(ri_txt.split()[0]) == pytest.approx(statistics.median(ri), abs=0.0011), (c[0], k)
-            assert int(within) == sum(1 for x in ri if abs(x - 0.80) <= 0.10 + 5e-4), (c[0], k)
+            assert len(mine) == int(n), (lab, k)
+            assert float(ri_txt.split()[0]) == pytest.approx(statistics.median(ri), abs=0.0011), (lab, k)
+            assert int(within) == sum(1 for x in ri if abs(x - 0.80) <= 0.10 + 5e-4), (lab, k)
             loss = [float(r["yaw-rate loss"].rstrip(" %")) for r in mine]
-            assert float(loss_txt.rstrip(" %")) == pytest.approx(statistics.median(loss), abs=1.0), (c[0], k)
-        seen += 1
-    assert seen >= 4
+            assert float(loss_txt.rstrip(" %")) == pytest.approx(statistics.median(loss), abs=1.0), (lab, k)
+    assert len(table) >= 4
 
 
 def test_readme_quotes_the_witnesses():
@@ -120,17 +115,14 @@ def test_readme_quotes_the_witnesses():
     m = re.search(r"a median\s+of (\d\.\d\d) at (\d+) % yaw-rate loss, on the four independent plants (\d\.\d\d) at (\d+) %,"
                   r"\s+where `rsc` lets a\s+wheel up in all (\d+) cells the uncontrolled car lifts one \(the default in (\d+)\)", para)
     assert m, para[:400]
-    lines = DOC.read_text().splitlines()
-    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | our plant's variants: cells"))
-    row = next(ln for ln in lines[i:] if ln.startswith("| default | "))
-    c = [x.strip() for x in row.strip("|").split("|")]
-    assert float(m.group(1)) == pytest.approx(float(c[2].split()[0]), abs=0.0051)
-    assert int(m.group(2)) == int(c[4].rstrip(" %"))
-    assert float(m.group(3)) == pytest.approx(float(c[7].split()[0]), abs=0.0051)
-    assert int(m.group(4)) == int(c[9].rstrip(" %"))
+    c = witness_table()["default"]
+    assert float(m.group(1)) == pytest.approx(float(c[1].split()[0]), abs=0.0051)
+    assert int(m.group(2)) == int(c[3].rstrip(" %"))
+    assert float(m.group(3)) == pytest.approx(float(c[6].split()[0]), abs=0.0051)
+    assert int(m.group(4)) == int(c[8].rstrip(" %"))
     rows = cell_rows()
     ind = plant_families(list(dict.fromkeys(r["plant"] for r in rows)))["the independent plants"]
-    lifts = {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
+    lifts = off_lifts(rows)
     up = {lab: [float(r["lifted s"]) > 0 for r in rows if r["controller"] == lab and r["plant"] in ind
                 and (r["plant"], r["maneuver"], r["mph"]) in lifts] for lab in ("rsc", "default")}
     assert int(m.group(5)) == len(up["rsc"]) == sum(up["rsc"]) and int(m.group(6)) == sum(up["default"])

@@ -44,6 +44,26 @@ def cell_rows(text: str | None = None) -> list[dict[str, str]]:
     return rows
 
 
+def off_lifts(rows: list[dict[str, str]]) -> set[tuple[str, str, str]]:
+    """The cells (plant, maneuver, mph) where the uncontrolled car lifts a wheel."""
+    return {(r["plant"], r["maneuver"], r["mph"]) for r in rows if r["controller"] == "off" and float(r["lifted s"]) > 0}
+
+
+def witness_table(text: str | None = None) -> dict[str, list[str]]:
+    """The table "The same figures for each witness": controller label → its printed cells after
+    the label (five per family: cells, peak RI median (min–max), within ± 0.10, yaw-rate loss
+    median, better than rsc)."""
+    lines = (text or DOC.read_text()).splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("| controller | our plant's variants: cells"))
+    out = {}
+    for ln in lines[i + 2:]:
+        if not ln.startswith("|"):
+            break
+        c = _cells(ln)
+        out[c[0]] = c[1:]
+    return out
+
+
 def close(value: float, printed: str) -> bool:
     """`value` rounds to `printed` (half a unit of its last digit; "+0.097" and "-0.117" too)."""
     printed = printed.strip().rstrip("%").strip()
