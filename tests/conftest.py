@@ -10,7 +10,10 @@ settings.register_profile("rollmpc", derandomize=True, deadline=None)
 settings.register_profile("search", derandomize=False, deadline=None)   # HYPOTHESIS_PROFILE=search
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "rollmpc"))
 
-sys.path.insert(0, os.path.dirname(__file__))
+# the tests' helpers, and the tools and benches whose printed figures the docs quote (each a
+# folder of scripts, not a package)
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [_HERE] + [os.path.join(os.path.dirname(_HERE), d) for d in ("tools", "benches")]
 
 import rollmpc  # noqa: E402
 

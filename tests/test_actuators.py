@@ -1,18 +1,12 @@
 """Actuator layouts (rollmpc.loop.actuators, MpcTuning.actuators): the QP's bounds follow the layout,
 the split sends each torque where it can go, the hydraulic brakes lag as specified, and the brake
 layouts hold the 50 mph fishhook on our plant."""
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import rollmpc
 from rollmpc.loop.actuators import BrakeActuator, BrakeDynamics, split
 from figures import FISHHOOK_AMPLITUDE
-
-# the tools whose printed figures docs/theory.md quotes (brake_patterns)
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 
 VEH = rollmpc.VehicleParams.paper_equinox()
 

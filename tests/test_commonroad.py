@@ -190,9 +190,6 @@ def test_the_escorts_inner_rear_wheel_lifts_on_a_light_rear_axle():
     deceleration (front share more than 0.10 above static at a_x below −2.5 m/s², of which the
     quasi-static m·a_x·h/L gives 0.05–0.09), while the controller's torques sum to less than
     0.5 kN·m and the brakes are off: the car's own cornering drag, not the controller's braking."""
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from axle_loads import axle_rows
     static, rows = axle_rows("commonroad_ford_escort", "sine_with_dwell", 45.0, rows=1)
     assert rows, "no wheel lifted"

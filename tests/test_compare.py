@@ -3,16 +3,12 @@ condensed QP as rollmpc's step with the paper's options, on every recorded opera
 peers it times solve rollmpc's problem, not a neighbour of it."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
-import compare  # noqa: E402
+import compare
 
-import rollmpc  # noqa: E402
+import rollmpc
 
 
 @pytest.mark.parametrize("trace", ["fishhook_50mph", "dlc_55kmh"])

@@ -129,9 +129,6 @@ def test_the_tyre_curve_of_a_measured_sism_is_the_cars(fits):
     saturation (reach > 1), so μ is measured, not extrapolated. The sweep alone stays in the
     linear range: no curve, and curve_model says why."""
     import dataclasses
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from axle_curve import axle_curves
     truth, base, res = fits["equinox"]
     cv, ref = res.tyre_curve, axle_curves("equinox")

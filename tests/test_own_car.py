@@ -3,7 +3,6 @@ model"): the CommonRoad multibody vans and saloons beside our plant, the roll es
 closed loop, the observer's gate for a gyro that fails."""
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,6 @@ from rollmpc.loop.simulate import simulate
 pytest.importorskip("vehiclemodels")
 from rollmpc.plants.commonroad import CommonRoadVehicle  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 import estimator_table  # noqa: E402
 
 pytestmark = pytest.mark.xdist_group("own_car")

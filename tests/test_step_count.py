@@ -5,14 +5,11 @@ the same binary and inputs give the same counts on any x86-64 host, whatever els
 from __future__ import annotations
 
 import shutil
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
-import step_count  # noqa: E402
+import step_count
 
 # p99 of the whole step's instructions, as `python benches/step_count.py` prints them
 P99 = {"recorded traces": 31_448, "random states": 48_813}

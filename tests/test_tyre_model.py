@@ -1,8 +1,5 @@
 """The brush tyre of the prediction model and the affine model built on it, against an
 independent numpy/scipy reference (docs/theory.md, "Tyre model of the prediction")."""
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -10,8 +7,6 @@ from scipy.linalg import expm
 import rollmpc
 
 G = 9.81
-# the tools whose printed figures docs/theory.md quotes (prediction_gap, axle_curve)
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 
 
 @pytest.fixture

@@ -8,10 +8,6 @@ def test_the_yaw_rate_reference_is_the_uncontrolled_cars_swing():
     first lift, where its path turns at under a third of that (0.239 rad/s); the default loses
     30-45 % of that peak yet turns its path, up to that lift, at no less than 75 % of the
     uncontrolled car's rate (0.314 against 0.392 rad/s)."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
     from yaw_reference import figures
     swa = va.swa_03g("equinox")
     off = va.simulate_cell(va.Cell("equinox", "fishhook", 50, "off", swa))
